@@ -1,0 +1,37 @@
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+include(GoogleTest)
+
+# Allocation trap: replaces global operator new/delete for the test binaries that link it.
+add_library(cdhd_alloc_trap STATIC support/alloc_trap.cpp)
+target_include_directories(cdhd_alloc_trap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+
+# One GoogleTest binary per module folder: tests/<module>/*.cpp.
+function(cdhd_add_test_suite name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(cdhd_${name}_tests ${sources})
+  target_link_libraries(cdhd_${name}_tests PRIVATE ${ARG_DEPS} cdhd_alloc_trap GTest::gtest_main)
+  target_compile_definitions(cdhd_${name}_tests PRIVATE
+    CDHD_SOURCE_DIR="${CDHD_SOURCE_DIR}" CDHD_BINARY_DIR="${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(cdhd_${name}_tests DISCOVERY_TIMEOUT 60
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)
+endfunction()
+
+cdhd_add_test_suite(common DEPS cdhd_common)
+cdhd_add_test_suite(device DEPS cdhd_device)
+cdhd_add_test_suite(workspace DEPS cdhd_device)
+cdhd_add_test_suite(dds DEPS cdhd_common cdhd_remote)
+cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote)
+
+# Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
+foreach(src ${bench_sources})
+  get_filename_component(stem ${src} NAME_WE)
+  add_executable(cdhd_${stem} ${src})
+  target_link_libraries(cdhd_${stem} PRIVATE cdhd_master cdhd_remote benchmark::benchmark)
+  target_compile_definitions(cdhd_${stem} PRIVATE CDHD_SOURCE_DIR="${CDHD_SOURCE_DIR}")
+endforeach()
