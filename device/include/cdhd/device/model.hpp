@@ -9,6 +9,7 @@
 // no locks, no exceptions; results carry a [[nodiscard]] Status.
 
 #include <Eigen/Core>
+#include <Eigen/QR>
 #include <array>
 #include <cstdint>
 
@@ -53,6 +54,7 @@ struct IpkResult {
   Mat3x6 local = Mat3x6::Zero();      // C1..C6 in the platform frame
   Mat3x6 world = Mat3x6::Zero();      // C1..C6 in the world frame
   Vec8 q = Vec8::Zero();              // active cable lengths
+  double rho = 0.0;                   // grasp half-angle the points were computed for
 };
 
 /// Rotation matrix of a rotation vector (real-time safe).
@@ -78,6 +80,7 @@ struct NullSpace {
   Vec18 t0 = Vec18::Zero();
   double margin = -1.0;
   bool inside = false;
+  Eigen::HouseholderQR<Eigen::Matrix<double, 18, 17>> qr;  // of (A^T)^T, reused by distribute()
 };
 [[nodiscard]] Status null_vector(const Mat17x18& at, NullSpace& out) noexcept;
 

@@ -1,0 +1,380 @@
+#include "cdhd/device/model.hpp"
+
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace cdhd::device {
+namespace {
+
+// Body indices of C1..C6 in Mat3x6 columns.
+constexpr int kC1 = 0, kC2 = 1, kC3 = 2, kC4 = 3, kC5 = 4, kC6 = 5;
+
+constexpr std::array<CableEnds, 18> kCables{{
+    {-1, kC1, 0}, {-1, kC1, 1}, {-1, kC2, 2}, {-1, kC2, 3},  // 1-4: frame - handle
+    {-1, kC3, 4}, {-1, kC4, 5}, {-1, kC5, 6}, {-1, kC6, 7},  // 5-8: frame - fingers, nodes
+    {kC3, kC5, -1}, {kC4, kC5, -1},                          // 9, 10
+    {kC4, kC6, -1}, {kC3, kC6, -1},                          // 11, 12
+    {kC1, kC5, -1},                                          // 13
+    {kC1, kC3, -1}, {kC1, kC4, -1},                          // 14, 15
+    {kC2, kC6, -1},                                          // 16
+    {kC2, kC3, -1}, {kC2, kC4, -1},                          // 17, 18
+}};
+
+inline Mat3 skew(const Vec3& v) {
+  Mat3 s;
+  s << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return s;
+}
+
+// Node in the symmetry plane at distance lh from c_h and lf from c_f (MODEL.md §2), written
+// with atan2/acos instead of the tangent half-angle so that w + d_y = 0 is harmless.
+inline bool node_point(const Vec3& c_h, double lh, const Vec3& c_f, double lf, double sign,
+                       Vec3& out) {
+  const Vec3 d = c_f - c_h;
+  const double r = std::hypot(d.y(), d.z());
+  const double w = (d.squaredNorm() + lh * lh - lf * lf) / (2.0 * lh);
+  if (!(r > 1e-12) || !(std::abs(w) <= r)) return false;
+  const double phi = std::atan2(d.z(), d.y()) + sign * std::acos(w / r);
+  out = c_h + lh * Vec3(0.0, std::cos(phi), std::sin(phi));
+  return true;
+}
+
+// Rows of A_so.
+constexpr int kRowFH = 0, kRowTauH = 3, kRowC3 = 6, kRowC4 = 9, kRowC5 = 12, kRowC6 = 15;
+
+inline bool all_finite(const auto& m) { return m.allFinite(); }
+
+}  // namespace
+
+const char* to_string(Status s) noexcept {
+  switch (s) {
+    case Status::kOk: return "ok";
+    case Status::kNoClosure: return "platform cannot close";
+    case Status::kNonFinite: return "non-finite input";
+    case Status::kSingular: return "singular configuration";
+    case Status::kOutsideWorkspace: return "outside the full workspace";
+    case Status::kPretensionInfeasible: return "pretension infeasible";
+    case Status::kNotConverged: return "not converged";
+  }
+  return "unknown";
+}
+
+const std::array<CableEnds, 18>& cable_table() noexcept { return kCables; }
+
+Mat3 rotation_from_vector(const Vec3& theta) noexcept {
+  const double angle = theta.norm();
+  if (angle < 1e-12) return Mat3::Identity() + skew(theta);
+  return Eigen::AngleAxisd(angle, theta / angle).toRotationMatrix();
+}
+
+Vec3 vector_from_rotation(const Mat3& R) noexcept {
+  const Eigen::AngleAxisd aa(R);
+  return aa.angle() * aa.axis();
+}
+
+Status platform_local(const Geometry& g, double rho, Mat3x6& local) noexcept {
+  if (!std::isfinite(rho)) return Status::kNonFinite;
+  const double h = g.h(), m = g.m();
+  const double zf = g.gz() - h;
+  const double s = std::sin(rho), c = std::cos(rho);
+  local.col(kC1) = Vec3(0, 0, h);
+  local.col(kC2) = Vec3(0, 0, -h);
+  local.col(kC3) = Vec3(m * s, m * c, zf);
+  local.col(kC4) = Vec3(-m * s, m * c, zf);
+  const auto& p = g.spec().passive;
+  Vec3 c5, c6;
+  if (!node_point(local.col(kC1), p.l13, local.col(kC3), p.l9, +1.0, c5)) return Status::kNoClosure;
+  if (!node_point(local.col(kC2), p.l16, local.col(kC3), p.l11, -1.0, c6)) return Status::kNoClosure;
+  local.col(kC5) = c5;
+  local.col(kC6) = c6;
+  return Status::kOk;
+}
+
+namespace {
+
+Status ipk_rotation(const Geometry& g, const Vec3& x, const Mat3& R, double rho,
+                    IpkResult& out) noexcept {
+  if (const Status s = platform_local(g, rho, out.local); s != Status::kOk) return s;
+  out.R = R;
+  out.rho = rho;
+  out.world = (R * out.local).colwise() + x;
+  for (int j = 0; j < 8; ++j) {
+    out.q[j] = (g.anchor(j) - out.world.col(kCables[j].b)).norm();
+    if (!(out.q[j] > 1e-9)) return Status::kSingular;
+  }
+  return Status::kOk;
+}
+
+}  // namespace
+
+Status ipk(const Geometry& g, const Vec7& p, IpkResult& out) noexcept {
+  if (!p.allFinite()) return Status::kNonFinite;
+  return ipk_rotation(g, p.head<3>(), rotation_from_vector(p.segment<3>(3)), p[6], out);
+}
+
+void equilibrium_matrix(const Geometry& g, const IpkResult& k, Mat18& a) noexcept {
+  a.setZero();
+  const Vec3 x = 0.5 * (k.world.col(kC1) + k.world.col(kC2));
+  auto add_force = [&](int body, int col, const Vec3& u) {
+    if (body == kC1 || body == kC2) {
+      a.block<3, 1>(kRowFH, col) += u;
+      a.block<3, 1>(kRowTauH, col) += (k.world.col(body) - x).cross(u);
+    } else {
+      a.block<3, 1>(kRowC3 + 3 * (body - kC3), col) += u;
+    }
+  };
+  for (int i = 0; i < 18; ++i) {
+    const auto& c = kCables[i];
+    if (c.anchor >= 0) {
+      const Vec3 d = g.anchor(c.anchor) - k.world.col(c.b);
+      add_force(c.b, i, d / d.norm());
+    } else {
+      const Vec3 d = k.world.col(c.b) - k.world.col(c.a);
+      const Vec3 u = d / d.norm();
+      add_force(c.a, i, u);
+      add_force(c.b, i, -u);
+    }
+  }
+}
+
+void wrench_matrix(const Geometry& g, const IpkResult& k, const Mat18& a, WrenchDefinition def,
+                   Mat17x18& at) noexcept {
+  const Mat3& R = k.R;
+  const double m = g.m();
+  // Finger frames: g_i2 along the axis, g_i3 from the finger to the axis, g_i1 = g_i3 x g_i2.
+  const Vec3 g2 = R.col(2);
+  const Vec3 l3 = k.local.col(kC3), l4 = k.local.col(kC4);
+  const Vec3 g13 = R * Vec3(-l3.x(), -l3.y(), 0).normalized();
+  const Vec3 g23 = R * Vec3(-l4.x(), -l4.y(), 0).normalized();
+  const Vec3 g11 = g13.cross(g2), g21 = g23.cross(g2);
+
+  const auto fh = a.middleRows<3>(kRowFH);
+  const auto th = a.middleRows<3>(kRowTauH);
+  const auto f3 = a.middleRows<3>(kRowC3);
+  const auto f4 = a.middleRows<3>(kRowC4);
+  const Eigen::Matrix<double, 1, 18> tau3 = m * (g11.transpose() * f3 + g21.transpose() * f4);
+  const Eigen::Matrix<double, 1, 18> taur = m * (g21.transpose() * f4 - g11.transpose() * f3);
+
+  if (def == WrenchDefinition::kWholeHand) {
+    const Vec3 x = 0.5 * (k.world.col(kC1) + k.world.col(kC2));
+    at.middleRows<3>(0) = fh + f3 + f4;
+    at.middleRows<3>(3) = th + skew(k.world.col(kC3) - x) * f3 + skew(k.world.col(kC4) - x) * f4;
+  } else {
+    Eigen::Matrix<double, 3, 18> local = R.transpose() * th;  // rows τ1, τ2, (0)
+    local.row(2) = tau3;
+    at.middleRows<3>(0) = fh;
+    at.middleRows<3>(3) = R * local;
+  }
+  at.row(6) = taur;
+  at.row(7) = g2.transpose() * f3;
+  at.row(8) = g13.transpose() * f3;
+  at.row(9) = g2.transpose() * f4;
+  at.row(10) = g23.transpose() * f4;
+  at.middleRows<3>(11) = a.middleRows<3>(kRowC5);
+  at.middleRows<3>(14) = a.middleRows<3>(kRowC6);
+}
+
+Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
+  if (!all_finite(at)) return Status::kNonFinite;
+  out.qr.compute(at.transpose());
+  // The last column of Q spans the orthogonal complement of range(A) = null(A^T).
+  Vec18 e = Vec18::Zero();
+  e[17] = 1.0;
+  out.t0 = out.qr.householderQ() * e;
+  if (out.t0.sum() < 0) out.t0 = -out.t0;
+  out.t0 /= out.t0.norm();
+  const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
+  out.margin = lo / hi;
+  out.inside = lo > 0.0;
+  // A rank-deficient A^T has a null space of dimension > 1: then t0 is not unique.
+  const double diag_min = out.qr.matrixQR().diagonal().cwiseAbs().minCoeff();
+  const double diag_max = out.qr.matrixQR().diagonal().cwiseAbs().maxCoeff();
+  if (!(diag_min > 1e-12 * diag_max)) {
+    out.inside = false;
+    return Status::kSingular;
+  }
+  return Status::kOk;
+}
+
+Status velocity_map(const Mat17x18& at, Mat8x7& a_p) noexcept {
+  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(at.block<10, 10>(7, 8));
+  if (!(lu.rcond() > 1e-13)) return Status::kSingular;
+  const Eigen::Matrix<double, 10, 8> x = lu.solve(at.block<10, 8>(7, 0));
+  a_p = (at.block<7, 8>(0, 0) - at.block<7, 10>(0, 8) * x).transpose();
+  return a_p.allFinite() ? Status::kOk : Status::kSingular;
+}
+
+Status distribute(const Mat17x18& at, const NullSpace& ns, const Vec7& f, double t_min,
+                  double t_max, Tensions& out) noexcept {
+  if (!f.allFinite()) return Status::kNonFinite;
+  if (!ns.inside) return Status::kOutsideWorkspace;
+  const Vec18& t0 = ns.t0;
+  // Minimum-norm particular solution t_f = (A^T)^+ [f; 0] from the QR of A = (A^T)^T = Q R:
+  // A^T = R1^T Q1^T, so t_f = Q1 R1^-T [f; 0].
+  Vec17 b = Vec17::Zero();
+  b.head<7>() = f;
+  Vec18 y = Vec18::Zero();
+  y.head<17>() = ns.qr.matrixQR().topLeftCorner<17, 17>().template triangularView<Eigen::Upper>()
+                     .transpose().solve(b);
+  const Vec18 tf = ns.qr.householderQ() * y;
+
+  // t(s, λ) = s t_f + λ t0; per cable λ ∈ [lo_i - s b_i, hi_i - s b_i].
+  Vec18 lo, hi, bb;
+  for (int i = 0; i < 18; ++i) {
+    lo[i] = t_min / t0[i];
+    hi[i] = t_max / t0[i];
+    bb[i] = tf[i] / t0[i];
+  }
+  if (lo.maxCoeff() > hi.minCoeff()) {
+    out.scale = 0.0;
+    out.lambda = lo.maxCoeff();
+    out.t = out.lambda * t0;
+    out.residual = (at * out.t).norm();
+    return Status::kPretensionInfeasible;
+  }
+  // Largest s ∈ [0, 1] with max_i(lo_i - s b_i) <= min_j(hi_j - s b_j): every pair (i, j)
+  // gives s (b_j - b_i) <= hi_j - lo_i.
+  double s = 1.0;
+  for (int i = 0; i < 18; ++i) {
+    for (int j = 0; j < 18; ++j) {
+      const double slope = bb[j] - bb[i];
+      if (slope > 0.0) s = std::min(s, (hi[j] - lo[i]) / slope);
+    }
+  }
+  s = std::max(s, 0.0);
+  double lambda = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 18; ++i) lambda = std::max(lambda, lo[i] - s * bb[i]);
+  out.scale = s;
+  out.lambda = lambda;
+  out.t = (s * tf + lambda * t0).cwiseMax(t_min).cwiseMin(t_max);  // rounding only
+  Vec17 target = Vec17::Zero();
+  target.head<7>() = s * f;
+  out.residual = (at * out.t - target).norm();
+  return Status::kOk;
+}
+
+Status statics(const Geometry& g, const Vec7& p, WrenchDefinition def, StaticsData& d) noexcept {
+  if (const Status s = ipk(g, p, d.kin); s != Status::kOk) return s;
+  equilibrium_matrix(g, d.kin, d.a_so);
+  wrench_matrix(g, d.kin, d.a_so, def, d.at);
+  return null_vector(d.at, d.ns);
+}
+
+Vec7 centre_pose(const Geometry& g) noexcept {
+  Vec7 p = Vec7::Zero();
+  p.head<3>() = g.spec().centre;
+  p[6] = 0.5 * (g.spec().rho_min + g.spec().rho_max);
+  return p;
+}
+
+namespace {
+
+// Gauss-Newton on |q - IPK(p)|^2 with the exact Jacobian dq/dp = -A_p (angular part as a
+// world-frame rotation increment), with backtracking so a step never leaves the set where
+// the platform closes. `max_step` bounds each step (cold starts).
+Status gauss_newton(const Geometry& g, const Vec8& q, const Vec7& guess, const DpkOptions& opt,
+                    double max_step, DpkResult& out) noexcept {
+  out = DpkResult{};
+  out.p = guess;
+  if (!q.allFinite() || !guess.allFinite()) return Status::kNonFinite;
+  Vec3 x = guess.head<3>();
+  Mat3 R = rotation_from_vector(guess.segment<3>(3));
+  double rho = guess[6];
+  IpkResult k, k_new;
+  if (const Status s = ipk_rotation(g, x, R, rho, k); s != Status::kOk) return s;
+  Vec8 r = q - k.q;
+  double res = r.norm();
+  Mat18 a_so;
+  Mat17x18 at;
+  Mat8x7 a_p;
+  Status status = Status::kNotConverged;
+  for (int it = 1; it <= opt.max_iterations; ++it) {
+    equilibrium_matrix(g, k, a_so);
+    wrench_matrix(g, k, a_so, opt.wrench, at);
+    if (const Status s = velocity_map(at, a_p); s != Status::kOk) {
+      status = s;
+      break;
+    }
+    const Eigen::Matrix<double, 7, 7> jtj = a_p.transpose() * a_p;
+    const Eigen::LDLT<Eigen::Matrix<double, 7, 7>> ldlt(jtj);
+    Vec7 delta = -ldlt.solve(a_p.transpose() * r);
+    if (!delta.allFinite()) {
+      status = Status::kSingular;
+      break;
+    }
+    const double n = delta.lpNorm<Eigen::Infinity>();
+    if (n > max_step) delta *= max_step / n;
+    bool accepted = false;
+    Vec3 x_new;
+    Mat3 R_new;
+    double rho_new = rho;
+    for (int half = 0; half < 12 && !accepted; ++half, delta *= 0.5) {
+      x_new = x + delta.head<3>();
+      R_new = rotation_from_vector(delta.segment<3>(3)) * R;
+      rho_new = rho + delta[6];
+      if (ipk_rotation(g, x_new, R_new, rho_new, k_new) != Status::kOk) continue;
+      const double res_new = (q - k_new.q).norm();
+      accepted = res_new <= res * (1.0 + 1e-9) + 1e-12;
+      if (accepted) res = res_new;
+    }
+    if (!accepted) {
+      status = Status::kNotConverged;
+      break;
+    }
+    x = x_new;
+    // Re-orthonormalise: repeated products drift by ~1e-16 per step.
+    R = Eigen::Quaterniond(R_new).normalized().toRotationMatrix();
+    rho = rho_new;
+    k = k_new;
+    r = q - k.q;
+    out.iterations = it;
+    if (delta.lpNorm<Eigen::Infinity>() < opt.step_tolerance) {
+      status = Status::kOk;
+      break;
+    }
+  }
+  out.p.head<3>() = x;
+  out.p.segment<3>(3) = vector_from_rotation(R);
+  out.p[6] = rho;
+  out.residual = res;
+  out.converged = status == Status::kOk;
+  return status;
+}
+
+}  // namespace
+
+Status dpk(const Geometry& g, const Vec8& q, const Vec7& guess, const DpkOptions& opt,
+           DpkResult& out) noexcept {
+  return gauss_newton(g, q, guess, opt, 1e9, out);
+}
+
+Status dpk_cold(const Geometry& g, const Vec8& q, const DpkOptions& opt, DpkResult& out) noexcept {
+  // A cold start takes bounded steps from a few spread starts and keeps the best fit.
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const Vec7 c = centre_pose(g);
+  DpkOptions cold = opt;
+  cold.max_iterations = std::max(opt.max_iterations, 100);
+  const std::array<Vec3, 5> spins{Vec3(0, 0, 0), Vec3(0, 0, 30 * kDeg), Vec3(0, 0, -30 * kDeg),
+                                  Vec3(30 * kDeg, 0, 0), Vec3(-30 * kDeg, 0, 0)};
+  DpkResult best, trial;
+  Status best_status = Status::kNotConverged;
+  best.residual = std::numeric_limits<double>::infinity();
+  for (const Vec3& spin : spins) {
+    Vec7 start = c;
+    start.segment<3>(3) = spin;
+    const Status s = gauss_newton(g, q, start, cold, 20.0, trial);
+    if (trial.residual < best.residual && (s == Status::kOk || s == Status::kNotConverged)) {
+      best = trial;
+      best_status = s;
+    }
+    // A consistent fit (sub-micrometre per cable) is the pose: stop searching.
+    if (s == Status::kOk && trial.residual < 1e-3) break;
+  }
+  out = best;
+  return best_status;
+}
+
+}  // namespace cdhd::device
