@@ -1,0 +1,635 @@
+#pragma once
+// DDS layer of the stack (Fast DDS 2.9): participant from the XML profiles in deploy/dds/,
+// typed writers and readers over the generated IDL types, with deadline, liveliness and
+// matching events exposed as counters and optional callbacks, and a real-time side that
+// never waits on DDS.
+//
+// Usage (master process; see also remote/apps/cdhd_echo.cpp for the force-source side):
+//
+//   #include <cdhd/common/dds.hpp>
+//   #include <cdhd/common/topics.hpp>
+//   namespace dds = cdhd::common;
+//   namespace topics = cdhd::common::topics;
+//   using namespace cdhd::common::msg;   // plain sample types: PoseGrasp, ForceCommand, ...
+//
+//   // 1. Participant (configure time, from a normal-priority thread: Fast DDS threads
+//   //    inherit the creating thread's scheduling). The profiles file is loaded once per
+//   //    process; profile: cdhd.participant (UDPv4 + SHM), cdhd.participant.udp,
+//   //    cdhd.participant.loopback, cdhd.participant.loopback.udp.
+//   dds::ParticipantOptions popt;
+//   popt.profile = "cdhd.participant";           // --profile
+//   popt.domain_id = 0;                          // optional, overrides the profile
+//   popt.name = "cdhd-master";
+//   dds::Participant participant(popt);
+//   const std::string dev = "cdhd";              // device name = topic prefix
+//
+//   // 2. Pose writer, 1 kHz. publisher_thread: the loop calls post() (wait-free, no heap,
+//   //    no lock) and a publisher thread calls DataWriter::write; write() from the loop is
+//   //    NOT real-time safe (Fast DDS locks internally; see "Allocations" below).
+//   dds::WriterOptions wopt;
+//   wopt.publisher_thread = true;
+//   dds::Writer<cdhd::PoseGrasp> pose_writer(participant, topics::topic_name(dev,
+//       topics::kMeasuredCp), topics::kMeasuredCp.writer_profile, wopt);
+//   //    loop: PoseGrasp pose; ...fill...; pose_writer.post(pose);  // seq and stamp set
+//   //    pose_writer.last_seq() is the seq of the last post()/write().
+//
+//   // 3. Force reader, keyed per source: one LatestValue per source slot (kMaxForceSources).
+//   dds::Reader<cdhd::ForceCommand> force_reader(participant, topics::topic_name(dev,
+//       topics::kServoCf), topics::kServoCf.reader_profile);
+//   //    loop, every cycle, real-time safe:
+//   //    for (std::size_t s = 0; s < force_reader.slot_count(); ++s) {
+//   //      const dds::SlotStatus st = force_reader.slot_status(s);   // atomics only
+//   //      if (!st.used) continue;        // st.source_id, st.alive, st.deadline_missed,
+//   //      ForceCommand cmd;              // st.received, st.lost, st.last_receive_ns
+//   //      if (force_reader.read(s, cmd)) { /* new sample from st.source_id */ }
+//   //    }
+//   //    A deadline miss shows as st.deadline_missed increasing (about once per 2 ms of
+//   //    silence); lost liveliness (or the writer gone) as st.alive == false.
+//
+//   // 4. Status writer (reliable, 100 Hz) and operating_state writer (reliable, transient
+//   //    local: a late joiner gets the current state), both posted from the loop.
+//   dds::Writer<cdhd::DeviceStatus> status_writer(participant, topics::topic_name(dev,
+//       topics::kStatus), topics::kStatus.writer_profile, wopt);
+//   dds::Writer<cdhd::OperatingState> state_writer(participant, topics::topic_name(dev,
+//       topics::kOperatingState), topics::kOperatingState.writer_profile, wopt);
+//   //    OperatingState st; st.state = OperatingStateKind::kFault; st.set_reason("bus-off");
+//   //    state_writer.post(st);   // only the newest posted sample is guaranteed to be sent
+//
+//   // 5. Command reader: every command matters, so queue them (queue_depth > 0).
+//   dds::ReaderOptions<cdhd::OperatingStateCommand> copt;
+//   copt.queue_depth = 16;
+//   dds::Reader<cdhd::OperatingStateCommand> command_reader(participant, topics::topic_name(
+//       dev, topics::kStateCommand), topics::kStateCommand.reader_profile, copt);
+//   //    loop: OperatingStateCommand c; while (command_reader.pop(c)) { ... }
+//
+//   // 6. Before measuring: wait for discovery (hundreds of ms), configure time only.
+//   pose_writer.wait_for_matched(1, std::chrono::seconds(5));
+//
+// Destroy writers and readers before their Participant.
+//
+// Threads: callbacks (ReaderOptions::on_sample etc.) run on Fast DDS threads, never on the
+// loop. Every Writer and Reader attaches its own listener (Fast DDS 2.9.1 crashes on a
+// missed deadline when only a parent entity has one); Participant, Publisher and Subscriber
+// get none.
+//
+// Allocations: Writer::write() calls DataWriter::write, which takes Fast DDS mutexes and
+// was measured to allocate on this Fast DDS build (tests/dds/test_dds_alloc.cpp states the
+// count); so the loop uses post(). Reader::read(), slot_status(), pop() and Writer::post()
+// are wait-free and allocation-free (allocation trap tests).
+
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <thread>
+
+#include <fastdds/dds/core/status/StatusMask.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "cdhd/common/dds_types.hpp"
+#include "cdhd/common/latest_value.hpp"
+#include "cdhd/common/spsc_queue.hpp"
+
+namespace cdhd::common {
+
+/// Set-up error of the DDS layer (profile not found, entity creation failed, ...).
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// $CDHD_DDS_PROFILES if set, else <source tree>/deploy/dds/cdhd_profiles.xml.
+std::string default_profiles_file();
+
+/// Loads an XML profiles file into the Fast DDS factory, once per path per process (a
+/// second call with the same path is a no-op; Fast DDS 2.9 rejects loading a file twice).
+/// Throws DdsError naming the file if it cannot be read or parsed.
+void load_dds_profiles(const std::string& path);
+
+/// Source timestamp of the wire: CLOCK_REALTIME in ns. Real-time safe (vDSO).
+std::uint64_t wire_clock_ns() noexcept;
+/// CLOCK_MONOTONIC in ns. Real-time safe (vDSO).
+std::uint64_t monotonic_ns() noexcept;
+
+struct ParticipantOptions {
+  std::string profiles_file = default_profiles_file();
+  std::string profile = "cdhd.participant";
+  std::optional<std::uint32_t> domain_id;  // empty: the profile's <domainId>
+  std::string name;                        // empty: the profile's name
+};
+
+/// One DomainParticipant with one Publisher and one Subscriber (no listeners on them).
+/// Configure time only; not copyable. Outlives its writers and readers.
+class Participant {
+ public:
+  explicit Participant(const ParticipantOptions& options = {});
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  /// Finds or creates the topic `name` of type Wire (registering the type once).
+  template <typename Wire>
+  eprosima::fastdds::dds::Topic& topic(const std::string& name) {
+    return topic(name, eprosima::fastdds::dds::TypeSupport(new typename WireTraits<Wire>::PubSub()));
+  }
+  eprosima::fastdds::dds::Topic& topic(const std::string& name,
+                                       eprosima::fastdds::dds::TypeSupport type);
+
+  [[nodiscard]] eprosima::fastdds::dds::DomainParticipant& native() noexcept { return *participant_; }
+  [[nodiscard]] eprosima::fastdds::dds::Publisher& publisher() noexcept { return *publisher_; }
+  [[nodiscard]] eprosima::fastdds::dds::Subscriber& subscriber() noexcept { return *subscriber_; }
+  [[nodiscard]] std::uint32_t domain_id() const noexcept { return domain_id_; }
+
+ private:
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::uint32_t domain_id_ = 0;
+  std::mutex mutex_;  // topic creation
+};
+
+namespace detail {
+// Futex wait / wake on a 32-bit atomic (Linux). wake: one syscall, no lock, no heap.
+void futex_wake(std::atomic<std::uint32_t>& word) noexcept;
+void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
+                std::chrono::nanoseconds timeout) noexcept;
+bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_least,
+                      std::chrono::milliseconds timeout);
+std::string describe(const char* what, const std::string& topic, std::string_view profile);
+void warn_incompatible_qos(const char* side, const std::string& topic, std::uint32_t policy_id);
+}  // namespace detail
+
+// ---------------------------------------------------------------------------------------
+// Writer
+
+struct WriterStats {
+  std::uint64_t sent = 0;              // DataWriter::write succeeded
+  std::uint64_t failed = 0;            // DataWriter::write returned an error
+  std::uint64_t posted = 0;            // post() calls (loop side)
+  std::uint64_t deadline_missed = 0;   // offered deadline missed events (total count)
+  std::uint64_t liveliness_lost = 0;   // liveliness lost events (total count)
+  std::uint64_t incompatible_qos = 0;  // readers rejected for incompatible QoS
+  std::int32_t matched = 0;            // readers currently matched
+};
+
+struct WriterOptions {
+  /// Start a publisher thread fed by post(): the loop side never calls into Fast DDS.
+  bool publisher_thread = false;
+  /// DDS threads: called on matched-count change, missed deadline, lost liveliness.
+  std::function<void(std::int32_t matched)> on_matched;
+  std::function<void()> on_deadline_missed;
+  std::function<void()> on_liveliness_lost;
+};
+
+template <typename Wire>
+class Writer {
+ public:
+  using Traits = WireTraits<Wire>;
+  using Sample = typename Traits::Plain;
+
+  /// Configure time. Throws DdsError if the profile is unknown or the writer cannot be made.
+  Writer(Participant& participant, const std::string& topic_name,
+         std::string_view writer_profile, WriterOptions options = {})
+      : participant_(participant), topic_name_(topic_name), options_(std::move(options)),
+        listener_(*this) {
+    auto& topic = participant_.template topic<Wire>(topic_name_);
+    writer_ = participant_.publisher().create_datawriter_with_profile(
+        &topic, std::string(writer_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
+    if (writer_ == nullptr) {
+      throw DdsError(detail::describe("cannot create DataWriter", topic_name_, writer_profile));
+    }
+    if (options_.publisher_thread) {
+      thread_ = std::thread([this] { publisher_loop(); });
+    }
+  }
+
+  ~Writer() {
+    if (thread_.joinable()) {
+      stop_.store(true, std::memory_order_release);
+      wake_.fetch_add(1, std::memory_order_release);
+      detail::futex_wake(wake_);
+      thread_.join();
+    }
+    writer_->set_listener(nullptr);
+    participant_.publisher().delete_datawriter(writer_);
+  }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  /// Publishes from the calling thread (use one thread per writer, and not together with
+  /// post()). Sets header.seq to the next number; header.stamp_ns = now if it is 0.
+  /// NOT real-time safe: Fast DDS takes internal mutexes (and may allocate).
+  [[nodiscard]] bool write(const Sample& sample) {
+    Sample s = sample;
+    s.header.seq = next_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (s.header.stamp_ns == 0) s.header.stamp_ns = wire_clock_ns();
+    return publish(s);
+  }
+
+  /// Loop side: hands the sample to the publisher thread (needs publisher_thread). Sets
+  /// seq and stamp like write(). Only the newest sample not yet taken by the publisher
+  /// thread is kept. Real-time safe: wait-free, no heap, no lock (one futex wake syscall).
+  /// Returns the seq given to the sample.
+  std::uint64_t post(const Sample& sample) noexcept {
+    Sample s = sample;
+    s.header.seq = next_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (s.header.stamp_ns == 0) s.header.stamp_ns = wire_clock_ns();
+    handoff_.write(s);
+    posted_.fetch_add(1, std::memory_order_relaxed);
+    wake_.fetch_add(1, std::memory_order_release);
+    detail::futex_wake(wake_);
+    return s.header.seq;
+  }
+
+  /// Seq given to the last written or posted sample (0: none yet). Real-time safe.
+  [[nodiscard]] std::uint64_t last_seq() const noexcept {
+    return next_seq_.load(std::memory_order_relaxed);
+  }
+
+  /// Real-time safe snapshot of the counters.
+  [[nodiscard]] WriterStats stats() const noexcept {
+    WriterStats st;
+    st.sent = sent_.load(std::memory_order_relaxed);
+    st.failed = failed_.load(std::memory_order_relaxed);
+    st.posted = posted_.load(std::memory_order_relaxed);
+    st.deadline_missed = deadline_missed_.load(std::memory_order_relaxed);
+    st.liveliness_lost = liveliness_lost_.load(std::memory_order_relaxed);
+    st.incompatible_qos = incompatible_qos_.load(std::memory_order_relaxed);
+    st.matched = matched_.load(std::memory_order_relaxed);
+    return st;
+  }
+  [[nodiscard]] std::int32_t matched() const noexcept {
+    return matched_.load(std::memory_order_relaxed);
+  }
+
+  /// Configure time: waits until at least `readers` readers are matched.
+  bool wait_for_matched(std::int32_t readers, std::chrono::milliseconds timeout) const {
+    return detail::wait_until_count(matched_, readers, timeout);
+  }
+
+  [[nodiscard]] const std::string& topic_name() const noexcept { return topic_name_; }
+  [[nodiscard]] eprosima::fastdds::dds::DataWriter& native() noexcept { return *writer_; }
+
+ private:
+  class Listener final : public eprosima::fastdds::dds::DataWriterListener {
+   public:
+    explicit Listener(Writer& w) : w_(w) {}
+    void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
+                                const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
+      w_.matched_.store(s.current_count, std::memory_order_relaxed);
+      if (w_.options_.on_matched) w_.options_.on_matched(s.current_count);
+    }
+    void on_offered_deadline_missed(eprosima::fastdds::dds::DataWriter*,
+                                    const eprosima::fastdds::dds::OfferedDeadlineMissedStatus& s) override {
+      w_.deadline_missed_.store(s.total_count, std::memory_order_relaxed);
+      if (w_.options_.on_deadline_missed) w_.options_.on_deadline_missed();
+    }
+    void on_liveliness_lost(eprosima::fastdds::dds::DataWriter*,
+                            const eprosima::fastdds::dds::LivelinessLostStatus& s) override {
+      w_.liveliness_lost_.store(s.total_count, std::memory_order_relaxed);
+      if (w_.options_.on_liveliness_lost) w_.options_.on_liveliness_lost();
+    }
+    void on_offered_incompatible_qos(eprosima::fastdds::dds::DataWriter*,
+                                     const eprosima::fastdds::dds::OfferedIncompatibleQosStatus& s) override {
+      w_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
+      detail::warn_incompatible_qos("writer", w_.topic_name_, s.last_policy_id);
+    }
+
+   private:
+    Writer& w_;
+  };
+
+  bool publish(const Sample& s) {
+    Traits::to_wire(s, wire_);
+    const bool ok = writer_->write(&wire_);
+    (ok ? sent_ : failed_).fetch_add(1, std::memory_order_relaxed);
+    return ok;
+  }
+
+  void publisher_loop() {
+    Sample s;
+    while (true) {
+      const std::uint32_t seen = wake_.load(std::memory_order_acquire);
+      if (handoff_.read(s)) {
+        (void)publish(s);
+        continue;
+      }
+      if (stop_.load(std::memory_order_acquire)) break;
+      detail::futex_wait(wake_, seen, std::chrono::milliseconds(100));
+    }
+  }
+
+  Participant& participant_;
+  std::string topic_name_;
+  WriterOptions options_;
+  Listener listener_;
+  eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  Wire wire_;  // preallocated wire sample, used by the publishing thread only
+  std::atomic<std::uint64_t> next_seq_{0};
+  std::atomic<std::uint64_t> sent_{0}, failed_{0}, posted_{0};
+  std::atomic<std::uint64_t> deadline_missed_{0}, liveliness_lost_{0}, incompatible_qos_{0};
+  std::atomic<std::int32_t> matched_{0};
+  LatestValue<Sample> handoff_;
+  std::atomic<std::uint32_t> wake_{0};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Reader
+
+/// What the loop knows about one source slot (a key of a keyed topic; slot 0 of an
+/// unkeyed one). Snapshot of atomics, real-time safe.
+struct SlotStatus {
+  bool used = false;                   // a sample has been received into this slot
+  std::uint32_t source_id = 0;         // key of the slot (keyed topics)
+  bool alive = false;                  // false after liveliness lost or writer unmatched
+  std::uint64_t received = 0;          // valid samples received
+  std::uint64_t lost = 0;              // samples missing from sequence gaps
+  std::uint64_t deadline_missed = 0;   // requested deadline missed events on this slot
+  std::uint64_t liveliness_lost = 0;   // liveliness lost events of this slot's writer
+  std::uint64_t last_seq = 0;          // header.seq of the newest sample
+  std::uint64_t last_receive_ns = 0;   // monotonic_ns() when the newest sample arrived
+};
+
+struct ReaderStats {
+  std::uint64_t received = 0;          // valid samples, all slots
+  std::uint64_t lost = 0;              // from sequence gaps, all slots
+  std::uint64_t deadline_missed = 0;   // requested deadline missed events, all slots
+  std::uint64_t liveliness_lost = 0;   // writers that lost liveliness (events)
+  std::uint64_t slots_full = 0;        // samples of a new key dropped: no free slot
+  std::uint64_t queue_full = 0;        // samples not queued: loop-side queue full
+  std::uint64_t incompatible_qos = 0;  // writers rejected for incompatible QoS
+  std::int32_t matched = 0;            // writers currently matched
+  std::int32_t alive_writers = 0;      // writers currently alive (liveliness)
+};
+
+template <typename Wire>
+struct ReaderOptions {
+  using Sample = typename WireTraits<Wire>::Plain;
+  /// Also queue every sample for pop() (0: no queue). For command streams.
+  std::size_t queue_depth = 0;
+  /// DDS threads: every valid sample, with its slot (after it is stored for the loop).
+  std::function<void(const Sample&, std::size_t slot)> on_sample;
+  std::function<void(std::size_t slot)> on_deadline_missed;
+  /// A slot's writer lost (alive = false) or regained (alive = true) liveliness.
+  std::function<void(std::size_t slot, bool alive)> on_liveliness;
+  std::function<void(std::int32_t matched)> on_matched;
+};
+
+template <typename Wire>
+class Reader {
+ public:
+  using Traits = WireTraits<Wire>;
+  using Sample = typename Traits::Plain;
+  using Options = ReaderOptions<Wire>;
+  /// Keyed topics (servo_cf): one slot per source, at most kMaxForceSources.
+  static constexpr std::size_t kSlots = Traits::kKeyed ? msg::kMaxForceSources : 1;
+
+  /// Configure time. Throws DdsError if the profile is unknown or the reader cannot be made.
+  Reader(Participant& participant, const std::string& topic_name,
+         std::string_view reader_profile, Options options = {})
+      : participant_(participant), topic_name_(topic_name), options_(std::move(options)),
+        listener_(*this) {
+    if (options_.queue_depth > 0) queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
+    auto& topic = participant_.template topic<Wire>(topic_name_);
+    reader_ = participant_.subscriber().create_datareader_with_profile(
+        &topic, std::string(reader_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
+    if (reader_ == nullptr) {
+      throw DdsError(detail::describe("cannot create DataReader", topic_name_, reader_profile));
+    }
+  }
+
+  ~Reader() {
+    reader_->set_listener(nullptr);
+    participant_.subscriber().delete_datareader(reader_);
+  }
+  Reader(const Reader&) = delete;
+  Reader& operator=(const Reader&) = delete;
+
+  /// Loop side: newest sample of slot 0 (unkeyed topics), if one arrived since the last
+  /// read. Real-time safe (one reader thread).
+  bool read(Sample& out) noexcept { return slots_[0].value.read(out); }
+  /// Loop side: newest sample of `slot` if one arrived since the last read of that slot.
+  bool read(std::size_t slot, Sample& out) noexcept {
+    return slot < kSlots && slots_[slot].value.read(out);
+  }
+  /// Loop side: next queued sample (queue_depth > 0). Real-time safe.
+  bool pop(Sample& out) noexcept { return queue_ && queue_->pop(out); }
+
+  [[nodiscard]] static constexpr std::size_t slot_count() noexcept { return kSlots; }
+
+  /// Real-time safe snapshot of a slot.
+  [[nodiscard]] SlotStatus slot_status(std::size_t slot) const noexcept {
+    SlotStatus st;
+    if (slot >= kSlots) return st;
+    const Slot& s = slots_[slot];
+    st.used = s.used.load(std::memory_order_acquire);
+    st.source_id = s.source_id.load(std::memory_order_relaxed);
+    st.alive = s.alive.load(std::memory_order_relaxed);
+    st.received = s.received.load(std::memory_order_relaxed);
+    st.lost = s.lost.load(std::memory_order_relaxed);
+    st.deadline_missed = s.deadline_missed.load(std::memory_order_relaxed);
+    st.liveliness_lost = s.liveliness_lost.load(std::memory_order_relaxed);
+    st.last_seq = s.last_seq.load(std::memory_order_relaxed);
+    st.last_receive_ns = s.last_receive_ns.load(std::memory_order_relaxed);
+    return st;
+  }
+
+  /// Slot holding key `source_id`, or -1. Real-time safe.
+  [[nodiscard]] int find_slot(std::uint32_t source_id) const noexcept {
+    for (std::size_t i = 0; i < kSlots; ++i) {
+      if (slots_[i].used.load(std::memory_order_acquire) &&
+          slots_[i].source_id.load(std::memory_order_relaxed) == source_id) {
+        return static_cast<int>(i);
+      }
+    }
+    return -1;
+  }
+
+  /// Real-time safe snapshot of the totals.
+  [[nodiscard]] ReaderStats stats() const noexcept {
+    ReaderStats st;
+    for (const Slot& s : slots_) {
+      st.received += s.received.load(std::memory_order_relaxed);
+      st.lost += s.lost.load(std::memory_order_relaxed);
+      st.deadline_missed += s.deadline_missed.load(std::memory_order_relaxed);
+    }
+    st.liveliness_lost = liveliness_lost_.load(std::memory_order_relaxed);
+    st.slots_full = slots_full_.load(std::memory_order_relaxed);
+    st.queue_full = queue_full_.load(std::memory_order_relaxed);
+    st.incompatible_qos = incompatible_qos_.load(std::memory_order_relaxed);
+    st.matched = matched_.load(std::memory_order_relaxed);
+    st.alive_writers = alive_writers_.load(std::memory_order_relaxed);
+    return st;
+  }
+  [[nodiscard]] std::int32_t matched() const noexcept {
+    return matched_.load(std::memory_order_relaxed);
+  }
+
+  /// Configure time: waits until at least `writers` writers are matched.
+  bool wait_for_matched(std::int32_t writers, std::chrono::milliseconds timeout) const {
+    return detail::wait_until_count(matched_, writers, timeout);
+  }
+
+  [[nodiscard]] const std::string& topic_name() const noexcept { return topic_name_; }
+  [[nodiscard]] eprosima::fastdds::dds::DataReader& native() noexcept { return *reader_; }
+
+ private:
+  using InstanceHandle = eprosima::fastrtps::rtps::InstanceHandle_t;
+
+  struct Slot {
+    LatestValue<Sample> value;
+    std::atomic<bool> used{false};
+    std::atomic<std::uint32_t> source_id{0};
+    std::atomic<bool> alive{false};
+    std::atomic<std::uint64_t> received{0}, lost{0}, deadline_missed{0}, liveliness_lost{0};
+    std::atomic<std::uint64_t> last_seq{0}, last_receive_ns{0};
+    // DDS-thread side, under Reader::mutex_.
+    InstanceHandle instance;
+    InstanceHandle writer;
+  };
+
+  class Listener final : public eprosima::fastdds::dds::DataReaderListener {
+   public:
+    explicit Listener(Reader& r) : r_(r) {}
+    void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
+      r_.take_all(*reader);
+    }
+    void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
+                                 const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
+      std::lock_guard<std::mutex> lock(r_.mutex_);
+      r_.matched_.store(s.current_count, std::memory_order_relaxed);
+      if (s.current_count_change < 0) r_.mark_writer(s.last_publication_handle, false, false);
+      if (r_.options_.on_matched) r_.options_.on_matched(s.current_count);
+    }
+    void on_requested_deadline_missed(eprosima::fastdds::dds::DataReader*,
+                                      const eprosima::fastdds::dds::RequestedDeadlineMissedStatus& s) override {
+      std::lock_guard<std::mutex> lock(r_.mutex_);
+      for (std::size_t i = 0; i < kSlots; ++i) {
+        Slot& slot = r_.slots_[i];
+        if (!slot.used.load(std::memory_order_relaxed)) continue;
+        if (Traits::kKeyed && slot.instance != s.last_instance_handle) continue;
+        slot.deadline_missed.fetch_add(1, std::memory_order_relaxed);
+        if (r_.options_.on_deadline_missed) r_.options_.on_deadline_missed(i);
+        break;
+      }
+    }
+    void on_liveliness_changed(eprosima::fastdds::dds::DataReader*,
+                               const eprosima::fastdds::dds::LivelinessChangedStatus& s) override {
+      std::lock_guard<std::mutex> lock(r_.mutex_);
+      r_.alive_writers_.store(s.alive_count, std::memory_order_relaxed);
+      if (s.not_alive_count_change > 0) {
+        r_.liveliness_lost_.fetch_add(static_cast<std::uint64_t>(s.not_alive_count_change),
+                                      std::memory_order_relaxed);
+        r_.mark_writer(s.last_publication_handle, false, true);
+      } else if (s.alive_count_change > 0) {
+        r_.mark_writer(s.last_publication_handle, true, false);
+      }
+    }
+    void on_requested_incompatible_qos(eprosima::fastdds::dds::DataReader*,
+                                       const eprosima::fastdds::dds::RequestedIncompatibleQosStatus& s) override {
+      r_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
+      detail::warn_incompatible_qos("reader", r_.topic_name_, s.last_policy_id);
+    }
+
+   private:
+    Reader& r_;
+  };
+
+  // DDS thread.
+  void take_all(eprosima::fastdds::dds::DataReader& reader) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    eprosima::fastdds::dds::SampleInfo info;
+    while (reader.take_next_sample(&wire_, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      Traits::from_wire(wire_, sample_);
+      const int index = slot_for(sample_);
+      if (index < 0) {
+        slots_full_.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      Slot& slot = slots_[static_cast<std::size_t>(index)];
+      slot.instance = info.instance_handle;
+      if (slot.writer != info.publication_handle) {
+        slot.writer = info.publication_handle;
+        slot.alive.store(true, std::memory_order_relaxed);
+      }
+      const std::uint64_t seq = sample_.header.seq;
+      const std::uint64_t prev = slot.last_seq.load(std::memory_order_relaxed);
+      if (prev != 0 && seq > prev + 1) {
+        slot.lost.fetch_add(seq - prev - 1, std::memory_order_relaxed);
+      }
+      slot.last_seq.store(seq, std::memory_order_relaxed);
+      slot.last_receive_ns.store(monotonic_ns(), std::memory_order_relaxed);
+      slot.value.write(sample_);
+      if (queue_ && !queue_->push(sample_)) queue_full_.fetch_add(1, std::memory_order_relaxed);
+      slot.alive.store(true, std::memory_order_relaxed);
+      slot.received.fetch_add(1, std::memory_order_relaxed);
+      if (options_.on_sample) options_.on_sample(sample_, static_cast<std::size_t>(index));
+    }
+  }
+
+  // DDS thread, under mutex_: slot of the sample's key, assigned on first sight.
+  int slot_for(const Sample& s) {
+    if constexpr (!Traits::kKeyed) {
+      if (!slots_[0].used.load(std::memory_order_relaxed)) slots_[0].used.store(true, std::memory_order_release);
+      return 0;
+    } else {
+      const std::uint32_t key = sample_key(s);
+      for (std::size_t i = 0; i < kSlots; ++i) {
+        Slot& slot = slots_[i];
+        if (!slot.used.load(std::memory_order_relaxed)) {
+          slot.source_id.store(key, std::memory_order_relaxed);
+          slot.used.store(true, std::memory_order_release);
+          return static_cast<int>(i);
+        }
+        if (slot.source_id.load(std::memory_order_relaxed) == key) return static_cast<int>(i);
+      }
+      return -1;
+    }
+  }
+
+  // DDS thread, under mutex_: liveliness / match change of one writer.
+  void mark_writer(const InstanceHandle& writer, bool alive, bool lost_liveliness) {
+    for (std::size_t i = 0; i < kSlots; ++i) {
+      Slot& slot = slots_[i];
+      if (!slot.used.load(std::memory_order_relaxed) || slot.writer != writer) continue;
+      if (slot.alive.exchange(alive, std::memory_order_relaxed) == alive) continue;
+      if (lost_liveliness) slot.liveliness_lost.fetch_add(1, std::memory_order_relaxed);
+      if (options_.on_liveliness) options_.on_liveliness(i, alive);
+    }
+  }
+
+  Participant& participant_;
+  std::string topic_name_;
+  Options options_;
+  Listener listener_;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  std::mutex mutex_;  // DDS threads only (listener calls may come from several threads)
+  Wire wire_;         // under mutex_
+  Sample sample_{};   // under mutex_
+  std::array<Slot, kSlots> slots_{};
+  std::unique_ptr<SpscQueue<Sample>> queue_;
+  std::atomic<std::uint64_t> liveliness_lost_{0}, slots_full_{0}, queue_full_{0},
+      incompatible_qos_{0};
+  std::atomic<std::int32_t> matched_{0}, alive_writers_{0};
+};
+
+}  // namespace cdhd::common

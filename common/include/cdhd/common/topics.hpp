@@ -1,0 +1,58 @@
+#pragma once
+// DDS topic names and the QoS profile of each topic (deploy/dds/cdhd_profiles.xml).
+// Names follow CRTK: "<prefix>/measured_cp" etc., with the prefix naming the device, the
+// environment or the robot ("cdhd" by default for the device).
+
+#include <string>
+#include <string_view>
+
+namespace cdhd::common::topics {
+
+/// A topic of the stack: name suffix and the writer / reader profiles that carry its QoS.
+struct TopicSpec {
+  std::string_view suffix;
+  std::string_view writer_profile;
+  std::string_view reader_profile;
+};
+
+inline constexpr std::string_view kDefaultDevice = "cdhd";
+
+// Device (master process) topics, prefix = device name.
+/// cdhd::PoseGrasp, master -> remote, 1 kHz.
+inline constexpr TopicSpec kMeasuredCp{"measured_cp", "cdhd.stream.writer",
+                                       "cdhd.stream.reader"};
+/// cdhd::ForceCommand (keyed by source_id), force sources -> master, 1 kHz per source.
+inline constexpr TopicSpec kServoCf{"servo_cf", "cdhd.stream.writer", "cdhd.stream.reader"};
+/// cdhd::DeviceStatus, master -> anyone, 50-100 Hz.
+inline constexpr TopicSpec kStatus{"status", "cdhd.status.writer", "cdhd.status.reader"};
+/// cdhd::OperatingState, master -> anyone, on change, transient local.
+inline constexpr TopicSpec kOperatingState{"operating_state", "cdhd.state.writer",
+                                           "cdhd.state.reader"};
+/// cdhd::OperatingStateCommand, anyone -> master, on demand.
+inline constexpr TopicSpec kStateCommand{"state_command", "cdhd.command.writer",
+                                         "cdhd.command.reader"};
+
+// Virtual environment topics, prefix = environment name.
+/// cdhd::ContactSet, renderer -> master and viewers, 1 kHz.
+inline constexpr TopicSpec kContacts{"contacts", "cdhd.stream.writer", "cdhd.stream.reader"};
+
+// Robot topics, prefix = robot name.
+/// cdhd::RobotPose, mapper -> robot, 1 kHz.
+inline constexpr TopicSpec kRobotServoCp{"servo_cp", "cdhd.stream.writer",
+                                         "cdhd.stream.reader"};
+/// cdhd::RobotPose, robot -> mapper, 1 kHz.
+inline constexpr TopicSpec kRobotMeasuredCp{"measured_cp", "cdhd.stream.writer",
+                                            "cdhd.stream.reader"};
+/// cdhd::RobotWrench, robot -> mapper, 1 kHz.
+inline constexpr TopicSpec kRobotMeasuredCf{"measured_cf", "cdhd.stream.writer",
+                                            "cdhd.stream.reader"};
+
+/// "<prefix>/<suffix>", e.g. topic_name("cdhd", kMeasuredCp) == "cdhd/measured_cp".
+inline std::string topic_name(std::string_view prefix, const TopicSpec& spec) {
+  std::string name;
+  name.reserve(prefix.size() + 1 + spec.suffix.size());
+  name.append(prefix).append("/").append(spec.suffix);
+  return name;
+}
+
+}  // namespace cdhd::common::topics

@@ -1,0 +1,49 @@
+#pragma once
+// Helpers of the DDS tests: loopback participants on a test domain, topic prefixes unique
+// per test (several test binaries may run at once on this host).
+
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <string>
+#include <thread>
+
+#include <cdhd/common/dds.hpp>
+
+namespace cdhd::test {
+
+inline constexpr std::uint32_t kTestDomain = 77;
+
+inline common::ParticipantOptions loopback_options(const std::string& name,
+                                                   bool udp_only = false) {
+  common::ParticipantOptions o;
+  o.profile = udp_only ? "cdhd.participant.loopback.udp" : "cdhd.participant.loopback";
+  o.domain_id = kTestDomain;
+  o.name = name;
+  return o;
+}
+
+/// "t<pid>_<n>": a device prefix no other test (or test process) uses.
+inline std::string unique_prefix() {
+  static std::atomic<int> counter{0};
+  std::string prefix = "t";  // appended piecewise: GCC 12 warns (-Wrestrict) on "t" + ...
+  prefix += std::to_string(::getpid());
+  prefix += '_';
+  prefix += std::to_string(counter.fetch_add(1));
+  return prefix;
+}
+
+/// Polls `done` every millisecond until it holds or `timeout` passes.
+inline bool eventually(const std::function<bool()>& done,
+                       std::chrono::milliseconds timeout = std::chrono::seconds(3)) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return true;
+}
+
+}  // namespace cdhd::test
