@@ -115,7 +115,7 @@ struct StaticsData {
 /// Direct position kinematics q -> p by Gauss-Newton with the exact Jacobian -A_p.
 struct DpkOptions {
   int max_iterations = 30;
-  double step_tolerance = 1e-9;  // stop when |δp| (mm, rad) falls below
+  double step_tolerance = 1e-7;  // stop when |δp| (mm, rad) falls below: 0.1 nm, far below encoder resolution
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
 };
 struct DpkResult {
