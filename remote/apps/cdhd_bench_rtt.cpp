@@ -1,0 +1,394 @@
+// `cdhd-bench-rtt`: pose -> force round trip through the echo node (`cdhd-echo`, a separate
+// process) at a fixed rate over real Fast DDS, and in the same run the raw DDS ping-pong
+// round trip of Cyclone DDS's `ddsperf` (ping / pong processes) as the floor.
+//
+// Our round trip: the bench stamps each pose (header.stamp_ns), the echo node copies that
+// stamp into its force command, and the bench takes the difference on the Fast DDS thread
+// that delivers the answer (one clock, so no synchronisation error).
+// ddsperf prints half the round trip ((t_pong - t_ping) / 2, per second); the floor below
+// is twice those figures.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <iostream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <cdhd/common/dds.hpp>
+#include <cdhd/common/topics.hpp>
+
+#include "app_support.hpp"
+
+extern char** environ;
+
+namespace {
+
+namespace common = cdhd::common;
+namespace msg = cdhd::common::msg;
+namespace topics = cdhd::common::topics;
+
+struct Percentiles {
+  std::size_t count = 0;
+  double p50 = 0, p90 = 0, p99 = 0, max = 0, mean = 0;
+};
+
+Percentiles percentiles(std::vector<double> v) {
+  Percentiles p;
+  p.count = v.size();
+  if (v.empty()) return p;
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) {
+    const auto i = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
+    return v[std::min(i, v.size() - 1)];
+  };
+  p.p50 = at(0.50);
+  p.p90 = at(0.90);
+  p.p99 = at(0.99);
+  p.max = v.back();
+  double sum = 0;
+  for (double x : v) sum += x;
+  p.mean = sum / static_cast<double>(v.size());
+  return p;
+}
+
+std::string self_dir() {
+  std::vector<char> buf(4096);
+  const ssize_t n = readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  if (n <= 0) return ".";
+  std::string path(buf.data(), static_cast<std::size_t>(n));
+  return path.substr(0, path.find_last_of('/'));
+}
+
+std::string machine() {
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line, model;
+  while (std::getline(cpu, line)) {
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  }
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  return std::to_string(std::thread::hardware_concurrency()) + " cores, " + model + ", host " + host;
+}
+
+/// A child process with its stdout optionally captured through a pipe.
+struct Child {
+  pid_t pid = -1;
+  int out_fd = -1;
+};
+
+Child spawn(const std::vector<std::string>& args, bool capture, const std::vector<std::string>& extra_env) {
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  std::vector<std::string> env_store;
+  for (char** e = environ; *e != nullptr; ++e) env_store.emplace_back(*e);
+  for (const auto& e : extra_env) env_store.push_back(e);
+  std::vector<char*> envp;
+  for (auto& e : env_store) envp.push_back(e.data());
+  envp.push_back(nullptr);
+
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  int pipefd[2] = {-1, -1};
+  if (capture) {
+    if (pipe(pipefd) != 0) throw std::runtime_error("pipe failed");
+    posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
+    posix_spawn_file_actions_addclose(&actions, pipefd[0]);
+  }
+  // Children must not inherit our blocked SIGINT/SIGTERM mask: they need to be stoppable.
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t none;
+  sigemptyset(&none);
+  posix_spawnattr_setsigmask(&attr, &none);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  Child c;
+  const int rc = posix_spawnp(&c.pid, argv[0], &actions, &attr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attr);
+  if (capture) {
+    close(pipefd[1]);
+    c.out_fd = pipefd[0];
+  }
+  if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
+  return c;
+}
+
+std::string read_all(int fd) {
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<std::size_t>(n));
+  close(fd);
+  return out;
+}
+
+int wait_child(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+void sleep_until(timespec& t, long period_ns) {
+  t.tv_nsec += period_ns;
+  while (t.tv_nsec >= 1000000000L) {
+    t.tv_nsec -= 1000000000L;
+    ++t.tv_sec;
+  }
+  clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &t, nullptr);
+}
+
+struct OursResult {
+  Percentiles rtt_us;
+  std::size_t sent = 0;
+  std::size_t answered = 0;
+  std::uint64_t lost_gaps = 0;
+  std::uint64_t deadline_missed = 0;
+};
+
+/// Our round trip: poses at `rate_hz` for `duration_s` after a 1 s warm-up.
+OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path, double rate_hz,
+                    double duration_s, bool post) {
+  const std::string dev = "bench" + std::to_string(getpid()) + (post ? "p" : "d");
+  std::vector<std::string> echo_args = {echo_path, "--device", dev, "--source-id", "7",
+                                        "--stiffness", "100", "--profile", dds.profile,
+                                        "--profiles-file", dds.profiles_file,
+                                        "--duration", std::to_string(duration_s + 30.0)};
+  if (dds.domain) {
+    echo_args.push_back("--domain");
+    echo_args.push_back(std::to_string(*dds.domain));
+  }
+  Child echo = spawn(echo_args, false, {});
+
+  const auto warmup = static_cast<std::size_t>(rate_hz);  // 1 s
+  const auto measured = static_cast<std::size_t>(rate_hz * duration_s);
+  const std::size_t total = warmup + measured;
+  std::vector<std::atomic<std::int64_t>> rtt_ns(total + 2);
+  for (auto& r : rtt_ns) r.store(-1, std::memory_order_relaxed);
+
+  OursResult result;
+  {
+    common::Participant participant(cdhd::apps::participant_options(dds, "cdhd-bench-rtt"));
+    common::WriterOptions wopt;
+    wopt.publisher_thread = post;
+    common::Writer<cdhd::PoseGrasp> writer(participant, topics::topic_name(dev, topics::kMeasuredCp),
+                                           topics::kMeasuredCp.writer_profile, wopt);
+    common::ReaderOptions<cdhd::ForceCommand> ropt;
+    ropt.on_sample = [&](const msg::ForceCommand& f, std::size_t) {
+      const std::uint64_t now = common::wire_clock_ns();
+      if (f.pose_seq >= 1 && f.pose_seq < rtt_ns.size()) {
+        rtt_ns[f.pose_seq].store(static_cast<std::int64_t>(now - f.pose_stamp_ns),
+                                 std::memory_order_relaxed);
+      }
+    };
+    common::Reader<cdhd::ForceCommand> reader(participant, topics::topic_name(dev, topics::kServoCf),
+                                              topics::kServoCf.reader_profile, ropt);
+    if (!writer.wait_for_matched(1, std::chrono::seconds(10)) ||
+        !reader.wait_for_matched(1, std::chrono::seconds(10))) {
+      kill(echo.pid, SIGTERM);
+      wait_child(echo.pid);
+      throw std::runtime_error("echo node did not match within 10 s");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+
+    const long period_ns = static_cast<long>(1e9 / rate_hz);
+    timespec t{};
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    msg::PoseGrasp pose;
+    for (std::size_t i = 0; i < total; ++i) {
+      sleep_until(t, period_ns);
+      const double phase = 2.0 * M_PI * static_cast<double>(i) / rate_hz;
+      pose.position = {0.05 * std::sin(phase), 0.05 * std::cos(phase), 0.0};
+      pose.header.stamp_ns = 0;
+      if (post) {
+        (void)writer.post(pose);
+      } else {
+        (void)writer.write(pose);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    result.deadline_missed = reader.stats().deadline_missed;
+  }
+  kill(echo.pid, SIGTERM);
+  wait_child(echo.pid);
+
+  std::vector<double> us;
+  us.reserve(measured);
+  for (std::size_t seq = warmup + 1; seq <= total; ++seq) {
+    const std::int64_t r = rtt_ns[seq].load(std::memory_order_relaxed);
+    if (r >= 0) us.push_back(static_cast<double>(r) / 1e3);
+  }
+  result.sent = measured;
+  result.answered = us.size();
+  result.rtt_us = percentiles(std::move(us));
+  return result;
+}
+
+struct DdsperfResult {
+  bool ok = false;
+  std::string error;
+  std::size_t intervals = 0;
+  std::uint64_t count = 0;
+  // Round trip (2x ddsperf's figures), count-weighted mean of the per-second percentiles,
+  // and the worst per-second p99 / max.
+  double p50 = 0, p90 = 0, p99 = 0, p99_worst = 0, max = 0, mean = 0;
+  std::uint64_t timeouts = 0;
+};
+
+DdsperfResult run_ddsperf(const std::string& ddsperf, double duration_s, std::uint32_t domain) {
+  DdsperfResult r;
+  const std::string uri =
+      "CYCLONEDDS_URI=<CycloneDDS><Domain id=\"any\"><General><Interfaces>"
+      "<NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false</AllowMulticast>"
+      "</General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers>"
+      "<Peer address=\"127.0.0.1\"/></Peers><MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>"
+      "</Discovery></Domain></CycloneDDS>";
+  const int seconds = static_cast<int>(std::ceil(duration_s)) + 1;  // first second: discovery
+  try {
+    Child pong = spawn({ddsperf, "-D", std::to_string(seconds + 2), "-i", std::to_string(domain),
+                        "pong"}, true, {uri});
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    Child ping = spawn({ddsperf, "-D", std::to_string(seconds), "-i", std::to_string(domain),
+                        "ping", "1000Hz"}, true, {uri});
+    const std::string out = read_all(ping.out_fd);
+    wait_child(ping.pid);
+    kill(pong.pid, SIGTERM);
+    (void)read_all(pong.out_fd);
+    wait_child(pong.pid);
+
+    const std::regex line(R"(size \d+ mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
+    std::istringstream in(out);
+    std::string l;
+    bool first = true;
+    double w50 = 0, w90 = 0, w99 = 0, wmean = 0;
+    while (std::getline(in, l)) {
+      if (l.find("timed out") != std::string::npos) ++r.timeouts;
+      std::smatch m;
+      if (!std::regex_search(l, m, line)) continue;
+      if (first) {  // discovery / warm-up second
+        first = false;
+        continue;
+      }
+      const double cnt = std::stod(m[7]);
+      wmean += 2.0 * std::stod(m[1]) * cnt;
+      w50 += 2.0 * std::stod(m[3]) * cnt;
+      w90 += 2.0 * std::stod(m[4]) * cnt;
+      w99 += 2.0 * std::stod(m[5]) * cnt;
+      r.p99_worst = std::max(r.p99_worst, 2.0 * std::stod(m[5]));
+      r.max = std::max(r.max, 2.0 * std::stod(m[6]));
+      r.count += static_cast<std::uint64_t>(cnt);
+      ++r.intervals;
+    }
+    if (r.count == 0) {
+      r.error = "no latency lines in ddsperf output:\n" + out;
+      return r;
+    }
+    const double n = static_cast<double>(r.count);
+    r.mean = wmean / n;
+    r.p50 = w50 / n;
+    r.p90 = w90 / n;
+    r.p99 = w99 / n;
+    r.ok = true;
+  } catch (const std::exception& e) {
+    r.error = e.what();
+  }
+  return r;
+}
+
+void print_ours(const char* label, const OursResult& o) {
+  std::printf("%-28s n=%zu answered=%zu lost=%zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  max %8.1f  mean %7.1f us"
+              "  (deadline misses seen by the bench: %llu)\n",
+              label, o.sent, o.answered, o.sent - o.answered, o.rtt_us.p50, o.rtt_us.p90,
+              o.rtt_us.p99, o.rtt_us.max, o.rtt_us.mean,
+              static_cast<unsigned long long>(o.deadline_missed));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  (void)cdhd::apps::block_termination_signals();
+  CLI::App app{"cdhd-bench-rtt: pose -> force round trip through cdhd-echo vs. ddsperf ping-pong"};
+  cdhd::apps::DdsCli dds;
+  dds.profile = "cdhd.participant.loopback";
+  dds.domain = 78;
+  cdhd::apps::add_dds_options(app, dds);
+  double duration_s = 10.0;
+  double rate_hz = 1000.0;
+  std::string mode = "both";
+  std::string echo_path = self_dir() + "/cdhd-echo";
+  std::string ddsperf = "ddsperf";
+  std::uint32_t ddsperf_domain = 79;
+  bool no_ddsperf = false;
+  app.add_option("--duration", duration_s, "measured seconds per run (after 1 s warm-up)")
+      ->check(CLI::Range(1.0, 3600.0))->capture_default_str();
+  app.add_option("--rate", rate_hz, "pose rate [Hz]")->check(CLI::Range(10.0, 10000.0))
+      ->capture_default_str();
+  app.add_option("--mode", mode, "write: loop thread calls DataWriter::write; post: loop posts "
+                 "to the publisher thread (what the master does); both")
+      ->check(CLI::IsMember({"write", "post", "both"}))->capture_default_str();
+  app.add_option("--echo", echo_path, "cdhd-echo executable")->capture_default_str();
+  app.add_option("--ddsperf", ddsperf, "Cyclone DDS ddsperf executable")->capture_default_str();
+  app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
+      ->check(CLI::Range(0, 232))->capture_default_str();
+  app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor");
+  CLI11_PARSE(app, argc, argv);
+
+  std::printf("machine: %s\n", machine().c_str());
+  std::printf("ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "
+              "PoseGrasp %zu B / ForceCommand %zu B payload fields\n",
+              "Fast DDS 2.9.1", dds.profile.c_str(), dds.domain.value_or(0), rate_hz, duration_s,
+              sizeof(msg::PoseGrasp), sizeof(msg::ForceCommand));
+  std::fflush(stdout);
+  try {
+    std::vector<std::pair<std::string, OursResult>> ours;
+    if (mode == "write" || mode == "both") {
+      ours.emplace_back("ours (write)", run_ours(dds, echo_path, rate_hz, duration_s, false));
+      print_ours("ours (loop write):", ours.back().second);
+      std::fflush(stdout);
+    }
+    if (mode == "post" || mode == "both") {
+      ours.emplace_back("ours (post)", run_ours(dds, echo_path, rate_hz, duration_s, true));
+      print_ours("ours (post -> publisher):", ours.back().second);
+      std::fflush(stdout);
+    }
+    if (no_ddsperf) return 0;
+    const DdsperfResult floor = run_ddsperf(ddsperf, duration_s, ddsperf_domain);
+    if (!floor.ok) {
+      std::printf("ddsperf floor: FAILED: %s\n", floor.error.c_str());
+      return 2;
+    }
+    std::printf("%-28s n=%llu over %zu s, timeouts %llu  p50 %7.1f  p90 %7.1f  p99 %7.1f "
+                "(worst second %.1f)  max %8.1f  mean %7.1f us  (round trip = 2 x ddsperf's "
+                "figures; count-weighted per-second percentiles)\n",
+                "ddsperf ping 1000Hz / pong:", static_cast<unsigned long long>(floor.count),
+                floor.intervals, static_cast<unsigned long long>(floor.timeouts), floor.p50,
+                floor.p90, floor.p99, floor.p99_worst, floor.max, floor.mean);
+    for (const auto& [label, o] : ours) {
+      std::printf("%s / ddsperf: p50 %.2fx  p90 %.2fx  p99 %.2fx   targets: p50 <= 100 us (%s), "
+                  "p99 <= 300 us (%s), p50 ratio <= 3x (%s)\n",
+                  label.c_str(), o.rtt_us.p50 / floor.p50, o.rtt_us.p90 / floor.p90,
+                  o.rtt_us.p99 / floor.p99, o.rtt_us.p50 <= 100.0 ? "met" : "MISSED",
+                  o.rtt_us.p99 <= 300.0 ? "met" : "MISSED",
+                  o.rtt_us.p50 / floor.p50 <= 3.0 ? "met" : "MISSED");
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "cdhd-bench-rtt: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,105 @@
+// Minimal force source (echo node).
+#include "cdhd/remote/echo_node.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <cdhd/common/topics.hpp>
+
+namespace cdhd::remote {
+
+namespace topics = common::topics;
+namespace msg = common::msg;
+
+namespace {
+
+void require_finite(const msg::Vec3& v, const char* field) {
+  for (double x : v) {
+    if (!std::isfinite(x)) {
+      throw std::invalid_argument(std::string("echo config: ") + field + ": not finite");
+    }
+  }
+}
+
+}  // namespace
+
+void EchoConfig::validate() const {
+  if (device.empty()) throw std::invalid_argument("echo config: device: empty topic prefix");
+  require_finite(anchor, "anchor");
+  require_finite(force_offset, "force_offset");
+  require_finite(torque, "torque");
+  if (!std::isfinite(stiffness) || stiffness < 0.0) {
+    throw std::invalid_argument("echo config: stiffness: must be finite and >= 0 N/m");
+  }
+  if (!std::isfinite(damping) || damping < 0.0) {
+    throw std::invalid_argument("echo config: damping: must be finite and >= 0 N*s/m");
+  }
+  if (!std::isfinite(grasp_moment)) {
+    throw std::invalid_argument("echo config: grasp_moment: not finite");
+  }
+  if (!std::isfinite(max_force) || max_force <= 0.0) {
+    throw std::invalid_argument("echo config: max_force: must be finite and > 0 N");
+  }
+}
+
+void echo_wrench(const EchoConfig& config, const msg::PoseGrasp& pose,
+                 msg::ForceCommand& out) noexcept {
+  out.source_id = config.source_id;
+  out.pose_seq = pose.header.seq;
+  out.pose_stamp_ns = pose.header.stamp_ns;
+  double norm2 = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    out.force[i] = config.force_offset[i] -
+                   config.stiffness * (pose.position[i] - config.anchor[i]) -
+                   config.damping * pose.linear_velocity[i];
+    norm2 += out.force[i] * out.force[i];
+  }
+  const double norm = std::sqrt(norm2);
+  if (!(norm <= config.max_force)) {  // also catches a non-finite pose
+    const double scale = std::isfinite(norm) ? config.max_force / norm : 0.0;
+    for (double& f : out.force) f *= scale;
+  }
+  out.torque = config.torque;
+  out.grasp_moment = config.grasp_moment;
+}
+
+EchoNode::EchoNode(common::Participant& participant, EchoConfig config)
+    : config_(std::move(config)) {
+  config_.validate();
+  writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
+      participant, topics::topic_name(config_.device, topics::kServoCf),
+      topics::kServoCf.writer_profile);
+  common::ReaderOptions<cdhd::PoseGrasp> options;
+  options.on_sample = [this](const msg::PoseGrasp& pose, std::size_t) { answer(pose); };
+  reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
+      participant, topics::topic_name(config_.device, topics::kMeasuredCp),
+      topics::kMeasuredCp.reader_profile, std::move(options));
+}
+
+EchoNode::~EchoNode() {
+  reader_.reset();  // no more answers once the reader is gone
+  writer_.reset();
+}
+
+void EchoNode::answer(const msg::PoseGrasp& pose) {
+  echo_wrench(config_, pose, command_);
+  command_.header.stamp_ns = 0;  // stamped by the writer
+  (void)writer_->write(command_);
+}
+
+EchoStats EchoNode::stats() const noexcept {
+  const common::ReaderStats r = reader_->stats();
+  const common::WriterStats w = writer_->stats();
+  EchoStats s;
+  s.poses = r.received;
+  s.poses_lost = r.lost;
+  s.answered = w.sent;
+  s.failed = w.failed;
+  return s;
+}
+
+bool EchoNode::wait_for_peer(std::chrono::milliseconds timeout) const {
+  return reader_->wait_for_matched(1, timeout) && writer_->wait_for_matched(1, timeout);
+}
+
+}  // namespace cdhd::remote
