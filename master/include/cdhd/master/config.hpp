@@ -1,0 +1,50 @@
+#pragma once
+// Configuration of the master process, loaded from YAML (deploy/master/master.yaml).
+// Loading may allocate and throw device::ConfigError naming the field and the reason;
+// unknown keys are errors too (a typo must not silently fall back to a default).
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "cdhd/device/device_interface.hpp"
+#include "cdhd/device/sim_device.hpp"
+#include "cdhd/master/haptic_loop.hpp"
+
+namespace cdhd::master {
+
+struct RealtimeConfig {
+  int priority = 80;        // SCHED_FIFO priority of the loop thread (1..99), 0: keep SCHED_OTHER
+  bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
+  int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
+};
+
+struct DdsConfig {
+  std::string profiles_file;        // Fast DDS XML profiles ("" : the shipped default)
+  std::string participant_profile;  // participant profile name ("" : the DDS layer's default)
+  std::string device_name = "cdhd";  // topic prefix <dev>/measured_cp ...
+};
+
+struct MasterConfig {
+  LoopConfig loop;
+  RealtimeConfig realtime;
+  std::string device_backend = "sim";  // "sim" (the simulated device); "can" in a later release
+  std::string geometry = "default.yaml";  // a path, or the name of a shipped device config
+  device::SimDeviceConfig sim;
+  DdsConfig dds;
+  bool enable_on_start = false;
+};
+
+/// Parses YAML text; `origin` names the source in errors.
+MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin = "<string>");
+/// Loads a YAML file.
+MasterConfig load_master_config(const std::string& path);
+/// Path of the master config shipped under deploy/master.
+std::string shipped_master_config(const std::string& file_name = "master.yaml");
+
+/// Resolves `geometry` (path, or a shipped config name) and loads it.
+device::Geometry load_master_geometry(const MasterConfig& config);
+/// Creates the device backend the config selects (throws ConfigError for an unknown backend).
+std::unique_ptr<device::Device> make_device(const MasterConfig& config, const device::Geometry& g);
+
+}  // namespace cdhd::master

@@ -1,0 +1,471 @@
+// Loop core: state machine, fades, validation, blending, scaling, bounds, faults, allocation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "alloc_trap.hpp"
+#include "loop_fixture.hpp"
+
+namespace cdhd::master::test {
+namespace {
+
+using device::Vec7;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Vec7 model_units(const std::array<double, 7>& w) {
+  Vec7 f;
+  for (int i = 0; i < 7; ++i) f[i] = i < 3 ? w[i] : 1000.0 * w[i];
+  return f;
+}
+
+std::vector<LoopEvent> drain(HapticLoop& loop) {
+  std::vector<LoopEvent> out;
+  LoopEvent e;
+  while (loop.events().pop(e)) out.push_back(e);
+  return out;
+}
+int count(const std::vector<LoopEvent>& events, LoopEventKind kind) {
+  int n = 0;
+  for (const auto& e : events) n += e.kind == kind ? 1 : 0;
+  return n;
+}
+
+using HapticLoopTest = LoopFixture;
+
+TEST_F(HapticLoopTest, StateMachineTransitionsAndRefusals) {
+  build();
+  run(5);
+  EXPECT_EQ(loop->state(), OperatingState::kDisabled);
+  EXPECT_EQ(loop->reason(), StateReason::kStartup);
+  EXPECT_TRUE(loop->pose_valid());
+
+  command(StateCommandKind::kPause);  // not from DISABLED
+  command(StateCommandKind::kResume);
+  EXPECT_EQ(step(), OperatingState::kDisabled);
+  EXPECT_EQ(loop->counters().commands_refused, 2u);
+
+  enable();
+  EXPECT_EQ(loop->reason(), StateReason::kCommand);
+  command(StateCommandKind::kPause);
+  EXPECT_EQ(step(), OperatingState::kPaused);
+  command(StateCommandKind::kResume);
+  EXPECT_EQ(step(), OperatingState::kEnabled);
+  command(StateCommandKind::kDisable);
+  EXPECT_EQ(step(), OperatingState::kDisabled);
+  command(StateCommandKind::kEnable);
+  command(StateCommandKind::kPause);
+  EXPECT_EQ(step(), OperatingState::kPaused);
+  command(StateCommandKind::kDisable);
+  EXPECT_EQ(step(), OperatingState::kDisabled);
+
+  StateSample published;
+  ASSERT_TRUE(io->state.read(published));
+  EXPECT_EQ(published.state, OperatingState::kDisabled);
+  EXPECT_EQ(published.transitions, loop->counters().transitions);
+  const auto events = drain(*loop);
+  EXPECT_EQ(count(events, LoopEventKind::kStateChanged), 7);
+  EXPECT_EQ(count(events, LoopEventKind::kCommandRefused), 2);
+}
+
+TEST_F(HapticLoopTest, PretensionRendersNoWrenchOutsideEnabled) {
+  build();
+  run(3);
+  // DISABLED: the zero-wrench distribution; what the motors render must vanish up to the
+  // pose error of DPK on quantised lengths (the tensions are 0.5-1 N).
+  const Vec7 rendered = device->rendered_wrench();
+  EXPECT_LT(rendered.head<3>().norm(), 1e-3);
+  EXPECT_LT(rendered.tail<4>().norm(), 0.05);
+  EXPECT_NEAR(loop->tensions().t.minCoeff(), geometry.t_min(), 1e-9);  // one cable at t_min
+}
+
+TEST_F(HapticLoopTest, RenderedWrenchEqualsCommandedAtFullWeight) {
+  build();
+  enable();
+  const std::array<double, 7> w{3.0, -2.0, 1.0, 0.05, 0.0, -0.03, 0.02};
+  for (int i = 0; i < 400; ++i) {
+    send(w);
+    (void)step();
+  }
+  EXPECT_DOUBLE_EQ(loop->source_status(0).weight, 1.0);
+  const Vec7 f = model_units(w);
+  EXPECT_LT((loop->requested_wrench() - f).norm(), 1e-9);
+  ASSERT_DOUBLE_EQ(loop->force_scale(), 1.0);
+  EXPECT_LT((loop->commanded_wrench() - f).norm(), 1e-9);
+  // The simulated motors render through the statics of the true pose.
+  const Vec7 r = device->rendered_wrench();
+  EXPECT_LT((r.head<3>() - f.head<3>()).norm(), 1e-2 * f.head<3>().norm());
+  EXPECT_LT((r.tail<4>() - f.tail<4>()).norm(), 1e-2 * f.tail<4>().norm() + 1.0);
+}
+
+TEST_F(HapticLoopTest, GainAndSaturationPerSource) {
+  LoopConfig cfg;
+  SourceConfig s = test_source();
+  s.gain = 2.0;
+  s.max_force_n = 5.0;
+  s.fade_in_s = 0.01;
+  cfg.sources.push_back(s);
+  build({}, cfg);
+  enable();
+  for (int i = 0; i < 20; ++i) {
+    send({2.0, 0, 0, 0, 0, 0, 0});
+    (void)step();
+  }
+  EXPECT_NEAR(loop->requested_wrench()[0], 4.0, 1e-12);
+  for (int i = 0; i < 2; ++i) {
+    send({4.0, 3.0, 0, 0, 0, 0, 0});  // gained to |F| = 10: saturated to 5, direction kept
+    (void)step();
+  }
+  EXPECT_NEAR(loop->requested_wrench()[0], 4.0, 1e-12);
+  EXPECT_NEAR(loop->requested_wrench()[1], 3.0, 1e-12);
+}
+
+TEST_F(HapticLoopTest, InfeasibleWrenchIsScaledNotClipped) {
+  LoopConfig cfg;
+  SourceConfig s = test_source();
+  s.max_force_n = 1000.0;
+  s.reject_force_n = 2000.0;
+  s.fade_in_s = 0.01;
+  cfg.sources.push_back(s);
+  build({}, cfg);
+  enable();
+  const std::array<double, 7> w{0.0, 0.0, 600.0, 0, 0, 0, 0};
+  for (int i = 0; i < 20; ++i) {
+    send(w);
+    (void)step();
+  }
+  const double scale = loop->force_scale();
+  ASSERT_GT(scale, 0.0);
+  ASSERT_LT(scale, 1.0);
+  EXPECT_GT(loop->counters().scaled_cycles, 0u);
+  // Rendered = s f exactly in direction; the limiting cable sits at t_max.
+  EXPECT_LT((loop->commanded_wrench() - scale * model_units(w)).norm(), 1e-9);
+  EXPECT_NEAR(loop->tensions().t.maxCoeff(), geometry.t_max(), 1e-6);
+  EXPECT_GE(loop->tensions().t.minCoeff(), geometry.t_min() - 1e-12);
+  const Vec7 r = device->rendered_wrench();
+  EXPECT_LT((r.head<3>() - loop->commanded_wrench().head<3>()).norm(), 1e-2 * r.head<3>().norm());
+  StatusSnapshot st;
+  ASSERT_TRUE(io->status.read(st));
+  EXPECT_NEAR(st.force_scale, scale, 1e-6);  // published a few cycles earlier
+}
+
+TEST_F(HapticLoopTest, MalformedSamplesAreRejectedAndCounted) {
+  build();
+  enable();
+  for (int i = 0; i < 300; ++i) {
+    send({1.0, 0, 0, 0, 0, 0, 0});
+    (void)step();
+  }
+  const Vec7 before = loop->requested_wrench();
+  (void)drain(*loop);
+  const std::array<std::array<double, 7>, 4> bad{{{kNaN, 0, 0, 0, 0, 0, 0},
+                                                  {1e6, 0, 0, 0, 0, 0, 0},
+                                                  {0, 0, 0, 0, 50.0, 0, 0},
+                                                  {0, 0, 0, 0, 0, 0, INFINITY}}};
+  for (const auto& w : bad) {
+    send(w);
+    (void)step();
+  }
+  EXPECT_EQ(loop->source_status(0).rejected, 4u);
+  EXPECT_LT((loop->requested_wrench() - before).norm(), 1e-12);  // the last good one held
+  send({1.0, 0, 0, 0, 0, 0, 0});
+  (void)step();
+  send({0, 0, 0, 0, 0, kNaN, 0});
+  (void)step();
+  EXPECT_EQ(loop->source_status(0).rejected, 5u);
+  const auto events = drain(*loop);
+  EXPECT_EQ(count(events, LoopEventKind::kSampleRejected), 2);  // once per burst
+  ASSERT_FALSE(events.empty());
+  EXPECT_EQ(events.front().code, static_cast<std::uint8_t>(RejectCause::kNonFinite));
+  EXPECT_TRUE(loop->motor_tensions().allFinite());
+}
+
+/// Runs the source to full weight, then records the requested Fx per cycle.
+class FadeTest : public LoopFixture {
+ protected:
+  static constexpr double kF = 4.0;
+  void settle() {
+    build();
+    enable();
+    for (int i = 0; i < 300; ++i) {
+      send({kF, 0, 0, 0, 0, 0, 0});
+      (void)step();
+    }
+    ASSERT_DOUBLE_EQ(loop->source_status(0).weight, 1.0);
+  }
+  // Max per-cycle change of Fx over `cycles` cycles, with `feed` sending or not.
+  double max_step(int cycles, bool feed, std::vector<double>* trace = nullptr) {
+    double prev = loop->requested_wrench()[0];
+    double worst = 0.0;
+    for (int i = 0; i < cycles; ++i) {
+      if (feed) send({kF, 0, 0, 0, 0, 0, 0});
+      (void)step();
+      const double fx = loop->requested_wrench()[0];
+      worst = std::max(worst, std::abs(fx - prev));
+      prev = fx;
+      if (trace) trace->push_back(fx);
+    }
+    return worst;
+  }
+};
+
+TEST_F(FadeTest, StaleSourceFadesOutWithoutStepAndBackIn) {
+  settle();
+  const SourceConfig cfg = test_source();
+  std::vector<double> trace;
+  const double out_step = max_step(100, false, &trace);
+  EXPECT_LE(out_step, kF * 0.001 / cfg.fade_out_s + 1e-9);  // slope bound: no step
+  // Held while not stale yet, zero after stale + fade time.
+  EXPECT_DOUBLE_EQ(trace[2], kF);
+  const auto done = static_cast<std::size_t>((cfg.stale_after_s + cfg.fade_out_s) * 1000.0) + 2;
+  EXPECT_DOUBLE_EQ(trace[done], 0.0);
+  EXPECT_GT(trace[done - 10], 0.0);  // and not earlier than the fade time allows
+  EXPECT_FALSE(loop->source_status(0).healthy);
+
+  trace.clear();
+  const double in_step = max_step(300, true, &trace);
+  EXPECT_LE(in_step, kF * 0.001 / cfg.fade_in_s + 1e-9);
+  const auto in_done = static_cast<std::size_t>(cfg.fade_in_s * 1000.0) + 1;
+  EXPECT_LT(trace[in_done - 20], kF);
+  EXPECT_DOUBLE_EQ(trace[in_done], kF);
+  const auto events = drain(*loop);
+  EXPECT_GE(count(events, LoopEventKind::kSourceLost), 1);
+  EXPECT_GE(count(events, LoopEventKind::kSourceReturned), 2);  // first sample, and return
+}
+
+TEST_F(FadeTest, DeadlineMissStartsTheFadeAtOnce) {
+  settle();
+  io->sources[0].deadline_misses.fetch_add(1);
+  (void)step();  // no sample: the miss is the newest news
+  EXPECT_LT(loop->requested_wrench()[0], kF);
+  EXPECT_GT(loop->requested_wrench()[0], kF * 0.9);
+  EXPECT_FALSE(loop->source_status(0).healthy);
+  EXPECT_EQ(loop->source_status(0).deadline_misses, 1u);
+}
+
+TEST_F(FadeTest, LostLivelinessFadesEvenWithSamples) {
+  settle();
+  io->sources[0].alive.store(false);
+  const double worst = max_step(80, true);
+  EXPECT_LE(worst, kF * 0.001 / test_source().fade_out_s + 1e-9);
+  EXPECT_DOUBLE_EQ(loop->requested_wrench()[0], 0.0);
+}
+
+TEST_F(HapticLoopTest, OneSourceLostTheOtherStays) {
+  LoopConfig cfg;
+  cfg.sources = {test_source(1), test_source(2)};
+  build({}, cfg);
+  enable();
+  for (int i = 0; i < 300; ++i) {
+    send({1.0, 0, 0, 0, 0, 0, 0}, 0);
+    send({0, 2.0, 0, 0, 0, 0, 0}, 1);
+    (void)step();
+  }
+  for (int i = 0; i < 100; ++i) {
+    send({0, 2.0, 0, 0, 0, 0, 0}, 1);
+    (void)step();
+  }
+  EXPECT_DOUBLE_EQ(loop->requested_wrench()[0], 0.0);
+  EXPECT_DOUBLE_EQ(loop->requested_wrench()[1], 2.0);
+}
+
+TEST_F(HapticLoopTest, EnableIsASoftStart) {
+  build();
+  for (int i = 0; i < 50; ++i) {
+    send({5.0, 0, 0, 0, 0, 0, 0});
+    (void)step();
+  }
+  command(StateCommandKind::kEnable);
+  send({5.0, 0, 0, 0, 0, 0, 0});
+  ASSERT_EQ(step(), OperatingState::kEnabled);
+  EXPECT_LE(loop->commanded_wrench()[0], 5.0 * 0.001 / test_source().fade_in_s + 1e-9);
+}
+
+TEST_F(HapticLoopTest, PresenceLostPausesAndBlocksEnable) {
+  build();
+  enable();
+  device->set_buttons(device::kButtonNone);
+  EXPECT_EQ(step(), OperatingState::kPaused);
+  EXPECT_EQ(loop->reason(), StateReason::kPresenceLost);
+  command(StateCommandKind::kResume);
+  EXPECT_EQ(step(), OperatingState::kPaused);
+  device->set_buttons(device::kButtonPresence);
+  command(StateCommandKind::kResume);
+  EXPECT_EQ(step(), OperatingState::kEnabled);
+}
+
+TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
+  LoopConfig cfg;
+  cfg.fault_hold_s = 0.1;
+  build({}, cfg);
+  enable();
+  for (int i = 0; i < 300; ++i) {
+    send({3.0, 0, 0, 0, 0, 0, 0});
+    (void)step();
+  }
+  device->inject_faults(device::kFaultDrive);
+  EXPECT_EQ(step(), OperatingState::kFault);
+  EXPECT_EQ(loop->reason(), StateReason::kDeviceFault);
+  for (int i = 0; i < 90; ++i) {
+    EXPECT_EQ(step(), OperatingState::kFault);
+    EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
+    EXPECT_TRUE(device->enabled());
+  }
+  run(20);
+  EXPECT_FALSE(device->enabled());
+  EXPECT_EQ(count(drain(*loop), LoopEventKind::kDrivesOff), 1);
+
+  command(StateCommandKind::kEnable);  // a fault is cleared first
+  EXPECT_EQ(step(), OperatingState::kFault);
+  command(StateCommandKind::kDisable);
+  EXPECT_EQ(step(), OperatingState::kFault);
+  command(StateCommandKind::kClearFault);
+  EXPECT_EQ(step(), OperatingState::kDisabled);
+  EXPECT_TRUE(device->enabled());  // pretension again
+  enable();
+}
+
+TEST_F(HapticLoopTest, LostEncoderFramesFault) {
+  build();
+  enable();
+  device->set_frames_lost(true);
+  EXPECT_EQ(step(), OperatingState::kFault);
+  EXPECT_EQ(loop->reason(), StateReason::kEncoderInvalid);
+  EXPECT_FALSE(loop->pose_valid());
+  command(StateCommandKind::kClearFault);  // frames still lost: refused
+  EXPECT_EQ(step(), OperatingState::kFault);
+  device->set_frames_lost(false);
+  run(2);
+  command(StateCommandKind::kClearFault);
+  EXPECT_EQ(step(), OperatingState::kDisabled);
+}
+
+TEST_F(HapticLoopTest, ImplausibleEncoderJumpFaults) {
+  build();
+  enable();
+  device::Vec8 offset = device::Vec8::Zero();
+  offset[2] = 5.0;  // 5 mm in one cycle = 5 m/s
+  device->set_length_offset(offset);
+  EXPECT_EQ(step(), OperatingState::kFault);
+  EXPECT_EQ(loop->reason(), StateReason::kEncoderJump);
+}
+
+TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
+  LoopConfig cfg;
+  cfg.max_cable_speed_mm_s = 1e9;  // isolate the DPK check from the jump check
+  build({}, cfg);
+  enable();
+  device::Vec8 offset = device::Vec8::Zero();
+  offset[0] = 40.0;  // lengths no pose can explain
+  offset[7] = -40.0;
+  device->set_length_offset(offset);
+  EXPECT_EQ(step(), OperatingState::kFault);
+  EXPECT_EQ(loop->reason(), StateReason::kDpkNotConverged);
+  EXPECT_GT(loop->counters().dpk_failures, 0u);
+  EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
+}
+
+TEST_F(HapticLoopTest, PoseSampleMatchesTheOperatorAndCarriesSeq) {
+  device::SimDeviceConfig sim;
+  sim.motion = device::SimMotion::kLissajous;
+  sim.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
+  sim.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
+  build(sim);
+  run(1500);
+  PoseSample p;
+  ASSERT_TRUE(io->pose.read(p));
+  EXPECT_EQ(p.seq, loop->pose_seq());
+  EXPECT_EQ(p.seq, loop->counters().poses);
+  const Vec7& truth = device->true_pose();
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.position[i], truth[i] / 1000.0, 2e-6);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.rotation[i], truth[3 + i], 1e-4);
+  EXPECT_NEAR(p.grasp, truth[6], 1e-4);
+  // Velocity against the derivative of the scripted motion (central difference).
+  const double t = 1e-9 * static_cast<double>(now - 1001 * kPeriodNs);
+  const double h = 1e-4;
+  const Vec7 v = (device->scripted_pose(t + h) - device->scripted_pose(t - h)) / (2 * h);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.velocity[i], v[i] / 1000.0, 0.1 * std::abs(v[i] / 1000.0) + 1e-3);
+  EXPECT_NEAR(p.grasp_rate, v[6], 0.1 * std::abs(v[6]) + 5e-3);
+  EXPECT_EQ(p.buttons, device::kButtonPresence);
+}
+
+TEST_F(HapticLoopTest, RoundTripFromEchoedSeq) {
+  build();
+  enable();
+  for (int i = 0; i < 100; ++i) {
+    send({0.5, 0, 0, 0, 0, 0, 0});  // rx 50 µs after the cycle that published echo_seq
+    (void)step();
+  }
+  const auto& rtt = loop->rtt(0);
+  EXPECT_EQ(rtt.count(), 100u);
+  EXPECT_EQ(rtt.max(), 50000);  // rx 50 µs after the pose it echoes
+  EXPECT_EQ(rtt.min(), 50000);
+}
+
+TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
+  device::SimDeviceConfig sim;
+  sim.motion = device::SimMotion::kLissajous;
+  sim.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
+  sim.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
+  sim.noise_mm = 0.001;
+  LoopConfig cfg;
+  cfg.sources = {test_source(1), test_source(2)};
+  build(sim, cfg);
+  enable();
+  bool bounds = true;
+  std::size_t allocations = 0;
+  {
+    cdhd::test::AllocationTrap trap;
+    for (int i = 0; i < 5000; ++i) {
+      ForceCommand c;
+      c.seq = static_cast<std::uint64_t>(i + 1);
+      c.echo_seq = loop->pose_seq();
+      c.rx_ns = now;
+      c.wrench = {2.0, 1.0, -1.0, 0.02, 0.01, 0.0, 0.01};
+      if (i % 97 == 0) c.wrench[1] = kNaN;  // rejections and their events
+      io->send_force(0, c);
+      if (i % 1000 < 500) io->send_force(1, c);  // source 2 comes and goes: fades
+      StateCommand cmd;
+      cmd.kind = i % 1000 == 700 ? StateCommandKind::kPause : StateCommandKind::kResume;
+      if (i % 1000 == 700 || i % 1000 == 800) (void)loop->commands().push(cmd);
+      now += kPeriodNs;
+      (void)loop->step(now);
+      bounds = bounds && device::tensions_in_bounds(loop->motor_tensions(), geometry.t_min(), geometry.t_max());
+      LoopEvent e;
+      while (loop->events().pop(e)) {
+      }
+    }
+    allocations = trap.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_TRUE(bounds);
+  EXPECT_EQ(loop->counters().cycles, 5001u);
+  EXPECT_GT(loop->source_status(0).rejected, 0u);
+  EXPECT_EQ(loop->state(), OperatingState::kEnabled);
+}
+
+TEST(LoopConfigTest, ValidationNamesTheField) {
+  LoopConfig cfg;
+  cfg.sources = {test_source(1), test_source(1)};
+  try {
+    validate(cfg);
+    FAIL() << "duplicate id accepted";
+  } catch (const device::ConfigError& e) {
+    EXPECT_EQ(e.field(), "sources[1].name");
+  }
+  cfg.sources = {test_source(1)};
+  cfg.sources[0].fade_out_s = 0.0;
+  try {
+    validate(cfg);
+    FAIL() << "zero fade accepted";
+  } catch (const device::ConfigError& e) {
+    EXPECT_EQ(e.field(), "sources[0].fade_out_s");
+  }
+  cfg.sources[0].fade_out_s = 0.05;
+  cfg.rate_hz = 50000;
+  EXPECT_THROW(validate(cfg), device::ConfigError);
+}
+
+}  // namespace
+}  // namespace cdhd::master::test
