@@ -27,6 +27,10 @@
       <transport_descriptor>
         <transport_id>cdhd.transport.udp.loopback</transport_id>
         <type>UDPv4</type>
+        <!-- Discovery on loopback goes to the initial peer 127.0.0.1 only (no multicast on
+             lo): probe the ports of participant ids 0..63, not just 0..3, so that many
+             participants on one host (test binaries, launch scripts) find each other. -->
+        <maxInitialPeersRange>64</maxInitialPeersRange>
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>

@@ -55,8 +55,10 @@ void echo_wrench(const EchoConfig& config, const msg::PoseGrasp& pose,
     norm2 += out.force[i] * out.force[i];
   }
   const double norm = std::sqrt(norm2);
-  if (!(norm <= config.max_force)) {  // also catches a non-finite pose
-    const double scale = std::isfinite(norm) ? config.max_force / norm : 0.0;
+  if (!std::isfinite(norm)) {
+    out.force = {0.0, 0.0, 0.0};  // a non-finite pose gets no force, never a NaN
+  } else if (norm > config.max_force) {
+    const double scale = config.max_force / norm;
     for (double& f : out.force) f *= scale;
   }
   out.torque = config.torque;

@@ -1,7 +1,9 @@
 // Typed round trips over real Fast DDS participants on loopback.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <thread>
 
 #include <cdhd/common/topics.hpp>
 
@@ -58,6 +60,103 @@ TEST(DdsRoundTrip, PoseArrivesFieldForFieldWithSeqAndStamp) {
   EXPECT_EQ(got.buttons, sent.buttons);
   EXPECT_FALSE(reader.read(got)) << "a value is read once";
   EXPECT_EQ(writer.stats().sent, 1u);
+  EXPECT_EQ(reader.stats().received, 1u);
+}
+
+
+TEST(DdsRoundTrip, PoseOverTheUdpOnlyProfile) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
+  Participant a(loopback_options("udp-writer", true));
+  Participant b(loopback_options("udp-reader", true));
+  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
+  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
+  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
+  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  const msg::PoseGrasp sent = distinct_pose(-3.0);
+  ASSERT_TRUE(writer.write(sent));
+  msg::PoseGrasp got;
+  ASSERT_TRUE(eventually([&] { return reader.read(got); }));
+  EXPECT_EQ(got.position, sent.position);
+  EXPECT_EQ(got.buttons, sent.buttons);
+}
+
+TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  Participant a(loopback_options("force-writer"));
+  Participant b(loopback_options("force-reader"));
+  Writer<cdhd::ForceCommand> writer(a, name, topics::kServoCf.writer_profile);
+  Reader<cdhd::ForceCommand> reader(b, name, topics::kServoCf.reader_profile);
+  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
+  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  msg::ForceCommand cmd;
+  cmd.source_id = 42;
+  cmd.pose_seq = 1234;
+  cmd.pose_stamp_ns = 5678;
+  cmd.force = {1.5, -2.5, 3.5};
+  cmd.torque = {0.25, -0.125, 0.0625};
+  cmd.grasp_moment = -0.03125;
+  ASSERT_TRUE(writer.write(cmd));
+  ASSERT_TRUE(eventually([&] { return reader.find_slot(42) >= 0; }));
+  const auto slot = static_cast<std::size_t>(reader.find_slot(42));
+  msg::ForceCommand got;
+  ASSERT_TRUE(reader.read(slot, got));
+  EXPECT_EQ(got.source_id, 42u);
+  EXPECT_EQ(got.header.seq, 1u);
+  EXPECT_EQ(got.pose_seq, 1234u);
+  EXPECT_EQ(got.pose_stamp_ns, 5678u);
+  EXPECT_EQ(got.force, cmd.force);
+  EXPECT_EQ(got.torque, cmd.torque);
+  EXPECT_EQ(got.grasp_moment, cmd.grasp_moment);
+  EXPECT_EQ(reader.slot_status(slot).source_id, 42u);
+  EXPECT_FALSE(reader.read(reader.slot_count(), got)) << "out-of-range slot";
+}
+
+TEST(DdsRoundTrip, StatusIsReliableAcrossABurst) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kStatus);
+  Participant a(loopback_options("status-writer"));
+  Participant b(loopback_options("status-reader"));
+  Writer<cdhd::DeviceStatus> writer(a, name, topics::kStatus.writer_profile);
+  std::atomic<std::uint64_t> seq_sum{0};
+  common::ReaderOptions<cdhd::DeviceStatus> ropt;
+  ropt.on_sample = [&](const msg::DeviceStatus& s, std::size_t) { seq_sum.fetch_add(s.header.seq); };
+  Reader<cdhd::DeviceStatus> reader(b, name, topics::kStatus.reader_profile, ropt);
+  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
+  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  msg::DeviceStatus st;
+  for (std::size_t i = 0; i < msg::kAllCables; ++i) st.tensions[i] = 10.0 + static_cast<double>(i);
+  constexpr std::uint64_t kCount = 50;
+  for (std::uint64_t i = 0; i < kCount; ++i) {
+    ASSERT_TRUE(writer.write(st));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  ASSERT_TRUE(eventually([&] { return reader.stats().received == kCount; }));
+  EXPECT_EQ(seq_sum.load(), kCount * (kCount + 1) / 2) << "every status once";
+  EXPECT_EQ(reader.stats().lost, 0u);
+  msg::DeviceStatus got;
+  ASSERT_TRUE(reader.read(got));
+  EXPECT_EQ(got.tensions, st.tensions);
+}
+
+TEST(DdsRoundTrip, LateJoinerGetsTheCurrentOperatingState) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kOperatingState);
+  Participant a(loopback_options("state-writer"));
+  Writer<cdhd::OperatingState> writer(a, name, topics::kOperatingState.writer_profile);
+  msg::OperatingState st;
+  st.state = msg::OperatingStateKind::kEnabled;
+  ASSERT_TRUE(writer.write(st));
+  st.state = msg::OperatingStateKind::kFault;
+  st.homed = true;
+  st.set_reason("encoder jump on cable 3");
+  ASSERT_TRUE(writer.write(st));
+  // The reader appears after both writes: transient local, keep last 1 -> the FAULT only.
+  Participant b(loopback_options("state-reader"));
+  Reader<cdhd::OperatingState> reader(b, name, topics::kOperatingState.reader_profile);
+  msg::OperatingState got;
+  ASSERT_TRUE(eventually([&] { return reader.read(got); }, std::chrono::seconds(5)));
+  EXPECT_EQ(got.state, msg::OperatingStateKind::kFault);
+  EXPECT_TRUE(got.homed);
+  EXPECT_EQ(got.reason_view(), "encoder jump on cable 3");
+  EXPECT_EQ(got.header.seq, 2u);
   EXPECT_EQ(reader.stats().received, 1u);
 }
 

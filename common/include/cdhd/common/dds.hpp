@@ -567,10 +567,7 @@ class Reader {
       }
       Slot& slot = slots_[static_cast<std::size_t>(index)];
       slot.instance = info.instance_handle;
-      if (slot.writer != info.publication_handle) {
-        slot.writer = info.publication_handle;
-        slot.alive.store(true, std::memory_order_relaxed);
-      }
+      slot.writer = info.publication_handle;
       const std::uint64_t seq = sample_.header.seq;
       const std::uint64_t prev = slot.last_seq.load(std::memory_order_relaxed);
       if (prev != 0 && seq > prev + 1) {
@@ -580,8 +577,8 @@ class Reader {
       slot.last_receive_ns.store(monotonic_ns(), std::memory_order_relaxed);
       slot.value.write(sample_);
       if (queue_ && !queue_->push(sample_)) queue_full_.fetch_add(1, std::memory_order_relaxed);
-      slot.alive.store(true, std::memory_order_relaxed);
       slot.received.fetch_add(1, std::memory_order_relaxed);
+      set_alive(static_cast<std::size_t>(index), true, false);  // a sample proves liveliness
       if (options_.on_sample) options_.on_sample(sample_, static_cast<std::size_t>(index));
     }
   }
@@ -609,12 +606,18 @@ class Reader {
   // DDS thread, under mutex_: liveliness / match change of one writer.
   void mark_writer(const InstanceHandle& writer, bool alive, bool lost_liveliness) {
     for (std::size_t i = 0; i < kSlots; ++i) {
-      Slot& slot = slots_[i];
-      if (!slot.used.load(std::memory_order_relaxed) || slot.writer != writer) continue;
-      if (slot.alive.exchange(alive, std::memory_order_relaxed) == alive) continue;
-      if (lost_liveliness) slot.liveliness_lost.fetch_add(1, std::memory_order_relaxed);
-      if (options_.on_liveliness) options_.on_liveliness(i, alive);
+      if (slots_[i].used.load(std::memory_order_relaxed) && slots_[i].writer == writer) {
+        set_alive(i, alive, lost_liveliness);
+      }
     }
+  }
+
+  // DDS thread, under mutex_: one slot's liveliness; counts and reports changes only.
+  void set_alive(std::size_t i, bool alive, bool lost_liveliness) {
+    Slot& slot = slots_[i];
+    if (slot.alive.exchange(alive, std::memory_order_relaxed) == alive) return;
+    if (lost_liveliness) slot.liveliness_lost.fetch_add(1, std::memory_order_relaxed);
+    if (options_.on_liveliness) options_.on_liveliness(i, alive);
   }
 
   Participant& participant_;

@@ -32,7 +32,8 @@ struct EchoConfig {
 };
 
 /// Wrench answering `pose` (pure function of the config and the pose; no DDS).
-/// Fills force, torque, grasp_moment, pose_seq, pose_stamp_ns and source_id.
+/// Fills force, torque, grasp_moment, pose_seq, pose_stamp_ns and source_id. A pose with a
+/// non-finite position or velocity gets zero force.
 /// Real-time safe.
 void echo_wrench(const EchoConfig& config, const common::msg::PoseGrasp& pose,
                  common::msg::ForceCommand& out) noexcept;

@@ -1,0 +1,167 @@
+// The loop side of the DDS layer: reads through LatestValue, the command queue and post()
+// to the publisher thread are allocation-free and never wait on DDS (allocation trap).
+#include <gtest/gtest.h>
+
+#include <alloc_trap.hpp>
+#include <cdhd/common/topics.hpp>
+
+#include "dds_test_support.hpp"
+
+namespace cdhd::test {
+namespace {
+
+using common::Participant;
+using common::Reader;
+using common::Writer;
+namespace msg = common::msg;
+namespace topics = common::topics;
+using namespace std::chrono_literals;
+
+TEST(DdsLoopSide, ReadGivesTheNewestSampleOnceWithoutAllocating) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
+  Participant a(loopback_options("loop-writer"));
+  Participant b(loopback_options("loop-reader"));
+  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
+  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  msg::PoseGrasp pose;
+  for (int i = 1; i <= 5; ++i) {
+    pose.grasp = 0.1 * i;
+    ASSERT_TRUE(writer.write(pose));
+  }
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(0).last_seq == 5; }));
+
+  msg::PoseGrasp got;
+  bool first = false, second = true;
+  common::SlotStatus st;
+  common::ReaderStats stats;
+  std::size_t allocations = 0;
+  {
+    AllocationTrap trap;
+    first = reader.read(got);
+    second = reader.read(got);
+    st = reader.slot_status(0);
+    stats = reader.stats();
+    allocations = trap.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  ASSERT_TRUE(first);
+  EXPECT_FALSE(second) << "the same value is not delivered twice";
+  EXPECT_EQ(got.header.seq, 5u);
+  EXPECT_DOUBLE_EQ(got.grasp, 0.5);
+  EXPECT_TRUE(st.used);
+  EXPECT_GT(st.last_receive_ns, 0u);
+  EXPECT_LE(st.last_receive_ns, common::monotonic_ns());
+  EXPECT_EQ(stats.received, st.received);
+}
+
+TEST(DdsLoopSide, PostHandsOffToThePublisherThreadWithoutAllocating) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
+  Participant a(loopback_options("post-writer"));
+  Participant b(loopback_options("post-reader"));
+  common::WriterOptions wopt;
+  wopt.publisher_thread = true;
+  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile, wopt);
+  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+
+  msg::PoseGrasp pose;
+  pose.position = {0.01, 0.02, 0.03};
+  std::uint64_t last = 0;
+  std::size_t allocations = 0;
+  // Warm up (the first write of a writer may allocate inside Fast DDS; that is on the
+  // publisher thread, not here, but keep the measured cycles steady-state anyway).
+  (void)writer.post(pose);
+  ASSERT_TRUE(eventually([&] { return reader.stats().received >= 1; }));
+  for (int i = 0; i < 200; ++i) {
+    pose.grasp = i;
+    {
+      AllocationTrap trap;
+      last = writer.post(pose);
+      allocations += trap.count();
+    }
+    std::this_thread::sleep_for(1ms);
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(last, 201u);
+  EXPECT_EQ(writer.last_seq(), 201u);
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(0).last_seq == 201; }));
+  msg::PoseGrasp got;
+  ASSERT_TRUE(reader.read(got));
+  EXPECT_EQ(got.grasp, 199.0);
+  EXPECT_EQ(got.position, pose.position);
+  EXPECT_EQ(writer.stats().posted, 201u);
+  // Samples posted faster than the publisher thread takes them are coalesced (newest
+  // wins), never queued: sent <= posted.
+  EXPECT_LE(writer.stats().sent, writer.stats().posted);
+  EXPECT_GE(writer.stats().sent, 150u);
+}
+
+TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
+  // DataWriter::write from the calling thread: measured and stated, not assumed. The loop
+  // uses post() (previous test) whatever this count is.
+  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
+  Participant a(loopback_options("alloc-writer"));
+  Participant b(loopback_options("alloc-reader"));
+  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
+  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  msg::PoseGrasp pose;
+  for (int i = 0; i < 20; ++i) ASSERT_TRUE(writer.write(pose));  // warm-up
+  constexpr int kWrites = 100;
+  std::size_t allocations = 0;
+  for (int i = 0; i < kWrites; ++i) {
+    AllocationTrap trap;
+    ASSERT_TRUE(writer.write(pose));
+    allocations += trap.count();
+  }
+  RecordProperty("allocations_per_write_x100", static_cast<int>(allocations));
+  std::printf("DataWriter::write (best effort, keep last 1, SHM + UDPv4 loopback): %zu heap "
+              "allocations in %d writes\n", allocations, kWrites);
+  ASSERT_TRUE(eventually([&] { return reader.stats().received >= 100; }));
+}
+
+TEST(DdsLoopSide, CommandsAreQueuedInOrderAndPoppedWithoutAllocating) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kStateCommand);
+  Participant a(loopback_options("cmd-writer"));
+  Participant b(loopback_options("cmd-reader"));
+  Writer<cdhd::OperatingStateCommand> writer(a, name, topics::kStateCommand.writer_profile);
+  common::ReaderOptions<cdhd::OperatingStateCommand> ropt;
+  ropt.queue_depth = 16;
+  Reader<cdhd::OperatingStateCommand> reader(b, name, topics::kStateCommand.reader_profile, ropt);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  const msg::OperatingCommandKind sequence[] = {
+      msg::OperatingCommandKind::kHome, msg::OperatingCommandKind::kEnable,
+      msg::OperatingCommandKind::kPause, msg::OperatingCommandKind::kResume,
+      msg::OperatingCommandKind::kDisable};
+  msg::OperatingStateCommand cmd;
+  cmd.issuer_id = 4;
+  for (auto kind : sequence) {  // back to back: LatestValue alone would keep only the last
+    cmd.command = kind;
+    ASSERT_TRUE(writer.write(cmd));
+  }
+  ASSERT_TRUE(eventually([&] { return reader.stats().received == 5; }));
+  msg::OperatingStateCommand got[6];
+  int n = 0;
+  std::size_t allocations = 0;
+  {
+    AllocationTrap trap;
+    while (n < 6 && reader.pop(got[n])) ++n;
+    allocations = trap.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  ASSERT_EQ(n, 5);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(got[i].command, sequence[i]) << i;
+    EXPECT_EQ(got[i].header.seq, static_cast<std::uint64_t>(i + 1));
+    EXPECT_EQ(got[i].issuer_id, 4u);
+  }
+  EXPECT_EQ(reader.stats().queue_full, 0u);
+}
+
+}  // namespace
+}  // namespace cdhd::test
