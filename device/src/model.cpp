@@ -177,34 +177,46 @@ void wrench_matrix(const Geometry& g, const IpkResult& k, const Mat18& a, Wrench
   at.middleRows<3>(14) = a.middleRows<3>(kRowC6);
 }
 
+namespace {
+
+// Eliminates the passive tensions (MODEL.md §5): A22 t_p = -A21 t_a, so t_p = -X t_a with
+// X = A22^-1 A21, and A_p^T = A11 - A12 X maps active tensions to the wrench.
+Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Mat8x7& a_p) noexcept {
+  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(at.block<10, 10>(7, 8));
+  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
+  if (!(pivots.minCoeff() > 1e-12 * pivots.maxCoeff())) return Status::kSingular;
+  x = lu.solve(at.block<10, 8>(7, 0));
+  a_p = (at.block<7, 8>(0, 0) - at.block<7, 10>(0, 8) * x).transpose();
+  return a_p.allFinite() ? Status::kOk : Status::kSingular;
+}
+
+}  // namespace
+
 Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
+  out.inside = false;
+  out.margin = -1.0;
   if (!all_finite(at)) return Status::kNonFinite;
-  out.qr.compute(at.transpose());
-  // The last column of Q spans the orthogonal complement of range(A) = null(A^T).
-  Vec18 e = Vec18::Zero();
-  e[17] = 1.0;
-  out.t0 = out.qr.householderQ() * e;
+  if (const Status s = eliminate_passive(at, out.x, out.a_p); s != Status::kOk) return s;
+  // Active part: the null vector of A_p^T (7x8) is the last column of Q in A_p = Q R.
+  out.qr.compute(out.a_p);
+  const auto diag = out.qr.matrixQR().diagonal().cwiseAbs();
+  if (!(diag.minCoeff() > 1e-12 * diag.maxCoeff())) return Status::kSingular;
+  Vec8 e = Vec8::Zero();
+  e[7] = 1.0;
+  const Vec8 ta = out.qr.householderQ() * e;
+  out.t0.head<8>() = ta;
+  out.t0.tail<10>() = -out.x * ta;
   if (out.t0.sum() < 0) out.t0 = -out.t0;
   out.t0 /= out.t0.norm();
   const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
   out.margin = lo / hi;
   out.inside = lo > 0.0;
-  // A rank-deficient A^T has a null space of dimension > 1: then t0 is not unique.
-  const double diag_min = out.qr.matrixQR().diagonal().cwiseAbs().minCoeff();
-  const double diag_max = out.qr.matrixQR().diagonal().cwiseAbs().maxCoeff();
-  if (!(diag_min > 1e-12 * diag_max)) {
-    out.inside = false;
-    return Status::kSingular;
-  }
   return Status::kOk;
 }
 
 Status velocity_map(const Mat17x18& at, Mat8x7& a_p) noexcept {
-  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(at.block<10, 10>(7, 8));
-  if (!(lu.rcond() > 1e-13)) return Status::kSingular;
-  const Eigen::Matrix<double, 10, 8> x = lu.solve(at.block<10, 8>(7, 0));
-  a_p = (at.block<7, 8>(0, 0) - at.block<7, 10>(0, 8) * x).transpose();
-  return a_p.allFinite() ? Status::kOk : Status::kSingular;
+  Eigen::Matrix<double, 10, 8> x;
+  return eliminate_passive(at, x, a_p);
 }
 
 Status distribute(const Mat17x18& at, const NullSpace& ns, const Vec7& f, double t_min,
@@ -212,14 +224,15 @@ Status distribute(const Mat17x18& at, const NullSpace& ns, const Vec7& f, double
   if (!f.allFinite()) return Status::kNonFinite;
   if (!ns.inside) return Status::kOutsideWorkspace;
   const Vec18& t0 = ns.t0;
-  // Minimum-norm particular solution t_f = (A^T)^+ [f; 0] from the QR of A = (A^T)^T = Q R:
-  // A^T = R1^T Q1^T, so t_f = Q1 R1^-T [f; 0].
-  Vec17 b = Vec17::Zero();
-  b.head<7>() = f;
-  Vec18 y = Vec18::Zero();
-  y.head<17>() = ns.qr.matrixQR().topLeftCorner<17, 17>().template triangularView<Eigen::Upper>()
-                     .transpose().solve(b);
-  const Vec18 tf = ns.qr.householderQ() * y;
+  // A particular solution of A^T t = [f; 0]: active part the minimum-norm solution of
+  // A_p^T t_a = f (A_p = Q R, so t_a = Q1 R1^-T f), passive part -X t_a. Any particular
+  // solution gives the same line t_f + λ t0, hence the same final tensions.
+  Vec8 y = Vec8::Zero();
+  y.head<7>() = ns.qr.matrixQR().topLeftCorner<7, 7>().template triangularView<Eigen::Upper>()
+                    .transpose().solve(f);
+  Vec18 tf;
+  tf.head<8>() = ns.qr.householderQ() * y;
+  tf.tail<10>() = -ns.x * tf.head<8>();
 
   // t(s, λ) = s t_f + λ t0; per cable λ ∈ [lo_i - s b_i, hi_i - s b_i].
   Vec18 lo, hi, bb;
@@ -290,16 +303,22 @@ Status gauss_newton(const Geometry& g, const Vec8& q, const Vec7& guess, const D
   Mat18 a_so;
   Mat17x18 at;
   Mat8x7 a_p;
+  Eigen::Matrix<double, 10, 8> xp;
+  Eigen::LDLT<Eigen::Matrix<double, 7, 7>> ldlt;
   Status status = Status::kNotConverged;
+  bool refresh = true;  // re-evaluate the Jacobian before the next step
   for (int it = 1; it <= opt.max_iterations; ++it) {
-    equilibrium_matrix(g, k, a_so);
-    wrench_matrix(g, k, a_so, opt.wrench, at);
-    if (const Status s = velocity_map(at, a_p); s != Status::kOk) {
-      status = s;
-      break;
+    const bool fresh = refresh;
+    if (refresh) {
+      equilibrium_matrix(g, k, a_so);
+      wrench_matrix(g, k, a_so, opt.wrench, at);
+      if (const Status s = eliminate_passive(at, xp, a_p); s != Status::kOk) {
+        status = s;
+        break;
+      }
+      ldlt.compute(a_p.transpose() * a_p);
+      refresh = false;
     }
-    const Eigen::Matrix<double, 7, 7> jtj = a_p.transpose() * a_p;
-    const Eigen::LDLT<Eigen::Matrix<double, 7, 7>> ldlt(jtj);
     Vec7 delta = -ldlt.solve(a_p.transpose() * r);
     if (!delta.allFinite()) {
       status = Status::kSingular;
@@ -320,9 +339,11 @@ Status gauss_newton(const Geometry& g, const Vec8& q, const Vec7& guess, const D
       accepted = res_new <= res * (1.0 + 1e-9) + 1e-12;
       if (accepted) res = res_new;
     }
+    out.iterations = it;
     if (!accepted) {
-      status = Status::kNotConverged;
-      break;
+      if (fresh) break;  // no descent even along the exact Gauss-Newton direction
+      refresh = true;
+      continue;
     }
     x = x_new;
     // Re-orthonormalise: repeated products drift by ~1e-16 per step.
@@ -330,11 +351,14 @@ Status gauss_newton(const Geometry& g, const Vec8& q, const Vec7& guess, const D
     rho = rho_new;
     k = k_new;
     r = q - k.q;
-    out.iterations = it;
-    if (delta.lpNorm<Eigen::Infinity>() < opt.step_tolerance) {
+    const double step = delta.lpNorm<Eigen::Infinity>();
+    if (step < opt.step_tolerance) {
       status = Status::kOk;
       break;
     }
+    // Large steps get a new Jacobian (Gauss-Newton); small ones reuse it (a chord step
+    // contracts by ~|step| x curvature, far below 1 once the step is this small).
+    refresh = step > opt.jacobian_refresh;
   }
   out.p.head<3>() = x;
   out.p.segment<3>(3) = vector_from_rotation(R);

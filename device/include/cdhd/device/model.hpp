@@ -75,12 +75,16 @@ void wrench_matrix(const Geometry& g, const IpkResult& k, const Mat18& a_so, Wre
                    Mat17x18& at) noexcept;
 
 /// Unit null vector of A^T with a positive sum; reports whether all entries share a strict
-/// sign (full workspace) and the margin min(t0)/max(t0) (> 0 inside).
+/// sign (full workspace) and the margin min(t0)/max(t0) (> 0 inside). Computed through the
+/// passive-cable elimination of MODEL.md §5, which also yields the velocity map A_p; the
+/// factorisations are kept for `distribute`.
 struct NullSpace {
   Vec18 t0 = Vec18::Zero();
   double margin = -1.0;
   bool inside = false;
-  Eigen::HouseholderQR<Eigen::Matrix<double, 18, 17>> qr;  // of (A^T)^T, reused by distribute()
+  Mat8x7 a_p = Mat8x7::Zero();                    // velocity map at this pose
+  Eigen::Matrix<double, 10, 8> x;                 // A22^-1 A21: passive from active tensions
+  Eigen::HouseholderQR<Mat8x7> qr;                // of A_p, for particular solutions
 };
 [[nodiscard]] Status null_vector(const Mat17x18& at, NullSpace& out) noexcept;
 
@@ -112,10 +116,12 @@ struct StaticsData {
 [[nodiscard]] Status statics(const Geometry& g, const Vec7& p, WrenchDefinition def,
                              StaticsData& d) noexcept;
 
-/// Direct position kinematics q -> p by Gauss-Newton with the exact Jacobian -A_p.
+/// Direct position kinematics q -> p by Gauss-Newton with the exact Jacobian -A_p; once the
+/// steps are small the Jacobian is reused (chord steps). `iterations` counts steps.
 struct DpkOptions {
   int max_iterations = 30;
-  double step_tolerance = 1e-7;  // stop when |δp| (mm, rad) falls below: 0.1 nm, far below encoder resolution
+  double step_tolerance = 1e-7;   // stop when |δp|∞ (mm, rad) falls below: far below encoder resolution
+  double jacobian_refresh = 1e-3; // steps smaller than this reuse the last Jacobian (chord steps)
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
 };
 struct DpkResult {
