@@ -8,7 +8,7 @@ target_include_directories(cdhd_alloc_trap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/su
 
 # One GoogleTest binary per module folder: tests/<module>/*.cpp.
 function(cdhd_add_test_suite name)
-  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "DEPS;PROPERTIES" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
   if(NOT sources)
     return()
@@ -18,13 +18,23 @@ function(cdhd_add_test_suite name)
   target_compile_definitions(cdhd_${name}_tests PRIVATE
     CDHD_SOURCE_DIR="${CDHD_SOURCE_DIR}" CDHD_BINARY_DIR="${CMAKE_BINARY_DIR}")
   gtest_discover_tests(cdhd_${name}_tests DISCOVERY_TIMEOUT 60
-                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300)
+                       WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300
+                       ${ARG_PROPERTIES})
 endfunction()
 
 cdhd_add_test_suite(common DEPS cdhd_common)
 cdhd_add_test_suite(device DEPS cdhd_device)
 cdhd_add_test_suite(workspace DEPS cdhd_device)
-cdhd_add_test_suite(dds DEPS cdhd_common cdhd_remote)
+# Stale Fast DDS shared-memory segments (left by a killed process) can block DDS tests:
+# clean them once before the suites that use DDS (fixture `fastdds_shm`).
+find_program(FASTDDS_CLI fastdds)
+set(CDHD_DDS_TEST_PROPERTIES)
+if(FASTDDS_CLI)
+  add_test(NAME fastdds_shm_clean COMMAND ${FASTDDS_CLI} shm clean)
+  set_tests_properties(fastdds_shm_clean PROPERTIES FIXTURES_SETUP fastdds_shm)
+  set(CDHD_DDS_TEST_PROPERTIES FIXTURES_REQUIRED fastdds_shm)
+endif()
+cdhd_add_test_suite(dds DEPS cdhd_common cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote)
 
 # Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
