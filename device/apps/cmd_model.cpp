@@ -183,6 +183,10 @@ int run_model(const ModelArgs& a) {
         j.key("residual_unscaled").num((d.at * t.t - target).norm());
         j.key("residual_scaled").num(t.residual);
         j.key("rendered_wrench").vec((d.at * t.t).head<7>());
+        // What the hand actually feels (force and moment on handle + fingers together).
+        Mat17x18 whole;
+        wrench_matrix(g, d.kin, d.a_so, WrenchDefinition::kWholeHand, whole);
+        j.key("rendered_whole_hand_wrench").vec((whole * t.t).head<7>());
       } else {
         code = 2;
       }

@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# Configures and builds the stack (Release, warnings as errors) into ./build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCDHD_WERROR=ON "$@"
+cmake --build build -j"$(nproc)"
