@@ -45,3 +45,8 @@ foreach(src ${bench_sources})
   target_link_libraries(cdhd_${stem} PRIVATE cdhd_master cdhd_remote benchmark::benchmark)
   target_compile_definitions(cdhd_${stem} PRIVATE CDHD_SOURCE_DIR="${CDHD_SOURCE_DIR}")
 endforeach()
+
+# The DDS suite starts the cdhd-echo executable as a separate process.
+if(TARGET cdhd_dds_tests AND TARGET cdhd-echo)
+  add_dependencies(cdhd_dds_tests cdhd-echo)
+endif()
