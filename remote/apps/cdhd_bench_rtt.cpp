@@ -7,12 +7,14 @@
 // that delivers the answer (one clock, so no synchronisation error).
 // ddsperf prints half the round trip ((t_pong - t_ping) / 2, per second); the floor below
 // is twice those figures.
+#include <sched.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cerrno>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -85,6 +87,8 @@ std::string machine() {
   return std::to_string(std::thread::hardware_concurrency()) + " cores, " + model + ", host " + host;
 }
 
+int g_fifo_priority = 0;  // > 0: every measured process runs SCHED_FIFO at this priority
+
 /// A child process with its stdout optionally captured through a pipe.
 struct Child {
   pid_t pid = -1;
@@ -116,7 +120,15 @@ Child spawn(const std::vector<std::string>& args, bool capture, const std::vecto
   sigset_t none;
   sigemptyset(&none);
   posix_spawnattr_setsigmask(&attr, &none);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGMASK);
+  short flags = POSIX_SPAWN_SETSIGMASK;
+  if (g_fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = g_fifo_priority;
+    posix_spawnattr_setschedpolicy(&attr, SCHED_FIFO);
+    posix_spawnattr_setschedparam(&attr, &sp);
+    flags |= POSIX_SPAWN_SETSCHEDULER;
+  }
+  posix_spawnattr_setflags(&attr, flags);
   Child c;
   const int rc = posix_spawnp(&c.pid, argv[0], &actions, &attr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&actions);
@@ -346,9 +358,24 @@ int main(int argc, char** argv) {
   app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
       ->check(CLI::Range(0, 232))->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor");
+  app.add_option("--fifo", g_fifo_priority,
+                 "run this process (all its DDS threads), cdhd-echo and ddsperf with SCHED_FIFO "
+                 "at this priority (0: normal scheduling); on a shared machine")
+      ->check(CLI::Range(0, 99));
   CLI11_PARSE(app, argc, argv);
+  if (g_fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = g_fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "cdhd-bench-rtt: --fifo: SCHED_FIFO not permitted: " << std::strerror(errno) << "\n";
+      return 1;
+    }
+  }
 
   std::printf("machine: %s\n", machine().c_str());
+  std::printf("scheduling: %s\n", g_fifo_priority > 0
+                  ? ("SCHED_FIFO " + std::to_string(g_fifo_priority) + " for every measured process").c_str()
+                  : "normal (SCHED_OTHER)");
   std::printf("ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "
               "PoseGrasp %zu B / ForceCommand %zu B payload fields\n",
               "Fast DDS 2.9.1", dds.profile.c_str(), dds.domain.value_or(0), rate_hz, duration_s,
