@@ -73,9 +73,11 @@
 // get none.
 //
 // Allocations: Writer::write() calls DataWriter::write, which takes Fast DDS mutexes and
-// was measured to allocate on this Fast DDS build (tests/dds/test_dds_alloc.cpp states the
-// count); so the loop uses post(). Reader::read(), slot_status(), pop() and Writer::post()
-// are wait-free and allocation-free (allocation trap tests).
+// makes one heap allocation per call on this Fast DDS 2.9.1 build (best effort, keep last 1,
+// SHM + UDPv4; measured by DdsLoopSide.DirectWriteAllocationsAreMeasured); so the loop uses
+// post(). Reader::read(), slot_status(), stats(), pop() and Writer::post() are wait-free and
+// allocation-free (allocation trap tests in tests/dds/test_dds_loop_side.cpp).
+// More: docs/dds.md.
 
 #include <atomic>
 #include <chrono>
