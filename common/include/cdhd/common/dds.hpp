@@ -237,21 +237,14 @@ class Writer {
   /// Publishes from the calling thread (use one thread per writer, and not together with
   /// post()). Sets header.seq to the next number; header.stamp_ns = now if it is 0.
   /// NOT real-time safe: Fast DDS takes internal mutexes (and may allocate).
-  [[nodiscard]] bool write(const Sample& sample) {
-    Sample s = sample;
-    s.header.seq = next_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if (s.header.stamp_ns == 0) s.header.stamp_ns = wire_clock_ns();
-    return publish(s);
-  }
+  [[nodiscard]] bool write(const Sample& sample) { return publish(numbered(sample)); }
 
   /// Loop side: hands the sample to the publisher thread (needs publisher_thread). Sets
   /// seq and stamp like write(). Only the newest sample not yet taken by the publisher
   /// thread is kept. Real-time safe: wait-free, no heap, no lock (one futex wake syscall).
   /// Returns the seq given to the sample.
   std::uint64_t post(const Sample& sample) noexcept {
-    Sample s = sample;
-    s.header.seq = next_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
-    if (s.header.stamp_ns == 0) s.header.stamp_ns = wire_clock_ns();
+    const Sample s = numbered(sample);
     handoff_.write(s);
     posted_.fetch_add(1, std::memory_order_relaxed);
     wake_.fetch_add(1, std::memory_order_release);
@@ -316,6 +309,14 @@ class Writer {
    private:
     Writer& w_;
   };
+
+  // Copy of `sample` with the next seq and, if it has none, the current stamp.
+  Sample numbered(const Sample& sample) noexcept {
+    Sample s = sample;
+    s.header.seq = next_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
+    if (s.header.stamp_ns == 0) s.header.stamp_ns = wire_clock_ns();
+    return s;
+  }
 
   bool publish(const Sample& s) {
     Traits::to_wire(s, wire_);
@@ -420,6 +421,7 @@ class Reader {
 
   ~Reader() {
     reader_->set_listener(nullptr);
+    { std::lock_guard<std::mutex> barrier(mutex_); }  // let a running callback finish
     participant_.subscriber().delete_datareader(reader_);
   }
   Reader(const Reader&) = delete;
