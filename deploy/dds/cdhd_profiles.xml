@@ -13,6 +13,8 @@
   Topic classes (writer and reader pairs; offered deadline/lease <= requested):
     cdhd.stream.*    1 kHz streams: best effort, keep last 1, deadline 2 ms,
                      liveliness MANUAL_BY_TOPIC lease 100 ms (each write asserts it)
+    cdhd.stream.light.*  1 kHz streams without DDS deadline / liveliness (the reader
+                     enforces the period in software), lower latency
     cdhd.status.*    status: reliable, keep last 4, deadline 100 ms, liveliness AUTOMATIC 1 s
     cdhd.state.*     operating_state: reliable, transient local, keep last 1
     cdhd.command.*   state_command: reliable, volatile (never replayed), keep last 16
@@ -126,6 +128,35 @@
           <kind>MANUAL_BY_TOPIC</kind>
           <lease_duration><sec>0</sec><nanosec>100000000</nanosec></lease_duration>
         </liveliness>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- 1 kHz streams, light variant: the same without the DDS deadline and the manual
+         liveliness, whose timers Fast DDS 2.9 re-arms on every sample (measured on the 2-core
+         VM: about 50-80 us of the pose -> force round trip under load, docs/dds.md). The
+         reader side enforces the 2 ms period itself (ReaderOptions::deadline: a monitor
+         thread counts misses per slot exactly like the QoS does). Both ends must use the
+         light profiles (a reader requesting a deadline does not match a writer offering
+         none). -->
+    <data_writer profile_name="cdhd.stream.light.writer">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="cdhd.stream.light.reader">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>

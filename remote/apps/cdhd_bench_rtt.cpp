@@ -65,6 +65,13 @@ Percentiles percentiles(std::vector<double> v) {
   return p;
 }
 
+std::string loadavg() {
+  std::ifstream in("/proc/loadavg");
+  std::string line;
+  std::getline(in, line);
+  return line + "\n";
+}
+
 std::string self_dir() {
   std::vector<char> buf(4096);
   const ssize_t n = readlink("/proc/self/exe", buf.data(), buf.size() - 1);
@@ -167,6 +174,7 @@ void sleep_until(timespec& t, long period_ns) {
 
 struct OursResult {
   Percentiles rtt_us;
+  Percentiles per_second_us;  // count-weighted means of per-second percentiles (as ddsperf)
   std::size_t sent = 0;
   std::size_t answered = 0;
   std::uint64_t lost_gaps = 0;
@@ -175,12 +183,13 @@ struct OursResult {
 
 /// Our round trip: poses at `rate_hz` for `duration_s` after a 1 s warm-up.
 OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path, double rate_hz,
-                    double duration_s, bool post) {
+                    double duration_s, bool post, bool light) {
   const std::string dev = "bench" + std::to_string(getpid()) + (post ? "p" : "d");
   std::vector<std::string> echo_args = {echo_path, "--device", dev, "--source-id", "7",
                                         "--stiffness", "100", "--profile", dds.profile,
                                         "--profiles-file", dds.profiles_file,
                                         "--duration", std::to_string(duration_s + 30.0)};
+  if (light) echo_args.push_back("--light-qos");
   if (dds.domain) {
     echo_args.push_back("--domain");
     echo_args.push_back(std::to_string(*dds.domain));
@@ -198,8 +207,9 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
     common::Participant participant(cdhd::apps::participant_options(dds, "cdhd-bench-rtt"));
     common::WriterOptions wopt;
     wopt.publisher_thread = post;
-    common::Writer<cdhd::PoseGrasp> writer(participant, topics::topic_name(dev, topics::kMeasuredCp),
-                                           topics::kMeasuredCp.writer_profile, wopt);
+    common::Writer<cdhd::PoseGrasp> writer(
+        participant, topics::topic_name(dev, topics::kMeasuredCp),
+        light ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile, wopt);
     common::ReaderOptions<cdhd::ForceCommand> ropt;
     ropt.on_sample = [&](const msg::ForceCommand& f, std::size_t) {
       const std::uint64_t now = common::wire_clock_ns();
@@ -208,8 +218,10 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
                                  std::memory_order_relaxed);
       }
     };
-    common::Reader<cdhd::ForceCommand> reader(participant, topics::topic_name(dev, topics::kServoCf),
-                                              topics::kServoCf.reader_profile, ropt);
+    if (light) ropt.deadline = topics::kStreamDeadline;  // enforced by the layer instead
+    common::Reader<cdhd::ForceCommand> reader(
+        participant, topics::topic_name(dev, topics::kServoCf),
+        light ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile, ropt);
     if (!writer.wait_for_matched(1, std::chrono::seconds(10)) ||
         !reader.wait_for_matched(1, std::chrono::seconds(10))) {
       kill(echo.pid, SIGTERM);
@@ -239,11 +251,37 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
   kill(echo.pid, SIGTERM);
   wait_child(echo.pid);
 
-  std::vector<double> us;
+  std::vector<double> us, window;
   us.reserve(measured);
+  const auto per_second = static_cast<std::size_t>(rate_hz);
+  double weight = 0.0;
+  auto close_window = [&] {
+    if (window.empty()) return;
+    const Percentiles w = percentiles(window);
+    const double n = static_cast<double>(w.count);
+    result.per_second_us.p50 += w.p50 * n;
+    result.per_second_us.p90 += w.p90 * n;
+    result.per_second_us.p99 += w.p99 * n;
+    result.per_second_us.mean += w.mean * n;
+    result.per_second_us.max = std::max(result.per_second_us.max, w.max);
+    weight += n;
+    window.clear();
+  };
   for (std::size_t seq = warmup + 1; seq <= total; ++seq) {
     const std::int64_t r = rtt_ns[seq].load(std::memory_order_relaxed);
-    if (r >= 0) us.push_back(static_cast<double>(r) / 1e3);
+    if (r >= 0) {
+      us.push_back(static_cast<double>(r) / 1e3);
+      window.push_back(us.back());
+    }
+    if ((seq - warmup) % per_second == 0) close_window();
+  }
+  close_window();
+  if (weight > 0.0) {
+    result.per_second_us.p50 /= weight;
+    result.per_second_us.p90 /= weight;
+    result.per_second_us.p99 /= weight;
+    result.per_second_us.mean /= weight;
+    result.per_second_us.count = static_cast<std::size_t>(weight);
   }
   result.sent = measured;
   result.answered = us.size();
@@ -328,6 +366,8 @@ void print_ours(const char* label, const OursResult& o) {
               label, o.sent, o.answered, o.sent - o.answered, o.rtt_us.p50, o.rtt_us.p90,
               o.rtt_us.p99, o.rtt_us.max, o.rtt_us.mean,
               static_cast<unsigned long long>(o.deadline_missed));
+  std::printf("%-28s per-second percentiles (weighted, like ddsperf's): p50 %7.1f  p90 %7.1f  "
+              "p99 %7.1f us\n", "", o.per_second_us.p50, o.per_second_us.p90, o.per_second_us.p99);
 }
 
 }  // namespace
@@ -358,11 +398,20 @@ int main(int argc, char** argv) {
   app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
       ->check(CLI::Range(0, 232))->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor");
+  std::string stream_qos = "spec";
+  app.add_option("--stream-qos", stream_qos,
+                 "spec: cdhd.stream profiles (DDS deadline 2 ms, manual liveliness); light: "
+                 "cdhd.stream.light profiles, the bench's reader enforces the 2 ms deadline")
+      ->check(CLI::IsMember({"spec", "light"}))->capture_default_str();
+  int repeat = 1;
+  app.add_option("--repeat", repeat, "repetitions, ours and ddsperf interleaved")
+      ->check(CLI::Range(1, 100))->capture_default_str();
   app.add_option("--fifo", g_fifo_priority,
                  "run this process (all its DDS threads), cdhd-echo and ddsperf with SCHED_FIFO "
                  "at this priority (0: normal scheduling); on a shared machine")
       ->check(CLI::Range(0, 99));
   CLI11_PARSE(app, argc, argv);
+  const bool light = stream_qos == "light";
   if (g_fifo_priority > 0) {
     sched_param sp{};
     sp.sched_priority = g_fifo_priority;
@@ -376,42 +425,88 @@ int main(int argc, char** argv) {
   std::printf("scheduling: %s\n", g_fifo_priority > 0
                   ? ("SCHED_FIFO " + std::to_string(g_fifo_priority) + " for every measured process").c_str()
                   : "normal (SCHED_OTHER)");
+  std::printf("stream QoS: %s\n", light ? "light (no DDS deadline/liveliness; deadline in the layer)"
+                                         : "spec (DDS deadline 2 ms, MANUAL_BY_TOPIC liveliness 100 ms)");
   std::printf("ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "
               "PoseGrasp %zu B / ForceCommand %zu B payload fields\n",
               "Fast DDS 2.9.1", dds.profile.c_str(), dds.domain.value_or(0), rate_hz, duration_s,
               sizeof(msg::PoseGrasp), sizeof(msg::ForceCommand));
   std::fflush(stdout);
   try {
-    std::vector<std::pair<std::string, OursResult>> ours;
-    if (mode == "write" || mode == "both") {
-      ours.emplace_back("ours (write)", run_ours(dds, echo_path, rate_hz, duration_s, false));
-      print_ours("ours (loop write):", ours.back().second);
+    // Repetitions interleave ours and ddsperf, so that both see the same machine; the
+    // summary takes medians over the repetitions.
+    std::vector<std::string> labels;
+    std::vector<std::vector<double>> p50s, p99s, ratio50, ratio99;
+    std::vector<double> floor50, floor99;
+    for (int rep = 1; rep <= repeat; ++rep) {
+      std::printf("-- repetition %d/%d, load average %s", rep, repeat, loadavg().c_str());
+      std::vector<std::pair<std::string, OursResult>> ours;
+      if (mode == "write" || mode == "both") {
+        ours.emplace_back("ours (write)", run_ours(dds, echo_path, rate_hz, duration_s, false, light));
+        print_ours("ours (loop write):", ours.back().second);
+        std::fflush(stdout);
+      }
+      if (mode == "post" || mode == "both") {
+        ours.emplace_back("ours (post)", run_ours(dds, echo_path, rate_hz, duration_s, true, light));
+        print_ours("ours (post -> publisher):", ours.back().second);
+        std::fflush(stdout);
+      }
+      if (labels.empty()) {
+        for (const auto& o : ours) labels.push_back(o.first);
+        p50s.resize(ours.size());
+        p99s.resize(ours.size());
+        ratio50.resize(ours.size());
+        ratio99.resize(ours.size());
+      }
+      for (std::size_t i = 0; i < ours.size(); ++i) {
+        p50s[i].push_back(ours[i].second.rtt_us.p50);
+        p99s[i].push_back(ours[i].second.rtt_us.p99);
+      }
+      if (no_ddsperf) continue;
+      const DdsperfResult floor = run_ddsperf(ddsperf, duration_s, ddsperf_domain);
+      if (!floor.ok) {
+        std::printf("ddsperf floor: FAILED: %s\n", floor.error.c_str());
+        return 2;
+      }
+      std::printf("%-28s n=%llu over %zu s, timeouts %llu  p50 %7.1f  p90 %7.1f  p99 %7.1f "
+                  "(worst second %.1f)  max %8.1f  mean %7.1f us  (round trip = 2 x ddsperf's "
+                  "figures; count-weighted per-second percentiles)\n",
+                  "ddsperf ping 1000Hz / pong:", static_cast<unsigned long long>(floor.count),
+                  floor.intervals, static_cast<unsigned long long>(floor.timeouts), floor.p50,
+                  floor.p90, floor.p99, floor.p99_worst, floor.max, floor.mean);
+      floor50.push_back(floor.p50);
+      floor99.push_back(floor.p99);
+      for (std::size_t i = 0; i < ours.size(); ++i) {
+        // Ratios on like-for-like figures: per-second percentiles on both sides.
+        const Percentiles& w = ours[i].second.per_second_us;
+        ratio50[i].push_back(w.p50 / floor.p50);
+        ratio99[i].push_back(w.p99 / floor.p99);
+        std::printf("%s / ddsperf (per-second percentiles): p50 %.2fx  p90 %.2fx  p99 %.2fx\n",
+                    labels[i].c_str(), w.p50 / floor.p50, w.p90 / floor.p90, w.p99 / floor.p99);
+      }
       std::fflush(stdout);
     }
-    if (mode == "post" || mode == "both") {
-      ours.emplace_back("ours (post)", run_ours(dds, echo_path, rate_hz, duration_s, true));
-      print_ours("ours (post -> publisher):", ours.back().second);
-      std::fflush(stdout);
+    auto median = [](std::vector<double> v) {
+      if (v.empty()) return 0.0;
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    std::printf("== summary: medians over %d repetition(s) of %.0f s\n", repeat, duration_s);
+    if (!floor50.empty()) {
+      std::printf("ddsperf round trip: p50 %.1f us, p99 %.1f us\n", median(floor50),
+                  median(floor99));
     }
-    if (no_ddsperf) return 0;
-    const DdsperfResult floor = run_ddsperf(ddsperf, duration_s, ddsperf_domain);
-    if (!floor.ok) {
-      std::printf("ddsperf floor: FAILED: %s\n", floor.error.c_str());
-      return 2;
-    }
-    std::printf("%-28s n=%llu over %zu s, timeouts %llu  p50 %7.1f  p90 %7.1f  p99 %7.1f "
-                "(worst second %.1f)  max %8.1f  mean %7.1f us  (round trip = 2 x ddsperf's "
-                "figures; count-weighted per-second percentiles)\n",
-                "ddsperf ping 1000Hz / pong:", static_cast<unsigned long long>(floor.count),
-                floor.intervals, static_cast<unsigned long long>(floor.timeouts), floor.p50,
-                floor.p90, floor.p99, floor.p99_worst, floor.max, floor.mean);
-    for (const auto& [label, o] : ours) {
-      std::printf("%s / ddsperf: p50 %.2fx  p90 %.2fx  p99 %.2fx   targets: p50 <= 100 us (%s), "
-                  "p99 <= 300 us (%s), p50 ratio <= 3x (%s)\n",
-                  label.c_str(), o.rtt_us.p50 / floor.p50, o.rtt_us.p90 / floor.p90,
-                  o.rtt_us.p99 / floor.p99, o.rtt_us.p50 <= 100.0 ? "met" : "MISSED",
-                  o.rtt_us.p99 <= 300.0 ? "met" : "MISSED",
-                  o.rtt_us.p50 / floor.p50 <= 3.0 ? "met" : "MISSED");
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      const double m50 = median(p50s[i]), m99 = median(p99s[i]);
+      std::printf("%s: p50 %.1f us (target <= 100: %s), p99 %.1f us (target <= 300: %s)",
+                  labels[i].c_str(), m50, m50 <= 100.0 ? "met" : "MISSED", m99,
+                  m99 <= 300.0 ? "met" : "MISSED");
+      if (!ratio50[i].empty()) {
+        const double r50 = median(ratio50[i]);
+        std::printf(", ratio to ddsperf p50 %.2fx (target <= 3x: %s), p99 %.2fx", r50,
+                    r50 <= 3.0 ? "met" : "MISSED", median(ratio99[i]));
+      }
+      std::printf("\n");
     }
   } catch (const std::exception& e) {
     std::cerr << "cdhd-bench-rtt: error: " << e.what() << "\n";

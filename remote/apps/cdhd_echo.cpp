@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-force", config.max_force, "force norm saturation [N]")
       ->capture_default_str();
+  app.add_flag("--light-qos", config.light_qos,
+               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
       ->check(CLI::NonNegativeNumber);
   CLI11_PARSE(app, argc, argv);

@@ -70,12 +70,13 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config)
   config_.validate();
   writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
       participant, topics::topic_name(config_.device, topics::kServoCf),
-      topics::kServoCf.writer_profile);
+      config_.light_qos ? topics::kLightStreamWriterProfile : topics::kServoCf.writer_profile);
   common::ReaderOptions<cdhd::PoseGrasp> options;
   options.on_sample = [this](const msg::PoseGrasp& pose, std::size_t) { answer(pose); };
   reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
       participant, topics::topic_name(config_.device, topics::kMeasuredCp),
-      topics::kMeasuredCp.reader_profile, std::move(options));
+      config_.light_qos ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile,
+      std::move(options));
 }
 
 EchoNode::~EchoNode() {

@@ -230,5 +230,40 @@ TEST(DdsEvents, MoreSourcesThanSlotsAreDroppedAndCounted) {
   for (std::uint32_t id = 1; id < sources; ++id) EXPECT_GE(reader.find_slot(id), 0) << id;
 }
 
+
+TEST(DdsEvents, LightProfilesCarryNoDdsDeadlineAndTheLayerCountsMisses) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  Participant a(loopback_options("light-writer"));
+  Participant b(loopback_options("light-reader"));
+  std::atomic<int> callbacks{0};
+  common::ReaderOptions<cdhd::ForceCommand> ropt;
+  ropt.deadline = topics::kStreamDeadline;
+  ropt.on_deadline_missed = [&](std::size_t) { callbacks.fetch_add(1); };
+  Writer<cdhd::ForceCommand> writer(a, name, topics::kLightStreamWriterProfile);
+  Reader<cdhd::ForceCommand> reader(b, name, topics::kLightStreamReaderProfile, ropt);
+  EXPECT_EQ(reader.native().get_qos().deadline().period, eprosima::fastrtps::c_TimeInfinite);
+  EXPECT_EQ(writer.native().get_qos().deadline().period, eprosima::fastrtps::c_TimeInfinite);
+  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
+  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  msg::ForceCommand cmd;
+  cmd.source_id = 3;
+  EXPECT_EQ(reader.slot_status(0).deadline_missed, 0u) << "no source yet, no deadline";
+  {
+    Pacer pacer([&] { (void)writer.write(cmd); });
+    ASSERT_TRUE(eventually([&] { return reader.stats().received >= 100; }));
+  }
+  const int slot = reader.find_slot(3);
+  ASSERT_GE(slot, 0);
+  const auto s = static_cast<std::size_t>(slot);
+  const std::uint64_t before = reader.slot_status(s).deadline_missed;
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(s).deadline_missed >= before + 20; }));
+  const double silent_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // One miss per 2 ms period of silence: 20 misses need at least ~38 ms.
+  EXPECT_GE(silent_ms, 30.0);
+  EXPECT_GE(callbacks.load(), 20);
+}
+
 }  // namespace
 }  // namespace cdhd::test

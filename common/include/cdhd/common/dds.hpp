@@ -388,6 +388,11 @@ struct ReaderOptions {
   using Sample = typename WireTraits<Wire>::Plain;
   /// Also queue every sample for pop() (0: no queue). For command streams.
   std::size_t queue_depth = 0;
+  /// Deadline enforced by the layer (0: off), for the cdhd.stream.light profiles that carry
+  /// no DDS deadline: a monitor thread counts one miss per slot for every period without a
+  /// sample (as the DDS deadline QoS does) into SlotStatus::deadline_missed and calls
+  /// on_deadline_missed. Checked every period / 2.
+  std::chrono::nanoseconds deadline{0};
   /// DDS threads: every valid sample, with its slot (after it is stored for the loop).
   std::function<void(const Sample&, std::size_t slot)> on_sample;
   std::function<void(std::size_t slot)> on_deadline_missed;
@@ -417,9 +422,19 @@ class Reader {
     if (reader_ == nullptr) {
       throw DdsError(detail::describe("cannot create DataReader", topic_name_, reader_profile));
     }
+    if (options_.deadline.count() < 0) {
+      throw DdsError("ReaderOptions::deadline for topic '" + topic_name_ + "': negative");
+    }
+    if (options_.deadline.count() > 0) monitor_ = std::thread([this] { monitor_loop(); });
   }
 
   ~Reader() {
+    if (monitor_.joinable()) {
+      stop_monitor_.store(true, std::memory_order_release);
+      monitor_wake_.fetch_add(1, std::memory_order_release);
+      detail::futex_wake(monitor_wake_);
+      monitor_.join();
+    }
     reader_->set_listener(nullptr);
     { std::lock_guard<std::mutex> barrier(mutex_); }  // let a running callback finish
     participant_.subscriber().delete_datareader(reader_);
@@ -587,6 +602,32 @@ class Reader {
     }
   }
 
+  // Monitor thread (ReaderOptions::deadline > 0): software deadline per slot.
+  void monitor_loop() {
+    const auto period = static_cast<std::uint64_t>(options_.deadline.count());
+    std::array<std::uint64_t, kSlots> seen{};  // last_receive_ns seen per slot
+    std::array<std::uint64_t, kSlots> due{};   // next deadline per slot
+    while (!stop_monitor_.load(std::memory_order_acquire)) {
+      detail::futex_wait(monitor_wake_, monitor_wake_.load(std::memory_order_acquire),
+                         options_.deadline / 2);
+      const std::uint64_t now = monotonic_ns();
+      for (std::size_t i = 0; i < kSlots; ++i) {
+        Slot& slot = slots_[i];
+        if (!slot.used.load(std::memory_order_acquire)) continue;
+        const std::uint64_t rx = slot.last_receive_ns.load(std::memory_order_relaxed);
+        if (rx != seen[i]) {
+          seen[i] = rx;
+          due[i] = rx + period;
+        }
+        if (now <= due[i]) continue;
+        due[i] += period;
+        std::lock_guard<std::mutex> lock(mutex_);
+        slot.deadline_missed.fetch_add(1, std::memory_order_relaxed);
+        if (options_.on_deadline_missed) options_.on_deadline_missed(i);
+      }
+    }
+  }
+
   // DDS thread, under mutex_: slot of the sample's key, assigned on first sight.
   int slot_for(const Sample& s) {
     if constexpr (!Traits::kKeyed) {
@@ -637,6 +678,9 @@ class Reader {
   std::atomic<std::uint64_t> liveliness_lost_{0}, slots_full_{0}, queue_full_{0},
       incompatible_qos_{0};
   std::atomic<std::int32_t> matched_{0}, alive_writers_{0};
+  std::atomic<bool> stop_monitor_{false};
+  std::atomic<std::uint32_t> monitor_wake_{0};
+  std::thread monitor_;
 };
 
 }  // namespace cdhd::common

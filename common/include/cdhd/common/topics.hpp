@@ -3,6 +3,7 @@
 // Names follow CRTK: "<prefix>/measured_cp" etc., with the prefix naming the device, the
 // environment or the robot ("cdhd" by default for the device).
 
+#include <chrono>
 #include <string>
 #include <string_view>
 
@@ -46,6 +47,14 @@ inline constexpr TopicSpec kRobotMeasuredCp{"measured_cp", "cdhd.stream.writer",
 /// cdhd::RobotWrench, robot -> mapper, 1 kHz.
 inline constexpr TopicSpec kRobotMeasuredCf{"measured_cf", "cdhd.stream.writer",
                                             "cdhd.stream.reader"};
+
+/// Light variant of the 1 kHz stream profiles: no DDS deadline / liveliness (lower latency
+/// on Fast DDS 2.9); readers then set ReaderOptions::deadline = kStreamDeadline. Both ends
+/// of a topic must use the same variant.
+inline constexpr std::string_view kLightStreamWriterProfile = "cdhd.stream.light.writer";
+inline constexpr std::string_view kLightStreamReaderProfile = "cdhd.stream.light.reader";
+/// Deadline of the 1 kHz streams (the cdhd.stream profiles carry it as DDS QoS).
+inline constexpr std::chrono::nanoseconds kStreamDeadline{2000000};
 
 /// "<prefix>/<suffix>", e.g. topic_name("cdhd", kMeasuredCp) == "cdhd/measured_cp".
 inline std::string topic_name(std::string_view prefix, const TopicSpec& spec) {

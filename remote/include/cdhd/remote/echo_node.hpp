@@ -26,6 +26,7 @@ struct EchoConfig {
   common::msg::Vec3 torque{};      // N*m, constant
   double grasp_moment = 0.0;       // N*m, constant
   double max_force = 10.0;         // N, > 0: norm of the force is saturated to it
+  bool light_qos = false;          // cdhd.stream.light profiles (peer must use them too)
 
   /// Throws std::invalid_argument naming the field and the reason.
   void validate() const;
