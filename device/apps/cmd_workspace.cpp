@@ -110,7 +110,7 @@ struct CommonArgs {
   double tilt = 15.0, roll = 15.0;  // deg
   std::string rho = "20,35";        // deg
   std::string centre;               // mm, default from the config
-  int subdivisions = 12;
+  int subdivisions = 16;
   double tolerance = 0.5;
   int samples = 16;
   int threads = 2;

@@ -57,7 +57,7 @@ RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit, c
 
 /// Options of the octahedron volume.
 struct VolumeOptions {
-  int subdivisions = 12;   // divisions per octahedron edge (578 rays)
+  int subdivisions = 16;   // divisions per octahedron edge (1026 rays)
   double tolerance = 0.5;  // bisection tolerance on the boundary point (mm)
   int ray_samples = 16;    // samples per ray before bisection (star-shape check); 1 = none
   int threads = 2;
