@@ -1,5 +1,6 @@
-// Interposes the glibc malloc family in the test executable. libstdc++'s operator new and
-// Eigen's aligned allocator both go through malloc, so every heap allocation is seen.
+// Sees every heap allocation: libstdc++'s operator new and Eigen's aligned allocator both go
+// through malloc. Normal builds interpose the glibc malloc family in the test executable;
+// sanitizer builds (whose runtime owns malloc) use the sanitizer's allocation hook instead.
 
 #include "alloc_trap.hpp"
 
@@ -7,12 +8,17 @@
 #include <cstddef>
 #include <cstdlib>
 
+#if defined(__SANITIZE_ADDRESS__)
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
+                                                         void (*)(const volatile void*));
+#else
 extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t n, std::size_t size);
 void* __libc_realloc(void* ptr, std::size_t size);
 void* __libc_memalign(std::size_t alignment, std::size_t size);
 }
+#endif
 
 namespace {
 thread_local int armed_depth = 0;
@@ -23,6 +29,13 @@ inline void note() {
 }
 }  // namespace
 
+#if defined(__SANITIZE_ADDRESS__)
+namespace {
+void on_malloc(const volatile void*, std::size_t) { note(); }
+void on_free(const volatile void*) {}
+[[maybe_unused]] const int hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+}  // namespace
+#else
 extern "C" {
 void* malloc(std::size_t size) {
   note();
@@ -52,6 +65,7 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
   return 0;
 }
 }
+#endif
 
 namespace cdhd::test {
 
