@@ -5,7 +5,11 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <pthread.h>
+#include <sched.h>
+
 #include <cerrno>
+#include <cstring>
 #include <climits>
 #include <cstdlib>
 #include <ctime>
@@ -141,6 +145,16 @@ void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
   ts.tv_nsec = static_cast<long>(timeout.count() % 1000000000);
   syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, expected, &ts,
           nullptr, 0);
+}
+
+void set_fifo_priority(std::thread& thread, int priority, const std::string& what) {
+  sched_param sp{};
+  sp.sched_priority = priority;
+  const int rc = pthread_setschedparam(thread.native_handle(), SCHED_FIFO, &sp);
+  if (rc != 0) {
+    spdlog::warn("DDS publisher thread of '{}': SCHED_FIFO {} refused ({}); normal priority",
+                 what, priority, std::strerror(rc));
+  }
 }
 
 bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_least,

@@ -95,6 +95,7 @@ std::string machine() {
 }
 
 int g_fifo_priority = 0;  // > 0: every measured process runs SCHED_FIFO at this priority
+int g_publisher_priority = 0;  // > 0: SCHED_FIFO for the publisher thread of post mode
 
 /// A child process with its stdout optionally captured through a pipe.
 struct Child {
@@ -207,6 +208,7 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
     common::Participant participant(cdhd::apps::participant_options(dds, "cdhd-bench-rtt"));
     common::WriterOptions wopt;
     wopt.publisher_thread = post;
+    wopt.publisher_priority = g_publisher_priority;
     common::Writer<cdhd::PoseGrasp> writer(
         participant, topics::topic_name(dev, topics::kMeasuredCp),
         light ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile, wopt);
@@ -398,6 +400,10 @@ int main(int argc, char** argv) {
   app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
       ->check(CLI::Range(0, 232))->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor");
+  app.add_option("--publisher-fifo", g_publisher_priority,
+                 "post mode: SCHED_FIFO priority of the writer's publisher thread only (as the "
+                 "master may do), everything else normal")
+      ->check(CLI::Range(0, 99));
   std::string stream_qos = "spec";
   app.add_option("--stream-qos", stream_qos,
                  "spec: cdhd.stream profiles (DDS deadline 2 ms, manual liveliness); light: "
@@ -425,6 +431,9 @@ int main(int argc, char** argv) {
   std::printf("scheduling: %s\n", g_fifo_priority > 0
                   ? ("SCHED_FIFO " + std::to_string(g_fifo_priority) + " for every measured process").c_str()
                   : "normal (SCHED_OTHER)");
+  if (g_publisher_priority > 0) {
+    std::printf("post mode: publisher thread SCHED_FIFO %d\n", g_publisher_priority);
+  }
   std::printf("stream QoS: %s\n", light ? "light (no DDS deadline/liveliness; deadline in the layer)"
                                          : "spec (DDS deadline 2 ms, MANUAL_BY_TOPIC liveliness 100 ms)");
   std::printf("ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "

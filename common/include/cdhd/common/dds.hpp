@@ -45,6 +45,10 @@
 //   //    }
 //   //    A deadline miss shows as st.deadline_missed increasing (about once per 2 ms of
 //   //    silence); lost liveliness (or the writer gone) as st.alive == false.
+//   //    Lower-latency variant (docs/dds.md): topics::kLightStreamWriterProfile /
+//   //    kLightStreamReaderProfile on BOTH ends of a stream, and on the reader
+//   //    ReaderOptions::deadline = topics::kStreamDeadline (the layer counts the misses;
+//   //    st.alive then only follows matching, as there is no manual liveliness).
 //
 //   // 4. Status writer (reliable, 100 Hz) and operating_state writer (reliable, transient
 //   //    local: a late joiner gets the current state), both posted from the loop.
@@ -171,6 +175,8 @@ namespace detail {
 void futex_wake(std::atomic<std::uint32_t>& word) noexcept;
 void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
                 std::chrono::nanoseconds timeout) noexcept;
+// Configure time: SCHED_FIFO `priority` for `thread`; a warning naming `what` if refused.
+void set_fifo_priority(std::thread& thread, int priority, const std::string& what);
 bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_least,
                       std::chrono::milliseconds timeout);
 std::string describe(const char* what, const std::string& topic, std::string_view profile);
@@ -193,6 +199,10 @@ struct WriterStats {
 struct WriterOptions {
   /// Start a publisher thread fed by post(): the loop side never calls into Fast DDS.
   bool publisher_thread = false;
+  /// SCHED_FIFO priority of the publisher thread (0: inherit the creator's scheduling). The
+  /// hand-off costs one thread wake-up; on a loaded machine a normal-priority publisher
+  /// thread waits for the CPU (docs/dds.md). If not permitted: a warning, normal priority.
+  int publisher_priority = 0;
   /// DDS threads: called on matched-count change, missed deadline, lost liveliness.
   std::function<void(std::int32_t matched)> on_matched;
   std::function<void()> on_deadline_missed;
@@ -218,6 +228,9 @@ class Writer {
     }
     if (options_.publisher_thread) {
       thread_ = std::thread([this] { publisher_loop(); });
+      if (options_.publisher_priority > 0) {
+        detail::set_fifo_priority(thread_, options_.publisher_priority, topic_name_);
+      }
     }
   }
 
