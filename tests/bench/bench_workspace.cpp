@@ -22,16 +22,10 @@ void BM_UsefulVolume(benchmark::State& state) {
   opt.subdivisions = static_cast<int>(state.range(0));
   opt.tolerance = 0.1 * static_cast<double>(state.range(1));
   opt.threads = static_cast<int>(state.range(2));
-  double v = 0.0;
-  std::size_t evals = 0;
   for (auto _ : state) {
     const auto r = dev::useful_volume(best(), dev::OrientationRanges{}, opt);
-    v = r.volume;
-    evals = r.evaluations;
-    benchmark::DoNotOptimize(v);
+    state.SetLabel("volume " + std::to_string(r.volume) + " mm3, " + std::to_string(r.evaluations) + " point tests");
   }
-  state.counters["volume_mm3"] = v;
-  state.counters["points"] = static_cast<double>(evals);
 }
 BENCHMARK(BM_UsefulVolume)
     ->Args({4, 20, 2})
