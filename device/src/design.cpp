@@ -193,19 +193,18 @@ DesignScore evaluate_design(const DesignVector& p, const DesignObjectiveOptions&
     s.cost = 10.0 + short_by / m;
     return s;
   }
-  s.handle_length = std::sqrt(spec.passive.l14 * spec.passive.l14 - m * m) +
-                    std::sqrt(spec.passive.l17 * spec.passive.l17 - m * m);
-  if (s.handle_length > opt.max_handle_length) {
-    s.reason = "handle longer than the bound";
-    s.cost = 5.0 + (s.handle_length - opt.max_handle_length) / 100.0;
-    return s;
-  }
   Geometry g;
   try {
     g = Geometry::make(spec);
   } catch (const std::exception& e) {
     s.reason = e.what();
     s.cost = 20.0;
+    return s;
+  }
+  s.handle_length = 2.0 * g.h();
+  if (s.handle_length > opt.max_handle_length) {
+    s.reason = "handle longer than the bound";
+    s.cost = 5.0 + (s.handle_length - opt.max_handle_length) / 100.0;
     return s;
   }
   s.valid = true;
