@@ -391,7 +391,7 @@ void run_report(const CommonArgs& ca, const std::string& out_dir, bool pictures)
 struct DesignArgs {
   std::uint64_t seed = 1;
   int population = 0, generations = 300, restarts = 2, stall = 40, threads = 2;
-  double time_limit = 600.0, max_handle = 0.0, tilt = 15.0, roll = 15.0;
+  double time_limit = 600.0, max_handle = 0.0, min_margin = 0.0, tilt = 15.0, roll = 15.0;
   std::string rho = "20,35", first_stage = "box", strategy = "best1bin", out, name = "best_design";
   std::vector<std::string> init;
   int subdivisions = 6, samples = 8;
@@ -406,6 +406,7 @@ void run_design(const DesignArgs& a) {
   obj.ranges.validate();
   obj.first_stage = a.first_stage == "margin" ? FirstStage::kMargin : FirstStage::kBox;
   if (a.max_handle > 0.0) obj.max_handle_length = a.max_handle;
+  obj.min_corner_margin = a.min_margin;
   obj.volume.subdivisions = a.subdivisions;
   obj.volume.tolerance = a.tolerance;
   obj.volume.ray_samples = a.samples;
@@ -437,6 +438,7 @@ void run_design(const DesignArgs& a) {
        << " s).\n# Target box: theta_x, theta_y +-" << a.tilt << " deg, theta_z +-" << a.roll << " deg, rho "
        << rho[0] << "-" << rho[1] << " deg";
   if (a.max_handle > 0.0) yaml << "; handle length 2h <= " << a.max_handle << " mm";
+  if (a.min_margin > 0.0) yaml << "; worst-corner margin >= " << a.min_margin;
   yaml << ".\n# P1..P14:";
   yaml << std::setprecision(2);
   for (double p : r.best) yaml << ' ' << p;
@@ -535,6 +537,8 @@ void add_workspace_commands(CLI::App& app) {
   des->add_option("-j,--threads", da->threads, "threads")->check(CLI::Range(1, 64));
   des->add_option("--max-handle", da->max_handle, "bound on the handle length 2h (mm), 0 = none")
       ->check(CLI::NonNegativeNumber);
+  des->add_option("--min-margin", da->min_margin, "required worst-corner margin at the centre before volume counts")
+      ->check(CLI::Range(0.0, 1.0));
   des->add_option("--tilt", da->tilt, "target box ±tilt θx, θy (deg)")->check(CLI::Range(0.0, 89.0));
   des->add_option("--roll", da->roll, "target box ±roll θz (deg)")->check(CLI::Range(0.0, 89.0));
   des->add_option("--rho", da->rho, "grasp range min,max (deg)");

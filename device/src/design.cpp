@@ -210,12 +210,17 @@ DesignScore evaluate_design(const DesignVector& p, const DesignObjectiveOptions&
   s.valid = true;
   const CornerMargins cm = corner_margins(g, spec.centre, opt.ranges, opt.wrench);
   s.centre_margin = cm.worst();
-  s.centre_inside = s.centre_margin > 0.0;
+  s.centre_inside = s.centre_margin > opt.min_corner_margin;
   s.conditioning = statics_conditioning(g, centre_pose(g), opt.wrench);
   const double degeneracy = std::max(0.0, 1.0 - s.conditioning / opt.min_conditioning);
   if (!s.centre_inside) {
     if (opt.first_stage == FirstStage::kMargin) {
-      s.cost = 1.0 - s.centre_margin + degeneracy;
+      s.cost = 2.0 + opt.min_corner_margin - s.centre_margin + degeneracy;
+      return s;
+    }
+    if (s.centre_margin > 0.0) {  // inside the whole target box, short of the required margin
+      s.box_scale = 1.0;
+      s.cost = 1.0 - s.centre_margin / opt.min_corner_margin + degeneracy;
       return s;
     }
     const OrientationRanges& r = opt.ranges;
@@ -224,10 +229,10 @@ DesignScore evaluate_design(const DesignVector& p, const DesignObjectiveOptions&
     const OrientationBox box =
         largest_orientation_box(g, spec.centre, tilt, roll, r.rho_lo, r.rho_hi, 2e-3, 1.0, 4, opt.wrench);
     if (box.scale <= 0.0) {
-      s.cost = 2.0 - box.limiting.worst() + degeneracy;
+      s.cost = 3.0 - box.limiting.worst() + degeneracy;
     } else {
       s.box_scale = box.scale;
-      s.cost = 1.0 - box.scale + degeneracy;
+      s.cost = 2.0 - box.scale + degeneracy;
     }
     return s;
   }

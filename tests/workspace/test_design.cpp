@@ -83,10 +83,10 @@ TEST(DesignObjective, StagesAreOrdered) {
   const auto a = dev::evaluate_design(table1, opt);  // centre outside even at θ = 0
   const auto b = dev::evaluate_design(d16, opt);     // inside up to about ±13°
   EXPECT_TRUE(a.valid);
-  EXPECT_GE(a.cost, 2.0);
-  EXPECT_GT(b.cost, 0.0);
-  EXPECT_LT(b.cost, 1.0);
-  EXPECT_NEAR(b.box_scale, 1.0 - b.cost, 1e-12);
+  EXPECT_GE(a.cost, 3.0);
+  EXPECT_GT(b.cost, 1.0);
+  EXPECT_LT(b.cost, 2.0);
+  EXPECT_NEAR(b.box_scale, 2.0 - b.cost, 1e-12);
   auto ten = opt;
   ten.ranges = dev::OrientationRanges::symmetric(10 * std::numbers::pi / 180, 10 * std::numbers::pi / 180,
                                                  20 * std::numbers::pi / 180, 35 * std::numbers::pi / 180);
@@ -94,6 +94,13 @@ TEST(DesignObjective, StagesAreOrdered) {
   EXPECT_TRUE(c.centre_inside);
   EXPECT_GT(c.volume, 0.0);
   EXPECT_LT(c.cost, 0.0);
+  auto robust = ten;
+  robust.min_corner_margin = 0.5;  // more than D16x10 has at ±10° (0.115)
+  const auto e = dev::evaluate_design(d16, robust);
+  EXPECT_FALSE(e.centre_inside);
+  EXPECT_GT(e.cost, 0.0);
+  EXPECT_LT(e.cost, 1.0);
+  EXPECT_NEAR(e.cost, 1.0 - e.centre_margin / 0.5, 1e-12);
   auto bounded = opt;
   bounded.max_handle_length = 300.0;
   const auto d = dev::evaluate_design(d16, bounded);  // 2h = 373 mm

@@ -1,15 +1,17 @@
 #pragma once
 // Design optimiser: differential evolution over the 14 design parameters of MODEL.md §7.
 //
-// Objective, in two stages (the useful volume is 0 until the centre is inside the target box
-// ±tilt (θx, θy), ±roll (θz), ρ ∈ [rho_lo, rho_hi]):
+// Objective (lower is better), in stages (the useful volume is 0 until the centre is inside
+// the target box ±tilt (θx, θy), ±roll (θz), ρ ∈ [rho_lo, rho_hi]):
 //   stage 1, centre outside the target box, one of
-//     kMargin: cost = 1 − worst-corner margin at the centre (≥ 1);
-//     kBox (default): cost = 2 − margin at θ = 0 while even that is outside (≥ 2), then
-//       1 − κ (in (0, 1]) with κ the largest scale of the target box that the centre passes;
+//     kMargin: cost = 2 + min_corner_margin − worst-corner margin at the centre (≥ 2);
+//     kBox (default): cost = 3 − margin at θ = 0 while even that is outside (≥ 3), then
+//       2 − κ (in (1, 2)) with κ the largest scale of the target box that the centre passes;
 //       the worst-corner margin stalls at designs where one cable's t0 entry changes sign
 //       across the corners and creeps to 0 from below; κ keeps improving there;
-//   stage 2, centre inside:                 cost = −useful volume / 10⁶ mm³ (≤ 0).
+//   stage 1b (min_corner_margin > 0), every corner inside but the worst margin below the
+//     required one: cost = 1 − margin / min_corner_margin (in (0, 1));
+//   stage 2, worst-corner margin above min_corner_margin: cost = −useful volume / 10⁶ mm³.
 // Invalid designs (the platform cannot be built, a finger cable shorter than the finger radius,
 // a handle longer than the bound) cost more than any stage-1 design, graded by how far they
 // are from valid so that the search is pushed back. Degenerate designs, where A^T nearly loses
@@ -104,6 +106,7 @@ struct DesignObjectiveOptions {
   VolumeOptions volume{};      // resolution of the stage-2 volume (threads ignored: 1)
   double max_handle_length = std::numeric_limits<double>::infinity();  // bound on 2h (mm)
   double min_conditioning = 1e-4;  // below this at the centre pose, the design is penalised
+  double min_corner_margin = 0.0;  // stage 2 only above this worst-corner margin (robust designs)
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
   static DesignObjectiveOptions coarse();  // the optimiser's default: 6 subdivisions, 2 mm
 };
