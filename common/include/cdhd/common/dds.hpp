@@ -199,9 +199,10 @@ struct WriterStats {
 struct WriterOptions {
   /// Start a publisher thread fed by post(): the loop side never calls into Fast DDS.
   bool publisher_thread = false;
-  /// SCHED_FIFO priority of the publisher thread (0: inherit the creator's scheduling). The
-  /// hand-off costs one thread wake-up; on a loaded machine a normal-priority publisher
-  /// thread waits for the CPU (docs/dds.md). If not permitted: a warning, normal priority.
+  /// SCHED_FIFO priority of the publisher thread (0: inherit the creator's scheduling). If
+  /// not permitted: a warning, normal priority. Measured on the loaded 2-core VM: no clear
+  /// gain with the light stream profiles, and worse with the specified ones (the FIFO
+  /// thread then waits on Fast DDS mutexes held by normal-priority threads): docs/dds.md.
   int publisher_priority = 0;
   /// DDS threads: called on matched-count change, missed deadline, lost liveliness.
   std::function<void(std::int32_t matched)> on_matched;
@@ -428,15 +429,15 @@ class Reader {
          std::string_view reader_profile, Options options = {})
       : participant_(participant), topic_name_(topic_name), options_(std::move(options)),
         listener_(*this) {
+    if (options_.deadline.count() < 0) {
+      throw DdsError("ReaderOptions::deadline for topic '" + topic_name_ + "': negative");
+    }
     if (options_.queue_depth > 0) queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
     auto& topic = participant_.template topic<Wire>(topic_name_);
     reader_ = participant_.subscriber().create_datareader_with_profile(
         &topic, std::string(reader_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
     if (reader_ == nullptr) {
       throw DdsError(detail::describe("cannot create DataReader", topic_name_, reader_profile));
-    }
-    if (options_.deadline.count() < 0) {
-      throw DdsError("ReaderOptions::deadline for topic '" + topic_name_ + "': negative");
     }
     if (options_.deadline.count() > 0) monitor_ = std::thread([this] { monitor_loop(); });
   }
