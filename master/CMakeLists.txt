@@ -1,2 +1,6 @@
 # cdhd_master: the master-side haptic process on the device PC.
 cdhd_add_module(cdhd_master DEPS cdhd_device cdhd_common)
+
+# cdhd-master: the haptic process (loop thread, device backend, DDS edge).
+add_executable(cdhd-master apps/cdhd_master.cpp)
+target_link_libraries(cdhd-master PRIVATE cdhd_master CLI11::CLI11)

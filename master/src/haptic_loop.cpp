@@ -270,8 +270,12 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
   constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff |
                                           device::kFaultCommunication |
                                           device::kFaultCommandRejected;
-  if ((encoders_.faults & kDeviceFaults) != 0) fault(StateReason::kDeviceFault, now_ns);
+  if ((encoders_.faults & kDeviceFaults) != 0) {
+    ++counters_.device_faults;
+    fault(StateReason::kDeviceFault, now_ns);
+  }
   if (!encoders_.valid || !encoders_.q.allFinite()) {
+    ++counters_.encoder_faults;
     fault(StateReason::kEncoderInvalid, now_ns);
     pose_valid_ = false;
     q_prev_valid_ = false;
@@ -281,6 +285,7 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     const double dt = std::max(1e-9 * static_cast<double>(encoders_.stamp_ns - q_prev_ns_), period_s_);
     const double step = (encoders_.q - q_prev_).cwiseAbs().maxCoeff();
     if (step > config_.max_cable_speed_mm_s * dt) {
+      ++counters_.encoder_faults;
       fault(StateReason::kEncoderJump, now_ns);
       pose_valid_ = false;  // the next solve starts cold
     }
@@ -480,6 +485,7 @@ void HapticLoop::publish_status(std::int64_t now_ns) noexcept {
   st.source_count = source_count_;
   for (int i = 0; i < source_count_; ++i) st.sources[i] = sources_[i].status;
   st.timing = timing_;
+  st.counters = counters_;
   io_.post_status(st);
 }
 

@@ -107,6 +107,12 @@ void LoopThread::run() noexcept {
     snap.last_latency_ns = latency;
     snap.max_latency_ns = timing_.latency.max();
     snap.max_compute_ns = timing_.compute.max();
+    snap.rate_hz = 1e9 / static_cast<double>(period_ns_);
+    if ((timing_.cycles & 127u) == 0) {  // a histogram scan: a few µs every 128 cycles
+      snap.jitter_p50_ns = timing_.jitter.percentile(0.50);
+      snap.jitter_p99_ns = timing_.jitter.percentile(0.99);
+      snap.jitter_max_ns = timing_.jitter.max();
+    }
     loop_.set_timing(snap);
     (void)loop_.step(wake);
 

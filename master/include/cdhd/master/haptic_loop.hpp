@@ -53,20 +53,6 @@ struct LoopConfig {
 /// Throws ConfigError naming the field when a value is out of its range.
 void validate(const LoopConfig& config);
 
-/// Counters of the loop (read from the loop thread, or after it stopped).
-struct LoopCounters {
-  std::uint64_t cycles = 0;
-  std::uint64_t poses = 0;
-  std::uint64_t dpk_cold = 0;
-  std::uint64_t dpk_failures = 0;
-  std::uint64_t distribution_failures = 0;
-  std::uint64_t scaled_cycles = 0;     // cycles with force scale < 1
-  std::uint64_t device_write_errors = 0;
-  std::uint64_t transitions = 0;
-  std::uint64_t commands = 0;
-  std::uint64_t commands_refused = 0;
-};
-
 /// Round-trip histogram: 2 µs bins up to 10 ms.
 using RttHistogram = DurationHistogram<5000, 2000>;
 

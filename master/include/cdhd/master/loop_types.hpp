@@ -64,7 +64,8 @@ struct ForceCommand {
 
 /// Health of one force source's link, as the transport reports it.
 struct SourceLink {
-  bool alive = false;                // liveliness of the source's writer (false: never seen)
+  bool alive = false;
+  std::uint64_t liveliness_lost = 0;  // liveliness-lost events so far                // liveliness of the source's writer (false: never seen)
   std::uint64_t deadline_misses = 0;  // requested-deadline-missed events so far
   std::uint64_t received = 0;         // samples the transport received
   std::uint64_t lost = 0;             // samples missing from the source's sequence
@@ -87,6 +88,10 @@ struct TimingSnapshot {
   std::int64_t max_latency_ns = 0;
   std::int64_t last_compute_ns = 0;  // time spent in the cycle
   std::int64_t max_compute_ns = 0;
+  std::int64_t jitter_p50_ns = 0;    // |period - nominal| since start, refreshed periodically
+  std::int64_t jitter_p99_ns = 0;
+  std::int64_t jitter_max_ns = 0;
+  double rate_hz = 0.0;
 };
 
 /// State of one force source as the loop sees it.
@@ -98,6 +103,22 @@ struct SourceStatus {
   std::uint64_t superseded = 0;  // samples never used because a newer one came in the same cycle
   std::uint64_t deadline_misses = 0;
   std::int64_t last_rtt_ns = 0;  // pose -> force round trip of the last sample with a known echo
+};
+
+/// Counters of the loop (read from the loop thread, or after it stopped).
+struct LoopCounters {
+  std::uint64_t cycles = 0;
+  std::uint64_t poses = 0;
+  std::uint64_t dpk_cold = 0;
+  std::uint64_t dpk_failures = 0;
+  std::uint64_t distribution_failures = 0;
+  std::uint64_t scaled_cycles = 0;     // cycles with force scale < 1
+  std::uint64_t device_write_errors = 0;
+  std::uint64_t transitions = 0;
+  std::uint64_t commands = 0;
+  std::uint64_t commands_refused = 0;
+  std::uint64_t encoder_faults = 0;    // invalid frames and implausible jumps
+  std::uint64_t device_faults = 0;     // cycles the device reported a fault
 };
 
 /// Device status at 100 Hz (`status`).
@@ -117,6 +138,7 @@ struct StatusSnapshot {
   int source_count = 0;
   std::array<SourceStatus, kMaxSources> sources{};
   TimingSnapshot timing{};
+  LoopCounters counters{};
 };
 
 /// An event for the log (drained and logged outside the loop).

@@ -1,0 +1,281 @@
+// `cdhd-master`: the master-side haptic process. Loop thread at 1-4 kHz on a device backend
+// (the simulated device: `--device sim`), DDS edge on the configured participant profile,
+// spdlog outside the loop, clean shutdown on SIGINT / SIGTERM with a final summary.
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+
+#include <spdlog/spdlog.h>
+
+#include "cdhd/common/dds.hpp"
+#include "cdhd/master/config.hpp"
+#include "cdhd/master/dds_io.hpp"
+#include "cdhd/master/haptic_loop.hpp"
+#include "cdhd/master/loop_thread.hpp"
+
+namespace {
+
+using namespace cdhd::master;
+
+sigset_t block_termination_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // inherited by every thread created later
+  return set;
+}
+
+int wait_signal(const sigset_t& set, int timeout_ms) {
+  timespec ts{};
+  ts.tv_sec = timeout_ms / 1000;
+  ts.tv_nsec = static_cast<long>(timeout_ms % 1000) * 1000000L;
+  const int sig = sigtimedwait(&set, nullptr, &ts);
+  return sig > 0 ? sig : 0;
+}
+
+void log_event(const LoopEvent& e, const HapticLoop& loop) {
+  const auto source_name = [&](int i) -> std::string {
+    return i < loop.source_count() ? loop.config().sources[i].name : "?";
+  };
+  switch (e.kind) {
+    case LoopEventKind::kStateChanged:
+      if (e.state == OperatingState::kFault) {
+        spdlog::error("state -> FAULT: {} (device faults 0x{:x}: {})", to_string(e.reason),
+                      e.device_faults, cdhd::device::fault_name(e.device_faults));
+      } else {
+        spdlog::info("state -> {} ({})", to_string(e.state), to_string(e.reason));
+      }
+      break;
+    case LoopEventKind::kCommandRefused:
+      spdlog::warn("command '{}' refused in state {}",
+                   to_string(static_cast<StateCommandKind>(e.code)), to_string(e.state));
+      break;
+    case LoopEventKind::kSampleRejected:
+      spdlog::warn("force source '{}': sample rejected ({}); further rejections of this burst are counted only",
+                   source_name(e.source), to_string(static_cast<RejectCause>(e.code)));
+      break;
+    case LoopEventKind::kSourceLost:
+      spdlog::warn("force source '{}' lost (deadline, liveliness or stale): fading out", source_name(e.source));
+      break;
+    case LoopEventKind::kSourceReturned:
+      spdlog::info("force source '{}' active: fading in", source_name(e.source));
+      break;
+    case LoopEventKind::kDistributionFailed:
+      spdlog::warn("tension distribution failed ({}): holding pretension",
+                   cdhd::device::to_string(static_cast<cdhd::device::Status>(e.code)));
+      break;
+    case LoopEventKind::kDrivesOff:
+      spdlog::error("fault hold time elapsed: motor power off");
+      break;
+  }
+}
+
+void drain_events(HapticLoop& loop) {
+  LoopEvent e;
+  while (loop.events().pop(e)) log_event(e, loop);
+}
+
+double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
+
+/// Prints the final summary (and writes it as JSON when `json_path` is set).
+void summarise(const HapticLoop& loop, const LoopThread& thread, const DdsIo* dds,
+               double rate_hz, double elapsed_s, const std::string& json_path) {
+  const LoopTiming& t = thread.timing();
+  const LoopCounters& c = loop.counters();
+  std::ostringstream js;
+  js << "{\n  \"rate_hz\": " << rate_hz << ",\n  \"elapsed_s\": " << elapsed_s
+     << ",\n  \"cycles\": " << t.cycles << ",\n  \"overruns\": " << t.overruns
+     << ",\n  \"skipped_periods\": " << t.skipped_periods
+     << ",\n  \"jitter_us\": {\"p50\": " << us(t.jitter.percentile(0.5))
+     << ", \"p99\": " << us(t.jitter.percentile(0.99)) << ", \"p999\": " << us(t.jitter.percentile(0.999))
+     << ", \"max\": " << us(t.jitter.max()) << "},\n  \"latency_us\": {\"p50\": "
+     << us(t.latency.percentile(0.5)) << ", \"p99\": " << us(t.latency.percentile(0.99))
+     << ", \"max\": " << us(t.latency.max()) << "},\n  \"compute_us\": {\"p50\": "
+     << us(t.compute.percentile(0.5)) << ", \"p99\": " << us(t.compute.percentile(0.99))
+     << ", \"max\": " << us(t.compute.max()) << "},\n  \"state\": \"" << to_string(loop.state())
+     << "\",\n  \"reason\": \"" << to_string(loop.reason()) << "\",\n  \"poses\": " << c.poses
+     << ",\n  \"dpk_failures\": " << c.dpk_failures << ",\n  \"scaled_cycles\": " << c.scaled_cycles
+     << ",\n  \"sources\": [";
+
+  spdlog::info("summary: {} cycles in {:.3f} s at {} Hz, {} overruns ({} periods skipped)", t.cycles,
+               elapsed_s, rate_hz, t.overruns, t.skipped_periods);
+  spdlog::info("summary: period jitter p50 {:.1f} us, p99 {:.1f} us, p99.9 {:.1f} us, max {:.1f} us; "
+               "wake-up latency p99 {:.1f} us; cycle time p50 {:.1f} us, max {:.1f} us",
+               us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)),
+               us(t.jitter.percentile(0.999)), us(t.jitter.max()), us(t.latency.percentile(0.99)),
+               us(t.compute.percentile(0.5)), us(t.compute.max()));
+  spdlog::info("summary: final state {} ({}); poses {}, DPK failures {}, scaled cycles {}, "
+               "distribution failures {}", to_string(loop.state()), to_string(loop.reason()), c.poses,
+               c.dpk_failures, c.scaled_cycles, c.distribution_failures);
+  for (int i = 0; i < loop.source_count(); ++i) {
+    const SourceStatus& s = loop.source_status(i);
+    const RttHistogram& r = loop.rtt(i);
+    spdlog::info("summary: source '{}' (id {}): accepted {}, rejected {}, superseded {}, deadline "
+                 "misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
+                 loop.config().sources[i].name, loop.config().sources[i].id, s.accepted, s.rejected,
+                 s.superseded, s.deadline_misses, s.weight, r.count(), us(r.percentile(0.5)),
+                 us(r.percentile(0.9)), us(r.percentile(0.99)), us(r.max()));
+    js << (i ? ", " : "") << "\n    {\"name\": \"" << loop.config().sources[i].name
+       << "\", \"id\": " << loop.config().sources[i].id << ", \"accepted\": " << s.accepted
+       << ", \"rejected\": " << s.rejected << ", \"superseded\": " << s.superseded
+       << ", \"deadline_misses\": " << s.deadline_misses << ", \"rtt_count\": " << r.count()
+       << ", \"rtt_us\": {\"p50\": " << us(r.percentile(0.5)) << ", \"p90\": " << us(r.percentile(0.9))
+       << ", \"p99\": " << us(r.percentile(0.99)) << ", \"max\": " << us(r.max()) << "}}";
+  }
+  js << "],\n  \"topics\": [";
+  if (dds != nullptr) {
+    bool first = true;
+    for (const TopicCounters& tc : dds->traffic()) {
+      spdlog::info("summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
+                   tc.topic, tc.sent, tc.received, tc.lost, tc.deadline_missed, tc.matched);
+      js << (first ? "" : ", ") << "\n    {\"topic\": \"" << tc.topic << "\", \"sent\": " << tc.sent
+         << ", \"received\": " << tc.received << ", \"lost\": " << tc.lost
+         << ", \"deadline_missed\": " << tc.deadline_missed << "}";
+      first = false;
+    }
+  }
+  js << "]\n}\n";
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << js.str();
+    if (!out) spdlog::error("cannot write the summary to {}", json_path);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = block_termination_signals();
+
+  CLI::App app{"cdhd-master: the haptic process of the 7-DOF cable device"};
+  std::string config_path = shipped_master_config();
+  std::string device_backend;
+  std::optional<double> rate;
+  double duration_s = 0.0;
+  std::string profile = "cdhd.participant";
+  std::string profiles_file = cdhd::common::default_profiles_file();
+  std::optional<std::uint32_t> domain;
+  std::string device_name;
+  std::string geometry;
+  std::string summary_file;
+  std::string log_level = "info";
+  std::optional<int> priority;
+  bool enable = false;
+  bool no_dds = false;
+  app.add_option("--config", config_path, "master YAML config")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--device", device_backend, "device backend: sim (the simulated device)")
+      ->check(CLI::IsMember({"sim"}));
+  app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")->check(CLI::Range(100.0, 4000.0));
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--profile", profile, "DDS participant profile (cdhd.participant, cdhd.participant.loopback, ...)")
+      ->capture_default_str();
+  app.add_option("--profiles-file", profiles_file, "Fast DDS XML profiles file")->check(CLI::ExistingFile);
+  app.add_option("--domain", domain, "DDS domain id (default: the profile's)")->check(CLI::Range(0, 232));
+  app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
+  app.add_option("--geometry", geometry, "device geometry YAML or shipped config name (config: device.geometry)");
+  app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
+  app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")->check(CLI::Range(0, 99));
+  app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
+  app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  try {
+    MasterConfig cfg = load_master_config(config_path);
+    if (!device_backend.empty()) cfg.device_backend = device_backend;
+    if (rate) cfg.loop.rate_hz = *rate;
+    if (!device_name.empty()) cfg.dds.device_name = device_name;
+    if (!geometry.empty()) cfg.geometry = geometry;
+    if (priority) cfg.realtime.priority = *priority;
+    cfg.enable_on_start = cfg.enable_on_start || enable;
+    validate(cfg.loop);
+
+    const cdhd::device::Geometry g = load_master_geometry(cfg);
+    std::unique_ptr<cdhd::device::Device> device = make_device(cfg, g);
+    spdlog::info("cdhd-master: device '{}' ({} backend), geometry '{}', {} Hz, {} force source(s)",
+                 cfg.dds.device_name, device->backend_name(), g.spec().name, cfg.loop.rate_hz,
+                 cfg.loop.sources.size());
+
+    // DDS first, from this normal-priority thread: Fast DDS threads inherit its scheduling.
+    std::unique_ptr<cdhd::common::Participant> participant;
+    std::unique_ptr<DdsIo> dds;
+    std::unique_ptr<LocalIo> local;
+    LoopIo* io = nullptr;
+    if (no_dds) {
+      local = std::make_unique<LocalIo>();
+      io = local.get();
+    } else {
+      cdhd::common::ParticipantOptions popt;
+      popt.profiles_file = profiles_file;
+      popt.profile = profile;
+      popt.domain_id = domain;
+      popt.name = "cdhd-master";
+      participant = std::make_unique<cdhd::common::Participant>(popt);
+      dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop);
+      io = dds.get();
+      spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*", participant->domain_id(),
+                   profile, cfg.dds.device_name);
+    }
+
+    auto loop = std::make_unique<HapticLoop>(cfg.loop, *device, *io);
+    if (cfg.enable_on_start) {
+      StateCommand c;
+      c.kind = StateCommandKind::kEnable;
+      (void)loop->commands().push(c);
+    }
+    const auto max_cycles = static_cast<std::uint64_t>(std::llround(duration_s * cfg.loop.rate_hz));
+    LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
+    const auto start = std::chrono::steady_clock::now();
+    thread.start();
+    const RealtimeReport& rt = thread.realtime();
+    if (cfg.realtime.priority > 0 && !rt.fifo) {
+      spdlog::warn("SCHED_FIFO priority {} not permitted ({}): the loop runs at normal priority, "
+                   "expect more jitter (grant CAP_SYS_NICE or an rtprio limit)",
+                   cfg.realtime.priority, std::strerror(rt.fifo_error));
+    }
+    if (cfg.realtime.lock_memory && !rt.memory_locked) {
+      spdlog::warn("mlockall not permitted ({}): page faults may delay the loop (raise memlock limit)",
+                   std::strerror(rt.mlock_error));
+    }
+    if (cfg.realtime.cpu >= 0 && !rt.pinned) {
+      spdlog::warn("cannot pin the loop thread to CPU {} ({})", cfg.realtime.cpu, std::strerror(rt.pin_error));
+    }
+
+    int sig = 0;
+    while (!thread.finished()) {
+      sig = wait_signal(signals, 50);
+      drain_events(*loop);
+      if (sig != 0) {
+        spdlog::info("cdhd-master: {} received, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
+        break;
+      }
+    }
+    thread.request_stop();
+    thread.join();
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    drain_events(*loop);
+    summarise(*loop, thread, dds.get(), cfg.loop.rate_hz, elapsed, summary_file);
+    loop.reset();
+    dds.reset();
+    participant.reset();
+  } catch (const cdhd::device::ConfigError& e) {
+    std::cerr << "cdhd-master: config error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "cdhd-master: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
