@@ -9,8 +9,11 @@
 #include <functional>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
 
 #include <cdhd/common/dds.hpp>
+#include <cdhd/common/topics.hpp>
 
 namespace cdhd::test {
 
@@ -34,6 +37,27 @@ inline std::string unique_prefix() {
   prefix += std::to_string(counter.fetch_add(1));
   return prefix;
 }
+
+/// The two ends of one topic: a writer and a reader in two participants on loopback.
+template <typename Wire>
+struct Link {
+  explicit Link(const common::topics::TopicSpec& spec, common::WriterOptions wopt = {},
+                common::ReaderOptions<Wire> ropt = {}, bool udp_only = false)
+      : name(common::topics::topic_name(unique_prefix(), spec)),
+        a(loopback_options(name + "-writer", udp_only)),
+        b(loopback_options(name + "-reader", udp_only)),
+        writer(a, name, spec.writer_profile, std::move(wopt)),
+        reader(b, name, spec.reader_profile, std::move(ropt)) {}
+  /// Waits (up to 5 s) for discovery on both ends.
+  [[nodiscard]] bool matched() {
+    return writer.wait_for_matched(1, std::chrono::seconds(5)) &&
+           reader.wait_for_matched(1, std::chrono::seconds(5));
+  }
+  std::string name;
+  common::Participant a, b;
+  common::Writer<Wire> writer;
+  common::Reader<Wire> reader;
+};
 
 /// Polls `done` every millisecond until it holds or `timeout` passes.
 inline bool eventually(const std::function<bool()>& done,

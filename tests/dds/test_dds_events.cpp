@@ -44,21 +44,7 @@ class Pacer {
   std::thread thread_;
 };
 
-struct PosePair {
-  explicit PosePair(common::WriterOptions wopt = {}, common::ReaderOptions<cdhd::PoseGrasp> ropt = {})
-      : name(topics::topic_name(unique_prefix(), topics::kMeasuredCp)),
-        a(loopback_options("events-writer")),
-        b(loopback_options("events-reader")),
-        writer(a, name, topics::kMeasuredCp.writer_profile, std::move(wopt)),
-        reader(b, name, topics::kMeasuredCp.reader_profile, std::move(ropt)) {}
-  bool matched() {
-    return writer.wait_for_matched(1, 5s) && reader.wait_for_matched(1, 5s);
-  }
-  std::string name;
-  Participant a, b;
-  Writer<cdhd::PoseGrasp> writer;
-  Reader<cdhd::PoseGrasp> reader;
-};
+using PosePair = Link<cdhd::PoseGrasp>;
 
 TEST(DdsEvents, DeadlineMissedFiresOnBothSidesWhenTheWriterStops) {
   std::atomic<int> reader_callbacks{0}, writer_callbacks{0};
@@ -68,7 +54,7 @@ TEST(DdsEvents, DeadlineMissedFiresOnBothSidesWhenTheWriterStops) {
   ropt.on_deadline_missed = [&](std::size_t slot) {
     if (slot == 0) reader_callbacks.fetch_add(1);
   };
-  PosePair p(wopt, ropt);
+  PosePair p(topics::kMeasuredCp, wopt, ropt);
   ASSERT_TRUE(p.matched());
   {
     Pacer pacer([&] { (void)p.writer.write(msg::PoseGrasp{}); });
@@ -112,7 +98,7 @@ TEST(DdsEvents, LivelinessIsLostWhenTheWriterStopsAndRegainedWhenItResumes) {
   ropt.on_liveliness = [&](std::size_t, bool alive) {
     (alive ? regained_callbacks : lost_callbacks).fetch_add(1);
   };
-  PosePair p({}, ropt);
+  PosePair p(topics::kMeasuredCp, {}, ropt);
   ASSERT_TRUE(p.matched());
   {
     Pacer pacer([&] { (void)p.writer.write(msg::PoseGrasp{}); });
@@ -133,7 +119,7 @@ TEST(DdsEvents, LivelinessIsLostWhenTheWriterStopsAndRegainedWhenItResumes) {
 }
 
 TEST(DdsEvents, LostSamplesAreCountedFromSequenceGaps) {
-  PosePair p;
+  PosePair p(topics::kMeasuredCp);
   ASSERT_TRUE(p.matched());
   // Write wire samples directly with chosen sequence numbers: 3 and 4, then 7..9 missing.
   cdhd::PoseGrasp wire;
@@ -206,13 +192,9 @@ TEST(DdsEvents, KeyedSourcesKeepSeparateSlotsDeadlinesAndLiveliness) {
 }
 
 TEST(DdsEvents, MoreSourcesThanSlotsAreDroppedAndCounted) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  Participant a(loopback_options("slots-writer"));
-  Participant b(loopback_options("slots-reader"));
-  Writer<cdhd::ForceCommand> writer(a, name, topics::kServoCf.writer_profile);
-  Reader<cdhd::ForceCommand> reader(b, name, topics::kServoCf.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
-  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  Link<cdhd::ForceCommand> link(topics::kServoCf);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   cdhd::ForceCommand wire;
   wire.header().seq(1);
   const std::uint32_t sources = msg::kMaxForceSources + 1;

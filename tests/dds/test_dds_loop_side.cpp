@@ -10,21 +10,14 @@
 namespace cdhd::test {
 namespace {
 
-using common::Participant;
-using common::Reader;
-using common::Writer;
 namespace msg = common::msg;
 namespace topics = common::topics;
 using namespace std::chrono_literals;
 
 TEST(DdsLoopSide, ReadGivesTheNewestSampleOnceWithoutAllocating) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
-  Participant a(loopback_options("loop-writer"));
-  Participant b(loopback_options("loop-reader"));
-  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
-  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
-  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   msg::PoseGrasp pose;
   for (int i = 1; i <= 5; ++i) {
     pose.grasp = 0.1 * i;
@@ -57,15 +50,11 @@ TEST(DdsLoopSide, ReadGivesTheNewestSampleOnceWithoutAllocating) {
 }
 
 TEST(DdsLoopSide, PostHandsOffToThePublisherThreadWithoutAllocating) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
-  Participant a(loopback_options("post-writer"));
-  Participant b(loopback_options("post-reader"));
   common::WriterOptions wopt;
   wopt.publisher_thread = true;
-  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile, wopt);
-  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
-  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp, wopt);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
 
   msg::PoseGrasp pose;
   pose.position = {0.01, 0.02, 0.03};
@@ -102,13 +91,9 @@ TEST(DdsLoopSide, PostHandsOffToThePublisherThreadWithoutAllocating) {
 TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
   // DataWriter::write from the calling thread: measured and stated, not assumed. The loop
   // uses post() (previous test) whatever this count is.
-  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
-  Participant a(loopback_options("alloc-writer"));
-  Participant b(loopback_options("alloc-reader"));
-  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
-  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
-  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   msg::PoseGrasp pose;
   for (int i = 0; i < 20; ++i) ASSERT_TRUE(writer.write(pose));  // warm-up
   constexpr int kWrites = 100;
@@ -125,15 +110,11 @@ TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
 }
 
 TEST(DdsLoopSide, CommandsAreQueuedInOrderAndPoppedWithoutAllocating) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kStateCommand);
-  Participant a(loopback_options("cmd-writer"));
-  Participant b(loopback_options("cmd-reader"));
-  Writer<cdhd::OperatingStateCommand> writer(a, name, topics::kStateCommand.writer_profile);
   common::ReaderOptions<cdhd::OperatingStateCommand> ropt;
   ropt.queue_depth = 16;
-  Reader<cdhd::OperatingStateCommand> reader(b, name, topics::kStateCommand.reader_profile, ropt);
-  ASSERT_TRUE(writer.wait_for_matched(1, 5s));
-  ASSERT_TRUE(reader.wait_for_matched(1, 5s));
+  Link<cdhd::OperatingStateCommand> link(topics::kStateCommand, {}, ropt);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   const msg::OperatingCommandKind sequence[] = {
       msg::OperatingCommandKind::kHome, msg::OperatingCommandKind::kEnable,
       msg::OperatingCommandKind::kPause, msg::OperatingCommandKind::kResume,

@@ -33,14 +33,9 @@ msg::PoseGrasp distinct_pose(double base) {
 }
 
 TEST(DdsRoundTrip, PoseArrivesFieldForFieldWithSeqAndStamp) {
-  const std::string dev = unique_prefix();
-  Participant a(loopback_options("pose-writer"));
-  Participant b(loopback_options("pose-reader"));
-  const std::string name = topics::topic_name(dev, topics::kMeasuredCp);
-  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
-  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
-  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
 
   const msg::PoseGrasp sent = distinct_pose(7.0);
   const std::uint64_t before = common::wire_clock_ns();
@@ -65,13 +60,9 @@ TEST(DdsRoundTrip, PoseArrivesFieldForFieldWithSeqAndStamp) {
 
 
 TEST(DdsRoundTrip, PoseOverTheUdpOnlyProfile) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kMeasuredCp);
-  Participant a(loopback_options("udp-writer", true));
-  Participant b(loopback_options("udp-reader", true));
-  Writer<cdhd::PoseGrasp> writer(a, name, topics::kMeasuredCp.writer_profile);
-  Reader<cdhd::PoseGrasp> reader(b, name, topics::kMeasuredCp.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
-  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp, {}, {}, true);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   const msg::PoseGrasp sent = distinct_pose(-3.0);
   ASSERT_TRUE(writer.write(sent));
   msg::PoseGrasp got;
@@ -81,13 +72,9 @@ TEST(DdsRoundTrip, PoseOverTheUdpOnlyProfile) {
 }
 
 TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  Participant a(loopback_options("force-writer"));
-  Participant b(loopback_options("force-reader"));
-  Writer<cdhd::ForceCommand> writer(a, name, topics::kServoCf.writer_profile);
-  Reader<cdhd::ForceCommand> reader(b, name, topics::kServoCf.reader_profile);
-  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
-  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  Link<cdhd::ForceCommand> link(topics::kServoCf);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   msg::ForceCommand cmd;
   cmd.source_id = 42;
   cmd.pose_seq = 1234;
@@ -112,16 +99,12 @@ TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
 }
 
 TEST(DdsRoundTrip, StatusIsReliableAcrossABurst) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kStatus);
-  Participant a(loopback_options("status-writer"));
-  Participant b(loopback_options("status-reader"));
-  Writer<cdhd::DeviceStatus> writer(a, name, topics::kStatus.writer_profile);
   std::atomic<std::uint64_t> seq_sum{0};
   common::ReaderOptions<cdhd::DeviceStatus> ropt;
   ropt.on_sample = [&](const msg::DeviceStatus& s, std::size_t) { seq_sum.fetch_add(s.header.seq); };
-  Reader<cdhd::DeviceStatus> reader(b, name, topics::kStatus.reader_profile, ropt);
-  ASSERT_TRUE(writer.wait_for_matched(1, std::chrono::seconds(5)));
-  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  Link<cdhd::DeviceStatus> link(topics::kStatus, {}, ropt);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
   msg::DeviceStatus st;
   for (std::size_t i = 0; i < msg::kAllCables; ++i) st.tensions[i] = 10.0 + static_cast<double>(i);
   constexpr std::uint64_t kCount = 50;
