@@ -13,7 +13,7 @@
 // the boundary points, Σ (u_A × u_B)·u_C / 6 · λ_A λ_B λ_C, which is inscribed and converges
 // slowly (a sphere at n = 8 comes out 2.3 % small, a box 6.7 %); and the default, the same
 // integral V = ∫ r³/3 dΩ by solid-angle quadrature, Σ Ω_ABC (r_A³ + r_B³ + r_C³) / 9, exact for
-// a sphere about the centre and within 1 % for a box at n = 8.
+// a sphere about the centre, 1.1 % for a box at n = 8 and 0.02 % at n = 12.
 //
 // Configuration-time code (allocates); predicates are called from several threads at once.
 
