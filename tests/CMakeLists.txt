@@ -36,6 +36,10 @@ if(FASTDDS_CLI)
 endif()
 cdhd_add_test_suite(dds DEPS cdhd_common cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote)
+if(TARGET cdhd_master_tests)
+  # The multi-process tests spawn these executables from CDHD_BINARY_DIR.
+  add_dependencies(cdhd_master_tests cdhd-master cdhd-echo)
+endif()
 
 # Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
