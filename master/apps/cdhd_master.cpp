@@ -93,7 +93,8 @@ void summarise(const HapticLoop& loop, const LoopThread& thread, const DdsIo* dd
   const LoopTiming& t = thread.timing();
   const LoopCounters& c = loop.counters();
   std::ostringstream js;
-  js << "{\n  \"rate_hz\": " << rate_hz << ",\n  \"elapsed_s\": " << elapsed_s
+  js << "{\n  \"poses_superseded\": " << (dds ? dds->poses_superseded() : 0)
+     << ",\n  \"rate_hz\": " << rate_hz << ",\n  \"elapsed_s\": " << elapsed_s
      << ",\n  \"cycles\": " << t.cycles << ",\n  \"overruns\": " << t.overruns
      << ",\n  \"skipped_periods\": " << t.skipped_periods
      << ",\n  \"jitter_us\": {\"p50\": " << us(t.jitter.percentile(0.5))
@@ -172,6 +173,8 @@ int main(int argc, char** argv) {
   std::optional<int> priority;
   bool enable = false;
   bool no_dds = false;
+  int wait_sources = 0;
+  double wait_timeout_s = 10.0;
   app.add_option("--config", config_path, "master YAML config")->check(CLI::ExistingFile)->capture_default_str();
   app.add_option("--device", device_backend, "device backend: sim (the simulated device)")
       ->check(CLI::IsMember({"sim"}));
@@ -186,6 +189,11 @@ int main(int argc, char** argv) {
   app.add_option("--geometry", geometry, "device geometry YAML or shipped config name (config: device.geometry)");
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
   app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")->check(CLI::Range(0, 99));
+  app.add_option("--wait-sources", wait_sources,
+                 "before starting the loop, wait until this many force sources matched")
+      ->check(CLI::Range(0, kMaxSources));
+  app.add_option("--wait-timeout", wait_timeout_s, "give up waiting for sources after [s]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
   app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
@@ -227,6 +235,14 @@ int main(int argc, char** argv) {
       io = dds.get();
       spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*", participant->domain_id(),
                    profile, cfg.dds.device_name);
+      if (wait_sources > 0) {
+        const auto timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
+        if (!dds->wait_for_sources(wait_sources, timeout)) {
+          spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources, wait_timeout_s);
+          return 3;
+        }
+        spdlog::info("cdhd-master: {} force source(s) matched", wait_sources);
+      }
     }
 
     auto loop = std::make_unique<HapticLoop>(cfg.loop, *device, *io);

@@ -184,11 +184,16 @@ bool DdsIo::pop_command(StateCommand& out) noexcept {
   return false;
 }
 
-bool DdsIo::wait_for_sources(std::chrono::milliseconds timeout) const {
+bool DdsIo::wait_for_sources(int writers, std::chrono::milliseconds timeout) const {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
-  if (!force_reader_.wait_for_matched(source_count_, timeout)) return false;
+  if (!force_reader_.wait_for_matched(writers, timeout)) return false;
   const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-  return pose_writer_.wait_for_matched(source_count_, std::max(left, std::chrono::milliseconds(1)));
+  return pose_writer_.wait_for_matched(writers, std::max(left, std::chrono::milliseconds(1)));
+}
+
+std::uint64_t DdsIo::poses_superseded() const noexcept {
+  const common::WriterStats s = pose_writer_.stats();
+  return s.posted - s.sent - s.failed;
 }
 
 std::vector<TopicCounters> DdsIo::traffic() const {

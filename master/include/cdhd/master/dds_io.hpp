@@ -42,9 +42,10 @@ class DdsIo final : public LoopIo {
   [[nodiscard]] SourceLink link(int index) noexcept override;
   bool pop_command(StateCommand& out) noexcept override;
 
-  /// Configure time: waits until every configured source has matched a servo_cf writer and
-  /// the pose has as many readers.
-  bool wait_for_sources(std::chrono::milliseconds timeout) const;
+  /// Configure time: waits until `writers` servo_cf writers and as many pose readers matched.
+  bool wait_for_sources(int writers, std::chrono::milliseconds timeout) const;
+  /// Poses handed to the publisher thread but superseded before it sent them (any thread).
+  [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
   /// Traffic per topic (any thread).
   [[nodiscard]] std::vector<TopicCounters> traffic() const;
   /// Commands ignored because the loop has no such command (e.g. home).

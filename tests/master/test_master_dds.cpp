@@ -1,0 +1,241 @@
+// The master over real Fast DDS on loopback (UDPv4 on 127.0.0.1, separate participants): the
+// echo force source answering every pose for 10 s at 1 kHz; deadline-miss fade when the
+// source stops; and the two executables as separate processes.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <mutex>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cdhd/common/dds.hpp"
+#include "cdhd/common/topics.hpp"
+#include "cdhd/master/dds_io.hpp"
+#include "cdhd/master/loop_thread.hpp"
+#include "cdhd/remote/echo_node.hpp"
+#include "loop_fixture.hpp"
+
+namespace cdhd::master::test {
+namespace {
+
+constexpr const char* kProfile = "cdhd.participant.loopback.udp";
+
+/// A domain and topic prefix of our own: other test runs on this host stay apart.
+std::uint32_t test_domain() { return 100u + static_cast<std::uint32_t>(getpid() % 100); }
+std::string test_device(const char* tag) { return std::string("t") + std::to_string(getpid()) + tag; }
+
+common::ParticipantOptions participant(const char* name) {
+  common::ParticipantOptions o;
+  o.profile = kProfile;
+  o.domain_id = test_domain();
+  o.name = name;
+  return o;
+}
+
+LoopConfig dds_loop_config() {
+  LoopConfig cfg;
+  SourceConfig s = test_source(1);
+  s.fade_out_s = 0.05;
+  s.fade_in_s = 0.1;
+  s.stale_after_s = 0.01;
+  cfg.sources.push_back(s);
+  return cfg;
+}
+
+remote::EchoConfig echo_config(const std::string& device) {
+  remote::EchoConfig e;
+  e.device = device;
+  e.source_id = 1;
+  e.stiffness = 50.0;  // spring to the origin: a few newtons at the workspace centre
+  e.max_force = 5.0;
+  return e;
+}
+
+TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
+  const std::string device = test_device("rt");
+  const device::Geometry g = default_geometry();
+  device::SimDevice sim(g, {});
+  common::Participant master_participant(participant("master"));
+  common::Participant echo_participant(participant("echo"));
+  const LoopConfig cfg = dds_loop_config();
+  DdsIo io(master_participant, device, cfg);
+  remote::EchoNode echo(echo_participant, echo_config(device));
+  ASSERT_TRUE(io.wait_for_sources(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(echo.wait_for_peer(std::chrono::seconds(10)));
+
+  auto loop = std::make_unique<HapticLoop>(cfg, sim, io);
+  StateCommand enable;
+  enable.kind = StateCommandKind::kEnable;
+  ASSERT_TRUE(loop->commands().push(enable));
+  {
+    LoopThread thread(*loop, 1000.0, RealtimeConfig{}, 10000);
+    thread.start();
+    thread.join();
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // last answers drain
+
+  const remote::EchoStats es = echo.stats();
+  const SourceStatus& src = loop->source_status(0);
+  EXPECT_EQ(loop->counters().cycles, 10000u);
+  EXPECT_EQ(loop->counters().poses, 10000u);
+  // Loss on the wire: pose gaps the echo saw beyond those the publisher thread superseded
+  // (never sent), and force-command gaps the master's reader saw.
+  EXPECT_EQ(es.poses_lost, io.poses_superseded());
+  EXPECT_EQ(es.answered, es.poses);
+  std::uint64_t servo_lost = 1;
+  for (const TopicCounters& t : io.traffic()) {
+    if (t.topic.find("servo_cf[1]") != std::string::npos) {
+      servo_lost = t.lost;
+      EXPECT_EQ(t.received, es.answered);
+    }
+  }
+  EXPECT_EQ(servo_lost, 0u);
+  EXPECT_GT(src.accepted, 9000u);
+  EXPECT_EQ(src.rejected, 0u);
+  // Round trip through the echoed seq: one per accepted sample.
+  const RttHistogram& rtt = loop->rtt(0);
+  EXPECT_EQ(rtt.count(), src.accepted);
+  EXPECT_GT(rtt.percentile(0.5), 0);
+  EXPECT_LT(rtt.percentile(0.5), 2000000);  // a sanity bound (2 ms), not a performance claim
+  EXPECT_EQ(loop->state(), OperatingState::kDisabled);  // deactivated at the end
+  EXPECT_EQ(loop->counters().transitions, 2u);          // ENABLED, then DISABLED: no fault
+}
+
+TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) {
+  const std::string device = test_device("dl");
+  const device::Geometry g = default_geometry();
+  device::SimDevice sim(g, {});
+  common::Participant master_participant(participant("master"));
+  common::Participant echo_participant(participant("echo"));
+  const LoopConfig cfg = dds_loop_config();
+  DdsIo io(master_participant, device, cfg);
+
+  // Watch the published status (reliable, 100 Hz) from the other participant.
+  std::mutex mutex;
+  std::vector<common::msg::SourceState> seen;
+  common::ReaderOptions<::cdhd::DeviceStatus> ropt;
+  ropt.on_sample = [&](const common::msg::DeviceStatus& s, std::size_t) {
+    std::lock_guard<std::mutex> lock(mutex);
+    seen.push_back(s.sources[0]);
+  };
+  common::Reader<::cdhd::DeviceStatus> status_reader(
+      echo_participant, common::topics::topic_name(device, common::topics::kStatus),
+      common::topics::kStatus.reader_profile, ropt);
+
+  auto echo = std::make_unique<remote::EchoNode>(echo_participant, echo_config(device));
+  ASSERT_TRUE(io.wait_for_sources(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(status_reader.wait_for_matched(1, std::chrono::seconds(10)));
+
+  auto loop = std::make_unique<HapticLoop>(cfg, sim, io);
+  StateCommand enable;
+  enable.kind = StateCommandKind::kEnable;
+  ASSERT_TRUE(loop->commands().push(enable));
+  LoopThread thread(*loop, 1000.0, RealtimeConfig{}, 0);
+  thread.start();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  std::size_t before_stop = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    before_stop = seen.size();
+    ASSERT_GT(before_stop, 50u);
+    EXPECT_EQ(seen.back().mode, common::msg::SourceMode::kActive);
+    EXPECT_DOUBLE_EQ(seen.back().weight, 1.0);
+  }
+  echo.reset();  // the source stops answering
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  thread.request_stop();
+  thread.join();
+
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_GT(seen.size(), before_stop + 20);
+  const common::msg::SourceState last = seen.back();
+  EXPECT_EQ(last.mode, common::msg::SourceMode::kLost);
+  EXPECT_DOUBLE_EQ(last.weight, 0.0);
+  EXPECT_GT(last.deadline_missed, 0u);
+  // The weight falls monotonically (no jump back up) and passes through intermediate values:
+  // a fade, not a step. 50 ms of fade at 100 Hz status: a few samples in between.
+  int intermediate = 0;
+  for (std::size_t i = before_stop; i < seen.size(); ++i) {
+    EXPECT_LE(seen[i].weight, seen[i - 1].weight + 1e-12);
+    if (seen[i].weight > 0.0 && seen[i].weight < 1.0) ++intermediate;
+  }
+  EXPECT_GE(intermediate, 2);
+}
+
+// --- Separate processes --------------------------------------------------------------------
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    if (freopen(log.c_str(), "w", stdout) == nullptr || freopen(log.c_str(), "a", stderr) == nullptr) _exit(126);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid, int timeout_s) {
+  for (int i = 0; i < timeout_s * 10; ++i) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  return -2;
+}
+
+double json_number(const std::string& text, const std::string& key) {
+  const std::regex re("\"" + key + "\": ([-0-9.e+]+)");
+  std::smatch m;
+  if (!std::regex_search(text, m, re)) return -1.0;
+  return std::stod(m[1].str());
+}
+
+TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
+  const std::string bin = CDHD_BINARY_DIR;
+  const std::string device = test_device("proc");
+  const std::string domain = std::to_string(test_domain());
+  const std::string tmp = ::testing::TempDir();
+  const std::string summary = tmp + "/cdhd_master_summary_" + std::to_string(getpid()) + ".json";
+  const pid_t echo = spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain,
+                            "--device", device, "--stiffness", "50", "--duration", "20"},
+                           tmp + "/cdhd_echo.log");
+  const pid_t master = spawn({bin + "/master/cdhd-master", "--device", "sim", "--profile", kProfile,
+                              "--domain", domain, "--device-name", device, "--duration", "3",
+                              "--enable", "--wait-sources", "1", "--summary-file", summary},
+                             tmp + "/cdhd_master.log");
+  const int master_rc = wait_exit(master, 30);
+  kill(echo, SIGTERM);  // a clean shutdown on SIGTERM
+  const int echo_rc = wait_exit(echo, 10);
+  EXPECT_EQ(master_rc, 0);
+  EXPECT_EQ(echo_rc, 0);
+
+  std::ifstream in(summary);
+  ASSERT_TRUE(in) << "no summary at " << summary;
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  EXPECT_EQ(json_number(text, "cycles"), 3000.0);
+  EXPECT_GT(json_number(text, "accepted"), 2500.0);  // the echo source, first in the list
+  EXPECT_GT(json_number(text, "rtt_count"), 2500.0);
+  EXPECT_NE(text.find("\"state\": \"DISABLED\""), std::string::npos);
+  const std::regex servo("servo_cf\\[1\\]\", \"sent\": 0, \"received\": ([0-9]+), \"lost\": ([0-9]+)");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, servo)) << text;
+  EXPECT_GT(std::stoull(m[1].str()), 2500u);
+  EXPECT_EQ(std::stoull(m[2].str()), 0u);
+}
+
+}  // namespace
+}  // namespace cdhd::master::test
