@@ -1,0 +1,150 @@
+// Loop period jitter of the master's loop thread on this machine, and the cost of one
+// haptic cycle.
+//
+//   cdhd_bench_master_jitter [--seconds S] [--rate HZ] [--priority P] [benchmark flags]
+//
+// First runs the real loop thread (SCHED_FIFO when permitted, mlockall, absolute-time
+// sleeps) on the simulated device with a moving operator and an in-process force source for
+// S seconds (default 10) at HZ (default 1000), and prints period jitter p50/p99/p99.9/max,
+// wake-up latency and cycle time. Then runs the Google Benchmark of one full cycle.
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cdhd/device/sim_device.hpp"
+#include "cdhd/master/haptic_loop.hpp"
+#include "cdhd/master/loop_thread.hpp"
+
+namespace {
+
+using namespace cdhd;
+
+device::SimDeviceConfig moving_operator() {
+  device::SimDeviceConfig sim;
+  sim.motion = device::SimMotion::kLissajous;
+  sim.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
+  sim.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
+  sim.noise_mm = 0.0005;
+  return sim;
+}
+
+master::LoopConfig one_source() {
+  master::LoopConfig cfg;
+  master::SourceConfig s;
+  s.name = "bench";
+  s.id = 1;
+  cfg.sources.push_back(s);
+  return cfg;
+}
+
+master::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
+  master::ForceCommand c;
+  c.seq = seq;
+  c.echo_seq = echo;
+  c.rx_ns = master::monotonic_ns();
+  c.wrench = {2.0, -1.0, 1.5, 0.02, 0.01, 0.0, 0.01};
+  return c;
+}
+
+double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
+
+void run_jitter(double seconds, double rate, int priority) {
+  const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
+  device::SimDevice sim(g, moving_operator());
+  master::LocalIo io;
+  auto loop = std::make_unique<master::HapticLoop>(one_source(), sim, io);
+  master::StateCommand enable;
+  enable.kind = master::StateCommandKind::kEnable;
+  (void)loop->commands().push(enable);
+  master::RealtimeConfig rt;
+  rt.priority = priority;
+  const auto cycles = static_cast<std::uint64_t>(seconds * rate);
+  master::LoopThread thread(*loop, rate, rt, cycles);
+
+  // A force source thread answering each new pose, as a DDS thread would.
+  std::atomic<bool> stop{false};
+  std::thread source([&] {
+    std::uint64_t seq = 0;
+    master::PoseSample p;
+    while (!stop.load()) {
+      if (io.pose.read(p)) io.send_force(0, command(++seq, p.seq));
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  thread.start();
+  const master::RealtimeReport r = thread.realtime();
+  thread.join();
+  stop = true;
+  source.join();
+
+  const master::LoopTiming& t = thread.timing();
+  std::printf("loop jitter: %.0f Hz for %.1f s, SCHED_FIFO %s (priority %d), mlockall %s\n", rate,
+              seconds, r.fifo ? "on" : "REFUSED", priority, r.memory_locked ? "on" : "REFUSED");
+  std::printf("  cycles %llu, overruns %llu, skipped periods %llu, final state %s\n",
+              static_cast<unsigned long long>(t.cycles), static_cast<unsigned long long>(t.overruns),
+              static_cast<unsigned long long>(t.skipped_periods), master::to_string(loop->state()));
+  std::printf("  period jitter |T - T0|: p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n",
+              us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)),
+              us(t.jitter.percentile(0.999)), us(t.jitter.max()));
+  std::printf("  wake-up latency:      p50 %.1f us, p99 %.1f us, max %.1f us\n",
+              us(t.latency.percentile(0.5)), us(t.latency.percentile(0.99)), us(t.latency.max()));
+  std::printf("  cycle time:           p50 %.1f us, p99 %.1f us, max %.1f us\n",
+              us(t.compute.percentile(0.5)), us(t.compute.percentile(0.99)), us(t.compute.max()));
+  std::printf("  source: accepted %llu, round trip p50 %.1f us (in-process, thread hand-off)\n",
+              static_cast<unsigned long long>(loop->source_status(0).accepted),
+              us(loop->rtt(0).percentile(0.5)));
+}
+
+/// One full haptic cycle (read, DPK warm, validate/blend, distribution, motor command).
+void BM_HapticCycle(benchmark::State& state) {
+  const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
+  device::SimDevice sim(g, moving_operator());
+  master::LocalIo io;
+  auto loop = std::make_unique<master::HapticLoop>(one_source(), sim, io);
+  master::StateCommand enable;
+  enable.kind = master::StateCommandKind::kEnable;
+  (void)loop->commands().push(enable);
+  std::int64_t now = 1000000000;
+  std::uint64_t seq = 0;
+  for (auto _ : state) {
+    io.send_force(0, command(++seq, loop->pose_seq()));
+    now += 1000000;
+    benchmark::DoNotOptimize(loop->step(now));
+  }
+  state.counters["state_enabled"] = loop->state() == master::OperatingState::kEnabled ? 1 : 0;
+}
+BENCHMARK(BM_HapticCycle)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 10.0;
+  double rate = 1000.0;
+  int priority = 80;
+  std::vector<char*> rest{argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--seconds" && i + 1 < argc) {
+      seconds = std::atof(argv[++i]);
+    } else if (a == "--rate" && i + 1 < argc) {
+      rate = std::atof(argv[++i]);
+    } else if (a == "--priority" && i + 1 < argc) {
+      priority = std::atoi(argv[++i]);
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  if (seconds > 0.0) run_jitter(seconds, rate, priority);
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
