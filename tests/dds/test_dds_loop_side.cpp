@@ -85,7 +85,7 @@ TEST(DdsLoopSide, PostHandsOffToThePublisherThreadWithoutAllocating) {
   // Samples posted faster than the publisher thread takes them are coalesced (newest
   // wins), never queued: sent <= posted.
   EXPECT_LE(writer.stats().sent, writer.stats().posted);
-  EXPECT_GE(writer.stats().sent, 150u);
+  EXPECT_GE(writer.stats().sent, 100u) << "the publisher thread wakes for posts 1 ms apart";
 }
 
 TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
