@@ -11,6 +11,7 @@
 
 #include "cdhd/device/model.hpp"
 #include "commands.hpp"
+#include "parse.hpp"
 
 namespace cdhd::tool {
 namespace {
@@ -18,32 +19,6 @@ namespace {
 using namespace cdhd::device;
 constexpr double kDeg = std::numbers::pi / 180.0;
 int g_exit_code = 0;
-
-// Parses "a,b,c" or "a b c" into exactly n finite numbers; the error names the option.
-std::vector<double> parse_numbers(const std::string& text, std::size_t n, const std::string& option) {
-  std::string s = text;
-  for (char& c : s)
-    if (c == ',') c = ' ';
-  std::istringstream in(s);
-  std::vector<double> out;
-  std::string token;
-  while (in >> token) {
-    std::size_t used = 0;
-    double v = 0;
-    try {
-      v = std::stod(token, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != token.size()) throw std::invalid_argument(option + ": '" + token + "' is not a number");
-    if (!std::isfinite(v)) throw std::invalid_argument(option + ": '" + token + "' is not finite");
-    out.push_back(v);
-  }
-  if (out.size() != n)
-    throw std::invalid_argument(option + ": expected " + std::to_string(n) + " numbers, got " +
-                                std::to_string(out.size()));
-  return out;
-}
 
 class Json {
  public:

@@ -18,6 +18,7 @@
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/workspace_model.hpp"
 #include "commands.hpp"
+#include "parse.hpp"
 
 namespace cdhd::tool {
 namespace {
@@ -70,31 +71,6 @@ class JObj {
   std::vector<std::string> items_;
 };
 
-std::vector<double> parse_list(const std::string& text, std::size_t n, const std::string& option) {
-  std::string s = text;
-  for (char& c : s) {
-    if (c == ',') c = ' ';
-  }
-  std::istringstream in(s);
-  std::vector<double> out;
-  std::string tok;
-  while (in >> tok) {
-    std::size_t used = 0;
-    double v = 0.0;
-    try {
-      v = std::stod(tok, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != tok.size() || !std::isfinite(v)) throw std::invalid_argument(option + ": '" + tok + "' is not a finite number");
-    out.push_back(v);
-  }
-  if (out.size() != n) {
-    throw std::invalid_argument(option + ": expected " + std::to_string(n) + " numbers, got " + std::to_string(out.size()));
-  }
-  return out;
-}
-
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream f(path);
   if (!f) throw std::runtime_error(path + ": cannot open for writing");
@@ -145,7 +121,7 @@ struct Context {
 Context make_context(const CommonArgs& a) {
   Context c;
   if (!a.params.empty()) {
-    const auto p = parse_list(a.params, kDesignParameters, "--params");
+    const auto p = parse_numbers(a.params, kDesignParameters, "--params");
     DesignVector d{};
     std::copy(p.begin(), p.end(), d.begin());
     c.g = Geometry::make(spec_from_parameters(d, "params"));
@@ -153,12 +129,12 @@ Context make_context(const CommonArgs& a) {
     c.g = load_geometry(a.config);
   }
   c.def = a.wrench == "paper" ? WrenchDefinition::kPaper : WrenchDefinition::kWholeHand;
-  const auto rho = parse_list(a.rho, 2, "--rho");
+  const auto rho = parse_numbers(a.rho, 2, "--rho");
   c.ranges = OrientationRanges::symmetric(a.tilt * kDeg, a.roll * kDeg, rho[0] * kDeg, rho[1] * kDeg);
   c.ranges.validate();
   c.centre = c.g.spec().centre;
   if (!a.centre.empty()) {
-    const auto x = parse_list(a.centre, 3, "--centre");
+    const auto x = parse_numbers(a.centre, 3, "--centre");
     c.centre = Vec3(x[0], x[1], x[2]);
   }
   VolumeOptions base;
@@ -337,7 +313,7 @@ void run_volume(const VolumeArgs& a) {
   Context c = make_context(a.common);
   OrientationRanges r = c.ranges;
   if (a.translational) {
-    const auto t = parse_list(a.theta, 3, "--theta");
+    const auto t = parse_numbers(a.theta, 3, "--theta");
     r = OrientationRanges::fixed(Vec3(t[0], t[1], t[2]) * kDeg, c.ranges.rho_lo, c.ranges.rho_hi);
   }
   const VolumeResult v = useful_volume(c.g, r, c.vol, c.centre, c.def);
@@ -401,7 +377,7 @@ struct DesignArgs {
 
 void run_design(const DesignArgs& a) {
   DesignObjectiveOptions obj = DesignObjectiveOptions::coarse();
-  const auto rho = parse_list(a.rho, 2, "--rho");
+  const auto rho = parse_numbers(a.rho, 2, "--rho");
   obj.ranges = OrientationRanges::symmetric(a.tilt * kDeg, a.roll * kDeg, rho[0] * kDeg, rho[1] * kDeg);
   obj.ranges.validate();
   obj.first_stage = a.first_stage == "margin" ? FirstStage::kMargin : FirstStage::kBox;
