@@ -54,3 +54,6 @@ endforeach()
 if(TARGET cdhd_dds_tests AND TARGET cdhd-echo)
   add_dependencies(cdhd_dds_tests cdhd-echo)
 endif()
+
+# The `cdhd` tool end to end.
+add_test(NAME cdhd_model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_model_cli.sh $<TARGET_FILE:cdhd>)

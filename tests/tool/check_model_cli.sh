@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# `cdhd model` end to end: valid JSON with the fields users rely on, DPK from the printed
+# lengths recovers the pose, and malformed or non-finite input exits non-zero with a message.
+set -euo pipefail
+cdhd="$1"
+py=/usr/bin/python3
+out=$("$cdhd" model --pose 5,-35,-8,2,-3,4,25 --wrench 3,-1,2,50,-20,10,120)
+echo "$out" | "$py" -c '
+import json, sys, math
+d = json.load(sys.stdin)
+assert d["status"] == "ok", d["status"]
+assert len(d["lengths_mm"]) == 8 and len(d["tensions_N"]) == 18 and len(d["t0"]) == 18
+assert abs(math.sqrt(sum(x * x for x in d["t0"])) - 1) < 1e-9
+g = d["geometry"]
+assert all(g["t_min_N"] - 1e-9 <= t <= g["t_max_N"] + 1e-9 for t in d["tensions_N"])
+assert d["residual_scaled"] < 1e-6, d["residual_scaled"]
+assert set(d["points_mm"]) == {"C1", "C2", "C3", "C4", "C5", "C6"}
+s = d["force_scale"]
+assert all(abs(r - s * w) < 1e-6 for r, w in zip(d["rendered_wrench"], d["wrench_N_Nmm"]))
+print(",".join(repr(q) for q in d["lengths_mm"]))
+' > /tmp/cdhd_cli_lengths.$$
+lengths=$(cat /tmp/cdhd_cli_lengths.$$)
+rm -f /tmp/cdhd_cli_lengths.$$
+"$cdhd" model --lengths "$lengths" | "$py" -c '
+import json, sys
+d = json.load(sys.stdin)["dpk"]
+want = [5, -35, -8, 2, -3, 4, 25]
+assert d["converged"], d
+assert all(abs(a - b) < 1e-6 for a, b in zip(d["pose_mm_deg"], want)), d["pose_mm_deg"]
+'
+fails() {
+  local err
+  if err=$("$cdhd" "$@" 2>&1 >/dev/null); then echo "accepted: $*" >&2; exit 1; fi
+  [ -n "$err" ] || { echo "no message for: $*" >&2; exit 1; }
+}
+fails model --pose 0,nan,0,0,0,0,20
+fails model --pose 0,0,0,0,0,0,inf
+fails model --pose 1,2,3
+fails model --pose 0,-40,-10,0,0,0,27.5 --wrench 1,2,x,0,0,0,0
+fails model --lengths 1,2,3,4,5,6,7,nan
+fails model --config /nonexistent.yaml --pose 0,-40,-10,0,0,0,27.5
+echo "cdhd model CLI: ok"
