@@ -4,7 +4,9 @@
 #include <signal.h>
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -43,6 +45,11 @@ int wait_signal(const sigset_t& set, int timeout_ms) {
   return sig > 0 ? sig : 0;
 }
 
+/// Losses of a source are safety events, but a loaded host can miss a 2 ms deadline many
+/// times a second: the first few are logged, the rest counted and reported in the summary.
+constexpr int kLoggedLosses = 5;
+std::array<int, kMaxSources> g_losses_logged{};
+
 void log_event(const LoopEvent& e, const HapticLoop& loop) {
   const auto source_name = [&](int i) -> std::string {
     return i < loop.source_count() ? loop.config().sources[i].name : "?";
@@ -64,11 +71,19 @@ void log_event(const LoopEvent& e, const HapticLoop& loop) {
       spdlog::warn("force source '{}': sample rejected ({}); further rejections of this burst are counted only",
                    source_name(e.source), to_string(static_cast<RejectCause>(e.code)));
       break;
-    case LoopEventKind::kSourceLost:
-      spdlog::warn("force source '{}' lost (deadline, liveliness or stale): fading out", source_name(e.source));
+    case LoopEventKind::kSourceLost: {
+      int& n = g_losses_logged[e.source % kMaxSources];
+      if (n < kLoggedLosses) {
+        spdlog::warn("force source '{}' lost (deadline, liveliness or stale): fading out{}", source_name(e.source),
+                     n + 1 == kLoggedLosses ? "; further losses are counted in the summary only" : "");
+      }
+      ++n;
       break;
+    }
     case LoopEventKind::kSourceReturned:
-      spdlog::info("force source '{}' active: fading in", source_name(e.source));
+      if (g_losses_logged[e.source % kMaxSources] <= kLoggedLosses) {
+        spdlog::info("force source '{}' active: fading in", source_name(e.source));
+      }
       break;
     case LoopEventKind::kDistributionFailed:
       spdlog::warn("tension distribution failed ({}): holding pretension",

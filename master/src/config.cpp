@@ -44,7 +44,7 @@ device::Vec7 read_vec7(const YAML::Node& node, const char* key, const std::strin
   const YAML::Node v = node[key];
   if (!v) return fallback;
   if (!v.IsSequence() || v.size() != 7) {
-    throw ConfigError(where + "." + key, "must be a list of 7 numbers [x y z (mm), θx θy θz ρ (deg)]");
+    throw ConfigError(where + "." + key, angles_in_degrees ? "must be a list of 7 numbers [x y z (mm), θx θy θz ρ (deg)]" : "must be a list of 7 numbers");
   }
   device::Vec7 out;
   for (int i = 0; i < 7; ++i) {

@@ -157,7 +157,7 @@ void HapticLoop::emit(LoopEventKind kind, std::int64_t now_ns, std::uint8_t sour
   e.source = source;
   e.code = code;
   e.device_faults = device_.faults();
-  (void)events_.push(e);  // a full log drops (counted by the ring), never blocks
+  if (!events_.push(e)) ++counters_.events_dropped;  // a full log drops, never blocks
 }
 
 void HapticLoop::transition(OperatingState to, StateReason why, std::int64_t now_ns) noexcept {
@@ -281,8 +281,12 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     q_prev_valid_ = false;
     return false;
   }
+  // Time since the previous reading (the nominal period for the first one or a late stamp).
+  const double dt_reading = q_prev_valid_
+      ? std::max(1e-9 * static_cast<double>(encoders_.stamp_ns - q_prev_ns_), period_s_)
+      : period_s_;
   if (q_prev_valid_) {
-    const double dt = std::max(1e-9 * static_cast<double>(encoders_.stamp_ns - q_prev_ns_), period_s_);
+    const double dt = dt_reading;
     const double step = (encoders_.q - q_prev_).cwiseAbs().maxCoeff();
     if (step > config_.max_cable_speed_mm_s * dt) {
       ++counters_.encoder_faults;
@@ -309,7 +313,7 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     return false;
   }
 
-  const double dt = period_s_;
+  const double dt = dt_reading;
   if (pose_valid_) {
     Vec7 raw;
     raw.head<3>() = (dpk_.p.head<3>() - pose_.head<3>()) / dt;

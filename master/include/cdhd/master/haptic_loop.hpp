@@ -58,8 +58,8 @@ using RttHistogram = DurationHistogram<5000, 2000>;
 
 class HapticLoop {
  public:
-  using CommandQueue = SpscRing<StateCommand, 32>;
-  using EventLog = SpscRing<LoopEvent, 256>;
+  using CommandQueue = common::SpscQueue<StateCommand>;  // 32 entries
+  using EventLog = common::SpscQueue<LoopEvent>;         // 256 entries: a full log drops
 
   /// Configure: validates `config`, sizes all working memory. The device and the io must
   /// outlive the loop.
@@ -137,8 +137,8 @@ class HapticLoop {
   LoopConfig config_;
   device::Device& device_;
   LoopIo& io_;
-  CommandQueue commands_;
-  EventLog events_;
+  CommandQueue commands_{32};
+  EventLog events_{256};
   const device::Geometry& geometry_;
   double period_s_ = 0.001;
   std::int64_t status_every_ = 10;

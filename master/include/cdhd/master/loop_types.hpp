@@ -8,7 +8,7 @@
 #include <cstdint>
 
 #include "cdhd/common/latest_value.hpp"
-#include "cdhd/master/spsc_ring.hpp"
+#include "cdhd/common/spsc_queue.hpp"
 
 namespace cdhd::master {
 
@@ -119,6 +119,7 @@ struct LoopCounters {
   std::uint64_t commands_refused = 0;
   std::uint64_t encoder_faults = 0;    // invalid frames and implausible jumps
   std::uint64_t device_faults = 0;     // cycles the device reported a fault
+  std::uint64_t events_dropped = 0;    // events lost because the log was full
 };
 
 /// Device status at 100 Hz (`status`).
@@ -221,7 +222,7 @@ class LocalIo final : public LoopIo {
   }
 
   std::array<Source, kMaxSources> sources;
-  SpscRing<StateCommand, 32> commands;
+  common::SpscQueue<StateCommand> commands{32};
   common::LatestValue<PoseSample> pose;
   common::LatestValue<StateSample> state;
   common::LatestValue<StatusSnapshot> status;

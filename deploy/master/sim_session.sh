@@ -1,0 +1,32 @@
+#!/bin/sh
+# One simulated haptic session over loopback DDS: the simulated device (cdhd-master
+# --device sim) and the echo force source (cdhd-echo) as separate processes, for a fixed
+# duration; prints the master's final summary (loop timing, per-topic traffic and loss,
+# pose -> force round trip from the echoed seq) and writes it as JSON.
+#
+#   deploy/master/sim_session.sh [BUILD_DIR] [SECONDS] [RATE_HZ]
+#
+# Environment: CDHD_DOMAIN (default 42), CDHD_PROFILE (default cdhd.participant.loopback.udp),
+# CDHD_SUMMARY (default ./cdhd_master_summary.json).
+set -eu
+build=${1:-build}
+seconds=${2:-10}
+rate=${3:-1000}
+domain=${CDHD_DOMAIN:-42}
+profile=${CDHD_PROFILE:-cdhd.participant.loopback.udp}
+summary=${CDHD_SUMMARY:-cdhd_master_summary.json}
+device=sim$$
+
+"$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
+  --stiffness 50 --max-force 5 &
+echo_pid=$!
+trap 'kill -TERM $echo_pid 2>/dev/null || true' EXIT INT TERM
+
+status=0
+"$build/master/cdhd-master" --device sim --profile "$profile" --domain "$domain" \
+  --device-name "$device" --rate "$rate" --duration "$seconds" --enable --wait-sources 1 \
+  --summary-file "$summary" || status=$?
+kill -TERM $echo_pid 2>/dev/null || true
+wait $echo_pid 2>/dev/null || true
+trap - EXIT INT TERM
+exit $status
