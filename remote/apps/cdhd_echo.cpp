@@ -21,11 +21,11 @@ int main(int argc, char** argv) {
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
   app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
       ->capture_default_str();
-  app.add_option("--anchor", config.anchor, "spring anchor x y z [m]")->expected(3);
+  app.add_option("--anchor", config.anchor, "spring anchor x y z [m]");
   app.add_option("--stiffness", config.stiffness, "spring stiffness [N/m]")->capture_default_str();
   app.add_option("--damping", config.damping, "damping [N*s/m]")->capture_default_str();
-  app.add_option("--force", config.force_offset, "constant force x y z [N]")->expected(3);
-  app.add_option("--torque", config.torque, "constant torque x y z [N*m]")->expected(3);
+  app.add_option("--force", config.force_offset, "constant force x y z [N]");
+  app.add_option("--torque", config.torque, "constant torque x y z [N*m]");
   app.add_option("--grasp-moment", config.grasp_moment, "constant grasp moment [N*m]")
       ->capture_default_str();
   app.add_option("--max-force", config.max_force, "force norm saturation [N]")
