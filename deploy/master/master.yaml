@@ -15,6 +15,7 @@ realtime:
   priority: 80                # SCHED_FIFO priority of the loop thread (0: normal scheduling)
   lock_memory: true           # mlockall; a warning when not permitted
   cpu: -1                     # pin the loop thread to a CPU (-1: no pinning)
+  spin_us: 100                # sleep until 100 µs before each period, then spin (0: sleep only)
 
 device:
   backend: sim                # sim: the simulated device (--device sim)

@@ -1,6 +1,7 @@
 // The 1-4 kHz loop thread: absolute-time sleeps, SCHED_FIFO, mlockall, timing statistics.
 #include "cdhd/master/loop_thread.hpp"
 
+#include <algorithm>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -41,6 +42,7 @@ LoopThread::LoopThread(HapticLoop& loop, double rate_hz, const RealtimeConfig& r
                        std::uint64_t max_cycles)
     : loop_(loop),
       period_ns_(static_cast<std::int64_t>(std::llround(1e9 / rate_hz))),
+      spin_ns_(std::clamp<std::int64_t>(std::int64_t{rt.spin_us} * 1000, 0, period_ns_ / 2)),
       rt_(rt),
       max_cycles_(max_cycles) {}
 
@@ -93,10 +95,13 @@ void LoopThread::run() noexcept {
   std::int64_t previous_wake = 0;
   TimingSnapshot snap;
   while (!stop_.load(std::memory_order_relaxed)) {
-    const timespec ts = to_timespec(next);
+    // Sleep to the period start (or spin_us before it, then spin: a VM's timer wake-up is
+    // late by tens of µs, a spin is not).
+    const timespec ts = to_timespec(next - spin_ns_);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
-    const std::int64_t wake = monotonic_ns();
+    std::int64_t wake = monotonic_ns();
+    while (wake < next) wake = monotonic_ns();
     const std::int64_t latency = wake - next;
     timing_.latency.add(latency);
     if (previous_wake != 0) timing_.jitter.add(std::abs((wake - previous_wake) - period_ns_));

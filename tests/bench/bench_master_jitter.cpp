@@ -1,7 +1,8 @@
 // Loop period jitter of the master's loop thread on this machine, and the cost of one
 // haptic cycle.
 //
-//   cdhd_bench_master_jitter [--seconds S] [--rate HZ] [--priority P] [benchmark flags]
+//   cdhd_bench_master_jitter [--seconds S] [--rate HZ] [--priority P] [--spin-us U] [benchmark flags]
+// Without --spin-us it runs sleep-only and a 100 µs spin tail one after the other.
 //
 // First runs the real loop thread (SCHED_FIFO when permitted, mlockall, absolute-time
 // sleeps) on the simulated device with a moving operator and an in-process force source for
@@ -55,7 +56,7 @@ master::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
 
 double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
 
-void run_jitter(double seconds, double rate, int priority) {
+void run_jitter(double seconds, double rate, int priority, int spin_us) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
   device::SimDevice sim(g, moving_operator());
   master::LocalIo io;
@@ -65,6 +66,7 @@ void run_jitter(double seconds, double rate, int priority) {
   (void)loop->commands().push(enable);
   master::RealtimeConfig rt;
   rt.priority = priority;
+  rt.spin_us = spin_us;
   const auto cycles = static_cast<std::uint64_t>(seconds * rate);
   master::LoopThread thread(*loop, rate, rt, cycles);
 
@@ -128,6 +130,7 @@ int main(int argc, char** argv) {
   double seconds = 10.0;
   double rate = 1000.0;
   int priority = 80;
+  int spin_us = -1;  // -1: both, sleep only then 100 µs spin, in the same run
   std::vector<char*> rest{argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -137,11 +140,18 @@ int main(int argc, char** argv) {
       rate = std::atof(argv[++i]);
     } else if (a == "--priority" && i + 1 < argc) {
       priority = std::atoi(argv[++i]);
+    } else if (a == "--spin-us" && i + 1 < argc) {
+      spin_us = std::atoi(argv[++i]);
     } else {
       rest.push_back(argv[i]);
     }
   }
-  if (seconds > 0.0) run_jitter(seconds, rate, priority);
+  if (seconds > 0.0) {
+    for (int spin : spin_us < 0 ? std::vector<int>{0, 100} : std::vector<int>{spin_us}) {
+      std::printf("-- %s\n", spin ? "sleep, then spin the last 100 us" : "sleep only");
+      run_jitter(seconds, rate, priority, spin);
+    }
+  }
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());
   benchmark::RunSpecifiedBenchmarks();

@@ -17,6 +17,7 @@ struct RealtimeConfig {
   int priority = 80;        // SCHED_FIFO priority of the loop thread (1..99), 0: keep SCHED_OTHER
   bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
   int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
+  int spin_us = 100;        // sleep until this long before each period, then spin (0: sleep only)
 };
 
 struct DdsConfig {

@@ -67,6 +67,7 @@ class LoopThread {
 
   HapticLoop& loop_;
   std::int64_t period_ns_;
+  std::int64_t spin_ns_;
   RealtimeConfig rt_;
   std::uint64_t max_cycles_;
   std::thread thread_;
