@@ -41,6 +41,8 @@ TEST(MasterConfigTest, ErrorsNameTheField) {
   EXPECT_EQ(field_of("sources: [{name: a, id: 3, fade_in_s: -1}]"), "sources[0].fade_in_s");
   EXPECT_EQ(field_of("sources: [{name: a, id: 3}, {name: b, id: 3}]"), "sources[1].id");
   EXPECT_EQ(field_of("realtime: {priority: 120}"), "realtime.priority");
+  EXPECT_EQ(field_of("realtime: {spin_us: 900}"), "realtime.spin_us");
+  EXPECT_EQ(field_of("realtime: {spin_us: 50}"), "<accepted>");
   EXPECT_EQ(field_of("colour: blue"), "colour");
   EXPECT_EQ(field_of("loop: {rate_hz: 4000}"), "<accepted>");
   MasterConfig c;
