@@ -32,6 +32,9 @@ device:
 
 dds:
   device_name: cdhd           # topic prefix: cdhd/measured_cp, cdhd/servo_cf, ...
+  stream_qos: spec            # 1 kHz streams: spec (DDS deadline/liveliness on the wire, any peer)
+                              # or light (reader-layer deadline, ~3x lower round trip; peers
+                              # must use the cdhd.stream.light profiles too), --stream-qos
 
 enable_on_start: false        # --enable
 

@@ -7,7 +7,8 @@
 #   deploy/master/sim_session.sh [BUILD_DIR] [SECONDS] [RATE_HZ]
 #
 # Environment: CDHD_DOMAIN (default 42), CDHD_PROFILE (default cdhd.participant.loopback.udp),
-# CDHD_SUMMARY (default ./cdhd_master_summary.json).
+# CDHD_SUMMARY (default ./cdhd_master_summary.json), CDHD_STREAM_QOS (light (default) or spec:
+# the 1 kHz stream profiles of both processes, see docs/dds.md).
 set -eu
 build=${1:-build}
 seconds=${2:-10}
@@ -16,15 +17,22 @@ domain=${CDHD_DOMAIN:-42}
 profile=${CDHD_PROFILE:-cdhd.participant.loopback.udp}
 summary=${CDHD_SUMMARY:-cdhd_master_summary.json}
 device=sim$$
+qos=${CDHD_STREAM_QOS:-light}
+case "$qos" in
+  light) echo_qos=--light-qos ;;
+  spec) echo_qos= ;;
+  *) echo "CDHD_STREAM_QOS must be light or spec" >&2; exit 2 ;;
+esac
 
 "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
-  --stiffness 50 --max-force 5 &
+  --stiffness 50 --max-force 5 $echo_qos &
 echo_pid=$!
 trap 'kill -TERM $echo_pid 2>/dev/null || true' EXIT INT TERM
 
 status=0
 "$build/master/cdhd-master" --device sim --profile "$profile" --domain "$domain" \
   --device-name "$device" --rate "$rate" --duration "$seconds" --enable --wait-sources 1 \
+  --stream-qos "$qos" \
   --summary-file "$summary" || status=$?
 kill -TERM $echo_pid 2>/dev/null || true
 wait $echo_pid 2>/dev/null || true

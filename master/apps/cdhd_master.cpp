@@ -182,6 +182,7 @@ int main(int argc, char** argv) {
   std::string profiles_file = cdhd::common::default_profiles_file();
   std::optional<std::uint32_t> domain;
   std::string device_name;
+  std::string stream_qos;
   std::string geometry;
   std::string summary_file;
   std::string log_level = "info";
@@ -210,6 +211,8 @@ int main(int argc, char** argv) {
   app.add_option("--wait-timeout", wait_timeout_s, "give up waiting for sources after [s]")
       ->check(CLI::PositiveNumber)->capture_default_str();
   app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
+  app.add_option("--stream-qos", stream_qos, "1 kHz stream QoS: spec or light (config: dds.stream_qos)")
+      ->check(CLI::IsMember({"spec", "light"}));
   app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -220,6 +223,7 @@ int main(int argc, char** argv) {
     if (!device_backend.empty()) cfg.device_backend = device_backend;
     if (rate) cfg.loop.rate_hz = *rate;
     if (!device_name.empty()) cfg.dds.device_name = device_name;
+    if (!stream_qos.empty()) cfg.dds.stream_qos = stream_qos;
     if (!geometry.empty()) cfg.geometry = geometry;
     if (priority) cfg.realtime.priority = *priority;
     cfg.enable_on_start = cfg.enable_on_start || enable;
@@ -246,7 +250,8 @@ int main(int argc, char** argv) {
       popt.domain_id = domain;
       popt.name = "cdhd-master";
       participant = std::make_unique<cdhd::common::Participant>(popt);
-      dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop);
+      dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop, 0,
+                                    cfg.dds.stream_qos == "light");
       io = dds.get();
       spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*", participant->domain_id(),
                    profile, cfg.dds.device_name);

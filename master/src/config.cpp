@@ -176,12 +176,15 @@ MasterConfig parse_master_config(const std::string& yaml_text, const std::string
     parse_sim(dev["sim"], c.sim);
   }
   const YAML::Node dds = root["dds"];
-  allow_only(dds, "dds", {"profiles_file", "participant_profile", "device_name"});
+  allow_only(dds, "dds", {"profiles_file", "participant_profile", "device_name", "stream_qos"});
   if (dds) {
     read(dds, "profiles_file", "dds", c.dds.profiles_file);
     read(dds, "participant_profile", "dds", c.dds.participant_profile);
     read(dds, "device_name", "dds", c.dds.device_name);
     if (c.dds.device_name.empty()) throw ConfigError("dds.device_name", "must not be empty");
+    read(dds, "stream_qos", "dds", c.dds.stream_qos);
+    if (c.dds.stream_qos != "spec" && c.dds.stream_qos != "light")
+      throw ConfigError("dds.stream_qos", "must be spec or light");
   }
   parse_sources(root["sources"], c.loop);
   read(root, "enable_on_start", "", c.enable_on_start);

@@ -17,6 +17,11 @@ common::ReaderOptions<::cdhd::OperatingStateCommand> command_options() {
   o.queue_depth = 16;
   return o;
 }
+common::ReaderOptions<::cdhd::ForceCommand> force_options(bool light) {
+  common::ReaderOptions<::cdhd::ForceCommand> o;
+  if (light) o.deadline = topics::kStreamDeadline;
+  return o;
+}
 common::WriterOptions threaded() {
   common::WriterOptions o;
   o.publisher_thread = true;
@@ -41,18 +46,22 @@ msg::SourceMode mode(const SourceStatus& s) noexcept {
 }  // namespace
 
 DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
-             const LoopConfig& config, std::uint32_t device_id)
+             const LoopConfig& config, std::uint32_t device_id, bool light_streams)
     : device_(device_name),
       device_id_(device_id),
       source_count_(static_cast<int>(config.sources.size())),
       pose_writer_(participant, topics::topic_name(device_name, topics::kMeasuredCp),
-                   topics::kMeasuredCp.writer_profile, threaded()),
+                   light_streams ? topics::kLightStreamWriterProfile
+                                 : topics::kMeasuredCp.writer_profile,
+                   threaded()),
       status_writer_(participant, topics::topic_name(device_name, topics::kStatus),
                      topics::kStatus.writer_profile, threaded()),
       state_writer_(participant, topics::topic_name(device_name, topics::kOperatingState),
                     topics::kOperatingState.writer_profile, threaded()),
       force_reader_(participant, topics::topic_name(device_name, topics::kServoCf),
-                    topics::kServoCf.reader_profile),
+                    light_streams ? topics::kLightStreamReaderProfile
+                                  : topics::kServoCf.reader_profile,
+                    force_options(light_streams)),
       command_reader_(participant, topics::topic_name(device_name, topics::kStateCommand),
                       topics::kStateCommand.reader_profile, command_options()) {
   slots_.fill(-1);

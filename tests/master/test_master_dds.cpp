@@ -108,14 +108,18 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   EXPECT_EQ(loop->counters().transitions, 2u);          // ENABLED, then DISABLED: no fault
 }
 
-TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) {
-  const std::string device = test_device("dl");
+// With the spec stream QoS the DDS deadline reports the miss; with the light QoS (no DDS
+// timers) the reader layer does.
+void source_that_stops_fades_out(bool light) {
+  const std::string device = test_device(light ? "dll" : "dl");
   const device::Geometry g = default_geometry();
   device::SimDevice sim(g, {});
   common::Participant master_participant(participant("master"));
   common::Participant echo_participant(participant("echo"));
   const LoopConfig cfg = dds_loop_config();
-  DdsIo io(master_participant, device, cfg);
+  DdsIo io(master_participant, device, cfg, 0, light);
+  remote::EchoConfig echo_cfg = echo_config(device);
+  echo_cfg.light_qos = light;
 
   // Watch the published status (reliable, 100 Hz) from the other participant.
   std::mutex mutex;
@@ -129,7 +133,7 @@ TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) {
       echo_participant, common::topics::topic_name(device, common::topics::kStatus),
       common::topics::kStatus.reader_profile, ropt);
 
-  auto echo = std::make_unique<remote::EchoNode>(echo_participant, echo_config(device));
+  auto echo = std::make_unique<remote::EchoNode>(echo_participant, echo_cfg);
   ASSERT_TRUE(io.wait_for_sources(1, std::chrono::seconds(10)));
   ASSERT_TRUE(status_reader.wait_for_matched(1, std::chrono::seconds(10)));
 
@@ -167,6 +171,12 @@ TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) {
     if (seen[i].weight > 0.0 && seen[i].weight < 1.0) ++intermediate;
   }
   EXPECT_GE(intermediate, 2);
+}
+
+TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) { source_that_stops_fades_out(false); }
+
+TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMissLightQos) {
+  source_that_stops_fades_out(true);
 }
 
 // --- Separate processes --------------------------------------------------------------------

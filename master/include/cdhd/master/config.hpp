@@ -24,6 +24,10 @@ struct DdsConfig {
   std::string profiles_file;        // Fast DDS XML profiles ("" : the shipped default)
   std::string participant_profile;  // participant profile name ("" : the DDS layer's default)
   std::string device_name = "cdhd";  // topic prefix <dev>/measured_cp ...
+  /// 1 kHz stream QoS: "spec" (DDS deadline + manual liveliness on the wire) or "light"
+  /// (no DDS timers, the reader layer enforces the 2 ms deadline; ~3x lower round trip on
+  /// Fast DDS 2.9, but a peer must use the light profiles too). See docs/dds.md.
+  std::string stream_qos = "spec";
 };
 
 struct MasterConfig {
