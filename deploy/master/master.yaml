@@ -14,7 +14,8 @@ loop:
 realtime:
   priority: 80                # SCHED_FIFO priority of the loop thread (0: normal scheduling)
   lock_memory: true           # mlockall; a warning when not permitted
-  cpu: -1                     # pin the loop thread to a CPU (-1: no pinning)
+  cpu: 1                      # pin the loop thread to this CPU (-1: no pinning)
+  isolate_cpu: true           # and keep every other thread of the process (DDS) off it
   spin_us: 100                # sleep until 100 µs before each period, then spin (0: sleep only)
 
 device:

@@ -24,7 +24,14 @@ case "$qos" in
   *) echo "CDHD_STREAM_QOS must be light or spec" >&2; exit 2 ;;
 esac
 
-"$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
+# The master pins its loop thread to CPU 1 (deploy/master/master.yaml): keep the echo off it.
+pin=
+n=$(nproc)
+if [ "$n" -ge 2 ] && command -v taskset >/dev/null 2>&1; then
+  pin="taskset -c $(seq 0 $((n - 1)) | grep -vx 1 | paste -sd, -)"
+fi
+
+$pin "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
   --stiffness 50 --max-force 5 $echo_qos &
 echo_pid=$!
 trap 'kill -TERM $echo_pid 2>/dev/null || true' EXIT INT TERM

@@ -235,6 +235,15 @@ int main(int argc, char** argv) {
                  cfg.dds.device_name, device->backend_name(), g.spec().name, cfg.loop.rate_hz,
                  cfg.loop.sources.size());
 
+    // The loop's CPU to itself: DDS and the rest of the process stay on the other CPUs.
+    if (cfg.realtime.cpu >= 0 && cfg.realtime.isolate_cpu) {
+      if (keep_off_cpu(cfg.realtime.cpu)) {
+        spdlog::info("cdhd-master: loop thread on CPU {}, every other thread off it", cfg.realtime.cpu);
+      } else {
+        spdlog::warn("cdhd-master: cannot keep other threads off CPU {} (too few CPUs or refused)",
+                     cfg.realtime.cpu);
+      }
+    }
     // DDS first, from this normal-priority thread: Fast DDS threads inherit its scheduling.
     std::unique_ptr<cdhd::common::Participant> participant;
     std::unique_ptr<DdsIo> dds;

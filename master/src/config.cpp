@@ -155,12 +155,13 @@ MasterConfig parse_master_config(const std::string& yaml_text, const std::string
   allow_only(root, "", {"loop", "realtime", "device", "dds", "sources", "enable_on_start"});
   parse_loop(root["loop"], c.loop);
   const YAML::Node rt = root["realtime"];
-  allow_only(rt, "realtime", {"priority", "lock_memory", "cpu", "spin_us"});
+  allow_only(rt, "realtime", {"priority", "lock_memory", "cpu", "spin_us", "isolate_cpu"});
   if (rt) {
     read(rt, "priority", "realtime", c.realtime.priority);
     read(rt, "lock_memory", "realtime", c.realtime.lock_memory);
     read(rt, "cpu", "realtime", c.realtime.cpu);
     read(rt, "spin_us", "realtime", c.realtime.spin_us);
+    read(rt, "isolate_cpu", "realtime", c.realtime.isolate_cpu);
     if (c.realtime.spin_us < 0 || c.realtime.spin_us > 500) {
       throw ConfigError("realtime.spin_us", "must be in [0, 500]");
     }

@@ -60,6 +60,15 @@ void LoopThread::join() {
   if (thread_.joinable()) thread_.join();
 }
 
+bool keep_off_cpu(int cpu) noexcept {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0 || cpu < 0 || cpu >= CPU_SETSIZE) return false;
+  CPU_CLR(cpu, &set);
+  if (CPU_COUNT(&set) == 0) return false;
+  return pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0;
+}
+
 void LoopThread::setup_realtime() noexcept {
   if (rt_.lock_memory) {
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {

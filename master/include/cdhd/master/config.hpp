@@ -18,6 +18,7 @@ struct RealtimeConfig {
   bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
   int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
   int spin_us = 100;        // sleep until this long before each period, then spin (0: sleep only)
+  bool isolate_cpu = true;  // with cpu >= 0: keep every other thread of the process off that CPU
 };
 
 struct DdsConfig {

@@ -19,6 +19,11 @@ namespace cdhd::master {
 /// CLOCK_MONOTONIC now (ns). Real-time safe.
 std::int64_t monotonic_ns() noexcept;
 
+/// Restricts the calling thread (and the threads it creates afterwards, e.g. Fast DDS's) to
+/// every online CPU except `cpu`, so that the loop thread pinned there has it to itself.
+/// Returns false (and changes nothing) with fewer than two CPUs or when refused.
+bool keep_off_cpu(int cpu) noexcept;
+
 /// What the real-time set-up achieved (filled when the thread has started).
 struct RealtimeReport {
   bool fifo = false;        // SCHED_FIFO granted
