@@ -6,3 +6,9 @@ cdhd_add_module(cdhd_device DEPS cdhd_common Eigen3::Eigen yaml-cpp)
 file(GLOB CDHD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(cdhd ${CDHD_TOOL_SOURCES})
 target_link_libraries(cdhd PRIVATE cdhd_device CLI11::CLI11)
+
+# GCC 12 at -O2 reports a false maybe-uninitialized inside Eigen's fixed-size Householder
+# products (TriangularMatrixVector.h); -O3 (Release) does not. Silence it for this file only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/model.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
