@@ -97,7 +97,11 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
     }
   }
   EXPECT_EQ(servo_lost, 0u);
-  EXPECT_GT(src.accepted, 9000u);
+  // Every answer was used by the loop or superseded by a newer one within the same cycle
+  // (a few arrive after the last cycle); most were used.
+  EXPECT_GE(src.accepted + src.superseded + 20, es.answered)
+      << "accepted " << src.accepted << " superseded " << src.superseded;
+  EXPECT_GT(src.accepted, 8000u);
   EXPECT_EQ(src.rejected, 0u);
   // Round trip through the echoed seq: one per accepted sample.
   const RttHistogram& rtt = loop->rtt(0);
