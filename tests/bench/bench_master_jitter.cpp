@@ -56,14 +56,20 @@ master::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
 
 double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
 
-void run_jitter(double seconds, double rate, int priority, int spin_us) {
-  const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
-  device::SimDevice sim(g, moving_operator());
-  master::LocalIo io;
+/// A loop with one force source and an enable command queued for its first cycle.
+std::unique_ptr<master::HapticLoop> enabled_loop(device::SimDevice& sim, master::LocalIo& io) {
   auto loop = std::make_unique<master::HapticLoop>(one_source(), sim, io);
   master::StateCommand enable;
   enable.kind = master::StateCommandKind::kEnable;
   (void)loop->commands().push(enable);
+  return loop;
+}
+
+void run_jitter(double seconds, double rate, int priority, int spin_us) {
+  const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
+  device::SimDevice sim(g, moving_operator());
+  master::LocalIo io;
+  auto loop = enabled_loop(sim, io);
   master::RealtimeConfig rt;
   rt.priority = priority;
   rt.spin_us = spin_us;
@@ -109,10 +115,7 @@ void BM_HapticCycle(benchmark::State& state) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
   device::SimDevice sim(g, moving_operator());
   master::LocalIo io;
-  auto loop = std::make_unique<master::HapticLoop>(one_source(), sim, io);
-  master::StateCommand enable;
-  enable.kind = master::StateCommandKind::kEnable;
-  (void)loop->commands().push(enable);
+  auto loop = enabled_loop(sim, io);
   std::int64_t now = 1000000000;
   std::uint64_t seq = 0;
   for (auto _ : state) {
