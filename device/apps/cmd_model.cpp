@@ -222,12 +222,11 @@ void add_model_command(CLI::App& app) {
   cmd->add_option("--wrench-def", args->definition, "wrench definition")
       ->check(CLI::IsMember({"whole-hand", "paper"}));
   pose->excludes(lengths);
-  cmd->callback([args, cmd] {
+  cmd->callback([args] {
     if (args->pose.empty() && args->lengths.empty())
       throw CLI::ValidationError("model", "give --pose or --lengths");
     set_exit_code(run_model(*args));
   });
-  (void)cmd;
 
   auto demo = std::make_shared<std::pair<std::string, int>>(shipped_config("default.yaml"), 8);
   auto* d = app.add_subcommand("demo", "model demo: a pose sweep printing lengths, tensions and the rendered wrench");

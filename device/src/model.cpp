@@ -45,8 +45,6 @@ inline bool node_point(const Vec3& c_h, double lh, const Vec3& c_f, double lf, d
 // Rows of A_so.
 constexpr int kRowFH = 0, kRowTauH = 3, kRowC3 = 6, kRowC4 = 9, kRowC5 = 12, kRowC6 = 15;
 
-inline bool all_finite(const auto& m) { return m.allFinite(); }
-
 }  // namespace
 
 const char* to_string(Status s) noexcept {
@@ -195,7 +193,7 @@ Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Ma
 Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
   out.inside = false;
   out.margin = -1.0;
-  if (!all_finite(at)) return Status::kNonFinite;
+  if (!at.allFinite()) return Status::kNonFinite;
   if (const Status s = eliminate_passive(at, out.x, out.a_p); s != Status::kOk) return s;
   // Active part: the null vector of A_p^T (7x8) is the last column of Q in A_p = Q R.
   out.qr.compute(out.a_p);
