@@ -34,7 +34,15 @@ find_package(fastrtps REQUIRED)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/CdhdModule.cmake)
 set(CDHD_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
-set(CDHD_DEPLOY_DIR ${CMAKE_CURRENT_SOURCE_DIR}/deploy)
+include(GNUInstallDirs)
+
+# The shipped files (configs, XML profiles, tools) are found at run time as
+# <executable>/../share/cdhd (common/deploy_paths.hpp): the build tree links build/share/cdhd
+# to deploy/, an install copies them to <prefix>/share/cdhd.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share)
+file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/deploy ${CMAKE_BINARY_DIR}/share/cdhd SYMBOLIC)
+install(DIRECTORY deploy/configs deploy/dds deploy/master deploy/tools
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd USE_SOURCE_PERMISSIONS)
 
 add_subdirectory(idl)
 add_subdirectory(common)

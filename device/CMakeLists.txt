@@ -1,6 +1,6 @@
 # cdhd_device: the cable device itself (no DDS): geometry, kinematics, statics,
 # tension distribution, workspace, design optimiser, simulated device.
-cdhd_add_module(cdhd_device DEPS cdhd_common Eigen3::Eigen yaml-cpp)
+cdhd_add_module(cdhd_device DEPS cdhd_base Eigen3::Eigen yaml-cpp)
 
 # The `cdhd` command-line tool: one source file per subcommand under apps/.
 file(GLOB CDHD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)

@@ -1,5 +1,5 @@
 # cdhd_master: the master-side haptic process on the device PC.
-cdhd_add_module(cdhd_master DEPS cdhd_device cdhd_common)
+cdhd_add_module(cdhd_master DEPS cdhd_device cdhd_dds)
 
 # cdhd-master: the haptic process (loop thread, device backend, DDS edge).
 add_executable(cdhd-master apps/cdhd_master.cpp)

@@ -1,6 +1,7 @@
 // `cdhd workspace ...` (volumes, central boundaries, corner margins, orientation boxes,
 // pictures) and `cdhd design` (differential evolution over the 14 design parameters).
 #include <CLI/CLI.hpp>
+#include "cdhd/common/deploy_paths.hpp"
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -272,7 +273,7 @@ std::string python_interpreter() {
 void plot(const std::string& summary_json, const std::vector<std::pair<std::string, std::string>>& meshes,
           const std::string& out_prefix) {
   const std::string py = python_interpreter();
-  const std::string script = std::string(CDHD_DEPLOY_DIR) + "/tools/plot_workspace.py";
+  const std::string script = cdhd::common::deploy_file("tools/plot_workspace.py");
   if (!std::filesystem::exists(script)) throw std::runtime_error("picture script not found: " + script);
   if (std::system((py + " -c 'import matplotlib' >/dev/null 2>&1").c_str()) != 0) {
     throw std::runtime_error("pictures need python3 with matplotlib (Debian: apt-get install python3-matplotlib); " +

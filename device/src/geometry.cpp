@@ -1,4 +1,5 @@
 #include "cdhd/device/geometry.hpp"
+#include "cdhd/common/deploy_paths.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -248,7 +249,7 @@ GeometrySpec spec_from_parameters(const std::array<double, 14>& P, const std::st
 }
 
 std::string shipped_config(const std::string& file_name) {
-  return std::string(CDHD_DEPLOY_DIR) + "/configs/" + file_name;
+  return common::deploy_file("configs/" + file_name);
 }
 
 }  // namespace cdhd::device

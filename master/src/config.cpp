@@ -1,5 +1,6 @@
 // YAML configuration of the master process.
 #include "cdhd/master/config.hpp"
+#include "cdhd/common/deploy_paths.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -202,7 +203,7 @@ MasterConfig load_master_config(const std::string& path) {
 }
 
 std::string shipped_master_config(const std::string& file_name) {
-  return std::string(CDHD_DEPLOY_DIR) + "/master/" + file_name;
+  return common::deploy_file("master/" + file_name);
 }
 
 device::Geometry load_master_geometry(const MasterConfig& config) {

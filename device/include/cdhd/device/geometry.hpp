@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <array>
 #include <stdexcept>
+
+#include "cdhd/common/config_error.hpp"
 #include <string>
 
 namespace cdhd::device {
@@ -18,17 +20,7 @@ using Vec18 = Eigen::Matrix<double, 18, 1>;
 using Mat3 = Eigen::Matrix3d;
 
 /// A configuration error: names the field and the reason.
-class ConfigError : public std::runtime_error {
- public:
-  ConfigError(const std::string& field, const std::string& reason)
-      : std::runtime_error(field + ": " + reason), field_(field), reason_(reason) {}
-  [[nodiscard]] const std::string& field() const { return field_; }
-  [[nodiscard]] const std::string& reason() const { return reason_; }
-
- private:
-  std::string field_;
-  std::string reason_;
-};
+using common::ConfigError;  // names the field and the reason (cdhd/common/config_error.hpp)
 
 /// Axis-aligned frame box (mm).
 struct FrameBox {

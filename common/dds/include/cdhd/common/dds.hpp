@@ -108,6 +108,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include "cdhd/common/clock.hpp"
 #include "cdhd/common/dds_types.hpp"
 #include "cdhd/common/latest_value.hpp"
 #include "cdhd/common/spsc_queue.hpp"
@@ -120,7 +121,7 @@ class DdsError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// $CDHD_DDS_PROFILES if set, else <source tree>/deploy/dds/cdhd_profiles.xml.
+/// $CDHD_DDS_PROFILES if set, else <deploy dir>/dds/cdhd_profiles.xml (common/deploy_paths.hpp).
 std::string default_profiles_file();
 
 /// Loads an XML profiles file into the Fast DDS factory, once per path per process (a
@@ -128,10 +129,8 @@ std::string default_profiles_file();
 /// Throws DdsError naming the file if it cannot be read or parsed.
 void load_dds_profiles(const std::string& path);
 
-/// Source timestamp of the wire: CLOCK_REALTIME in ns. Real-time safe (vDSO).
-std::uint64_t wire_clock_ns() noexcept;
-/// CLOCK_MONOTONIC in ns. Real-time safe (vDSO).
-std::uint64_t monotonic_ns() noexcept;
+/// CLOCK_MONOTONIC in ns as the layer's unsigned receive times. Real-time safe (vDSO).
+inline std::uint64_t receive_clock_ns() noexcept { return static_cast<std::uint64_t>(monotonic_ns()); }
 
 struct ParticipantOptions {
   std::string profiles_file = default_profiles_file();
@@ -175,8 +174,8 @@ namespace detail {
 void futex_wake(std::atomic<std::uint32_t>& word) noexcept;
 void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
                 std::chrono::nanoseconds timeout) noexcept;
-// Configure time: SCHED_FIFO `priority` for `thread`; a warning naming `what` if refused.
-void set_fifo_priority(std::thread& thread, int priority, const std::string& what);
+// SCHED_FIFO `priority` for the calling (publisher) thread; a warning naming `what` if refused.
+void raise_publisher_priority(int priority, const std::string& what);
 bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_least,
                       std::chrono::milliseconds timeout);
 std::string describe(const char* what, const std::string& topic, std::string_view profile);
@@ -228,10 +227,12 @@ class Writer {
       throw DdsError(detail::describe("cannot create DataWriter", topic_name_, writer_profile));
     }
     if (options_.publisher_thread) {
-      thread_ = std::thread([this] { publisher_loop(); });
-      if (options_.publisher_priority > 0) {
-        detail::set_fifo_priority(thread_, options_.publisher_priority, topic_name_);
-      }
+      thread_ = std::thread([this] {
+        if (options_.publisher_priority > 0) {
+          detail::raise_publisher_priority(options_.publisher_priority, topic_name_);
+        }
+        publisher_loop();
+      });
     }
   }
 
@@ -382,7 +383,7 @@ struct SlotStatus {
   std::uint64_t deadline_missed = 0;   // requested deadline missed events on this slot
   std::uint64_t liveliness_lost = 0;   // liveliness lost events of this slot's writer
   std::uint64_t last_seq = 0;          // header.seq of the newest sample
-  std::uint64_t last_receive_ns = 0;   // monotonic_ns() when the newest sample arrived
+  std::uint64_t last_receive_ns = 0;   // receive_clock_ns() when the newest sample arrived
 };
 
 struct ReaderStats {
@@ -607,7 +608,7 @@ class Reader {
         slot.lost.fetch_add(seq - prev - 1, std::memory_order_relaxed);
       }
       slot.last_seq.store(seq, std::memory_order_relaxed);
-      slot.last_receive_ns.store(monotonic_ns(), std::memory_order_relaxed);
+      slot.last_receive_ns.store(receive_clock_ns(), std::memory_order_relaxed);
       slot.value.write(sample_);
       if (queue_ && !queue_->push(sample_)) queue_full_.fetch_add(1, std::memory_order_relaxed);
       slot.received.fetch_add(1, std::memory_order_relaxed);
@@ -624,7 +625,7 @@ class Reader {
     while (!stop_monitor_.load(std::memory_order_acquire)) {
       detail::futex_wait(monitor_wake_, monitor_wake_.load(std::memory_order_acquire),
                          options_.deadline / 2);
-      const std::uint64_t now = monotonic_ns();
+      const std::uint64_t now = receive_clock_ns();
       for (std::size_t i = 0; i < kSlots; ++i) {
         Slot& slot = slots_[i];
         if (!slot.used.load(std::memory_order_acquire)) continue;

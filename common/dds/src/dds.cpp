@@ -22,6 +22,9 @@
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <spdlog/spdlog.h>
 
+#include "cdhd/common/deploy_paths.hpp"
+#include "cdhd/common/realtime.hpp"
+
 namespace cdhd::common {
 
 namespace fdds = eprosima::fastdds::dds;
@@ -31,7 +34,7 @@ std::string default_profiles_file() {
   if (const char* env = std::getenv("CDHD_DDS_PROFILES"); env != nullptr && *env != '\0') {
     return env;
   }
-  return std::string(CDHD_DEPLOY_DIR) + "/dds/cdhd_profiles.xml";
+  return deploy_file("dds/cdhd_profiles.xml");
 }
 
 void load_dds_profiles(const std::string& path) {
@@ -50,20 +53,6 @@ void load_dds_profiles(const std::string& path) {
     throw DdsError("DDS profiles file '" + path + "': Fast DDS could not parse it");
   }
   loaded.insert(key);
-}
-
-std::uint64_t wire_clock_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ull +
-         static_cast<std::uint64_t>(ts.tv_nsec);
-}
-
-std::uint64_t monotonic_ns() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::uint64_t>(ts.tv_sec) * 1000000000ull +
-         static_cast<std::uint64_t>(ts.tv_nsec);
 }
 
 Participant::Participant(const ParticipantOptions& options) {
@@ -147,10 +136,8 @@ void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
           nullptr, 0);
 }
 
-void set_fifo_priority(std::thread& thread, int priority, const std::string& what) {
-  sched_param sp{};
-  sp.sched_priority = priority;
-  const int rc = pthread_setschedparam(thread.native_handle(), SCHED_FIFO, &sp);
+void raise_publisher_priority(int priority, const std::string& what) {
+  const int rc = set_fifo_priority(priority);
   if (rc != 0) {
     spdlog::warn("DDS publisher thread of '{}': SCHED_FIFO {} refused ({}); normal priority",
                  what, priority, std::strerror(rc));

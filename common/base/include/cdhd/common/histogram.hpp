@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <limits>
 
-namespace cdhd::master {
+namespace cdhd::common {
 
 /// `Bins` bins of `BinNs` each, from 0; values beyond the last bin land in an overflow bin
 /// (the exact maximum is kept separately).
@@ -59,4 +59,4 @@ class DurationHistogram {
   std::int64_t min_ = std::numeric_limits<std::int64_t>::max();
 };
 
-}  // namespace cdhd::master
+}  // namespace cdhd::common

@@ -6,10 +6,48 @@
 
 namespace cdhd::common {
 
+// Every constant and enum value of the plain vocabulary equals the IDL's.
+static_assert(msg::kActiveCables == ::cdhd::ACTIVE_CABLES && msg::kAllCables == ::cdhd::ALL_CABLES &&
+              msg::kMaxForceSources == ::cdhd::MAX_FORCE_SOURCES &&
+              msg::kMaxContacts == ::cdhd::MAX_CONTACTS && msg::kReasonLength == ::cdhd::REASON_LENGTH);
 static_assert(msg::kActiveCables == 8 && msg::kAllCables == 18 && msg::kMaxForceSources == 8 &&
                   msg::kReasonLength == 127 && msg::kMaxContacts == 16,
               "idl/device.idl and idl/haptic.idl use literal bounds: keep them equal to the "
               "constants of idl/common.idl");
+static_assert(msg::kButtonClutch == ::cdhd::BUTTON_CLUTCH && msg::kButtonPresence == ::cdhd::BUTTON_PRESENCE &&
+              msg::kButtonUser1 == ::cdhd::BUTTON_USER_1 && msg::kButtonUser2 == ::cdhd::BUTTON_USER_2);
+template <typename Plain, typename Wire>
+constexpr bool same(Plain p, Wire w) {
+  return static_cast<std::uint32_t>(p) == static_cast<std::uint32_t>(w);
+}
+static_assert(same(msg::SourceMode::kUnused, ::cdhd::SOURCE_UNUSED) &&
+              same(msg::SourceMode::kActive, ::cdhd::SOURCE_ACTIVE) &&
+              same(msg::SourceMode::kFadingIn, ::cdhd::SOURCE_FADING_IN) &&
+              same(msg::SourceMode::kFadingOut, ::cdhd::SOURCE_FADING_OUT) &&
+              same(msg::SourceMode::kLost, ::cdhd::SOURCE_LOST));
+static_assert(same(msg::OperatingStateKind::kDisabled, ::cdhd::DISABLED) &&
+              same(msg::OperatingStateKind::kEnabled, ::cdhd::ENABLED) &&
+              same(msg::OperatingStateKind::kPaused, ::cdhd::PAUSED) &&
+              same(msg::OperatingStateKind::kFault, ::cdhd::FAULT));
+static_assert(same(msg::OperatingCommandKind::kEnable, ::cdhd::COMMAND_ENABLE) &&
+              same(msg::OperatingCommandKind::kDisable, ::cdhd::COMMAND_DISABLE) &&
+              same(msg::OperatingCommandKind::kPause, ::cdhd::COMMAND_PAUSE) &&
+              same(msg::OperatingCommandKind::kResume, ::cdhd::COMMAND_RESUME) &&
+              same(msg::OperatingCommandKind::kHome, ::cdhd::COMMAND_HOME) &&
+              same(msg::OperatingCommandKind::kClearFault, ::cdhd::COMMAND_CLEAR_FAULT));
+static_assert(same(msg::StateReason::kNone, ::cdhd::REASON_NONE) &&
+              same(msg::StateReason::kStartup, ::cdhd::REASON_STARTUP) &&
+              same(msg::StateReason::kCommand, ::cdhd::REASON_COMMAND) &&
+              same(msg::StateReason::kPresenceLost, ::cdhd::REASON_PRESENCE_LOST) &&
+              same(msg::StateReason::kDeviceFault, ::cdhd::REASON_DEVICE_FAULT) &&
+              same(msg::StateReason::kEncoderInvalid, ::cdhd::REASON_ENCODER_INVALID) &&
+              same(msg::StateReason::kEncoderJump, ::cdhd::REASON_ENCODER_JUMP) &&
+              same(msg::StateReason::kDpkNotConverged, ::cdhd::REASON_DPK_NOT_CONVERGED) &&
+              same(msg::StateReason::kDeviceWriteFailed, ::cdhd::REASON_DEVICE_WRITE_FAILED) &&
+              same(msg::StateReason::kTensionOutOfBounds, ::cdhd::REASON_TENSION_OUT_OF_BOUNDS) &&
+              same(msg::StateReason::kHomed, ::cdhd::REASON_HOMED) &&
+              same(msg::StateReason::kHomingFailed, ::cdhd::REASON_HOMING_FAILED) &&
+              same(msg::StateReason::kDurationElapsed, ::cdhd::REASON_DURATION_ELAPSED));
 
 namespace {
 
@@ -25,52 +63,7 @@ void from_wire_header(const ::cdhd::SampleHeader& in, msg::SampleHeader& out) {
 
 }  // namespace
 
-namespace msg {
 
-void OperatingState::set_reason(std::string_view text) noexcept {
-  const std::size_t n = std::min(text.size(), kReasonLength);
-  std::memcpy(reason.data(), text.data(), n);
-  reason[n] = '\0';
-}
-
-std::string_view OperatingState::reason_view() const noexcept {
-  return std::string_view(reason.data(), ::strnlen(reason.data(), reason.size()));
-}
-
-std::string_view to_string(OperatingStateKind state) noexcept {
-  switch (state) {
-    case OperatingStateKind::kDisabled: return "DISABLED";
-    case OperatingStateKind::kEnabled: return "ENABLED";
-    case OperatingStateKind::kPaused: return "PAUSED";
-    case OperatingStateKind::kFault: return "FAULT";
-  }
-  return "UNKNOWN";
-}
-
-std::string_view to_string(OperatingCommandKind command) noexcept {
-  switch (command) {
-    case OperatingCommandKind::kEnable: return "enable";
-    case OperatingCommandKind::kDisable: return "disable";
-    case OperatingCommandKind::kPause: return "pause";
-    case OperatingCommandKind::kResume: return "resume";
-    case OperatingCommandKind::kHome: return "home";
-    case OperatingCommandKind::kClearFault: return "clear_fault";
-  }
-  return "unknown";
-}
-
-std::string_view to_string(SourceMode mode) noexcept {
-  switch (mode) {
-    case SourceMode::kUnused: return "unused";
-    case SourceMode::kActive: return "active";
-    case SourceMode::kFadingIn: return "fading_in";
-    case SourceMode::kFadingOut: return "fading_out";
-    case SourceMode::kLost: return "lost";
-  }
-  return "unknown";
-}
-
-}  // namespace msg
 
 // PoseGrasp
 void WireTraits<::cdhd::PoseGrasp>::to_wire(const Plain& in, Wire& out) {
@@ -182,12 +175,58 @@ void WireTraits<::cdhd::RobotWrench>::from_wire(const Wire& in, Plain& out) {
 }
 
 // DeviceStatus
+namespace {
+void to_wire_counters(const msg::LoopCounters& c, ::cdhd::LoopCounters& w) {
+  w.cycles(c.cycles);
+  w.poses(c.poses);
+  w.rejected_samples(c.rejected_samples);
+  w.deadline_misses(c.deadline_misses);
+  w.liveliness_lost(c.liveliness_lost);
+  w.scaled_cycles(c.scaled_cycles);
+  w.dpk_cold(c.dpk_cold);
+  w.dpk_failures(c.dpk_failures);
+  w.distribution_failures(c.distribution_failures);
+  w.encoder_faults(c.encoder_faults);
+  w.device_faults(c.device_faults);
+  w.device_write_errors(c.device_write_errors);
+  w.transitions(c.transitions);
+  w.commands(c.commands);
+  w.commands_refused(c.commands_refused);
+  w.events_dropped(c.events_dropped);
+}
+void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
+  c.cycles = w.cycles();
+  c.poses = w.poses();
+  c.rejected_samples = w.rejected_samples();
+  c.deadline_misses = w.deadline_misses();
+  c.liveliness_lost = w.liveliness_lost();
+  c.scaled_cycles = w.scaled_cycles();
+  c.dpk_cold = w.dpk_cold();
+  c.dpk_failures = w.dpk_failures();
+  c.distribution_failures = w.distribution_failures();
+  c.encoder_faults = w.encoder_faults();
+  c.device_faults = w.device_faults();
+  c.device_write_errors = w.device_write_errors();
+  c.transitions = w.transitions();
+  c.commands = w.commands();
+  c.commands_refused = w.commands_refused();
+  c.events_dropped = w.events_dropped();
+}
+}  // namespace
+
 void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
   to_wire_header(in.header, out.header());
   out.device_id(in.device_id);
+  out.state(static_cast<::cdhd::OperatingStateKind>(in.state));
+  out.reason(static_cast<std::uint32_t>(in.reason));
+  out.device_faults(in.device_faults);
   out.cable_lengths(in.cable_lengths);
   out.tensions(in.tensions);
   out.force_scale(in.force_scale);
+  out.wrench(in.wrench);
+  out.requested(in.requested);
+  out.dpk_iterations(in.dpk_iterations);
+  out.dpk_residual(in.dpk_residual);
   out.source_count(std::min<std::uint32_t>(in.source_count, msg::kMaxForceSources));
   for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
     const msg::SourceState& s = in.sources[i];
@@ -196,8 +235,10 @@ void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
     w.mode(static_cast<::cdhd::SourceMode>(s.mode));
     w.weight(s.weight);
     w.received(s.received);
-    w.lost(s.lost);
+    w.accepted(s.accepted);
     w.rejected(s.rejected);
+    w.superseded(s.superseded);
+    w.lost(s.lost);
     w.deadline_missed(s.deadline_missed);
     w.round_trip_us(s.round_trip_us);
   }
@@ -205,25 +246,26 @@ void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
   t.rate_hz(in.timing.rate_hz);
   t.cycles(in.timing.cycles);
   t.overruns(in.timing.overruns);
+  t.skipped_periods(in.timing.skipped_periods);
   t.period_jitter_p50_us(in.timing.period_jitter_p50_us);
   t.period_jitter_p99_us(in.timing.period_jitter_p99_us);
   t.period_jitter_max_us(in.timing.period_jitter_max_us);
   t.cycle_time_max_us(in.timing.cycle_time_max_us);
-  ::cdhd::FaultCounters& f = out.faults();
-  f.rejected_samples(in.faults.rejected_samples);
-  f.deadline_misses(in.faults.deadline_misses);
-  f.liveliness_lost(in.faults.liveliness_lost);
-  f.infeasible_scaled(in.faults.infeasible_scaled);
-  f.dpk_failures(in.faults.dpk_failures);
-  f.encoder_faults(in.faults.encoder_faults);
-  f.drive_faults(in.faults.drive_faults);
+  to_wire_counters(in.counters, out.counters());
 }
 void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
   from_wire_header(in.header(), out.header);
   out.device_id = in.device_id();
+  out.state = static_cast<msg::OperatingStateKind>(in.state());
+  out.reason = static_cast<msg::StateReason>(in.reason());
+  out.device_faults = in.device_faults();
   out.cable_lengths = in.cable_lengths();
   out.tensions = in.tensions();
   out.force_scale = in.force_scale();
+  out.wrench = in.wrench();
+  out.requested = in.requested();
+  out.dpk_iterations = in.dpk_iterations();
+  out.dpk_residual = in.dpk_residual();
   out.source_count = std::min<std::uint32_t>(in.source_count(), msg::kMaxForceSources);
   for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
     const ::cdhd::SourceState& w = in.sources()[i];
@@ -232,8 +274,10 @@ void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
     s.mode = static_cast<msg::SourceMode>(w.mode());
     s.weight = w.weight();
     s.received = w.received();
-    s.lost = w.lost();
+    s.accepted = w.accepted();
     s.rejected = w.rejected();
+    s.superseded = w.superseded();
+    s.lost = w.lost();
     s.deadline_missed = w.deadline_missed();
     s.round_trip_us = w.round_trip_us();
   }
@@ -241,18 +285,12 @@ void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
   out.timing.rate_hz = t.rate_hz();
   out.timing.cycles = t.cycles();
   out.timing.overruns = t.overruns();
+  out.timing.skipped_periods = t.skipped_periods();
   out.timing.period_jitter_p50_us = t.period_jitter_p50_us();
   out.timing.period_jitter_p99_us = t.period_jitter_p99_us();
   out.timing.period_jitter_max_us = t.period_jitter_max_us();
   out.timing.cycle_time_max_us = t.cycle_time_max_us();
-  const ::cdhd::FaultCounters& f = in.faults();
-  out.faults.rejected_samples = f.rejected_samples();
-  out.faults.deadline_misses = f.deadline_misses();
-  out.faults.liveliness_lost = f.liveliness_lost();
-  out.faults.infeasible_scaled = f.infeasible_scaled();
-  out.faults.dpk_failures = f.dpk_failures();
-  out.faults.encoder_faults = f.encoder_faults();
-  out.faults.drive_faults = f.drive_faults();
+  from_wire_counters(in.counters(), out.counters);
 }
 
 // OperatingState
@@ -261,6 +299,9 @@ void WireTraits<::cdhd::OperatingState>::to_wire(const Plain& in, Wire& out) {
   out.device_id(in.device_id);
   out.state(static_cast<::cdhd::OperatingStateKind>(in.state));
   out.homed(in.homed);
+  out.reason_code(static_cast<std::uint32_t>(in.reason_code));
+  out.device_faults(in.device_faults);
+  out.transitions(in.transitions);
   std::array<char, msg::kReasonLength + 1> text = in.reason;
   text.back() = '\0';  // the plain array may be full: never read past it
   out.reason() = text.data();
@@ -270,6 +311,9 @@ void WireTraits<::cdhd::OperatingState>::from_wire(const Wire& in, Plain& out) {
   out.device_id = in.device_id();
   out.state = static_cast<msg::OperatingStateKind>(in.state());
   out.homed = in.homed();
+  out.reason_code = static_cast<msg::StateReason>(in.reason_code());
+  out.device_faults = in.device_faults();
+  out.transitions = in.transitions();
   out.set_reason(std::string_view(in.reason().c_str(), in.reason().size()));
 }
 

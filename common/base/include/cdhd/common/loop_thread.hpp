@@ -1,0 +1,82 @@
+#pragma once
+// The fixed-rate loop thread every 1 kHz node runs its cycle on (the master, the mapper, the
+// robot simulator, the virtual environment): absolute CLOCK_MONOTONIC deadlines
+// (clock_nanosleep TIMER_ABSTIME, then a short spin), SCHED_FIFO, mlockall and CPU pinning
+// when permitted (reported, not fatal), period / wake-up / compute statistics in fixed
+// histograms (no allocation).
+//
+// Create every DDS participant BEFORE `start`, from a normal thread: Fast DDS threads inherit
+// the attributes of their creator, and only this thread must run at real-time priority.
+
+#include <atomic>
+#include <cstdint>
+#include <thread>
+
+#include "cdhd/common/histogram.hpp"
+#include "cdhd/common/messages.hpp"
+#include "cdhd/common/realtime.hpp"
+
+namespace cdhd::common {
+
+/// The work of one node, called from the loop thread. Every member must be real-time safe.
+class CyclicTask {
+ public:
+  virtual ~CyclicTask() = default;
+  /// Once, before the first cycle, with the time of the cycle before it.
+  virtual void activate(std::int64_t now_ns) noexcept = 0;
+  /// One cycle at `now_ns` (CLOCK_MONOTONIC); `timing` is the thread's timing so far.
+  virtual void cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexcept = 0;
+  /// Once, after the last cycle.
+  virtual void deactivate(std::int64_t now_ns) noexcept = 0;
+};
+
+/// Timing of the loop thread. 1 µs bins up to 10 ms (+ overflow).
+struct LoopThreadStats {
+  DurationHistogram<10000, 1000> latency;  // wake-up minus the scheduled time
+  DurationHistogram<10000, 1000> jitter;   // |measured period - nominal period|
+  DurationHistogram<10000, 1000> compute;  // time inside cycle()
+  std::uint64_t cycles = 0;
+  std::uint64_t overruns = 0;  // a cycle ended after the next deadline
+  std::uint64_t skipped_periods = 0;
+};
+
+class LoopThread {
+ public:
+  /// `max_cycles` = 0: run until `request_stop`.
+  LoopThread(CyclicTask& task, double rate_hz, const RealtimeOptions& rt, std::uint64_t max_cycles = 0);
+  ~LoopThread();
+  LoopThread(const LoopThread&) = delete;
+  LoopThread& operator=(const LoopThread&) = delete;
+
+  /// Starts the thread and waits until its real-time set-up is done.
+  void start();
+  /// Asks the loop to stop after the current cycle (async-signal-safe).
+  void request_stop() noexcept { stop_.store(true, std::memory_order_relaxed); }
+  /// Waits for the thread (after the task deactivated).
+  void join();
+  [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
+
+  [[nodiscard]] const RealtimeReport& realtime() const noexcept { return report_; }
+  /// Valid after `join` (the loop thread owns it while running).
+  [[nodiscard]] const LoopThreadStats& stats() const noexcept { return stats_; }
+  /// Cycles run so far (any thread).
+  [[nodiscard]] std::uint64_t cycles() const noexcept { return cycles_.load(std::memory_order_relaxed); }
+
+ private:
+  void run() noexcept;
+
+  CyclicTask& task_;
+  std::int64_t period_ns_;
+  std::int64_t spin_ns_;
+  RealtimeOptions rt_;
+  std::uint64_t max_cycles_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> ready_{false};
+  std::atomic<bool> finished_{false};
+  std::atomic<std::uint64_t> cycles_{0};
+  RealtimeReport report_{};
+  LoopThreadStats stats_{};
+};
+
+}  // namespace cdhd::common
