@@ -5,7 +5,3 @@ cdhd_add_module(cdhd_remote DEPS cdhd_dds)
 # cdhd-echo: test force source / round-trip peer.
 add_executable(cdhd-echo apps/cdhd_echo.cpp)
 target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11)
-
-# cdhd-bench-rtt: pose -> force round trip through cdhd-echo, against Cyclone ddsperf.
-add_executable(cdhd-bench-rtt apps/cdhd_bench_rtt.cpp)
-target_link_libraries(cdhd-bench-rtt PRIVATE cdhd_remote CLI11::CLI11)

@@ -22,7 +22,7 @@ function(cdhd_add_test_suite name)
                        ${ARG_PROPERTIES})
 endfunction()
 
-cdhd_add_test_suite(common DEPS cdhd_common)
+cdhd_add_test_suite(base DEPS cdhd_base)
 cdhd_add_test_suite(device DEPS cdhd_device)
 cdhd_add_test_suite(workspace DEPS cdhd_device)
 # Stale Fast DDS shared-memory segments (left by a killed process) can block DDS tests:
@@ -34,12 +34,18 @@ if(FASTDDS_CLI)
   set_tests_properties(fastdds_shm_clean PROPERTIES FIXTURES_SETUP fastdds_shm)
   set(CDHD_DDS_TEST_PROPERTIES FIXTURES_REQUIRED fastdds_shm)
 endif()
-cdhd_add_test_suite(dds DEPS cdhd_common cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
-cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote)
+cdhd_add_test_suite(dds DEPS cdhd_dds cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
+cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.
   add_dependencies(cdhd_master_tests cdhd-master cdhd-echo)
 endif()
+
+# cdhd-bench-rtt: pose -> force round trip through cdhd-echo against Cyclone ddsperf (a tool
+# with its own command line, not a Google Benchmark).
+add_executable(cdhd-bench-rtt bench/cdhd_bench_rtt.cpp)
+target_link_libraries(cdhd-bench-rtt PRIVATE cdhd_remote CLI11::CLI11)
+add_dependencies(cdhd-bench-rtt cdhd-echo)
 
 # Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)

@@ -1,8 +1,6 @@
 // `cdhd-master`: the master-side haptic process. Loop thread at 1-4 kHz on a device backend
 // (the simulated device: `--device sim`), DDS edge on the configured participant profile,
 // spdlog outside the loop, clean shutdown on SIGINT / SIGTERM with a final summary.
-#include <signal.h>
-
 #include <CLI/CLI.hpp>
 #include <array>
 #include <chrono>
@@ -18,32 +16,19 @@
 
 #include <spdlog/spdlog.h>
 
+#include <nlohmann/json.hpp>
+
 #include "cdhd/common/dds.hpp"
+#include "cdhd/common/loop_thread.hpp"
+#include "cdhd/common/signals.hpp"
 #include "cdhd/master/config.hpp"
 #include "cdhd/master/dds_io.hpp"
 #include "cdhd/master/haptic_loop.hpp"
-#include "cdhd/master/loop_thread.hpp"
 
 namespace {
 
 using namespace cdhd::master;
-
-sigset_t block_termination_signals() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);  // inherited by every thread created later
-  return set;
-}
-
-int wait_signal(const sigset_t& set, int timeout_ms) {
-  timespec ts{};
-  ts.tv_sec = timeout_ms / 1000;
-  ts.tv_nsec = static_cast<long>(timeout_ms % 1000) * 1000000L;
-  const int sig = sigtimedwait(&set, nullptr, &ts);
-  return sig > 0 ? sig : 0;
-}
+namespace common = cdhd::common;
 
 /// Losses of a source are safety events, but a loaded host can miss a 2 ms deadline many
 /// times a second: the first few are logged, the rest counted and reported in the summary.
@@ -52,20 +37,24 @@ std::array<int, kMaxSources> g_losses_logged{};
 
 void log_event(const LoopEvent& e, const HapticLoop& loop) {
   const auto source_name = [&](int i) -> std::string {
-    return i < loop.source_count() ? loop.config().sources[i].name : "?";
+    return i < loop.sources().count() ? loop.sources().config(i).name : "?";
   };
   switch (e.kind) {
     case LoopEventKind::kStateChanged:
-      if (e.state == OperatingState::kFault) {
-        spdlog::error("state -> FAULT: {} (device faults 0x{:x}: {})", to_string(e.reason),
+      if (e.state == msg::OperatingStateKind::kFault) {
+        spdlog::error("state -> FAULT: {} (device faults 0x{:x}: {})", msg::to_string(e.reason),
                       e.device_faults, cdhd::device::fault_name(e.device_faults));
       } else {
-        spdlog::info("state -> {} ({})", to_string(e.state), to_string(e.reason));
+        spdlog::info("state -> {} ({})", msg::to_string(e.state), msg::to_string(e.reason));
       }
       break;
     case LoopEventKind::kCommandRefused:
       spdlog::warn("command '{}' refused in state {}",
-                   to_string(static_cast<StateCommandKind>(e.code)), to_string(e.state));
+                   msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)), msg::to_string(e.state));
+      break;
+    case LoopEventKind::kCommandUnsupported:
+      spdlog::warn("command '{}' (code {}) not supported by this loop: refused",
+                   msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)), e.code);
       break;
     case LoopEventKind::kSampleRejected:
       spdlog::warn("force source '{}': sample rejected ({}); further rejections of this burst are counted only",
@@ -102,26 +91,35 @@ void drain_events(HapticLoop& loop) {
 
 double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
 
+/// Percentiles of a duration histogram in µs, for the summary.
+template <typename Histogram>
+nlohmann::json percentiles_us(const Histogram& h) {
+  return {{"p50", us(h.percentile(0.5))}, {"p90", us(h.percentile(0.9))}, {"p99", us(h.percentile(0.99))},
+          {"p999", us(h.percentile(0.999))}, {"max", us(h.max())}, {"count", h.count()}};
+}
+
 /// Prints the final summary (and writes it as JSON when `json_path` is set).
-void summarise(const HapticLoop& loop, const LoopThread& thread, const DdsIo* dds,
-               double rate_hz, double elapsed_s, const std::string& json_path) {
-  const LoopTiming& t = thread.timing();
-  const LoopCounters& c = loop.counters();
-  std::ostringstream js;
-  js << "{\n  \"poses_superseded\": " << (dds ? dds->poses_superseded() : 0)
-     << ",\n  \"rate_hz\": " << rate_hz << ",\n  \"elapsed_s\": " << elapsed_s
-     << ",\n  \"cycles\": " << t.cycles << ",\n  \"overruns\": " << t.overruns
-     << ",\n  \"skipped_periods\": " << t.skipped_periods
-     << ",\n  \"jitter_us\": {\"p50\": " << us(t.jitter.percentile(0.5))
-     << ", \"p99\": " << us(t.jitter.percentile(0.99)) << ", \"p999\": " << us(t.jitter.percentile(0.999))
-     << ", \"max\": " << us(t.jitter.max()) << "},\n  \"latency_us\": {\"p50\": "
-     << us(t.latency.percentile(0.5)) << ", \"p99\": " << us(t.latency.percentile(0.99))
-     << ", \"max\": " << us(t.latency.max()) << "},\n  \"compute_us\": {\"p50\": "
-     << us(t.compute.percentile(0.5)) << ", \"p99\": " << us(t.compute.percentile(0.99))
-     << ", \"max\": " << us(t.compute.max()) << "},\n  \"state\": \"" << to_string(loop.state())
-     << "\",\n  \"reason\": \"" << to_string(loop.reason()) << "\",\n  \"poses\": " << c.poses
-     << ",\n  \"dpk_failures\": " << c.dpk_failures << ",\n  \"scaled_cycles\": " << c.scaled_cycles
-     << ",\n  \"sources\": [";
+void summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds, double rate_hz,
+               double elapsed_s, const std::string& json_path) {
+  const common::LoopThreadStats& t = thread.stats();
+  const msg::LoopCounters& c = loop.counters();
+  nlohmann::json js = {{"rate_hz", rate_hz},
+                       {"elapsed_s", elapsed_s},
+                       {"cycles", t.cycles},
+                       {"overruns", t.overruns},
+                       {"skipped_periods", t.skipped_periods},
+                       {"poses_superseded", dds ? dds->poses_superseded() : 0},
+                       {"jitter_us", percentiles_us(t.jitter)},
+                       {"latency_us", percentiles_us(t.latency)},
+                       {"compute_us", percentiles_us(t.compute)},
+                       {"state", msg::to_string(loop.state())},
+                       {"reason", msg::to_string(loop.reason())},
+                       {"poses", c.poses},
+                       {"dpk_failures", c.dpk_failures},
+                       {"scaled_cycles", c.scaled_cycles},
+                       {"commands_refused", c.commands_refused},
+                       {"sources", nlohmann::json::array()},
+                       {"topics", nlohmann::json::array()}};
 
   spdlog::info("summary: {} cycles in {:.3f} s at {} Hz, {} overruns ({} periods skipped)", t.cycles,
                elapsed_s, rate_hz, t.overruns, t.skipped_periods);
@@ -131,39 +129,41 @@ void summarise(const HapticLoop& loop, const LoopThread& thread, const DdsIo* dd
                us(t.jitter.percentile(0.999)), us(t.jitter.max()), us(t.latency.percentile(0.99)),
                us(t.compute.percentile(0.5)), us(t.compute.max()));
   spdlog::info("summary: final state {} ({}); poses {}, DPK failures {}, scaled cycles {}, "
-               "distribution failures {}", to_string(loop.state()), to_string(loop.reason()), c.poses,
-               c.dpk_failures, c.scaled_cycles, c.distribution_failures);
-  for (int i = 0; i < loop.source_count(); ++i) {
-    const SourceStatus& s = loop.source_status(i);
-    const RttHistogram& r = loop.rtt(i);
+               "distribution failures {}, commands refused {}", msg::to_string(loop.state()),
+               msg::to_string(loop.reason()), c.poses, c.dpk_failures, c.scaled_cycles,
+               c.distribution_failures, c.commands_refused);
+  const SourceArbiter& sources = loop.sources();
+  for (int i = 0; i < sources.count(); ++i) {
+    const msg::SourceState& s = sources.state(i);
+    const RttHistogram& r = sources.rtt(i);
+    const SourceConfig& cfg = sources.config(i);
     spdlog::info("summary: source '{}' (id {}): accepted {}, rejected {}, superseded {}, deadline "
                  "misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
-                 loop.config().sources[i].name, loop.config().sources[i].id, s.accepted, s.rejected,
-                 s.superseded, s.deadline_misses, s.weight, r.count(), us(r.percentile(0.5)),
-                 us(r.percentile(0.9)), us(r.percentile(0.99)), us(r.max()));
-    js << (i ? ", " : "") << "\n    {\"name\": \"" << loop.config().sources[i].name
-       << "\", \"id\": " << loop.config().sources[i].id << ", \"accepted\": " << s.accepted
-       << ", \"rejected\": " << s.rejected << ", \"superseded\": " << s.superseded
-       << ", \"deadline_misses\": " << s.deadline_misses << ", \"rtt_count\": " << r.count()
-       << ", \"rtt_us\": {\"p50\": " << us(r.percentile(0.5)) << ", \"p90\": " << us(r.percentile(0.9))
-       << ", \"p99\": " << us(r.percentile(0.99)) << ", \"max\": " << us(r.max()) << "}}";
+                 cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.deadline_missed, s.weight, r.count(),
+                 us(r.percentile(0.5)), us(r.percentile(0.9)), us(r.percentile(0.99)), us(r.max()));
+    js["sources"].push_back({{"name", cfg.name},
+                             {"id", cfg.id},
+                             {"accepted", s.accepted},
+                             {"rejected", s.rejected},
+                             {"superseded", s.superseded},
+                             {"deadline_misses", s.deadline_missed},
+                             {"rtt_count", r.count()},
+                             {"rtt_us", percentiles_us(r)}});
   }
-  js << "],\n  \"topics\": [";
   if (dds != nullptr) {
-    bool first = true;
     for (const TopicCounters& tc : dds->traffic()) {
       spdlog::info("summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
                    tc.topic, tc.sent, tc.received, tc.lost, tc.deadline_missed, tc.matched);
-      js << (first ? "" : ", ") << "\n    {\"topic\": \"" << tc.topic << "\", \"sent\": " << tc.sent
-         << ", \"received\": " << tc.received << ", \"lost\": " << tc.lost
-         << ", \"deadline_missed\": " << tc.deadline_missed << "}";
-      first = false;
+      js["topics"].push_back({{"topic", tc.topic},
+                              {"sent", tc.sent},
+                              {"received", tc.received},
+                              {"lost", tc.lost},
+                              {"deadline_missed", tc.deadline_missed}});
     }
   }
-  js << "]\n}\n";
   if (!json_path.empty()) {
     std::ofstream out(json_path);
-    out << js.str();
+    out << js.dump(2) << "\n";
     if (!out) spdlog::error("cannot write the summary to {}", json_path);
   }
 }
@@ -171,7 +171,7 @@ void summarise(const HapticLoop& loop, const LoopThread& thread, const DdsIo* dd
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = block_termination_signals();
+  const sigset_t signals = common::block_termination_signals();
 
   CLI::App app{"cdhd-master: the haptic process of the 7-DOF cable device"};
   std::string config_path = shipped_master_config();
@@ -237,7 +237,7 @@ int main(int argc, char** argv) {
 
     // The loop's CPU to itself: DDS and the rest of the process stay on the other CPUs.
     if (cfg.realtime.cpu >= 0 && cfg.realtime.isolate_cpu) {
-      if (keep_off_cpu(cfg.realtime.cpu)) {
+      if (common::keep_off_cpu(cfg.realtime.cpu)) {
         spdlog::info("cdhd-master: loop thread on CPU {}, every other thread off it", cfg.realtime.cpu);
       } else {
         spdlog::warn("cdhd-master: cannot keep other threads off CPU {} (too few CPUs or refused)",
@@ -276,31 +276,21 @@ int main(int argc, char** argv) {
 
     auto loop = std::make_unique<HapticLoop>(cfg.loop, *device, *io);
     if (cfg.enable_on_start) {
-      StateCommand c;
-      c.kind = StateCommandKind::kEnable;
+      msg::OperatingStateCommand c;
+      c.command = msg::OperatingCommandKind::kEnable;
       (void)loop->commands().push(c);
     }
     const auto max_cycles = static_cast<std::uint64_t>(std::llround(duration_s * cfg.loop.rate_hz));
-    LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
+    common::LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
     const auto start = std::chrono::steady_clock::now();
     thread.start();
-    const RealtimeReport& rt = thread.realtime();
-    if (cfg.realtime.priority > 0 && !rt.fifo) {
-      spdlog::warn("SCHED_FIFO priority {} not permitted ({}): the loop runs at normal priority, "
-                   "expect more jitter (grant CAP_SYS_NICE or an rtprio limit)",
-                   cfg.realtime.priority, std::strerror(rt.fifo_error));
-    }
-    if (cfg.realtime.lock_memory && !rt.memory_locked) {
-      spdlog::warn("mlockall not permitted ({}): page faults may delay the loop (raise memlock limit)",
-                   std::strerror(rt.mlock_error));
-    }
-    if (cfg.realtime.cpu >= 0 && !rt.pinned) {
-      spdlog::warn("cannot pin the loop thread to CPU {} ({})", cfg.realtime.cpu, std::strerror(rt.pin_error));
+    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime()); !refused.empty()) {
+      spdlog::warn("loop thread: {} (grant CAP_SYS_NICE, an rtprio and a memlock limit)", refused);
     }
 
     int sig = 0;
     while (!thread.finished()) {
-      sig = wait_signal(signals, 50);
+      sig = common::wait_termination_signal(signals, std::chrono::milliseconds(50));
       drain_events(*loop);
       if (sig != 0) {
         spdlog::info("cdhd-master: {} received, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
@@ -315,7 +305,7 @@ int main(int argc, char** argv) {
     loop.reset();
     dds.reset();
     participant.reset();
-  } catch (const cdhd::device::ConfigError& e) {
+  } catch (const common::ConfigError& e) {
     std::cerr << "cdhd-master: config error: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

@@ -1,14 +1,12 @@
 // DDS edge of the master process: loop types <-> wire types.
 #include "cdhd/master/dds_io.hpp"
 
-#include <Eigen/Geometry>
 #include <thread>
 
 #include "cdhd/common/topics.hpp"
 
 namespace cdhd::master {
 
-namespace msg = common::msg;
 namespace topics = common::topics;
 
 namespace {
@@ -28,21 +26,6 @@ common::WriterOptions threaded() {
   return o;
 }
 
-msg::OperatingStateKind wire_state(OperatingState s) noexcept {
-  switch (s) {
-    case OperatingState::kDisabled: return msg::OperatingStateKind::kDisabled;
-    case OperatingState::kEnabled: return msg::OperatingStateKind::kEnabled;
-    case OperatingState::kPaused: return msg::OperatingStateKind::kPaused;
-    case OperatingState::kFault: return msg::OperatingStateKind::kFault;
-  }
-  return msg::OperatingStateKind::kFault;
-}
-
-msg::SourceMode mode(const SourceStatus& s) noexcept {
-  if (s.accepted == 0) return msg::SourceMode::kUnused;
-  if (s.healthy) return s.weight >= 1.0 ? msg::SourceMode::kActive : msg::SourceMode::kFadingIn;
-  return s.weight > 0.0 ? msg::SourceMode::kFadingOut : msg::SourceMode::kLost;
-}
 }  // namespace
 
 DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
@@ -71,73 +54,28 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
   state_msg_.device_id = device_id_;
 }
 
-std::uint64_t DdsIo::post_pose(const PoseSample& p) noexcept {
-  pose_msg_.header.stamp_ns = 0;  // the writer stamps with the wire clock
-  for (int i = 0; i < 3; ++i) {
-    pose_msg_.position[i] = p.position[i];
-    pose_msg_.linear_velocity[i] = p.velocity[i];
-    pose_msg_.angular_velocity[i] = p.angular_velocity[i];
-  }
-  const Eigen::Vector3d rv(p.rotation[0], p.rotation[1], p.rotation[2]);
-  const double angle = rv.norm();
-  const Eigen::Quaterniond q =
-      angle > 1e-12 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle)) : Eigen::Quaterniond::Identity();
-  pose_msg_.orientation = {q.w(), q.x(), q.y(), q.z()};
-  pose_msg_.grasp = p.grasp;
-  pose_msg_.grasp_rate = p.grasp_rate;
-  pose_msg_.buttons = p.buttons;
+std::uint64_t DdsIo::post_pose(const msg::PoseGrasp& p) noexcept {
+  pose_msg_ = p;
+  pose_msg_.device_id = device_id_;
   return pose_writer_.post(pose_msg_);
 }
 
-void DdsIo::post_state(const StateSample& s) noexcept {
-  state_msg_.header.stamp_ns = 0;
-  state_msg_.state = wire_state(s.state);
-  state_msg_.homed = true;  // the simulated device and absolute encoders need no homing run
-  state_msg_.set_reason(to_string(s.reason));
+void DdsIo::post_state(const msg::OperatingState& s) noexcept {
+  state_msg_ = s;
+  state_msg_.device_id = device_id_;
   (void)state_writer_.post(state_msg_);
 }
 
-void DdsIo::post_status(const StatusSnapshot& st) noexcept {
-  msg::DeviceStatus& m = status_msg_;
-  m.header.stamp_ns = 0;
-  for (int j = 0; j < 8; ++j) m.cable_lengths[j] = st.lengths[j];
-  for (int j = 0; j < 18; ++j) m.tensions[j] = st.tensions[j];
-  m.force_scale = st.force_scale;
-  m.source_count = static_cast<std::uint32_t>(st.source_count);
-  msg::FaultCounters& f = m.faults;
-  f = {};
-  for (int i = 0; i < st.source_count; ++i) {
-    const SourceStatus& s = st.sources[i];
-    msg::SourceState& o = m.sources[i];
-    o.source_id = source_ids_[i];
-    o.mode = mode(s);
-    o.weight = s.weight;
-    o.received = s.accepted + s.rejected;
-    o.rejected = s.rejected;
-    o.deadline_missed = s.deadline_misses;
-    o.round_trip_us = 1e-3 * static_cast<double>(s.last_rtt_ns);
+void DdsIo::post_status(const msg::DeviceStatus& st) noexcept {
+  status_msg_ = st;
+  status_msg_.device_id = device_id_;
+  std::uint64_t liveliness_lost = 0;
+  for (int i = 0; i < source_count_; ++i) {
     const int k = slots_[i];
-    if (k >= 0) {
-      const common::SlotStatus ss = force_reader_.slot_status(static_cast<std::size_t>(k));
-      o.lost = ss.lost;
-      f.liveliness_lost += ss.liveliness_lost;
-    }
-    f.rejected_samples += s.rejected;
-    f.deadline_misses += s.deadline_misses;
+    if (k >= 0) liveliness_lost += force_reader_.slot_status(static_cast<std::size_t>(k)).liveliness_lost;
   }
-  f.infeasible_scaled = st.counters.scaled_cycles;
-  f.dpk_failures = st.counters.dpk_failures;
-  f.encoder_faults = st.counters.encoder_faults;
-  f.drive_faults = st.counters.device_faults;
-  msg::LoopTiming& t = m.timing;
-  t.rate_hz = st.timing.rate_hz;
-  t.cycles = st.timing.cycles;
-  t.overruns = st.timing.overruns;
-  t.period_jitter_p50_us = 1e-3 * static_cast<double>(st.timing.jitter_p50_ns);
-  t.period_jitter_p99_us = 1e-3 * static_cast<double>(st.timing.jitter_p99_ns);
-  t.period_jitter_max_us = 1e-3 * static_cast<double>(st.timing.jitter_max_ns);
-  t.cycle_time_max_us = 1e-3 * static_cast<double>(st.timing.max_compute_ns);
-  (void)status_writer_.post(m);
+  status_msg_.counters.liveliness_lost = liveliness_lost;
+  (void)status_writer_.post(status_msg_);
 }
 
 int DdsIo::slot(int index) noexcept {
@@ -145,20 +83,11 @@ int DdsIo::slot(int index) noexcept {
   return slots_[index];
 }
 
-bool DdsIo::read_force(int index, ForceCommand& out) noexcept {
+bool DdsIo::read_force(int index, ReceivedForce& out) noexcept {
   const int k = slot(index);
   if (k < 0) return false;
-  msg::ForceCommand m;
-  if (!force_reader_.read(static_cast<std::size_t>(k), m)) return false;
-  out.seq = m.header.seq;
-  out.echo_seq = m.pose_seq;
-  out.stamp_ns = static_cast<std::int64_t>(m.header.stamp_ns);
+  if (!force_reader_.read(static_cast<std::size_t>(k), out.command)) return false;
   out.rx_ns = static_cast<std::int64_t>(force_reader_.slot_status(static_cast<std::size_t>(k)).last_receive_ns);
-  for (int i = 0; i < 3; ++i) {
-    out.wrench[i] = m.force[i];
-    out.wrench[3 + i] = m.torque[i];
-  }
-  out.wrench[6] = m.grasp_moment;
   return true;
 }
 
@@ -175,20 +104,10 @@ SourceLink DdsIo::link(int index) noexcept {
   return l;
 }
 
-bool DdsIo::pop_command(StateCommand& out) noexcept {
-  msg::OperatingStateCommand c;
-  while (command_reader_.pop(c)) {
-    if (c.device_id != device_id_) continue;
-    out.stamp_ns = static_cast<std::int64_t>(c.header.stamp_ns);
-    switch (c.command) {
-      case msg::OperatingCommandKind::kEnable: out.kind = StateCommandKind::kEnable; return true;
-      case msg::OperatingCommandKind::kDisable: out.kind = StateCommandKind::kDisable; return true;
-      case msg::OperatingCommandKind::kPause: out.kind = StateCommandKind::kPause; return true;
-      case msg::OperatingCommandKind::kResume: out.kind = StateCommandKind::kResume; return true;
-      case msg::OperatingCommandKind::kClearFault: out.kind = StateCommandKind::kClearFault; return true;
-      case msg::OperatingCommandKind::kHome: break;
-    }
-    ++ignored_commands_;
+bool DdsIo::pop_command(msg::OperatingStateCommand& out) noexcept {
+  while (command_reader_.pop(out)) {
+    if (out.device_id == device_id_) return true;
+    ++foreign_commands_;  // addressed to another device on this topic
   }
   return false;
 }

@@ -8,14 +8,15 @@
 #include <cdhd/remote/echo_node.hpp>
 #include <spdlog/spdlog.h>
 
-#include "app_support.hpp"
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/signals.hpp>
 
 int main(int argc, char** argv) {
-  const sigset_t signals = cdhd::apps::block_termination_signals();
+  const sigset_t signals = cdhd::common::block_termination_signals();
 
   CLI::App app{"cdhd-echo: test force source answering every pose with a force command"};
-  cdhd::apps::DdsCli dds;
-  cdhd::apps::add_dds_options(app, dds);
+  cdhd::common::DdsCli dds;
+  cdhd::common::add_dds_options(app, dds);
   cdhd::remote::EchoConfig config;
   double duration_s = 0.0;
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
@@ -39,14 +40,14 @@ int main(int argc, char** argv) {
   try {
     config.validate();
     cdhd::common::Participant participant(
-        cdhd::apps::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id)));
+        cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id)));
     cdhd::remote::EchoNode node(participant, config);
     spdlog::info("cdhd-echo: source {} answering {}/measured_cp on domain {} ({})",
                  config.source_id, config.device, participant.domain_id(), dds.profile);
     const auto start = std::chrono::steady_clock::now();
     int sig = 0;
     while (sig == 0) {
-      sig = cdhd::apps::wait_termination_signal(signals, std::chrono::milliseconds(200));
+      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(200));
       if (duration_s > 0.0 &&
           std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
         break;

@@ -26,6 +26,20 @@ inline SourceConfig test_source(std::uint32_t id = 7) {
   return s;
 }
 
+/// A servo_cf sample carrying the SI wrench [F (N), M (N*m), τρ (N*m)].
+inline msg::ForceCommand force_command(const std::array<double, 7>& wrench, std::uint64_t seq,
+                                       std::uint64_t pose_seq) {
+  msg::ForceCommand c;
+  c.header.seq = seq;
+  c.pose_seq = pose_seq;
+  for (int i = 0; i < 3; ++i) {
+    c.force[i] = wrench[i];
+    c.torque[i] = wrench[3 + i];
+  }
+  c.grasp_moment = wrench[6];
+  return c;
+}
+
 class LoopFixture : public ::testing::Test {
  protected:
   static constexpr std::int64_t kPeriodNs = 1000000;  // 1 kHz
@@ -40,13 +54,13 @@ class LoopFixture : public ::testing::Test {
   }
 
   /// One cycle, checking the bounds contract on the way.
-  OperatingState step() {
+  msg::OperatingStateKind step() {
     now += kPeriodNs;
-    const OperatingState s = loop->step(now);
+    const msg::OperatingStateKind s = loop->step(now);
     const auto& t = loop->motor_tensions();
     for (int i = 0; i < 8; ++i) {
-      EXPECT_GE(t[i], geometry.t_min()) << "cable " << i + 1 << " in " << to_string(s);
-      EXPECT_LE(t[i], geometry.t_max()) << "cable " << i + 1 << " in " << to_string(s);
+      EXPECT_GE(t[i], geometry.t_min()) << "cable " << i + 1 << " in " << msg::to_string(s);
+      EXPECT_LE(t[i], geometry.t_max()) << "cable " << i + 1 << " in " << msg::to_string(s);
     }
     return s;
   }
@@ -56,23 +70,16 @@ class LoopFixture : public ::testing::Test {
 
   /// A force source answering the last pose with `wrench` (SI).
   void send(const std::array<double, 7>& wrench, int source = 0) {
-    ForceCommand c;
-    c.seq = ++source_seq[source];
-    c.echo_seq = loop->pose_seq();
-    c.stamp_ns = now;
-    c.rx_ns = now + 50000;
-    c.wrench = wrench;
-    io->send_force(source, c);
+    io->send_force(source, force_command(wrench, ++source_seq[source], loop->pose_seq()), now + 50000);
   }
-  void command(StateCommandKind kind) {
-    StateCommand c;
-    c.kind = kind;
-    c.stamp_ns = now;
+  void command(msg::OperatingCommandKind kind) {
+    msg::OperatingStateCommand c;
+    c.command = kind;
     ASSERT_TRUE(loop->commands().push(c));
   }
   void enable() {
-    command(StateCommandKind::kEnable);
-    ASSERT_EQ(step(), OperatingState::kEnabled);
+    command(msg::OperatingCommandKind::kEnable);
+    ASSERT_EQ(step(), msg::OperatingStateKind::kEnabled);
   }
 
   device::Geometry geometry = default_geometry();

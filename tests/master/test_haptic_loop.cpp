@@ -1,6 +1,7 @@
 // Loop core: state machine, fades, validation, blending, scaling, bounds, faults, allocation.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -37,32 +38,32 @@ using HapticLoopTest = LoopFixture;
 TEST_F(HapticLoopTest, StateMachineTransitionsAndRefusals) {
   build();
   run(5);
-  EXPECT_EQ(loop->state(), OperatingState::kDisabled);
-  EXPECT_EQ(loop->reason(), StateReason::kStartup);
+  EXPECT_EQ(loop->state(), msg::OperatingStateKind::kDisabled);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kStartup);
   EXPECT_TRUE(loop->pose_valid());
 
-  command(StateCommandKind::kPause);  // not from DISABLED
-  command(StateCommandKind::kResume);
-  EXPECT_EQ(step(), OperatingState::kDisabled);
+  command(msg::OperatingCommandKind::kPause);  // not from DISABLED
+  command(msg::OperatingCommandKind::kResume);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
   EXPECT_EQ(loop->counters().commands_refused, 2u);
 
   enable();
-  EXPECT_EQ(loop->reason(), StateReason::kCommand);
-  command(StateCommandKind::kPause);
-  EXPECT_EQ(step(), OperatingState::kPaused);
-  command(StateCommandKind::kResume);
-  EXPECT_EQ(step(), OperatingState::kEnabled);
-  command(StateCommandKind::kDisable);
-  EXPECT_EQ(step(), OperatingState::kDisabled);
-  command(StateCommandKind::kEnable);
-  command(StateCommandKind::kPause);
-  EXPECT_EQ(step(), OperatingState::kPaused);
-  command(StateCommandKind::kDisable);
-  EXPECT_EQ(step(), OperatingState::kDisabled);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kCommand);
+  command(msg::OperatingCommandKind::kPause);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kPaused);
+  command(msg::OperatingCommandKind::kResume);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kEnabled);
+  command(msg::OperatingCommandKind::kDisable);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
+  command(msg::OperatingCommandKind::kEnable);
+  command(msg::OperatingCommandKind::kPause);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kPaused);
+  command(msg::OperatingCommandKind::kDisable);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
 
-  StateSample published;
+  msg::OperatingState published;
   ASSERT_TRUE(io->state.read(published));
-  EXPECT_EQ(published.state, OperatingState::kDisabled);
+  EXPECT_EQ(published.state, msg::OperatingStateKind::kDisabled);
   EXPECT_EQ(published.transitions, loop->counters().transitions);
   const auto events = drain(*loop);
   EXPECT_EQ(count(events, LoopEventKind::kStateChanged), 7);
@@ -88,7 +89,7 @@ TEST_F(HapticLoopTest, RenderedWrenchEqualsCommandedAtFullWeight) {
     send(w);
     (void)step();
   }
-  EXPECT_DOUBLE_EQ(loop->source_status(0).weight, 1.0);
+  EXPECT_DOUBLE_EQ(loop->sources().state(0).weight, 1.0);
   const Vec7 f = model_units(w);
   EXPECT_LT((loop->requested_wrench() - f).norm(), 1e-9);
   ASSERT_DOUBLE_EQ(loop->force_scale(), 1.0);
@@ -145,7 +146,7 @@ TEST_F(HapticLoopTest, InfeasibleWrenchIsScaledNotClipped) {
   EXPECT_GE(loop->tensions().t.minCoeff(), geometry.t_min() - 1e-12);
   const Vec7 r = device->rendered_wrench();
   EXPECT_LT((r.head<3>() - loop->commanded_wrench().head<3>()).norm(), 1e-2 * r.head<3>().norm());
-  StatusSnapshot st;
+  msg::DeviceStatus st;
   ASSERT_TRUE(io->status.read(st));
   EXPECT_NEAR(st.force_scale, scale, 1e-6);  // published a few cycles earlier
 }
@@ -167,13 +168,13 @@ TEST_F(HapticLoopTest, MalformedSamplesAreRejectedAndCounted) {
     send(w);
     (void)step();
   }
-  EXPECT_EQ(loop->source_status(0).rejected, 4u);
+  EXPECT_EQ(loop->sources().state(0).rejected, 4u);
   EXPECT_LT((loop->requested_wrench() - before).norm(), 1e-12);  // the last good one held
   send({1.0, 0, 0, 0, 0, 0, 0});
   (void)step();
   send({0, 0, 0, 0, 0, kNaN, 0});
   (void)step();
-  EXPECT_EQ(loop->source_status(0).rejected, 5u);
+  EXPECT_EQ(loop->sources().state(0).rejected, 5u);
   const auto events = drain(*loop);
   EXPECT_EQ(count(events, LoopEventKind::kSampleRejected), 2);  // once per burst
   ASSERT_FALSE(events.empty());
@@ -192,7 +193,7 @@ class FadeTest : public LoopFixture {
       send({kF, 0, 0, 0, 0, 0, 0});
       (void)step();
     }
-    ASSERT_DOUBLE_EQ(loop->source_status(0).weight, 1.0);
+    ASSERT_DOUBLE_EQ(loop->sources().state(0).weight, 1.0);
   }
   // Max per-cycle change of Fx over `cycles` cycles, with `feed` sending or not.
   double max_step(int cycles, bool feed, std::vector<double>* trace = nullptr) {
@@ -221,7 +222,7 @@ TEST_F(FadeTest, StaleSourceFadesOutWithoutStepAndBackIn) {
   const auto done = static_cast<std::size_t>((cfg.stale_after_s + cfg.fade_out_s) * 1000.0) + 2;
   EXPECT_DOUBLE_EQ(trace[done], 0.0);
   EXPECT_GT(trace[done - 10], 0.0);  // and not earlier than the fade time allows
-  EXPECT_FALSE(loop->source_status(0).healthy);
+  EXPECT_FALSE(loop->sources().healthy(0));
 
   trace.clear();
   const double in_step = max_step(300, true, &trace);
@@ -240,8 +241,8 @@ TEST_F(FadeTest, DeadlineMissStartsTheFadeAtOnce) {
   (void)step();  // no sample: the miss is the newest news
   EXPECT_LT(loop->requested_wrench()[0], kF);
   EXPECT_GT(loop->requested_wrench()[0], kF * 0.9);
-  EXPECT_FALSE(loop->source_status(0).healthy);
-  EXPECT_EQ(loop->source_status(0).deadline_misses, 1u);
+  EXPECT_FALSE(loop->sources().healthy(0));
+  EXPECT_EQ(loop->sources().state(0).deadline_missed, 1u);
 }
 
 TEST_F(FadeTest, LostLivelinessFadesEvenWithSamples) {
@@ -276,9 +277,9 @@ TEST_F(HapticLoopTest, EnableIsASoftStart) {
     send({5.0, 0, 0, 0, 0, 0, 0});
     (void)step();
   }
-  command(StateCommandKind::kEnable);
+  command(msg::OperatingCommandKind::kEnable);
   send({5.0, 0, 0, 0, 0, 0, 0});
-  ASSERT_EQ(step(), OperatingState::kEnabled);
+  ASSERT_EQ(step(), msg::OperatingStateKind::kEnabled);
   EXPECT_LE(loop->commanded_wrench()[0], 5.0 * 0.001 / test_source().fade_in_s + 1e-9);
 }
 
@@ -286,13 +287,13 @@ TEST_F(HapticLoopTest, PresenceLostPausesAndBlocksEnable) {
   build();
   enable();
   device->set_buttons(device::kButtonNone);
-  EXPECT_EQ(step(), OperatingState::kPaused);
-  EXPECT_EQ(loop->reason(), StateReason::kPresenceLost);
-  command(StateCommandKind::kResume);
-  EXPECT_EQ(step(), OperatingState::kPaused);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kPaused);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kPresenceLost);
+  command(msg::OperatingCommandKind::kResume);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kPaused);
   device->set_buttons(device::kButtonPresence);
-  command(StateCommandKind::kResume);
-  EXPECT_EQ(step(), OperatingState::kEnabled);
+  command(msg::OperatingCommandKind::kResume);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kEnabled);
 }
 
 TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
@@ -305,10 +306,10 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
     (void)step();
   }
   device->inject_faults(device::kFaultDrive);
-  EXPECT_EQ(step(), OperatingState::kFault);
-  EXPECT_EQ(loop->reason(), StateReason::kDeviceFault);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kDeviceFault);
   for (int i = 0; i < 90; ++i) {
-    EXPECT_EQ(step(), OperatingState::kFault);
+    EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
     EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
     EXPECT_TRUE(device->enabled());
   }
@@ -316,12 +317,12 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
   EXPECT_FALSE(device->enabled());
   EXPECT_EQ(count(drain(*loop), LoopEventKind::kDrivesOff), 1);
 
-  command(StateCommandKind::kEnable);  // a fault is cleared first
-  EXPECT_EQ(step(), OperatingState::kFault);
-  command(StateCommandKind::kDisable);
-  EXPECT_EQ(step(), OperatingState::kFault);
-  command(StateCommandKind::kClearFault);
-  EXPECT_EQ(step(), OperatingState::kDisabled);
+  command(msg::OperatingCommandKind::kEnable);  // a fault is cleared first
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  command(msg::OperatingCommandKind::kDisable);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  command(msg::OperatingCommandKind::kClearFault);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
   EXPECT_TRUE(device->enabled());  // pretension again
   enable();
 }
@@ -330,15 +331,15 @@ TEST_F(HapticLoopTest, LostEncoderFramesFault) {
   build();
   enable();
   device->set_frames_lost(true);
-  EXPECT_EQ(step(), OperatingState::kFault);
-  EXPECT_EQ(loop->reason(), StateReason::kEncoderInvalid);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kEncoderInvalid);
   EXPECT_FALSE(loop->pose_valid());
-  command(StateCommandKind::kClearFault);  // frames still lost: refused
-  EXPECT_EQ(step(), OperatingState::kFault);
+  command(msg::OperatingCommandKind::kClearFault);  // frames still lost: refused
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
   device->set_frames_lost(false);
   run(2);
-  command(StateCommandKind::kClearFault);
-  EXPECT_EQ(step(), OperatingState::kDisabled);
+  command(msg::OperatingCommandKind::kClearFault);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
 }
 
 TEST_F(HapticLoopTest, ImplausibleEncoderJumpFaults) {
@@ -347,8 +348,8 @@ TEST_F(HapticLoopTest, ImplausibleEncoderJumpFaults) {
   device::Vec8 offset = device::Vec8::Zero();
   offset[2] = 5.0;  // 5 mm in one cycle = 5 m/s
   device->set_length_offset(offset);
-  EXPECT_EQ(step(), OperatingState::kFault);
-  EXPECT_EQ(loop->reason(), StateReason::kEncoderJump);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kEncoderJump);
 }
 
 TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
@@ -360,8 +361,8 @@ TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
   offset[0] = 40.0;  // lengths no pose can explain
   offset[7] = -40.0;
   device->set_length_offset(offset);
-  EXPECT_EQ(step(), OperatingState::kFault);
-  EXPECT_EQ(loop->reason(), StateReason::kDpkNotConverged);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kDpkNotConverged);
   EXPECT_GT(loop->counters().dpk_failures, 0u);
   EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
 }
@@ -373,19 +374,22 @@ TEST_F(HapticLoopTest, PoseSampleMatchesTheOperatorAndCarriesSeq) {
   sim.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
   build(sim);
   run(1500);
-  PoseSample p;
+  msg::PoseGrasp p;
   ASSERT_TRUE(io->pose.read(p));
-  EXPECT_EQ(p.seq, loop->pose_seq());
-  EXPECT_EQ(p.seq, loop->counters().poses);
+  EXPECT_EQ(p.header.seq, loop->pose_seq());
+  EXPECT_EQ(p.header.seq, loop->counters().poses);
   const Vec7& truth = device->true_pose();
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.position[i], truth[i] / 1000.0, 2e-6);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.rotation[i], truth[3 + i], 1e-4);
+  const Eigen::Quaterniond q(p.orientation[0], p.orientation[1], p.orientation[2], p.orientation[3]);
+  EXPECT_NEAR(q.norm(), 1.0, 1e-12);
+  const Eigen::AngleAxisd aa(q);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(aa.angle() * aa.axis()[i], truth[3 + i], 1e-4);
   EXPECT_NEAR(p.grasp, truth[6], 1e-4);
   // Velocity against the derivative of the scripted motion (central difference).
   const double t = 1e-9 * static_cast<double>(now - 1001 * kPeriodNs);
   const double h = 1e-4;
   const Vec7 v = (device->scripted_pose(t + h) - device->scripted_pose(t - h)) / (2 * h);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.velocity[i], v[i] / 1000.0, 0.1 * std::abs(v[i] / 1000.0) + 1e-3);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.linear_velocity[i], v[i] / 1000.0, 0.1 * std::abs(v[i] / 1000.0) + 1e-3);
   EXPECT_NEAR(p.grasp_rate, v[6], 0.1 * std::abs(v[6]) + 5e-3);
   EXPECT_EQ(p.buttons, device::kButtonPresence);
 }
@@ -397,7 +401,7 @@ TEST_F(HapticLoopTest, RoundTripFromEchoedSeq) {
     send({0.5, 0, 0, 0, 0, 0, 0});  // rx 50 µs after the cycle that published echo_seq
     (void)step();
   }
-  const auto& rtt = loop->rtt(0);
+  const auto& rtt = loop->sources().rtt(0);
   EXPECT_EQ(rtt.count(), 100u);
   EXPECT_EQ(rtt.max(), 50000);  // rx 50 µs after the pose it echoes
   EXPECT_EQ(rtt.min(), 50000);
@@ -418,16 +422,13 @@ TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
   {
     cdhd::test::AllocationTrap trap;
     for (int i = 0; i < 5000; ++i) {
-      ForceCommand c;
-      c.seq = static_cast<std::uint64_t>(i + 1);
-      c.echo_seq = loop->pose_seq();
-      c.rx_ns = now;
-      c.wrench = {2.0, 1.0, -1.0, 0.02, 0.01, 0.0, 0.01};
-      if (i % 97 == 0) c.wrench[1] = kNaN;  // rejections and their events
-      io->send_force(0, c);
-      if (i % 1000 < 500) io->send_force(1, c);  // source 2 comes and goes: fades
-      StateCommand cmd;
-      cmd.kind = i % 1000 == 700 ? StateCommandKind::kPause : StateCommandKind::kResume;
+      msg::ForceCommand c = force_command({2.0, 1.0, -1.0, 0.02, 0.01, 0.0, 0.01},
+                                          static_cast<std::uint64_t>(i + 1), loop->pose_seq());
+      if (i % 97 == 0) c.force[1] = kNaN;  // rejections and their events
+      io->send_force(0, c, now);
+      if (i % 1000 < 500) io->send_force(1, c, now);  // source 2 comes and goes: fades
+      msg::OperatingStateCommand cmd;
+      cmd.command = i % 1000 == 700 ? msg::OperatingCommandKind::kPause : msg::OperatingCommandKind::kResume;
       if (i % 1000 == 700 || i % 1000 == 800) (void)loop->commands().push(cmd);
       now += kPeriodNs;
       (void)loop->step(now);
@@ -441,8 +442,8 @@ TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(bounds);
   EXPECT_EQ(loop->counters().cycles, 5001u);
-  EXPECT_GT(loop->source_status(0).rejected, 0u);
-  EXPECT_EQ(loop->state(), OperatingState::kEnabled);
+  EXPECT_GT(loop->sources().state(0).rejected, 0u);
+  EXPECT_EQ(loop->state(), msg::OperatingStateKind::kEnabled);
 }
 
 TEST(LoopConfigTest, ValidationNamesTheField) {
@@ -451,7 +452,7 @@ TEST(LoopConfigTest, ValidationNamesTheField) {
   try {
     validate(cfg);
     FAIL() << "duplicate id accepted";
-  } catch (const device::ConfigError& e) {
+  } catch (const common::ConfigError& e) {
     EXPECT_EQ(e.field(), "sources[1].name");
   }
   cfg.sources = {test_source(1)};
@@ -459,12 +460,12 @@ TEST(LoopConfigTest, ValidationNamesTheField) {
   try {
     validate(cfg);
     FAIL() << "zero fade accepted";
-  } catch (const device::ConfigError& e) {
+  } catch (const common::ConfigError& e) {
     EXPECT_EQ(e.field(), "sources[0].fade_out_s");
   }
   cfg.sources[0].fade_out_s = 0.05;
   cfg.rate_hz = 50000;
-  EXPECT_THROW(validate(cfg), device::ConfigError);
+  EXPECT_THROW(validate(cfg), common::ConfigError);
 }
 
 }  // namespace

@@ -2,15 +2,14 @@
 // echo force source answering every pose for 10 s at 1 kHz; deadline-miss fade when the
 // source stops; and the two executables as separate processes.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
+
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
-#include <regex>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -18,7 +17,8 @@
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/topics.hpp"
 #include "cdhd/master/dds_io.hpp"
-#include "cdhd/master/loop_thread.hpp"
+#include "cdhd/common/loop_thread.hpp"
+#include "cdhd/common/process.hpp"
 #include "cdhd/remote/echo_node.hpp"
 #include "loop_fixture.hpp"
 
@@ -71,18 +71,18 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   ASSERT_TRUE(echo.wait_for_peer(std::chrono::seconds(10)));
 
   auto loop = std::make_unique<HapticLoop>(cfg, sim, io);
-  StateCommand enable;
-  enable.kind = StateCommandKind::kEnable;
+  msg::OperatingStateCommand enable;
+  enable.command = msg::OperatingCommandKind::kEnable;
   ASSERT_TRUE(loop->commands().push(enable));
   {
-    LoopThread thread(*loop, 1000.0, RealtimeConfig{}, 10000);
+    common::LoopThread thread(*loop, 1000.0, common::RealtimeOptions{}, 10000);
     thread.start();
     thread.join();
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // last answers drain
 
   const remote::EchoStats es = echo.stats();
-  const SourceStatus& src = loop->source_status(0);
+  const msg::SourceState& src = loop->sources().state(0);
   EXPECT_EQ(loop->counters().cycles, 10000u);
   EXPECT_EQ(loop->counters().poses, 10000u);
   // Loss on the wire: pose gaps the echo saw beyond those the publisher thread superseded
@@ -104,11 +104,11 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   EXPECT_GT(src.accepted, 8000u);
   EXPECT_EQ(src.rejected, 0u);
   // Round trip through the echoed seq: one per accepted sample.
-  const RttHistogram& rtt = loop->rtt(0);
+  const RttHistogram& rtt = loop->sources().rtt(0);
   EXPECT_EQ(rtt.count(), src.accepted);
   EXPECT_GT(rtt.percentile(0.5), 0);
   EXPECT_LT(rtt.percentile(0.5), 2000000);  // a sanity bound (2 ms), not a performance claim
-  EXPECT_EQ(loop->state(), OperatingState::kDisabled);  // deactivated at the end
+  EXPECT_EQ(loop->state(), msg::OperatingStateKind::kDisabled);  // deactivated at the end
   EXPECT_EQ(loop->counters().transitions, 2u);          // ENABLED, then DISABLED: no fault
 }
 
@@ -142,10 +142,10 @@ void source_that_stops_fades_out(bool light) {
   ASSERT_TRUE(status_reader.wait_for_matched(1, std::chrono::seconds(10)));
 
   auto loop = std::make_unique<HapticLoop>(cfg, sim, io);
-  StateCommand enable;
-  enable.kind = StateCommandKind::kEnable;
+  msg::OperatingStateCommand enable;
+  enable.command = msg::OperatingCommandKind::kEnable;
   ASSERT_TRUE(loop->commands().push(enable));
-  LoopThread thread(*loop, 1000.0, RealtimeConfig{}, 0);
+  common::LoopThread thread(*loop, 1000.0, common::RealtimeOptions{}, 0);
   thread.start();
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));
   std::size_t before_stop = 0;
@@ -185,35 +185,10 @@ TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMissLightQos) {
 
 // --- Separate processes --------------------------------------------------------------------
 
-pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> argv;
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    if (freopen(log.c_str(), "w", stdout) == nullptr || freopen(log.c_str(), "a", stderr) == nullptr) _exit(126);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-int wait_exit(pid_t pid, int timeout_s) {
-  for (int i = 0; i < timeout_s * 10; ++i) {
-    int status = 0;
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, nullptr, 0);
-  return -2;
-}
-
-double json_number(const std::string& text, const std::string& key) {
-  const std::regex re("\"" + key + "\": ([-0-9.e+]+)");
-  std::smatch m;
-  if (!std::regex_search(text, m, re)) return -1.0;
-  return std::stod(m[1].str());
+common::ChildProcess spawn(const std::vector<std::string>& args, const std::string& log) {
+  common::SpawnOptions o;
+  o.log_file = log;
+  return common::ChildProcess::spawn(args, o);
 }
 
 TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
@@ -222,33 +197,36 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   const std::string domain = std::to_string(test_domain());
   const std::string tmp = ::testing::TempDir();
   const std::string summary = tmp + "/cdhd_master_summary_" + std::to_string(getpid()) + ".json";
-  const pid_t echo = spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain,
-                            "--device", device, "--stiffness", "50", "--duration", "20"},
-                           tmp + "/cdhd_echo.log");
-  const pid_t master = spawn({bin + "/master/cdhd-master", "--device", "sim", "--profile", kProfile,
-                              "--domain", domain, "--device-name", device, "--duration", "3",
-                              "--enable", "--wait-sources", "1", "--summary-file", summary},
-                             tmp + "/cdhd_master.log");
-  const int master_rc = wait_exit(master, 30);
-  kill(echo, SIGTERM);  // a clean shutdown on SIGTERM
-  const int echo_rc = wait_exit(echo, 10);
+  common::ChildProcess echo = spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain,
+                                     "--device", device, "--stiffness", "50", "--duration", "20"},
+                                    tmp + "/cdhd_echo.log");
+  common::ChildProcess master =
+      spawn({bin + "/master/cdhd-master", "--device", "sim", "--profile", kProfile, "--domain", domain,
+             "--device-name", device, "--duration", "3", "--enable", "--wait-sources", "1", "--summary-file",
+             summary},
+            tmp + "/cdhd_master.log");
+  const int master_rc = master.wait_for(std::chrono::seconds(30)).value_or(-2);
+  echo.signal(SIGTERM);  // a clean shutdown on SIGTERM
+  const int echo_rc = echo.wait_for(std::chrono::seconds(10)).value_or(-2);
   EXPECT_EQ(master_rc, 0);
   EXPECT_EQ(echo_rc, 0);
 
   std::ifstream in(summary);
   ASSERT_TRUE(in) << "no summary at " << summary;
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
-  EXPECT_EQ(json_number(text, "cycles"), 3000.0);
-  EXPECT_GT(json_number(text, "accepted"), 2500.0);  // the echo source, first in the list
-  EXPECT_GT(json_number(text, "rtt_count"), 2500.0);
-  EXPECT_NE(text.find("\"state\": \"DISABLED\""), std::string::npos);
-  const std::regex servo("servo_cf\\[1\\]\", \"sent\": 0, \"received\": ([0-9]+), \"lost\": ([0-9]+)");
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(text, m, servo)) << text;
-  EXPECT_GT(std::stoull(m[1].str()), 2500u);
-  EXPECT_EQ(std::stoull(m[2].str()), 0u);
+  const nlohmann::json js = nlohmann::json::parse(in);
+  EXPECT_EQ(js["cycles"].get<double>(), 3000.0);
+  ASSERT_EQ(js["sources"].size(), 1u);
+  EXPECT_GT(js["sources"][0]["accepted"].get<double>(), 2500.0);
+  EXPECT_GT(js["sources"][0]["rtt_count"].get<double>(), 2500.0);
+  EXPECT_EQ(js["state"], "DISABLED");
+  bool servo_seen = false;
+  for (const auto& t : js["topics"]) {
+    if (t["topic"].get<std::string>().find("servo_cf[1]") == std::string::npos) continue;
+    servo_seen = true;
+    EXPECT_GT(t["received"].get<double>(), 2500.0);
+    EXPECT_EQ(t["lost"].get<double>(), 0.0);
+  }
+  EXPECT_TRUE(servo_seen) << js.dump(2);
 }
 
 }  // namespace

@@ -1,25 +1,19 @@
 #pragma once
 // Configuration of the master process, loaded from YAML (deploy/master/master.yaml).
-// Loading may allocate and throw device::ConfigError naming the field and the reason;
+// Loading may allocate and throw common::ConfigError naming the field and the reason;
 // unknown keys are errors too (a typo must not silently fall back to a default).
 
 #include <cstdint>
 #include <memory>
 #include <string>
 
+#include "cdhd/common/realtime.hpp"
 #include "cdhd/device/device_interface.hpp"
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/haptic_loop.hpp"
 
 namespace cdhd::master {
 
-struct RealtimeConfig {
-  int priority = 80;        // SCHED_FIFO priority of the loop thread (1..99), 0: keep SCHED_OTHER
-  bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
-  int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
-  int spin_us = 100;        // sleep until this long before each period, then spin (0: sleep only)
-  bool isolate_cpu = true;  // with cpu >= 0: keep every other thread of the process off that CPU
-};
 
 struct DdsConfig {
   std::string profiles_file;        // Fast DDS XML profiles ("" : the shipped default)
@@ -33,7 +27,7 @@ struct DdsConfig {
 
 struct MasterConfig {
   LoopConfig loop;
-  RealtimeConfig realtime;
+  common::RealtimeOptions realtime;
   std::string device_backend = "sim";  // "sim" (the simulated device); "can" in a later release
   std::string geometry = "default.yaml";  // a path, or the name of a shipped device config
   device::SimDeviceConfig sim;

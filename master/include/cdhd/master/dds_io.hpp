@@ -37,12 +37,12 @@ class DdsIo final : public LoopIo {
         const LoopConfig& config, std::uint32_t device_id = 0, bool light_streams = false);
 
   // LoopIo (loop thread, real-time safe).
-  std::uint64_t post_pose(const PoseSample& pose) noexcept override;
-  void post_state(const StateSample& state) noexcept override;
-  void post_status(const StatusSnapshot& status) noexcept override;
-  bool read_force(int index, ForceCommand& out) noexcept override;
+  std::uint64_t post_pose(const msg::PoseGrasp& pose) noexcept override;
+  void post_state(const msg::OperatingState& state) noexcept override;
+  void post_status(const msg::DeviceStatus& status) noexcept override;
+  bool read_force(int index, ReceivedForce& out) noexcept override;
   [[nodiscard]] SourceLink link(int index) noexcept override;
-  bool pop_command(StateCommand& out) noexcept override;
+  bool pop_command(msg::OperatingStateCommand& out) noexcept override;
 
   /// Configure time: waits until `writers` servo_cf writers and as many pose readers matched.
   bool wait_for_sources(int writers, std::chrono::milliseconds timeout) const;
@@ -50,8 +50,8 @@ class DdsIo final : public LoopIo {
   [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
   /// Traffic per topic (any thread).
   [[nodiscard]] std::vector<TopicCounters> traffic() const;
-  /// Commands ignored because the loop has no such command (e.g. home).
-  [[nodiscard]] std::uint64_t ignored_commands() const noexcept { return ignored_commands_; }
+  /// State commands addressed to another device id (ignored).
+  [[nodiscard]] std::uint64_t foreign_commands() const noexcept { return foreign_commands_; }
 
  private:
   [[nodiscard]] int slot(int index) noexcept;
@@ -69,7 +69,7 @@ class DdsIo final : public LoopIo {
   common::msg::PoseGrasp pose_msg_{};
   common::msg::DeviceStatus status_msg_{};
   common::msg::OperatingState state_msg_{};
-  std::uint64_t ignored_commands_ = 0;
+  std::uint64_t foreign_commands_ = 0;
 };
 
 }  // namespace cdhd::master

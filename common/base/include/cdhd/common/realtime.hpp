@@ -12,7 +12,7 @@ struct RealtimeOptions {
   int priority = 80;        // SCHED_FIFO priority (1..99), 0: keep SCHED_OTHER
   bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE)
   int spin_us = 100;        // sleep to this long before each period, then spin (0: sleep only)
-  int cpu = 1;              // pin the loop thread to this CPU (-1: no pinning)
+  int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
   bool isolate_cpu = true;  // keep every other thread of the process off that CPU
 };
 

@@ -7,10 +7,9 @@
 // that delivers the answer (one clock, so no synchronisation error).
 // ddsperf prints half the round trip ((t_pong - t_ping) / 2, per second); the floor below
 // is twice those figures.
-#include <sched.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
+
+#include <csignal>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -29,11 +28,12 @@
 #include <vector>
 
 #include <cdhd/common/dds.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/process.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/common/sample_stats.hpp>
 #include <cdhd/common/topics.hpp>
 
-#include "app_support.hpp"
-
-extern char** environ;
 
 namespace {
 
@@ -41,43 +41,13 @@ namespace common = cdhd::common;
 namespace msg = cdhd::common::msg;
 namespace topics = cdhd::common::topics;
 
-struct Percentiles {
-  std::size_t count = 0;
-  double p50 = 0, p90 = 0, p99 = 0, max = 0, mean = 0;
-};
-
-Percentiles percentiles(std::vector<double> v) {
-  Percentiles p;
-  p.count = v.size();
-  if (v.empty()) return p;
-  std::sort(v.begin(), v.end());
-  auto at = [&](double q) {
-    const auto i = static_cast<std::size_t>(std::ceil(q * static_cast<double>(v.size()))) - 1;
-    return v[std::min(i, v.size() - 1)];
-  };
-  p.p50 = at(0.50);
-  p.p90 = at(0.90);
-  p.p99 = at(0.99);
-  p.max = v.back();
-  double sum = 0;
-  for (double x : v) sum += x;
-  p.mean = sum / static_cast<double>(v.size());
-  return p;
-}
+using Percentiles = common::SampleSummary;
 
 std::string loadavg() {
   std::ifstream in("/proc/loadavg");
   std::string line;
   std::getline(in, line);
   return line + "\n";
-}
-
-std::string self_dir() {
-  std::vector<char> buf(4096);
-  const ssize_t n = readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n <= 0) return ".";
-  std::string path(buf.data(), static_cast<std::size_t>(n));
-  return path.substr(0, path.find_last_of('/'));
 }
 
 std::string machine() {
@@ -97,71 +67,14 @@ std::string machine() {
 int g_fifo_priority = 0;  // > 0: every measured process runs SCHED_FIFO at this priority
 int g_publisher_priority = 0;  // > 0: SCHED_FIFO for the publisher thread of post mode
 
-/// A child process with its stdout optionally captured through a pipe.
-struct Child {
-  pid_t pid = -1;
-  int out_fd = -1;
-};
-
-Child spawn(const std::vector<std::string>& args, bool capture, const std::vector<std::string>& extra_env) {
-  std::vector<char*> argv;
-  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
-  std::vector<std::string> env_store;
-  for (char** e = environ; *e != nullptr; ++e) env_store.emplace_back(*e);
-  for (const auto& e : extra_env) env_store.push_back(e);
-  std::vector<char*> envp;
-  for (auto& e : env_store) envp.push_back(e.data());
-  envp.push_back(nullptr);
-
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  int pipefd[2] = {-1, -1};
-  if (capture) {
-    if (pipe(pipefd) != 0) throw std::runtime_error("pipe failed");
-    posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
-    posix_spawn_file_actions_addclose(&actions, pipefd[0]);
-  }
-  // Children must not inherit our blocked SIGINT/SIGTERM mask: they need to be stoppable.
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  sigset_t none;
-  sigemptyset(&none);
-  posix_spawnattr_setsigmask(&attr, &none);
-  short flags = POSIX_SPAWN_SETSIGMASK;
-  if (g_fifo_priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = g_fifo_priority;
-    posix_spawnattr_setschedpolicy(&attr, SCHED_FIFO);
-    posix_spawnattr_setschedparam(&attr, &sp);
-    flags |= POSIX_SPAWN_SETSCHEDULER;
-  }
-  posix_spawnattr_setflags(&attr, flags);
-  Child c;
-  const int rc = posix_spawnp(&c.pid, argv[0], &actions, &attr, argv.data(), envp.data());
-  posix_spawn_file_actions_destroy(&actions);
-  posix_spawnattr_destroy(&attr);
-  if (capture) {
-    close(pipefd[1]);
-    c.out_fd = pipefd[0];
-  }
-  if (rc != 0) throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
-  return c;
-}
-
-std::string read_all(int fd) {
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<std::size_t>(n));
-  close(fd);
-  return out;
-}
-
-int wait_child(pid_t pid) {
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+/// Starts a measured process (SCHED_FIFO at g_fifo_priority when set).
+common::ChildProcess spawn(const std::vector<std::string>& args, bool capture,
+                           const std::vector<std::string>& extra_env) {
+  common::SpawnOptions o;
+  o.capture_stdout = capture;
+  o.extra_env = extra_env;
+  o.fifo_priority = g_fifo_priority;
+  return common::ChildProcess::spawn(args, o);
 }
 
 void sleep_until(timespec& t, long period_ns) {
@@ -183,7 +96,7 @@ struct OursResult {
 };
 
 /// Our round trip: poses at `rate_hz` for `duration_s` after a 1 s warm-up.
-OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path, double rate_hz,
+OursResult run_ours(const cdhd::common::DdsCli& dds, const std::string& echo_path, double rate_hz,
                     double duration_s, bool post, bool light) {
   const std::string dev = "bench" + std::to_string(getpid()) + (post ? "p" : "d");
   std::vector<std::string> echo_args = {echo_path, "--device", dev, "--source-id", "7",
@@ -195,7 +108,7 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
     echo_args.push_back("--domain");
     echo_args.push_back(std::to_string(*dds.domain));
   }
-  Child echo = spawn(echo_args, false, {});
+  common::ChildProcess echo = spawn(echo_args, false, {});
 
   const auto warmup = static_cast<std::size_t>(rate_hz);  // 1 s
   const auto measured = static_cast<std::size_t>(rate_hz * duration_s);
@@ -205,7 +118,7 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
 
   OursResult result;
   {
-    common::Participant participant(cdhd::apps::participant_options(dds, "cdhd-bench-rtt"));
+    common::Participant participant(cdhd::common::participant_options(dds, "cdhd-bench-rtt"));
     common::WriterOptions wopt;
     wopt.publisher_thread = post;
     wopt.publisher_priority = g_publisher_priority;
@@ -226,8 +139,8 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
         light ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile, ropt);
     if (!writer.wait_for_matched(1, std::chrono::seconds(10)) ||
         !reader.wait_for_matched(1, std::chrono::seconds(10))) {
-      kill(echo.pid, SIGTERM);
-      wait_child(echo.pid);
+      echo.signal(SIGTERM);
+      (void)echo.wait();
       throw std::runtime_error("echo node did not match within 10 s");
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
@@ -250,8 +163,8 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     result.deadline_missed = reader.stats().deadline_missed;
   }
-  kill(echo.pid, SIGTERM);
-  wait_child(echo.pid);
+  echo.signal(SIGTERM);
+  (void)echo.wait();
 
   std::vector<double> us, window;
   us.reserve(measured);
@@ -259,7 +172,7 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
   double weight = 0.0;
   auto close_window = [&] {
     if (window.empty()) return;
-    const Percentiles w = percentiles(window);
+    const Percentiles w = common::summarise_samples(window);
     const double n = static_cast<double>(w.count);
     result.per_second_us.p50 += w.p50 * n;
     result.per_second_us.p90 += w.p90 * n;
@@ -287,7 +200,7 @@ OursResult run_ours(const cdhd::apps::DdsCli& dds, const std::string& echo_path,
   }
   result.sent = measured;
   result.answered = us.size();
-  result.rtt_us = percentiles(std::move(us));
+  result.rtt_us = common::summarise_samples(std::move(us));
   return result;
 }
 
@@ -312,16 +225,16 @@ DdsperfResult run_ddsperf(const std::string& ddsperf, double duration_s, std::ui
       "</Discovery></Domain></CycloneDDS>";
   const int seconds = static_cast<int>(std::ceil(duration_s)) + 1;  // first second: discovery
   try {
-    Child pong = spawn({ddsperf, "-D", std::to_string(seconds + 2), "-i", std::to_string(domain),
+    common::ChildProcess pong = spawn({ddsperf, "-D", std::to_string(seconds + 2), "-i", std::to_string(domain),
                         "pong"}, true, {uri});
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    Child ping = spawn({ddsperf, "-D", std::to_string(seconds), "-i", std::to_string(domain),
+    common::ChildProcess ping = spawn({ddsperf, "-D", std::to_string(seconds), "-i", std::to_string(domain),
                         "ping", "1000Hz"}, true, {uri});
-    const std::string out = read_all(ping.out_fd);
-    wait_child(ping.pid);
-    kill(pong.pid, SIGTERM);
-    (void)read_all(pong.out_fd);
-    wait_child(pong.pid);
+    const std::string out = ping.read_output();
+    (void)ping.wait();
+    pong.signal(SIGTERM);
+    (void)pong.read_output();
+    (void)pong.wait();
 
     const std::regex line(R"(size \d+ mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
     std::istringstream in(out);
@@ -375,16 +288,16 @@ void print_ours(const char* label, const OursResult& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  (void)cdhd::apps::block_termination_signals();
+  (void)cdhd::common::block_termination_signals();
   CLI::App app{"cdhd-bench-rtt: pose -> force round trip through cdhd-echo vs. ddsperf ping-pong"};
-  cdhd::apps::DdsCli dds;
+  cdhd::common::DdsCli dds;
   dds.profile = "cdhd.participant.loopback";
   dds.domain = 78;
-  cdhd::apps::add_dds_options(app, dds);
+  cdhd::common::add_dds_options(app, dds);
   double duration_s = 10.0;
   double rate_hz = 1000.0;
   std::string mode = "both";
-  std::string echo_path = self_dir() + "/cdhd-echo";
+  std::string echo_path = common::executable_dir() + "/../remote/cdhd-echo";
   std::string ddsperf = "ddsperf";
   std::uint32_t ddsperf_domain = 79;
   bool no_ddsperf = false;

@@ -1,0 +1,42 @@
+#pragma once
+// The DDS command-line options every executable of the stack shares (--profiles-file,
+// --profile, --domain: one spelling everywhere), header-only over CLI11.
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "cdhd/common/dds.hpp"
+
+namespace cdhd::common {
+
+struct DdsCli {
+  std::string profiles_file = default_profiles_file();
+  std::string profile = "cdhd.participant";
+  std::optional<std::uint32_t> domain;
+};
+
+inline void add_dds_options(CLI::App& app, DdsCli& cli) {
+  app.add_option("--profiles-file", cli.profiles_file, "Fast DDS XML profiles file")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
+  app.add_option("--profile", cli.profile,
+                 "participant profile: cdhd.participant, cdhd.participant.udp, "
+                 "cdhd.participant.loopback, cdhd.participant.loopback.udp")
+      ->capture_default_str();
+  app.add_option("--domain", cli.domain, "DDS domain id (default: the profile's)")
+      ->check(CLI::Range(0, 232));
+}
+
+inline ParticipantOptions participant_options(const DdsCli& cli, std::string name) {
+  ParticipantOptions o;
+  o.profiles_file = cli.profiles_file;
+  o.profile = cli.profile;
+  o.domain_id = cli.domain;
+  o.name = std::move(name);
+  return o;
+}
+
+}  // namespace cdhd::common

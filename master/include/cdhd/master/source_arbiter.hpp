@@ -1,0 +1,96 @@
+#pragma once
+// The force-source part of the haptic loop: reads each configured source's newest command,
+// validates it (rejected and counted when non-finite or out of range), applies the source's
+// gain and saturation, follows its health (deadline, liveliness, stale age) with linear fade
+// weights, measures pose -> force round trips from the echoed pose seq, and blends the
+// weighted contributions. Configure time may allocate; everything else is real-time safe.
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "cdhd/common/histogram.hpp"
+#include "cdhd/device/geometry.hpp"
+#include "cdhd/master/loop_types.hpp"
+
+namespace cdhd::master {
+
+/// One force source: key on `servo_cf`, gain, limits, fade times (SI).
+struct SourceConfig {
+  std::string name;
+  std::uint32_t id = 0;           // the source key on servo_cf
+  double gain = 1.0;              // multiplies the source's wrench
+  double max_force_n = 20.0;      // |F| saturation after the gain (direction kept)
+  double max_moment_nm = 1.0;     // |M| saturation
+  double max_grasp_nm = 0.3;      // |τρ| saturation
+  double reject_force_n = 200.0;  // a sample with |F| above this is rejected as out of range
+  double reject_moment_nm = 20.0;
+  double reject_grasp_nm = 5.0;
+  double fade_out_s = 0.05;      // full contribution to zero on loss
+  double fade_in_s = 0.5;        // zero to full contribution on return (soft start)
+  double stale_after_s = 0.005;  // no new sample for this long: treated as lost
+};
+
+/// Throws ConfigError naming `sources[i].<key>` when a value is out of its range.
+void validate(const std::vector<SourceConfig>& sources);
+
+/// Round-trip histogram: 2 µs bins up to 10 ms.
+using RttHistogram = common::DurationHistogram<5000, 2000>;
+
+class SourceArbiter {
+ public:
+  /// Configure: validates the sources. `events` outlives the arbiter.
+  SourceArbiter(const std::vector<SourceConfig>& sources, EventLog& events);
+
+  /// Remembers the stamp of pose `seq` (for the round trip of the answers to it).
+  void pose_sent(std::uint64_t seq, std::int64_t stamp_ns) noexcept;
+  /// One cycle: reads, validates and weighs every source; `dt` is the cycle's time step.
+  void update(LoopIo& io, std::int64_t now_ns, double dt) noexcept;
+  /// Soft start: every weight back to 0 (they fade in again while healthy).
+  void restart() noexcept;
+  /// Weighted sum of the contributions (model units: N, N*mm).
+  [[nodiscard]] const device::Vec7& blended() const noexcept { return blended_; }
+
+  [[nodiscard]] int count() const noexcept { return count_; }
+  [[nodiscard]] const SourceConfig& config(int i) const noexcept { return sources_[i].cfg; }
+  /// The source as published in `status` (mode, weight, counters, last round trip).
+  [[nodiscard]] const msg::SourceState& state(int i) const noexcept { return sources_[i].state; }
+  [[nodiscard]] bool healthy(int i) const noexcept { return sources_[i].healthy; }
+  [[nodiscard]] const RttHistogram& rtt(int i) const noexcept { return sources_[i].rtt; }
+  /// Index of the source with key `id`, or -1.
+  [[nodiscard]] int index_of(std::uint32_t id) const noexcept;
+  /// Totals over every source (for the loop counters).
+  [[nodiscard]] std::uint64_t rejected_total() const noexcept;
+  [[nodiscard]] std::uint64_t deadline_misses_total() const noexcept;
+
+ private:
+  struct Source {
+    SourceConfig cfg;
+    msg::ForceCommand last{};  // last accepted command
+    bool has_sample = false;
+    bool healthy = false;
+    bool in_reject_burst = false;
+    std::int64_t last_seen_ns = 0;
+    std::int64_t stale_ns = 0;
+    std::uint64_t misses_seen = 0;
+    device::Vec7 contribution = device::Vec7::Zero();  // gained, saturated, model units
+    msg::SourceState state{};
+    RttHistogram rtt{};
+  };
+
+  [[nodiscard]] static RejectCause check(const SourceConfig& cfg, const msg::ForceCommand& c) noexcept;
+  void accept(Source& s, const ReceivedForce& r, std::int64_t now_ns, const SourceLink& link) noexcept;
+  void emit(LoopEventKind kind, std::int64_t now_ns, int source, std::uint8_t code = 0) noexcept;
+
+  EventLog& events_;
+  std::array<Source, kMaxSources> sources_{};
+  int count_ = 0;
+  device::Vec7 blended_ = device::Vec7::Zero();
+
+  static constexpr std::size_t kStampRing = 4096;  // poses remembered for round trips
+  std::array<std::int64_t, kStampRing> pose_stamp_{};
+  std::array<std::uint64_t, kStampRing> pose_stamp_seq_{};
+};
+
+}  // namespace cdhd::master
