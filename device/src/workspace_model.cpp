@@ -9,6 +9,37 @@
 
 namespace cdhd::device {
 
+const char* to_string(WorkspaceCriterion c) noexcept {
+  switch (c) {
+    case WorkspaceCriterion::kPhysical:
+      return "physical";
+    case WorkspaceCriterion::kPaperActiveOnly:
+      return "paper-active-only";
+  }
+  return "?";
+}
+
+WorkspaceCriterion workspace_criterion_from_string(const std::string& s) {
+  if (s == "physical") return WorkspaceCriterion::kPhysical;
+  if (s == "paper-active-only") return WorkspaceCriterion::kPaperActiveOnly;
+  throw std::invalid_argument("workspace criterion: must be 'physical' or 'paper-active-only', not '" + s +
+                              "'");
+}
+
+double criterion_margin(const Vec18& t0, WorkspaceCriterion c, int* weakest, int* strongest) noexcept {
+  // kPhysical tests all 18 entries; kPaperActiveOnly (comparison only, see the header) the 8
+  // active ones, the null vector of the reduced A_p^T of the paper's eq. 27.
+  const Eigen::Index n = c == WorkspaceCriterion::kPaperActiveOnly ? 8 : 18;
+  const auto tested = t0.head(n);
+  const double sign = tested.sum() < 0.0 ? -1.0 : 1.0;
+  Eigen::Index lo = 0, hi = 0;
+  const double min = sign * (sign > 0 ? tested.minCoeff(&lo) : tested.maxCoeff(&lo));
+  const double max = sign * (sign > 0 ? tested.maxCoeff(&hi) : tested.minCoeff(&hi));
+  if (weakest) *weakest = static_cast<int>(lo) + 1;
+  if (strongest) *strongest = static_cast<int>(hi) + 1;
+  return max > 0.0 ? min / max : kFailedMargin;
+}
+
 OrientationRanges OrientationRanges::symmetric(double tilt, double roll, double rho_lo, double rho_hi) {
   OrientationRanges r;
   r.theta_lo = Vec3(-tilt, -tilt, -roll);
@@ -59,17 +90,14 @@ std::vector<Vec4> box_corners(const OrientationRanges& r) {
   return out;
 }
 
-PoseMargin pose_margin(const Geometry& g, const Vec7& pose, WrenchDefinition def) noexcept {
+PoseMargin pose_margin(const Geometry& g, const Vec7& pose, WrenchDefinition def,
+                       WorkspaceCriterion criterion) noexcept {
   PoseMargin m;
   StaticsData d;
   m.status = statics(g, pose, def, d);
   if (m.status != Status::kOk) return m;
-  Eigen::Index lo = 0, hi = 0;
-  d.ns.t0.minCoeff(&lo);
-  d.ns.t0.maxCoeff(&hi);
-  m.margin = std::max(d.ns.margin, kFailedMargin);
-  m.weakest_cable = static_cast<int>(lo) + 1;
-  m.strongest_cable = static_cast<int>(hi) + 1;
+  const double margin = criterion_margin(d.ns.t0, criterion, &m.weakest_cable, &m.strongest_cable);
+  m.margin = std::max(margin, kFailedMargin);
   return m;
 }
 
@@ -95,24 +123,34 @@ Vec7 corner_pose(const Vec3& x, const Vec4& c) {
 }  // namespace
 
 CornerMargins corner_margins(const Geometry& g, const Vec3& position, const OrientationRanges& r,
-                             WrenchDefinition def) {
+                             WrenchDefinition def, WorkspaceCriterion criterion) {
   CornerMargins out;
   out.corners = box_corners(r);
   out.margins.reserve(out.corners.size());
-  for (const auto& c : out.corners) out.margins.push_back(pose_margin(g, corner_pose(position, c), def));
+  for (const auto& c : out.corners) {
+    out.margins.push_back(pose_margin(g, corner_pose(position, c), def, criterion));
+  }
   return out;
 }
 
-bool in_full_workspace(const Geometry& g, const Vec7& pose, WrenchDefinition def) noexcept {
+namespace {
+bool inside(const StaticsData& d, WorkspaceCriterion criterion) noexcept {
+  if (criterion == WorkspaceCriterion::kPhysical) return d.ns.inside;
+  return criterion_margin(d.ns.t0, criterion) > 0.0;
+}
+}  // namespace
+
+bool in_full_workspace(const Geometry& g, const Vec7& pose, WrenchDefinition def,
+                       WorkspaceCriterion criterion) noexcept {
   StaticsData d;
-  return statics(g, pose, def, d) == Status::kOk && d.ns.inside;
+  return statics(g, pose, def, d) == Status::kOk && inside(d, criterion);
 }
 
 bool in_useful_workspace(const Geometry& g, const Vec3& position, const std::vector<Vec4>& corners,
-                         WrenchDefinition def) noexcept {
+                         WrenchDefinition def, WorkspaceCriterion criterion) noexcept {
   StaticsData d;
   for (const auto& c : corners) {
-    if (statics(g, corner_pose(position, c), def, d) != Status::kOk || !d.ns.inside) return false;
+    if (statics(g, corner_pose(position, c), def, d) != Status::kOk || !inside(d, criterion)) return false;
   }
   return true;
 }
@@ -124,51 +162,56 @@ VolumeOptions frame_volume_options(const Geometry& g, VolumeOptions base) {
 }
 
 VolumeResult useful_volume(const Geometry& g, const OrientationRanges& r, const VolumeOptions& opt,
-                           WrenchDefinition def) {
-  return useful_volume(g, r, opt, g.spec().centre, def);
+                           WrenchDefinition def, WorkspaceCriterion criterion) {
+  return useful_volume(g, r, opt, g.spec().centre, def, criterion);
 }
 
 VolumeResult useful_volume(const Geometry& g, const OrientationRanges& r, const VolumeOptions& opt,
-                           const Vec3& centre, WrenchDefinition def) {
+                           const Vec3& centre, WrenchDefinition def, WorkspaceCriterion criterion) {
   r.validate();
   const std::vector<Vec4> corners = box_corners(r);
-  return star_volume([&](const Vec3& x) { return in_useful_workspace(g, x, corners, def); }, centre, opt);
+  return star_volume([&](const Vec3& x) { return in_useful_workspace(g, x, corners, def, criterion); },
+                     centre, opt);
 }
 
 CentralBoundaries full_central_boundaries(const Geometry& g, const Vec7& centre_pose,
-                                          const BoundaryOptions& opt, WrenchDefinition def) {
+                                          const BoundaryOptions& opt, WrenchDefinition def,
+                                          WorkspaceCriterion criterion) {
   const double half_pi = 0.5 * std::numbers::pi;
   Vec7 lo, hi, tol;
   lo << g.spec().frame.min, Vec3::Constant(-half_pi), 1e-6;
   hi << g.spec().frame.max, Vec3::Constant(half_pi), half_pi - 1e-6;
   tol << Vec3::Constant(opt.length_tolerance), Vec3::Constant(opt.angle_tolerance), opt.angle_tolerance;
-  return central_boundaries([&](const Vec7& p) { return in_full_workspace(g, p, def); }, centre_pose, lo, hi,
-                            tol, opt.samples, opt.threads);
+  return central_boundaries([&](const Vec7& p) { return in_full_workspace(g, p, def, criterion); },
+                            centre_pose, lo, hi, tol, opt.samples, opt.threads);
 }
 
 OrientationBox largest_orientation_box(const Geometry& g, const Vec3& position, double tilt_ratio,
                                        double roll_ratio, double rho_lo, double rho_hi,
                                        double angle_tolerance, double s_max, int samples,
-                                       WrenchDefinition def) {
+                                       WrenchDefinition def, WorkspaceCriterion criterion) {
   if (!(tilt_ratio >= 0.0 && roll_ratio >= 0.0 && tilt_ratio + roll_ratio > 0.0)) {
     throw std::invalid_argument("orientation box: ratios must be >= 0 and not both 0");
   }
   // Keep every corner angle below 90°.
   s_max = std::min(s_max, 0.5 * std::numbers::pi / std::max(tilt_ratio, roll_ratio));
   auto box = [&](double s) { return OrientationRanges::symmetric(s * tilt_ratio, s * roll_ratio, rho_lo, rho_hi); };
-  auto inside = [&](double s) { return corner_margins(g, position, box(s), def).worst() > 0.0; };
+  auto box_inside = [&](double s) {
+    return corner_margins(g, position, box(s), def, criterion).worst() > 0.0;
+  };
   OrientationBox out;
-  if (!inside(0.0)) {
-    out.limiting = corner_margins(g, position, box(0.0), def);
+  if (!box_inside(0.0)) {
+    out.limiting = corner_margins(g, position, box(0.0), def, criterion);
     return out;
   }
-  const RayMarch m = march_ray(inside, s_max, {angle_tolerance, samples});
+  const RayMarch m = march_ray(box_inside, s_max, {angle_tolerance, samples});
   out.scale = m.inside;
   out.tilt = m.inside * tilt_ratio;
   out.roll = m.inside * roll_ratio;
   out.reached_limit = m.reached_limit;
   out.gap = m.gap;
-  out.limiting = corner_margins(g, position, box(std::min(s_max, m.inside + angle_tolerance)), def);
+  out.limiting =
+      corner_margins(g, position, box(std::min(s_max, m.inside + angle_tolerance)), def, criterion);
   return out;
 }
 
