@@ -5,7 +5,7 @@ cdhd_add_module(cdhd_device DEPS cdhd_common Eigen3::Eigen yaml-cpp)
 # The `cdhd` command-line tool: one source file per subcommand under apps/.
 file(GLOB CDHD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
 add_executable(cdhd ${CDHD_TOOL_SOURCES})
-target_link_libraries(cdhd PRIVATE cdhd_device CLI11::CLI11)
+target_link_libraries(cdhd PRIVATE cdhd_device CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 # GCC 12 at -O2 reports a false maybe-uninitialized inside Eigen's fixed-size Householder
 # products (TriangularMatrixVector.h); -O3 (Release) does not. Silence it for this file only.

@@ -5,8 +5,8 @@
                     --out PREFIX
 
 writes PREFIX_footprint.png (the meshes seen from above on the frame, with the frame points)
-and PREFIX_3d.png (3D view). summary.json needs a "geometry" object with frame_min, frame_max,
-anchors and centre (as written by `cdhd workspace report` / `volume --png`).
+and PREFIX_3d.png (3D view). summary.json needs a "geometry" object with frame_min_mm, frame_max_mm,
+anchors_mm and centre_mm (as written by `cdhd workspace report` / `volume --png`).
 """
 import argparse
 import json
@@ -50,9 +50,9 @@ def main():
     a = ap.parse_args()
     with open(a.summary) as f:
         geo = json.load(f)["geometry"]
-    lo, hi = geo["frame_min"], geo["frame_max"]
-    anchors = geo["anchors"]
-    centre = geo["centre"]
+    lo, hi = geo["frame_min_mm"], geo["frame_max_mm"]
+    anchors = geo["anchors_mm"]
+    centre = geo["centre_mm"]
     meshes = []
     for spec in a.mesh:
         label, _, path = spec.partition("=")

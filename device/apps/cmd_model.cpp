@@ -4,13 +4,13 @@
 #include <iomanip>
 #include <iostream>
 #include <numbers>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "cdhd/device/model.hpp"
 #include "commands.hpp"
+#include "json_out.hpp"
 #include "parse.hpp"
 
 namespace cdhd::tool {
@@ -20,72 +20,32 @@ using namespace cdhd::device;
 constexpr double kDeg = std::numbers::pi / 180.0;
 int g_exit_code = 0;
 
-class Json {
- public:
-  explicit Json(std::ostream& os) : os_(os) { os_ << std::setprecision(12); }
-  Json& key(const std::string& k) {
-    sep();
-    os_ << '"' << k << "\": ";
-    fresh_ = true;
-    return *this;
-  }
-  Json& num(double v) {
-    sep();
-    if (std::isfinite(v)) os_ << v;
-    else os_ << "null";
-    return *this;
-  }
-  Json& str(const std::string& v) {
-    sep();
-    os_ << '"' << v << '"';
-    return *this;
-  }
-  Json& boolean(bool v) {
-    sep();
-    os_ << (v ? "true" : "false");
-    return *this;
-  }
-  template <typename V>
-  Json& vec(const V& v) {
-    open('[');
-    for (Eigen::Index i = 0; i < v.size(); ++i) num(v[i]);
-    return close(']');
-  }
-  Json& open(char c) {
-    sep();
-    os_ << c;
-    fresh_ = true;
-    return *this;
-  }
-  Json& close(char c) {
-    os_ << c;
-    fresh_ = false;
-    return *this;
-  }
-
- private:
-  void sep() {
-    if (!fresh_) os_ << ", ";
-    fresh_ = false;
-  }
-  std::ostream& os_;
-  bool fresh_ = true;
-};
-
-void write_geometry(Json& j, const Geometry& g) {
-  j.key("geometry").open('{');
-  j.key("name").str(g.spec().name);
-  j.key("frame_points_mm").open('[');
-  for (int i = 0; i < 8; ++i) j.vec(g.anchor(i));
-  j.close(']');
+Json geometry_json(const Geometry& g) {
+  Json frame = Json::array();
+  for (int i = 0; i < 8; ++i) frame.push_back(json_vec(g.anchor(i)));
   const auto& p = g.spec().passive;
-  j.key("passive_mm").open('{');
-  j.key("l9").num(p.l9).key("l11").num(p.l11).key("l13").num(p.l13);
-  j.key("l14").num(p.l14).key("l16").num(p.l16).key("l17").num(p.l17);
-  j.close('}');
-  j.key("finger_radius_mm").num(g.m()).key("half_handle_h_mm").num(g.h());
-  j.key("t_min_N").num(g.t_min()).key("t_max_N").num(g.t_max());
-  j.close('}');
+  Json j;
+  j["name"] = g.spec().name;
+  j["frame_points_mm"] = std::move(frame);
+  j["passive_mm"] = {{"l9", p.l9},   {"l11", p.l11}, {"l13", p.l13},
+                     {"l14", p.l14}, {"l16", p.l16}, {"l17", p.l17}};
+  j["finger_radius_mm"] = g.m();
+  j["half_handle_h_mm"] = g.h();
+  j["t_min_N"] = g.t_min();
+  j["t_max_N"] = g.t_max();
+  return j;
+}
+
+/// A pose option: x, y, z within ±kMaxLengthMm, angles within ±360°.
+std::vector<double> parse_pose(const std::string& text, const std::string& option) {
+  auto v = parse_numbers(text, 7, option, -kMaxLengthMm, kMaxLengthMm);
+  for (int i = 3; i < 7; ++i) {
+    if (std::abs(v[static_cast<std::size_t>(i)]) > 360.0) {
+      throw std::invalid_argument(option + ": angle " + std::to_string(v[static_cast<std::size_t>(i)]) +
+                                  " deg is out of range [-360, 360]");
+    }
+  }
+  return v;
 }
 
 Vec7 pose_from_user(const std::vector<double>& v) {
@@ -109,68 +69,72 @@ int run_model(const ModelArgs& a) {
   const Geometry g = load_geometry(a.config);
   const WrenchDefinition def =
       a.definition == "paper" ? WrenchDefinition::kPaper : WrenchDefinition::kWholeHand;
-  std::ostringstream os;
-  Json j(os);
-  j.open('{');
-  write_geometry(j, g);
-  j.key("wrench_definition").str(a.definition);
-  int code = 0;
+  Json j;
+  j["geometry"] = geometry_json(g);
+  j["wrench_definition"] = a.definition;
+  int code = kExitOk;
   if (!a.lengths.empty()) {
-    const auto v = parse_numbers(a.lengths, 8, "--lengths");
+    const auto v = parse_numbers(a.lengths, 8, "--lengths", 0.0, kMaxLengthMm);
     const Vec8 q = Eigen::Map<const Vec8>(v.data());
     DpkResult r;
     DpkOptions opt;
     opt.wrench = def;
-    const Status s = a.guess.empty()
-                         ? dpk_cold(g, q, opt, r)
-                         : dpk(g, q, pose_from_user(parse_numbers(a.guess, 7, "--guess")), opt, r);
-    j.key("lengths_mm").vec(q);
-    j.key("dpk").open('{');
-    j.key("status").str(to_string(s)).key("start").str(a.guess.empty() ? "cold" : "warm");
-    j.key("pose_mm_deg").vec(pose_to_user(r.p));
-    j.key("converged").boolean(r.converged).key("iterations").num(r.iterations);
-    j.key("residual_mm").num(r.residual);
-    j.close('}');
-    code = s == Status::kOk ? 0 : 2;
+    const Status s = a.guess.empty() ? dpk_cold(g, q, opt, r)
+                                     : dpk(g, q, pose_from_user(parse_pose(a.guess, "--guess")), opt, r);
+    j["lengths_mm"] = json_vec(q);
+    Json d;
+    d["status"] = to_string(s);
+    d["start"] = a.guess.empty() ? "cold" : "warm";
+    d["pose_mm_deg"] = json_vec(pose_to_user(r.p));
+    d["converged"] = r.converged;
+    d["iterations"] = r.iterations;
+    d["residual_mm"] = r.residual;
+    j["dpk"] = std::move(d);
+    code = s == Status::kOk ? kExitOk : kExitNotOk;
   } else {
-    const Vec7 p = pose_from_user(parse_numbers(a.pose, 7, "--pose"));
+    const Vec7 p = pose_from_user(parse_pose(a.pose, "--pose"));
     const auto fv = parse_numbers(a.wrench, 7, "--wrench");
     const Vec7 f = Eigen::Map<const Vec7>(fv.data());
     StaticsData d;
     const Status s = statics(g, p, def, d);
-    j.key("pose_mm_deg").vec(pose_to_user(p));
-    j.key("status").str(to_string(s));
+    j["pose_mm_deg"] = json_vec(pose_to_user(p));
+    j["status"] = to_string(s);
     if (s == Status::kOk || s == Status::kSingular) {
-      j.key("lengths_mm").vec(d.kin.q);
-      j.key("points_mm").open('{');
-      for (int i = 0; i < 6; ++i) j.key("C" + std::to_string(i + 1)).vec(d.kin.world.col(i));
-      j.close('}');
-      j.key("t0").vec(d.ns.t0).key("margin").num(d.ns.margin);
-      j.key("inside_full_workspace").boolean(d.ns.inside);
-      j.key("wrench_N_Nmm").vec(f);
+      j["lengths_mm"] = json_vec(d.kin.q);
+      Json points;
+      for (int i = 0; i < 6; ++i) points["C" + std::to_string(i + 1)] = json_vec(d.kin.world.col(i));
+      j["points_mm"] = std::move(points);
+      j["t0"] = json_vec(d.ns.t0);
+      j["margin"] = d.ns.margin;
+      j["inside_full_workspace"] = d.ns.inside;
+      j["wrench_N_Nmm"] = json_vec(f);
       Tensions t;
       const Status st = distribute(d.at, d.ns, f, g.t_min(), g.t_max(), t);
-      j.key("tension_status").str(to_string(st));
+      j["tension_status"] = to_string(st);
       if (st == Status::kOk) {
-        j.key("tensions_N").vec(t.t).key("force_scale").num(t.scale);
+        j["tensions_N"] = json_vec(t.t);
+        j["force_scale"] = t.scale;
         Vec17 target = Vec17::Zero();
         target.head<7>() = f;
-        j.key("residual_unscaled").num((d.at * t.t - target).norm());
-        j.key("residual_scaled").num(t.residual);
-        j.key("rendered_wrench").vec((d.at * t.t).head<7>());
+        j["residual_unscaled"] = (d.at * t.t - target).norm();
+        j["residual_scaled"] = t.residual;
+        j["rendered_wrench"] = json_vec((d.at * t.t).head<7>());
         // What the hand actually feels (force and moment on handle + fingers together).
         Mat17x18 whole;
         wrench_matrix(g, d.kin, d.a_so, WrenchDefinition::kWholeHand, whole);
-        j.key("rendered_whole_hand_wrench").vec((whole * t.t).head<7>());
+        j["rendered_whole_hand_wrench"] = json_vec((whole * t.t).head<7>());
       } else {
-        code = 2;
+        code = kExitNotOk;
       }
     } else {
-      code = 2;
+      code = kExitNotOk;
     }
   }
-  j.close('}');
-  std::cout << os.str() << "\n";
+  if (const std::string bad = mark_non_finite(j); !bad.empty()) {
+    std::cerr << "error: " << bad << "\n";
+    code = kExitNonFinite;
+  }
+  std::cout << to_text(j) << "\n";
   return code;
 }
 
@@ -180,6 +144,7 @@ int run_demo(const std::string& config, int steps) {
   std::cout << std::fixed << std::setprecision(2);
   Vec7 f;
   f << 2.0, 0.0, -1.0, 0.0, 0.0, 50.0, 100.0;  // N, N*mm: a light push and a pinch
+  int code = kExitOk;
   for (int i = 0; i <= steps; ++i) {
     const double u = -1.0 + 2.0 * i / steps;
     Vec7 p = centre_pose(g);
@@ -193,7 +158,10 @@ int run_demo(const std::string& config, int steps) {
               << " q=[";
     for (int k = 0; k < 8; ++k) std::cout << (k ? " " : "") << d.kin.q[k];
     std::cout << "] margin=" << std::setprecision(3) << d.ns.margin << std::setprecision(2);
-    if (st == Status::kOk) {
+    if (st == Status::kOk && !(t.t.allFinite() && std::isfinite(t.scale))) {
+      std::cout << " tensions: error: non-finite result\n";
+      code = kExitNonFinite;
+    } else if (st == Status::kOk) {
       const Vec7 rendered = (d.at * t.t).head<7>();
       std::cout << " t=[" << t.t.minCoeff() << ".." << t.t.maxCoeff() << "] N scale=" << t.scale
                 << " rendered=[";
@@ -203,7 +171,7 @@ int run_demo(const std::string& config, int steps) {
       std::cout << " tensions: " << to_string(st) << "\n";
     }
   }
-  return 0;
+  return code;
 }
 
 }  // namespace

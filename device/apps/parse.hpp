@@ -1,5 +1,6 @@
 #pragma once
 // Number-list parsing for the `cdhd` subcommands.
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -7,6 +8,10 @@
 #include <vector>
 
 namespace cdhd::tool {
+
+/// Largest magnitude of a length on the command line (mm): beyond it a pose, a cable length or
+/// a centre is absurd for this device (100 m), not a request to compute with it.
+inline constexpr double kMaxLengthMm = 1e5;
 
 /// Parses "a,b,c" or "a b c" into exactly n finite numbers; errors name the option.
 inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
@@ -22,6 +27,8 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
     double v = 0;
     try {
       v = std::stod(token, &used);
+    } catch (const std::out_of_range&) {
+      throw std::invalid_argument(option + ": '" + token + "' is not finite");
     } catch (const std::exception&) {
       used = 0;
     }
@@ -33,6 +40,41 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
     throw std::invalid_argument(option + ": expected " + std::to_string(n) + " numbers, got " +
                                 std::to_string(out.size()));
   return out;
+}
+
+/// As parse_numbers, every value also within [lo, hi] (errors name the option).
+inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
+                                         const std::string& option, double lo, double hi) {
+  auto out = parse_numbers(text, n, option);
+  for (double v : out) {
+    if (v < lo || v > hi) {
+      std::ostringstream msg;
+      msg << option << ": " << v << " is out of range [" << lo << ", " << hi << "]";
+      throw std::invalid_argument(msg.str());
+    }
+  }
+  return out;
+}
+
+/// CLI11 check for a number option: finite and within [lo, hi] (CLI11's own Range lets NaN
+/// through). CLI11 prefixes the message with the option's name.
+inline CLI::Validator finite_in(double lo, double hi) {
+  std::ostringstream desc;
+  desc << "FINITE in [" << lo << ", " << hi << "]";
+  return CLI::Validator(
+      [lo, hi](std::string& input) -> std::string {
+        double v = 0.0;
+        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v)) {
+          return "'" + input + "' is not a finite number";
+        }
+        if (v < lo || v > hi) {
+          std::ostringstream msg;
+          msg << "'" << input << "' is out of range [" << lo << ", " << hi << "]";
+          return msg.str();
+        }
+        return {};
+      },
+      desc.str());
 }
 
 }  // namespace cdhd::tool
