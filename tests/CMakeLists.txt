@@ -57,3 +57,4 @@ endif()
 
 # The `cdhd` tool end to end.
 add_test(NAME cdhd_model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_model_cli.sh $<TARGET_FILE:cdhd>)
+add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_workspace_cli.sh $<TARGET_FILE:cdhd>)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `cdhd model` end to end: valid JSON with the fields users rely on, DPK from the printed
-# lengths recovers the pose, and malformed or non-finite input exits non-zero with a message.
+# lengths recovers the pose, malformed, non-finite or absurd input exits non-zero with a message
+# naming the option, and no result with a non-finite number in it is "ok".
 set -euo pipefail
 cdhd="$1"
 py=/usr/bin/python3
@@ -39,4 +40,58 @@ fails model --pose 1,2,3
 fails model --pose 0,-40,-10,0,0,0,27.5 --wrench 1,2,x,0,0,0,0
 fails model --lengths 1,2,3,4,5,6,7,nan
 fails model --config /nonexistent.yaml --pose 0,-40,-10,0,0,0,27.5
+
+# The message names the option.
+names() {
+  local option="$1" err
+  shift
+  if err=$("$cdhd" "$@" 2>&1 >/dev/null); then echo "accepted: $*" >&2; exit 1; fi
+  case "$err" in *"$option"*) ;; *) echo "message does not name $option: $err" >&2; exit 1 ;; esac
+}
+names --wrench model --pose 0,-40,-10,0,0,0,27.5 --wrench nan,0,0,0,0,0,0
+names --wrench model --pose 0,-40,-10,0,0,0,27.5 --wrench 0,0,0,0,0,0,-inf
+names --wrench model --pose 0,-40,-10,0,0,0,27.5 --wrench 1e400,0,0,0,0,0,0
+names --pose model --pose 1e300,-40,-10,0,0,0,27.5
+names --pose model --pose 0,-40,-10,0,0,1e6,27.5
+names --lengths model --lengths 300,300,300,300,300,300,300,-1
+names --guess model --lengths 300,300,300,300,300,300,300,300 --guess 0,0,0,0,0,0,inf
+names --tilt workspace corners --tilt nan
+names --roll workspace corners --roll inf
+names --rho workspace corners --rho nan,35
+names --rho workspace corners --rho 35,20
+names --centre workspace volume --centre 0,nan,0
+names --tolerance workspace volume --tolerance inf
+names --tolerance workspace volume --tolerance 1e-300
+names --theta workspace volume --translational --theta 0,0,nan
+names --params workspace corners --params 1,2,3
+names --time-limit timeout 60 "$cdhd" design --time-limit inf
+names --min-margin timeout 60 "$cdhd" design --min-margin nan
+names --criterion workspace boundaries --criterion active
+
+# A finite wrench so large that the tensions overflow: an error naming what is non-finite,
+# never "ok" with nulls.
+set +e
+out=$("$cdhd" model --pose 0,-40,-10,0,0,0,27.5 --wrench 1e308,0,0,0,0,0,0 2>/tmp/cdhd_cli_err.$$)
+rc=$?
+set -e
+err=$(cat /tmp/cdhd_cli_err.$$)
+rm -f /tmp/cdhd_cli_err.$$
+[ "$rc" -ne 0 ] || { echo "non-finite result exits 0" >&2; exit 1; }
+case "$err" in *non-finite*tensions_N*) ;; *) echo "stderr does not name tensions_N: $err" >&2; exit 1 ;; esac
+echo "$out" | "$py" -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d["status"] == "error", d["status"]
+assert "tensions_N" in d["error"], d["error"]
+'
+
+# String values are escaped: a design name with quotes and a backslash survives the round trip.
+cfg=$(mktemp --suffix=.yaml)
+sed 's/^name: .*/name: '"'"'a "quoted" \\ name'"'"'/' "$(dirname "$0")/../../deploy/configs/best_design.yaml" > "$cfg"
+"$cdhd" model -c "$cfg" --pose 0,-40,-10,0,0,0,27.5 | "$py" -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d["geometry"]["name"] == "a \"quoted\" \\ name", d["geometry"]["name"]
+'
+rm -f "$cfg"
 echo "cdhd model CLI: ok"
