@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <sstream>
@@ -258,9 +259,12 @@ Json boxes_json(const Context& c) {
   return j;
 }
 
-CentralBoundaries centre_boundaries(const Context& c, int threads) {
+/// The centre pose: the centre, θ = 0, ρ = `rho_deg` (NaN: the middle of the config's range).
+CentralBoundaries centre_boundaries(const Context& c, int threads,
+                                    double rho_deg = std::numeric_limits<double>::quiet_NaN()) {
   Vec7 cp = centre_pose(c.g);
   cp.head<3>() = c.centre;
+  if (std::isfinite(rho_deg)) cp[6] = rho_deg * kDeg;
   BoundaryOptions bo;
   bo.threads = threads;
   return full_central_boundaries(c.g, cp, bo, c.def, c.criterion);
@@ -506,13 +510,17 @@ void add_workspace_commands(CLI::App& app) {
   vol->callback([va] { guarded([&] { run_volume(*va); }); });
 
   auto ba = std::make_shared<CommonArgs>();
+  auto centre_rho = std::make_shared<double>(std::numeric_limits<double>::quiet_NaN());
   auto* bnd = ws->add_subcommand("boundaries",
                                  "central boundaries of the full workspace along each coordinate");
   add_common(bnd, *ba, false);
-  bnd->callback([ba] {
+  bnd->add_option("--centre-rho", *centre_rho,
+                  "ρ of the centre pose (deg); default: the middle of the config's ρ range")
+      ->check(finite_in(0.5, 89.5));
+  bnd->callback([ba, centre_rho] {
     guarded([&] {
       const Context c = make_context(*ba);
-      const auto b = centre_boundaries(c, ba->threads);
+      const auto b = centre_boundaries(c, ba->threads, *centre_rho);
       Json j = header(c);
       Vec7 cp = b.centre;
       cp.tail<4>() /= kDeg;

@@ -11,6 +11,7 @@
 #include <benchmark/benchmark.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -129,30 +130,69 @@ BENCHMARK(BM_HapticCycle)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 
+namespace {
+// A number option's value: finite and within [lo, hi], or an error naming the option.
+bool parse_value(const char* option, const char* text, double lo, double hi, double& out) {
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(v) || v < lo || v > hi) {
+    std::fprintf(stderr, "error: %s: '%s' is not a number in [%g, %g]\n", option, text, lo, hi);
+    return false;
+  }
+  out = v;
+  return true;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   double seconds = 10.0;
   double rate = 1000.0;
-  int priority = 80;
-  int spin_us = -1;  // -1: both, sleep only then 100 µs spin, in the same run
+  double priority = 80;
+  double spin_us = -1;  // -1: both, sleep only then 100 µs spin, in the same run
   std::vector<char*> rest{argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a == "--seconds" && i + 1 < argc) {
-      seconds = std::atof(argv[++i]);
-    } else if (a == "--rate" && i + 1 < argc) {
-      rate = std::atof(argv[++i]);
-    } else if (a == "--priority" && i + 1 < argc) {
-      priority = std::atoi(argv[++i]);
-    } else if (a == "--spin-us" && i + 1 < argc) {
-      spin_us = std::atoi(argv[++i]);
+    const bool has_value = i + 1 < argc;
+    if (a == "--help" || a == "-h") {
+      // Answer without running anything; Google Benchmark then lists its own flags and exits.
+      std::printf(
+          "usage: %s [--seconds S] [--rate HZ] [--priority P] [--spin-us U] [benchmark flags]\n"
+          "  --seconds S   jitter run length per mode (default 10, 0 = benchmark only)\n"
+          "  --rate HZ     loop rate (default 1000)\n"
+          "  --priority P  SCHED_FIFO priority when permitted (default 80)\n"
+          "  --spin-us U   spin tail (µs); default: sleep-only, then a 100 µs tail\n\n",
+          argv[0]);
+      rest.push_back(argv[i]);
+      int n = static_cast<int>(rest.size());
+      benchmark::Initialize(&n, rest.data());
+      return 0;
+    }
+    bool ok = true;
+    if (a == "--seconds" && has_value) {
+      ok = parse_value("--seconds", argv[++i], 0.0, 86400.0, seconds);
+    } else if (a == "--rate" && has_value) {
+      ok = parse_value("--rate", argv[++i], 1.0, 100000.0, rate);
+    } else if (a == "--priority" && has_value) {
+      ok = parse_value("--priority", argv[++i], 0.0, 99.0, priority);
+    } else if (a == "--spin-us" && has_value) {
+      ok = parse_value("--spin-us", argv[++i], 0.0, 1e6, spin_us);
+    } else if (a == "--seconds" || a == "--rate" || a == "--priority" || a == "--spin-us") {
+      std::fprintf(stderr, "error: %s needs a value\n", a.c_str());
+      ok = false;
     } else {
       rest.push_back(argv[i]);
     }
+    if (!ok) return 1;
   }
   if (seconds > 0.0) {
-    for (int spin : spin_us < 0 ? std::vector<int>{0, 100} : std::vector<int>{spin_us}) {
-      std::printf("-- %s\n", spin ? "sleep, then spin the last 100 us" : "sleep only");
-      run_jitter(seconds, rate, priority, spin);
+    const int spin_tail = static_cast<int>(spin_us);
+    for (int spin : spin_us < 0 ? std::vector<int>{0, 100} : std::vector<int>{spin_tail}) {
+      if (spin) {
+        std::printf("-- sleep, then spin the last %d us\n", spin);
+      } else {
+        std::printf("-- sleep only\n");
+      }
+      run_jitter(seconds, rate, static_cast<int>(priority), spin);
     }
   }
   int n = static_cast<int>(rest.size());
