@@ -41,7 +41,8 @@ std::vector<double> parse_pose(const std::string& text, const std::string& optio
   auto v = parse_numbers(text, 7, option, -kMaxLengthMm, kMaxLengthMm);
   for (int i = 3; i < 7; ++i) {
     if (std::abs(v[static_cast<std::size_t>(i)]) > 360.0) {
-      throw std::invalid_argument(option + ": angle " + std::to_string(v[static_cast<std::size_t>(i)]) +
+      throw std::invalid_argument(option + ": angle " +
+                                  std::to_string(v[static_cast<std::size_t>(i)]) +
                                   " deg is out of range [-360, 360]");
     }
   }
@@ -79,8 +80,9 @@ int run_model(const ModelArgs& a) {
     DpkResult r;
     DpkOptions opt;
     opt.wrench = def;
-    const Status s = a.guess.empty() ? dpk_cold(g, q, opt, r)
-                                     : dpk(g, q, pose_from_user(parse_pose(a.guess, "--guess")), opt, r);
+    const Status s = a.guess.empty()
+                         ? dpk_cold(g, q, opt, r)
+                         : dpk(g, q, pose_from_user(parse_pose(a.guess, "--guess")), opt, r);
     j["lengths_mm"] = json_vec(q);
     Json d;
     d["status"] = to_string(s);
@@ -102,7 +104,8 @@ int run_model(const ModelArgs& a) {
     if (s == Status::kOk || s == Status::kSingular) {
       j["lengths_mm"] = json_vec(d.kin.q);
       Json points;
-      for (int i = 0; i < 6; ++i) points["C" + std::to_string(i + 1)] = json_vec(d.kin.world.col(i));
+      for (int i = 0; i < 6; ++i)
+        points["C" + std::to_string(i + 1)] = json_vec(d.kin.world.col(i));
       j["points_mm"] = std::move(points);
       j["t0"] = json_vec(d.ns.t0);
       j["margin"] = d.ns.margin;
@@ -154,8 +157,7 @@ int run_demo(const std::string& config, int steps) {
     Tensions t;
     const Status s = statics(g, p, WrenchDefinition::kWholeHand, d);
     const Status st = s == Status::kOk ? distribute(d.at, d.ns, f, g.t_min(), g.t_max(), t) : s;
-    std::cout << "x=" << std::setw(7) << p[0] << " thz=" << std::setw(6) << p[5] / kDeg
-              << " q=[";
+    std::cout << "x=" << std::setw(7) << p[0] << " thz=" << std::setw(6) << p[5] / kDeg << " q=[";
     for (int k = 0; k < 8; ++k) std::cout << (k ? " " : "") << d.kin.q[k];
     std::cout << "] margin=" << std::setprecision(3) << d.ns.margin << std::setprecision(2);
     if (st == Status::kOk && !(t.t.allFinite() && std::isfinite(t.scale))) {
@@ -176,18 +178,26 @@ int run_demo(const std::string& config, int steps) {
 
 }  // namespace
 
-int exit_code() { return g_exit_code; }
-void set_exit_code(int code) { g_exit_code = code; }
+int exit_code() {
+  return g_exit_code;
+}
+void set_exit_code(int code) {
+  g_exit_code = code;
+}
 
 void add_model_command(CLI::App& app) {
   auto args = std::make_shared<ModelArgs>();
-  auto* cmd = app.add_subcommand("model", "IPK/statics/tensions for a pose, or DPK for lengths (JSON)");
+  auto* cmd =
+      app.add_subcommand("model", "IPK/statics/tensions for a pose, or DPK for lengths (JSON)");
   cmd->add_option("-c,--config", args->config, "device config (YAML)")->check(CLI::ExistingFile);
-  auto* pose = cmd->add_option("-p,--pose", args->pose, "pose x,y,z (mm), θx,θy,θz (deg, rotation vector), ρ (deg)");
+  auto* pose = cmd->add_option("-p,--pose", args->pose,
+                               "pose x,y,z (mm), θx,θy,θz (deg, rotation vector), ρ (deg)");
   cmd->add_option("-w,--wrench", args->wrench, "wrench Fx,Fy,Fz (N), Mx,My,Mz (N*mm), τρ (N*mm)");
-  auto* lengths = cmd->add_option("-q,--lengths", args->lengths, "eight cable lengths (mm): solve the DPK");
-  cmd->add_option("-g,--guess", args->guess, "DPK warm start pose (as --pose); cold start without it");
-  cmd->add_option("--wrench-def", args->definition, "wrench definition")
+  auto* lengths =
+      cmd->add_option("-q,--lengths", args->lengths, "eight cable lengths (mm): solve the DPK");
+  cmd->add_option("-g,--guess", args->guess,
+                  "DPK warm start pose (as --pose); cold start without it");
+  cmd->add_option("--wrench-def", args->definition, "wrench definition: whole-hand or paper")
       ->check(CLI::IsMember({"whole-hand", "paper"}));
   pose->excludes(lengths);
   cmd->callback([args] {
@@ -197,7 +207,8 @@ void add_model_command(CLI::App& app) {
   });
 
   auto demo = std::make_shared<std::pair<std::string, int>>(shipped_config("default.yaml"), 8);
-  auto* d = app.add_subcommand("demo", "model demo: a pose sweep printing lengths, tensions and the rendered wrench");
+  auto* d = app.add_subcommand(
+      "demo", "model demo: a pose sweep printing lengths, tensions and the rendered wrench");
   d->add_option("-c,--config", demo->first, "device config (YAML)")->check(CLI::ExistingFile);
   d->add_option("-n,--steps", demo->second, "sweep steps")->check(CLI::Range(1, 10000));
   d->callback([demo] { set_exit_code(run_demo(demo->first, demo->second)); });

@@ -32,7 +32,8 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != token.size()) throw std::invalid_argument(option + ": '" + token + "' is not a number");
+    if (used != token.size())
+      throw std::invalid_argument(option + ": '" + token + "' is not a number");
     if (!std::isfinite(v)) throw std::invalid_argument(option + ": '" + token + "' is not finite");
     out.push_back(v);
   }
