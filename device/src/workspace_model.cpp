@@ -22,11 +22,12 @@ const char* to_string(WorkspaceCriterion c) noexcept {
 WorkspaceCriterion workspace_criterion_from_string(const std::string& s) {
   if (s == "physical") return WorkspaceCriterion::kPhysical;
   if (s == "paper-active-only") return WorkspaceCriterion::kPaperActiveOnly;
-  throw std::invalid_argument("workspace criterion: must be 'physical' or 'paper-active-only', not '" + s +
-                              "'");
+  throw std::invalid_argument(
+      "workspace criterion: must be 'physical' or 'paper-active-only', not '" + s + "'");
 }
 
-double criterion_margin(const Vec18& t0, WorkspaceCriterion c, int* weakest, int* strongest) noexcept {
+double criterion_margin(const Vec18& t0, WorkspaceCriterion c, int* weakest,
+                        int* strongest) noexcept {
   // kPhysical tests all 18 entries; kPaperActiveOnly (comparison only, see the header) the 8
   // active ones, the null vector of the reduced A_p^T of the paper's eq. 27.
   const Eigen::Index n = c == WorkspaceCriterion::kPaperActiveOnly ? 8 : 18;
@@ -150,7 +151,9 @@ bool in_useful_workspace(const Geometry& g, const Vec3& position, const std::vec
                          WrenchDefinition def, WorkspaceCriterion criterion) noexcept {
   StaticsData d;
   for (const auto& c : corners) {
-    if (statics(g, corner_pose(position, c), def, d) != Status::kOk || !inside(d, criterion)) return false;
+    if (statics(g, corner_pose(position, c), def, d) != Status::kOk || !inside(d, criterion)) {
+      return false;
+    }
   }
   return true;
 }
@@ -170,8 +173,8 @@ VolumeResult useful_volume(const Geometry& g, const OrientationRanges& r, const 
                            const Vec3& centre, WrenchDefinition def, WorkspaceCriterion criterion) {
   r.validate();
   const std::vector<Vec4> corners = box_corners(r);
-  return star_volume([&](const Vec3& x) { return in_useful_workspace(g, x, corners, def, criterion); },
-                     centre, opt);
+  return star_volume(
+      [&](const Vec3& x) { return in_useful_workspace(g, x, corners, def, criterion); }, centre, opt);
 }
 
 CentralBoundaries full_central_boundaries(const Geometry& g, const Vec7& centre_pose,
