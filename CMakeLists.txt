@@ -32,7 +32,6 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
-find_package(nlohmann_json 3 REQUIRED)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/CdhdModule.cmake)
 set(CDHD_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})

@@ -22,7 +22,8 @@
 
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/haptic_loop.hpp"
-#include "cdhd/master/loop_thread.hpp"
+#include "cdhd/common/clock.hpp"
+#include "cdhd/common/loop_thread.hpp"
 
 namespace {
 
@@ -46,12 +47,13 @@ master::LoopConfig one_source() {
   return cfg;
 }
 
-master::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
-  master::ForceCommand c;
-  c.seq = seq;
-  c.echo_seq = echo;
-  c.rx_ns = master::monotonic_ns();
-  c.wrench = {2.0, -1.0, 1.5, 0.02, 0.01, 0.0, 0.01};
+common::msg::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
+  common::msg::ForceCommand c;
+  c.header.seq = seq;
+  c.pose_seq = echo;
+  c.force = {2.0, -1.0, 1.5};
+  c.torque = {0.02, 0.01, 0.0};
+  c.grasp_moment = 0.01;
   return c;
 }
 
@@ -60,8 +62,8 @@ double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
 /// A loop with one force source and an enable command queued for its first cycle.
 std::unique_ptr<master::HapticLoop> enabled_loop(device::SimDevice& sim, master::LocalIo& io) {
   auto loop = std::make_unique<master::HapticLoop>(one_source(), sim, io);
-  master::StateCommand enable;
-  enable.kind = master::StateCommandKind::kEnable;
+  common::msg::OperatingStateCommand enable;
+  enable.command = common::msg::OperatingCommandKind::kEnable;
   (void)loop->commands().push(enable);
   return loop;
 }
@@ -71,34 +73,34 @@ void run_jitter(double seconds, double rate, int priority, int spin_us) {
   device::SimDevice sim(g, moving_operator());
   master::LocalIo io;
   auto loop = enabled_loop(sim, io);
-  master::RealtimeConfig rt;
+  common::RealtimeOptions rt;
   rt.priority = priority;
   rt.spin_us = spin_us;
   const auto cycles = static_cast<std::uint64_t>(seconds * rate);
-  master::LoopThread thread(*loop, rate, rt, cycles);
+  common::LoopThread thread(*loop, rate, rt, cycles);
 
   // A force source thread answering each new pose, as a DDS thread would.
   std::atomic<bool> stop{false};
   std::thread source([&] {
     std::uint64_t seq = 0;
-    master::PoseSample p;
+    common::msg::PoseGrasp p;
     while (!stop.load()) {
-      if (io.pose.read(p)) io.send_force(0, command(++seq, p.seq));
+      if (io.pose.read(p)) io.send_force(0, command(++seq, p.header.seq), common::monotonic_ns());
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   });
   thread.start();
-  const master::RealtimeReport r = thread.realtime();
+  const common::RealtimeReport r = thread.realtime();
   thread.join();
   stop = true;
   source.join();
 
-  const master::LoopTiming& t = thread.timing();
+  const common::LoopThreadStats& t = thread.stats();
   std::printf("loop jitter: %.0f Hz for %.1f s, SCHED_FIFO %s (priority %d), mlockall %s\n", rate,
               seconds, r.fifo ? "on" : "REFUSED", priority, r.memory_locked ? "on" : "REFUSED");
   std::printf("  cycles %llu, overruns %llu, skipped periods %llu, final state %s\n",
               static_cast<unsigned long long>(t.cycles), static_cast<unsigned long long>(t.overruns),
-              static_cast<unsigned long long>(t.skipped_periods), master::to_string(loop->state()));
+              static_cast<unsigned long long>(t.skipped_periods), std::string(common::msg::to_string(loop->state())).c_str());
   std::printf("  period jitter |T - T0|: p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n",
               us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)),
               us(t.jitter.percentile(0.999)), us(t.jitter.max()));
@@ -107,8 +109,8 @@ void run_jitter(double seconds, double rate, int priority, int spin_us) {
   std::printf("  cycle time:           p50 %.1f us, p99 %.1f us, max %.1f us\n",
               us(t.compute.percentile(0.5)), us(t.compute.percentile(0.99)), us(t.compute.max()));
   std::printf("  source: accepted %llu, round trip p50 %.1f us (in-process, thread hand-off)\n",
-              static_cast<unsigned long long>(loop->source_status(0).accepted),
-              us(loop->rtt(0).percentile(0.5)));
+              static_cast<unsigned long long>(loop->sources().state(0).accepted),
+              us(loop->sources().rtt(0).percentile(0.5)));
 }
 
 /// One full haptic cycle (read, DPK warm, validate/blend, distribution, motor command).
@@ -120,11 +122,11 @@ void BM_HapticCycle(benchmark::State& state) {
   std::int64_t now = 1000000000;
   std::uint64_t seq = 0;
   for (auto _ : state) {
-    io.send_force(0, command(++seq, loop->pose_seq()));
+    io.send_force(0, command(++seq, loop->pose_seq()), now);
     now += 1000000;
     benchmark::DoNotOptimize(loop->step(now));
   }
-  state.counters["state_enabled"] = loop->state() == master::OperatingState::kEnabled ? 1 : 0;
+  state.counters["state_enabled"] = loop->state() == common::msg::OperatingStateKind::kEnabled ? 1 : 0;
 }
 BENCHMARK(BM_HapticCycle)->Unit(benchmark::kMicrosecond);
 

@@ -1,5 +1,6 @@
 // Plain <-> wire mapping of every DDS type: each field lands in the wire field of the same
 // name and comes back unchanged (distinct values per field, so a swapped field fails).
+#include <array>
 #include <gtest/gtest.h>
 
 #include <cdhd/common/dds_types.hpp>
@@ -163,6 +164,13 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   fill(s.cable_lengths, c);
   fill(s.tensions, c);
   s.force_scale = 0.75;
+  s.state = msg::OperatingStateKind::kPaused;
+  s.reason = msg::StateReason::kPresenceLost;
+  s.device_faults = 0x5;
+  fill(s.wrench, c);
+  fill(s.requested, c);
+  s.dpk_iterations = 3;
+  s.dpk_residual = c();
   s.source_count = 2;
   for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
     msg::SourceState& src = s.sources[i];
@@ -170,13 +178,15 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
     src.mode = i % 2 == 0 ? msg::SourceMode::kFadingOut : msg::SourceMode::kLost;
     src.weight = c();
     src.received = 1000 + i;
+    src.accepted = 1500 + i;
+    src.superseded = 1700 + i;
     src.lost = 2000 + i;
     src.rejected = 3000 + i;
     src.deadline_missed = 4000 + i;
     src.round_trip_us = c();
   }
-  s.timing = {4000.0, 5, 6, c(), c(), c(), c()};
-  s.faults = {21, 22, 23, 24, 25, 26, 27};
+  s.timing = {4000.0, 5, 6, 7, c(), c(), c(), c()};
+  s.counters = {21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36};
   cdhd::DeviceStatus wire;
   const msg::DeviceStatus t = round_trip(s, wire);
   EXPECT_EQ(wire.tensions()[17], s.tensions[17]);
@@ -185,12 +195,21 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   EXPECT_EQ(t.cable_lengths, s.cable_lengths);
   EXPECT_EQ(t.tensions, s.tensions);
   EXPECT_EQ(t.force_scale, 0.75);
+  EXPECT_EQ(t.state, s.state);
+  EXPECT_EQ(t.reason, s.reason);
+  EXPECT_EQ(t.device_faults, s.device_faults);
+  EXPECT_EQ(t.wrench, s.wrench);
+  EXPECT_EQ(t.requested, s.requested);
+  EXPECT_EQ(t.dpk_iterations, 3u);
+  EXPECT_EQ(t.dpk_residual, s.dpk_residual);
   EXPECT_EQ(t.source_count, 2u);
   for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
     EXPECT_EQ(t.sources[i].source_id, s.sources[i].source_id);
     EXPECT_EQ(t.sources[i].mode, s.sources[i].mode);
     EXPECT_EQ(t.sources[i].weight, s.sources[i].weight);
     EXPECT_EQ(t.sources[i].received, s.sources[i].received);
+    EXPECT_EQ(t.sources[i].accepted, s.sources[i].accepted);
+    EXPECT_EQ(t.sources[i].superseded, s.sources[i].superseded);
     EXPECT_EQ(t.sources[i].lost, s.sources[i].lost);
     EXPECT_EQ(t.sources[i].rejected, s.sources[i].rejected);
     EXPECT_EQ(t.sources[i].deadline_missed, s.sources[i].deadline_missed);
@@ -203,13 +222,16 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   EXPECT_EQ(t.timing.period_jitter_p99_us, s.timing.period_jitter_p99_us);
   EXPECT_EQ(t.timing.period_jitter_max_us, s.timing.period_jitter_max_us);
   EXPECT_EQ(t.timing.cycle_time_max_us, s.timing.cycle_time_max_us);
-  EXPECT_EQ(t.faults.rejected_samples, 21u);
-  EXPECT_EQ(t.faults.deadline_misses, 22u);
-  EXPECT_EQ(t.faults.liveliness_lost, 23u);
-  EXPECT_EQ(t.faults.infeasible_scaled, 24u);
-  EXPECT_EQ(t.faults.dpk_failures, 25u);
-  EXPECT_EQ(t.faults.encoder_faults, 26u);
-  EXPECT_EQ(t.faults.drive_faults, 27u);
+  EXPECT_EQ(t.timing.skipped_periods, 7u);
+  // Every counter keeps its own value (distinct values: a swapped field shows).
+  const msg::LoopCounters& k = t.counters;
+  const std::array<std::uint64_t, 16> got = {k.cycles, k.poses, k.rejected_samples, k.deadline_misses,
+                                             k.liveliness_lost, k.scaled_cycles, k.dpk_cold, k.dpk_failures,
+                                             k.distribution_failures, k.encoder_faults, k.device_faults,
+                                             k.device_write_errors, k.transitions, k.commands,
+                                             k.commands_refused, k.events_dropped};
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 21u + i) << "counter " << i;
+  static_assert(sizeof(msg::LoopCounters) == 16 * sizeof(std::uint64_t), "a counter was added: test it");
 }
 
 TEST(DdsTypes, OperatingStateReasonIsBoundedAndTerminated) {
@@ -218,6 +240,9 @@ TEST(DdsTypes, OperatingStateReasonIsBoundedAndTerminated) {
   s.device_id = 6;
   s.state = msg::OperatingStateKind::kFault;
   s.homed = true;
+  s.reason_code = msg::StateReason::kDeviceFault;
+  s.device_faults = 0x4;
+  s.transitions = 9;
   s.set_reason("bus-off on can0");
   cdhd::OperatingState wire;
   const msg::OperatingState t = round_trip(s, wire);
@@ -226,6 +251,9 @@ TEST(DdsTypes, OperatingStateReasonIsBoundedAndTerminated) {
   EXPECT_EQ(t.state, msg::OperatingStateKind::kFault);
   EXPECT_TRUE(t.homed);
   EXPECT_EQ(t.device_id, 6u);
+  EXPECT_EQ(t.reason_code, msg::StateReason::kDeviceFault);
+  EXPECT_EQ(t.device_faults, 0x4u);
+  EXPECT_EQ(t.transitions, 9u);
   EXPECT_EQ(t.reason_view(), "bus-off on can0");
 
   const std::string long_reason(300, 'x');

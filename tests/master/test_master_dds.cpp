@@ -215,9 +215,11 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   ASSERT_TRUE(in) << "no summary at " << summary;
   const nlohmann::json js = nlohmann::json::parse(in);
   EXPECT_EQ(js["cycles"].get<double>(), 3000.0);
-  ASSERT_EQ(js["sources"].size(), 1u);
-  EXPECT_GT(js["sources"][0]["accepted"].get<double>(), 2500.0);
-  EXPECT_GT(js["sources"][0]["rtt_count"].get<double>(), 2500.0);
+  ASSERT_FALSE(js["sources"].empty());
+  const nlohmann::json& echo_source = js["sources"][0];  // the echo source, first in the config
+  EXPECT_EQ(echo_source["id"], 1);
+  EXPECT_GT(echo_source["accepted"].get<double>(), 2500.0);
+  EXPECT_GT(echo_source["rtt_count"].get<double>(), 2500.0);
   EXPECT_EQ(js["state"], "DISABLED");
   bool servo_seen = false;
   for (const auto& t : js["topics"]) {
