@@ -1,7 +1,8 @@
 // Simulated device backend: scripted operator, IPK lengths with noise and quantisation,
-// rendered wrench through the statics of the true pose.
+// rendered wrench through the statics of the true pose, a lifecycle that takes cycles.
 #include "cdhd/device/sim_device.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -11,10 +12,19 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 const char* const kPoseNames[7] = {"x", "y", "z", "theta_x", "theta_y", "theta_z", "rho"};
 
-void require_finite(const Vec7& v, const std::string& field) {
+void require_finite7(const Vec7& v, const std::string& field) {
   for (int i = 0; i < 7; ++i) {
     if (!std::isfinite(v[i])) throw ConfigError(field + "." + kPoseNames[i], "must be finite");
   }
+}
+void require_positive_s(double v, const std::string& field) {
+  if (!(v > 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number > 0");
+}
+std::int64_t to_ns(double s) {
+  return static_cast<std::int64_t>(std::llround(s * 1e9));
+}
+constexpr std::uint32_t bit(Transition t) noexcept {
+  return 1u << static_cast<unsigned>(t);
 }
 }  // namespace
 
@@ -26,10 +36,37 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
   if (!(config_.noise_mm >= 0.0) || !std::isfinite(config_.noise_mm)) {
     throw ConfigError("sim.noise_mm", "must be a finite number >= 0");
   }
-  require_finite(config_.centre, "sim.centre");
-  require_finite(config_.amplitude, "sim.amplitude");
-  require_finite(config_.frequency_hz, "sim.frequency_hz");
-  require_finite(config_.phase, "sim.phase");
+  require_finite7(config_.centre, "sim.centre");
+  require_finite7(config_.amplitude, "sim.amplitude");
+  require_finite7(config_.frequency_hz, "sim.frequency_hz");
+  require_finite7(config_.phase, "sim.phase");
+  require_positive_s(config_.period_s, "sim.period_s");
+  require_positive_s(config_.max_tension_rate_n_s, "sim.max_tension_rate_n_s");
+  if (!(config_.homing_time_s >= 0.0) || !std::isfinite(config_.homing_time_s)) {
+    throw ConfigError("sim.homing_time_s", "must be a finite number >= 0");
+  }
+  if (config_.activate_polls < 1) throw ConfigError("sim.activate_polls", "must be >= 1");
+  if (config_.deactivate_polls < 1) throw ConfigError("sim.deactivate_polls", "must be >= 1");
+  if (config_.clear_faults_polls < 1) throw ConfigError("sim.clear_faults_polls", "must be >= 1");
+  require_positive_s(config_.activate_timeout_s, "sim.activate_timeout_s");
+  require_positive_s(config_.deactivate_timeout_s, "sim.deactivate_timeout_s");
+  require_positive_s(config_.clear_faults_timeout_s, "sim.clear_faults_timeout_s");
+  require_positive_s(config_.homing_timeout_s, "sim.homing_timeout_s");
+  if (!(config_.homing_timeout_s > config_.homing_time_s)) {
+    throw ConfigError("sim.homing_timeout_s", "must exceed homing_time_s");
+  }
+  for (std::size_t i = 0; i < config_.inject.size(); ++i) {
+    const SimFaultEvent& e = config_.inject[i];
+    const std::string where = "sim.inject[" + std::to_string(i) + "]";
+    if (!(e.at_s >= 0.0) || !std::isfinite(e.at_s)) {
+      throw ConfigError(where + ".at_s", "must be a finite number >= 0");
+    }
+    if (!(e.frames_lost_s >= 0.0) || !std::isfinite(e.frames_lost_s)) {
+      throw ConfigError(where + ".duration_s", "must be a finite number >= 0");
+    }
+  }
+  std::stable_sort(config_.inject.begin(), config_.inject.end(),
+                   [](const SimFaultEvent& a, const SimFaultEvent& b) { return a.at_s < b.at_s; });
   centre_ = config_.centre_from_geometry ? centre_pose(geometry_) : config_.centre;
 
   // Every pose the motion can reach at its extremes must close and give lengths.
@@ -43,27 +80,207 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
                         std::string("the scripted pose has no valid IPK (") + to_string(s) + ")");
     }
   }
+
+  spec_.t_min = geometry_.t_min();
+  spec_.t_max = geometry_.t_max();
+  spec_.max_tension_rate_n_s = config_.max_tension_rate_n_s;
+  spec_.encoder_resolution_mm = config_.encoder_resolution_mm;
+  spec_.read_period_ns = to_ns(config_.period_s);
+  spec_.write_period_ns = spec_.read_period_ns;
+  spec_.homing_required = config_.homing_required;
+  spec_.activate_timeout_ns = to_ns(config_.activate_timeout_s);
+  spec_.deactivate_timeout_ns = to_ns(config_.deactivate_timeout_s);
+  spec_.homing_timeout_ns = to_ns(config_.homing_timeout_s);
+  spec_.clear_faults_timeout_ns = to_ns(config_.clear_faults_timeout_s);
   applied_.setConstant(geometry_.t_min());
+}
+
+void SimDevice::configure() {
+  configured_ = true;
+  enabled_ = false;
+  homed_ = !config_.homing_required;  // the simulator's lengths are exact unless told otherwise
+  tracker_.reset();
+  polls_ = 0;
+  applied_.setConstant(geometry_.t_min());
+  rendered_.setZero();
 }
 
 Vec7 SimDevice::scripted_pose(double t) const noexcept {
   if (config_.motion == SimMotion::kHold) return centre_;
   Vec7 p = centre_;
   for (int i = 0; i < 7; ++i) {
-    p[i] += config_.amplitude[i] * std::sin(kTwoPi * config_.frequency_hz[i] * t + config_.phase[i]);
+    p[i] +=
+        config_.amplitude[i] * std::sin(kTwoPi * config_.frequency_hz[i] * t + config_.phase[i]);
   }
   return p;
 }
 
-DeviceStatus SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
+std::uint32_t SimDevice::faults() const noexcept {
+  return faults_ | persistent_ | (frame_lost_now_ ? kFaultEncoderFrameLost : kFaultNone);
+}
+
+void SimDevice::set_persistent_faults(std::uint32_t bits) noexcept {
+  persistent_ = bits & ~kFaultsSelfClearing;
+  faults_ |= persistent_;
+}
+
+void SimDevice::set_stalled(Transition kind, bool stalled) noexcept {
+  if (stalled) {
+    stalled_ |= bit(kind);
+  } else {
+    stalled_ &= ~bit(kind);
+  }
+}
+
+// --- Lifecycle ---
+
+DeviceResult SimDevice::request_activate(std::int64_t now_ns) noexcept {
+  if (!configured_) {
+    tracker_.refuse(Transition::kActivate, TransitionReason::kNotConfigured, now_ns);
+    return DeviceResult::kNotConfigured;
+  }
+  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
+  if ((faults() & (kFaultsBlockingCommand | kFaultHoming)) != 0) {
+    tracker_.refuse(Transition::kActivate, TransitionReason::kFault, now_ns);
+    return DeviceResult::kFault;
+  }
+  if (config_.homing_required && !homed_) {
+    tracker_.refuse(Transition::kActivate, TransitionReason::kNotHomed, now_ns);
+    return DeviceResult::kNotHomed;
+  }
+  tracker_.start(Transition::kActivate, now_ns, spec_.activate_timeout_ns);
+  polls_ = 0;
+  if (enabled_) tracker_.finish(now_ns);  // nothing to do
+  return DeviceResult::kOk;
+}
+
+DeviceResult SimDevice::request_deactivate(std::int64_t now_ns) noexcept {
+  if (!configured_) {
+    tracker_.refuse(Transition::kDeactivate, TransitionReason::kNotConfigured, now_ns);
+    return DeviceResult::kNotConfigured;
+  }
+  if (tracker_.pending().in_progress()) tracker_.fail(TransitionReason::kAborted, now_ns);
+  enabled_ = false;  // the simulated drives drop power at once; the transition confirms it
+  rendered_.setZero();
+  tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
+  polls_ = 0;
+  return DeviceResult::kOk;
+}
+
+DeviceResult SimDevice::request_home(std::int64_t now_ns) noexcept {
+  if (!configured_) {
+    tracker_.refuse(Transition::kHome, TransitionReason::kNotConfigured, now_ns);
+    return DeviceResult::kNotConfigured;
+  }
+  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
+  if (enabled_) {
+    tracker_.refuse(Transition::kHome, TransitionReason::kEnabled, now_ns);
+    return DeviceResult::kRejected;
+  }
+  if ((faults() & kFaultsBlockingCommand) != 0) {
+    tracker_.refuse(Transition::kHome, TransitionReason::kFault, now_ns);
+    return DeviceResult::kFault;
+  }
+  homed_ = false;  // a new run drops the old reference until it completes
+  tracker_.start(Transition::kHome, now_ns, spec_.homing_timeout_ns);
+  polls_ = 0;
+  return DeviceResult::kOk;
+}
+
+DeviceResult SimDevice::request_clear_faults(std::int64_t now_ns) noexcept {
+  if (!configured_) {
+    tracker_.refuse(Transition::kClearFaults, TransitionReason::kNotConfigured, now_ns);
+    return DeviceResult::kNotConfigured;
+  }
+  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
+  tracker_.start(Transition::kClearFaults, now_ns, spec_.clear_faults_timeout_ns);
+  polls_ = 0;
+  return DeviceResult::kOk;
+}
+
+const Pending& SimDevice::poll(std::int64_t now_ns) noexcept {
+  advance(now_ns);
+  return tracker_.pending();
+}
+
+void SimDevice::advance(std::int64_t now_ns) noexcept {
+  const Pending& p = tracker_.pending();
+  if (!p.in_progress()) return;
+  const Transition kind = p.kind;
+  if (tracker_.expired(now_ns)) {  // abandon towards the safe side
+    if (kind == Transition::kActivate) enabled_ = false;
+    if (kind == Transition::kHome) {
+      homed_ = false;
+      faults_ |= kFaultHoming;
+    }
+    return;
+  }
+  if ((stalled_ & bit(kind)) != 0) return;
+  ++polls_;
+  switch (kind) {
+    case Transition::kActivate:
+      if ((faults() & kFaultsBlockingCommand) != 0) {
+        tracker_.fail(TransitionReason::kFault, now_ns);
+      } else if (polls_ >= config_.activate_polls) {
+        applied_.setConstant(geometry_.t_min());  // the drives start at pretension
+        enabled_ = true;
+        tracker_.finish(now_ns);
+      }
+      break;
+    case Transition::kDeactivate:
+      if (polls_ >= config_.deactivate_polls) tracker_.finish(now_ns);
+      break;
+    case Transition::kHome:
+      if ((faults() & kFaultsBlockingCommand) != 0) {
+        faults_ |= kFaultHoming;
+        tracker_.fail(TransitionReason::kFault, now_ns);
+      } else if (now_ns - p.started_ns >=
+                 static_cast<std::int64_t>(std::llround(config_.homing_time_s * 1e9))) {
+        homed_ = true;
+        tracker_.finish(now_ns);
+      }
+      break;
+    case Transition::kClearFaults:
+      if (polls_ >= config_.clear_faults_polls) {
+        faults_ = persistent_;  // what still has a cause comes back at once
+        if (persistent_ != 0) {
+          tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
+        } else {
+          tracker_.finish(now_ns);
+        }
+      }
+      break;
+    case Transition::kNone:
+      break;
+  }
+}
+
+// --- Cycle I/O ---
+
+void SimDevice::run_scripted_faults(double t) noexcept {
+  while (next_event_ < config_.inject.size() && config_.inject[next_event_].at_s <= t) {
+    const SimFaultEvent& e = config_.inject[next_event_++];
+    inject_faults(e.faults);
+    if (e.frames_lost_s > 0.0)
+      frames_lost_until_s_ = std::max(frames_lost_until_s_, e.at_s + e.frames_lost_s);
+  }
+}
+
+DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
+  out.stamp_ns = now_ns;
+  out.buttons = config_.buttons;
+  if (!configured_) {
+    out.valid = false;
+    out.faults = faults();
+    return DeviceResult::kNotConfigured;
+  }
   if (!started_) {
     started_ = true;
     start_ns_ = now_ns;
   }
   const double t = 1e-9 * static_cast<double>(now_ns - start_ns_);
+  run_scripted_faults(t);
   true_pose_ = scripted_pose(t);
-  out.stamp_ns = now_ns;
-  out.buttons = config_.buttons;
   statics_valid_ = statics(geometry_, true_pose_, config_.wrench, statics_) == Status::kOk &&
                    velocity_map(statics_.at, a_p_) == Status::kOk;
   true_q_ = statics_.kin.q;
@@ -72,47 +289,33 @@ DeviceStatus SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     const double noisy = true_q_[j] + offset_[j] + config_.noise_mm * noise_(rng_);
     out.q[j] = step * std::round(noisy / step);
   }
-  std::uint32_t active = faults_;
-  if (frames_lost_ || !statics_valid_) active |= kFaultEncoderFrameLost;
-  out.faults = active;
-  out.valid = (active & (kFaultEncoderFrameLost | kFaultBusOff | kFaultCommunication)) == 0;
-  if (!out.valid) return DeviceStatus::kFault;
-  return faults_ != kFaultNone ? DeviceStatus::kFault : DeviceStatus::kOk;
+  frame_lost_now_ = frames_lost_ || t < frames_lost_until_s_ || !statics_valid_;
+  out.faults = faults();
+  if ((out.faults & kFaultsInvalidatingReading) != 0) {
+    out.valid = false;
+    return DeviceResult::kFault;
+  }
+  if (!homed_) {
+    out.valid = false;
+    return DeviceResult::kNotHomed;
+  }
+  out.valid = true;
+  return out.faults != kFaultNone ? DeviceResult::kFault : DeviceResult::kOk;
 }
 
-DeviceStatus SimDevice::write(const MotorCommand& cmd) noexcept {
-  if (!tensions_in_bounds(cmd.tension, geometry_.t_min(), geometry_.t_max())) {
+DeviceResult SimDevice::write(const MotorCommand& cmd) noexcept {
+  if (!tensions_in_bounds(cmd.tension, spec_.t_min, spec_.t_max)) {
     ++rejected_;
     faults_ |= kFaultCommandRejected;
-    return DeviceStatus::kRejected;
+    return DeviceResult::kRejected;
   }
-  if (!enabled_) return DeviceStatus::kNotEnabled;
-  if ((faults_ & (kFaultDrive | kFaultBusOff | kFaultCommunication)) != 0) {
-    return DeviceStatus::kFault;
-  }
+  if (!configured_) return DeviceResult::kNotConfigured;
+  if (!enabled_) return DeviceResult::kNotEnabled;
+  if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;
   ++accepted_;
   applied_ = cmd.tension;
   rendered_ = statics_valid_ ? Vec7(a_p_.transpose() * applied_) : Vec7::Zero();
-  return DeviceStatus::kOk;
-}
-
-DeviceStatus SimDevice::enable() noexcept {
-  if ((faults_ & (kFaultDrive | kFaultBusOff | kFaultCommunication)) != 0) {
-    return DeviceStatus::kFault;
-  }
-  if (!enabled_) applied_.setConstant(geometry_.t_min());
-  enabled_ = true;
-  return DeviceStatus::kOk;
-}
-
-void SimDevice::disable() noexcept {
-  enabled_ = false;
-  rendered_.setZero();
-}
-
-std::uint32_t SimDevice::clear_faults() noexcept {
-  faults_ = kFaultNone;
-  return faults_;
+  return DeviceResult::kOk;
 }
 
 }  // namespace cdhd::device

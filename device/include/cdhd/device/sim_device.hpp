@@ -1,16 +1,23 @@
 #pragma once
-// Simulated device backend (selected by `--device sim`): a virtual operator hand moves the
-// platform along a scripted trajectory (or holds it still) around the workspace centre. The
-// eight cable lengths come from the IPK of the true pose with seeded Gaussian noise and
-// encoder quantisation; the wrench the motors actually render is computed from the commanded
-// tensions through the statics of the true pose (f = A_p^T t_a, A_p^T = A11 - A12 A22^-1 A21),
-// so tests compare rendered with commanded. Faults can be injected for safety tests.
+// Simulated device backend (registered as `sim`, backend_registry.hpp): a virtual operator hand
+// moves the platform along a scripted trajectory (or holds it still) around the workspace centre.
+// The eight cable lengths come from the IPK of the true pose with seeded Gaussian noise and encoder
+// quantisation; the wrench the motors actually render is computed from the commanded tensions
+// through the statics of the true pose (f = A_p^T t_a, A_p^T = A11 - A12 A22^-1 A21), so tests
+// compare rendered with commanded. Faults can be injected for safety tests.
 
 #include <cstdint>
+#include <memory>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "cdhd/device/device_interface.hpp"
 #include "cdhd/device/model.hpp"
+
+namespace YAML {
+class Node;
+}
 
 namespace cdhd::device {
 
@@ -20,35 +27,87 @@ enum class SimMotion : std::uint8_t {
   kLissajous  // p_i(t) = centre_i + amplitude_i sin(2π frequency_i t + phase_i)
 };
 
+/// A fault the simulator injects at a scripted time (seconds since the first read).
+struct SimFaultEvent {
+  double at_s = 0.0;
+  std::uint32_t faults = kFaultNone;  // latched DeviceFault bits set at `at_s`
+  double frames_lost_s = 0.0;         // encoder frames lost for this long from `at_s`
+};
+
 struct SimDeviceConfig {
+  // --- The operator's hand ---
   SimMotion motion = SimMotion::kHold;
   bool centre_from_geometry = true;  // use centre_pose(geometry) instead of `centre`
   Vec7 centre = Vec7::Zero();        // pose [mm, rad] when not taken from the geometry
   Vec7 amplitude = Vec7::Zero();     // mm and rad
   Vec7 frequency_hz = Vec7::Zero();
-  Vec7 phase = Vec7::Zero();         // rad
+  Vec7 phase = Vec7::Zero();                // rad
+  std::uint32_t buttons = kButtonPresence;  // common::msg::kButton* bits the operator holds
+  WrenchDefinition wrench = WrenchDefinition::kWholeHand;
+
+  // --- Encoders ---
   double encoder_resolution_mm = 0.001;  // quantisation step of the cable length (> 0)
   double noise_mm = 0.0;                 // std of Gaussian length noise before quantisation
   std::uint64_t seed = 1;
-  std::uint32_t buttons = kButtonPresence;  // DeviceButton bits the operator holds
-  WrenchDefinition wrench = WrenchDefinition::kWholeHand;
+
+  // --- Drives and lifecycle (DeviceSpec) ---
+  double period_s = 0.001;               // read and write period
+  double max_tension_rate_n_s = 5000.0;  // reported in the spec (> 0)
+  bool homing_required = false;          // true: activation refused until a homing run
+  double homing_time_s = 0.2;            // a homing run completes after this long (>= 0)
+  int activate_polls = 3;                // polls until an activation completes (>= 1)
+  int deactivate_polls = 1;              // polls until a deactivation completes (>= 1)
+  int clear_faults_polls = 1;            // polls until a fault clear completes (>= 1)
+  double activate_timeout_s = 0.05;      // per-transition timeouts (> 0)
+  double deactivate_timeout_s = 0.05;
+  double homing_timeout_s = 1.0;  // must exceed homing_time_s
+  double clear_faults_timeout_s = 0.05;
+
+  // --- Scripted faults ---
+  std::vector<SimFaultEvent> inject;
 };
 
-/// Simulated device. Construction validates the config and the centre pose (throws
-/// ConfigError naming the field); every Device member is real-time safe.
+/// Parses the simulator's config section (YAML mapping, or a null node for the defaults);
+/// `where` prefixes the field in errors ("device.sim" -> "device.sim.noise_mm"). Unknown
+/// keys are refused. Keys: motion (hold | lissajous), centre, amplitude ([x y z (mm),
+/// θx θy θz ρ (deg)]), frequency_hz, phase_deg (7 numbers each), presence, clutch (bool),
+/// encoder_resolution_mm, noise_mm, seed, period_s, max_tension_rate_n_s, homing_required,
+/// homing_time_s, activate_polls, deactivate_polls, clear_faults_polls, activate_timeout_s,
+/// deactivate_timeout_s, homing_timeout_s, clear_faults_timeout_s, and inject: a list of
+/// {at_s, fault: drive | bus_off | communication | frame_lost, duration_s (frame_lost)}.
+/// Configure time (throws ConfigError).
+SimDeviceConfig parse_sim_config(const YAML::Node& node, const std::string& where = "device.sim");
+/// parse_sim_config + the SimDevice constructor, errors named under `where`: the factory of
+/// the built-in `sim` backend (backend_registry.hpp). Not configured yet.
+std::unique_ptr<Device> make_sim_device(const YAML::Node& node, const Geometry& geometry,
+                                        const std::string& where = "device.sim");
+
+/// Simulated device. Construction validates the config and the scripted poses (throws
+/// ConfigError naming the field "sim.<key>"); every Device member but configure() is
+/// real-time safe. Activation completes after `activate_polls` polls, homing after
+/// `homing_time_s` of poll time; injected faults latch until a fault clear.
 class SimDevice final : public Device {
  public:
   SimDevice(const Geometry& geometry, const SimDeviceConfig& config);
 
   [[nodiscard]] const char* backend_name() const noexcept override { return "sim"; }
   [[nodiscard]] const Geometry& geometry() const noexcept override { return geometry_; }
-  [[nodiscard]] DeviceStatus read(std::int64_t now_ns, EncoderSample& out) noexcept override;
-  [[nodiscard]] DeviceStatus write(const MotorCommand& cmd) noexcept override;
-  [[nodiscard]] DeviceStatus enable() noexcept override;
-  void disable() noexcept override;
+  [[nodiscard]] const DeviceSpec& spec() const noexcept override { return spec_; }
+
+  void configure() override;
+  [[nodiscard]] bool configured() const noexcept override { return configured_; }
+  [[nodiscard]] DeviceResult request_activate(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_deactivate(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_home(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_clear_faults(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] const Pending& poll(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] const Pending& pending() const noexcept override { return tracker_.pending(); }
   [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
-  [[nodiscard]] std::uint32_t faults() const noexcept override { return faults_; }
-  [[nodiscard]] std::uint32_t clear_faults() noexcept override;
+  [[nodiscard]] bool homed() const noexcept override { return homed_; }
+
+  [[nodiscard]] DeviceResult read(std::int64_t now_ns, EncoderSample& out) noexcept override;
+  [[nodiscard]] DeviceResult write(const MotorCommand& cmd) noexcept override;
+  [[nodiscard]] std::uint32_t faults() const noexcept override;
 
   // --- Simulation state (for tests and the status) ---
   /// The operator's pose at the last `read` (mm, rad).
@@ -57,7 +116,7 @@ class SimDevice final : public Device {
   [[nodiscard]] const Vec8& true_lengths() const noexcept { return true_q_; }
   /// The wrench the last accepted command renders at the true pose (N, N*mm).
   [[nodiscard]] const Vec7& rendered_wrench() const noexcept { return rendered_; }
-  /// The tensions the motors apply (last accepted command; t_min after enable).
+  /// The tensions the motors apply (last accepted command; t_min after activation).
   [[nodiscard]] const Vec8& applied_tension() const noexcept { return applied_; }
   /// Commands accepted / refused so far.
   [[nodiscard]] std::uint64_t commands_accepted() const noexcept { return accepted_; }
@@ -66,27 +125,45 @@ class SimDevice final : public Device {
   [[nodiscard]] Vec7 scripted_pose(double t) const noexcept;
 
   // --- Fault injection (real-time safe) ---
-  /// Latches DeviceFault bits until `clear_faults` (a drive fault, bus-off...).
-  void inject_faults(std::uint32_t bits) noexcept { faults_ |= bits; }
+  /// Latches DeviceFault bits until a fault clear (a drive fault, bus-off...).
+  void inject_faults(std::uint32_t bits) noexcept { faults_ |= bits & ~kFaultsSelfClearing; }
+  /// The cause of these latched bits stays present: they are set now, and a fault clear
+  /// fails (kFaultsRemain) until the cause is removed with 0.
+  void set_persistent_faults(std::uint32_t bits) noexcept;
   /// While set, readings are invalid and flagged kFaultEncoderFrameLost (not latched).
   void set_frames_lost(bool lost) noexcept { frames_lost_ = lost; }
+  /// While set, a transition of this kind never completes (it then times out).
+  void set_stalled(Transition kind, bool stalled) noexcept;
   /// Adds a constant offset to the measured lengths (a calibration error or encoder slip).
   void set_length_offset(const Vec8& offset_mm) noexcept { offset_ = offset_mm; }
   /// Replaces the operator's buttons.
   void set_buttons(std::uint32_t buttons) noexcept { config_.buttons = buttons; }
 
  private:
+  void advance(std::int64_t now_ns) noexcept;
+  void run_scripted_faults(double t) noexcept;
+
   Geometry geometry_;
   SimDeviceConfig config_;
+  DeviceSpec spec_;
   Vec7 centre_ = Vec7::Zero();
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
+  bool configured_ = false;
   bool started_ = false;
   std::int64_t start_ns_ = 0;
   bool enabled_ = false;
+  bool homed_ = false;
+  TransitionTracker tracker_;
+  int polls_ = 0;
+  std::uint32_t stalled_ = 0;  // bit (1 << Transition)
   bool frames_lost_ = false;
+  bool frame_lost_now_ = false;  // the last reading was lost
+  double frames_lost_until_s_ = -1.0;
+  std::size_t next_event_ = 0;
   bool statics_valid_ = false;
-  std::uint32_t faults_ = kFaultNone;
+  std::uint32_t faults_ = kFaultNone;      // latched
+  std::uint32_t persistent_ = kFaultNone;  // causes still present
   Vec7 true_pose_ = Vec7::Zero();
   Vec8 true_q_ = Vec8::Zero();
   Vec8 offset_ = Vec8::Zero();

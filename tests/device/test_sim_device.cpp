@@ -1,25 +1,43 @@
 // Simulated device: lengths from IPK with quantisation and seeded noise; rendered wrench from
-// the commanded tensions through the statics; command checks; config errors.
+// the commanded tensions through the statics; command checks; its lifecycle timing; scripted
+// faults; config errors. (The Device contract itself: test_sim_device_conformance.cpp.)
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/sim_device.hpp"
-#include "loop_fixture.hpp"
+#include "model_fixtures.hpp"
 
 namespace cdhd::device {
 namespace {
 
-using master::test::default_geometry;
+Geometry default_geometry() {
+  return testing::load("default.yaml");
+}
+
+/// Configures and activates `dev` by polling one period at a time; returns the polls it took.
+int enable(SimDevice& dev, std::int64_t& now) {
+  if (!dev.configured()) dev.configure();
+  EXPECT_EQ(dev.request_activate(now), DeviceResult::kOk);
+  int polls = 0;
+  while (dev.pending().in_progress() && polls < 1000) {
+    now += 1000000;
+    (void)dev.poll(now);
+    ++polls;
+  }
+  EXPECT_TRUE(dev.enabled());
+  return polls;
+}
 
 TEST(SimDeviceTest, LengthsAreQuantisedIpkOfTheTruePose) {
   const Geometry g = default_geometry();
   SimDeviceConfig cfg;
   cfg.encoder_resolution_mm = 0.01;
   SimDevice dev(g, cfg);
+  dev.configure();
   EncoderSample s;
-  ASSERT_EQ(dev.read(1000, s), DeviceStatus::kOk);
+  ASSERT_EQ(dev.read(1000, s), DeviceResult::kOk);
   ASSERT_TRUE(s.valid);
   IpkResult k;
   ASSERT_EQ(ipk(g, centre_pose(g), k), Status::kOk);
@@ -40,6 +58,9 @@ TEST(SimDeviceTest, NoiseIsSeeded) {
   SimDevice a(g, cfg), b(g, cfg);
   cfg.seed = 43;
   SimDevice c(g, cfg);
+  a.configure();
+  b.configure();
+  c.configure();
   EncoderSample sa, sb, sc;
   double spread = 0.0;
   for (int i = 0; i < 50; ++i) {
@@ -60,6 +81,7 @@ TEST(SimDeviceTest, ScriptedMotionFollowsTheLissajous) {
   cfg.amplitude << 10, 0, 0, 0, 0, 0, 0;
   cfg.frequency_hz << 1.0, 0, 0, 0, 0, 0, 0;
   SimDevice dev(g, cfg);
+  dev.configure();
   EncoderSample s;
   (void)dev.read(0, s);
   (void)dev.read(250000000, s);  // a quarter period later
@@ -72,9 +94,11 @@ TEST(SimDeviceTest, RenderedWrenchIsTheStaticsOfTheCommandedTensions) {
   // active tensions: the device's reduced map A_p^T must render the same wrench.
   const Geometry g = default_geometry();
   SimDevice dev(g, {});
+  std::int64_t now = 0;
+  dev.configure();
   EncoderSample s;
-  (void)dev.read(0, s);
-  ASSERT_EQ(dev.enable(), DeviceStatus::kOk);
+  (void)dev.read(now, s);
+  enable(dev, now);
   StaticsData d;
   ASSERT_EQ(statics(g, dev.true_pose(), WrenchDefinition::kWholeHand, d), Status::kOk);
   Vec7 f;
@@ -83,7 +107,7 @@ TEST(SimDeviceTest, RenderedWrenchIsTheStaticsOfTheCommandedTensions) {
   ASSERT_EQ(distribute(d.at, d.ns, f, g.t_min(), g.t_max(), t), Status::kOk);
   MotorCommand cmd;
   cmd.tension = t.t.head<8>();
-  ASSERT_EQ(dev.write(cmd), DeviceStatus::kOk);
+  ASSERT_EQ(dev.write(cmd), DeviceResult::kOk);
   const Vec7 expected = t.scale * f;
   EXPECT_LT((dev.rendered_wrench() - expected).norm(), 1e-6 * (1.0 + expected.norm()));
   EXPECT_EQ(dev.applied_tension(), cmd.tension);
@@ -92,41 +116,74 @@ TEST(SimDeviceTest, RenderedWrenchIsTheStaticsOfTheCommandedTensions) {
 TEST(SimDeviceTest, RefusesUncheckedCommands) {
   const Geometry g = default_geometry();
   SimDevice dev(g, {});
+  std::int64_t now = 0;
+  dev.configure();
   EncoderSample s;
-  (void)dev.read(0, s);
+  (void)dev.read(now, s);
   MotorCommand cmd;
   cmd.tension.setConstant(g.t_min());
-  EXPECT_EQ(dev.write(cmd), DeviceStatus::kNotEnabled);
-  ASSERT_EQ(dev.enable(), DeviceStatus::kOk);
-  EXPECT_EQ(dev.write(cmd), DeviceStatus::kOk);
+  EXPECT_EQ(dev.write(cmd), DeviceResult::kNotEnabled);
+  enable(dev, now);
+  EXPECT_EQ(dev.write(cmd), DeviceResult::kOk);
   cmd.tension[3] = std::nan("");
-  EXPECT_EQ(dev.write(cmd), DeviceStatus::kRejected);
+  EXPECT_EQ(dev.write(cmd), DeviceResult::kRejected);
   cmd.tension[3] = g.t_max() + 1.0;
-  EXPECT_EQ(dev.write(cmd), DeviceStatus::kRejected);
+  EXPECT_EQ(dev.write(cmd), DeviceResult::kRejected);
   cmd.tension[3] = g.t_min() - 0.1;
-  EXPECT_EQ(dev.write(cmd), DeviceStatus::kRejected);
+  EXPECT_EQ(dev.write(cmd), DeviceResult::kRejected);
   EXPECT_EQ(dev.commands_rejected(), 3u);
   EXPECT_TRUE((dev.applied_tension().array() == g.t_min()).all());
   EXPECT_NE(dev.faults() & kFaultCommandRejected, 0u);
-  EXPECT_EQ(dev.clear_faults(), 0u);
 }
 
-TEST(SimDeviceTest, FaultsAndFrameLoss) {
+TEST(SimDeviceTest, ActivationTakesTheConfiguredPolls) {
   const Geometry g = default_geometry();
-  SimDevice dev(g, {});
+  for (int polls : {1, 3, 7}) {
+    SimDeviceConfig cfg;
+    cfg.activate_polls = polls;
+    SimDevice dev(g, cfg);
+    std::int64_t now = 0;
+    EXPECT_EQ(enable(dev, now), polls);
+  }
+}
+
+TEST(SimDeviceTest, HomingTakesTheConfiguredTime) {
+  SimDeviceConfig cfg;
+  cfg.homing_required = true;
+  cfg.homing_time_s = 0.05;
+  SimDevice dev(default_geometry(), cfg);
+  dev.configure();
+  ASSERT_EQ(dev.request_home(0), DeviceResult::kOk);
+  std::int64_t now = 0;
+  while (dev.pending().in_progress()) {
+    now += 1000000;
+    (void)dev.poll(now);
+  }
+  EXPECT_TRUE(dev.pending().done());
+  EXPECT_TRUE(dev.homed());
+  EXPECT_EQ(dev.pending().finished_ns, 50000000);
+}
+
+TEST(SimDeviceTest, ScriptedFaultsFireAtTheirTime) {
+  SimDeviceConfig cfg;
+  cfg.inject.push_back({0.010, kFaultNone, 0.003});  // frames lost for 3 ms from 10 ms
+  cfg.inject.push_back({0.005, kFaultDrive, 0.0});   // out of order on purpose
+  SimDevice dev(default_geometry(), cfg);
+  dev.configure();
   EncoderSample s;
-  dev.set_frames_lost(true);
-  EXPECT_EQ(dev.read(0, s), DeviceStatus::kFault);
-  EXPECT_FALSE(s.valid);
-  EXPECT_NE(s.faults & kFaultEncoderFrameLost, 0u);
-  dev.set_frames_lost(false);
-  dev.inject_faults(kFaultBusOff);
-  EXPECT_EQ(dev.read(1, s), DeviceStatus::kFault);
-  EXPECT_FALSE(s.valid);
-  EXPECT_EQ(dev.enable(), DeviceStatus::kFault);
-  EXPECT_EQ(dev.clear_faults(), 0u);
-  EXPECT_EQ(dev.read(2, s), DeviceStatus::kOk);
+  std::uint32_t seen_at_4ms = 0, seen_at_6ms = 0;
+  int lost = 0;
+  for (int ms = 0; ms <= 20; ++ms) {
+    (void)dev.read(ms * 1000000, s);
+    if (ms == 4) seen_at_4ms = s.faults;
+    if (ms == 6) seen_at_6ms = s.faults;
+    lost += (s.faults & kFaultEncoderFrameLost) != 0;
+  }
+  EXPECT_EQ(seen_at_4ms, kFaultNone);
+  EXPECT_EQ(seen_at_6ms, kFaultDrive);
+  EXPECT_EQ(lost, 3);  // 10, 11, 12 ms
   EXPECT_TRUE(s.valid);
+  EXPECT_EQ(dev.faults(), kFaultDrive);  // latched
 }
 
 TEST(SimDeviceTest, ConfigErrorsNameTheField) {
