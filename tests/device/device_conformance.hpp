@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <ostream>
 #include <string>
 
 #include "alloc_trap.hpp"
@@ -53,6 +54,9 @@ struct ConformanceBackend {
   std::string name;
   HarnessFactory make = nullptr;
 };
+inline void PrintTo(const ConformanceBackend& b, std::ostream* os) {
+  *os << b.name;
+}
 inline std::string conformance_name(const ::testing::TestParamInfo<ConformanceBackend>& info) {
   return info.param.name;
 }
