@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cdhd/common/dds.hpp"
+#include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
 #include "cdhd/master/config.hpp"
@@ -178,9 +179,7 @@ int main(int argc, char** argv) {
   std::string device_backend;
   std::optional<double> rate;
   double duration_s = 0.0;
-  std::string profile = "cdhd.participant";
-  std::string profiles_file = cdhd::common::default_profiles_file();
-  std::optional<std::uint32_t> domain;
+  common::DdsCli dds_cli;
   std::string device_name;
   std::string stream_qos;
   std::string geometry;
@@ -197,10 +196,7 @@ int main(int argc, char** argv) {
   app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")->check(CLI::Range(100.0, 4000.0));
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--profile", profile, "DDS participant profile (cdhd.participant, cdhd.participant.loopback, ...)")
-      ->capture_default_str();
-  app.add_option("--profiles-file", profiles_file, "Fast DDS XML profiles file")->check(CLI::ExistingFile);
-  app.add_option("--domain", domain, "DDS domain id (default: the profile's)")->check(CLI::Range(0, 232));
+  common::add_dds_options(app, dds_cli);  // --profiles-file, --profile, --domain (config: dds.*)
   app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
   app.add_option("--geometry", geometry, "device geometry YAML or shipped config name (config: device.geometry)");
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
@@ -253,17 +249,19 @@ int main(int argc, char** argv) {
       local = std::make_unique<LocalIo>();
       io = local.get();
     } else {
-      cdhd::common::ParticipantOptions popt;
-      popt.profiles_file = profiles_file;
-      popt.profile = profile;
-      popt.domain_id = domain;
-      popt.name = "cdhd-master";
-      participant = std::make_unique<cdhd::common::Participant>(popt);
+      // The config's dds.profiles_file / dds.participant_profile, unless given on the command line.
+      if (app.count("--profiles-file") == 0 && !cfg.dds.profiles_file.empty()) {
+        dds_cli.profiles_file = cfg.dds.profiles_file;
+      }
+      if (app.count("--profile") == 0 && !cfg.dds.participant_profile.empty()) {
+        dds_cli.profile = cfg.dds.participant_profile;
+      }
+      participant = std::make_unique<common::Participant>(common::participant_options(dds_cli, "cdhd-master"));
       dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop, 0,
                                     cfg.dds.stream_qos == "light");
       io = dds.get();
       spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*", participant->domain_id(),
-                   profile, cfg.dds.device_name);
+                   dds_cli.profile, cfg.dds.device_name);
       if (wait_sources > 0) {
         const auto timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
         if (!dds->wait_for_sources(wait_sources, timeout)) {

@@ -4,6 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,7 +16,6 @@ namespace cdhd::master {
 using device::ConfigError;
 
 namespace {
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
 void allow_only(const YAML::Node& node, const std::string& where,
                 std::initializer_list<const char*> keys) {
@@ -40,29 +40,10 @@ void read(const YAML::Node& node, const char* key, const std::string& where, T& 
   }
 }
 
-device::Vec7 read_vec7(const YAML::Node& node, const char* key, const std::string& where,
-                       const device::Vec7& fallback, bool angles_in_degrees) {
-  const YAML::Node v = node[key];
-  if (!v) return fallback;
-  if (!v.IsSequence() || v.size() != 7) {
-    throw ConfigError(where + "." + key, angles_in_degrees ? "must be a list of 7 numbers [x y z (mm), θx θy θz ρ (deg)]" : "must be a list of 7 numbers");
-  }
-  device::Vec7 out;
-  for (int i = 0; i < 7; ++i) {
-    try {
-      out[i] = v[i].as<double>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(where + "." + key + "[" + std::to_string(i) + "]", "must be a number");
-    }
-    if (angles_in_degrees && i >= 3) out[i] *= kDegToRad;
-  }
-  return out;
-}
-
 device::WrenchDefinition parse_wrench(const std::string& s) {
-  if (s == "whole_hand") return device::WrenchDefinition::kWholeHand;
+  if (s == "whole-hand") return device::WrenchDefinition::kWholeHand;
   if (s == "paper") return device::WrenchDefinition::kPaper;
-  throw ConfigError("loop.wrench", "must be 'whole_hand' or 'paper', not '" + s + "'");
+  throw ConfigError("loop.wrench", "must be 'whole-hand' or 'paper', not '" + s + "'");
 }
 
 void parse_loop(const YAML::Node& n, LoopConfig& c) {
@@ -78,7 +59,7 @@ void parse_loop(const YAML::Node& n, LoopConfig& c) {
   read(n, "velocity_cutoff_hz", "loop", c.velocity_cutoff_hz);
   read(n, "pause_on_presence_lost", "loop", c.pause_on_presence_lost);
   read(n, "dpk_max_iterations", "loop", c.dpk.max_iterations);
-  std::string wrench = "whole_hand";
+  std::string wrench = "whole-hand";
   read(n, "wrench", "loop", wrench);
   c.wrench = parse_wrench(wrench);
   c.dpk.wrench = c.wrench;
@@ -113,35 +94,6 @@ void parse_sources(const YAML::Node& n, LoopConfig& c) {
   }
 }
 
-void parse_sim(const YAML::Node& n, device::SimDeviceConfig& c) {
-  allow_only(n, "device.sim", {"motion", "centre", "amplitude", "frequency_hz", "phase_deg",
-                               "encoder_resolution_mm", "noise_mm", "seed", "presence"});
-  if (!n) return;
-  std::string motion = "hold";
-  read(n, "motion", "device.sim", motion);
-  if (motion == "hold") {
-    c.motion = device::SimMotion::kHold;
-  } else if (motion == "lissajous") {
-    c.motion = device::SimMotion::kLissajous;
-  } else {
-    throw ConfigError("device.sim.motion", "must be 'hold' or 'lissajous', not '" + motion + "'");
-  }
-  if (n["centre"]) {
-    c.centre_from_geometry = false;
-    c.centre = read_vec7(n, "centre", "device.sim", c.centre, true);
-  }
-  c.amplitude = read_vec7(n, "amplitude", "device.sim", c.amplitude, true);
-  c.frequency_hz = read_vec7(n, "frequency_hz", "device.sim", c.frequency_hz, false);
-  device::Vec7 phase_deg = c.phase / kDegToRad;
-  phase_deg = read_vec7(n, "phase_deg", "device.sim", phase_deg, false);
-  c.phase = phase_deg * kDegToRad;
-  read(n, "encoder_resolution_mm", "device.sim", c.encoder_resolution_mm);
-  read(n, "noise_mm", "device.sim", c.noise_mm);
-  read(n, "seed", "device.sim", c.seed);
-  bool presence = true;
-  read(n, "presence", "device.sim", presence);
-  c.buttons = presence ? device::kButtonPresence : device::kButtonNone;
-}
 }  // namespace
 
 MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {
@@ -171,11 +123,14 @@ MasterConfig parse_master_config(const std::string& yaml_text, const std::string
     }
   }
   const YAML::Node dev = root["device"];
-  allow_only(dev, "device", {"backend", "geometry", "sim"});
   if (dev) {
     read(dev, "backend", "device", c.device_backend);
     read(dev, "geometry", "device", c.geometry);
-    parse_sim(dev["sim"], c.sim);
+    // Every other key of `device` is a backend's own section, parsed by that backend.
+    for (const auto& kv : dev) {
+      const std::string key = kv.first.as<std::string>();
+      if (key != "backend" && key != "geometry") c.backend_sections[key] = YAML::Clone(kv.second);
+    }
   }
   const YAML::Node dds = root["dds"];
   allow_only(dds, "dds", {"profiles_file", "participant_profile", "device_name", "stream_qos"});
@@ -212,9 +167,18 @@ device::Geometry load_master_geometry(const MasterConfig& config) {
 }
 
 std::unique_ptr<device::Device> make_device(const MasterConfig& config, const device::Geometry& g) {
-  if (config.device_backend == "sim") return std::make_unique<device::SimDevice>(g, config.sim);
-  throw ConfigError("device.backend", "unknown backend '" + config.device_backend +
-                                          "' (available: sim)");
+  const std::string backend = device::parse_device_uri(config.device_backend).backend;
+  for (const auto& [name, section] : config.backend_sections) {
+    const std::vector<std::string> known = device::registered_backends();
+    if (name != backend && std::find(known.begin(), known.end(), name) == known.end()) {
+      throw ConfigError("device." + name, "unknown device section (not a registered backend)");
+    }
+  }
+  const auto it = config.backend_sections.find(backend);
+  const YAML::Node section = it != config.backend_sections.end() ? it->second : YAML::Node();
+  std::unique_ptr<device::Device> device = device::make_device(config.device_backend, section, g);
+  device->configure();
+  return device;
 }
 
 }  // namespace cdhd::master

@@ -68,8 +68,8 @@ void HapticLoop::activate(std::int64_t now_ns) noexcept {
 void HapticLoop::deactivate(std::int64_t now_ns) noexcept {
   hold_pretension();
   command_.stamp_ns = now_ns;
-  (void)device_.write(command_);
-  supervisor_.deactivate(now_ns, Reason::kCommand);
+  if (!supervisor_.drives_off()) (void)device_.write(command_);
+  supervisor_.deactivate(now_ns, Reason::kDurationElapsed);
 }
 
 void HapticLoop::handle_commands(std::int64_t now_ns) noexcept {
@@ -83,9 +83,15 @@ void HapticLoop::handle_commands(std::int64_t now_ns) noexcept {
 }
 
 bool HapticLoop::measure(std::int64_t now_ns) noexcept {
-  (void)device_.read(now_ns, encoders_);  // the sample's flags carry the cause
-  constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff |
-                                          device::kFaultCommunication | device::kFaultCommandRejected;
+  const device::DeviceResult read = device_.read(now_ns, encoders_);
+  if (read == device::DeviceResult::kNotHomed) {  // not calibrated yet: no pose, no fault
+    pose_valid_ = false;
+    q_prev_valid_ = false;
+    return false;
+  }
+  // Every fault bit but the self-clearing frame loss (that one shows as an invalid reading).
+  constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff | device::kFaultCommunication |
+                                          device::kFaultCommandRejected | device::kFaultHoming;
   if ((encoders_.faults & kDeviceFaults) != 0) {
     ++counters_.device_faults;
     supervisor_.fault(Reason::kDeviceFault, now_ns);
@@ -249,6 +255,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   last_step_ns_ = now_ns;
 
   if (measure(now_ns)) publish_pose();
+  if (supervisor_.poll_device(now_ns)) arbiter_.restart();  // an enable completed: soft start
   handle_commands(now_ns);  // after the measurement: an enable needs a valid pose
   supervisor_.check_presence(encoders_.buttons, now_ns);
   arbiter_.update(io_, now_ns, dt);

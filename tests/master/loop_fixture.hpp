@@ -44,13 +44,19 @@ class LoopFixture : public ::testing::Test {
  protected:
   static constexpr std::int64_t kPeriodNs = 1000000;  // 1 kHz
 
-  void build(const device::SimDeviceConfig& sim = {}, LoopConfig config = {}) {
+  /// `power_up`: step until the simulated drives are powered (pretension), as after start-up.
+  void build(const device::SimDeviceConfig& sim = {}, LoopConfig config = {}, bool power_up = true) {
     if (config.sources.empty()) config.sources.push_back(test_source());
     device = std::make_unique<device::SimDevice>(geometry, sim);
+    device->configure();
     io = std::make_unique<LocalIo>();
     loop = std::make_unique<HapticLoop>(config, *device, *io);
     now = 1000 * kPeriodNs;
     loop->activate(now);
+    if (!power_up) return;
+    // The drives take a few cycles to power up (pretension): the loop polls the activation.
+    for (int i = 0; i < 100 && !device->enabled(); ++i) (void)step();
+    ASSERT_TRUE(device->enabled()) << "the simulated drives did not power up";
   }
 
   /// One cycle, checking the bounds contract on the way.
@@ -63,6 +69,14 @@ class LoopFixture : public ::testing::Test {
       EXPECT_LE(t[i], geometry.t_max()) << "cable " << i + 1 << " in " << msg::to_string(s);
     }
     return s;
+  }
+  /// Steps until the loop is in `state` (device transitions take a few cycles); false when it
+  /// is not there within `max_cycles`.
+  bool step_until(msg::OperatingStateKind state, int max_cycles = 100) {
+    for (int i = 0; i < max_cycles; ++i) {
+      if (step() == state) return true;
+    }
+    return false;
   }
   void run(int cycles) {
     for (int i = 0; i < cycles; ++i) (void)step();

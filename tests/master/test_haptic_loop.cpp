@@ -322,7 +322,9 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
   command(msg::OperatingCommandKind::kDisable);
   EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
   command(msg::OperatingCommandKind::kClearFault);
-  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
+  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);  // the device resets its faults over a few cycles
+  ASSERT_TRUE(step_until(msg::OperatingStateKind::kDisabled));
+  for (int i = 0; i < 100 && !device->enabled(); ++i) (void)step();
   EXPECT_TRUE(device->enabled());  // pretension again
   enable();
 }
@@ -339,7 +341,7 @@ TEST_F(HapticLoopTest, LostEncoderFramesFault) {
   device->set_frames_lost(false);
   run(2);
   command(msg::OperatingCommandKind::kClearFault);
-  EXPECT_EQ(step(), msg::OperatingStateKind::kDisabled);
+  EXPECT_TRUE(step_until(msg::OperatingStateKind::kDisabled));
 }
 
 TEST_F(HapticLoopTest, ImplausibleEncoderJumpFaults) {
@@ -419,6 +421,7 @@ TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
   enable();
   bool bounds = true;
   std::size_t allocations = 0;
+  const std::uint64_t cycles_before = loop->counters().cycles;
   {
     cdhd::test::AllocationTrap trap;
     for (int i = 0; i < 5000; ++i) {
@@ -441,7 +444,7 @@ TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
   }
   EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(bounds);
-  EXPECT_EQ(loop->counters().cycles, 5001u);
+  EXPECT_EQ(loop->counters().cycles, cycles_before + 5000u);
   EXPECT_GT(loop->sources().state(0).rejected, 0u);
   EXPECT_EQ(loop->state(), msg::OperatingStateKind::kEnabled);
 }

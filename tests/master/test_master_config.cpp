@@ -1,17 +1,21 @@
 // Master YAML config: the shipped file loads; bad input names the field.
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <string>
 
+#include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
 
 namespace cdhd::master {
 namespace {
 
+/// The field a config error names when loading `yaml` and building its device, or "<accepted>".
 std::string field_of(const std::string& yaml) {
   try {
-    (void)parse_master_config(yaml);
-  } catch (const device::ConfigError& e) {
+    const MasterConfig c = parse_master_config(yaml);
+    (void)make_device(c, load_master_geometry(c));
+  } catch (const common::ConfigError& e) {
     return e.field();
   }
   return "<accepted>";
@@ -24,8 +28,10 @@ TEST(MasterConfigTest, ShippedConfigLoadsAndBuildsTheSimulatedDevice) {
   EXPECT_EQ(c.loop.sources[0].name, "echo");
   EXPECT_EQ(c.loop.sources[0].id, 1u);
   EXPECT_EQ(c.device_backend, "sim");
-  EXPECT_EQ(c.sim.motion, device::SimMotion::kLissajous);
-  EXPECT_NEAR(c.sim.amplitude[3], 3.0 * 3.14159265358979323846 / 180.0, 1e-12);  // degrees in YAML
+  ASSERT_EQ(c.backend_sections.count("sim"), 1u);
+  const device::SimDeviceConfig sim = device::parse_sim_config(c.backend_sections.at("sim"));
+  EXPECT_EQ(sim.motion, device::SimMotion::kLissajous);
+  EXPECT_NEAR(sim.amplitude[3], 3.0 * std::numbers::pi / 180.0, 1e-12);  // degrees in YAML
   const device::Geometry g = load_master_geometry(c);
   const auto dev = make_device(c, g);
   EXPECT_STREQ(dev->backend_name(), "sim");
@@ -44,11 +50,12 @@ TEST(MasterConfigTest, ErrorsNameTheField) {
   EXPECT_EQ(field_of("realtime: {spin_us: 900}"), "realtime.spin_us");
   EXPECT_EQ(field_of("realtime: {spin_us: 50}"), "<accepted>");
   EXPECT_EQ(field_of("colour: blue"), "colour");
+  EXPECT_EQ(field_of("device: {backend: sim, simm: {}}"), "device.simm");
   EXPECT_EQ(field_of("loop: {rate_hz: 4000}"), "<accepted>");
   MasterConfig c;
-  c.device_backend = "can";
+  c.device_backend = "nosuch";
   EXPECT_THROW((void)make_device(c, device::load_geometry(device::shipped_config("default.yaml"))),
-               device::ConfigError);
+               common::ConfigError);
 }
 
 }  // namespace

@@ -62,6 +62,7 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   const std::string device = test_device("rt");
   const device::Geometry g = default_geometry();
   device::SimDevice sim(g, {});
+  sim.configure();
   common::Participant master_participant(participant("master"));
   common::Participant echo_participant(participant("echo"));
   const LoopConfig cfg = dds_loop_config();
@@ -118,6 +119,7 @@ void source_that_stops_fades_out(bool light) {
   const std::string device = test_device(light ? "dll" : "dl");
   const device::Geometry g = default_geometry();
   device::SimDevice sim(g, {});
+  sim.configure();
   common::Participant master_participant(participant("master"));
   common::Participant echo_participant(participant("echo"));
   const LoopConfig cfg = dds_loop_config();

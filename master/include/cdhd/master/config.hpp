@@ -4,12 +4,15 @@
 // unknown keys are errors too (a typo must not silently fall back to a default).
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <string>
 
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/device/device_interface.hpp"
-#include "cdhd/device/sim_device.hpp"
+#include <yaml-cpp/yaml.h>
+
+#include "cdhd/device/backend_registry.hpp"
 #include "cdhd/master/haptic_loop.hpp"
 
 namespace cdhd::master {
@@ -28,9 +31,9 @@ struct DdsConfig {
 struct MasterConfig {
   LoopConfig loop;
   common::RealtimeOptions realtime;
-  std::string device_backend = "sim";  // "sim" (the simulated device); "can" in a later release
+  std::string device_backend = "sim";  // a device URI: "sim" (the simulated device), ...
   std::string geometry = "default.yaml";  // a path, or the name of a shipped device config
-  device::SimDeviceConfig sim;
+  std::map<std::string, YAML::Node> backend_sections;  // device.<backend>: parsed by the backend
   DdsConfig dds;
   bool enable_on_start = false;
 };
@@ -44,7 +47,8 @@ std::string shipped_master_config(const std::string& file_name = "master.yaml");
 
 /// Resolves `geometry` (path, or a shipped config name) and loads it.
 device::Geometry load_master_geometry(const MasterConfig& config);
-/// Creates the device backend the config selects (throws ConfigError for an unknown backend).
+/// Creates and configures the device backend the config selects (backend registry; throws
+/// ConfigError for an unknown backend or a bad backend section).
 std::unique_ptr<device::Device> make_device(const MasterConfig& config, const device::Geometry& g);
 
 }  // namespace cdhd::master

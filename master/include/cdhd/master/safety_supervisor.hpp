@@ -5,6 +5,11 @@
 // outside its bounds); the supervisor decides the state, publishes operating_state on each
 // transition, holds t_min in FAULT and removes motor power after the fault hold time.
 // Device backends only report fault bits (device_interface.hpp); they decide nothing.
+//
+// It also drives the device lifecycle (device_interface.hpp): every power, homing and fault
+// reset is a request whose pending result the supervisor polls once per cycle, so a drive
+// that takes many cycles to enable never blocks a cycle. An enable command is accepted when
+// the activation completes (or refused when it fails); home and clear-fault likewise.
 // Configure time may allocate; everything else is real-time safe.
 
 #include <cstdint>
@@ -32,20 +37,25 @@ class SafetySupervisor {
   SafetySupervisor(const SupervisorConfig& config, device::Device& device, LoopIo& io, EventLog& events,
                    msg::LoopCounters& counters);
 
-  /// Publishes the initial state and powers the drives (a refusal is a FAULT).
+  /// Publishes the initial state and starts powering the drives (pretension), unless the
+  /// device needs homing first (then a home command does it).
   void activate(std::int64_t now_ns) noexcept;
   /// Motor power off; ENABLED / PAUSED end as DISABLED with `why`.
   void deactivate(std::int64_t now_ns, msg::StateReason why) noexcept;
 
-  /// A state command. Returns true when force rendering (re)starts, so the caller fades its
-  /// sources in from zero. A command the loop does not support is refused and counted.
+  /// A state command. Returns true when force rendering (re)starts at once, so the caller
+  /// fades its sources in from zero. A command the loop does not support is refused and
+  /// counted, never dropped.
   bool apply(const msg::OperatingStateCommand& command, const MeasurementState& m, std::int64_t now_ns) noexcept;
+  /// Once per cycle: polls the device's pending transition and completes the command that
+  /// started it. Returns true when force rendering starts (an enable completed).
+  bool poll_device(std::int64_t now_ns) noexcept;
   /// ENABLED -> PAUSED when the operator's presence is lost (if configured).
   void check_presence(std::uint32_t buttons, std::int64_t now_ns) noexcept;
   /// Enters FAULT for `why` (the first cause stays the reason until cleared).
   void fault(msg::StateReason why, std::int64_t now_ns) noexcept;
   /// The result of the cycle's motor command.
-  void on_write(device::DeviceStatus result, std::int64_t now_ns) noexcept;
+  void on_write(device::DeviceResult result, std::int64_t now_ns) noexcept;
   /// End of cycle: after the fault hold time, motor power off.
   void tick(std::int64_t now_ns) noexcept;
 
@@ -55,12 +65,20 @@ class SafetySupervisor {
   [[nodiscard]] bool in_fault() const noexcept { return state_ == msg::OperatingStateKind::kFault; }
   /// Motor power is off (after the fault hold, or deactivated): no motor command is sent.
   [[nodiscard]] bool drives_off() const noexcept { return drives_off_; }
+  /// A command is waiting for the device's transition to complete.
+  [[nodiscard]] bool busy() const noexcept { return goal_ != Goal::kNone; }
 
  private:
+  /// What the running device transition was requested for.
+  enum class Goal : std::uint8_t { kNone, kPower, kEnable, kResume, kPowerOffToHome, kHome, kClearFaults };
+
   void transition(msg::OperatingStateKind to, msg::StateReason why, std::int64_t now_ns) noexcept;
   void emit(LoopEventKind kind, std::int64_t now_ns, std::uint8_t code = 0) noexcept;
-  [[nodiscard]] bool power_on() noexcept;
+  void refuse(msg::OperatingCommandKind command, std::int64_t now_ns) noexcept;
+  /// Starts `request` for `goal`; false when the device refused it at once.
+  bool start(Goal goal, device::DeviceResult request) noexcept;
   void publish(std::int64_t now_ns) noexcept;
+  void enable_now(std::int64_t now_ns) noexcept;
 
   SupervisorConfig config_;
   device::Device& device_;
@@ -71,7 +89,9 @@ class SafetySupervisor {
   msg::OperatingStateKind state_ = msg::OperatingStateKind::kDisabled;
   msg::StateReason reason_ = msg::StateReason::kStartup;
   std::int64_t fault_since_ns_ = 0;
-  bool drives_off_ = false;
+  bool drives_off_ = true;  // until an activation completes
+  Goal goal_ = Goal::kNone;
+  std::uint32_t goal_seq_ = 0;  // the device's pending seq of the goal's request
   msg::OperatingState published_{};
 };
 
