@@ -22,6 +22,7 @@ function(cdhd_add_test_suite name)
                        ${ARG_PROPERTIES})
 endfunction()
 
+cdhd_add_test_suite(base DEPS cdhd_base)
 cdhd_add_test_suite(common DEPS cdhd_common)
 cdhd_add_test_suite(device DEPS cdhd_device)
 cdhd_add_test_suite(workspace DEPS cdhd_device)
