@@ -1,14 +1,14 @@
 #include "cdhd/device/geometry.hpp"
-#include "cdhd/common/deploy_paths.hpp"
 
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <fstream>
 #include <numbers>
-#include <set>
 #include <sstream>
 
+#include "cdhd/common/deploy_paths.hpp"
+#include "cdhd/common/yaml_binding.hpp"
 #include "cdhd/device/model.hpp"
 
 namespace cdhd::device {
@@ -100,98 +100,87 @@ Geometry Geometry::make(const GeometrySpec& spec) {
 
 namespace {
 
-Vec3 read_vec3(const YAML::Node& n, const std::string& field) {
-  if (!n || !n.IsSequence() || n.size() != 3)
-    throw ConfigError(field, "must be a list of 3 numbers [x, y, z]");
-  Vec3 v;
-  for (int i = 0; i < 3; ++i) {
-    try {
-      v[i] = n[i].as<double>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(field, "entry " + std::to_string(i) + " is not a number");
-    }
-  }
-  return v;
-}
+// Stated ranges of the config keys (file units). Geometry::make checks the relations between
+// values (inside the frame, finger radius below l14 and l17, t_min < t_max, ...).
+constexpr double kMaxCoordMm = 5000.0;  // frame, anchors, centre: within 5 m of the origin
 
-double read_number(const YAML::Node& n, const std::string& field) {
-  if (!n) throw ConfigError(field, "is missing");
-  try {
-    return n.as<double>();
-  } catch (const YAML::Exception&) {
-    throw ConfigError(field, "is not a number");
-  }
-}
+struct Bound {
+  GeometrySpec spec;
+  std::string units = "mm";
+  std::array<double, 2> rho_deg{};
+};
 
-void reject_unknown(const YAML::Node& n, const std::string& where,
-                    const std::set<std::string>& known) {
-  for (const auto& kv : n) {
-    const auto key = kv.first.as<std::string>();
-    if (!known.count(key))
-      throw ConfigError(where.empty() ? key : where + "." + key, "unknown field");
-  }
+common::YamlSchema geometry_schema(Bound& b) {
+  using Number = common::YamlSchema::Number;
+  GeometrySpec& g = b.spec;
+  b.rho_deg = {g.rho_min / kDeg, g.rho_max / kDeg};
+  auto coord = [](const char* doc, bool optional = false) {
+    return Number{
+        .min = -kMaxCoordMm, .max = kMaxCoordMm, .unit = "mm", .optional = optional, .doc = doc};
+  };
+  const Number passive{.min = 1, .max = 1000, .unit = "mm"};
+  common::YamlSchema s;
+  s.text("name", &g.name,
+         {.pattern = "[A-Za-z0-9_.+ -]{1,64}", .optional = true, .doc = "design label"});
+  s.choice<std::string>("units", &b.units, {{"mm", "mm"}},
+                        {.optional = true, .doc = "length unit of every key"});
+  s.section("frame",
+            [&](common::YamlSchema& f) {
+              f.vec3("min", &g.frame.min, coord("lowest corner"));
+              f.vec3("max", &g.frame.max, coord("highest corner"));
+            },
+            {.doc = "axis-aligned frame box, min < max on every axis"});
+  s.section("anchors",
+            [&](common::YamlSchema& a) {
+              static constexpr std::array<const char*, 8> kKeys{"Q1", "Q2", "Q3", "Q4",
+                                                                "Q5", "Q6", "Q7", "Q8"};
+              for (int j = 0; j < 8; ++j)
+                a.vec3(kKeys[j], &g.anchors[j], coord("frame point, inside the frame box"));
+            },
+            {.doc = "cable exit points Q1..Q8 on the frame"});
+  s.section(
+      "passive",
+      [&](common::YamlSchema& p) {
+        p.number("l9", &g.passive.l9, passive);
+        p.number("l11", &g.passive.l11, passive);
+        p.number("l13", &g.passive.l13, passive);
+        p.number("l14", &g.passive.l14, passive);
+        p.number("l16", &g.passive.l16, passive);
+        p.number("l17", &g.passive.l17, passive);
+      },
+      {.doc = "independent passive cable lengths (l10 = l9, l12 = l11, l15 = l14, l18 = l17)"});
+  s.number("finger_radius", &g.finger_radius,
+           {.min = 1, .max = 500, .unit = "mm", .doc = "m, below passive.l14 and passive.l17"});
+  s.section("tension",
+            [&](common::YamlSchema& t) {
+              t.number("min", &g.t_min, {.min = 0.01, .max = 100, .unit = "N", .doc = "t_min"});
+              t.number("max", &g.t_max,
+                       {.min = 0.1, .max = 500, .unit = "N", .doc = "t_max, above tension.min"});
+            },
+            {.optional = true, .doc = "cable tension bounds"});
+  s.numbers("rho_range_deg", b.rho_deg,
+            {.min = 1,
+             .max = 89,
+             .unit = "deg",
+             .optional = true,
+             .doc = "[min, max] grasp angle range the platform must close over"});
+  s.vec3("centre", &g.centre, coord("workspace centre, inside the frame box", true));
+  return s;
 }
 
 }  // namespace
 
+std::string geometry_config_keys() {
+  Bound b;
+  return geometry_schema(b).describe();
+}
+
 Geometry parse_geometry(const std::string& yaml_text, const std::string& origin) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(origin, std::string("not valid YAML: ") + e.what());
-  }
-  if (!root.IsMap()) throw ConfigError(origin, "the device config must be a YAML mapping");
-  reject_unknown(root, "",
-                 {"name", "units", "frame", "anchors", "passive", "finger_radius", "tension",
-                  "rho_range_deg", "centre"});
-  GeometrySpec s;
-  if (root["name"]) s.name = root["name"].as<std::string>();
-  if (root["units"] && root["units"].as<std::string>() != "mm")
-    throw ConfigError("units", "only mm is supported");
-
-  const auto frame = root["frame"];
-  if (!frame || !frame.IsMap()) throw ConfigError("frame", "is missing (min: [x,y,z], max: [x,y,z])");
-  reject_unknown(frame, "frame", {"min", "max"});
-  s.frame.min = read_vec3(frame["min"], "frame.min");
-  s.frame.max = read_vec3(frame["max"], "frame.max");
-
-  const auto anchors = root["anchors"];
-  if (!anchors || !anchors.IsMap()) throw ConfigError("anchors", "is missing (Q1..Q8)");
-  reject_unknown(anchors, "anchors", {"Q1", "Q2", "Q3", "Q4", "Q5", "Q6", "Q7", "Q8"});
-  static const std::array<std::string, 8> kKeys{"Q1", "Q2", "Q3", "Q4", "Q5", "Q6", "Q7", "Q8"};
-  for (int j = 0; j < 8; ++j) {
-    const std::string& key = kKeys[j];
-    const std::string field = "anchors." + key;
-    if (!anchors[key]) throw ConfigError(field, "is missing");
-    s.anchors[j] = read_vec3(anchors[key], field);
-  }
-
-  const auto passive = root["passive"];
-  if (!passive || !passive.IsMap())
-    throw ConfigError("passive", "is missing (l9, l11, l13, l14, l16, l17)");
-  reject_unknown(passive, "passive", {"l9", "l11", "l13", "l14", "l16", "l17"});
-  s.passive.l9 = read_number(passive["l9"], "passive.l9");
-  s.passive.l11 = read_number(passive["l11"], "passive.l11");
-  s.passive.l13 = read_number(passive["l13"], "passive.l13");
-  s.passive.l14 = read_number(passive["l14"], "passive.l14");
-  s.passive.l16 = read_number(passive["l16"], "passive.l16");
-  s.passive.l17 = read_number(passive["l17"], "passive.l17");
-
-  s.finger_radius = read_number(root["finger_radius"], "finger_radius");
-  if (const auto t = root["tension"]) {
-    reject_unknown(t, "tension", {"min", "max"});
-    s.t_min = read_number(t["min"], "tension.min");
-    s.t_max = read_number(t["max"], "tension.max");
-  }
-  if (const auto r = root["rho_range_deg"]) {
-    if (!r.IsSequence() || r.size() != 2)
-      throw ConfigError("rho_range_deg", "must be a list [min, max] in degrees");
-    s.rho_min = read_number(r[0], "rho_range_deg") * kDeg;
-    s.rho_max = read_number(r[1], "rho_range_deg") * kDeg;
-  }
-  if (root["centre"]) s.centre = read_vec3(root["centre"], "centre");
-  return Geometry::make(s);
+  Bound b;
+  geometry_schema(b).read_text(yaml_text, origin);
+  b.spec.rho_min = b.rho_deg[0] * kDeg;
+  b.spec.rho_max = b.rho_deg[1] * kDeg;
+  return Geometry::make(b.spec);
 }
 
 Geometry load_geometry(const std::string& path) {
@@ -209,9 +198,7 @@ Geometry load_geometry(const std::string& path) {
 std::string geometry_to_yaml(const GeometrySpec& s) {
   std::ostringstream os;
   os.precision(10);
-  auto v3 = [&](const Vec3& v) {
-    os << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
-  };
+  auto v3 = [&](const Vec3& v) { os << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]"; };
   os << "name: " << s.name << "\nunits: mm\nframe:\n  min: ";
   v3(s.frame.min);
   os << "\n  max: ";
@@ -240,7 +227,8 @@ GeometrySpec spec_from_parameters(const std::array<double, 14>& P, const std::st
   s.anchors[0] = Vec3(350, P[0], P[1]);
   s.anchors[2] = Vec3(350, P[2], P[3]);
   s.anchors[4] = Vec3(350, P[4], P[5]);
-  for (int j : {0, 2, 4}) s.anchors[j + 1] = Vec3(-s.anchors[j].x(), s.anchors[j].y(), s.anchors[j].z());
+  for (int j : {0, 2, 4})
+    s.anchors[j + 1] = Vec3(-s.anchors[j].x(), s.anchors[j].y(), s.anchors[j].z());
   s.anchors[6] = Vec3(0, 350, P[6]);
   s.anchors[7] = Vec3(0, 350, P[7]);
   s.passive = {P[8], P[9], P[10], P[11], P[12], P[13]};

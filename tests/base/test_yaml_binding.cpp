@@ -236,6 +236,11 @@ TEST(YamlBinding, EmptyOrCommentOnlyDocumentsAreErrors) {
   EXPECT_EQ(error_of("[1, 2]").field, "test.yaml");
   EXPECT_EQ(error_of("just text").field, "test.yaml");
   EXPECT_EQ(error_of("a: 1\n---\nb: 2\n").field, "test.yaml");  // several documents
+  // yaml-cpp 0.7 loops forever in LoadAll on a stray ',' starting a document.
+  for (const char* text : {",", ", 4\nframe: {min: [0, 0, 0]}", "# c\n, 483 s).\nname: a"}) {
+    const Err e = error_of(text);
+    EXPECT_EQ(e.field, "test.yaml") << text;
+  }
   const Err e = error_of("frame: {min: [1, 2");
   EXPECT_EQ(e.field, "test.yaml");
   EXPECT_TRUE(has(e.reason, "not valid YAML at line 1")) << e.reason;

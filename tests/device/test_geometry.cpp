@@ -52,8 +52,8 @@ TEST(Geometry, ShippedConfigsLoadWithTheHandleLengthOfEquation30) {
 }
 
 TEST(Geometry, Table1ReadingMatchesTheFourteenParameters) {
-  const std::array<double, 14> P{-350, 320, -350, -320, 0, -60, 320, -320,
-                                 54,   69,  108,  145,  91, 148};
+  const std::array<double, 14> P{-350, 320, -350, -320, 0,   -60, 320,
+                                 -320, 54,  69,   108,  145, 91,  148};
   const Geometry a = Geometry::make(spec_from_parameters(P, "t1"));
   const Geometry b = load("table1.yaml");
   for (int j = 0; j < 8; ++j) EXPECT_EQ(a.anchor(j), b.anchor(j)) << "Q" << j + 1;
@@ -74,7 +74,7 @@ TEST(Geometry, BadConfigsNameTheFieldAndTheReason) {
   const std::string t = table1_text();
   std::string reason;
   EXPECT_EQ(error_field(replaced(t, "l9: 54", "l9: 0"), &reason), "passive.l9");
-  EXPECT_NE(reason.find("> 0"), std::string::npos);
+  EXPECT_EQ(reason, "must be in [1, 1000] mm, not 0");
   EXPECT_EQ(error_field(replaced(t, "l16: 91", "l16: -5")), "passive.l16");
   EXPECT_EQ(error_field(replaced(t, "finger_radius: 70", "finger_radius: 146"), &reason),
             "finger_radius");
@@ -86,13 +86,31 @@ TEST(Geometry, BadConfigsNameTheFieldAndTheReason) {
             "anchors.Q5");
   EXPECT_NE(reason.find("outside the frame"), std::string::npos);
   EXPECT_EQ(error_field(replaced(t, "Q7: [0, 350, 320]", "Q7: [0, 350]")), "anchors.Q7");
-  EXPECT_EQ(error_field(replaced(t, "Q8: [0, 350, -320]", "Q8: [0, 350, nope]")), "anchors.Q8");
+  EXPECT_EQ(error_field(replaced(t, "Q8: [0, 350, -320]", "Q8: [0, 350, nope]")), "anchors.Q8[2]");
   EXPECT_EQ(error_field(replaced(t, "  Q8: [0, 350, -320]\n", "")), "anchors.Q8");
-  EXPECT_EQ(error_field(replaced(t, "Q2: [-350, -350, 320]", "Q2: [.nan, -350, 320]")),
-            "anchors.Q2");
+  EXPECT_EQ(error_field(replaced(t, "Q2: [-350, -350, 320]", "Q2: [.nan, -350, 320]"), &reason),
+            "anchors.Q2[0]");
+  EXPECT_NE(reason.find("finite"), std::string::npos);
   EXPECT_EQ(error_field(replaced(t, "{min: 0.5, max: 50}", "{min: 5, max: 1}")), "tension.max");
-  EXPECT_EQ(error_field(replaced(t, "finger_radius: 70", "finger_radius: 70\nfinger_radus: 3")),
-            "finger_radus");
+  EXPECT_EQ(
+      error_field(replaced(t, "finger_radius: 70", "finger_radius: 70\nfinger_radus: 3"), &reason),
+      "finger_radus");
+  EXPECT_NE(reason.find("did you mean 'finger_radius'"), std::string::npos);
+  EXPECT_EQ(error_field(replaced(t, "finger_radius: 70", "finger_radius: 70\nfinger_radius: 71"),
+                        &reason),
+            "finger_radius");
+  EXPECT_NE(reason.find("duplicate key"), std::string::npos);
+  EXPECT_EQ(error_field(replaced(t, "{min: 0.5, max: 50}", "{min: 0.5, max: 1e300}"), &reason),
+            "tension.max");
+  EXPECT_EQ(reason, "must be in [0.1, 500] N, not 1e300");
+  EXPECT_EQ(error_field(replaced(t, "  max: [350, 350, 320]", "  max: [350, 350, 320e9]")),
+            "frame.max[2]");
+  EXPECT_EQ(error_field(replaced(t, "units: mm", "units: m"), &reason), "units");
+  EXPECT_EQ(error_field(replaced(t, "finger_radius: 70", "finger_radius: seventy"), &reason),
+            "finger_radius");
+  EXPECT_EQ(reason, "must be a number in [1, 500] mm, not seventy");
+  EXPECT_EQ(error_field(replaced(t, "finger_radius: 70", "")), "finger_radius");
+  EXPECT_EQ(error_field(""), "<string>");
   EXPECT_EQ(error_field(replaced(t, "rho_range_deg: [20, 35]", "rho_range_deg: [35, 20]")),
             "rho_range_deg");
   EXPECT_EQ(error_field(replaced(t, "centre: [0, -40, -10]", "centre: [0, -400, -10]")), "centre");
@@ -107,4 +125,15 @@ TEST(Geometry, MissingFileIsAClearError) {
     EXPECT_EQ(e.field(), "/nonexistent/device.yaml");
     EXPECT_NE(e.reason().find("cannot open"), std::string::npos);
   }
+}
+
+TEST(Geometry, DocsListTheConfigKeysAsTheLoaderStatesThem) {
+  std::ifstream in(std::string(CDHD_SOURCE_DIR) + "/docs/config.md");
+  const std::string doc{std::istreambuf_iterator<char>(in), {}};
+  const std::string begin = "<!-- geometry keys: begin -->\n", end = "<!-- geometry keys: end -->";
+  const auto b = doc.find(begin), e = doc.find(end);
+  ASSERT_NE(b, std::string::npos);
+  ASSERT_NE(e, std::string::npos);
+  EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), geometry_config_keys())
+      << "paste device::geometry_config_keys() into docs/config.md";
 }

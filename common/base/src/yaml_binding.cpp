@@ -1,5 +1,6 @@
 #include "cdhd/common/yaml_binding.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -317,7 +318,7 @@ YamlSchema& YamlSchema::add_choice(std::string key, std::vector<std::string> nam
 
 YamlSchema& YamlSchema::section(std::string key, const std::function<void(YamlSchema&)>& bind,
                                 const Key& o) {
-  auto e = make_entry(std::move(key), "section", o, "see keys");
+  auto e = make_entry(std::move(key), "section", o, "optional");
   e->child = std::make_unique<YamlSchema>();
   bind(*e->child);
   const YamlSchema* child = e->child.get();
@@ -406,16 +407,52 @@ void YamlSchema::read(const YAML::Node& root, const std::string& origin) const {
   read_map(root, path_);
 }
 
+namespace {
+
+/// Records where each document starts; the nodes come from YAML::Load.
+struct DocumentStarts final : YAML::EventHandler {
+  std::vector<YAML::Mark> starts;
+  void OnDocumentStart(const YAML::Mark& m) override { starts.push_back(m); }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t,
+                  YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+};
+
+ConfigError syntax_error(const std::string& origin, const YAML::Mark& m, const std::string& msg) {
+  return ConfigError(origin, "not valid YAML at line " + std::to_string(m.line + 1) + ", column " +
+                                 std::to_string(m.column + 1) + ": " + msg);
+}
+
+}  // namespace
+
 void YamlSchema::read_text(const std::string& yaml_text, const std::string& origin) const {
-  std::vector<YAML::Node> docs;
+  YAML::Node root;
   try {
-    docs = YAML::LoadAll(yaml_text);
+    // Count the documents with a bounded loop: yaml-cpp 0.7 never leaves a document that
+    // starts with a stray ',' (YAML::LoadAll hangs there), so a start that does not move
+    // is a syntax error.
+    std::istringstream in(yaml_text);
+    YAML::Parser parser(in);
+    DocumentStarts docs;
+    while (docs.starts.size() < 3 && parser.HandleNextDocument(docs)) {
+    }
+    if (docs.starts.size() >= 2 && docs.starts[1].pos == docs.starts[0].pos)
+      throw syntax_error(origin, docs.starts[0], "unexpected character");
+    if (docs.starts.size() >= 2)
+      throw ConfigError(origin, "holds several YAML documents, expected one");
+    root = YAML::Load(yaml_text);
   } catch (const YAML::Exception& e) {
-    throw ConfigError(origin, "not valid YAML at line " + std::to_string(e.mark.line + 1) +
-                                  ", column " + std::to_string(e.mark.column + 1) + ": " + e.msg);
+    throw syntax_error(origin, e.mark, e.msg);
   }
-  if (docs.size() > 1) throw ConfigError(origin, "holds several YAML documents, expected one");
-  read(docs.empty() ? YAML::Node() : docs.front(), origin);
+  read(root, origin);
 }
 
 void YamlSchema::describe_into(const std::string& prefix,

@@ -5,10 +5,11 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <numbers>
 #include <stdexcept>
+#include <string>
 
 #include "cdhd/common/config_error.hpp"
-#include <string>
 
 namespace cdhd::device {
 
@@ -38,16 +39,18 @@ struct GeometrySpec {
   std::string name = "unnamed";
   std::array<Vec3, 8> anchors{};  // Q1..Q8, frame points (mm)
   PassiveLengths passive{};
-  double finger_radius = 70.0;         // m (mm)
-  double t_min = 0.5;                  // N
-  double t_max = 50.0;                 // N
+  double finger_radius = 70.0;  // m (mm)
+  double t_min = 0.5;           // N
+  double t_max = 50.0;          // N
   FrameBox frame{};
-  double rho_min = 20.0 * 3.14159265358979323846 / 180.0;  // grasp range the platform must close over (rad)
-  double rho_max = 35.0 * 3.14159265358979323846 / 180.0;
+  double rho_min =
+      20.0 * std::numbers::pi / 180.0;  // grasp range the platform must close over (rad)
+  double rho_max = 35.0 * std::numbers::pi / 180.0;
   Vec3 centre{0.0, -40.0, -10.0};  // workspace centre (mm)
 };
 
-/// Validated geometry with derived constants. Construct through `Geometry::make` or `load_geometry`.
+/// Validated geometry with derived constants. Construct through `Geometry::make` or
+/// `load_geometry`.
 class Geometry {
  public:
   /// Validates `spec` (throws ConfigError naming the field) and derives h and gz.
@@ -69,10 +72,14 @@ class Geometry {
   std::array<double, 10> passive_{};
 };
 
-/// Loads and validates a YAML device config (throws ConfigError).
+/// Loads and validates a YAML device config (throws ConfigError; the field is prefixed with
+/// the path). Every key has a stated range (geometry_config_keys()); unknown, duplicate and
+/// missing keys, non-finite numbers and an empty file are errors.
 Geometry load_geometry(const std::string& path);
 /// Parses and validates YAML text (throws ConfigError); `origin` names the source in errors.
 Geometry parse_geometry(const std::string& yaml_text, const std::string& origin = "<string>");
+/// The device config keys with type, range, unit and default (a Markdown table, docs/config.md).
+std::string geometry_config_keys();
 /// Writes a geometry as YAML text that `parse_geometry` reads back.
 std::string geometry_to_yaml(const GeometrySpec& spec);
 
