@@ -12,3 +12,5 @@ target_link_libraries(cdhd PRIVATE cdhd_device CLI11::CLI11 nlohmann_json::nlohm
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(src/model.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
+
+install(TARGETS cdhd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

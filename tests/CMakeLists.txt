@@ -64,3 +64,8 @@ endif()
 # The `cdhd` tool end to end.
 add_test(NAME cdhd_model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_model_cli.sh $<TARGET_FILE:cdhd>)
 add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_workspace_cli.sh $<TARGET_FILE:cdhd>)
+
+# The layering and the install tree.
+add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_layering.sh
+         $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)
+add_test(NAME cdhd_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_install.sh ${CMAKE_BINARY_DIR})
