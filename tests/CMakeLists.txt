@@ -6,7 +6,7 @@ include(GoogleTest)
 add_library(cdhd_alloc_trap STATIC support/alloc_trap.cpp)
 target_include_directories(cdhd_alloc_trap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# One GoogleTest binary per module folder: tests/<module>/*.cpp.
+# One GoogleTest binary per module: tests/<module>/*.cpp (base, dds, device, master, remote).
 function(cdhd_add_test_suite name)
   cmake_parse_arguments(ARG "" "" "DEPS;PROPERTIES" ${ARGN})
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
@@ -24,7 +24,6 @@ endfunction()
 
 cdhd_add_test_suite(base DEPS cdhd_base)
 cdhd_add_test_suite(device DEPS cdhd_device)
-cdhd_add_test_suite(workspace DEPS cdhd_device)
 # Stale Fast DDS shared-memory segments (left by a killed process) can block DDS tests:
 # clean them once before the suites that use DDS (fixture `fastdds_shm`).
 find_program(FASTDDS_CLI fastdds)
@@ -35,6 +34,7 @@ if(FASTDDS_CLI)
   set(CDHD_DDS_TEST_PROPERTIES FIXTURES_REQUIRED fastdds_shm)
 endif()
 cdhd_add_test_suite(dds DEPS cdhd_dds cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
+cdhd_add_test_suite(remote DEPS cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.
