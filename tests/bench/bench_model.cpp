@@ -4,16 +4,22 @@
 //   taskset -c 1 build/tests/cdhd_bench_model --benchmark_repetitions=10
 //       --benchmark_report_aggregates_only=true
 //
-// After the run it prints the ratio paper / ours for every pair (from the medians).
+// After the run it prints the ratio paper / ours for every pair (from the medians), the full
+// cycle today / with the estimator, and the DPK error against the true pose along the
+// trajectory for today's warm dpk() and for the estimator.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <map>
 #include <numbers>
+#include <random>
 #include <vector>
 
+#include "cdhd/device/estimator.hpp"
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/paper_reference.hpp"
 
@@ -203,6 +209,188 @@ void BM_Paper_FullCycle(benchmark::State& st) {
   }
 }
 
+// The estimator runs the trajectory forth and back (a ping-pong, so the lengths stay
+// continuous and no cycle is a jump; the two reversals per 8000 cycles are instant velocity
+// reversals the prediction does not expect).
+std::size_t ping_pong(std::size_t n, std::size_t size) {
+  const std::size_t period = 2 * (size - 1);
+  const std::size_t k = n % period;
+  return k < size ? k : period - k;
+}
+
+EncoderSample reading(const Vec8& q, std::size_t n) {
+  EncoderSample s;
+  s.q = q;
+  s.stamp_ns = static_cast<std::int64_t>(n) * 1'000'000;
+  s.valid = true;
+  return s;
+}
+
+// The estimator tracking the trajectory after a cold start outside the timed loop.
+struct Tracking {
+  PoseEstimator est{geometry(), EstimatorConfig{}};
+  std::size_t n = 0;
+  Tracking() {
+    while (est.update(reading(trajectory().q[0], n)) != EstimateStatus::kOk) ++n;
+    ++n;
+  }
+  EstimateStatus next() {
+    const auto& t = trajectory();
+    const EstimateStatus s = est.update(reading(t.q[ping_pong(n, t.q.size())], n));
+    ++n;
+    return s;
+  }
+};
+
+// Estimator update only (prediction + chord Gauss-Newton + statics at the final iterate).
+void BM_EstimatorUpdate(benchmark::State& st) {
+  Tracking tr;
+  std::size_t iters = 0, calls = 0, bad = 0;
+  int worst = 0;
+  for (auto _ : st) {
+    bad += tr.next() != EstimateStatus::kOk;
+    iters += static_cast<std::size_t>(tr.est.dpk().iterations);
+    worst = std::max(worst, tr.est.dpk().iterations);
+    ++calls;
+  }
+  st.counters["iterations"] = double(iters) / double(calls);
+  st.counters["worst_iterations"] = double(worst);
+  st.counters["not_ok"] = double(bad);
+}
+
+// One control cycle with the estimator: update + distribute on the statics it computed (no
+// second statics()); same wrenches as BM_FullCycle.
+void BM_EstimatorFullCycle(benchmark::State& st) {
+  const auto& t = trajectory();
+  Tracking tr;
+  StaticsData d;
+  Tensions out;
+  std::size_t recomputed = 0;
+  for (auto _ : st) {
+    const std::size_t i = ping_pong(tr.n, t.q.size());
+    benchmark::DoNotOptimize(tr.next());
+    const StaticsData* sd = &tr.est.statics();
+    if (!tr.est.statics_valid()) {  // never on this trajectory (counted)
+      ++recomputed;
+      benchmark::DoNotOptimize(statics(geometry(), tr.est.pose(), WrenchDefinition::kWholeHand, d));
+      sd = &d;
+    }
+    benchmark::DoNotOptimize(distribute(sd->at, sd->ns, t.f[i], 0.5, 50.0, out));
+    benchmark::DoNotOptimize(out.t);
+  }
+  st.counters["statics_recomputed"] = double(recomputed);
+}
+
+// Worst case of the bounded cold start: time of single updates (steady_clock), max and p99.
+template <typename NextLengths>
+void cold_start_updates(benchmark::State& st, NextLengths next_lengths) {
+  PoseEstimator est(geometry(), EstimatorConfig{});
+  std::vector<double> us;
+  us.reserve(1 << 20);
+  std::size_t n = 0, episodes = 0, converged = 0;
+  Vec8 q = next_lengths(true);
+  for (auto _ : st) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const EstimateStatus s = est.update(reading(q, n++));
+    const auto t1 = std::chrono::steady_clock::now();
+    if (us.size() < us.capacity()) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    if (s != EstimateStatus::kColdStarting) {
+      ++episodes;
+      converged += s == EstimateStatus::kOk;
+      est.reset();
+      q = next_lengths(true);
+    } else {
+      q = next_lengths(false);
+    }
+  }
+  std::sort(us.begin(), us.end());
+  st.counters["max_us"] = us.back();
+  st.counters["p99_us"] = us[static_cast<std::size_t>(0.99 * double(us.size() - 1))];
+  st.counters["median_us"] = us[us.size() / 2];
+  st.counters["updates_per_start"] = double(us.size()) / double(std::max<std::size_t>(episodes, 1));
+  st.counters["converged"] = double(converged) / double(std::max<std::size_t>(episodes, 1));
+  st.counters["worst_iterations"] = double(est.counters().max_iterations);
+}
+
+// Random lengths in the range the trajectory uses (±30 mm): inconsistent, the cold start
+// runs through every start or its budget and fails.
+void BM_ColdStartInconsistentWorstUpdate(benchmark::State& st) {
+  const auto& t = trajectory();
+  Vec8 lo = t.q[0], hi = t.q[0];
+  for (const Vec8& q : t.q) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  std::mt19937 rng(7);
+  Vec8 q;
+  cold_start_updates(st, [&](bool fresh) {
+    if (fresh) {
+      for (int j = 0; j < 8; ++j) q[j] = std::uniform_real_distribution<double>(lo[j] - 30, hi[j] + 30)(rng);
+    }
+    return q;
+  });
+}
+
+// A lost pose on a normal pose: cold start from a random point of the moving trajectory.
+void BM_ColdStartLostPoseWorstUpdate(benchmark::State& st) {
+  const auto& t = trajectory();
+  std::mt19937 rng(8);
+  std::size_t i = 0;
+  cold_start_updates(st, [&](bool fresh) {
+    i = fresh ? std::uniform_int_distribution<std::size_t>(0, t.q.size() - 200)(rng) : i + 1;
+    return t.q[i];
+  });
+}
+
+// DPK error against the true pose along the trajectory (not timed): today's warm dpk() from
+// the previous pose and the estimator, with exact lengths and with 1 µm quantisation.
+void print_accuracy() {
+  const auto& t = trajectory();
+  const Geometry& g = geometry();
+  std::printf("\nDPK error against the true pose along the trajectory (%zu cycles):\n", t.q.size());
+  std::printf("  %-10s %-12s %14s %14s %14s %14s\n", "lengths", "solver", "pos max (um)",
+              "pos rms (um)", "rot max (urad)", "rot rms (urad)");
+  for (const double step : {0.0, 1e-3}) {
+    const auto quantise = [&](Vec8 q) {
+      if (step > 0) q = (q / step).array().round().matrix() * step;
+      return q;
+    };
+    for (int solver = 0; solver < 2; ++solver) {
+      PoseEstimator est(g, EstimatorConfig{});
+      Vec7 prev = t.p[0];
+      double pmax = 0, prms = 0, rmax = 0, rrms = 0;
+      std::size_t n = 0, bad = 0;
+      for (std::size_t i = 0; i < t.q.size(); ++i) {
+        const Vec8 q = quantise(t.q[i]);
+        Vec7 p;
+        if (solver == 0) {
+          DpkResult r;
+          bad += dpk(g, q, prev, DpkOptions{}, r) != Status::kOk;
+          p = prev = r.p;
+        } else {
+          EstimateStatus s;
+          while ((s = est.update(reading(q, n))) == EstimateStatus::kColdStarting) ++n;
+          ++n;
+          bad += s != EstimateStatus::kOk;
+          p = est.pose();
+        }
+        const double pe = (p.head<3>() - t.p[i].head<3>()).norm() * 1e3;
+        const Mat3 dr = rotation_from_vector(p.segment<3>(3)) *
+                        rotation_from_vector(t.p[i].segment<3>(3)).transpose();
+        const double re = vector_from_rotation(dr).norm() * 1e6;
+        pmax = std::max(pmax, pe);
+        rmax = std::max(rmax, re);
+        prms += pe * pe;
+        rrms += re * re;
+      }
+      const double cnt = double(t.q.size());
+      std::printf("  %-10s %-12s %14.3g %14.3g %14.3g %14.3g%s\n", step > 0 ? "1 um quant" : "exact",
+                  solver == 0 ? "dpk() warm" : "estimator", pmax, std::sqrt(prms / cnt), rmax,
+                  std::sqrt(rrms / cnt), bad ? "  (failures!)" : "");
+    }
+  }
+}
+
 double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
@@ -222,6 +410,10 @@ CDHD_BENCH(BM_DpkWarm);
 CDHD_BENCH(BM_Paper_DpkWarm);
 CDHD_BENCH(BM_FullCycle);
 CDHD_BENCH(BM_Paper_FullCycle);
+CDHD_BENCH(BM_EstimatorUpdate);
+CDHD_BENCH(BM_EstimatorFullCycle);
+CDHD_BENCH(BM_ColdStartInconsistentWorstUpdate);
+CDHD_BENCH(BM_ColdStartLostPoseWorstUpdate);
 
 // Console output plus, at the end, paper / ours for each pair, from the medians (or the
 // single run when there are no repetitions).
@@ -244,6 +436,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
       const std::string ours = "BM_" + name.substr(9);
       if (times_.count(ours)) std::cout << "  " << ours.substr(3) << ": " << t / times_[ours] << "x\n";
     }
+    if (times_.count("BM_EstimatorFullCycle")) {
+      const double est = times_["BM_EstimatorFullCycle"];
+      std::cout << "full cycle with the estimator (median " << est << " us):\n"
+                << "  paper's way / estimator: " << times_["BM_Paper_FullCycle"] / est << "x\n"
+                << "  today's way (dpk + statics) / estimator: " << times_["BM_FullCycle"] / est
+                << "x\n";
+    }
   }
 
  private:
@@ -257,5 +456,6 @@ int main(int argc, char** argv) {
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
+  print_accuracy();
   return 0;
 }
