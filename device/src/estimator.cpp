@@ -23,6 +23,27 @@ constexpr int kColdIterationsPerStart = 100;
 const std::array<Vec3, 5> kColdSpins{Vec3(0, 0, 0), Vec3(0, 0, 30 * kDeg), Vec3(0, 0, -30 * kDeg),
                                      Vec3(30 * kDeg, 0, 0), Vec3(-30 * kDeg, 0, 0)};
 
+// Least-squares solution of A x ≈ b from the Householder QR of the 8x7 A, with fixed loops:
+// Eigen's generic path (dynamic-size blocks) takes several times as long at this size.
+Vec7 qr_solve(const Eigen::HouseholderQR<Mat8x7>& qr, Vec8 b) noexcept {
+  const Mat8x7& m = qr.matrixQR();
+  const auto& tau = qr.hCoeffs();
+  for (int k = 0; k < 7; ++k) {  // b <- H_6 ... H_0 b = Q^T b, H_k = I - tau_k v_k v_k^T
+    double w = b[k];
+    for (int i = k + 1; i < 8; ++i) w += m(i, k) * b[i];
+    w *= tau[k];
+    b[k] -= w;
+    for (int i = k + 1; i < 8; ++i) b[i] -= w * m(i, k);
+  }
+  Vec7 x;
+  for (int k = 6; k >= 0; --k) {  // R x = (Q^T b)[0..6]
+    double s = b[k];
+    for (int j = k + 1; j < 7; ++j) s -= m(k, j) * x[j];
+    x[k] = s / m(k, k);
+  }
+  return x;
+}
+
 void require_positive(double v, const char* field) {
   if (!(v > 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number > 0");
 }
@@ -80,9 +101,7 @@ void PoseEstimator::reset() noexcept {
 bool PoseEstimator::evaluate_at_iterate() noexcept {
   ++counters_.jacobians;
   statics_.kin = kin_;
-  equilibrium_matrix(geometry_, statics_.kin, statics_.a_so);
-  wrench_matrix(geometry_, statics_.kin, statics_.a_so, config_.wrench, statics_.at);
-  statics_ok_ = null_vector(statics_.at, statics_.ns) == Status::kOk;
+  statics_ok_ = statics_from_ipk(geometry_, config_.wrench, statics_) == Status::kOk;
   statics_at_p_ = true;
   jac_valid_ = false;
   if (config_.wrench == WrenchDefinition::kWholeHand) {
@@ -108,7 +127,7 @@ bool PoseEstimator::evaluate_at_iterate() noexcept {
 // |δ|∞ < step_tolerance means the iterate is the solution to within the tolerance.
 bool PoseEstimator::direction(Vec7& delta) noexcept {
   if (!jac_valid_ && !evaluate_at_iterate()) return false;
-  delta = -jac_.solve(r_);
+  delta = -qr_solve(jac_, r_);
   return delta.allFinite();
 }
 

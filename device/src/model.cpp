@@ -190,6 +190,63 @@ Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Ma
 
 }  // namespace
 
+namespace {
+
+// A22 X = A21 through the block structure of A22 (MODEL.md §1 topology). Rows of A^T 7..16 are
+// the finger normal rows of C3 (7, 8) and C4 (9, 10), then C5 (11..13) and C6 (14..16);
+// passive column 8 + k is cable 9 + k. The C5 rows involve only cables 9, 10, 13 and the C6
+// rows only 11, 12, 16 (two 3x3 systems); given those, the C3 rows leave cables 14, 17 and the
+// C4 rows 15, 18 (two 2x2 systems). Singular exactly when a block is.
+// Small blocks by their explicit inverse (cofactors): a generic LU solve with eight right-hand
+// sides costs more than the whole block elimination.
+template <int N>
+bool solve_block(const Mat17x18& at, int row, const std::array<int, N>& cols,
+                 const Eigen::Matrix<double, N, 8>& rhs, Eigen::Matrix<double, N, 8>& x) noexcept {
+  Eigen::Matrix<double, N, N> m;
+  for (int j = 0; j < N; ++j) {
+    m.col(j) = at.template block<N, 1>(row, cols[static_cast<std::size_t>(j)]);
+  }
+  const double scale = m.cwiseAbs().maxCoeff();
+  const double det = m.determinant();
+  double scale_n = scale;
+  for (int i = 1; i < N; ++i) scale_n *= scale;
+  if (!(std::abs(det) > 1e-12 * scale_n)) return false;
+  x = m.inverse().lazyProduct(rhs);
+  return true;
+}
+
+Status eliminate_passive_blocks(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x,
+                                Mat8x7& a_p) noexcept {
+  constexpr int kC3Rows = 7, kC4Rows = 9, kC5Rows = 11, kC6Rows = 14;
+  // x rows: cable 9 + k is row k.
+  Eigen::Matrix<double, 3, 8> x3;
+  if (!solve_block<3>(at, kC5Rows, {8, 9, 12}, at.block<3, 8>(kC5Rows, 0), x3)) return Status::kSingular;
+  x.row(0) = x3.row(0);
+  x.row(1) = x3.row(1);
+  x.row(4) = x3.row(2);
+  if (!solve_block<3>(at, kC6Rows, {10, 11, 15}, at.block<3, 8>(kC6Rows, 0), x3)) return Status::kSingular;
+  x.row(2) = x3.row(0);
+  x.row(3) = x3.row(1);
+  x.row(7) = x3.row(2);
+  Eigen::Matrix<double, 2, 8> x2;
+  const Eigen::Matrix<double, 2, 8> rhs3 = at.block<2, 8>(kC3Rows, 0) -
+                                           at.block<2, 1>(kC3Rows, 8) * x.row(0) -
+                                           at.block<2, 1>(kC3Rows, 11) * x.row(3);
+  if (!solve_block<2>(at, kC3Rows, {13, 16}, rhs3, x2)) return Status::kSingular;
+  x.row(5) = x2.row(0);
+  x.row(8) = x2.row(1);
+  const Eigen::Matrix<double, 2, 8> rhs4 = at.block<2, 8>(kC4Rows, 0) -
+                                           at.block<2, 1>(kC4Rows, 9) * x.row(1) -
+                                           at.block<2, 1>(kC4Rows, 10) * x.row(2);
+  if (!solve_block<2>(at, kC4Rows, {14, 17}, rhs4, x2)) return Status::kSingular;
+  x.row(6) = x2.row(0);
+  x.row(9) = x2.row(1);
+  a_p = (at.block<7, 8>(0, 0) - at.block<7, 10>(0, 8).lazyProduct(x)).transpose();
+  return a_p.allFinite() && x.allFinite() ? Status::kOk : Status::kSingular;
+}
+
+}  // namespace
+
 Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
   out.inside = false;
   out.margin = -1.0;
@@ -272,6 +329,39 @@ Status statics(const Geometry& g, const Vec7& p, WrenchDefinition def, StaticsDa
   equilibrium_matrix(g, d.kin, d.a_so);
   wrench_matrix(g, d.kin, d.a_so, def, d.at);
   return null_vector(d.at, d.ns);
+}
+
+Status statics_from_ipk(const Geometry& g, WrenchDefinition def, StaticsData& d) noexcept {
+  equilibrium_matrix(g, d.kin, d.a_so);
+  wrench_matrix(g, d.kin, d.a_so, def, d.at);
+  NullSpace& out = d.ns;
+  out.inside = false;
+  out.margin = -1.0;
+  if (!d.at.allFinite()) return Status::kNonFinite;
+  if (const Status s = eliminate_passive_blocks(d.at, out.x, out.a_p); s != Status::kOk) return s;
+  // As null_vector: the active part of t0 is the last column of Q in A_p = Q R, here
+  // Q e_8 = H_0 ... H_6 e_8 with fixed loops.
+  out.qr.compute(out.a_p);
+  const auto diag = out.qr.matrixQR().diagonal().cwiseAbs();
+  if (!(diag.minCoeff() > 1e-12 * diag.maxCoeff())) return Status::kSingular;
+  const Mat8x7& m = out.qr.matrixQR();
+  Vec8 ta = Vec8::Zero();
+  ta[7] = 1.0;
+  for (int k = 6; k >= 0; --k) {
+    double w = ta[k];
+    for (int i = k + 1; i < 8; ++i) w += m(i, k) * ta[i];
+    w *= out.qr.hCoeffs()[k];
+    ta[k] -= w;
+    for (int i = k + 1; i < 8; ++i) ta[i] -= w * m(i, k);
+  }
+  out.t0.head<8>() = ta;
+  out.t0.tail<10>() = -out.x.lazyProduct(ta);
+  if (out.t0.sum() < 0) out.t0 = -out.t0;
+  out.t0 /= out.t0.norm();
+  const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
+  out.margin = lo / hi;
+  out.inside = lo > 0.0;
+  return Status::kOk;
 }
 
 Vec7 centre_pose(const Geometry& g) noexcept {

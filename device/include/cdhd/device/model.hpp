@@ -116,6 +116,13 @@ struct StaticsData {
 [[nodiscard]] Status statics(const Geometry& g, const Vec7& p, WrenchDefinition def,
                              StaticsData& d) noexcept;
 
+/// statics() for a pose whose IPK is already in `d.kin` (a solver's last iterate): A_so, A^T
+/// and t0 as statics() computes them, but with A22 solved through its block structure (two
+/// 3x3 and two 2x2 systems) instead of a dense 10x10 LU: equal to statics() to rounding and
+/// about a microsecond faster. Real-time safe.
+[[nodiscard]] Status statics_from_ipk(const Geometry& g, WrenchDefinition def,
+                                      StaticsData& d) noexcept;
+
 /// Direct position kinematics q -> p by Gauss-Newton with the exact Jacobian -A_p; once the
 /// steps are small the Jacobian is reused (chord steps). `iterations` counts steps.
 struct DpkOptions {
