@@ -22,7 +22,7 @@ namespace {
 
 constexpr double kDt = 1e-3;  // 1 kHz readings
 
-// A hand moving around the workspace centre (up to ~0.22 m/s and ~0.5 rad/s), sampled at
+// A hand moving around the workspace centre (up to ~0.32 m/s and ~0.5 rad/s), sampled at
 // 1 kHz; lengths exact or rounded to an encoder step.
 struct Motion {
   std::vector<Vec7> p;
@@ -34,7 +34,7 @@ struct Motion {
 Motion motion(const Geometry& g, int n, double encoder_step = 0.0) {
   constexpr double w = 2.0 * std::numbers::pi;
   const Vec7 c = centre_pose(g);
-  const Vec3 amp(35, 20, 15), freq(0.9, 0.6, 1.2), phase(0.0, 0.3, std::numbers::pi / 2);
+  const Vec3 amp(40, 25, 20), freq(1.1, 0.6, 1.2), phase(0.0, 0.3, std::numbers::pi / 2);
   Motion m;
   for (int i = 0; i < n; ++i) {
     const double s = i * kDt;
@@ -116,8 +116,8 @@ TEST(Estimator, TracksTheHandFromAColdStartInOneOrTwoIterations) {
     worst_rot = std::max(worst_rot, rotation_error(est.pose(), m.p[i]).norm());
     EXPECT_NEAR(est.pose()[6], m.p[i][6], 1e-6);
   }
-  // The first warm cycles have no twist yet (the cold start leaves it at zero).
-  EXPECT_GE(at_most_two, cycles * 99 / 100);
+  // All but the first warm cycles, which have no twist yet (a cold start leaves it at zero).
+  EXPECT_GE(at_most_two, cycles - 10);
   // Exact lengths: the pose is the true one to within the solver's step tolerance (1e-7).
   EXPECT_LT(worst_pos, 1e-6);
   EXPECT_LT(worst_rot, 1e-6);
