@@ -25,7 +25,7 @@ const std::array<Vec3, 5> kColdSpins{Vec3(0, 0, 0), Vec3(0, 0, 30 * kDeg), Vec3(
 
 // Least-squares solution of A x ≈ b from the Householder QR of the 8x7 A, with fixed loops:
 // Eigen's generic path (dynamic-size blocks) takes several times as long at this size.
-Vec7 qr_solve(const Eigen::HouseholderQR<Mat8x7>& qr, Vec8 b) noexcept {
+Vec7 qr_solve(const Eigen::HouseholderQR<Mat8x7>& qr, const Vec7& inv_diag, Vec8 b) noexcept {
   const Mat8x7& m = qr.matrixQR();
   const auto& tau = qr.hCoeffs();
   for (int k = 0; k < 7; ++k) {  // b <- H_6 ... H_0 b = Q^T b, H_k = I - tau_k v_k v_k^T
@@ -39,7 +39,7 @@ Vec7 qr_solve(const Eigen::HouseholderQR<Mat8x7>& qr, Vec8 b) noexcept {
   for (int k = 6; k >= 0; --k) {  // R x = (Q^T b)[0..6]
     double s = b[k];
     for (int j = k + 1; j < 7; ++j) s -= m(k, j) * x[j];
-    x[k] = s / m(k, k);
+    x[k] = s * inv_diag[k];
   }
   return x;
 }
@@ -118,6 +118,7 @@ bool PoseEstimator::evaluate_at_iterate() noexcept {
       jac_valid_ = d.minCoeff() > 1e-12 * d.maxCoeff();
     }
   }
+  if (jac_valid_) jac_inv_diag_ = jac_.matrixQR().diagonal().cwiseInverse();
   jac_at_p_ = jac_valid_;
   return jac_valid_;
 }
@@ -127,7 +128,7 @@ bool PoseEstimator::evaluate_at_iterate() noexcept {
 // |δ|∞ < step_tolerance means the iterate is the solution to within the tolerance.
 bool PoseEstimator::direction(Vec7& delta) noexcept {
   if (!jac_valid_ && !evaluate_at_iterate()) return false;
-  delta = -qr_solve(jac_, r_);
+  delta = -qr_solve(jac_, jac_inv_diag_, r_);
   return delta.allFinite();
 }
 
@@ -141,14 +142,16 @@ bool PoseEstimator::move(const Vec8& q, Vec7 delta, double max_step) noexcept {
     delta *= max_step / n;
     n = max_step;
   }
-  Vec7 p_new = p_;
+  Vec3 x_new;
+  Mat3 r_new;
+  double rho_new = p_[6];
   double res_new = res_;
   bool accepted = false;
   for (int half = 0; half <= kHalvings; ++half) {
-    p_new.head<3>() = p_.head<3>() + delta.head<3>();
-    p_new.segment<3>(3) = vector_from_rotation(rotation_from_vector(delta.segment<3>(3)) * kin_.R);
-    p_new[6] = p_[6] + delta[6];
-    if (ipk(geometry_, p_new, trial_) == Status::kOk) {
+    x_new = p_.head<3>() + delta.head<3>();
+    r_new = rotation_from_vector(delta.segment<3>(3)) * kin_.R;  // world-frame increment
+    rho_new = p_[6] + delta[6];
+    if (ipk(geometry_, x_new, r_new, rho_new, trial_) == Status::kOk) {
       res_new = (q - trial_.q).norm();
       accepted = res_new <= res_ * (1.0 + 1e-9) + 1e-12;
       if (accepted) break;
@@ -160,7 +163,9 @@ bool PoseEstimator::move(const Vec8& q, Vec7 delta, double max_step) noexcept {
     if (jac_at_p_) return false;   // no descent even along the exact Gauss-Newton step
     return evaluate_at_iterate();  // retry from here with a fresh Jacobian
   }
-  p_ = p_new;
+  // The orientation lives in kin_.R during a solve; p_ gets its rotation vector at the end.
+  p_.head<3>() = x_new;
+  p_[6] = rho_new;
   kin_ = trial_;
   r_ = q - kin_.q;
   res_ = res_new;
@@ -210,6 +215,7 @@ EstimateStatus PoseEstimator::fail() noexcept {
   ++counters_.failures;
   pose_valid_ = false;
   cold_active_ = false;
+  p_.segment<3>(3) = vector_from_rotation(kin_.R);
   dpk_.p = p_;
   dpk_.converged = false;
   dpk_.residual = res_;
@@ -217,6 +223,7 @@ EstimateStatus PoseEstimator::fail() noexcept {
 }
 
 void PoseEstimator::accept(double dt, bool had_pose) noexcept {
+  p_.segment<3>(3) = vector_from_rotation(kin_.R);
   dpk_.p = p_;
   dpk_.converged = true;
   dpk_.residual = res_;
@@ -225,14 +232,14 @@ void PoseEstimator::accept(double dt, bool had_pose) noexcept {
   if (had_pose) {
     Vec7 raw;
     raw.head<3>() = (p_.head<3>() - pose_.head<3>()) / dt;
-    const Mat3 r_prev = rotation_from_vector(pose_.segment<3>(3));
-    raw.segment<3>(3) = vector_from_rotation(kin_.R * r_prev.transpose()) / dt;
+    raw.segment<3>(3) = vector_from_rotation(kin_.R * r_pose_.transpose()) / dt;
     raw[6] = (p_[6] - pose_[6]) / dt;
     twist_ += (dt / (dt + tau_s_)) * (raw - twist_);
   } else {
     twist_.setZero();
   }
   pose_ = p_;
+  r_pose_ = rotation_from_vector(pose_.segment<3>(3));  // orthonormal again
   pose_valid_ = true;
 }
 
@@ -240,12 +247,11 @@ void PoseEstimator::accept(double dt, bool had_pose) noexcept {
 // Gauss-Newton with the previous cycle's Jacobian.
 EstimateStatus PoseEstimator::warm(const Vec8& q, double dt) noexcept {
   p_.head<3>() = pose_.head<3>() + dt * twist_.head<3>();
-  p_.segment<3>(3) = vector_from_rotation(rotation_from_vector(dt * twist_.segment<3>(3)) *
-                                          rotation_from_vector(pose_.segment<3>(3)));
   p_[6] = pose_[6] + dt * twist_[6];
-  if (ipk(geometry_, p_, kin_) != Status::kOk) {
+  const Mat3 r_pred = rotation_from_vector(dt * twist_.segment<3>(3)) * r_pose_;
+  if (ipk(geometry_, p_.head<3>(), r_pred, p_[6], kin_) != Status::kOk) {
     p_ = pose_;  // the prediction left the set where the platform closes
-    if (ipk(geometry_, p_, kin_) != Status::kOk) return fail();
+    if (ipk(geometry_, p_.head<3>(), r_pose_, p_[6], kin_) != Status::kOk) return fail();
   }
   r_ = q - kin_.q;
   res_ = r_.norm();
@@ -338,6 +344,7 @@ EstimateStatus PoseEstimator::cold(const Vec8& q) noexcept {
     }
   }
   dpk_.iterations = iterations;
+  p_.segment<3>(3) = vector_from_rotation(kin_.R);
   dpk_.p = p_;
   dpk_.converged = false;
   dpk_.residual = res_;

@@ -113,6 +113,11 @@ Status ipk(const Geometry& g, const Vec7& p, IpkResult& out) noexcept {
   return ipk_rotation(g, p.head<3>(), rotation_from_vector(p.segment<3>(3)), p[6], out);
 }
 
+Status ipk(const Geometry& g, const Vec3& x, const Mat3& R, double rho, IpkResult& out) noexcept {
+  if (!x.allFinite() || !R.allFinite() || !std::isfinite(rho)) return Status::kNonFinite;
+  return ipk_rotation(g, x, R, rho, out);
+}
+
 void equilibrium_matrix(const Geometry& g, const IpkResult& k, Mat18& a) noexcept {
   a.setZero();
   const Vec3 x = 0.5 * (k.world.col(kC1) + k.world.col(kC2));

@@ -12,8 +12,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <random>
@@ -281,19 +283,50 @@ void BM_EstimatorFullCycle(benchmark::State& st) {
   st.counters["statics_recomputed"] = double(recomputed);
 }
 
-// Worst case of the bounded cold start: time of single updates (steady_clock), max and p99.
+double thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
+
+double sorted_at(const std::vector<double>& v, double q) {
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+// Worst case of the bounded cold start, per single update: wall time (steady_clock) and this
+// thread's CPU time, each as max and p99. On a shared VM a single sample can include a
+// preemption or a stolen vCPU (milliseconds, in both clocks), so `best_of_3_*` also runs each
+// update on two copies of the estimator first and keeps the least CPU time of the three:
+// the work of the update itself.
 template <typename NextLengths>
 void cold_start_updates(benchmark::State& st, NextLengths next_lengths) {
   PoseEstimator est(geometry(), EstimatorConfig{});
-  std::vector<double> us;
-  us.reserve(1 << 20);
+  std::vector<double> wall, cpu, best;
+  wall.reserve(1 << 20);
+  cpu.reserve(1 << 20);
+  best.reserve(1 << 20);
   std::size_t n = 0, episodes = 0, converged = 0;
   Vec8 q = next_lengths(true);
   for (auto _ : st) {
+    double least = std::numeric_limits<double>::infinity();
+    for (int copy = 0; copy < 2; ++copy) {
+      st.PauseTiming();
+      PoseEstimator twin = est;
+      st.ResumeTiming();
+      const double b0 = thread_cpu_us();
+      benchmark::DoNotOptimize(twin.update(reading(q, n)));
+      least = std::min(least, thread_cpu_us() - b0);
+    }
+    const double c0 = thread_cpu_us();
     const auto t0 = std::chrono::steady_clock::now();
     const EstimateStatus s = est.update(reading(q, n++));
     const auto t1 = std::chrono::steady_clock::now();
-    if (us.size() < us.capacity()) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const double c1 = thread_cpu_us();
+    if (wall.size() < wall.capacity()) {
+      wall.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      cpu.push_back(c1 - c0);
+      best.push_back(std::min(least, c1 - c0));
+    }
     if (s != EstimateStatus::kColdStarting) {
       ++episodes;
       converged += s == EstimateStatus::kOk;
@@ -303,11 +336,17 @@ void cold_start_updates(benchmark::State& st, NextLengths next_lengths) {
       q = next_lengths(false);
     }
   }
-  std::sort(us.begin(), us.end());
-  st.counters["max_us"] = us.back();
-  st.counters["p99_us"] = us[static_cast<std::size_t>(0.99 * double(us.size() - 1))];
-  st.counters["median_us"] = us[us.size() / 2];
-  st.counters["updates_per_start"] = double(us.size()) / double(std::max<std::size_t>(episodes, 1));
+  std::sort(wall.begin(), wall.end());
+  std::sort(cpu.begin(), cpu.end());
+  std::sort(best.begin(), best.end());
+  st.counters["wall_max_us"] = wall.back();
+  st.counters["wall_p99_us"] = sorted_at(wall, 0.99);
+  st.counters["cpu_max_us"] = cpu.back();
+  st.counters["cpu_p99_us"] = sorted_at(cpu, 0.99);
+  st.counters["best_of_3_max_us"] = best.back();
+  st.counters["best_of_3_p99_us"] = sorted_at(best, 0.99);
+  st.counters["updates_per_start"] =
+      double(wall.size()) / double(std::max<std::size_t>(episodes, 1));
   st.counters["converged"] = double(converged) / double(std::max<std::size_t>(episodes, 1));
   st.counters["worst_iterations"] = double(est.counters().max_iterations);
 }

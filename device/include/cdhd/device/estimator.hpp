@@ -29,9 +29,12 @@ struct EstimatorConfig {
   /// solve always uses the exact Jacobian (the whole-hand A_p), whatever `wrench` below is.
   DpkOptions dpk{};
   /// Bounded cold start: Gauss-Newton iterations allowed per update. One iteration costs at
-  /// most two Jacobian evaluations and 13 IPKs; at 8 the slowest update measured in
-  /// bench_model (random inconsistent lengths) stays well under 100 µs, see docs/model.md.
-  int cold_iterations_per_cycle = 8;
+  /// most two Jacobian evaluations (~2.3 µs each) and 13 IPKs (~0.2 µs each), about 7 µs; an
+  /// update also begins at most the five spread starts (one Jacobian each) and ends with one
+  /// statics, so at 6 an update is bounded by about 60 µs of work on the 2-core EPYC VM, and
+  /// measured (bench_model, random inconsistent lengths) p99 ~30 µs: well under 100 µs. A lost
+  /// pose on a normal pose is found again in one or two updates (docs/model.md).
+  int cold_iterations_per_cycle = 6;
   /// Total budget of a cold start in updates; beyond it the cold start has failed.
   int cold_max_cycles = 100;
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;  // for the statics by-product
@@ -111,6 +114,7 @@ class PoseEstimator {
   bool jac_valid_ = false;  // jac_ holds a factorised A_p (at some nearby pose)
   bool jac_at_p_ = false;   // ... evaluated at p_ exactly
   Eigen::HouseholderQR<Mat8x7> jac_;
+  Vec7 jac_inv_diag_ = Vec7::Zero();    // 1 / diag(R) of jac_
   Mat17x18 at_jac_ = Mat17x18::Zero();  // whole-hand A^T when the by-product is the paper's
   StaticsData statics_;
   bool statics_at_p_ = false;  // statics_ evaluated at p_ (status in statics_ok_)
@@ -120,6 +124,7 @@ class PoseEstimator {
   // Estimate.
   Vec7 pose_ = Vec7::Zero();
   Vec7 twist_ = Vec7::Zero();
+  Mat3 r_pose_ = Mat3::Identity();  // rotation of pose_
   bool pose_valid_ = false;
   Vec8 q_prev_ = Vec8::Zero();
   std::int64_t q_prev_ns_ = 0;

@@ -66,6 +66,10 @@ Vec3 vector_from_rotation(const Mat3& R) noexcept;
 [[nodiscard]] Status platform_local(const Geometry& g, double rho, Mat3x6& local) noexcept;
 /// Inverse position kinematics p -> q and all six world points.
 [[nodiscard]] Status ipk(const Geometry& g, const Vec7& p, IpkResult& out) noexcept;
+/// The same for a pose given by its position, rotation matrix and grasp (for solvers that keep
+/// the orientation as a matrix; `out.R` is `R` as given).
+[[nodiscard]] Status ipk(const Geometry& g, const Vec3& x, const Mat3& R, double rho,
+                         IpkResult& out) noexcept;
 
 /// A_so (18x18): rows [force on H; moment on H about the centre; force on C3..C6], world
 /// frame; column i is the unit force of cable i (minus the gradient of its length).
