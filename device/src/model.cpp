@@ -225,11 +225,15 @@ Status eliminate_passive_blocks(const Mat17x18& at, Eigen::Matrix<double, 10, 8>
   constexpr int kC3Rows = 7, kC4Rows = 9, kC5Rows = 11, kC6Rows = 14;
   // x rows: cable 9 + k is row k.
   Eigen::Matrix<double, 3, 8> x3;
-  if (!solve_block<3>(at, kC5Rows, {8, 9, 12}, at.block<3, 8>(kC5Rows, 0), x3)) return Status::kSingular;
+  if (!solve_block<3>(at, kC5Rows, {8, 9, 12}, at.block<3, 8>(kC5Rows, 0), x3)) {
+    return Status::kSingular;
+  }
   x.row(0) = x3.row(0);
   x.row(1) = x3.row(1);
   x.row(4) = x3.row(2);
-  if (!solve_block<3>(at, kC6Rows, {10, 11, 15}, at.block<3, 8>(kC6Rows, 0), x3)) return Status::kSingular;
+  if (!solve_block<3>(at, kC6Rows, {10, 11, 15}, at.block<3, 8>(kC6Rows, 0), x3)) {
+    return Status::kSingular;
+  }
   x.row(2) = x3.row(0);
   x.row(3) = x3.row(1);
   x.row(7) = x3.row(2);

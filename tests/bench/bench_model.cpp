@@ -12,8 +12,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <iostream>
 #include <limits>
 #include <map>
@@ -364,7 +364,9 @@ void BM_ColdStartInconsistentWorstUpdate(benchmark::State& st) {
   Vec8 q;
   cold_start_updates(st, [&](bool fresh) {
     if (fresh) {
-      for (int j = 0; j < 8; ++j) q[j] = std::uniform_real_distribution<double>(lo[j] - 30, hi[j] + 30)(rng);
+      for (int j = 0; j < 8; ++j) {
+        q[j] = std::uniform_real_distribution<double>(lo[j] - 30, hi[j] + 30)(rng);
+      }
     }
     return q;
   });
@@ -423,9 +425,9 @@ void print_accuracy() {
         rrms += re * re;
       }
       const double cnt = double(t.q.size());
-      std::printf("  %-10s %-12s %14.3g %14.3g %14.3g %14.3g%s\n", step > 0 ? "1 um quant" : "exact",
-                  solver == 0 ? "dpk() warm" : "estimator", pmax, std::sqrt(prms / cnt), rmax,
-                  std::sqrt(rrms / cnt), bad ? "  (failures!)" : "");
+      std::printf("  %-10s %-12s %14.3g %14.3g %14.3g %14.3g%s\n",
+                  step > 0 ? "1 um quant" : "exact", solver == 0 ? "dpk() warm" : "estimator", pmax,
+                  std::sqrt(prms / cnt), rmax, std::sqrt(rrms / cnt), bad ? "  (failures!)" : "");
     }
   }
 }

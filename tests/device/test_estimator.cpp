@@ -3,6 +3,7 @@
 // the absence of heap allocation.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -510,4 +511,23 @@ TEST(Estimator, StatusNames) {
   for (const auto& n : names) EXPECT_NE(n, "unknown");
   std::sort(names.begin(), names.end());
   EXPECT_EQ(std::unique(names.begin(), names.end()), names.end());
+}
+
+TEST(Estimator, IpkFromARotationMatrixEqualsIpkFromTheRotationVector) {
+  const Geometry g = load("default.yaml");
+  PoseSampler sample(g, 9);
+  for (int n = 0; n < 100; ++n) {
+    const Vec7 p = sample();
+    IpkResult a, b;
+    ASSERT_EQ(ipk(g, p, a), Status::kOk);
+    const Mat3 R =
+        Eigen::AngleAxisd(p.segment<3>(3).norm(), p.segment<3>(3).normalized()).toRotationMatrix();
+    ASSERT_EQ(ipk(g, Vec3(p.head<3>()), R, p[6], b), Status::kOk);
+    EXPECT_LT((a.q - b.q).lpNorm<Eigen::Infinity>(), 1e-9);
+    EXPECT_LT((a.world - b.world).lpNorm<Eigen::Infinity>(), 1e-9);
+  }
+  Mat3 bad = Mat3::Identity();
+  bad(0, 1) = std::numeric_limits<double>::quiet_NaN();
+  IpkResult k;
+  EXPECT_EQ(ipk(g, Vec3(centre_pose(g).head<3>()), bad, 0.4, k), Status::kNonFinite);
 }
