@@ -31,9 +31,10 @@ struct EstimatorConfig {
   /// Bounded cold start: Gauss-Newton iterations allowed per update. One iteration costs at
   /// most two Jacobian evaluations (~2.3 µs each) and 13 IPKs (~0.2 µs each), about 7 µs; an
   /// update also begins at most the five spread starts (one Jacobian each) and ends with one
-  /// statics, so at 6 an update is bounded by about 60 µs of work on the 2-core EPYC VM, and
-  /// measured (bench_model, random inconsistent lengths) p99 ~30 µs: well under 100 µs. A lost
-  /// pose on a normal pose is found again in one or two updates (docs/model.md).
+  /// statics, so at 6 an update is bounded by about 60 µs of work on the 2-core EPYC VM;
+  /// measured (bench_model, random inconsistent lengths) CPU p99 22 µs (least of three runs)
+  /// to 50 µs (single runs, cold cache), max of the least of three 29-36 µs: well under 100 µs.
+  /// A lost pose on a normal pose is found again in one or two updates (docs/model.md).
   int cold_iterations_per_cycle = 6;
   /// Total budget of a cold start in updates; beyond it the cold start has failed.
   int cold_max_cycles = 100;
@@ -63,9 +64,8 @@ class PoseEstimator {
   void reset() noexcept;
 
   [[nodiscard]] bool valid() const noexcept { return pose_valid_; }  // pose()/twist() usable
-  [[nodiscard]] const Vec7& pose() const noexcept {
-    return pose_;
-  }  // mm, rad (rotation vector), rho
+  /// mm, rad (rotation vector), rho.
+  [[nodiscard]] const Vec7& pose() const noexcept { return pose_; }
   /// mm/s, rad/s (world-frame angular velocity), rho dot.
   [[nodiscard]] const Vec7& twist() const noexcept { return twist_; }
   /// The last solve: pose, converged, iterations spent in this update, residual (mm).
