@@ -66,6 +66,10 @@ Vec3 vector_from_rotation(const Mat3& R) noexcept;
 [[nodiscard]] Status platform_local(const Geometry& g, double rho, Mat3x6& local) noexcept;
 /// Inverse position kinematics p -> q and all six world points.
 [[nodiscard]] Status ipk(const Geometry& g, const Vec7& p, IpkResult& out) noexcept;
+/// The same for a pose given by its position, rotation matrix and grasp (for solvers that keep
+/// the orientation as a matrix; `out.R` is `R` as given).
+[[nodiscard]] Status ipk(const Geometry& g, const Vec3& x, const Mat3& R, double rho,
+                         IpkResult& out) noexcept;
 
 /// A_so (18x18): rows [force on H; moment on H about the centre; force on C3..C6], world
 /// frame; column i is the unit force of cable i (minus the gradient of its length).
@@ -115,6 +119,13 @@ struct StaticsData {
 /// IPK, A_so, A^T and t0 for a pose.
 [[nodiscard]] Status statics(const Geometry& g, const Vec7& p, WrenchDefinition def,
                              StaticsData& d) noexcept;
+
+/// statics() for a pose whose IPK is already in `d.kin` (a solver's last iterate): A_so, A^T
+/// and t0 as statics() computes them, but with A22 solved through its block structure (two
+/// 3x3 and two 2x2 systems) instead of a dense 10x10 LU: equal to statics() to rounding and
+/// about a microsecond faster. Real-time safe.
+[[nodiscard]] Status statics_from_ipk(const Geometry& g, WrenchDefinition def,
+                                      StaticsData& d) noexcept;
 
 /// Direct position kinematics q -> p by Gauss-Newton with the exact Jacobian -A_p; once the
 /// steps are small the Jacobian is reused (chord steps). `iterations` counts steps.
