@@ -4,7 +4,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include "cdhd/common/config_error.hpp"
 
@@ -26,6 +25,19 @@ msg::Wrench7 to_si(const Vec7& f) noexcept {
   return w;
 }
 
+device::EstimatorConfig estimator_config(const LoopConfig& c) {
+  device::EstimatorConfig e;
+  e.rate_hz = c.rate_hz;
+  e.max_cable_speed_mm_s = c.max_cable_speed_mm_s;
+  e.max_dpk_residual_mm = c.max_dpk_residual_mm;
+  e.velocity_cutoff_hz = c.velocity_cutoff_hz;
+  e.dpk = c.dpk;
+  e.cold_iterations_per_cycle = c.cold_iterations_per_cycle;
+  e.cold_max_cycles = c.cold_max_cycles;
+  e.wrench = c.wrench;
+  return e;
+}
+
 SupervisorConfig supervisor_config(const LoopConfig& c) {
   validate(c);
   SupervisorConfig s;
@@ -41,10 +53,7 @@ void validate(const LoopConfig& c) {
     throw ConfigError("loop.status_rate_hz", "must be in (0, rate_hz]");
   }
   common::require_non_negative(c.fault_hold_s, "loop.fault_hold_s");
-  common::require_positive(c.max_cable_speed_mm_s, "loop.max_cable_speed_mm_s");
-  common::require_positive(c.max_dpk_residual_mm, "loop.max_dpk_residual_mm");
-  common::require_positive(c.velocity_cutoff_hz, "loop.velocity_cutoff_hz");
-  if (c.dpk.max_iterations < 1) throw ConfigError("loop.dpk_max_iterations", "must be >= 1");
+  device::validate(estimator_config(c));  // rate, speeds, residual, cut-off, DPK and cold-start budgets
   validate(c.sources);
 }
 
@@ -54,7 +63,8 @@ HapticLoop::HapticLoop(const LoopConfig& config, device::Device& device, LoopIo&
       io_(io),
       geometry_(device.geometry()),
       arbiter_(config.sources, events_),
-      supervisor_(supervisor_config(config), device, io, events_, counters_) {
+      supervisor_(supervisor_config(config), device, io, events_, counters_),
+      estimator_(device.geometry(), estimator_config(config)) {
   period_s_ = 1.0 / config_.rate_hz;
   status_every_ = std::max<std::int64_t>(1, std::llround(config_.rate_hz / config_.status_rate_hz));
   hold_pretension();
@@ -73,7 +83,7 @@ void HapticLoop::deactivate(std::int64_t now_ns) noexcept {
 }
 
 void HapticLoop::handle_commands(std::int64_t now_ns) noexcept {
-  const MeasurementState m{pose_valid_, encoders_.valid, encoders_.buttons};
+  const MeasurementState m{estimator_.valid(), encoders_.valid, encoders_.buttons};
   msg::OperatingStateCommand cmd;
   const auto apply = [&] {
     if (supervisor_.apply(cmd, m, now_ns)) arbiter_.restart();  // soft start
@@ -85,8 +95,7 @@ void HapticLoop::handle_commands(std::int64_t now_ns) noexcept {
 bool HapticLoop::measure(std::int64_t now_ns) noexcept {
   const device::DeviceResult read = device_.read(now_ns, encoders_);
   if (read == device::DeviceResult::kNotHomed) {  // not calibrated yet: no pose, no fault
-    pose_valid_ = false;
-    q_prev_valid_ = false;
+    estimator_.reset();
     return false;
   }
   // Every fault bit but the self-clearing frame loss (that one shows as an invalid reading).
@@ -96,72 +105,46 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     ++counters_.device_faults;
     supervisor_.fault(Reason::kDeviceFault, now_ns);
   }
-  if (!encoders_.valid || !encoders_.q.allFinite()) {
-    ++counters_.encoder_faults;
-    supervisor_.fault(Reason::kEncoderInvalid, now_ns);
-    pose_valid_ = false;
-    q_prev_valid_ = false;
-    return false;
+  const device::EstimateStatus e = estimator_.update(encoders_);
+  counters_.dpk_cold = estimator_.counters().cold_starts;
+  switch (e) {
+    case device::EstimateStatus::kOk:
+      return true;
+    case device::EstimateStatus::kColdStarting:  // bounded work per cycle: no pose yet
+      return false;
+    case device::EstimateStatus::kEncoderInvalid:
+      ++counters_.encoder_faults;
+      supervisor_.fault(Reason::kEncoderInvalid, now_ns);
+      return false;
+    case device::EstimateStatus::kEncoderJump:
+      ++counters_.encoder_faults;
+      supervisor_.fault(Reason::kEncoderJump, now_ns);
+      return false;
+    case device::EstimateStatus::kNotConverged:
+      ++counters_.dpk_failures;
+      supervisor_.fault(Reason::kDpkNotConverged, now_ns);
+      return false;
   }
-  // Time since the previous reading (the nominal period for the first one or a late stamp).
-  const double dt = q_prev_valid_
-                        ? std::max(1e-9 * static_cast<double>(encoders_.stamp_ns - q_prev_ns_), period_s_)
-                        : period_s_;
-  if (q_prev_valid_ && (encoders_.q - q_prev_).cwiseAbs().maxCoeff() > config_.max_cable_speed_mm_s * dt) {
-    ++counters_.encoder_faults;
-    supervisor_.fault(Reason::kEncoderJump, now_ns);
-    pose_valid_ = false;  // the next solve starts cold
-  }
-  q_prev_ = encoders_.q;
-  q_prev_ns_ = encoders_.stamp_ns;
-  q_prev_valid_ = true;
-
-  device::Status s;
-  if (pose_valid_) {
-    s = device::dpk(geometry_, encoders_.q, pose_, config_.dpk, dpk_);
-  } else {
-    ++counters_.dpk_cold;
-    s = device::dpk_cold(geometry_, encoders_.q, config_.dpk, dpk_);
-  }
-  if (s != device::Status::kOk || !dpk_.converged || !(dpk_.residual <= config_.max_dpk_residual_mm) ||
-      !dpk_.p.allFinite()) {
-    ++counters_.dpk_failures;
-    supervisor_.fault(Reason::kDpkNotConverged, now_ns);
-    pose_valid_ = false;
-    return false;
-  }
-  if (pose_valid_) {
-    Vec7 raw;
-    raw.head<3>() = (dpk_.p.head<3>() - pose_.head<3>()) / dt;
-    const device::Mat3 r_now = device::rotation_from_vector(dpk_.p.segment<3>(3));
-    const device::Mat3 r_prev = device::rotation_from_vector(pose_.segment<3>(3));
-    raw.segment<3>(3) = device::vector_from_rotation(r_now * r_prev.transpose()) / dt;
-    raw[6] = (dpk_.p[6] - pose_[6]) / dt;
-    const double tau = 1.0 / (2.0 * std::numbers::pi * config_.velocity_cutoff_hz);
-    twist_ += (dt / (dt + tau)) * (raw - twist_);
-  } else {
-    twist_.setZero();
-  }
-  pose_ = dpk_.p;
-  pose_valid_ = true;
-  return true;
+  return false;
 }
 
 void HapticLoop::publish_pose() noexcept {
+  const Vec7& pose = estimator_.pose();
+  const Vec7& twist = estimator_.twist();
   msg::PoseGrasp& p = pose_msg_;
   p.header.stamp_ns = 0;  // the writer stamps it with the wire clock
   for (int i = 0; i < 3; ++i) {
-    p.position[i] = pose_[i] / kMmPerM;
-    p.linear_velocity[i] = twist_[i] / kMmPerM;
-    p.angular_velocity[i] = twist_[3 + i];
+    p.position[i] = pose[i] / kMmPerM;
+    p.linear_velocity[i] = twist[i] / kMmPerM;
+    p.angular_velocity[i] = twist[3 + i];
   }
-  const Eigen::Vector3d rv = pose_.segment<3>(3);
+  const Eigen::Vector3d rv = pose.segment<3>(3);
   const double angle = rv.norm();
   const Eigen::Quaterniond q = angle > 1e-12 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle))
                                              : Eigen::Quaterniond::Identity();
   p.orientation = {q.w(), q.x(), q.y(), q.z()};
-  p.grasp = pose_[6];
-  p.grasp_rate = twist_[6];
+  p.grasp = pose[6];
+  p.grasp_rate = twist[6];
   p.buttons = encoders_.buttons;
   pose_seq_ = io_.post_pose(p);
   arbiter_.pose_sent(pose_seq_, encoders_.stamp_ns);
@@ -181,9 +164,15 @@ void HapticLoop::hold_pretension() noexcept {
 void HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
   // ENABLED: the blended wrench; DISABLED and PAUSED: zero wrench (pretension only).
   const Vec7 f = supervisor_.renders_force() ? requested_ : Vec7::Zero();
-  device::Status s = device::statics(geometry_, pose_, config_.wrench, statics_);
+  // The estimator's statics at the pose it solved (its last iterate): no second evaluation.
+  const device::StaticsData* st = &estimator_.statics();
+  device::Status s = device::Status::kOk;
+  if (!estimator_.statics_valid()) {
+    s = device::statics(geometry_, estimator_.pose(), config_.wrench, statics_);
+    st = &statics_;
+  }
   if (s == device::Status::kOk) {
-    s = device::distribute(statics_.at, statics_.ns, f, geometry_.t_min(), geometry_.t_max(), tensions_);
+    s = device::distribute(st->at, st->ns, f, geometry_.t_min(), geometry_.t_max(), tensions_);
   }
   if (s != device::Status::kOk) {
     ++counters_.distribution_failures;
@@ -231,8 +220,8 @@ void HapticLoop::publish_status(std::int64_t now_ns) noexcept {
   st.force_scale = tensions_.scale;
   st.wrench = to_si(commanded_);
   st.requested = to_si(requested_);
-  st.dpk_iterations = static_cast<std::uint32_t>(std::max(0, dpk_.iterations));
-  st.dpk_residual = dpk_.residual / kMmPerM;
+  st.dpk_iterations = static_cast<std::uint32_t>(std::max(0, estimator_.dpk().iterations));
+  st.dpk_residual = estimator_.dpk().residual / kMmPerM;
   st.source_count = static_cast<std::uint32_t>(arbiter_.count());
   for (int i = 0; i < arbiter_.count(); ++i) st.sources[i] = arbiter_.state(i);
   st.timing = timing_;
@@ -260,7 +249,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   supervisor_.check_presence(encoders_.buttons, now_ns);
   arbiter_.update(io_, now_ns, dt);
   requested_ = arbiter_.blended();
-  if (!supervisor_.in_fault() && pose_valid_) {
+  if (!supervisor_.in_fault() && estimator_.valid()) {
     compute_tensions(now_ns);
   } else {
     hold_pretension();

@@ -369,6 +369,27 @@ TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
   EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
 }
 
+TEST_F(HapticLoopTest, ColdStartOnInconsistentLengthsIsBoundedPerCycleThenFaults) {
+  LoopConfig cfg;
+  cfg.cold_iterations_per_cycle = 4;
+  cfg.cold_max_cycles = 25;
+  build({}, cfg, false);
+  device::Vec8 offset = device::Vec8::Zero();
+  offset[0] = 40.0;  // lengths no pose can explain, from the first reading on
+  offset[7] = -40.0;
+  device->set_length_offset(offset);
+  int cycles = 0;
+  while (step() != msg::OperatingStateKind::kFault && cycles < 200) {
+    ++cycles;
+    EXPECT_FALSE(loop->pose_valid());
+    EXPECT_LE(loop->estimator().dpk().iterations, cfg.cold_iterations_per_cycle);  // the per-cycle bound
+  }
+  EXPECT_GE(cycles, 10);  // the budget is spread over cycles, not spent in one
+  EXPECT_LE(cycles, cfg.cold_max_cycles + 5);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kDpkNotConverged);
+  EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
+}
+
 TEST_F(HapticLoopTest, PoseSampleMatchesTheOperatorAndCarriesSeq) {
   device::SimDeviceConfig sim;
   sim.motion = device::SimMotion::kLissajous;

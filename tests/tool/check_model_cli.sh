@@ -85,13 +85,12 @@ assert d["status"] == "error", d["status"]
 assert "tensions_N" in d["error"], d["error"]
 '
 
-# String values are escaped: a design name with quotes and a backslash survives the round trip.
+# A design name outside the allowed characters (quotes, backslashes) is refused naming the field.
 cfg=$(mktemp --suffix=.yaml)
 sed 's/^name: .*/name: '"'"'a "quoted" \\ name'"'"'/' "$(dirname "$0")/../../deploy/configs/best_design.yaml" > "$cfg"
-"$cdhd" model -c "$cfg" --pose 0,-40,-10,0,0,0,27.5 | "$py" -c '
-import json, sys
-d = json.load(sys.stdin)
-assert d["geometry"]["name"] == "a \"quoted\" \\ name", d["geometry"]["name"]
-'
+if out=$("$cdhd" model -c "$cfg" --pose 0,-40,-10,0,0,0,27.5 2>&1); then
+  echo "FAIL: a quoted design name was accepted"; exit 1
+fi
+grep -q "name: must match" <<<"$out" || { echo "FAIL: the refusal does not name the field: $out"; exit 1; }
 rm -f "$cfg"
 echo "cdhd model CLI: ok"

@@ -18,6 +18,7 @@
 
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/device/device_interface.hpp"
+#include "cdhd/device/estimator.hpp"
 #include "cdhd/device/model.hpp"
 #include "cdhd/master/loop_types.hpp"
 #include "cdhd/master/safety_supervisor.hpp"
@@ -33,7 +34,9 @@ struct LoopConfig {
   double max_dpk_residual_mm = 0.5;      // a larger least-squares residual is a DPK failure
   double velocity_cutoff_hz = 50.0;      // low-pass of the finite-difference twist
   bool pause_on_presence_lost = true;    // ENABLED -> PAUSED when the presence button drops
-  device::DpkOptions dpk{};
+  device::DpkOptions dpk{.max_iterations = 8};  // warm solve; 2 iterations on a 1 kHz trajectory
+  int cold_iterations_per_cycle = 6;     // bounded cold start: iterations per cycle ...
+  int cold_max_cycles = 100;             // ... and cycles before it has failed
   device::WrenchDefinition wrench = device::WrenchDefinition::kWholeHand;
   std::vector<SourceConfig> sources;
 };
@@ -72,19 +75,19 @@ class HapticLoop final : public common::CyclicTask {
   /// The eight tensions of the last motor command (N).
   [[nodiscard]] const device::Vec8& motor_tensions() const noexcept { return command_.tension; }
   /// The last pose (mm, rad) and whether it is valid.
-  [[nodiscard]] const device::Vec7& pose() const noexcept { return pose_; }
-  [[nodiscard]] bool pose_valid() const noexcept { return pose_valid_; }
+  [[nodiscard]] const device::Vec7& pose() const noexcept { return estimator_.pose(); }
+  [[nodiscard]] bool pose_valid() const noexcept { return estimator_.valid(); }
+  [[nodiscard]] const device::PoseEstimator& estimator() const noexcept { return estimator_; }
   /// Blended wrench before scaling and the rendered command s*f (model units: N, N*mm).
   [[nodiscard]] const device::Vec7& requested_wrench() const noexcept { return requested_; }
   [[nodiscard]] const device::Vec7& commanded_wrench() const noexcept { return commanded_; }
   [[nodiscard]] double force_scale() const noexcept { return tensions_.scale; }
-  [[nodiscard]] const device::DpkResult& dpk_result() const noexcept { return dpk_; }
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t pose_seq() const noexcept { return pose_seq_; }
 
  private:
   void handle_commands(std::int64_t now_ns) noexcept;
-  bool measure(std::int64_t now_ns) noexcept;  // read + DPK; false: no valid pose
+  bool measure(std::int64_t now_ns) noexcept;  // read + estimate; false: no valid pose
   void publish_pose() noexcept;
   void compute_tensions(std::int64_t now_ns) noexcept;
   void hold_pretension() noexcept;
@@ -104,15 +107,9 @@ class HapticLoop final : public common::CyclicTask {
   std::int64_t status_every_ = 10;
   bool distribution_burst_ = false;
 
+  device::PoseEstimator estimator_;
   device::EncoderSample encoders_{};
-  device::Vec8 q_prev_ = device::Vec8::Zero();
-  std::int64_t q_prev_ns_ = 0;
-  bool q_prev_valid_ = false;
-  device::Vec7 pose_ = device::Vec7::Zero();
-  bool pose_valid_ = false;
-  device::Vec7 twist_ = device::Vec7::Zero();  // mm/s, rad/s (angular in world), ρ̇
-  device::DpkResult dpk_{};
-  device::StaticsData statics_{};
+  device::StaticsData statics_{};  // when the estimator has none at its pose
   device::Tensions tensions_{};
   device::Vec7 requested_ = device::Vec7::Zero();
   device::Vec7 commanded_ = device::Vec7::Zero();
