@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
@@ -87,8 +88,11 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   EXPECT_EQ(loop->counters().cycles, 10000u);
   EXPECT_EQ(loop->counters().poses, 10000u);
   // Loss on the wire: pose gaps the echo saw beyond those the publisher thread superseded
-  // (never sent), and force-command gaps the master's reader saw.
-  EXPECT_EQ(es.poses_lost, io.poses_superseded());
+  // (never sent), and force-command gaps the master's reader saw. Poses superseded after the
+  // last one sent leave no gap the echo can see: at most a few at the end.
+  const std::uint64_t superseded = io.poses_superseded();
+  EXPECT_LE(es.poses_lost, superseded);
+  EXPECT_LE(superseded - std::min(superseded, es.poses_lost), 3u) << "lost " << es.poses_lost;
   EXPECT_EQ(es.answered, es.poses);
   std::uint64_t servo_lost = 1;
   for (const TopicCounters& t : io.traffic()) {
