@@ -1,4 +1,4 @@
-# The paper's Table I in the reading of MODEL.md §7 (Q1 = (350, P1, P2), Q3 = (350, P3, P4),
+# The paper's Table I in the reading of docs/model.md §7 (Q1 = (350, P1, P2), Q3 = (350, P3, P4),
 # Q5 = (350, P5, P6), Q2/Q4/Q6 mirrored at x = -350, Q7 = (0, 350, P7), Q8 = (0, 350, P8)).
 # In this reading the centre pose lies just outside the full workspace (see docs/model.md).
 # Keys, types, ranges and units: docs/config.md. Unknown or duplicate keys are errors.

@@ -9,7 +9,7 @@ loop:
   velocity_cutoff_hz: 50      # low-pass of the finite-difference twist
   pause_on_presence_lost: true
   dpk_max_iterations: 30
-  wrench: whole-hand          # whole-hand (default) or paper (MODEL.md §3)
+  wrench: whole-hand          # whole-hand (default) or paper (docs/model.md §3)
 
 realtime:
   priority: 80                # SCHED_FIFO priority of the loop thread (0: normal scheduling)

@@ -53,7 +53,7 @@ struct CommonArgs {
 
 void add_common(CLI::App* cmd, CommonArgs& a, bool volume_options) {
   cmd->add_option("-c,--config", a.config, "device config (YAML)")->check(CLI::ExistingFile);
-  cmd->add_option("--params", a.params, "P1..P14 (mm, MODEL.md §7 reading) instead of a config");
+  cmd->add_option("--params", a.params, "P1..P14 (mm, docs/model.md §7 reading) instead of a config");
   cmd->add_option("--wrench-def", a.wrench, "wrench definition: whole-hand or paper")
       ->check(CLI::IsMember({"whole-hand", "paper"}));
   cmd->add_option("--criterion", a.criterion,

@@ -269,7 +269,7 @@ DesignVector parameters_from_spec(const GeometrySpec& s) {
   auto expect = [&](int j, double x, double y, bool check_y) {
     const Vec3& q = s.anchors[static_cast<std::size_t>(j)];
     if (std::abs(q.x() - x) > 1e-6 || (check_y && std::abs(q.y() - y) > 1e-6)) {
-      throw ConfigError("anchors.Q" + std::to_string(j + 1), "does not follow the 14-parameter reading (MODEL.md §7)");
+      throw ConfigError("anchors.Q" + std::to_string(j + 1), "does not follow the 14-parameter reading (docs/model.md §7)");
     }
   };
   for (int j : {0, 2, 4}) {

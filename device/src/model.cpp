@@ -29,7 +29,7 @@ inline Mat3 skew(const Vec3& v) {
   return s;
 }
 
-// Node in the symmetry plane at distance lh from c_h and lf from c_f (MODEL.md §2), written
+// Node in the symmetry plane at distance lh from c_h and lf from c_f (docs/model.md §2), written
 // with atan2/acos instead of the tangent half-angle so that w + d_y = 0 is harmless.
 inline bool node_point(const Vec3& c_h, double lh, const Vec3& c_f, double lf, double sign,
                        Vec3& out) {
@@ -182,7 +182,7 @@ void wrench_matrix(const Geometry& g, const IpkResult& k, const Mat18& a, Wrench
 
 namespace {
 
-// Eliminates the passive tensions (MODEL.md §5): A22 t_p = -A21 t_a, so t_p = -X t_a with
+// Eliminates the passive tensions (docs/model.md §5): A22 t_p = -A21 t_a, so t_p = -X t_a with
 // X = A22^-1 A21, and A_p^T = A11 - A12 X maps active tensions to the wrench.
 Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Mat8x7& a_p) noexcept {
   const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(at.block<10, 10>(7, 8));
@@ -197,7 +197,7 @@ Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Ma
 
 namespace {
 
-// A22 X = A21 through the block structure of A22 (MODEL.md §1 topology). Rows of A^T 7..16 are
+// A22 X = A21 through the block structure of A22 (docs/model.md §1 topology). Rows of A^T 7..16 are
 // the finger normal rows of C3 (7, 8) and C4 (9, 10), then C5 (11..13) and C6 (14..16);
 // passive column 8 + k is cable 9 + k. The C5 rows involve only cables 9, 10, 13 and the C6
 // rows only 11, 12, 16 (two 3x3 systems); given those, the C3 rows leave cables 14, 17 and the

@@ -1,4 +1,4 @@
-// Full, useful and translational workspace of a device geometry (MODEL.md §6).
+// Full, useful and translational workspace of a device geometry (docs/model.md §6).
 #include "cdhd/device/workspace_model.hpp"
 
 #include <Eigen/SVD>

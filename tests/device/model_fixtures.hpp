@@ -1,6 +1,6 @@
 #pragma once
 // Shared helpers for the device model tests: configs, seeded random poses, and the cable
-// topology written out again from MODEL.md §1 (independent of the product's table).
+// topology written out again from docs/model.md §1 (independent of the product's table).
 
 #include <array>
 #include <numbers>
@@ -18,7 +18,7 @@ inline std::vector<std::string> shipped_designs() { return {"table1.yaml", "defa
 
 inline Geometry load(const std::string& file) { return load_geometry(shipped_config(file)); }
 
-/// Cable i (0-based) ends, MODEL.md §1: {body, body-or-anchor}; anchors as -1 - j.
+/// Cable i (0-based) ends, docs/model.md §1: {body, body-or-anchor}; anchors as -1 - j.
 struct Ends {
   int a, b;
 };

@@ -19,7 +19,7 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr auto kWhole = dev::WrenchDefinition::kWholeHand;
 
-// shared/reference-designs.md.
+// docs/reference-designs.md.
 const dev::DesignVector kTable1{-350, 320, -350, -320, 0,   -60, 320,
                                 -320, 54,  69,   108,  145, 91,  148};
 const dev::DesignVector kD16x10{-284.2, -204.8, -345.2, 259.4, 77.0,  -8.6,  20.2,

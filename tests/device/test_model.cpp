@@ -1,4 +1,4 @@
-// The checks of MODEL.md §8 on thousands of seeded random poses for both shipped designs.
+// The checks of docs/model.md §8 on thousands of seeded random poses for both shipped designs.
 // Every expectation comes from an independent computation (finite differences, body-by-body
 // sums from the cable topology, invariants), never from the solver's own output.
 #include <gtest/gtest.h>
@@ -165,7 +165,7 @@ TEST_P(Model, PowerWholeHandVelocityMapIsTheExactJacobian) {
     ASSERT_EQ(velocity_map(paper, a_p_paper), Status::kOk);
     paper_worst = std::max(paper_worst, (j + a_p_paper).cwiseAbs().maxCoeff() / scale);
   }
-  // The paper's wrench is not dual to the velocity (MODEL.md §3): its A_p is only approximate.
+  // The paper's wrench is not dual to the velocity (docs/model.md §3): its A_p is only approximate.
   EXPECT_GT(paper_worst, 1e-3);
 }
 
@@ -390,7 +390,7 @@ TEST_P(Model, BadInputIsReportedNotPropagated) {
 }
 
 TEST(Model, CentreMarginsMatchTheIndependentReferenceDesigns) {
-  // shared reference-designs.md, computed by a separate implementation of MODEL.md.
+  // docs/reference-designs.md, computed by a separate implementation of docs/model.md.
   const auto margin = [](const Geometry& g, double a_deg, bool roll_only) {
     double worst = 1e9;
     for (int c = 0; c < 16; ++c) {

@@ -20,7 +20,7 @@ struct Reference {
   double handle;
   std::array<double, 5> margins;  // θ = 0, ±5°, ±10°, ±15°, θz = ±15° only (ρ 20° and 35°)
 };
-// shared/reference-designs.md: computed with a separate implementation of MODEL.md.
+// docs/reference-designs.md: computed with a separate implementation of docs/model.md.
 const std::array<Reference, 3> kReferences{{
     {{-350, 320, -350, -320, 0, -60, 320, -320, 54, 69, 108, 145, 91, 148}, 257.4, {-0.158, -0.326, -0.470, -0.625, -0.302}},
     {{-284.2, -204.8, -345.2, 259.4, 77.0, -8.6, 20.2, -54.0, 51.0, 58.2, 171.1, 199.9, 158.1, 198.7}, 373.2,

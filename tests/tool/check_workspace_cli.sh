@@ -18,7 +18,7 @@ expect_exit() {
 }
 check() { "$py" -c "import json, sys; d = json.load(open('$1')); $2"; }
 
-# Table I (MODEL.md §7 reading): the centre is outside under the physical criterion.
+# Table I (docs/model.md §7 reading): the centre is outside under the physical criterion.
 expect_exit 2 workspace report -c "$configs/table1.yaml" -o "$tmp/report" --no-pictures -n 4 -t 2
 grep -q "warning: the centre" "$tmp/err" || { echo "report: no warning" >&2; exit 1; }
 for f in "$tmp/out.json" "$tmp/report/summary.json"; do

@@ -1,5 +1,5 @@
 #pragma once
-// Design optimiser: differential evolution over the 14 design parameters of MODEL.md §7.
+// Design optimiser: differential evolution over the 14 design parameters of docs/model.md §7.
 //
 // Objective (lower is better), in stages (the useful volume is 0 until the centre is inside
 // the target box ±tilt (θx, θy), ±roll (θz), ρ ∈ [rho_lo, rho_hi]):
@@ -95,7 +95,7 @@ struct DesignBounds {
   DesignVector hi{};
   static DesignBounds paper();
 };
-/// Names P1..P14 with their meaning in the MODEL.md §7 reading.
+/// Names P1..P14 with their meaning in the docs/model.md §7 reading.
 const std::array<const char*, kDesignParameters>& design_parameter_names();
 
 enum class FirstStage : std::uint8_t { kBox, kMargin };
@@ -136,7 +136,7 @@ DesignOptimiserResult optimise_design(const DesignObjectiveOptions& objective, c
                                       const DesignBounds& bounds = DesignBounds::paper(),
                                       const std::vector<DesignVector>& initial = {});
 
-/// The 14 parameters of a spec in the MODEL.md §7 reading (inverse of spec_from_parameters);
+/// The 14 parameters of a spec in the docs/model.md §7 reading (inverse of spec_from_parameters);
 /// throws ConfigError naming the anchor when the spec does not follow that reading.
 DesignVector parameters_from_spec(const GeometrySpec& spec);
 

@@ -83,7 +83,7 @@ std::string geometry_config_keys();
 /// Writes a geometry as YAML text that `parse_geometry` reads back.
 std::string geometry_to_yaml(const GeometrySpec& spec);
 
-/// The spec in the paper's 14-parameter reading (MODEL.md §7), frame 700 x 700 x 640 mm.
+/// The spec in the paper's 14-parameter reading (docs/model.md §7), frame 700 x 700 x 640 mm.
 GeometrySpec spec_from_parameters(const std::array<double, 14>& p, const std::string& name);
 
 /// Path of a config shipped under deploy/configs (e.g. "default.yaml").

@@ -1,5 +1,5 @@
 #pragma once
-// Kinematics and statics of the 7-DOF cable device (MODEL.md §2-5).
+// Kinematics and statics of the 7-DOF cable device (docs/model.md §2-5).
 //
 // Units: mm, rad, N, N*mm. Pose p = [x y z θx θy θz ρ] (θ rotation vector of the platform
 // frame, ρ half the grasp angle). Wrench f = [F; M; τρ] about the handle centre in the world
@@ -33,7 +33,7 @@ enum class Status : std::uint8_t {
 };
 const char* to_string(Status s) noexcept;
 
-/// Which wrench the first 7 rows of A^T describe (MODEL.md §3).
+/// Which wrench the first 7 rows of A^T describe (docs/model.md §3).
 enum class WrenchDefinition : std::uint8_t {
   kWholeHand,  // default: force and moment on the whole hand (handle + fingers), exactly dual to q̇ = -A_p ṗ
   kPaper,      // the paper's: handle force/moment plus the fingers' τ3 and τρ only
@@ -45,7 +45,7 @@ struct CableEnds {
   int b;       // the other end (C index)
   int anchor;  // frame anchor index 0..7 for active cables, -1 for passive
 };
-/// The 18 cables in order 1..18 (MODEL.md §1).
+/// The 18 cables in order 1..18 (docs/model.md §1).
 const std::array<CableEnds, 18>& cable_table() noexcept;
 
 /// Everything the IPK computes for one pose.
@@ -74,13 +74,13 @@ Vec3 vector_from_rotation(const Mat3& R) noexcept;
 /// A_so (18x18): rows [force on H; moment on H about the centre; force on C3..C6], world
 /// frame; column i is the unit force of cable i (minus the gradient of its length).
 void equilibrium_matrix(const Geometry& g, const IpkResult& k, Mat18& a_so) noexcept;
-/// A^T (17x18) of MODEL.md §3 from A_so: rows [f (7); finger normal rows (4); C5 (3); C6 (3)].
+/// A^T (17x18) of docs/model.md §3 from A_so: rows [f (7); finger normal rows (4); C5 (3); C6 (3)].
 void wrench_matrix(const Geometry& g, const IpkResult& k, const Mat18& a_so, WrenchDefinition def,
                    Mat17x18& at) noexcept;
 
 /// Unit null vector of A^T with a positive sum; reports whether all entries share a strict
 /// sign (full workspace) and the margin min(t0)/max(t0) (> 0 inside). Computed through the
-/// passive-cable elimination of MODEL.md §5, which also yields the velocity map A_p; the
+/// passive-cable elimination of docs/model.md §5, which also yields the velocity map A_p; the
 /// factorisations are kept for `distribute`.
 struct NullSpace {
   Vec18 t0 = Vec18::Zero();
@@ -104,7 +104,7 @@ struct Tensions {
 };
 
 /// Exact tension distribution: largest s in [0,1] with t = s t_f + λ t0 in [t_min, t_max],
-/// then the smallest λ (one cable at t_min), as the paper's rule (MODEL.md §4). `ns` must
+/// then the smallest λ (one cable at t_min), as the paper's rule (docs/model.md §4). `ns` must
 /// come from `null_vector(at)`.
 [[nodiscard]] Status distribute(const Mat17x18& at, const NullSpace& ns, const Vec7& f,
                                 double t_min, double t_max, Tensions& out) noexcept;

@@ -1,6 +1,6 @@
 #pragma once
 // Volume and boundaries of a star-shaped point set given only by its membership test
-// (MODEL.md §6, paper eq. 31).
+// (docs/model.md §6, paper eq. 31).
 //
 // The unit octahedron |x|+|y|+|z| = 1 is subdivided into sub-triangles (n divisions per edge:
 // 4n²+2 vertices, 8n² triangles). From the centre a ray is cast through every vertex u; the

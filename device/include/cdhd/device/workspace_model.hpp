@@ -1,5 +1,5 @@
 #pragma once
-// Full, useful and translational workspace of a device geometry (MODEL.md §6).
+// Full, useful and translational workspace of a device geometry (docs/model.md §6).
 //
 // A pose is in the full workspace when the null vector t0 of A^T has a common strict sign
 // (margin = min(t0)/max(t0) > 0). A position is in the useful workspace when every corner of
@@ -31,11 +31,11 @@ inline constexpr double kFailedMargin = -2.0;
 /// Which sign test of the null vector t0 decides membership of the full workspace.
 ///
 /// - kPhysical (the default): all 18 entries of t0 of one strict sign, so that every cable,
-///   active and passive, can be held in tension (MODEL.md §6). This is the device's workspace.
+///   active and passive, can be held in tension (docs/model.md §6). This is the device's workspace.
 /// - kPaperActiveOnly: a comparison criterion only, the closest account found of the paper's
 ///   Table II (docs/workspace.md). It tests the signs of the 8 active entries of t0 only, i.e.
 ///   of the null vector of the reduced matrix A_p^T = A11 − A12 A22^-1 A21 of the paper's
-///   eq. 27 (MODEL.md §5, passive-cable elimination), and so lets passive cables push. It is
+///   eq. 27 (docs/model.md §5, passive-cable elimination), and so lets passive cables push. It is
 ///   weaker than kPhysical (accepts every pose kPhysical accepts, and more). It lives here, in
 ///   the workspace model only: the master, the tension distribution and the design optimiser
 ///   never use it, and it is never a default.
