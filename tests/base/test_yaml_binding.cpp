@@ -1,6 +1,7 @@
 // The table-driven YAML binding: every kind of error names the full field path and the
 // reason; ranges, duplicates, empty documents, unknown keys, sections, lists and defaults.
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cstdint>
 #include <string>
@@ -315,4 +316,86 @@ TEST(YamlBinding, DescribeListsKeysTypesRangesUnitsAndDefaults) {
   EXPECT_TRUE(has(d, "| sources[].gain ")) << d;
   EXPECT_TRUE(has(d, "| whole_hand, paper ")) << d;
   EXPECT_TRUE(has(d, "| [1, 2, 3] ")) << d;
+}
+
+namespace {
+
+struct Device {
+  std::string backend = "sim";
+  std::vector<std::pair<std::string, std::string>> sections;  // key, field
+};
+
+YamlSchema device_schema(Device& d, const std::string& pattern = "") {
+  YamlSchema s;
+  s.section("device", [&](YamlSchema& dev) {
+    dev.text("backend", &d.backend, {.optional = true});
+    dev.passthrough(
+        "<backend>",
+        [&d](const std::string& key, const YAML::Node& value, const std::string& field) {
+          if (value.size() > 1) throw ConfigError(field, "refused by the receiver");
+          d.sections.emplace_back(key, field);
+        },
+        {.pattern = pattern, .doc = "a backend's own section"});
+  });
+  return s;
+}
+
+Err device_error(const std::string& text, const std::string& pattern = "") {
+  Device d;
+  try {
+    device_schema(d, pattern).read_text(text, "dev.yaml");
+  } catch (const ConfigError& e) {
+    return {e.field(), e.reason()};
+  }
+  ADD_FAILURE() << "accepted:\n" << text;
+  return {};
+}
+
+}  // namespace
+
+TEST(YamlBinding, PassthroughHandsOtherKeysOnUnparsedInFileOrder) {
+  Device d;
+  device_schema(d).read_text("device:\n  can: {port: 1}\n  backend: can\n  sim: {}\n", "dev.yaml");
+  EXPECT_EQ(d.backend, "can");
+  ASSERT_EQ(d.sections.size(), 2u);
+  EXPECT_EQ(d.sections[0].first, "can");
+  EXPECT_EQ(d.sections[0].second, "device.can");
+  EXPECT_EQ(d.sections[1].first, "sim");
+}
+
+TEST(YamlBinding, PassthroughKeysAreCheckedBeforeTheyAreHandedOn) {
+  // Not a mapping, empty, a duplicate, a close misspelling of a registered key.
+  Err e = device_error("device: {sim: 5}");
+  EXPECT_EQ(e.field, "device.sim");
+  EXPECT_TRUE(has(e.reason, "must be a mapping of keys, not 5")) << e.reason;
+  e = device_error("device: {sim: }");
+  EXPECT_EQ(e.field, "device.sim");
+  e = device_error("device:\n  sim: {}\n  sim: {}\n");
+  EXPECT_EQ(e.field, "device.sim");
+  EXPECT_TRUE(has(e.reason, "duplicate key")) << e.reason;
+  e = device_error("device: {backnd: {}}");
+  EXPECT_EQ(e.field, "device.backnd");
+  EXPECT_TRUE(has(e.reason, "did you mean 'backend'")) << e.reason;
+  e = device_error("device: {Sim: {}}", "[a-z]+");
+  EXPECT_EQ(e.field, "device.Sim");
+  EXPECT_TRUE(has(e.reason, "unknown key")) << e.reason;
+  // The receiver's own ConfigError goes through unchanged.
+  e = device_error("device: {sim: {a: 1, b: 2}}");
+  EXPECT_EQ(e.field, "device.sim");
+  EXPECT_EQ(e.reason, "refused by the receiver");
+  // Without a passthrough, the same key stays an unknown key.
+  e = error_of(kFrame + "sim: {}\n");
+  EXPECT_EQ(e.field, "sim");
+  EXPECT_TRUE(has(e.reason, "unknown key")) << e.reason;
+}
+
+TEST(YamlBinding, PassthroughIsDescribedAndRegisteredOnce) {
+  Device d;
+  YamlSchema s = device_schema(d);
+  EXPECT_TRUE(has(s.describe(), "| device.<backend> | mapping ")) << s.describe();
+  YamlSchema t;
+  const auto accept = [](const std::string&, const YAML::Node&, const std::string&) {};
+  t.passthrough("<a>", accept);
+  EXPECT_THROW(t.passthrough("<b>", accept), std::logic_error);
+  EXPECT_THROW(t.passthrough("<c>", nullptr), std::logic_error);
 }

@@ -24,6 +24,10 @@ struct YamlSchema::Entry {
   std::function<void(const YAML::Node&, const std::string& field)> read;
   std::unique_ptr<YamlSchema> child;  // section keys, or the keys of one list element
   bool is_list = false;
+  // passthrough(): every key not registered goes to `pass` (this entry has no key of its own).
+  PassthroughAccept pass;
+  std::shared_ptr<std::regex> pass_pattern;
+  std::string pass_pattern_text;
 };
 
 namespace {
@@ -353,13 +357,35 @@ YamlSchema& YamlSchema::add_list(std::string key, YamlSchema item, std::size_t c
   return *this;
 }
 
+YamlSchema& YamlSchema::passthrough(std::string name, PassthroughAccept accept,
+                                    const Passthrough& o) {
+  if (!accept) throw std::logic_error("YamlSchema: passthrough '" + name + "' has no receiver");
+  for (const auto& e : entries_)
+    if (e->pass) throw std::logic_error("YamlSchema: a second passthrough '" + name + "'");
+  auto e = make_entry(std::move(name), "mapping", Key{.optional = true, .doc = o.doc}, "optional");
+  e->range = o.pattern.empty() ? "any other key" : "other keys matching `" + o.pattern + "`";
+  e->pass = std::move(accept);
+  e->pass_pattern_text = o.pattern;
+  if (!o.pattern.empty()) e->pass_pattern = std::make_shared<std::regex>(o.pattern);
+  entries_.push_back(std::move(e));
+  return *this;
+}
+
 void YamlSchema::read_map(const YAML::Node& node, const std::string& path) const {
   const std::string where = path.empty() ? "<root>" : path;
   if (!node.IsMap()) throw ConfigError(where, "must be a mapping of keys, not " + what_is(node));
   // Walk the keys as written: yaml-cpp keeps duplicates in the node, `node[key]` sees one.
   std::map<std::string, std::pair<YAML::Node, int>> given;  // value, line of the key
   std::vector<std::string> names;
-  for (const auto& e : entries_) names.push_back(e->key);
+  const Entry* pass = nullptr;
+  for (const auto& e : entries_) {
+    if (e->pass) {
+      pass = e.get();
+    } else {
+      names.push_back(e->key);
+    }
+  }
+  std::vector<std::string> passed;  // keys handed on, in file order
   for (const auto& kv : node) {
     if (!kv.first.IsScalar())
       throw ConfigError(where, "has a key that is not a plain name (line " +
@@ -373,11 +399,20 @@ void YamlSchema::read_map(const YAML::Node& node, const std::string& path) const
     }
     if (std::find(names.begin(), names.end(), key) == names.end()) {
       const std::string hint = did_you_mean(key, names);
+      if (pass && hint.empty()) {
+        if (pass->pass_pattern && !std::regex_match(key, *pass->pass_pattern))
+          throw ConfigError(join(path, key), "unknown key (known: " + list_of(names) +
+                                                 ", or a key matching " +
+                                                 pass->pass_pattern_text + ")");
+        passed.push_back(key);
+        continue;
+      }
       throw ConfigError(join(path, key),
                         "unknown key" + (hint.empty() ? " (known: " + list_of(names) + ")" : hint));
     }
   }
   for (const auto& e : entries_) {
+    if (e->pass) continue;
     const std::string field = join(path, e->key);
     const auto it = given.find(e->key);
     if (it == given.end()) {
@@ -394,6 +429,17 @@ void YamlSchema::read_map(const YAML::Node& node, const std::string& path) const
     if (e->present) *e->present = true;
     try {
       e->read(value, field);
+    } catch (const YAML::Exception& ex) {
+      throw ConfigError(field, "could not be read: " + ex.msg);
+    }
+  }
+  for (const auto& key : passed) {
+    const std::string field = join(path, key);
+    const YAML::Node& value = given.at(key).first;
+    if (!value.IsMap())
+      throw ConfigError(field, "must be a mapping of keys, not " + what_is(value));
+    try {
+      pass->pass(key, value, field);
     } catch (const YAML::Exception& ex) {
       throw ConfigError(field, "could not be read: " + ex.msg);
     }
@@ -459,6 +505,10 @@ void YamlSchema::describe_into(const std::string& prefix,
                                std::vector<std::vector<std::string>>& rows) const {
   for (const auto& e : entries_) {
     const std::string key = prefix + e->key;
+    if (e->pass) {
+      rows.push_back({key, e->type, e->range, "", "optional", e->doc});
+      continue;
+    }
     rows.push_back({key, e->type, e->range, e->unit, e->def, e->doc});
     if (e->child) e->child->describe_into(key + (e->is_list ? "[]." : "."), rows);
   }

@@ -64,6 +64,11 @@ struct YamlKey {
   std::string doc{};
   bool* present = nullptr;
 };
+/// Options of passthrough(): the keys a schema hands on unparsed.
+struct YamlPassthrough {
+  std::string pattern{};  // ECMAScript regular expression each such key must match ("": any)
+  std::string doc{};
+};
 /// A list of mappings; when present it replaces the bound vector.
 struct YamlList {
   std::size_t min_size = 0;
@@ -80,6 +85,11 @@ class YamlSchema {
   using Text = YamlText;
   using Key = YamlKey;
   using List = YamlList;
+  using Passthrough = YamlPassthrough;
+  /// Receives one key passthrough() hands on: its name, its unparsed value (a mapping; clone
+  /// it to keep it) and its full field path ("device.sim"). May throw ConfigError.
+  using PassthroughAccept = std::function<void(const std::string& key, const YAML::Node& value,
+                                               const std::string& field)>;
 
   /// `path` prefixes every field name in errors ("loop" -> "loop.rate_hz"); "" for a root.
   explicit YamlSchema(std::string path = "");
@@ -115,6 +125,14 @@ class YamlSchema {
   /// Each element starts from T{}, so unbound or optional members keep T's defaults.
   template <typename T, typename Bind>
   YamlSchema& list(std::string key, std::vector<T>* out, Bind bind, const List& o = {});
+
+  /// Keys not registered on this mapping are not unknown-key errors but handed on unparsed,
+  /// for sections another component parses (device.<backend>). After the registered keys
+  /// are read, `accept` is called for each such key in file order. Its value must be a
+  /// mapping; a key that is a close misspelling of a registered key (the did-you-mean
+  /// distance) is still refused as a typo; duplicate keys stay errors. At most one per
+  /// mapping; `name` is its row in describe() ("<backend>").
+  YamlSchema& passthrough(std::string name, PassthroughAccept accept, const Passthrough& o = {});
 
   /// Reads a parsed document (its root mapping). An empty document is an error named `origin`.
   void read(const YAML::Node& root, const std::string& origin = "<yaml>") const;
