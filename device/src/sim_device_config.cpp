@@ -1,83 +1,153 @@
-// The simulator's config section (device.sim), parsed with yaml-cpp directly.
+// The simulator's config section (device.sim), read through the table-driven YAML binding:
+// one range and unit for every key. The SimDevice constructor then checks the relations
+// (homing_timeout_s > homing_time_s, every scripted pose has a valid IPK).
 #include <yaml-cpp/yaml.h>
 
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <numbers>
 #include <string>
+#include <vector>
 
+#include "cdhd/common/yaml_binding.hpp"
 #include "cdhd/device/sim_device.hpp"
 
 namespace cdhd::device {
 
 namespace {
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
+using Number = common::YamlSchema::Number;
 
-void allow_only(const YAML::Node& node, const std::string& where,
-                std::initializer_list<const char*> keys) {
-  if (!node.IsMap()) throw ConfigError(where, "must be a mapping");
-  for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    bool known = false;
-    for (const char* k : keys) known = known || key == k;
-    if (!known) throw ConfigError(where + "." + key, "unknown key");
-  }
+/// One `inject` entry as written in the file.
+struct InjectEntry {
+  double at_s = 0.0;
+  std::string fault;
+  double duration_s = 0.001;  // frame_lost only
+  bool has_duration = false;
+};
+
+/// The section in file units (degrees), converted to a SimDeviceConfig after reading.
+struct Bound {
+  SimDeviceConfig c;
+  std::string motion = "hold";
+  std::array<double, 7> centre{};
+  std::array<double, 7> amplitude{};
+  std::array<double, 7> frequency_hz{};
+  std::array<double, 7> phase_deg{};
+  bool centre_given = false;
+  bool presence = true;
+  bool clutch = false;
+  std::vector<InjectEntry> inject;
+};
+
+/// [x y z (mm), θx θy θz ρ (deg)] with one range for the lengths, one for the angles, one for ρ.
+std::vector<Number> pose_ranges(Number mm, Number deg, Number rho_deg) {
+  mm.unit = "mm";
+  deg.unit = rho_deg.unit = "deg";
+  return {mm, mm, mm, deg, deg, deg, rho_deg};
 }
 
-template <typename T>
-void read(const YAML::Node& node, const char* key, const std::string& where, T& out) {
-  const YAML::Node v = node[key];
-  if (!v) return;
-  try {
-    out = v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw ConfigError(where + "." + key, "has the wrong type");
-  }
+/// Which elements of a 7-list are written in degrees (and held in radians).
+enum class Degrees { kNone, kAngles /* θx θy θz ρ */, kAll };
+
+bool in_degrees(Degrees d, int i) {
+  return d == Degrees::kAll || (d == Degrees::kAngles && i >= 3);
 }
 
-Vec7 read_vec7(const YAML::Node& node, const char* key, const std::string& where,
-               const Vec7& fallback, bool angles_in_degrees) {
-  const YAML::Node v = node[key];
-  if (!v) return fallback;
-  if (!v.IsSequence() || v.size() != 7) {
-    throw ConfigError(where + "." + key,
-                      angles_in_degrees
-                          ? "must be a list of 7 numbers [x y z (mm), θx θy θz ρ (deg)]"
-                          : "must be a list of 7 numbers");
-  }
-  Vec7 out;
-  for (int i = 0; i < 7; ++i) {
-    try {
-      out[i] = v[i].as<double>();
-    } catch (const YAML::Exception&) {
-      throw ConfigError(where + "." + key + "[" + std::to_string(i) + "]", "must be a number");
-    }
-    if (angles_in_degrees && i >= 3) out[i] *= kDegToRad;
-  }
+std::array<double, 7> to_file(const Vec7& v, Degrees d) {
+  std::array<double, 7> out{};
+  for (int i = 0; i < 7; ++i) out[i] = in_degrees(d, i) ? v[i] / kDeg : v[i];
   return out;
 }
 
-SimFaultEvent parse_event(const YAML::Node& n, const std::string& where) {
-  allow_only(n, where, {"at_s", "fault", "duration_s"});
-  SimFaultEvent e;
-  if (!n["at_s"]) throw ConfigError(where + ".at_s", "is required");
-  read(n, "at_s", where, e.at_s);
-  std::string fault;
-  read(n, "fault", where, fault);
-  if (fault == "drive") {
-    e.faults = kFaultDrive;
-  } else if (fault == "bus_off") {
-    e.faults = kFaultBusOff;
-  } else if (fault == "communication") {
-    e.faults = kFaultCommunication;
-  } else if (fault == "frame_lost") {
-    e.frames_lost_s = 0.001;
-    read(n, "duration_s", where, e.frames_lost_s);
-  } else {
-    throw ConfigError(where + ".fault",
-                      "must be drive, bus_off, communication or frame_lost, not '" + fault + "'");
+Vec7 from_file(const std::array<double, 7>& v, Degrees d) {
+  Vec7 out;
+  for (int i = 0; i < 7; ++i) out[i] = in_degrees(d, i) ? v[i] * kDeg : v[i];
+  return out;
+}
+
+common::YamlSchema sim_schema(Bound& b, const std::string& where) {
+  SimDeviceConfig& c = b.c;
+  b.centre = to_file(c.centre, Degrees::kAngles);
+  b.amplitude = to_file(c.amplitude, Degrees::kAngles);
+  b.frequency_hz = to_file(c.frequency_hz, Degrees::kNone);
+  b.phase_deg = to_file(c.phase, Degrees::kAll);
+  b.presence = (c.buttons & kButtonPresence) != 0;
+  b.clutch = (c.buttons & kButtonClutch) != 0;
+
+  const auto seconds = [](double lo, double hi, const char* doc) {
+    return Number{.min = lo, .max = hi, .unit = "s", .optional = true, .doc = doc};
+  };
+  const common::YamlSchema::Integer polls{
+      .min = 1, .max = 100000, .unit = "polls", .optional = true};
+  common::YamlSchema s(where);
+  s.choice<std::string>("motion", &b.motion, {{"hold", "hold"}, {"lissajous", "lissajous"}},
+                        {.optional = true,
+                         .doc = "hold: stay at centre; lissajous: p_i(t) = "
+                                "centre_i + amplitude_i sin(2π f_i t + phase_i)"});
+  s.numbers("centre", b.centre,
+            pose_ranges({.min = -5000,
+                         .max = 5000,
+                         .optional = true,
+                         .doc = "pose [x y z, θx θy θz ρ] of hold / the motion's centre; "
+                                "default: the geometry's workspace centre",
+                         .present = &b.centre_given},
+                        {.min = -180, .max = 180}, {.min = 0, .max = 90}));
+  s.numbers("amplitude", b.amplitude,
+            pose_ranges({.min = 0, .max = 1000, .optional = true, .doc = "lissajous amplitude"},
+                        {.min = 0, .max = 180}, {.min = 0, .max = 90}));
+  {
+    std::vector<Number> hz(7, Number{.min = 0, .max = 100, .unit = "Hz", .optional = true});
+    s.numbers("frequency_hz", b.frequency_hz, hz);
+    std::vector<Number> deg(7, Number{.min = -360, .max = 360, .unit = "deg", .optional = true});
+    s.numbers("phase_deg", b.phase_deg, deg);
   }
-  if (n["duration_s"] && fault != "frame_lost") {
-    throw ConfigError(where + ".duration_s", "only for fault: frame_lost");
-  }
-  return e;
+  s.boolean("presence", &b.presence, {.optional = true, .doc = "the operator holds presence"});
+  s.boolean("clutch", &b.clutch, {.optional = true, .doc = "the operator holds the clutch"});
+  s.number("encoder_resolution_mm", &c.encoder_resolution_mm,
+           {.min = 1e-6, .max = 1, .unit = "mm", .optional = true, .doc = "quantisation step"});
+  s.number("noise_mm", &c.noise_mm,
+           {.min = 0,
+            .max = 10,
+            .unit = "mm",
+            .optional = true,
+            .doc = "std of the Gaussian length noise"});
+  s.integer("seed", &c.seed,
+            {.min = 0, .max = std::numeric_limits<long long>::max(), .optional = true});
+  s.number("period_s", &c.period_s, seconds(1e-4, 0.1, "read and write period"));
+  s.number("max_tension_rate_n_s", &c.max_tension_rate_n_s,
+           {.min = 1, .max = 1e6, .unit = "N/s", .optional = true, .doc = "reported in the spec"});
+  s.boolean("homing_required", &c.homing_required,
+            {.optional = true, .doc = "activation refused until a homing run"});
+  s.number("homing_time_s", &c.homing_time_s, seconds(0, 60, "a homing run takes this long"));
+  s.integer("activate_polls", &c.activate_polls, polls);
+  s.integer("deactivate_polls", &c.deactivate_polls, polls);
+  s.integer("clear_faults_polls", &c.clear_faults_polls, polls);
+  s.number("activate_timeout_s", &c.activate_timeout_s, seconds(1e-3, 60, ""));
+  s.number("deactivate_timeout_s", &c.deactivate_timeout_s, seconds(1e-3, 60, ""));
+  s.number("homing_timeout_s", &c.homing_timeout_s,
+           seconds(1e-3, 120, "must exceed homing_time_s"));
+  s.number("clear_faults_timeout_s", &c.clear_faults_timeout_s, seconds(1e-3, 60, ""));
+  s.list("inject", &b.inject,
+         [](common::YamlSchema& item, InjectEntry& e) {
+           item.number("at_s", &e.at_s,
+                       {.min = 0, .max = 86400, .unit = "s", .doc = "since the first read"});
+           item.choice<std::string>("fault", &e.fault,
+                                    {{"drive", "drive"},
+                                     {"bus_off", "bus_off"},
+                                     {"communication", "communication"},
+                                     {"frame_lost", "frame_lost"}});
+           item.number("duration_s", &e.duration_s,
+                       {.min = 0,
+                        .max = 60,
+                        .unit = "s",
+                        .optional = true,
+                        .doc = "frame_lost only: frames lost this long",
+                        .present = &e.has_duration});
+         },
+         {.max_size = 64, .optional = true, .doc = "scripted faults"});
+  return s;
 }
 
 /// The constructor names fields "sim.<key>": re-prefix them with `where`.
@@ -87,73 +157,43 @@ std::string reprefix(const std::string& field, const std::string& where) {
 }
 }  // namespace
 
+std::string sim_config_keys(const std::string& where) {
+  Bound b;
+  return sim_schema(b, where).describe();
+}
+
 SimDeviceConfig parse_sim_config(const YAML::Node& n, const std::string& where) {
-  SimDeviceConfig c;
-  if (!n || n.IsNull()) return c;
-  allow_only(n, where,
-             {"motion",
-              "centre",
-              "amplitude",
-              "frequency_hz",
-              "phase_deg",
-              "presence",
-              "clutch",
-              "encoder_resolution_mm",
-              "noise_mm",
-              "seed",
-              "period_s",
-              "max_tension_rate_n_s",
-              "homing_required",
-              "homing_time_s",
-              "activate_polls",
-              "deactivate_polls",
-              "clear_faults_polls",
-              "activate_timeout_s",
-              "deactivate_timeout_s",
-              "homing_timeout_s",
-              "clear_faults_timeout_s",
-              "inject"});
-  std::string motion = "hold";
-  read(n, "motion", where, motion);
-  if (motion == "hold") {
-    c.motion = SimMotion::kHold;
-  } else if (motion == "lissajous") {
-    c.motion = SimMotion::kLissajous;
-  } else {
-    throw ConfigError(where + ".motion", "must be 'hold' or 'lissajous', not '" + motion + "'");
-  }
-  if (n["centre"]) {
-    c.centre_from_geometry = false;
-    c.centre = read_vec7(n, "centre", where, c.centre, true);
-  }
-  c.amplitude = read_vec7(n, "amplitude", where, c.amplitude, true);
-  c.frequency_hz = read_vec7(n, "frequency_hz", where, c.frequency_hz, false);
-  Vec7 phase_deg = c.phase / kDegToRad;
-  phase_deg = read_vec7(n, "phase_deg", where, phase_deg, false);
-  c.phase = phase_deg * kDegToRad;
-  bool presence = true, clutch = false;
-  read(n, "presence", where, presence);
-  read(n, "clutch", where, clutch);
-  c.buttons = (presence ? kButtonPresence : kButtonNone) | (clutch ? kButtonClutch : kButtonNone);
-  read(n, "encoder_resolution_mm", where, c.encoder_resolution_mm);
-  read(n, "noise_mm", where, c.noise_mm);
-  read(n, "seed", where, c.seed);
-  read(n, "period_s", where, c.period_s);
-  read(n, "max_tension_rate_n_s", where, c.max_tension_rate_n_s);
-  read(n, "homing_required", where, c.homing_required);
-  read(n, "homing_time_s", where, c.homing_time_s);
-  read(n, "activate_polls", where, c.activate_polls);
-  read(n, "deactivate_polls", where, c.deactivate_polls);
-  read(n, "clear_faults_polls", where, c.clear_faults_polls);
-  read(n, "activate_timeout_s", where, c.activate_timeout_s);
-  read(n, "deactivate_timeout_s", where, c.deactivate_timeout_s);
-  read(n, "homing_timeout_s", where, c.homing_timeout_s);
-  read(n, "clear_faults_timeout_s", where, c.clear_faults_timeout_s);
-  if (const YAML::Node inject = n["inject"]) {
-    if (!inject.IsSequence()) throw ConfigError(where + ".inject", "must be a list");
-    for (std::size_t i = 0; i < inject.size(); ++i) {
-      c.inject.push_back(parse_event(inject[i], where + ".inject[" + std::to_string(i) + "]"));
+  Bound b;
+  if (!n || n.IsNull()) return b.c;
+  const common::YamlSchema s = sim_schema(b, where);
+  s.read(n, where);
+  SimDeviceConfig c = b.c;
+  c.motion = b.motion == "lissajous" ? SimMotion::kLissajous : SimMotion::kHold;
+  if (b.centre_given) c.centre_from_geometry = false;
+  c.centre = from_file(b.centre, Degrees::kAngles);
+  c.amplitude = from_file(b.amplitude, Degrees::kAngles);
+  c.frequency_hz = from_file(b.frequency_hz, Degrees::kNone);
+  c.phase = from_file(b.phase_deg, Degrees::kAll);
+  c.buttons =
+      (b.presence ? kButtonPresence : kButtonNone) | (b.clutch ? kButtonClutch : kButtonNone);
+  c.inject.clear();
+  for (std::size_t i = 0; i < b.inject.size(); ++i) {
+    const InjectEntry& e = b.inject[i];
+    const std::string at = where + ".inject[" + std::to_string(i) + "]";
+    SimFaultEvent ev;
+    ev.at_s = e.at_s;
+    if (e.fault == "drive") {
+      ev.faults = kFaultDrive;
+    } else if (e.fault == "bus_off") {
+      ev.faults = kFaultBusOff;
+    } else if (e.fault == "communication") {
+      ev.faults = kFaultCommunication;
+    } else {
+      ev.frames_lost_s = e.duration_s;
     }
+    if (e.has_duration && e.fault != "frame_lost")
+      throw ConfigError(at + ".duration_s", "only for fault: frame_lost");
+    c.inject.push_back(ev);
   }
   return c;
 }

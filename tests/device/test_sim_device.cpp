@@ -2,8 +2,12 @@
 // the commanded tensions through the statics; command checks; its lifecycle timing; scripted
 // faults; config errors. (The Device contract itself: test_sim_device_conformance.cpp.)
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <fstream>
+#include <numbers>
+#include <string>
 
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/sim_device.hpp"
@@ -201,6 +205,173 @@ TEST(SimDeviceTest, ConfigErrorsNameTheField) {
   cfg.amplitude << 0, 0, 0, 0, 0, 0, 3.0;  // ρ swings far beyond where the platform closes
   cfg.frequency_hz.setConstant(0.3);
   EXPECT_THROW(SimDevice(g, cfg), ConfigError);
+}
+
+struct SimError {
+  std::string field, reason;
+};
+
+/// The error of parsing `yaml` as the device.sim section, or {"<accepted>"}.
+SimError sim_error(const std::string& yaml) {
+  try {
+    (void)parse_sim_config(YAML::Load(yaml));
+  } catch (const ConfigError& e) {
+    return {e.field(), e.reason()};
+  }
+  return {"<accepted>", ""};
+}
+
+bool has(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
+
+TEST(SimDeviceConfigTest, ReadsEveryKeyInFileUnits) {
+  const SimDeviceConfig c = parse_sim_config(YAML::Load(R"(
+motion: lissajous
+centre: [1, 2, 3, 10, 20, 30, 25]
+amplitude: [20, 15, 10, 3, 3, 3, 3]
+frequency_hz: [0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35]
+phase_deg: [0, 90, 180, -90, 0, 0, 45]
+presence: false
+clutch: true
+encoder_resolution_mm: 0.002
+noise_mm: 0.0005
+seed: 7
+period_s: 0.002
+max_tension_rate_n_s: 1000
+homing_required: true
+homing_time_s: 0.5
+activate_polls: 4
+deactivate_polls: 2
+clear_faults_polls: 3
+activate_timeout_s: 0.1
+deactivate_timeout_s: 0.2
+homing_timeout_s: 2
+clear_faults_timeout_s: 0.3
+inject:
+  - {at_s: 1, fault: drive}
+  - {at_s: 2, fault: frame_lost, duration_s: 0.01}
+  - {at_s: 3, fault: frame_lost}
+)"));
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  EXPECT_EQ(c.motion, SimMotion::kLissajous);
+  EXPECT_FALSE(c.centre_from_geometry);
+  EXPECT_DOUBLE_EQ(c.centre[2], 3.0);
+  EXPECT_NEAR(c.centre[6], 25 * kDeg, 1e-12);
+  EXPECT_NEAR(c.amplitude[3], 3 * kDeg, 1e-12);
+  EXPECT_DOUBLE_EQ(c.frequency_hz[6], 0.35);
+  EXPECT_NEAR(c.phase[1], 90 * kDeg, 1e-12);
+  EXPECT_NEAR(c.phase[3], -90 * kDeg, 1e-12);
+  EXPECT_EQ(c.buttons, kButtonClutch);
+  EXPECT_DOUBLE_EQ(c.encoder_resolution_mm, 0.002);
+  EXPECT_EQ(c.seed, 7u);
+  EXPECT_DOUBLE_EQ(c.period_s, 0.002);
+  EXPECT_TRUE(c.homing_required);
+  EXPECT_EQ(c.activate_polls, 4);
+  EXPECT_EQ(c.clear_faults_polls, 3);
+  EXPECT_DOUBLE_EQ(c.homing_timeout_s, 2.0);
+  ASSERT_EQ(c.inject.size(), 3u);
+  EXPECT_EQ(c.inject[0].faults, kFaultDrive);
+  EXPECT_DOUBLE_EQ(c.inject[1].frames_lost_s, 0.01);
+  EXPECT_DOUBLE_EQ(c.inject[2].frames_lost_s, 0.001);  // the default loss
+  // A null section and an empty mapping are the defaults; centre then comes from the geometry.
+  EXPECT_TRUE(parse_sim_config(YAML::Node()).centre_from_geometry);
+  EXPECT_TRUE(parse_sim_config(YAML::Load("{}")).centre_from_geometry);
+  EXPECT_EQ(parse_sim_config(YAML::Load("{}")).motion, SimMotion::kHold);
+}
+
+TEST(SimDeviceConfigTest, EveryNumberHasARangeAndErrorsNameTheFullPath) {
+  SimError e = sim_error("noise_mm: 11");
+  EXPECT_EQ(e.field, "device.sim.noise_mm");
+  EXPECT_EQ(e.reason, "must be in [0, 10] mm, not 11");
+  e = sim_error("noise_mm: .nan");
+  EXPECT_EQ(e.field, "device.sim.noise_mm");
+  EXPECT_TRUE(has(e.reason, "finite")) << e.reason;
+  e = sim_error("amplitude: [1, 2, 3, 4, 5, 6, 91]");
+  EXPECT_EQ(e.field, "device.sim.amplitude[6]");
+  EXPECT_TRUE(has(e.reason, "[0, 90] deg")) << e.reason;
+  e = sim_error("centre: [0, 0, 0, 0, 0, 0, 1e300]");
+  EXPECT_EQ(e.field, "device.sim.centre[6]");
+  e = sim_error("frequency_hz: [0, 0, 0, 0, 0, 0, 101]");
+  EXPECT_EQ(e.field, "device.sim.frequency_hz[6]");
+  e = sim_error("period_s: 0");
+  EXPECT_EQ(e.field, "device.sim.period_s");
+  e = sim_error("activate_polls: 2.5");
+  EXPECT_EQ(e.field, "device.sim.activate_polls");
+  EXPECT_TRUE(has(e.reason, "integer")) << e.reason;
+  e = sim_error("seed: -1");
+  EXPECT_EQ(e.field, "device.sim.seed");
+  e = sim_error("inject: [{at_s: 1, fault: drive}, {at_s: 1e9, fault: drive}]");
+  EXPECT_EQ(e.field, "device.sim.inject[1].at_s");
+  e = sim_error("inject: [{at_s: 1, fault: drive, duration_s: 1}]");
+  EXPECT_EQ(e.field, "device.sim.inject[0].duration_s");
+  EXPECT_EQ(e.reason, "only for fault: frame_lost");
+  e = sim_error("inject: [{at_s: 1, fault: frame_lost, duration_s: 61}]");
+  EXPECT_EQ(e.field, "device.sim.inject[0].duration_s");
+  e = sim_error("motion: lisajous");
+  EXPECT_EQ(e.field, "device.sim.motion");
+  EXPECT_TRUE(has(e.reason, "did you mean 'lissajous'")) << e.reason;
+  e = sim_error("noise_mm: 0.1\nnoise_mm: 0.2\n");
+  EXPECT_EQ(e.field, "device.sim.noise_mm");
+  EXPECT_TRUE(has(e.reason, "duplicate key")) << e.reason;
+  e = sim_error("nois_mm: 0.1");
+  EXPECT_EQ(e.field, "device.sim.nois_mm");
+  EXPECT_TRUE(has(e.reason, "did you mean 'noise_mm'")) << e.reason;
+  e = sim_error("presence: yes");
+  EXPECT_EQ(e.field, "device.sim.presence");
+  EXPECT_EQ(sim_error("noise_mm: 10").field, "<accepted>");
+  // Another prefix names the fields under it.
+  try {
+    (void)parse_sim_config(YAML::Load("noise_mm: -1"), "rig.sim");
+    FAIL();
+  } catch (const ConfigError& err) {
+    EXPECT_EQ(err.field(), "rig.sim.noise_mm");
+  }
+}
+
+TEST(SimDeviceConfigTest, KeysTableListsEveryKeyWithItsRange) {
+  const std::string t = sim_config_keys();
+  for (const char* key : {"motion",
+                          "centre",
+                          "amplitude",
+                          "frequency_hz",
+                          "phase_deg",
+                          "presence",
+                          "clutch",
+                          "encoder_resolution_mm",
+                          "noise_mm",
+                          "seed",
+                          "period_s",
+                          "max_tension_rate_n_s",
+                          "homing_required",
+                          "homing_time_s",
+                          "activate_polls",
+                          "deactivate_polls",
+                          "clear_faults_polls",
+                          "activate_timeout_s",
+                          "deactivate_timeout_s",
+                          "homing_timeout_s",
+                          "clear_faults_timeout_s",
+                          "inject",
+                          "inject[].at_s",
+                          "inject[].fault",
+                          "inject[].duration_s"}) {
+    EXPECT_TRUE(has(t, "| device.sim." + std::string(key) + " ")) << key << "\n" << t;
+  }
+  EXPECT_TRUE(has(t, "| [0, 10] ")) << t;
+}
+
+TEST(SimDeviceConfigTest, DocsListTheKeysAsTheParserStatesThem) {
+  std::ifstream in(std::string(CDHD_SOURCE_DIR) + "/docs/config.md");
+  const std::string doc{std::istreambuf_iterator<char>(in), {}};
+  const std::string begin = "<!-- sim keys: begin -->\n", end = "<!-- sim keys: end -->";
+  const auto b = doc.find(begin), e = doc.find(end);
+  if (b == std::string::npos || e == std::string::npos) {
+    GTEST_SKIP() << "docs/config.md has no sim keys table yet: paste device::sim_config_keys() "
+                    "between '<!-- sim keys: begin -->' and '<!-- sim keys: end -->'";
+  }
+  EXPECT_EQ(doc.substr(b + begin.size(), e - b - begin.size()), sim_config_keys())
+      << "paste device::sim_config_keys() into docs/config.md";
 }
 
 }  // namespace

@@ -67,16 +67,14 @@ struct SimDeviceConfig {
   std::vector<SimFaultEvent> inject;
 };
 
-/// Parses the simulator's config section (YAML mapping, or a null node for the defaults);
-/// `where` prefixes the field in errors ("device.sim" -> "device.sim.noise_mm"). Unknown
-/// keys are refused. Keys: motion (hold | lissajous), centre, amplitude ([x y z (mm),
-/// θx θy θz ρ (deg)]), frequency_hz, phase_deg (7 numbers each), presence, clutch (bool),
-/// encoder_resolution_mm, noise_mm, seed, period_s, max_tension_rate_n_s, homing_required,
-/// homing_time_s, activate_polls, deactivate_polls, clear_faults_polls, activate_timeout_s,
-/// deactivate_timeout_s, homing_timeout_s, clear_faults_timeout_s, and inject: a list of
-/// {at_s, fault: drive | bus_off | communication | frame_lost, duration_s (frame_lost)}.
-/// Configure time (throws ConfigError).
+/// Parses the simulator's config section (YAML mapping, or a null node for the defaults)
+/// through the table-driven binding (common::YamlSchema): every key has a type, a range and
+/// a unit, unknown and duplicate keys are refused; `where` prefixes the field in errors
+/// ("device.sim" -> "device.sim.noise_mm", "device.sim.inject[1].at_s"). The keys are the
+/// table sim_config_keys() prints (docs/config.md). Configure time (throws ConfigError).
 SimDeviceConfig parse_sim_config(const YAML::Node& node, const std::string& where = "device.sim");
+/// Markdown table of the section's keys: key, type, range, unit, default, description.
+std::string sim_config_keys(const std::string& where = "device.sim");
 /// parse_sim_config + the SimDevice constructor, errors named under `where`: the factory of
 /// the built-in `sim` backend (backend_registry.hpp). Not configured yet.
 std::unique_ptr<Device> make_sim_device(const YAML::Node& node, const Geometry& geometry,
