@@ -22,6 +22,7 @@
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
 #include "cdhd/master/dds_io.hpp"
 #include "cdhd/master/haptic_loop.hpp"
@@ -211,6 +212,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"spec", "light"}));
   app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  app.footer("\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
+             master_config_keys() + "\nThe sim backend's section:\n\n" +
+             cdhd::device::sim_config_keys());
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(log_level));
 
@@ -223,7 +227,7 @@ int main(int argc, char** argv) {
     if (!geometry.empty()) cfg.geometry = geometry;
     if (priority) cfg.realtime.priority = *priority;
     cfg.enable_on_start = cfg.enable_on_start || enable;
-    validate(cfg.loop);
+    validate(cfg);  // the relations again, after the command-line overrides
 
     const cdhd::device::Geometry g = load_master_geometry(cfg);
     std::unique_ptr<cdhd::device::Device> device = make_device(cfg, g);

@@ -1,6 +1,6 @@
-// YAML configuration of the master process.
+// YAML configuration of the master process, read through the table-driven binding
+// (common::YamlSchema): one type, range and unit for every key.
 #include "cdhd/master/config.hpp"
-#include "cdhd/common/deploy_paths.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -8,8 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <initializer_list>
 #include <sstream>
+
+#include "cdhd/common/deploy_paths.hpp"
+#include "cdhd/common/yaml_binding.hpp"
 
 namespace cdhd::master {
 
@@ -17,135 +19,194 @@ using device::ConfigError;
 
 namespace {
 
-void allow_only(const YAML::Node& node, const std::string& where,
-                std::initializer_list<const char*> keys) {
-  if (!node) return;
-  if (!node.IsMap()) throw ConfigError(where, "must be a mapping");
-  for (const auto& kv : node) {
-    const auto key = kv.first.as<std::string>();
-    bool known = false;
-    for (const char* k : keys) known = known || key == k;
-    if (!known) throw ConfigError(where.empty() ? key : where + "." + key, "unknown key");
-  }
+using Number = common::YamlSchema::Number;
+using Integer = common::YamlSchema::Integer;
+
+// Relations between keys the single-key ranges cannot state (validate(MasterConfig)):
+constexpr double kMinFadePeriods = 4.0;   // a fade lasts at least this many loop periods
+constexpr double kMinStalePeriods = 2.0;  // a source is stale after at least two periods
+
+// Defaults of the reject bounds inside their ranges (SourceConfig's own are wider).
+constexpr double kDefaultRejectForceN = 100.0;
+constexpr double kDefaultRejectMomentNm = 5.0;
+constexpr double kDefaultRejectGraspNm = 1.0;
+
+Number num(double lo, double hi, const char* unit, const char* doc) {
+  return {.min = lo, .max = hi, .unit = unit, .optional = true, .doc = doc};
 }
 
-template <typename T>
-void read(const YAML::Node& node, const char* key, const std::string& where, T& out) {
-  const YAML::Node v = node[key];
-  if (!v) return;
-  try {
-    out = v.as<T>();
-  } catch (const YAML::Exception&) {
-    throw ConfigError(where + "." + key, "has the wrong type");
-  }
+void bind_loop(common::YamlSchema& l, LoopConfig& c) {
+  l.number("rate_hz", &c.rate_hz, num(100, 4000, "Hz", "haptic loop rate (--rate)"));
+  l.number("status_rate_hz", &c.status_rate_hz,
+           num(1, 4000, "Hz", "<dev>/status rate, at most rate_hz"));
+  l.number("fault_hold_s", &c.fault_hold_s,
+           num(0, 60, "s", "FAULT: hold t_min pretension this long, then motor power off"));
+  l.number("max_cable_speed_mm_s", &c.max_cable_speed_mm_s,
+           num(1, 10000, "mm/s", "a faster length change between two cycles is an encoder jump"));
+  l.number("max_dpk_residual_mm", &c.max_dpk_residual_mm,
+           num(0.001, 5, "mm", "a larger DPK least-squares residual is a DPK failure"));
+  l.number("velocity_cutoff_hz", &c.velocity_cutoff_hz,
+           num(1, 1000, "Hz", "low-pass of the finite-difference twist, at most rate_hz / 2"));
+  l.boolean("pause_on_presence_lost", &c.pause_on_presence_lost,
+            {.optional = true, .doc = "ENABLED -> PAUSED when the presence button drops"});
+  l.integer("dpk_max_iterations", &c.dpk.max_iterations,
+            {.min = 1, .max = 50, .optional = true, .doc = "DPK Newton iterations per cycle"});
+  l.choice("wrench", &c.wrench,
+           {{"whole-hand", device::WrenchDefinition::kWholeHand},
+            {"paper", device::WrenchDefinition::kPaper}},
+           {.optional = true, .doc = "wrench definition (docs/model.md)"});
 }
 
-device::WrenchDefinition parse_wrench(const std::string& s) {
-  if (s == "whole-hand") return device::WrenchDefinition::kWholeHand;
-  if (s == "paper") return device::WrenchDefinition::kPaper;
-  throw ConfigError("loop.wrench", "must be 'whole-hand' or 'paper', not '" + s + "'");
+void bind_realtime(common::YamlSchema& r, common::RealtimeOptions& o) {
+  r.integer("priority", &o.priority,
+            {.min = 0,
+             .max = 99,
+             .optional = true,
+             .doc = "SCHED_FIFO priority of the loop thread (0: normal scheduling)"});
+  r.boolean("lock_memory", &o.lock_memory, {.optional = true, .doc = "mlockall"});
+  r.integer("cpu", &o.cpu,
+            {.min = -1,
+             .max = 1023,
+             .optional = true,
+             .doc = "pin the loop thread to this CPU (-1: no pinning)"});
+  r.integer("spin_us", &o.spin_us,
+            {.min = 0,
+             .max = 500,
+             .unit = "µs",
+             .optional = true,
+             .doc = "sleep until this long before each period, then spin (0: sleep only)"});
+  r.boolean("isolate_cpu", &o.isolate_cpu,
+            {.optional = true, .doc = "keep every other thread of the process off that CPU"});
 }
 
-void parse_loop(const YAML::Node& n, LoopConfig& c) {
-  allow_only(n, "loop", {"rate_hz", "status_rate_hz", "fault_hold_s", "max_cable_speed_mm_s",
-                         "max_dpk_residual_mm", "velocity_cutoff_hz", "pause_on_presence_lost",
-                         "dpk_max_iterations", "wrench"});
-  if (!n) return;
-  read(n, "rate_hz", "loop", c.rate_hz);
-  read(n, "status_rate_hz", "loop", c.status_rate_hz);
-  read(n, "fault_hold_s", "loop", c.fault_hold_s);
-  read(n, "max_cable_speed_mm_s", "loop", c.max_cable_speed_mm_s);
-  read(n, "max_dpk_residual_mm", "loop", c.max_dpk_residual_mm);
-  read(n, "velocity_cutoff_hz", "loop", c.velocity_cutoff_hz);
-  read(n, "pause_on_presence_lost", "loop", c.pause_on_presence_lost);
-  read(n, "dpk_max_iterations", "loop", c.dpk.max_iterations);
-  std::string wrench = "whole-hand";
-  read(n, "wrench", "loop", wrench);
-  c.wrench = parse_wrench(wrench);
-  c.dpk.wrench = c.wrench;
+void bind_source(common::YamlSchema& item, SourceConfig& s) {
+  s.reject_force_n = kDefaultRejectForceN;
+  s.reject_moment_nm = kDefaultRejectMomentNm;
+  s.reject_grasp_nm = kDefaultRejectGraspNm;
+  item.text("name", &s.name, {.pattern = "[A-Za-z0-9_.+ -]{1,64}", .doc = "unique"});
+  item.integer("id", &s.id,
+               {.min = 1, .max = 4294967295LL, .doc = "unique source key on <dev>/servo_cf"});
+  item.number("gain", &s.gain, num(0, 10, "", "multiplies the source's wrench"));
+  item.number("max_force_n", &s.max_force_n, num(0.1, 100, "N", "|F| saturation after the gain"));
+  item.number("max_moment_nm", &s.max_moment_nm,
+              num(0.01, 5, "N·m", "|M| saturation after the gain"));
+  item.number("max_grasp_nm", &s.max_grasp_nm,
+              num(0.01, 1, "N·m", "|τρ| saturation after the gain"));
+  item.number("reject_force_n", &s.reject_force_n,
+              num(0.1, 100, "N", "a sample with a larger |F| is rejected"));
+  item.number("reject_moment_nm", &s.reject_moment_nm,
+              num(0.01, 5, "N·m", "a sample with a larger |M| is rejected"));
+  item.number("reject_grasp_nm", &s.reject_grasp_nm,
+              num(0.01, 1, "N·m", "a sample with a larger |τρ| is rejected"));
+  item.number("fade_out_s", &s.fade_out_s,
+              num(0.01, 10, "s", "full contribution to zero on loss, at least 4 loop periods"));
+  item.number("fade_in_s", &s.fade_in_s,
+              num(0.01, 10, "s", "zero to full contribution on return, at least 4 loop periods"));
+  item.number("stale_after_s", &s.stale_after_s,
+              num(0.0005, 1, "s", "no new sample for this long: lost; at least 2 loop periods"));
 }
 
-void parse_sources(const YAML::Node& n, LoopConfig& c) {
-  if (!n) return;
-  if (!n.IsSequence()) throw ConfigError("sources", "must be a list of force sources");
-  c.sources.clear();
-  for (std::size_t i = 0; i < n.size(); ++i) {
-    const std::string where = "sources[" + std::to_string(i) + "]";
-    const YAML::Node s = n[i];
-    allow_only(s, where, {"name", "id", "gain", "max_force_n", "max_moment_nm", "max_grasp_nm",
-                          "reject_force_n", "reject_moment_nm", "reject_grasp_nm", "fade_out_s",
-                          "fade_in_s", "stale_after_s"});
-    SourceConfig sc;
-    if (!s["name"]) throw ConfigError(where + ".name", "is required");
-    if (!s["id"]) throw ConfigError(where + ".id", "is required");
-    read(s, "name", where, sc.name);
-    read(s, "id", where, sc.id);
-    read(s, "gain", where, sc.gain);
-    read(s, "max_force_n", where, sc.max_force_n);
-    read(s, "max_moment_nm", where, sc.max_moment_nm);
-    read(s, "max_grasp_nm", where, sc.max_grasp_nm);
-    read(s, "reject_force_n", where, sc.reject_force_n);
-    read(s, "reject_moment_nm", where, sc.reject_moment_nm);
-    read(s, "reject_grasp_nm", where, sc.reject_grasp_nm);
-    read(s, "fade_out_s", where, sc.fade_out_s);
-    read(s, "fade_in_s", where, sc.fade_in_s);
-    read(s, "stale_after_s", where, sc.stale_after_s);
-    c.sources.push_back(sc);
-  }
+common::YamlSchema master_schema(MasterConfig& c) {
+  common::YamlSchema s;
+  s.section("loop", [&](common::YamlSchema& l) { bind_loop(l, c.loop); },
+            {.optional = true, .doc = "the haptic loop"});
+  s.section("realtime", [&](common::YamlSchema& r) { bind_realtime(r, c.realtime); },
+            {.optional = true, .doc = "scheduling of the loop thread"});
+  s.section("device",
+            [&](common::YamlSchema& d) {
+              d.text("backend", &c.device_backend,
+                     {.pattern = "[A-Za-z0-9_-]+(:.+)?",
+                      .optional = true,
+                      .doc = "device URI <backend>[:<address>] (--device)"});
+              d.text("geometry", &c.geometry,
+                     {.optional = true, .doc = "a path, or a config shipped in deploy/configs"});
+              d.passthrough(
+                  "<backend>",
+                  [&c](const std::string& key, const YAML::Node& value, const std::string&) {
+                    c.backend_sections[key] = YAML::Clone(value);
+                  },
+                  {.pattern = "[A-Za-z0-9_-]+",
+                   .doc = "a registered backend's own section, read by that backend"});
+            },
+            {.optional = true, .doc = "the device backend"});
+  s.section("dds",
+            [&](common::YamlSchema& d) {
+              d.text("profiles_file", &c.dds.profiles_file,
+                     {.non_empty = false,
+                      .optional = true,
+                      .doc = "Fast DDS XML profiles (empty: the shipped ones)"});
+              d.text("participant_profile", &c.dds.participant_profile,
+                     {.non_empty = false,
+                      .optional = true,
+                      .doc = "participant profile (empty: the DDS layer's default)"});
+              d.text("device_name", &c.dds.device_name,
+                     {.pattern = "[A-Za-z0-9_][A-Za-z0-9_/.-]{0,63}",
+                      .optional = true,
+                      .doc = "topic prefix <dev>/measured_cp ..."});
+              d.choice<std::string>("stream_qos", &c.dds.stream_qos,
+                                    {{"spec", "spec"}, {"light", "light"}},
+                                    {.optional = true, .doc = "1 kHz stream QoS (docs/dds.md)"});
+            },
+            {.optional = true, .doc = "DDS"});
+  s.list("sources", &c.loop.sources, bind_source,
+         {.max_size = static_cast<std::size_t>(kMaxSources),
+          .optional = true,
+          .doc = "force sources on <dev>/servo_cf"});
+  s.boolean("enable_on_start", &c.enable_on_start,
+            {.optional = true, .doc = "enable force rendering on start (--enable)"});
+  return s;
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+void require_at_least(double v, double lo, const std::string& field, const std::string& why) {
+  if (!(v >= lo))
+    throw ConfigError(field, "must be at least " + fmt(lo) + " s (" + why + "), not " + fmt(v));
 }
 
 }  // namespace
 
-MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(origin, std::string("not valid YAML: ") + e.what());
-  }
+std::string master_config_keys() {
   MasterConfig c;
-  if (!root || root.IsNull()) return c;
-  allow_only(root, "", {"loop", "realtime", "device", "dds", "sources", "enable_on_start"});
-  parse_loop(root["loop"], c.loop);
-  const YAML::Node rt = root["realtime"];
-  allow_only(rt, "realtime", {"priority", "lock_memory", "cpu", "spin_us", "isolate_cpu"});
-  if (rt) {
-    read(rt, "priority", "realtime", c.realtime.priority);
-    read(rt, "lock_memory", "realtime", c.realtime.lock_memory);
-    read(rt, "cpu", "realtime", c.realtime.cpu);
-    read(rt, "spin_us", "realtime", c.realtime.spin_us);
-    read(rt, "isolate_cpu", "realtime", c.realtime.isolate_cpu);
-    if (c.realtime.spin_us < 0 || c.realtime.spin_us > 500) {
-      throw ConfigError("realtime.spin_us", "must be in [0, 500]");
-    }
-    if (c.realtime.priority < 0 || c.realtime.priority > 99) {
-      throw ConfigError("realtime.priority", "must be in [0, 99]");
-    }
+  return master_schema(c).describe();
+}
+
+void validate(const MasterConfig& c) {
+  const LoopConfig& l = c.loop;
+  if (!(l.rate_hz > 0.0) || !std::isfinite(l.rate_hz)) {
+    throw ConfigError("loop.rate_hz", "must be a finite number > 0");
   }
-  const YAML::Node dev = root["device"];
-  if (dev) {
-    read(dev, "backend", "device", c.device_backend);
-    read(dev, "geometry", "device", c.geometry);
-    // Every other key of `device` is a backend's own section, parsed by that backend.
-    for (const auto& kv : dev) {
-      const std::string key = kv.first.as<std::string>();
-      if (key != "backend" && key != "geometry") c.backend_sections[key] = YAML::Clone(kv.second);
-    }
+  const double period_s = 1.0 / l.rate_hz;
+  if (!(l.status_rate_hz <= l.rate_hz)) {
+    throw ConfigError("loop.status_rate_hz", "must be at most loop.rate_hz (" + fmt(l.rate_hz) +
+                                                 " Hz), not " + fmt(l.status_rate_hz));
   }
-  const YAML::Node dds = root["dds"];
-  allow_only(dds, "dds", {"profiles_file", "participant_profile", "device_name", "stream_qos"});
-  if (dds) {
-    read(dds, "profiles_file", "dds", c.dds.profiles_file);
-    read(dds, "participant_profile", "dds", c.dds.participant_profile);
-    read(dds, "device_name", "dds", c.dds.device_name);
-    if (c.dds.device_name.empty()) throw ConfigError("dds.device_name", "must not be empty");
-    read(dds, "stream_qos", "dds", c.dds.stream_qos);
-    if (c.dds.stream_qos != "spec" && c.dds.stream_qos != "light")
-      throw ConfigError("dds.stream_qos", "must be spec or light");
+  if (!(l.velocity_cutoff_hz <= 0.5 * l.rate_hz)) {
+    throw ConfigError("loop.velocity_cutoff_hz", "must be at most loop.rate_hz / 2 (" +
+                                                     fmt(0.5 * l.rate_hz) + " Hz), not " +
+                                                     fmt(l.velocity_cutoff_hz));
   }
-  parse_sources(root["sources"], c.loop);
-  read(root, "enable_on_start", "", c.enable_on_start);
-  validate(c.loop);
+  for (std::size_t i = 0; i < l.sources.size(); ++i) {
+    const SourceConfig& s = l.sources[i];
+    const std::string at = "sources[" + std::to_string(i) + "].";
+    const std::string fade = fmt(kMinFadePeriods) + " loop periods: a fade must not step";
+    require_at_least(s.fade_out_s, kMinFadePeriods * period_s, at + "fade_out_s", fade);
+    require_at_least(s.fade_in_s, kMinFadePeriods * period_s, at + "fade_in_s", fade);
+    require_at_least(s.stale_after_s, kMinStalePeriods * period_s, at + "stale_after_s",
+                     fmt(kMinStalePeriods) + " loop periods");
+  }
+  validate(l);
+}
+
+MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {
+  MasterConfig c;
+  master_schema(c).read_text(yaml_text, origin);
+  c.loop.dpk.wrench = c.loop.wrench;
+  validate(c);
   return c;
 }
 

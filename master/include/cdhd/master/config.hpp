@@ -38,8 +38,17 @@ struct MasterConfig {
   bool enable_on_start = false;
 };
 
-/// Parses YAML text; `origin` names the source in errors.
+/// Parses YAML text; `origin` names the source in errors. Every key has a range and a unit
+/// (master_config_keys()); unknown and duplicate keys, an empty or comment-only text and
+/// out-of-range values are errors. Ends with validate(MasterConfig).
 MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin = "<string>");
+/// The relations the single-key ranges cannot state (status_rate_hz <= rate_hz,
+/// velocity_cutoff_hz <= rate_hz / 2, fades of at least 4 loop periods, stale_after_s of at
+/// least 2 loop periods), then validate(LoopConfig). Call it again after overriding values
+/// (command-line options).
+void validate(const MasterConfig& config);
+/// Markdown table of the master config keys: key, type, range, unit, default, description.
+std::string master_config_keys();
 /// Loads a YAML file.
 MasterConfig load_master_config(const std::string& path);
 /// Path of the master config shipped under deploy/master.
