@@ -399,3 +399,29 @@ TEST(YamlBinding, PassthroughIsDescribedAndRegisteredOnce) {
   EXPECT_THROW(t.passthrough("<b>", accept), std::logic_error);
   EXPECT_THROW(t.passthrough("<c>", nullptr), std::logic_error);
 }
+
+TEST(YamlBinding, DescribeAlignsCellsWithNonAsciiUnits) {
+  double a = 1, b = 2;
+  YamlSchema s;
+  s.number("torque", &a, {.min = 0, .max = 5, .unit = "N·m", .optional = true});
+  s.number("spin", &b, {.min = 0, .max = 500, .unit = "µs", .optional = true});
+  const std::string d = s.describe();
+  // Every line has its column bars at the same character positions.
+  std::vector<std::vector<std::size_t>> bars;
+  std::size_t start = 0;
+  while (start < d.size()) {
+    const std::size_t end = d.find('\n', start);
+    std::vector<std::size_t> at;
+    std::size_t col = 0;
+    for (std::size_t i = start; i < end; ++i) {
+      const auto c = static_cast<unsigned char>(d[i]);
+      if ((c & 0xC0) == 0x80) continue;
+      if (c == '|') at.push_back(col);
+      ++col;
+    }
+    bars.push_back(at);
+    start = end + 1;
+  }
+  ASSERT_EQ(bars.size(), 4u) << d;
+  for (const auto& b : bars) EXPECT_EQ(b, bars[0]) << d;
+}

@@ -514,6 +514,14 @@ void YamlSchema::describe_into(const std::string& prefix,
   }
 }
 
+namespace {
+/// Characters (code points) of UTF-8 text, so that cells with "µs" or "N·m" line up.
+std::size_t columns(const std::string& s) {
+  return static_cast<std::size_t>(std::count_if(
+      s.begin(), s.end(), [](char c) { return (static_cast<unsigned char>(c) & 0xC0) != 0x80; }));
+}
+}  // namespace
+
 std::string YamlSchema::describe() const {
   std::vector<std::vector<std::string>> rows{
       {"key", "type", "range", "unit", "default", "description"}};
@@ -525,13 +533,13 @@ std::string YamlSchema::describe() const {
       for (std::size_t p = c.find('|'); p != std::string::npos; p = c.find('|', p + 2))
         c.replace(p, 1, "\\|");
     }
-    for (std::size_t i = 0; i < r.size(); ++i) width[i] = std::max(width[i], r[i].size());
+    for (std::size_t i = 0; i < r.size(); ++i) width[i] = std::max(width[i], columns(r[i]));
   }
   std::ostringstream os;
   auto line = [&](const std::vector<std::string>& r) {
     os << "|";
     for (std::size_t i = 0; i < r.size(); ++i)
-      os << " " << r[i] << std::string(width[i] - r[i].size(), ' ') << " |";
+      os << " " << r[i] << std::string(width[i] - columns(r[i]), ' ') << " |";
     os << "\n";
   };
   line(rows[0]);
