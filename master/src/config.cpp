@@ -41,17 +41,21 @@ void bind_loop(common::YamlSchema& l, LoopConfig& c) {
            num(1, 4000, "Hz", "<dev>/status rate, at most rate_hz"));
   l.number("fault_hold_s", &c.fault_hold_s,
            num(0, 60, "s", "FAULT: hold t_min pretension this long, then motor power off"));
-  l.number("max_cable_speed_mm_s", &c.max_cable_speed_mm_s,
+  l.number("max_cable_speed_mm_s", &c.estimator.max_cable_speed_mm_s,
            num(1, 10000, "mm/s", "a faster length change between two cycles is an encoder jump"));
-  l.number("max_dpk_residual_mm", &c.max_dpk_residual_mm,
+  l.number("max_dpk_residual_mm", &c.estimator.max_dpk_residual_mm,
            num(0.001, 5, "mm", "a larger DPK least-squares residual is a DPK failure"));
-  l.number("velocity_cutoff_hz", &c.velocity_cutoff_hz,
+  l.number("velocity_cutoff_hz", &c.estimator.velocity_cutoff_hz,
            num(1, 1000, "Hz", "low-pass of the finite-difference twist, at most rate_hz / 2"));
   l.boolean("pause_on_presence_lost", &c.pause_on_presence_lost,
             {.optional = true, .doc = "ENABLED -> PAUSED when the presence button drops"});
-  l.integer("dpk_max_iterations", &c.dpk.max_iterations,
+  l.integer("dpk_max_iterations", &c.estimator.dpk.max_iterations,
             {.min = 1, .max = 50, .optional = true, .doc = "DPK Newton iterations per cycle"});
-  l.choice("wrench", &c.wrench,
+  l.integer("cold_iterations_per_cycle", &c.estimator.cold_iterations_per_cycle,
+            {.min = 1, .max = 20, .optional = true, .doc = "cold start: DPK iterations per cycle (bounds the cycle time)"});
+  l.integer("cold_max_cycles", &c.estimator.cold_max_cycles,
+            {.min = 1, .max = 10000, .optional = true, .doc = "cold start: cycles before it has failed (FAULT)"});
+  l.choice("wrench", &c.estimator.wrench,
            {{"whole-hand", device::WrenchDefinition::kWholeHand},
             {"paper", device::WrenchDefinition::kPaper}},
            {.optional = true, .doc = "wrench definition (docs/model.md)"});
@@ -185,10 +189,10 @@ void validate(const MasterConfig& c) {
     throw ConfigError("loop.status_rate_hz", "must be at most loop.rate_hz (" + fmt(l.rate_hz) +
                                                  " Hz), not " + fmt(l.status_rate_hz));
   }
-  if (!(l.velocity_cutoff_hz <= 0.5 * l.rate_hz)) {
+  if (!(l.estimator.velocity_cutoff_hz <= 0.5 * l.rate_hz)) {
     throw ConfigError("loop.velocity_cutoff_hz", "must be at most loop.rate_hz / 2 (" +
                                                      fmt(0.5 * l.rate_hz) + " Hz), not " +
-                                                     fmt(l.velocity_cutoff_hz));
+                                                     fmt(l.estimator.velocity_cutoff_hz));
   }
   for (std::size_t i = 0; i < l.sources.size(); ++i) {
     const SourceConfig& s = l.sources[i];
@@ -205,7 +209,6 @@ void validate(const MasterConfig& c) {
 MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {
   MasterConfig c;
   master_schema(c).read_text(yaml_text, origin);
-  c.loop.dpk.wrench = c.loop.wrench;
   validate(c);
   return c;
 }

@@ -26,15 +26,8 @@ msg::Wrench7 to_si(const Vec7& f) noexcept {
 }
 
 device::EstimatorConfig estimator_config(const LoopConfig& c) {
-  device::EstimatorConfig e;
+  device::EstimatorConfig e = c.estimator;
   e.rate_hz = c.rate_hz;
-  e.max_cable_speed_mm_s = c.max_cable_speed_mm_s;
-  e.max_dpk_residual_mm = c.max_dpk_residual_mm;
-  e.velocity_cutoff_hz = c.velocity_cutoff_hz;
-  e.dpk = c.dpk;
-  e.cold_iterations_per_cycle = c.cold_iterations_per_cycle;
-  e.cold_max_cycles = c.cold_max_cycles;
-  e.wrench = c.wrench;
   return e;
 }
 
@@ -168,7 +161,7 @@ void HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
   const device::StaticsData* st = &estimator_.statics();
   device::Status s = device::Status::kOk;
   if (!estimator_.statics_valid()) {
-    s = device::statics(geometry_, estimator_.pose(), config_.wrench, statics_);
+    s = device::statics(geometry_, estimator_.pose(), config_.estimator.wrench, statics_);
     st = &statics_;
   }
   if (s == device::Status::kOk) {

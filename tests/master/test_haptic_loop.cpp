@@ -356,7 +356,7 @@ TEST_F(HapticLoopTest, ImplausibleEncoderJumpFaults) {
 
 TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
   LoopConfig cfg;
-  cfg.max_cable_speed_mm_s = 1e9;  // isolate the DPK check from the jump check
+  cfg.estimator.max_cable_speed_mm_s = 1e9;  // isolate the DPK check from the jump check
   build({}, cfg);
   enable();
   device::Vec8 offset = device::Vec8::Zero();
@@ -371,8 +371,8 @@ TEST_F(HapticLoopTest, DpkNonConvergenceFaults) {
 
 TEST_F(HapticLoopTest, ColdStartOnInconsistentLengthsIsBoundedPerCycleThenFaults) {
   LoopConfig cfg;
-  cfg.cold_iterations_per_cycle = 4;
-  cfg.cold_max_cycles = 25;
+  cfg.estimator.cold_iterations_per_cycle = 4;
+  cfg.estimator.cold_max_cycles = 25;
   build({}, cfg, false);
   device::Vec8 offset = device::Vec8::Zero();
   offset[0] = 40.0;  // lengths no pose can explain, from the first reading on
@@ -382,10 +382,10 @@ TEST_F(HapticLoopTest, ColdStartOnInconsistentLengthsIsBoundedPerCycleThenFaults
   while (step() != msg::OperatingStateKind::kFault && cycles < 200) {
     ++cycles;
     EXPECT_FALSE(loop->pose_valid());
-    EXPECT_LE(loop->estimator().dpk().iterations, cfg.cold_iterations_per_cycle);  // the per-cycle bound
+    EXPECT_LE(loop->estimator().dpk().iterations, cfg.estimator.cold_iterations_per_cycle);  // the per-cycle bound
   }
   EXPECT_GE(cycles, 10);  // the budget is spread over cycles, not spent in one
-  EXPECT_LE(cycles, cfg.cold_max_cycles + 5);
+  EXPECT_LE(cycles, cfg.estimator.cold_max_cycles + 5);
   EXPECT_EQ(loop->reason(), msg::StateReason::kDpkNotConverged);
   EXPECT_TRUE((loop->motor_tensions().array() == geometry.t_min()).all());
 }

@@ -106,13 +106,12 @@ sources:
   EXPECT_EQ(c.loop.rate_hz, 2000.0);
   EXPECT_EQ(c.loop.status_rate_hz, 50.0);
   EXPECT_EQ(c.loop.fault_hold_s, 1.5);
-  EXPECT_EQ(c.loop.max_cable_speed_mm_s, 3000.0);
-  EXPECT_EQ(c.loop.max_dpk_residual_mm, 0.25);
-  EXPECT_EQ(c.loop.velocity_cutoff_hz, 40.0);
+  EXPECT_EQ(c.loop.estimator.max_cable_speed_mm_s, 3000.0);
+  EXPECT_EQ(c.loop.estimator.max_dpk_residual_mm, 0.25);
+  EXPECT_EQ(c.loop.estimator.velocity_cutoff_hz, 40.0);
   EXPECT_FALSE(c.loop.pause_on_presence_lost);
-  EXPECT_EQ(c.loop.dpk.max_iterations, 12);
-  EXPECT_EQ(c.loop.wrench, device::WrenchDefinition::kPaper);
-  EXPECT_EQ(c.loop.dpk.wrench, device::WrenchDefinition::kPaper);
+  EXPECT_EQ(c.loop.estimator.dpk.max_iterations, 12);
+  EXPECT_EQ(c.loop.estimator.wrench, device::WrenchDefinition::kPaper);
   EXPECT_EQ(c.realtime.priority, 0);
   EXPECT_FALSE(c.realtime.lock_memory);
   EXPECT_EQ(c.realtime.cpu, -1);

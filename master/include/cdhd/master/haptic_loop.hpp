@@ -26,18 +26,22 @@
 
 namespace cdhd::master {
 
+/// The estimator's defaults in the loop: a warm solve takes 2 iterations on a 1 kHz trajectory,
+/// so 8 bounds a failing one.
+inline device::EstimatorConfig loop_estimator_defaults() {
+  device::EstimatorConfig e;
+  e.dpk.max_iterations = 8;
+  return e;
+}
+
 struct LoopConfig {
   double rate_hz = 1000.0;
   double status_rate_hz = 100.0;
-  double fault_hold_s = 2.0;             // FAULT: hold t_min this long, then motor power off
-  double max_cable_speed_mm_s = 2000.0;  // a faster length change between cycles is a jump
-  double max_dpk_residual_mm = 0.5;      // a larger least-squares residual is a DPK failure
-  double velocity_cutoff_hz = 50.0;      // low-pass of the finite-difference twist
-  bool pause_on_presence_lost = true;    // ENABLED -> PAUSED when the presence button drops
-  device::DpkOptions dpk{.max_iterations = 8};  // warm solve; 2 iterations on a 1 kHz trajectory
-  int cold_iterations_per_cycle = 6;     // bounded cold start: iterations per cycle ...
-  int cold_max_cycles = 100;             // ... and cycles before it has failed
-  device::WrenchDefinition wrench = device::WrenchDefinition::kWholeHand;
+  double fault_hold_s = 2.0;           // FAULT: hold t_min this long, then motor power off
+  bool pause_on_presence_lost = true;  // ENABLED -> PAUSED when the presence button drops
+  /// The pose estimator's settings (plausibility, DPK, twist filter, cold-start budget, wrench
+  /// definition of the statics); its rate_hz is this loop's.
+  device::EstimatorConfig estimator = loop_estimator_defaults();
   std::vector<SourceConfig> sources;
 };
 

@@ -24,9 +24,9 @@ struct SourceConfig {
   double max_force_n = 20.0;      // |F| saturation after the gain (direction kept)
   double max_moment_nm = 1.0;     // |M| saturation
   double max_grasp_nm = 0.3;      // |τρ| saturation
-  double reject_force_n = 200.0;  // a sample with |F| above this is rejected as out of range
-  double reject_moment_nm = 20.0;
-  double reject_grasp_nm = 5.0;
+  double reject_force_n = 100.0;  // a sample with |F| above this is rejected as out of range
+  double reject_moment_nm = 5.0;
+  double reject_grasp_nm = 1.0;
   double fade_out_s = 0.05;      // full contribution to zero on loss
   double fade_in_s = 0.5;        // zero to full contribution on return (soft start)
   double stale_after_s = 0.005;  // no new sample for this long: treated as lost
