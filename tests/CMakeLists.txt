@@ -69,3 +69,4 @@ add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/c
 add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_layering.sh
          $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)
 add_test(NAME cdhd_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_install.sh ${CMAKE_BINARY_DIR})
+add_test(NAME cdhd_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_format.sh ${CDHD_SOURCE_DIR})

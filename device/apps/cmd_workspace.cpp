@@ -1,7 +1,6 @@
 // `cdhd workspace ...` (volumes, central boundaries, corner margins, orientation boxes,
 // pictures) and `cdhd design` (differential evolution over the 14 design parameters).
 #include <CLI/CLI.hpp>
-#include "cdhd/common/deploy_paths.hpp"
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/workspace_model.hpp"
 #include "commands.hpp"
@@ -53,7 +53,8 @@ struct CommonArgs {
 
 void add_common(CLI::App* cmd, CommonArgs& a, bool volume_options) {
   cmd->add_option("-c,--config", a.config, "device config (YAML)")->check(CLI::ExistingFile);
-  cmd->add_option("--params", a.params, "P1..P14 (mm, docs/model.md §7 reading) instead of a config");
+  cmd->add_option("--params", a.params,
+                  "P1..P14 (mm, docs/model.md §7 reading) instead of a config");
   cmd->add_option("--wrench-def", a.wrench, "wrench definition: whole-hand or paper")
       ->check(CLI::IsMember({"whole-hand", "paper"}));
   cmd->add_option("--criterion", a.criterion,
@@ -281,7 +282,8 @@ void plot(const std::string& summary_json,
           const std::string& out_prefix) {
   const std::string py = python_interpreter();
   const std::string script = cdhd::common::deploy_file("tools/plot_workspace.py");
-  if (!std::filesystem::exists(script)) throw std::runtime_error("picture script not found: " + script);
+  if (!std::filesystem::exists(script))
+    throw std::runtime_error("picture script not found: " + script);
   if (std::system((py + " -c 'import matplotlib' >/dev/null 2>&1").c_str()) != 0) {
     throw std::runtime_error(
         "pictures need python3 with matplotlib (Debian: apt-get install python3-matplotlib); " +

@@ -13,18 +13,22 @@ namespace cdhd::device {
 namespace {
 
 void check_de(const std::vector<double>& lo, const std::vector<double>& hi, const DeOptions& o) {
-  if (lo.empty() || lo.size() != hi.size()) throw std::invalid_argument("bounds: lo and hi must have the same non-zero size");
+  if (lo.empty() || lo.size() != hi.size())
+    throw std::invalid_argument("bounds: lo and hi must have the same non-zero size");
   for (std::size_t i = 0; i < lo.size(); ++i) {
     if (!(std::isfinite(lo[i]) && std::isfinite(hi[i]) && lo[i] < hi[i])) {
-      throw std::invalid_argument("bounds: parameter " + std::to_string(i + 1) + " needs finite lo < hi");
+      throw std::invalid_argument("bounds: parameter " + std::to_string(i + 1) +
+                                  " needs finite lo < hi");
     }
   }
-  if (o.population != 0 && o.population < 5) throw std::invalid_argument("population: must be 0 (auto) or >= 5");
+  if (o.population != 0 && o.population < 5)
+    throw std::invalid_argument("population: must be 0 (auto) or >= 5");
   if (o.generations < 1) throw std::invalid_argument("generations: must be >= 1");
   if (!(o.mutation_min > 0.0 && o.mutation_min <= o.mutation_max && o.mutation_max <= 2.0)) {
     throw std::invalid_argument("mutation: must satisfy 0 < min <= max <= 2");
   }
-  if (!(o.crossover >= 0.0 && o.crossover <= 1.0)) throw std::invalid_argument("crossover: must be in [0, 1]");
+  if (!(o.crossover >= 0.0 && o.crossover <= 1.0))
+    throw std::invalid_argument("crossover: must be in [0, 1]");
   if (o.restarts < 0) throw std::invalid_argument("restarts: must be >= 0");
   if (o.stall_generations < 1) throw std::invalid_argument("stall_generations: must be >= 1");
 }
@@ -36,7 +40,9 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
                                 const std::vector<std::vector<double>>& initial) {
   check_de(lo, hi, opt);
   const auto t0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   const std::size_t dim = lo.size();
   const std::size_t np = opt.population > 0 ? static_cast<std::size_t>(opt.population) : 10 * dim;
   std::mt19937_64 rng(opt.seed);
@@ -66,14 +72,16 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
       std::iota(perm.begin(), perm.end(), 0);
       std::shuffle(perm.begin(), perm.end(), rng);
       for (std::size_t i = 0; i < np; ++i) {
-        pop[i][j] = lo[j] + (hi[j] - lo[j]) * (static_cast<double>(perm[i]) + unit(rng)) / static_cast<double>(np);
+        pop[i][j] = lo[j] + (hi[j] - lo[j]) * (static_cast<double>(perm[i]) + unit(rng)) /
+                                static_cast<double>(np);
       }
     }
     std::size_t seeded = 0;
     if (run == 0) {
       for (const auto& x : initial) {
         if (seeded >= np) break;
-        if (x.size() != dim) throw std::invalid_argument("initial: a start vector has the wrong size");
+        if (x.size() != dim)
+          throw std::invalid_argument("initial: a start vector has the wrong size");
         pop[seeded] = x;
         clip(pop[seeded]);
         ++seeded;
@@ -82,7 +90,9 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
       pop[0] = res.best;  // elitist restart
     }
     evaluate_all(pop, f);
-    auto best_index = [&] { return static_cast<std::size_t>(std::min_element(f.begin(), f.end()) - f.begin()); };
+    auto best_index = [&] {
+      return static_cast<std::size_t>(std::min_element(f.begin(), f.end()) - f.begin());
+    };
     std::size_t b = best_index();
     if (f[b] < res.best_cost) {
       res.best_cost = f[b];
@@ -95,15 +105,22 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
       const double F = opt.mutation_min + (opt.mutation_max - opt.mutation_min) * unit(rng);
       for (std::size_t i = 0; i < np; ++i) {
         std::size_t r1, r2, r3;
-        do r1 = pick(np); while (r1 == i);
-        do r2 = pick(np); while (r2 == i || r2 == r1);
-        do r3 = pick(np); while (r3 == i || r3 == r1 || r3 == r2);
+        do r1 = pick(np);
+        while (r1 == i);
+        do r2 = pick(np);
+        while (r2 == i || r2 == r1);
+        do r3 = pick(np);
+        while (r3 == i || r3 == r1 || r3 == r2);
         const std::size_t jrand = pick(dim);
         for (std::size_t j = 0; j < dim; ++j) {
           double v = 0.0;
           switch (opt.strategy) {
-            case DeStrategy::kBest1Bin: v = pop[b][j] + F * (pop[r1][j] - pop[r2][j]); break;
-            case DeStrategy::kRand1Bin: v = pop[r1][j] + F * (pop[r2][j] - pop[r3][j]); break;
+            case DeStrategy::kBest1Bin:
+              v = pop[b][j] + F * (pop[r1][j] - pop[r2][j]);
+              break;
+            case DeStrategy::kRand1Bin:
+              v = pop[r1][j] + F * (pop[r2][j] - pop[r3][j]);
+              break;
             case DeStrategy::kCurrentToBest1Bin:
               v = pop[i][j] + F * (pop[b][j] - pop[i][j]) + F * (pop[r1][j] - pop[r2][j]);
               break;
@@ -133,7 +150,8 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
       }
       if (opt.progress) {
         std::vector<double> sorted = f;
-        std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(np / 2), sorted.end());
+        std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(np / 2),
+                         sorted.end());
         DeProgress p;
         p.restart = run;
         p.generation = gen + 1;
@@ -226,8 +244,8 @@ DesignScore evaluate_design(const DesignVector& p, const DesignObjectiveOptions&
     const OrientationRanges& r = opt.ranges;
     const double tilt = std::max(r.theta_hi.x(), r.theta_hi.y());
     const double roll = r.theta_hi.z();
-    const OrientationBox box =
-        largest_orientation_box(g, spec.centre, tilt, roll, r.rho_lo, r.rho_hi, 2e-3, 1.0, 4, opt.wrench);
+    const OrientationBox box = largest_orientation_box(g, spec.centre, tilt, roll, r.rho_lo,
+                                                       r.rho_hi, 2e-3, 1.0, 4, opt.wrench);
     if (box.scale <= 0.0) {
       s.cost = 3.0 - box.limiting.worst() + degeneracy;
     } else {
@@ -246,7 +264,8 @@ DesignScore evaluate_design(const DesignVector& p, const DesignObjectiveOptions&
 }
 
 DesignOptimiserResult optimise_design(const DesignObjectiveOptions& objective, const DeOptions& de,
-                                      const DesignBounds& bounds, const std::vector<DesignVector>& initial) {
+                                      const DesignBounds& bounds,
+                                      const std::vector<DesignVector>& initial) {
   auto to_design = [](const std::vector<double>& x) {
     DesignVector p{};
     std::copy(x.begin(), x.end(), p.begin());
@@ -258,8 +277,8 @@ DesignOptimiserResult optimise_design(const DesignObjectiveOptions& objective, c
   for (const auto& d : initial) starts.emplace_back(d.begin(), d.end());
   DesignOptimiserResult r;
   r.search = differential_evolution(
-      [&](const std::vector<double>& x) { return evaluate_design(to_design(x), objective).cost; }, lo, hi, de,
-      starts);
+      [&](const std::vector<double>& x) { return evaluate_design(to_design(x), objective).cost; },
+      lo, hi, de, starts);
   r.best = to_design(r.search.best);
   r.score = evaluate_design(r.best, objective);
   return r;
@@ -269,7 +288,8 @@ DesignVector parameters_from_spec(const GeometrySpec& s) {
   auto expect = [&](int j, double x, double y, bool check_y) {
     const Vec3& q = s.anchors[static_cast<std::size_t>(j)];
     if (std::abs(q.x() - x) > 1e-6 || (check_y && std::abs(q.y() - y) > 1e-6)) {
-      throw ConfigError("anchors.Q" + std::to_string(j + 1), "does not follow the 14-parameter reading (docs/model.md §7)");
+      throw ConfigError("anchors.Q" + std::to_string(j + 1),
+                        "does not follow the 14-parameter reading (docs/model.md §7)");
     }
   };
   for (int j : {0, 2, 4}) {
@@ -277,15 +297,16 @@ DesignVector parameters_from_spec(const GeometrySpec& s) {
     const Vec3& q = s.anchors[static_cast<std::size_t>(j)];
     const Vec3& m = s.anchors[static_cast<std::size_t>(j + 1)];
     if ((m - Vec3(-q.x(), q.y(), q.z())).norm() > 1e-6) {
-      throw ConfigError("anchors.Q" + std::to_string(j + 2), "is not the mirror image of Q" + std::to_string(j + 1));
+      throw ConfigError("anchors.Q" + std::to_string(j + 2),
+                        "is not the mirror image of Q" + std::to_string(j + 1));
     }
   }
   expect(6, 0.0, 350.0, true);
   expect(7, 0.0, 350.0, true);
   const auto& a = s.anchors;
   const auto& l = s.passive;
-  return {a[0].y(), a[0].z(), a[2].y(), a[2].z(), a[4].y(), a[4].z(), a[6].z(), a[7].z(),
-          l.l9,     l.l11,    l.l13,    l.l14,    l.l16,    l.l17};
+  return {a[0].y(), a[0].z(), a[2].y(), a[2].z(), a[4].y(), a[4].z(), a[6].z(),
+          a[7].z(), l.l9,     l.l11,    l.l13,    l.l14,    l.l16,    l.l17};
 }
 
 }  // namespace cdhd::device

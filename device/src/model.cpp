@@ -13,14 +13,24 @@ namespace {
 constexpr int kC1 = 0, kC2 = 1, kC3 = 2, kC4 = 3, kC5 = 4, kC6 = 5;
 
 constexpr std::array<CableEnds, 18> kCables{{
-    {-1, kC1, 0}, {-1, kC1, 1}, {-1, kC2, 2}, {-1, kC2, 3},  // 1-4: frame - handle
-    {-1, kC3, 4}, {-1, kC4, 5}, {-1, kC5, 6}, {-1, kC6, 7},  // 5-8: frame - fingers, nodes
-    {kC3, kC5, -1}, {kC4, kC5, -1},                          // 9, 10
-    {kC4, kC6, -1}, {kC3, kC6, -1},                          // 11, 12
-    {kC1, kC5, -1},                                          // 13
-    {kC1, kC3, -1}, {kC1, kC4, -1},                          // 14, 15
-    {kC2, kC6, -1},                                          // 16
-    {kC2, kC3, -1}, {kC2, kC4, -1},                          // 17, 18
+    {-1, kC1, 0},
+    {-1, kC1, 1},
+    {-1, kC2, 2},
+    {-1, kC2, 3},  // 1-4: frame - handle
+    {-1, kC3, 4},
+    {-1, kC4, 5},
+    {-1, kC5, 6},
+    {-1, kC6, 7},  // 5-8: frame - fingers, nodes
+    {kC3, kC5, -1},
+    {kC4, kC5, -1},  // 9, 10
+    {kC4, kC6, -1},
+    {kC3, kC6, -1},  // 11, 12
+    {kC1, kC5, -1},  // 13
+    {kC1, kC3, -1},
+    {kC1, kC4, -1},  // 14, 15
+    {kC2, kC6, -1},  // 16
+    {kC2, kC3, -1},
+    {kC2, kC4, -1},  // 17, 18
 }};
 
 inline Mat3 skew(const Vec3& v) {
@@ -49,18 +59,27 @@ constexpr int kRowFH = 0, kRowTauH = 3, kRowC3 = 6, kRowC4 = 9, kRowC5 = 12, kRo
 
 const char* to_string(Status s) noexcept {
   switch (s) {
-    case Status::kOk: return "ok";
-    case Status::kNoClosure: return "platform cannot close";
-    case Status::kNonFinite: return "non-finite input";
-    case Status::kSingular: return "singular configuration";
-    case Status::kOutsideWorkspace: return "outside the full workspace";
-    case Status::kPretensionInfeasible: return "pretension infeasible";
-    case Status::kNotConverged: return "not converged";
+    case Status::kOk:
+      return "ok";
+    case Status::kNoClosure:
+      return "platform cannot close";
+    case Status::kNonFinite:
+      return "non-finite input";
+    case Status::kSingular:
+      return "singular configuration";
+    case Status::kOutsideWorkspace:
+      return "outside the full workspace";
+    case Status::kPretensionInfeasible:
+      return "pretension infeasible";
+    case Status::kNotConverged:
+      return "not converged";
   }
   return "unknown";
 }
 
-const std::array<CableEnds, 18>& cable_table() noexcept { return kCables; }
+const std::array<CableEnds, 18>& cable_table() noexcept {
+  return kCables;
+}
 
 Mat3 rotation_from_vector(const Vec3& theta) noexcept {
   const double angle = theta.norm();
@@ -85,7 +104,8 @@ Status platform_local(const Geometry& g, double rho, Mat3x6& local) noexcept {
   const auto& p = g.spec().passive;
   Vec3 c5, c6;
   if (!node_point(local.col(kC1), p.l13, local.col(kC3), p.l9, +1.0, c5)) return Status::kNoClosure;
-  if (!node_point(local.col(kC2), p.l16, local.col(kC3), p.l11, -1.0, c6)) return Status::kNoClosure;
+  if (!node_point(local.col(kC2), p.l16, local.col(kC3), p.l11, -1.0, c6))
+    return Status::kNoClosure;
   local.col(kC5) = c5;
   local.col(kC6) = c6;
   return Status::kOk;
@@ -184,7 +204,8 @@ namespace {
 
 // Eliminates the passive tensions (docs/model.md §5): A22 t_p = -A21 t_a, so t_p = -X t_a with
 // X = A22^-1 A21, and A_p^T = A11 - A12 X maps active tensions to the wrench.
-Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x, Mat8x7& a_p) noexcept {
+Status eliminate_passive(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x,
+                         Mat8x7& a_p) noexcept {
   const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(at.block<10, 10>(7, 8));
   const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
   if (!(pivots.minCoeff() > 1e-12 * pivots.maxCoeff())) return Status::kSingular;
@@ -292,8 +313,11 @@ Status distribute(const Mat17x18& at, const NullSpace& ns, const Vec7& f, double
   // A_p^T t_a = f (A_p = Q R, so t_a = Q1 R1^-T f), passive part -X t_a. Any particular
   // solution gives the same line t_f + λ t0, hence the same final tensions.
   Vec8 y = Vec8::Zero();
-  y.head<7>() = ns.qr.matrixQR().topLeftCorner<7, 7>().template triangularView<Eigen::Upper>()
-                    .transpose().solve(f);
+  y.head<7>() = ns.qr.matrixQR()
+                    .topLeftCorner<7, 7>()
+                    .template triangularView<Eigen::Upper>()
+                    .transpose()
+                    .solve(f);
   Vec18 tf;
   tf.head<8>() = ns.qr.householderQ() * y;
   tf.tail<10>() = -ns.x * tf.head<8>();

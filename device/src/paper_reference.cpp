@@ -24,8 +24,8 @@ Eigen::VectorXd min_tensions(const Eigen::VectorXd& tp, const Eigen::VectorXd& t
 
 }  // namespace
 
-Tensions distribute(const Eigen::MatrixXd& at, const Eigen::VectorXd& f, double t_min,
-                    double t_max, double tol) {
+Tensions distribute(const Eigen::MatrixXd& at, const Eigen::VectorXd& f, double t_min, double t_max,
+                    double tol) {
   Tensions out;
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(at, Eigen::ComputeFullV);
   out.t0 = svd.matrixV().col(at.cols() - 1);
@@ -45,8 +45,10 @@ Tensions distribute(const Eigen::MatrixXd& at, const Eigen::VectorXd& f, double 
   if (min_tensions(0.0 * tp, out.t0, t_min).maxCoeff() > t_max) return out;
   while (hi - lo > tol) {
     const double mid = 0.5 * (lo + hi);
-    if (min_tensions(mid * tp, out.t0, t_min).maxCoeff() <= t_max) lo = mid;
-    else hi = mid;
+    if (min_tensions(mid * tp, out.t0, t_min).maxCoeff() <= t_max)
+      lo = mid;
+    else
+      hi = mid;
   }
   out.scale = lo;
   out.t = min_tensions(lo * tp, out.t0, t_min);
@@ -77,8 +79,8 @@ DpkResult dpk(const Geometry& g, const Vec8& q, const Vec7& guess, int max_itera
     const Eigen::VectorXd r = Eigen::VectorXd(q - k.q);
     const Eigen::VectorXd delta = -pinv(ap) * r;
     out.p.head<3>() += delta.head(3);
-    const Mat3 R = rotation_from_vector(Vec3(delta.segment(3, 3))) *
-                   rotation_from_vector(out.p.segment<3>(3));
+    const Mat3 R =
+        rotation_from_vector(Vec3(delta.segment(3, 3))) * rotation_from_vector(out.p.segment<3>(3));
     out.p.segment<3>(3) = vector_from_rotation(R);
     out.p[6] += delta[6];
     out.iterations = it;

@@ -16,7 +16,8 @@
 namespace cdhd::device {
 
 void parallel_for(std::size_t n, int threads, const std::function<void(std::size_t)>& fn) {
-  const std::size_t workers = std::min<std::size_t>(n, static_cast<std::size_t>(std::max(1, threads)));
+  const std::size_t workers =
+      std::min<std::size_t>(n, static_cast<std::size_t>(std::max(1, threads)));
   if (workers <= 1) {
     for (std::size_t i = 0; i < n; ++i) fn(i);
     return;
@@ -43,7 +44,8 @@ void parallel_for(std::size_t n, int threads, const std::function<void(std::size
   if (error) std::rethrow_exception(error);
 }
 
-RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit, const RayOptions& opt) {
+RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit,
+                   const RayOptions& opt) {
   RayMarch m;
   if (!(limit > 0.0)) {
     m.reached_limit = true;
@@ -93,7 +95,8 @@ RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit, c
 }
 
 Octahedron subdivided_octahedron(int n) {
-  if (n < 1) throw std::invalid_argument("subdivisions: must be at least 1, got " + std::to_string(n));
+  if (n < 1)
+    throw std::invalid_argument("subdivisions: must be at least 1, got " + std::to_string(n));
   Octahedron o;
   std::map<std::array<int, 3>, int> index;
   auto vertex = [&](int i, int j, int k) {
@@ -101,7 +104,8 @@ Octahedron subdivided_octahedron(int n) {
     auto it = index.find(key);
     if (it != index.end()) return it->second;
     const int id = static_cast<int>(o.vertices.size());
-    o.vertices.emplace_back(static_cast<double>(i) / n, static_cast<double>(j) / n, static_cast<double>(k) / n);
+    o.vertices.emplace_back(static_cast<double>(i) / n, static_cast<double>(j) / n,
+                            static_cast<double>(k) / n);
     index.emplace(key, id);
     return id;
   };
@@ -149,7 +153,8 @@ double box_limit(const Vec3& c, const Vec3& d, const Vec3& lo, const Vec3& hi) {
 
 void check_options(const VolumeOptions& opt) {
   if (opt.subdivisions < 1 || opt.subdivisions > 256) {
-    throw std::invalid_argument("subdivisions: must be in [1, 256], got " + std::to_string(opt.subdivisions));
+    throw std::invalid_argument("subdivisions: must be in [1, 256], got " +
+                                std::to_string(opt.subdivisions));
   }
   if (!(opt.tolerance > 0.0) || !std::isfinite(opt.tolerance)) {
     throw std::invalid_argument("tolerance: must be positive and finite");
@@ -162,7 +167,8 @@ void check_options(const VolumeOptions& opt) {
 
 }  // namespace
 
-VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre, const VolumeOptions& opt) {
+VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre,
+                         const VolumeOptions& opt) {
   check_options(opt);
   if (!centre.allFinite() || !((centre - opt.box_min).array() > 0.0).all() ||
       !((opt.box_max - centre).array() > 0.0).all()) {
@@ -186,7 +192,8 @@ VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre, const
     const RayOptions ray_opt{opt.tolerance, opt.ray_samples};
     parallel_for(r.rays.size(), opt.threads, [&](std::size_t i) {
       WorkspaceRay& ray = r.rays[i];
-      ray.march = march_ray([&](double s) { return inside(centre + s * ray.dir); }, ray.limit, ray_opt);
+      ray.march =
+          march_ray([&](double s) { return inside(centre + s * ray.dir); }, ray.limit, ray_opt);
     });
     for (const auto& ray : r.rays) {
       r.evaluations += static_cast<std::size_t>(ray.march.evaluations);
@@ -201,7 +208,8 @@ VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre, const
       const WorkspaceRay& rc = r.rays[t[2]];
       const double la = ra.march.exit, lb = rb.march.exit, lc = rc.march.exit;
       v_poly += (la * ra.dir).cross(lb * rb.dir).dot(lc * rc.dir) / 6.0;
-      v_quad += solid_angle(ra.dir, rb.dir, rc.dir) * (la * la * la + lb * lb * lb + lc * lc * lc) / 9.0;
+      v_quad +=
+          solid_angle(ra.dir, rb.dir, rc.dir) * (la * la * la + lb * lb * lb + lc * lc * lc) / 9.0;
     }
     r.volume = v_quad;
     r.volume_polyhedron = v_poly;
@@ -218,7 +226,8 @@ CentralBoundaries central_boundaries(const PosePredicate& inside, const Vec7& ce
       throw std::invalid_argument("central boundaries: centre coordinate " + std::to_string(k) +
                                   " outside its search limits");
     }
-    if (!(tolerance[k] > 0.0)) throw std::invalid_argument("central boundaries: tolerance must be positive");
+    if (!(tolerance[k] > 0.0))
+      throw std::invalid_argument("central boundaries: tolerance must be positive");
   }
   CentralBoundaries b;
   b.centre = centre;
@@ -256,9 +265,10 @@ void write_boundary_csv(const std::string& path, const VolumeResult& r) {
   for (std::size_t i = 0; i < r.rays.size(); ++i) {
     const auto& ray = r.rays[i];
     const Vec3 p = ray.point(r.centre);
-    f << i << ',' << ray.u.x() << ',' << ray.u.y() << ',' << ray.u.z() << ',' << p.x() << ',' << p.y() << ','
-      << p.z() << ',' << ray.march.exit << ',' << ray.limit << ',' << (ray.march.reached_limit ? 1 : 0) << ','
-      << (ray.march.gap ? 1 : 0) << ',' << ray.march.reentry << '\n';
+    f << i << ',' << ray.u.x() << ',' << ray.u.y() << ',' << ray.u.z() << ',' << p.x() << ','
+      << p.y() << ',' << p.z() << ',' << ray.march.exit << ',' << ray.limit << ','
+      << (ray.march.reached_limit ? 1 : 0) << ',' << (ray.march.gap ? 1 : 0) << ','
+      << ray.march.reentry << '\n';
   }
   if (!f) throw std::runtime_error(path + ": write failed");
 }
@@ -266,8 +276,10 @@ void write_boundary_csv(const std::string& path, const VolumeResult& r) {
 void write_boundary_ply(const std::string& path, const VolumeResult& r) {
   std::ofstream f = open_out(path);
   f << "ply\nformat ascii 1.0\ncomment cdhd workspace boundary, mm\n"
-    << "element vertex " << r.rays.size() << "\nproperty float x\nproperty float y\nproperty float z\n"
-    << "element face " << r.triangles.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+    << "element vertex " << r.rays.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\n"
+    << "element face " << r.triangles.size()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
   for (const auto& ray : r.rays) {
     const Vec3 p = ray.point(r.centre);
     f << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';

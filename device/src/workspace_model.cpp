@@ -41,7 +41,8 @@ double criterion_margin(const Vec18& t0, WorkspaceCriterion c, int* weakest,
   return max > 0.0 ? min / max : kFailedMargin;
 }
 
-OrientationRanges OrientationRanges::symmetric(double tilt, double roll, double rho_lo, double rho_hi) {
+OrientationRanges OrientationRanges::symmetric(double tilt, double roll, double rho_lo,
+                                               double rho_hi) {
   OrientationRanges r;
   r.theta_lo = Vec3(-tilt, -tilt, -roll);
   r.theta_hi = Vec3(tilt, tilt, roll);
@@ -110,7 +111,8 @@ double CornerMargins::worst() const {
 int CornerMargins::worst_index() const {
   int best = -1;
   for (std::size_t i = 0; i < margins.size(); ++i) {
-    if (best < 0 || margins[i].margin < margins[static_cast<std::size_t>(best)].margin) best = static_cast<int>(i);
+    if (best < 0 || margins[i].margin < margins[static_cast<std::size_t>(best)].margin)
+      best = static_cast<int>(i);
   }
   return best;
 }
@@ -174,7 +176,8 @@ VolumeResult useful_volume(const Geometry& g, const OrientationRanges& r, const 
   r.validate();
   const std::vector<Vec4> corners = box_corners(r);
   return star_volume(
-      [&](const Vec3& x) { return in_useful_workspace(g, x, corners, def, criterion); }, centre, opt);
+      [&](const Vec3& x) { return in_useful_workspace(g, x, corners, def, criterion); }, centre,
+      opt);
 }
 
 CentralBoundaries full_central_boundaries(const Geometry& g, const Vec7& centre_pose,
@@ -184,7 +187,8 @@ CentralBoundaries full_central_boundaries(const Geometry& g, const Vec7& centre_
   Vec7 lo, hi, tol;
   lo << g.spec().frame.min, Vec3::Constant(-half_pi), 1e-6;
   hi << g.spec().frame.max, Vec3::Constant(half_pi), half_pi - 1e-6;
-  tol << Vec3::Constant(opt.length_tolerance), Vec3::Constant(opt.angle_tolerance), opt.angle_tolerance;
+  tol << Vec3::Constant(opt.length_tolerance), Vec3::Constant(opt.angle_tolerance),
+      opt.angle_tolerance;
   return central_boundaries([&](const Vec7& p) { return in_full_workspace(g, p, def, criterion); },
                             centre_pose, lo, hi, tol, opt.samples, opt.threads);
 }
@@ -198,7 +202,9 @@ OrientationBox largest_orientation_box(const Geometry& g, const Vec3& position, 
   }
   // Keep every corner angle below 90°.
   s_max = std::min(s_max, 0.5 * std::numbers::pi / std::max(tilt_ratio, roll_ratio));
-  auto box = [&](double s) { return OrientationRanges::symmetric(s * tilt_ratio, s * roll_ratio, rho_lo, rho_hi); };
+  auto box = [&](double s) {
+    return OrientationRanges::symmetric(s * tilt_ratio, s * roll_ratio, rho_lo, rho_hi);
+  };
   auto box_inside = [&](double s) {
     return corner_margins(g, position, box(s), def, criterion).worst() > 0.0;
   };

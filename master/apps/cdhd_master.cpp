@@ -1,22 +1,21 @@
 // `cdhd-master`: the master-side haptic process. Loop thread at 1-4 kHz on a device backend
 // (the simulated device: `--device sim`), DDS edge on the configured participant profile,
 // spdlog outside the loop, clean shutdown on SIGINT / SIGTERM with a final summary.
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <array>
 #include <chrono>
-#include <cstring>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
-
-#include <spdlog/spdlog.h>
-
-#include <nlohmann/json.hpp>
 
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
@@ -52,21 +51,26 @@ void log_event(const LoopEvent& e, const HapticLoop& loop) {
       break;
     case LoopEventKind::kCommandRefused:
       spdlog::warn("command '{}' refused in state {}",
-                   msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)), msg::to_string(e.state));
+                   msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)),
+                   msg::to_string(e.state));
       break;
     case LoopEventKind::kCommandUnsupported:
       spdlog::warn("command '{}' (code {}) not supported by this loop: refused",
                    msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)), e.code);
       break;
     case LoopEventKind::kSampleRejected:
-      spdlog::warn("force source '{}': sample rejected ({}); further rejections of this burst are counted only",
-                   source_name(e.source), to_string(static_cast<RejectCause>(e.code)));
+      spdlog::warn(
+          "force source '{}': sample rejected ({}); further rejections of this burst are counted "
+          "only",
+          source_name(e.source), to_string(static_cast<RejectCause>(e.code)));
       break;
     case LoopEventKind::kSourceLost: {
       int& n = g_losses_logged[e.source % kMaxSources];
       if (n < kLoggedLosses) {
-        spdlog::warn("force source '{}' lost (deadline, liveliness or stale): fading out{}", source_name(e.source),
-                     n + 1 == kLoggedLosses ? "; further losses are counted in the summary only" : "");
+        spdlog::warn(
+            "force source '{}' lost (deadline, liveliness or stale): fading out{}",
+            source_name(e.source),
+            n + 1 == kLoggedLosses ? "; further losses are counted in the summary only" : "");
       }
       ++n;
       break;
@@ -91,18 +95,24 @@ void drain_events(HapticLoop& loop) {
   while (loop.events().pop(e)) log_event(e, loop);
 }
 
-double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
+double us(std::int64_t ns) {
+  return 1e-3 * static_cast<double>(ns);
+}
 
 /// Percentiles of a duration histogram in µs, for the summary.
 template <typename Histogram>
 nlohmann::json percentiles_us(const Histogram& h) {
-  return {{"p50", us(h.percentile(0.5))}, {"p90", us(h.percentile(0.9))}, {"p99", us(h.percentile(0.99))},
-          {"p999", us(h.percentile(0.999))}, {"max", us(h.max())}, {"count", h.count()}};
+  return {{"p50", us(h.percentile(0.5))},
+          {"p90", us(h.percentile(0.9))},
+          {"p99", us(h.percentile(0.99))},
+          {"p999", us(h.percentile(0.999))},
+          {"max", us(h.max())},
+          {"count", h.count()}};
 }
 
 /// Prints the final summary (and writes it as JSON when `json_path` is set).
-void summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds, double rate_hz,
-               double elapsed_s, const std::string& json_path) {
+void summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds,
+               double rate_hz, double elapsed_s, const std::string& json_path) {
   const common::LoopThreadStats& t = thread.stats();
   const msg::LoopCounters& c = loop.counters();
   nlohmann::json js = {{"rate_hz", rate_hz},
@@ -123,26 +133,31 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                        {"sources", nlohmann::json::array()},
                        {"topics", nlohmann::json::array()}};
 
-  spdlog::info("summary: {} cycles in {:.3f} s at {} Hz, {} overruns ({} periods skipped)", t.cycles,
-               elapsed_s, rate_hz, t.overruns, t.skipped_periods);
-  spdlog::info("summary: period jitter p50 {:.1f} us, p99 {:.1f} us, p99.9 {:.1f} us, max {:.1f} us; "
-               "wake-up latency p99 {:.1f} us; cycle time p50 {:.1f} us, max {:.1f} us",
-               us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)),
-               us(t.jitter.percentile(0.999)), us(t.jitter.max()), us(t.latency.percentile(0.99)),
-               us(t.compute.percentile(0.5)), us(t.compute.max()));
-  spdlog::info("summary: final state {} ({}); poses {}, DPK failures {}, scaled cycles {}, "
-               "distribution failures {}, commands refused {}", msg::to_string(loop.state()),
-               msg::to_string(loop.reason()), c.poses, c.dpk_failures, c.scaled_cycles,
-               c.distribution_failures, c.commands_refused);
+  spdlog::info("summary: {} cycles in {:.3f} s at {} Hz, {} overruns ({} periods skipped)",
+               t.cycles, elapsed_s, rate_hz, t.overruns, t.skipped_periods);
+  spdlog::info(
+      "summary: period jitter p50 {:.1f} us, p99 {:.1f} us, p99.9 {:.1f} us, max {:.1f} us; "
+      "wake-up latency p99 {:.1f} us; cycle time p50 {:.1f} us, max {:.1f} us",
+      us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)), us(t.jitter.percentile(0.999)),
+      us(t.jitter.max()), us(t.latency.percentile(0.99)), us(t.compute.percentile(0.5)),
+      us(t.compute.max()));
+  spdlog::info(
+      "summary: final state {} ({}); poses {}, DPK failures {}, scaled cycles {}, "
+      "distribution failures {}, commands refused {}",
+      msg::to_string(loop.state()), msg::to_string(loop.reason()), c.poses, c.dpk_failures,
+      c.scaled_cycles, c.distribution_failures, c.commands_refused);
   const SourceArbiter& sources = loop.sources();
   for (int i = 0; i < sources.count(); ++i) {
     const msg::SourceState& s = sources.state(i);
     const RttHistogram& r = sources.rtt(i);
     const SourceConfig& cfg = sources.config(i);
-    spdlog::info("summary: source '{}' (id {}): accepted {}, rejected {}, superseded {}, deadline "
-                 "misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
-                 cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.deadline_missed, s.weight, r.count(),
-                 us(r.percentile(0.5)), us(r.percentile(0.9)), us(r.percentile(0.99)), us(r.max()));
+    spdlog::info(
+        "summary: source '{}' (id {}): accepted {}, rejected {}, superseded {}, deadline "
+        "misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, "
+        "max {:.1f} us",
+        cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.deadline_missed, s.weight,
+        r.count(), us(r.percentile(0.5)), us(r.percentile(0.9)), us(r.percentile(0.99)),
+        us(r.max()));
     js["sources"].push_back({{"name", cfg.name},
                              {"id", cfg.id},
                              {"accepted", s.accepted},
@@ -154,8 +169,9 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
   }
   if (dds != nullptr) {
     for (const TopicCounters& tc : dds->traffic()) {
-      spdlog::info("summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
-                   tc.topic, tc.sent, tc.received, tc.lost, tc.deadline_missed, tc.matched);
+      spdlog::info(
+          "summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
+          tc.topic, tc.sent, tc.received, tc.lost, tc.deadline_missed, tc.matched);
       js["topics"].push_back({{"topic", tc.topic},
                               {"sent", tc.sent},
                               {"received", tc.received},
@@ -191,27 +207,35 @@ int main(int argc, char** argv) {
   bool no_dds = false;
   int wait_sources = 0;
   double wait_timeout_s = 10.0;
-  app.add_option("--config", config_path, "master YAML config")->check(CLI::ExistingFile)->capture_default_str();
+  app.add_option("--config", config_path, "master YAML config")
+      ->check(CLI::ExistingFile)
+      ->capture_default_str();
   app.add_option("--device", device_backend, "device backend: sim (the simulated device)")
       ->check(CLI::IsMember({"sim"}));
-  app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")->check(CLI::Range(100.0, 4000.0));
+  app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")
+      ->check(CLI::Range(100.0, 4000.0));
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
       ->check(CLI::NonNegativeNumber);
   common::add_dds_options(app, dds_cli);  // --profiles-file, --profile, --domain (config: dds.*)
   app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
-  app.add_option("--geometry", geometry, "device geometry YAML or shipped config name (config: device.geometry)");
+  app.add_option("--geometry", geometry,
+                 "device geometry YAML or shipped config name (config: device.geometry)");
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
-  app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")->check(CLI::Range(0, 99));
+  app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")
+      ->check(CLI::Range(0, 99));
   app.add_option("--wait-sources", wait_sources,
                  "before starting the loop, wait until this many force sources matched")
       ->check(CLI::Range(0, kMaxSources));
   app.add_option("--wait-timeout", wait_timeout_s, "give up waiting for sources after [s]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
-  app.add_option("--stream-qos", stream_qos, "1 kHz stream QoS: spec or light (config: dds.stream_qos)")
+  app.add_option("--stream-qos", stream_qos,
+                 "1 kHz stream QoS: spec or light (config: dds.stream_qos)")
       ->check(CLI::IsMember({"spec", "light"}));
   app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
   app.footer("\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
              master_config_keys() + "\nThe sim backend's section:\n\n" +
              cdhd::device::sim_config_keys());
@@ -238,7 +262,8 @@ int main(int argc, char** argv) {
     // The loop's CPU to itself: DDS and the rest of the process stay on the other CPUs.
     if (cfg.realtime.cpu >= 0 && cfg.realtime.isolate_cpu) {
       if (common::keep_off_cpu(cfg.realtime.cpu)) {
-        spdlog::info("cdhd-master: loop thread on CPU {}, every other thread off it", cfg.realtime.cpu);
+        spdlog::info("cdhd-master: loop thread on CPU {}, every other thread off it",
+                     cfg.realtime.cpu);
       } else {
         spdlog::warn("cdhd-master: cannot keep other threads off CPU {} (too few CPUs or refused)",
                      cfg.realtime.cpu);
@@ -260,7 +285,8 @@ int main(int argc, char** argv) {
       if (app.count("--profile") == 0 && !cfg.dds.participant_profile.empty()) {
         dds_cli.profile = cfg.dds.participant_profile;
       }
-      participant = std::make_unique<common::Participant>(common::participant_options(dds_cli, "cdhd-master"));
+      participant = std::make_unique<common::Participant>(
+          common::participant_options(dds_cli, "cdhd-master"));
       dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop, 0,
                                     cfg.dds.stream_qos == "light");
       io = dds.get();
@@ -269,7 +295,8 @@ int main(int argc, char** argv) {
       if (wait_sources > 0) {
         const auto timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
         if (!dds->wait_for_sources(wait_sources, timeout)) {
-          spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources, wait_timeout_s);
+          spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources,
+                        wait_timeout_s);
           return 3;
         }
         spdlog::info("cdhd-master: {} force source(s) matched", wait_sources);
@@ -286,7 +313,8 @@ int main(int argc, char** argv) {
     common::LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
     const auto start = std::chrono::steady_clock::now();
     thread.start();
-    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime()); !refused.empty()) {
+    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime());
+        !refused.empty()) {
       spdlog::warn("loop thread: {} (grant CAP_SYS_NICE, an rtprio and a memlock limit)", refused);
     }
 
@@ -295,13 +323,15 @@ int main(int argc, char** argv) {
       sig = common::wait_termination_signal(signals, std::chrono::milliseconds(50));
       drain_events(*loop);
       if (sig != 0) {
-        spdlog::info("cdhd-master: {} received, shutting down", sig == SIGINT ? "SIGINT" : "SIGTERM");
+        spdlog::info("cdhd-master: {} received, shutting down",
+                     sig == SIGINT ? "SIGINT" : "SIGTERM");
         break;
       }
     }
     thread.request_stop();
     thread.join();
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     drain_events(*loop);
     summarise(*loop, thread, dds.get(), cfg.loop.rate_hz, elapsed, summary_file);
     loop.reset();

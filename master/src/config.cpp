@@ -52,9 +52,15 @@ void bind_loop(common::YamlSchema& l, LoopConfig& c) {
   l.integer("dpk_max_iterations", &c.estimator.dpk.max_iterations,
             {.min = 1, .max = 50, .optional = true, .doc = "DPK Newton iterations per cycle"});
   l.integer("cold_iterations_per_cycle", &c.estimator.cold_iterations_per_cycle,
-            {.min = 1, .max = 20, .optional = true, .doc = "cold start: DPK iterations per cycle (bounds the cycle time)"});
+            {.min = 1,
+             .max = 20,
+             .optional = true,
+             .doc = "cold start: DPK iterations per cycle (bounds the cycle time)"});
   l.integer("cold_max_cycles", &c.estimator.cold_max_cycles,
-            {.min = 1, .max = 10000, .optional = true, .doc = "cold start: cycles before it has failed (FAULT)"});
+            {.min = 1,
+             .max = 10000,
+             .optional = true,
+             .doc = "cold start: cycles before it has failed (FAULT)"});
   l.choice("wrench", &c.estimator.wrench,
            {{"whole-hand", device::WrenchDefinition::kWholeHand},
             {"paper", device::WrenchDefinition::kPaper}},

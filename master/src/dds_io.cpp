@@ -33,18 +33,18 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
     : device_(device_name),
       device_id_(device_id),
       source_count_(static_cast<int>(config.sources.size())),
-      pose_writer_(participant, topics::topic_name(device_name, topics::kMeasuredCp),
-                   light_streams ? topics::kLightStreamWriterProfile
-                                 : topics::kMeasuredCp.writer_profile,
-                   threaded()),
+      pose_writer_(
+          participant, topics::topic_name(device_name, topics::kMeasuredCp),
+          light_streams ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile,
+          threaded()),
       status_writer_(participant, topics::topic_name(device_name, topics::kStatus),
                      topics::kStatus.writer_profile, threaded()),
       state_writer_(participant, topics::topic_name(device_name, topics::kOperatingState),
                     topics::kOperatingState.writer_profile, threaded()),
-      force_reader_(participant, topics::topic_name(device_name, topics::kServoCf),
-                    light_streams ? topics::kLightStreamReaderProfile
-                                  : topics::kServoCf.reader_profile,
-                    force_options(light_streams)),
+      force_reader_(
+          participant, topics::topic_name(device_name, topics::kServoCf),
+          light_streams ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile,
+          force_options(light_streams)),
       command_reader_(participant, topics::topic_name(device_name, topics::kStateCommand),
                       topics::kStateCommand.reader_profile, command_options()) {
   slots_.fill(-1);
@@ -72,7 +72,8 @@ void DdsIo::post_status(const msg::DeviceStatus& st) noexcept {
   std::uint64_t liveliness_lost = 0;
   for (int i = 0; i < source_count_; ++i) {
     const int k = slots_[i];
-    if (k >= 0) liveliness_lost += force_reader_.slot_status(static_cast<std::size_t>(k)).liveliness_lost;
+    if (k >= 0)
+      liveliness_lost += force_reader_.slot_status(static_cast<std::size_t>(k)).liveliness_lost;
   }
   status_msg_.counters.liveliness_lost = liveliness_lost;
   (void)status_writer_.post(status_msg_);
@@ -87,7 +88,8 @@ bool DdsIo::read_force(int index, ReceivedForce& out) noexcept {
   const int k = slot(index);
   if (k < 0) return false;
   if (!force_reader_.read(static_cast<std::size_t>(k), out.command)) return false;
-  out.rx_ns = static_cast<std::int64_t>(force_reader_.slot_status(static_cast<std::size_t>(k)).last_receive_ns);
+  out.rx_ns = static_cast<std::int64_t>(
+      force_reader_.slot_status(static_cast<std::size_t>(k)).last_receive_ns);
   return true;
 }
 
@@ -115,7 +117,8 @@ bool DdsIo::pop_command(msg::OperatingStateCommand& out) noexcept {
 bool DdsIo::wait_for_sources(int writers, std::chrono::milliseconds timeout) const {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   if (!force_reader_.wait_for_matched(writers, timeout)) return false;
-  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+      deadline - std::chrono::steady_clock::now());
   return pose_writer_.wait_for_matched(writers, std::max(left, std::chrono::milliseconds(1)));
 }
 

@@ -46,7 +46,8 @@ void validate(const LoopConfig& c) {
     throw ConfigError("loop.status_rate_hz", "must be in (0, rate_hz]");
   }
   common::require_non_negative(c.fault_hold_s, "loop.fault_hold_s");
-  device::validate(estimator_config(c));  // rate, speeds, residual, cut-off, DPK and cold-start budgets
+  device::validate(
+      estimator_config(c));  // rate, speeds, residual, cut-off, DPK and cold-start budgets
   validate(c.sources);
 }
 
@@ -92,7 +93,8 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     return false;
   }
   // Every fault bit but the self-clearing frame loss (that one shows as an invalid reading).
-  constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff | device::kFaultCommunication |
+  constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff |
+                                          device::kFaultCommunication |
                                           device::kFaultCommandRejected | device::kFaultHoming;
   if ((encoders_.faults & kDeviceFaults) != 0) {
     ++counters_.device_faults;
@@ -133,8 +135,9 @@ void HapticLoop::publish_pose() noexcept {
   }
   const Eigen::Vector3d rv = pose.segment<3>(3);
   const double angle = rv.norm();
-  const Eigen::Quaterniond q = angle > 1e-12 ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle))
-                                             : Eigen::Quaterniond::Identity();
+  const Eigen::Quaterniond q = angle > 1e-12
+                                   ? Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle))
+                                   : Eigen::Quaterniond::Identity();
   p.orientation = {q.w(), q.x(), q.y(), q.z()};
   p.grasp = pose[6];
   p.grasp_rate = twist[6];
@@ -231,8 +234,9 @@ void HapticLoop::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
 }
 
 msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
-  const double dt =
-      stepped_ ? std::clamp(1e-9 * static_cast<double>(now_ns - last_step_ns_), 0.0, 4.0 * period_s_) : period_s_;
+  const double dt = stepped_ ? std::clamp(1e-9 * static_cast<double>(now_ns - last_step_ns_), 0.0,
+                                          4.0 * period_s_)
+                             : period_s_;
   stepped_ = true;
   last_step_ns_ = now_ns;
 
@@ -251,7 +255,8 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   supervisor_.tick(now_ns);
 
   ++counters_.cycles;
-  if (static_cast<std::int64_t>(counters_.cycles % static_cast<std::uint64_t>(status_every_)) == 0) {
+  if (static_cast<std::int64_t>(counters_.cycles % static_cast<std::uint64_t>(status_every_)) ==
+      0) {
     publish_status(now_ns);
   }
   return supervisor_.state();

@@ -9,8 +9,8 @@ using Kind = msg::OperatingStateKind;
 using Command = msg::OperatingCommandKind;
 using Reason = msg::StateReason;
 
-SafetySupervisor::SafetySupervisor(const SupervisorConfig& config, device::Device& device, LoopIo& io,
-                                   EventLog& events, msg::LoopCounters& counters)
+SafetySupervisor::SafetySupervisor(const SupervisorConfig& config, device::Device& device,
+                                   LoopIo& io, EventLog& events, msg::LoopCounters& counters)
     : config_(config),
       device_(device),
       io_(io),
@@ -94,10 +94,11 @@ bool SafetySupervisor::apply(const msg::OperatingStateCommand& cmd, const Measur
     case Command::kEnable:
     case Command::kResume: {
       if (state_ == Kind::kEnabled) return false;
-      const bool present = !config_.pause_on_presence_lost || (m.buttons & msg::kButtonPresence) != 0;
+      const bool present =
+          !config_.pause_on_presence_lost || (m.buttons & msg::kButtonPresence) != 0;
       const bool powering = goal_ == Goal::kPower;  // the drives are powering up: enable when done
-      if ((busy() && !powering) || state_ == Kind::kFault || !m.pose_valid || device_.faults() != 0 ||
-          !present || (c == Command::kResume && state_ != Kind::kPaused)) {
+      if ((busy() && !powering) || state_ == Kind::kFault || !m.pose_valid ||
+          device_.faults() != 0 || !present || (c == Command::kResume && state_ != Kind::kPaused)) {
         refuse(c, now_ns);
         return false;
       }
@@ -109,7 +110,8 @@ bool SafetySupervisor::apply(const msg::OperatingStateCommand& cmd, const Measur
         enable_now(now_ns);
         return true;
       }
-      if (!start(c == Command::kEnable ? Goal::kEnable : Goal::kResume, device_.request_activate(now_ns))) {
+      if (!start(c == Command::kEnable ? Goal::kEnable : Goal::kResume,
+                 device_.request_activate(now_ns))) {
         refuse(c, now_ns);
       }
       return false;
@@ -122,7 +124,8 @@ bool SafetySupervisor::apply(const msg::OperatingStateCommand& cmd, const Measur
       }
       return false;
     case Command::kDisable:
-      if (goal_ == Goal::kEnable || goal_ == Goal::kResume) goal_ = Goal::kPower;  // power, no force
+      if (goal_ == Goal::kEnable || goal_ == Goal::kResume)
+        goal_ = Goal::kPower;  // power, no force
       if (state_ == Kind::kEnabled || state_ == Kind::kPaused) {
         transition(Kind::kDisabled, Reason::kCommand, now_ns);
       } else if (state_ == Kind::kFault) {
@@ -131,7 +134,8 @@ bool SafetySupervisor::apply(const msg::OperatingStateCommand& cmd, const Measur
       return false;
     case Command::kClearFault:
       if (state_ != Kind::kFault) return false;
-      if (busy() || !m.encoders_valid || !start(Goal::kClearFaults, device_.request_clear_faults(now_ns))) {
+      if (busy() || !m.encoders_valid ||
+          !start(Goal::kClearFaults, device_.request_clear_faults(now_ns))) {
         refuse(c, now_ns);
       }
       return false;
@@ -183,7 +187,8 @@ bool SafetySupervisor::poll_device(std::int64_t now_ns) noexcept {
       }
       break;
     case Goal::kPowerOffToHome:
-      if (!done || !start(Goal::kHome, device_.request_home(now_ns))) refuse(Command::kHome, now_ns);
+      if (!done || !start(Goal::kHome, device_.request_home(now_ns)))
+        refuse(Command::kHome, now_ns);
       break;
     case Goal::kHome:
       if (!done) {
@@ -191,7 +196,8 @@ bool SafetySupervisor::poll_device(std::int64_t now_ns) noexcept {
         break;
       }
       transition(state_, Reason::kHomed, now_ns);  // publishes homed
-      if (!start(Goal::kPower, device_.request_activate(now_ns))) fault(Reason::kDeviceFault, now_ns);
+      if (!start(Goal::kPower, device_.request_activate(now_ns)))
+        fault(Reason::kDeviceFault, now_ns);
       break;
     case Goal::kClearFaults:
       if (!done) {
@@ -199,14 +205,16 @@ bool SafetySupervisor::poll_device(std::int64_t now_ns) noexcept {
         break;
       }
       transition(Kind::kDisabled, Reason::kCommand, now_ns);
-      if (!start(Goal::kPower, device_.request_activate(now_ns))) fault(Reason::kDeviceFault, now_ns);
+      if (!start(Goal::kPower, device_.request_activate(now_ns)))
+        fault(Reason::kDeviceFault, now_ns);
       break;
   }
   return false;
 }
 
 void SafetySupervisor::check_presence(std::uint32_t buttons, std::int64_t now_ns) noexcept {
-  if (state_ == Kind::kEnabled && config_.pause_on_presence_lost && (buttons & msg::kButtonPresence) == 0) {
+  if (state_ == Kind::kEnabled && config_.pause_on_presence_lost &&
+      (buttons & msg::kButtonPresence) == 0) {
     transition(Kind::kPaused, Reason::kPresenceLost, now_ns);
   }
 }
@@ -216,7 +224,8 @@ void SafetySupervisor::on_write(device::DeviceResult r, std::int64_t now_ns) noe
   ++counters_.device_write_errors;
   if (r == device::DeviceResult::kRejected) {
     fault(Reason::kDeviceWriteFailed, now_ns);
-  } else if (r == device::DeviceResult::kFault || (r == device::DeviceResult::kNotEnabled && state_ == Kind::kEnabled)) {
+  } else if (r == device::DeviceResult::kFault ||
+             (r == device::DeviceResult::kNotEnabled && state_ == Kind::kEnabled)) {
     fault(Reason::kDeviceFault, now_ns);
   }
 }

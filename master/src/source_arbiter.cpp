@@ -25,7 +25,9 @@ void saturate(Vec7& f, int offset, double limit) noexcept {
   if (n > limit) f.segment<3>(offset) *= limit / n;
 }
 
-double norm3(const msg::Vec3& v) noexcept { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+double norm3(const msg::Vec3& v) noexcept {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 bool finite(const msg::Vec3& v) noexcept {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
@@ -40,11 +42,16 @@ msg::SourceMode mode_of(bool healthy, bool has_sample, double weight) noexcept {
 
 const char* to_string(RejectCause c) noexcept {
   switch (c) {
-    case RejectCause::kNone: return "accepted";
-    case RejectCause::kNonFinite: return "non-finite value";
-    case RejectCause::kForceRange: return "force out of range";
-    case RejectCause::kMomentRange: return "moment out of range";
-    case RejectCause::kGraspRange: return "grasp moment out of range";
+    case RejectCause::kNone:
+      return "accepted";
+    case RejectCause::kNonFinite:
+      return "non-finite value";
+    case RejectCause::kForceRange:
+      return "force out of range";
+    case RejectCause::kMomentRange:
+      return "moment out of range";
+    case RejectCause::kGraspRange:
+      return "grasp moment out of range";
   }
   return "unknown";
 }
@@ -58,7 +65,8 @@ void validate(const std::vector<SourceConfig>& sources) {
   for (std::size_t i = 0; i < sources.size(); ++i) {
     const SourceConfig& s = sources[i];
     if (s.name.empty()) throw ConfigError(field(i, "name"), "must not be empty");
-    if (!names.insert(s.name).second) throw ConfigError(field(i, "name"), "duplicate '" + s.name + "'");
+    if (!names.insert(s.name).second)
+      throw ConfigError(field(i, "name"), "duplicate '" + s.name + "'");
     if (!ids.insert(s.id).second) {
       throw ConfigError(field(i, "id"), "duplicate source id " + std::to_string(s.id));
     }
@@ -106,7 +114,8 @@ std::uint64_t SourceArbiter::deadline_misses_total() const noexcept {
   return n;
 }
 
-void SourceArbiter::emit(LoopEventKind kind, std::int64_t now_ns, int source, std::uint8_t code) noexcept {
+void SourceArbiter::emit(LoopEventKind kind, std::int64_t now_ns, int source,
+                         std::uint8_t code) noexcept {
   LoopEvent e;
   e.stamp_ns = now_ns;
   e.kind = kind;
@@ -122,7 +131,8 @@ void SourceArbiter::pose_sent(std::uint64_t seq, std::int64_t stamp_ns) noexcept
 }
 
 RejectCause SourceArbiter::check(const SourceConfig& cfg, const msg::ForceCommand& c) noexcept {
-  if (!finite(c.force) || !finite(c.torque) || !std::isfinite(c.grasp_moment)) return RejectCause::kNonFinite;
+  if (!finite(c.force) || !finite(c.torque) || !std::isfinite(c.grasp_moment))
+    return RejectCause::kNonFinite;
   if (norm3(c.force) > cfg.reject_force_n) return RejectCause::kForceRange;
   if (norm3(c.torque) > cfg.reject_moment_nm) return RejectCause::kMomentRange;
   if (std::abs(c.grasp_moment) > cfg.reject_grasp_nm) return RejectCause::kGraspRange;
@@ -172,7 +182,8 @@ void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, double dt) noexcept 
       const RejectCause cause = check(s.cfg, r.command);
       if (cause != RejectCause::kNone) {
         ++s.state.rejected;
-        if (!s.in_reject_burst) emit(LoopEventKind::kSampleRejected, now_ns, i, static_cast<std::uint8_t>(cause));
+        if (!s.in_reject_burst)
+          emit(LoopEventKind::kSampleRejected, now_ns, i, static_cast<std::uint8_t>(cause));
         s.in_reject_burst = true;
       } else {
         accept(s, r, now_ns, link);
@@ -187,7 +198,8 @@ void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, double dt) noexcept 
       s.healthy = healthy;
     }
     double& w = s.state.weight;
-    w = healthy ? std::min(1.0, w + dt / s.cfg.fade_in_s) : std::max(0.0, w - dt / s.cfg.fade_out_s);
+    w = healthy ? std::min(1.0, w + dt / s.cfg.fade_in_s)
+                : std::max(0.0, w - dt / s.cfg.fade_out_s);
     s.state.mode = mode_of(healthy, s.has_sample, w);
     blended_ += w * s.contribution;
   }

@@ -1,15 +1,14 @@
 // `cdhd-echo`: minimal force source. Answers every <device>/measured_cp pose with a
 // <device>/servo_cf force command echoing the pose seq (spring-damper to an anchor point).
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/remote/echo_node.hpp>
 #include <cstdio>
 #include <exception>
 #include <iostream>
-
-#include <cdhd/remote/echo_node.hpp>
-#include <spdlog/spdlog.h>
-
-#include <cdhd/common/dds_cli.hpp>
-#include <cdhd/common/signals.hpp>
 
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
@@ -55,8 +54,8 @@ int main(int argc, char** argv) {
     }
     const cdhd::remote::EchoStats s = node.stats();
     spdlog::info("cdhd-echo: {}; poses {}, answered {}, failed {}, poses lost {}",
-                 sig != 0 ? "signal received" : "duration reached", s.poses, s.answered,
-                 s.failed, s.poses_lost);
+                 sig != 0 ? "signal received" : "duration reached", s.poses, s.answered, s.failed,
+                 s.poses_lost);
   } catch (const std::exception& e) {
     std::cerr << "cdhd-echo: error: " << e.what() << "\n";
     return 1;

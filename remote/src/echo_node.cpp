@@ -1,10 +1,9 @@
 // Minimal force source (echo node).
 #include "cdhd/remote/echo_node.hpp"
 
+#include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <stdexcept>
-
-#include <cdhd/common/topics.hpp>
 
 namespace cdhd::remote {
 

@@ -1,9 +1,9 @@
-#include "cdhd/common/latest_value.hpp"
-
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <thread>
+
+#include "cdhd/common/latest_value.hpp"
 
 namespace {
 struct Sample {

@@ -1,7 +1,8 @@
 // Loop period jitter of the master's loop thread on this machine, and the cost of one
 // haptic cycle.
 //
-//   cdhd_bench_master_jitter [--seconds S] [--rate HZ] [--priority P] [--spin-us U] [benchmark flags]
+//   cdhd_bench_master_jitter [--seconds S] [--rate HZ] [--priority P] [--spin-us U] [benchmark
+//   flags]
 // Without --spin-us it runs sleep-only and a 100 µs spin tail one after the other.
 //
 // First runs the real loop thread (SCHED_FIFO when permitted, mlockall, absolute-time
@@ -20,10 +21,10 @@
 #include <thread>
 #include <vector>
 
-#include "cdhd/device/sim_device.hpp"
-#include "cdhd/master/haptic_loop.hpp"
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/loop_thread.hpp"
+#include "cdhd/device/sim_device.hpp"
+#include "cdhd/master/haptic_loop.hpp"
 
 namespace {
 
@@ -57,7 +58,9 @@ common::msg::ForceCommand command(std::uint64_t seq, std::uint64_t echo) {
   return c;
 }
 
-double us(std::int64_t ns) { return 1e-3 * static_cast<double>(ns); }
+double us(std::int64_t ns) {
+  return 1e-3 * static_cast<double>(ns);
+}
 
 /// A loop with one force source and an enable command queued for its first cycle.
 std::unique_ptr<master::HapticLoop> enabled_loop(device::SimDevice& sim, master::LocalIo& io) {
@@ -99,8 +102,10 @@ void run_jitter(double seconds, double rate, int priority, int spin_us) {
   std::printf("loop jitter: %.0f Hz for %.1f s, SCHED_FIFO %s (priority %d), mlockall %s\n", rate,
               seconds, r.fifo ? "on" : "REFUSED", priority, r.memory_locked ? "on" : "REFUSED");
   std::printf("  cycles %llu, overruns %llu, skipped periods %llu, final state %s\n",
-              static_cast<unsigned long long>(t.cycles), static_cast<unsigned long long>(t.overruns),
-              static_cast<unsigned long long>(t.skipped_periods), std::string(common::msg::to_string(loop->state())).c_str());
+              static_cast<unsigned long long>(t.cycles),
+              static_cast<unsigned long long>(t.overruns),
+              static_cast<unsigned long long>(t.skipped_periods),
+              std::string(common::msg::to_string(loop->state())).c_str());
   std::printf("  period jitter |T - T0|: p50 %.1f us, p99 %.1f us, p99.9 %.1f us, max %.1f us\n",
               us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)),
               us(t.jitter.percentile(0.999)), us(t.jitter.max()));
@@ -126,7 +131,8 @@ void BM_HapticCycle(benchmark::State& state) {
     now += 1000000;
     benchmark::DoNotOptimize(loop->step(now));
   }
-  state.counters["state_enabled"] = loop->state() == common::msg::OperatingStateKind::kEnabled ? 1 : 0;
+  state.counters["state_enabled"] =
+      loop->state() == common::msg::OperatingStateKind::kEnabled ? 1 : 0;
 }
 BENCHMARK(BM_HapticCycle)->Unit(benchmark::kMicrosecond);
 

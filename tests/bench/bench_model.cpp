@@ -100,7 +100,8 @@ void BM_Paper_StaticsNullVector(benchmark::State& st) {
   const auto& t = trajectory();
   std::size_t i = 0;
   for (auto _ : st) {
-    const Eigen::MatrixXd at = paper::wrench_matrix(geometry(), t.p[i], WrenchDefinition::kWholeHand);
+    const Eigen::MatrixXd at =
+        paper::wrench_matrix(geometry(), t.p[i], WrenchDefinition::kWholeHand);
     const Eigen::JacobiSVD<Eigen::MatrixXd> svd(at, Eigen::ComputeFullV);
     Eigen::VectorXd t0 = svd.matrixV().col(17);
     benchmark::DoNotOptimize(t0);
@@ -113,7 +114,8 @@ void BM_Distribute(benchmark::State& st) {
   const auto& t = trajectory();
   std::vector<StaticsData> d(200);
   for (std::size_t i = 0; i < d.size(); ++i)
-    if (statics(geometry(), t.p[i], WrenchDefinition::kWholeHand, d[i]) != Status::kOk) std::abort();
+    if (statics(geometry(), t.p[i], WrenchDefinition::kWholeHand, d[i]) != Status::kOk)
+      std::abort();
   Tensions out;
   std::size_t i = 0;
   for (auto _ : st) {
@@ -437,10 +439,10 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * double(v.size())))];
 }
 
-#define CDHD_BENCH(fn)                                                                         \
-  BENCHMARK(fn)->Unit(benchmark::kMicrosecond)->ComputeStatistics("p90", [](const std::vector<double>& v) { \
-    return percentile(v, 0.9);                                                                 \
-  })
+#define CDHD_BENCH(fn)                \
+  BENCHMARK(fn)                       \
+      ->Unit(benchmark::kMicrosecond) \
+      ->ComputeStatistics("p90", [](const std::vector<double>& v) { return percentile(v, 0.9); })
 
 CDHD_BENCH(BM_Ipk);
 CDHD_BENCH(BM_StaticsNullVector);
@@ -475,7 +477,8 @@ class RatioReporter : public benchmark::ConsoleReporter {
     for (const auto& [name, t] : times_) {
       if (name.rfind("BM_Paper_", 0) != 0) continue;
       const std::string ours = "BM_" + name.substr(9);
-      if (times_.count(ours)) std::cout << "  " << ours.substr(3) << ": " << t / times_[ours] << "x\n";
+      if (times_.count(ours))
+        std::cout << "  " << ours.substr(3) << ": " << t / times_[ours] << "x\n";
     }
     if (times_.count("BM_EstimatorFullCycle")) {
       const double est = times_["BM_EstimatorFullCycle"];

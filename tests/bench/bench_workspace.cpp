@@ -12,7 +12,8 @@ namespace dev = cdhd::device;
 
 namespace {
 const dev::Geometry& best() {
-  static const dev::Geometry g = dev::load_geometry(std::string(CDHD_SOURCE_DIR) + "/deploy/configs/best_design.yaml");
+  static const dev::Geometry g =
+      dev::load_geometry(std::string(CDHD_SOURCE_DIR) + "/deploy/configs/best_design.yaml");
   return g;
 }
 
@@ -24,7 +25,8 @@ void BM_UsefulVolume(benchmark::State& state) {
   opt.threads = static_cast<int>(state.range(2));
   for (auto _ : state) {
     const auto r = dev::useful_volume(best(), dev::OrientationRanges{}, opt);
-    state.SetLabel("volume " + std::to_string(r.volume) + " mm3, " + std::to_string(r.evaluations) + " point tests");
+    state.SetLabel("volume " + std::to_string(r.volume) + " mm3, " + std::to_string(r.evaluations) +
+                   " point tests");
   }
 }
 BENCHMARK(BM_UsefulVolume)

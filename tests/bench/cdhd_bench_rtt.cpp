@@ -9,13 +9,18 @@
 // is twice those figures.
 #include <unistd.h>
 
-#include <csignal>
-
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <cerrno>
 #include <atomic>
+#include <cdhd/common/dds.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/process.hpp>
+#include <cdhd/common/sample_stats.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/common/topics.hpp>
+#include <cerrno>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -26,14 +31,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <cdhd/common/dds.hpp>
-#include <cdhd/common/dds_cli.hpp>
-#include <cdhd/common/process.hpp>
-#include <cdhd/common/signals.hpp>
-#include <cdhd/common/sample_stats.hpp>
-#include <cdhd/common/topics.hpp>
-
 
 namespace {
 
@@ -61,10 +58,11 @@ std::string machine() {
   }
   char host[256] = {};
   gethostname(host, sizeof host - 1);
-  return std::to_string(std::thread::hardware_concurrency()) + " cores, " + model + ", host " + host;
+  return std::to_string(std::thread::hardware_concurrency()) + " cores, " + model + ", host " +
+         host;
 }
 
-int g_fifo_priority = 0;  // > 0: every measured process runs SCHED_FIFO at this priority
+int g_fifo_priority = 0;       // > 0: every measured process runs SCHED_FIFO at this priority
 int g_publisher_priority = 0;  // > 0: SCHED_FIFO for the publisher thread of post mode
 
 /// Starts a measured process (SCHED_FIFO at g_fifo_priority when set).
@@ -99,10 +97,19 @@ struct OursResult {
 OursResult run_ours(const cdhd::common::DdsCli& dds, const std::string& echo_path, double rate_hz,
                     double duration_s, bool post, bool light) {
   const std::string dev = "bench" + std::to_string(getpid()) + (post ? "p" : "d");
-  std::vector<std::string> echo_args = {echo_path, "--device", dev, "--source-id", "7",
-                                        "--stiffness", "100", "--profile", dds.profile,
-                                        "--profiles-file", dds.profiles_file,
-                                        "--duration", std::to_string(duration_s + 30.0)};
+  std::vector<std::string> echo_args = {echo_path,
+                                        "--device",
+                                        dev,
+                                        "--source-id",
+                                        "7",
+                                        "--stiffness",
+                                        "100",
+                                        "--profile",
+                                        dds.profile,
+                                        "--profiles-file",
+                                        dds.profiles_file,
+                                        "--duration",
+                                        std::to_string(duration_s + 30.0)};
   if (light) echo_args.push_back("--light-qos");
   if (dds.domain) {
     echo_args.push_back("--domain");
@@ -225,18 +232,21 @@ DdsperfResult run_ddsperf(const std::string& ddsperf, double duration_s, std::ui
       "</Discovery></Domain></CycloneDDS>";
   const int seconds = static_cast<int>(std::ceil(duration_s)) + 1;  // first second: discovery
   try {
-    common::ChildProcess pong = spawn({ddsperf, "-D", std::to_string(seconds + 2), "-i", std::to_string(domain),
-                        "pong"}, true, {uri});
+    common::ChildProcess pong =
+        spawn({ddsperf, "-D", std::to_string(seconds + 2), "-i", std::to_string(domain), "pong"},
+              true, {uri});
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    common::ChildProcess ping = spawn({ddsperf, "-D", std::to_string(seconds), "-i", std::to_string(domain),
-                        "ping", "1000Hz"}, true, {uri});
+    common::ChildProcess ping = spawn(
+        {ddsperf, "-D", std::to_string(seconds), "-i", std::to_string(domain), "ping", "1000Hz"},
+        true, {uri});
     const std::string out = ping.read_output();
     (void)ping.wait();
     pong.signal(SIGTERM);
     (void)pong.read_output();
     (void)pong.wait();
 
-    const std::regex line(R"(size \d+ mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
+    const std::regex line(
+        R"(size \d+ mean ([\d.]+)us min ([\d.]+)us 50% ([\d.]+)us 90% ([\d.]+)us 99% ([\d.]+)us max ([\d.]+)us cnt (\d+))");
     std::istringstream in(out);
     std::string l;
     bool first = true;
@@ -276,13 +286,15 @@ DdsperfResult run_ddsperf(const std::string& ddsperf, double duration_s, std::ui
 }
 
 void print_ours(const char* label, const OursResult& o) {
-  std::printf("%-28s n=%zu answered=%zu lost=%zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  max %8.1f  mean %7.1f us"
-              "  (deadline misses seen by the bench: %llu)\n",
-              label, o.sent, o.answered, o.sent - o.answered, o.rtt_us.p50, o.rtt_us.p90,
-              o.rtt_us.p99, o.rtt_us.max, o.rtt_us.mean,
-              static_cast<unsigned long long>(o.deadline_missed));
-  std::printf("%-28s per-second percentiles (weighted, like ddsperf's): p50 %7.1f  p90 %7.1f  "
-              "p99 %7.1f us\n", "", o.per_second_us.p50, o.per_second_us.p90, o.per_second_us.p99);
+  std::printf(
+      "%-28s n=%zu answered=%zu lost=%zu  p50 %7.1f  p90 %7.1f  p99 %7.1f  max %8.1f  mean %7.1f us"
+      "  (deadline misses seen by the bench: %llu)\n",
+      label, o.sent, o.answered, o.sent - o.answered, o.rtt_us.p50, o.rtt_us.p90, o.rtt_us.p99,
+      o.rtt_us.max, o.rtt_us.mean, static_cast<unsigned long long>(o.deadline_missed));
+  std::printf(
+      "%-28s per-second percentiles (weighted, like ddsperf's): p50 %7.1f  p90 %7.1f  "
+      "p99 %7.1f us\n",
+      "", o.per_second_us.p50, o.per_second_us.p90, o.per_second_us.p99);
 }
 
 }  // namespace
@@ -302,16 +314,21 @@ int main(int argc, char** argv) {
   std::uint32_t ddsperf_domain = 79;
   bool no_ddsperf = false;
   app.add_option("--duration", duration_s, "measured seconds per run (after 1 s warm-up)")
-      ->check(CLI::Range(1.0, 3600.0))->capture_default_str();
-  app.add_option("--rate", rate_hz, "pose rate [Hz]")->check(CLI::Range(10.0, 10000.0))
+      ->check(CLI::Range(1.0, 3600.0))
       ->capture_default_str();
-  app.add_option("--mode", mode, "write: loop thread calls DataWriter::write; post: loop posts "
+  app.add_option("--rate", rate_hz, "pose rate [Hz]")
+      ->check(CLI::Range(10.0, 10000.0))
+      ->capture_default_str();
+  app.add_option("--mode", mode,
+                 "write: loop thread calls DataWriter::write; post: loop posts "
                  "to the publisher thread (what the master does); both")
-      ->check(CLI::IsMember({"write", "post", "both"}))->capture_default_str();
+      ->check(CLI::IsMember({"write", "post", "both"}))
+      ->capture_default_str();
   app.add_option("--echo", echo_path, "cdhd-echo executable")->capture_default_str();
   app.add_option("--ddsperf", ddsperf, "Cyclone DDS ddsperf executable")->capture_default_str();
   app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
-      ->check(CLI::Range(0, 232))->capture_default_str();
+      ->check(CLI::Range(0, 232))
+      ->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor");
   app.add_option("--publisher-fifo", g_publisher_priority,
                  "post mode: SCHED_FIFO priority of the writer's publisher thread only (as the "
@@ -321,10 +338,12 @@ int main(int argc, char** argv) {
   app.add_option("--stream-qos", stream_qos,
                  "spec: cdhd.stream profiles (DDS deadline 2 ms, manual liveliness); light: "
                  "cdhd.stream.light profiles, the bench's reader enforces the 2 ms deadline")
-      ->check(CLI::IsMember({"spec", "light"}))->capture_default_str();
+      ->check(CLI::IsMember({"spec", "light"}))
+      ->capture_default_str();
   int repeat = 1;
   app.add_option("--repeat", repeat, "repetitions, ours and ddsperf interleaved")
-      ->check(CLI::Range(1, 100))->capture_default_str();
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   app.add_option("--fifo", g_fifo_priority,
                  "run this process (all its DDS threads), cdhd-echo and ddsperf with SCHED_FIFO "
                  "at this priority (0: normal scheduling); on a shared machine")
@@ -335,24 +354,29 @@ int main(int argc, char** argv) {
     sched_param sp{};
     sp.sched_priority = g_fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "cdhd-bench-rtt: --fifo: SCHED_FIFO not permitted: " << std::strerror(errno) << "\n";
+      std::cerr << "cdhd-bench-rtt: --fifo: SCHED_FIFO not permitted: " << std::strerror(errno)
+                << "\n";
       return 1;
     }
   }
 
   std::printf("machine: %s\n", machine().c_str());
   std::printf("scheduling: %s\n", g_fifo_priority > 0
-                  ? ("SCHED_FIFO " + std::to_string(g_fifo_priority) + " for every measured process").c_str()
-                  : "normal (SCHED_OTHER)");
+                                      ? ("SCHED_FIFO " + std::to_string(g_fifo_priority) +
+                                         " for every measured process")
+                                            .c_str()
+                                      : "normal (SCHED_OTHER)");
   if (g_publisher_priority > 0) {
     std::printf("post mode: publisher thread SCHED_FIFO %d\n", g_publisher_priority);
   }
-  std::printf("stream QoS: %s\n", light ? "light (no DDS deadline/liveliness; deadline in the layer)"
-                                         : "spec (DDS deadline 2 ms, MANUAL_BY_TOPIC liveliness 100 ms)");
-  std::printf("ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "
-              "PoseGrasp %zu B / ForceCommand %zu B payload fields\n",
-              "Fast DDS 2.9.1", dds.profile.c_str(), dds.domain.value_or(0), rate_hz, duration_s,
-              sizeof(msg::PoseGrasp), sizeof(msg::ForceCommand));
+  std::printf("stream QoS: %s\n",
+              light ? "light (no DDS deadline/liveliness; deadline in the layer)"
+                    : "spec (DDS deadline 2 ms, MANUAL_BY_TOPIC liveliness 100 ms)");
+  std::printf(
+      "ours: %s, profile %s, domain %u, %.0f Hz, %.0f s measured per mode, "
+      "PoseGrasp %zu B / ForceCommand %zu B payload fields\n",
+      "Fast DDS 2.9.1", dds.profile.c_str(), dds.domain.value_or(0), rate_hz, duration_s,
+      sizeof(msg::PoseGrasp), sizeof(msg::ForceCommand));
   std::fflush(stdout);
   try {
     // Repetitions interleave ours and ddsperf, so that both see the same machine; the
@@ -364,12 +388,14 @@ int main(int argc, char** argv) {
       std::printf("-- repetition %d/%d, load average %s", rep, repeat, loadavg().c_str());
       std::vector<std::pair<std::string, OursResult>> ours;
       if (mode == "write" || mode == "both") {
-        ours.emplace_back("ours (write)", run_ours(dds, echo_path, rate_hz, duration_s, false, light));
+        ours.emplace_back("ours (write)",
+                          run_ours(dds, echo_path, rate_hz, duration_s, false, light));
         print_ours("ours (loop write):", ours.back().second);
         std::fflush(stdout);
       }
       if (mode == "post" || mode == "both") {
-        ours.emplace_back("ours (post)", run_ours(dds, echo_path, rate_hz, duration_s, true, light));
+        ours.emplace_back("ours (post)",
+                          run_ours(dds, echo_path, rate_hz, duration_s, true, light));
         print_ours("ours (post -> publisher):", ours.back().second);
         std::fflush(stdout);
       }
@@ -390,12 +416,13 @@ int main(int argc, char** argv) {
         std::printf("ddsperf floor: FAILED: %s\n", floor.error.c_str());
         return 2;
       }
-      std::printf("%-28s n=%llu over %zu s, timeouts %llu  p50 %7.1f  p90 %7.1f  p99 %7.1f "
-                  "(worst second %.1f)  max %8.1f  mean %7.1f us  (round trip = 2 x ddsperf's "
-                  "figures; count-weighted per-second percentiles)\n",
-                  "ddsperf ping 1000Hz / pong:", static_cast<unsigned long long>(floor.count),
-                  floor.intervals, static_cast<unsigned long long>(floor.timeouts), floor.p50,
-                  floor.p90, floor.p99, floor.p99_worst, floor.max, floor.mean);
+      std::printf(
+          "%-28s n=%llu over %zu s, timeouts %llu  p50 %7.1f  p90 %7.1f  p99 %7.1f "
+          "(worst second %.1f)  max %8.1f  mean %7.1f us  (round trip = 2 x ddsperf's "
+          "figures; count-weighted per-second percentiles)\n",
+          "ddsperf ping 1000Hz / pong:", static_cast<unsigned long long>(floor.count),
+          floor.intervals, static_cast<unsigned long long>(floor.timeouts), floor.p50, floor.p90,
+          floor.p99, floor.p99_worst, floor.max, floor.mean);
       floor50.push_back(floor.p50);
       floor99.push_back(floor.p99);
       for (std::size_t i = 0; i < ours.size(); ++i) {

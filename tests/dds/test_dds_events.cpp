@@ -3,9 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <thread>
-
 #include <cdhd/common/topics.hpp>
+#include <thread>
 
 #include "dds_test_support.hpp"
 
@@ -63,7 +62,8 @@ TEST(DdsEvents, DeadlineMissedFiresOnBothSidesWhenTheWriterStops) {
   // Writer silent now: the 2 ms deadline is missed again and again on both sides.
   const std::uint64_t reader_before = p.reader.slot_status(0).deadline_missed;
   const std::uint64_t writer_before = p.writer.stats().deadline_missed;
-  EXPECT_TRUE(eventually([&] { return p.reader.slot_status(0).deadline_missed >= reader_before + 5; }));
+  EXPECT_TRUE(
+      eventually([&] { return p.reader.slot_status(0).deadline_missed >= reader_before + 5; }));
   EXPECT_TRUE(eventually([&] { return p.writer.stats().deadline_missed >= writer_before + 5; }));
   EXPECT_GT(reader_callbacks.load(), 0);
   EXPECT_GT(writer_callbacks.load(), 0);
@@ -164,7 +164,8 @@ TEST(DdsEvents, KeyedSourcesKeepSeparateSlotsDeadlinesAndLiveliness) {
     ASSERT_TRUE(eventually([&] {
       slot1 = reader.find_slot(11);
       slot2 = reader.find_slot(22);
-      return slot1 >= 0 && slot2 >= 0 && reader.slot_status(static_cast<std::size_t>(slot2)).received >= 30;
+      return slot1 >= 0 && slot2 >= 0 &&
+             reader.slot_status(static_cast<std::size_t>(slot2)).received >= 30;
     }));
   }
   ASSERT_NE(slot1, slot2);
@@ -211,7 +212,6 @@ TEST(DdsEvents, MoreSourcesThanSlotsAreDroppedAndCounted) {
   EXPECT_EQ(reader.find_slot(sources), -1);
   for (std::uint32_t id = 1; id < sources; ++id) EXPECT_GE(reader.find_slot(id), 0) << id;
 }
-
 
 TEST(DdsEvents, LightProfilesCarryNoDdsDeadlineAndTheLayerCountsMisses) {
   const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);

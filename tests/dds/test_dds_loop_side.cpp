@@ -104,8 +104,10 @@ TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
     allocations += trap.count();
   }
   RecordProperty("allocations_per_write_x100", static_cast<int>(allocations));
-  std::printf("DataWriter::write (best effort, keep last 1, SHM + UDPv4 loopback): %zu heap "
-              "allocations in %d writes\n", allocations, kWrites);
+  std::printf(
+      "DataWriter::write (best effort, keep last 1, SHM + UDPv4 loopback): %zu heap "
+      "allocations in %d writes\n",
+      allocations, kWrites);
   ASSERT_TRUE(eventually([&] { return reader.stats().received >= 100; }));
 }
 

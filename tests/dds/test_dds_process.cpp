@@ -1,16 +1,14 @@
 // Across processes: the `cdhd-echo` executable answers poses from this process; killed with
 // SIGKILL (no goodbye on the wire), its source misses deadlines and loses liveliness.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 
-#include <gtest/gtest.h>
-
 #include <atomic>
+#include <cdhd/common/topics.hpp>
 #include <cstdlib>
 #include <thread>
-
-#include <cdhd/common/topics.hpp>
 
 #include "dds_test_support.hpp"
 
@@ -25,9 +23,19 @@ using namespace std::chrono_literals;
 
 pid_t spawn_echo(const std::string& device, std::uint32_t source_id) {
   const std::string exe = std::string(CDHD_BINARY_DIR) + "/remote/cdhd-echo";
-  std::vector<std::string> args = {exe, "--device", device, "--source-id", std::to_string(source_id),
-                                   "--stiffness", "50", "--profile", "cdhd.participant.loopback",
-                                   "--domain", std::to_string(kTestDomain), "--duration", "30"};
+  std::vector<std::string> args = {exe,
+                                   "--device",
+                                   device,
+                                   "--source-id",
+                                   std::to_string(source_id),
+                                   "--stiffness",
+                                   "50",
+                                   "--profile",
+                                   "cdhd.participant.loopback",
+                                   "--domain",
+                                   std::to_string(kTestDomain),
+                                   "--duration",
+                                   "30"};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
@@ -67,10 +75,12 @@ TEST(DdsProcess, EchoProcessAnswersAndItsSigkillIsDetected) {
     }
   });
   int slot = -1;
-  const bool answered = eventually([&] {
-    slot = forces.find_slot(9);
-    return slot >= 0 && forces.slot_status(static_cast<std::size_t>(slot)).received >= 200;
-  }, 5s);
+  const bool answered = eventually(
+      [&] {
+        slot = forces.find_slot(9);
+        return slot >= 0 && forces.slot_status(static_cast<std::size_t>(slot)).received >= 200;
+      },
+      5s);
   common::SlotStatus before{};
   msg::ForceCommand cmd;
   bool got = false;

@@ -2,10 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <thread>
-
-#include <cdhd/common/topics.hpp>
 
 #include "dds_test_support.hpp"
 
@@ -58,7 +57,6 @@ TEST(DdsRoundTrip, PoseArrivesFieldForFieldWithSeqAndStamp) {
   EXPECT_EQ(reader.stats().received, 1u);
 }
 
-
 TEST(DdsRoundTrip, PoseOverTheUdpOnlyProfile) {
   Link<cdhd::PoseGrasp> link(topics::kMeasuredCp, {}, {}, true);
   ASSERT_TRUE(link.matched());
@@ -101,7 +99,9 @@ TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
 TEST(DdsRoundTrip, StatusIsReliableAcrossABurst) {
   std::atomic<std::uint64_t> seq_sum{0};
   common::ReaderOptions<cdhd::DeviceStatus> ropt;
-  ropt.on_sample = [&](const msg::DeviceStatus& s, std::size_t) { seq_sum.fetch_add(s.header.seq); };
+  ropt.on_sample = [&](const msg::DeviceStatus& s, std::size_t) {
+    seq_sum.fetch_add(s.header.seq);
+  };
   Link<cdhd::DeviceStatus> link(topics::kStatus, {}, ropt);
   ASSERT_TRUE(link.matched());
   auto [writer, reader] = std::tie(link.writer, link.reader);

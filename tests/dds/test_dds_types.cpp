@@ -1,8 +1,8 @@
 // Plain <-> wire mapping of every DDS type: each field lands in the wire field of the same
 // name and comes back unchanged (distinct values per field, so a swapped field fails).
-#include <array>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cdhd/common/dds_types.hpp>
 
 namespace cdhd::test {
@@ -23,7 +23,8 @@ void fill(std::array<double, N>& a, Counter& c) {
 }
 
 template <typename Wire>
-typename WireTraits<Wire>::Plain round_trip(const typename WireTraits<Wire>::Plain& in, Wire& wire) {
+typename WireTraits<Wire>::Plain round_trip(const typename WireTraits<Wire>::Plain& in,
+                                            Wire& wire) {
   WireTraits<Wire>::to_wire(in, wire);
   typename WireTraits<Wire>::Plain out{};
   WireTraits<Wire>::from_wire(wire, out);
@@ -225,13 +226,16 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   EXPECT_EQ(t.timing.skipped_periods, 7u);
   // Every counter keeps its own value (distinct values: a swapped field shows).
   const msg::LoopCounters& k = t.counters;
-  const std::array<std::uint64_t, 16> got = {k.cycles, k.poses, k.rejected_samples, k.deadline_misses,
-                                             k.liveliness_lost, k.scaled_cycles, k.dpk_cold, k.dpk_failures,
-                                             k.distribution_failures, k.encoder_faults, k.device_faults,
-                                             k.device_write_errors, k.transitions, k.commands,
-                                             k.commands_refused, k.events_dropped};
+  const std::array<std::uint64_t, 16> got = {
+      k.cycles,          k.poses,           k.rejected_samples,
+      k.deadline_misses, k.liveliness_lost, k.scaled_cycles,
+      k.dpk_cold,        k.dpk_failures,    k.distribution_failures,
+      k.encoder_faults,  k.device_faults,   k.device_write_errors,
+      k.transitions,     k.commands,        k.commands_refused,
+      k.events_dropped};
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 21u + i) << "counter " << i;
-  static_assert(sizeof(msg::LoopCounters) == 16 * sizeof(std::uint64_t), "a counter was added: test it");
+  static_assert(sizeof(msg::LoopCounters) == 16 * sizeof(std::uint64_t),
+                "a counter was added: test it");
 }
 
 TEST(DdsTypes, OperatingStateReasonIsBoundedAndTerminated) {

@@ -14,17 +14,37 @@ namespace cdhd::device::testing {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-inline std::vector<std::string> shipped_designs() { return {"table1.yaml", "default.yaml"}; }
+inline std::vector<std::string> shipped_designs() {
+  return {"table1.yaml", "default.yaml"};
+}
 
-inline Geometry load(const std::string& file) { return load_geometry(shipped_config(file)); }
+inline Geometry load(const std::string& file) {
+  return load_geometry(shipped_config(file));
+}
 
 /// Cable i (0-based) ends, docs/model.md §1: {body, body-or-anchor}; anchors as -1 - j.
 struct Ends {
   int a, b;
 };
 inline constexpr std::array<Ends, 18> kTopology{{
-    {0, -1}, {0, -2}, {1, -3}, {1, -4}, {2, -5}, {3, -6}, {4, -7}, {5, -8},  // active
-    {2, 4}, {3, 4}, {3, 5}, {2, 5}, {0, 4}, {0, 2}, {0, 3}, {1, 5}, {1, 2}, {1, 3},
+    {0, -1},
+    {0, -2},
+    {1, -3},
+    {1, -4},
+    {2, -5},
+    {3, -6},
+    {4, -7},
+    {5, -8},  // active
+    {2, 4},
+    {3, 4},
+    {3, 5},
+    {2, 5},
+    {0, 4},
+    {0, 2},
+    {0, 3},
+    {1, 5},
+    {1, 2},
+    {1, 3},
 }};
 
 /// Cable lengths from body points (3x6, C1..C6) and the anchors.

@@ -42,7 +42,8 @@ TEST(DifferentialEvolution, RestartsEscapeLocalMinimaOfRastrigin) {
   o.crossover = 0.1;  // separable function
   o.strategy = dev::DeStrategy::kRand1Bin;
   o.seed = 11;
-  const auto r = dev::differential_evolution(rastrigin, std::vector<double>(5, -5.12), std::vector<double>(5, 5.12), o);
+  const auto r = dev::differential_evolution(rastrigin, std::vector<double>(5, -5.12),
+                                             std::vector<double>(5, 5.12), o);
   EXPECT_LT(r.best_cost, 1e-6);
   EXPECT_GE(r.runs, 1);
 }
@@ -67,19 +68,23 @@ TEST(DifferentialEvolution, StaysInsideTheBoundsAndRejectsBadOptions) {
   dev::DeOptions o;
   o.generations = 30;
   // Minimum outside the box: the best is on the bound.
-  const auto r = dev::differential_evolution([](const std::vector<double>& x) { return (x[0] - 10) * (x[0] - 10); },
-                                             {-1.0}, {2.0}, o);
+  const auto r = dev::differential_evolution(
+      [](const std::vector<double>& x) { return (x[0] - 10) * (x[0] - 10); }, {-1.0}, {2.0}, o);
   EXPECT_DOUBLE_EQ(r.best[0], 2.0);
   o.crossover = 1.5;
-  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {0.0}, {1.0}, o), std::invalid_argument);
+  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {0.0}, {1.0}, o),
+               std::invalid_argument);
   o = dev::DeOptions{};
-  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {1.0}, {0.0}, o), std::invalid_argument);
+  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {1.0}, {0.0}, o),
+               std::invalid_argument);
 }
 
 TEST(DesignObjective, StagesAreOrdered) {
   const auto opt = dev::DesignObjectiveOptions::coarse();
-  const dev::DesignVector table1{-350, 320, -350, -320, 0, -60, 320, -320, 54, 69, 108, 145, 91, 148};
-  const dev::DesignVector d16{-284.2, -204.8, -345.2, 259.4, 77.0, -8.6, 20.2, -54.0, 51.0, 58.2, 171.1, 199.9, 158.1, 198.7};
+  const dev::DesignVector table1{-350, 320, -350, -320, 0,   -60, 320,
+                                 -320, 54,  69,   108,  145, 91,  148};
+  const dev::DesignVector d16{-284.2, -204.8, -345.2, 259.4, 77.0,  -8.6,  20.2,
+                              -54.0,  51.0,   58.2,   171.1, 199.9, 158.1, 198.7};
   const auto a = dev::evaluate_design(table1, opt);  // centre outside even at θ = 0
   const auto b = dev::evaluate_design(d16, opt);     // inside up to about ±13°
   EXPECT_TRUE(a.valid);
@@ -88,8 +93,9 @@ TEST(DesignObjective, StagesAreOrdered) {
   EXPECT_LT(b.cost, 2.0);
   EXPECT_NEAR(b.box_scale, 2.0 - b.cost, 1e-12);
   auto ten = opt;
-  ten.ranges = dev::OrientationRanges::symmetric(10 * std::numbers::pi / 180, 10 * std::numbers::pi / 180,
-                                                 20 * std::numbers::pi / 180, 35 * std::numbers::pi / 180);
+  ten.ranges =
+      dev::OrientationRanges::symmetric(10 * std::numbers::pi / 180, 10 * std::numbers::pi / 180,
+                                        20 * std::numbers::pi / 180, 35 * std::numbers::pi / 180);
   const auto c = dev::evaluate_design(d16, ten);  // inside at ±10°: stage 2
   EXPECT_TRUE(c.centre_inside);
   EXPECT_GT(c.volume, 0.0);
@@ -134,7 +140,8 @@ TEST(DesignOptimiser, ImprovesARandomStart) {
 }
 
 TEST(DesignParameters, RoundTripThroughASpec) {
-  const dev::DesignVector p{-284.2, -204.8, -345.2, 259.4, 77.0, -8.6, 20.2, -54.0, 51.0, 58.2, 171.1, 199.9, 158.1, 198.7};
+  const dev::DesignVector p{-284.2, -204.8, -345.2, 259.4, 77.0,  -8.6,  20.2,
+                            -54.0,  51.0,   58.2,   171.1, 199.9, 158.1, 198.7};
   EXPECT_EQ(dev::parameters_from_spec(dev::spec_from_parameters(p, "x")), p);
   auto s = dev::spec_from_parameters(p, "x");
   s.anchors[1].z() += 5.0;

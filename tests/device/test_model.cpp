@@ -36,9 +36,12 @@ Eigen::Matrix<double, 8, 7> fd_jacobian(const Geometry& g, const Vec7& p) {
     const double e = k < 3 ? 1e-4 : 1e-6;
     Vec3 dx = Vec3::Zero(), dw = Vec3::Zero();
     double dr = 0;
-    if (k < 3) dx[k] = e;
-    else if (k < 6) dw[k - 3] = e;
-    else dr = e;
+    if (k < 3)
+      dx[k] = e;
+    else if (k < 6)
+      dw[k - 3] = e;
+    else
+      dr = e;
     const Vec8 qp = q_at(g, x + dx, rotation_from_vector(dw) * R, p[6] + dr);
     const Vec8 qm = q_at(g, x - dx, rotation_from_vector(-dw) * R, p[6] - dr);
     j.col(k) = (qp - qm) / (2 * e);
@@ -46,7 +49,9 @@ Eigen::Matrix<double, 8, 7> fd_jacobian(const Geometry& g, const Vec7& p) {
   return j;
 }
 
-bool same_strict_sign(const Vec18& v) { return (v.array() > 0).all() || (v.array() < 0).all(); }
+bool same_strict_sign(const Vec18& v) {
+  return (v.array() > 0).all() || (v.array() < 0).all();
+}
 
 Vec7 random_wrench(std::mt19937& rng, double force, double moment, double grasp) {
   std::normal_distribution<double> n(0.0, 1.0);
@@ -114,7 +119,8 @@ TEST_P(Model, EquilibriumColumnsAreMinusLengthGradients) {
         Mat3x6 bp = k.world, bm = k.world;
         bp(d, b) += e;
         bm(d, b) -= e;
-        fd.row(6 + 3 * (b - 2) + d) = -(lengths_of(g, bp) - lengths_of(g, bm)).transpose() / (2 * e);
+        fd.row(6 + 3 * (b - 2) + d) =
+            -(lengths_of(g, bp) - lengths_of(g, bm)).transpose() / (2 * e);
       }
     }
     ASSERT_LT((a - fd).cwiseAbs().maxCoeff(), 1e-6) << "pose " << p.transpose();
@@ -282,8 +288,9 @@ TEST_P(Model, DirectKinematicsRoundTripWarmAndCold) {
     ASSERT_EQ(dpk(g, k.q, prev, opt, r), Status::kOk) << p.transpose();
     EXPECT_TRUE(r.converged);
     EXPECT_LT((r.p.head<3>() - p.head<3>()).norm(), 1e-6);
-    EXPECT_LT((rotation_from_vector(r.p.segment<3>(3)) - rotation_from_vector(p.segment<3>(3)))
-                  .norm(), 1e-8);
+    EXPECT_LT(
+        (rotation_from_vector(r.p.segment<3>(3)) - rotation_from_vector(p.segment<3>(3))).norm(),
+        1e-8);
     EXPECT_NEAR(r.p[6], p[6], 1e-8);
     EXPECT_LT(r.residual, 1e-6);
     worst_warm_iterations = std::max(worst_warm_iterations, r.iterations);
@@ -322,7 +329,8 @@ TEST_P(Model, DirectKinematicsReturnsTheLeastSquaresPoseForInconsistentLengths) 
 }
 
 TEST_P(Model, MirroredPoseGivesMirroredLengthsAndTensions) {
-  constexpr std::array<int, 18> kMirror{1, 0, 3, 2, 5, 4, 6, 7, 9, 8, 11, 10, 12, 14, 13, 15, 17, 16};
+  constexpr std::array<int, 18> kMirror{1, 0,  3,  2,  5,  4,  6,  7,  9,
+                                        8, 11, 10, 12, 14, 13, 15, 17, 16};
   PoseSampler sample(g, 9);
   std::mt19937 rng(99);
   int compared = 0;

@@ -65,8 +65,8 @@ TEST(RayMarch, InsideUpToTheLimitIsReportedAsSuch) {
 
 TEST(RayMarch, GapBeyondTheFirstExitIsDetected) {
   // Inside on [0, 100) and again on [200, 260): not star-shaped along this ray.
-  const auto m = dev::march_ray([](double s) { return s < 100.0 || (s >= 200.0 && s < 260.0); }, 400.0,
-                                {0.5, 16});
+  const auto m = dev::march_ray([](double s) { return s < 100.0 || (s >= 200.0 && s < 260.0); },
+                                400.0, {0.5, 16});
   EXPECT_NEAR(m.exit, 100.0, 0.25);
   EXPECT_TRUE(m.gap);
   EXPECT_GE(m.reentry, 200.0);
@@ -79,7 +79,8 @@ TEST(StarVolume, SphereWithinOnePercentAtDefaultResolution) {
   auto opt = big_box_options();
   // Seen from an off-centre point the set is still star-shaped.
   for (const Vec3& from : {c, Vec3(c + Vec3(60.0, -30.0, 20.0))}) {
-    const auto r = dev::star_volume([&](const Vec3& p) { return (p - c).norm() < radius; }, from, opt);
+    const auto r =
+        dev::star_volume([&](const Vec3& p) { return (p - c).norm() < radius; }, from, opt);
     const double exact = 4.0 / 3.0 * std::numbers::pi * radius * radius * radius;
     ASSERT_TRUE(r.centre_inside);
     EXPECT_NEAR(r.volume / exact, 1.0, 0.01);
@@ -87,7 +88,8 @@ TEST(StarVolume, SphereWithinOnePercentAtDefaultResolution) {
     EXPECT_NEAR(r.volume_polyhedron / exact, 1.0, 0.02);
     EXPECT_EQ(r.rays_with_gap, 0);
     EXPECT_EQ(r.rays_at_limit, 0);
-    for (const auto& ray : r.rays) EXPECT_NEAR((ray.point(from) - c).norm(), radius, 0.5 * opt.tolerance + 1e-9);
+    for (const auto& ray : r.rays)
+      EXPECT_NEAR((ray.point(from) - c).norm(), radius, 0.5 * opt.tolerance + 1e-9);
   }
 }
 
@@ -95,7 +97,9 @@ TEST(StarVolume, BoxWithinOnePercentAtDefaultResolution) {
   const Vec3 lo(-150.0, -260.0, -90.0), hi(120.0, 180.0, 140.0);
   auto opt = big_box_options();
   const auto r = dev::star_volume(
-      [&](const Vec3& p) { return (p.array() > lo.array()).all() && (p.array() < hi.array()).all(); },
+      [&](const Vec3& p) {
+        return (p.array() > lo.array()).all() && (p.array() < hi.array()).all();
+      },
       Vec3(0.0, -40.0, -10.0), opt);
   const double exact = (hi - lo).prod();
   EXPECT_NEAR(r.volume / exact, 1.0, 0.01);
@@ -126,15 +130,17 @@ TEST(StarVolume, NonStarShapedSetIsReportedNotMeasuredPastTheGap) {
 }
 
 TEST(StarVolume, CentreOutsideGivesZeroVolume) {
-  const auto r = dev::star_volume([](const Vec3& p) { return p.norm() < 10.0; }, Vec3(50.0, 0.0, 0.0),
-                                  big_box_options());
+  const auto r = dev::star_volume([](const Vec3& p) { return p.norm() < 10.0; },
+                                  Vec3(50.0, 0.0, 0.0), big_box_options());
   EXPECT_FALSE(r.centre_inside);
   EXPECT_EQ(r.volume, 0.0);
 }
 
 TEST(StarVolume, EstimatesConvergeWithSubdivision) {
   const Vec3 lo(-150.0, -260.0, -90.0), hi(120.0, 180.0, 140.0);
-  auto inside = [&](const Vec3& p) { return (p.array() > lo.array()).all() && (p.array() < hi.array()).all(); };
+  auto inside = [&](const Vec3& p) {
+    return (p.array() > lo.array()).all() && (p.array() < hi.array()).all();
+  };
   const double exact = (hi - lo).prod();
   auto opt = big_box_options();
   opt.tolerance = 0.01;
@@ -151,7 +157,9 @@ TEST(StarVolume, EstimatesConvergeWithSubdivision) {
 }
 
 TEST(StarVolume, ThreadCountDoesNotChangeTheResult) {
-  auto inside = [](const Vec3& p) { return p.x() * p.x() / 4.0 + p.y() * p.y() + 2.0 * p.z() * p.z() < 1e4; };
+  auto inside = [](const Vec3& p) {
+    return p.x() * p.x() / 4.0 + p.y() * p.y() + 2.0 * p.z() * p.z() < 1e4;
+  };
   auto opt = big_box_options();
   opt.threads = 1;
   const auto a = dev::star_volume(inside, Vec3::Zero(), opt);
@@ -163,20 +171,25 @@ TEST(StarVolume, ThreadCountDoesNotChangeTheResult) {
 TEST(StarVolume, BadOptionsAreRejected) {
   auto opt = big_box_options();
   opt.subdivisions = 0;
-  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt), std::invalid_argument);
+  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt),
+               std::invalid_argument);
   opt = big_box_options();
   opt.tolerance = -1.0;
-  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt), std::invalid_argument);
-  opt = big_box_options();
-  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Constant(5000.0), opt),
+  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt),
                std::invalid_argument);
+  opt = big_box_options();
+  EXPECT_THROW(
+      (void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Constant(5000.0), opt),
+      std::invalid_argument);
 }
 
 TEST(CentralBoundaries, BoxInSevenDimensions) {
   Vec7 lo, hi;
   lo << -188, -309, -113, -0.42, -0.40, -0.45, 0.17;
   hi << 188, 208, 148, 0.50, 0.40, 0.45, 1.19;
-  auto inside = [&](const Vec7& p) { return (p.array() > lo.array()).all() && (p.array() < hi.array()).all(); };
+  auto inside = [&](const Vec7& p) {
+    return (p.array() > lo.array()).all() && (p.array() < hi.array()).all();
+  };
   Vec7 c;
   c << 0, -40, -10, 0, 0, 0, 0.48;
   Vec7 search_lo = Vec7::Constant(-1000.0), search_hi = Vec7::Constant(1000.0);

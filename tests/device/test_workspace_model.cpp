@@ -22,15 +22,24 @@ struct Reference {
 };
 // docs/reference-designs.md: computed with a separate implementation of docs/model.md.
 const std::array<Reference, 3> kReferences{{
-    {{-350, 320, -350, -320, 0, -60, 320, -320, 54, 69, 108, 145, 91, 148}, 257.4, {-0.158, -0.326, -0.470, -0.625, -0.302}},
-    {{-284.2, -204.8, -345.2, 259.4, 77.0, -8.6, 20.2, -54.0, 51.0, 58.2, 171.1, 199.9, 158.1, 198.7}, 373.2,
+    {{-350, 320, -350, -320, 0, -60, 320, -320, 54, 69, 108, 145, 91, 148},
+     257.4,
+     {-0.158, -0.326, -0.470, -0.625, -0.302}},
+    {{-284.2, -204.8, -345.2, 259.4, 77.0, -8.6, 20.2, -54.0, 51.0, 58.2, 171.1, 199.9, 158.1,
+      198.7},
+     373.2,
      {0.397, 0.270, 0.115, -0.080, 0.055}},
-    {{-249.8, 17.1, -190.3, -73.3, 75.0, -5.3, 93.8, -94.6, 43.2, 42.6, 159.5, 172.0, 168.7, 181.4}, 324.5,
+    {{-249.8, 17.1, -190.3, -73.3, 75.0, -5.3, 93.8, -94.6, 43.2, 42.6, 159.5, 172.0, 168.7, 181.4},
+     324.5,
      {0.171, 0.041, -0.171, -0.432, 0.060}},
 }};
 
-dev::Geometry make(const dev::DesignVector& p) { return dev::Geometry::make(dev::spec_from_parameters(p, "test")); }
-const dev::DesignVector& d16x10() { return kReferences[1].p; }
+dev::Geometry make(const dev::DesignVector& p) {
+  return dev::Geometry::make(dev::spec_from_parameters(p, "test"));
+}
+const dev::DesignVector& d16x10() {
+  return kReferences[1].p;
+}
 }  // namespace
 
 TEST(WorkspaceModel, CornerMarginsMatchTheIndependentModel) {
@@ -40,8 +49,11 @@ TEST(WorkspaceModel, CornerMarginsMatchTheIndependentModel) {
     const Vec3 c = g.spec().centre;
     const double boxes[4] = {0.0, 5.0, 10.0, 15.0};
     for (int k = 0; k < 4; ++k) {
-      const auto r = dev::OrientationRanges::symmetric(boxes[k] * kDeg, boxes[k] * kDeg, 20 * kDeg, 35 * kDeg);
-      EXPECT_NEAR(dev::corner_margins(g, c, r).worst(), ref.margins[static_cast<std::size_t>(k)], 1e-3) << boxes[k];
+      const auto r =
+          dev::OrientationRanges::symmetric(boxes[k] * kDeg, boxes[k] * kDeg, 20 * kDeg, 35 * kDeg);
+      EXPECT_NEAR(dev::corner_margins(g, c, r).worst(), ref.margins[static_cast<std::size_t>(k)],
+                  1e-3)
+          << boxes[k];
     }
     const auto roll = dev::OrientationRanges::symmetric(0.0, 15 * kDeg, 20 * kDeg, 35 * kDeg);
     EXPECT_NEAR(dev::corner_margins(g, c, roll).worst(), ref.margins[4], 1e-3);
@@ -61,7 +73,8 @@ TEST(WorkspaceModel, MarginSignIsTheFullWorkspaceTest) {
     Vec7 p = dev::centre_pose(g);
     p[0] = x;
     p[5] = 0.2;
-    EXPECT_EQ(dev::pose_margin(g, p).margin > 0.0, dev::in_full_workspace(g, p, dev::WrenchDefinition::kWholeHand));
+    EXPECT_EQ(dev::pose_margin(g, p).margin > 0.0,
+              dev::in_full_workspace(g, p, dev::WrenchDefinition::kWholeHand));
   }
 }
 
@@ -71,11 +84,13 @@ TEST(WorkspaceModel, UsefulInsideTranslationalAndBothMirrorSymmetric) {
   opt.subdivisions = 6;
   const auto box = dev::OrientationRanges::symmetric(10 * kDeg, 10 * kDeg, 20 * kDeg, 35 * kDeg);
   const auto useful = dev::useful_volume(g, box, opt);
-  const auto trans = dev::useful_volume(g, dev::OrientationRanges::fixed(Vec3::Zero(), 20 * kDeg, 35 * kDeg), opt);
+  const auto trans =
+      dev::useful_volume(g, dev::OrientationRanges::fixed(Vec3::Zero(), 20 * kDeg, 35 * kDeg), opt);
   ASSERT_TRUE(useful.centre_inside);
   EXPECT_GT(useful.volume, 0.0);
   EXPECT_LT(useful.volume, trans.volume);
-  const auto corners = dev::box_corners(dev::OrientationRanges::fixed(Vec3::Zero(), 20 * kDeg, 35 * kDeg));
+  const auto corners =
+      dev::box_corners(dev::OrientationRanges::fixed(Vec3::Zero(), 20 * kDeg, 35 * kDeg));
   for (const auto& ray : useful.rays) {
     // A point just inside the useful boundary is in the translational workspace.
     const Vec3 x = useful.centre + ray.march.inside * ray.dir;
@@ -109,7 +124,8 @@ TEST(WorkspaceModel, CentralBoundariesSeparateInsideFromOutside) {
   for (int k = 0; k < 7; ++k) {
     const double step = k < 3 ? 1.0 : 0.2 * kDeg;  // beyond tolerance/2 on either side
     for (int side = 0; side < 2; ++side) {
-      const auto& m = side == 0 ? b.axes[static_cast<std::size_t>(k)].lower : b.axes[static_cast<std::size_t>(k)].upper;
+      const auto& m = side == 0 ? b.axes[static_cast<std::size_t>(k)].lower
+                                : b.axes[static_cast<std::size_t>(k)].upper;
       if (m.reached_limit) continue;
       const double edge = side == 0 ? b.lower(k) : b.upper(k);
       const double in_dir = side == 0 ? 1.0 : -1.0;
@@ -132,12 +148,14 @@ TEST(WorkspaceModel, LargestOrientationBoxIsTight) {
   EXPECT_GT(box.scale, 10 * kDeg);
   EXPECT_LT(box.scale, 15 * kDeg);
   auto worst = [&](double s) {
-    return dev::corner_margins(g, c, dev::OrientationRanges::symmetric(s, s, 20 * kDeg, 35 * kDeg)).worst();
+    return dev::corner_margins(g, c, dev::OrientationRanges::symmetric(s, s, 20 * kDeg, 35 * kDeg))
+        .worst();
   };
   EXPECT_GT(worst(box.scale), 0.0);
   EXPECT_LT(worst(box.scale + 0.02 * kDeg), 0.0);
   EXPECT_LT(box.limiting.worst(), 0.0);
-  EXPECT_GE(box.limiting.margins[static_cast<std::size_t>(box.limiting.worst_index())].weakest_cable, 1);
+  EXPECT_GE(
+      box.limiting.margins[static_cast<std::size_t>(box.limiting.worst_index())].weakest_cable, 1);
 }
 
 TEST(WorkspaceModel, ConditioningIsScaleFreeAndPositive) {

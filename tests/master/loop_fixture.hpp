@@ -45,7 +45,8 @@ class LoopFixture : public ::testing::Test {
   static constexpr std::int64_t kPeriodNs = 1000000;  // 1 kHz
 
   /// `power_up`: step until the simulated drives are powered (pretension), as after start-up.
-  void build(const device::SimDeviceConfig& sim = {}, LoopConfig config = {}, bool power_up = true) {
+  void build(const device::SimDeviceConfig& sim = {}, LoopConfig config = {},
+             bool power_up = true) {
     if (config.sources.empty()) config.sources.push_back(test_source());
     device = std::make_unique<device::SimDevice>(geometry, sim);
     device->configure();
@@ -84,7 +85,8 @@ class LoopFixture : public ::testing::Test {
 
   /// A force source answering the last pose with `wrench` (SI).
   void send(const std::array<double, 7>& wrench, int source = 0) {
-    io->send_force(source, force_command(wrench, ++source_seq[source], loop->pose_seq()), now + 50000);
+    io->send_force(source, force_command(wrench, ++source_seq[source], loop->pose_seq()),
+                   now + 50000);
   }
   void command(msg::OperatingCommandKind kind) {
     msg::OperatingStateCommand c;

@@ -322,7 +322,8 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
   command(msg::OperatingCommandKind::kDisable);
   EXPECT_EQ(step(), msg::OperatingStateKind::kFault);
   command(msg::OperatingCommandKind::kClearFault);
-  EXPECT_EQ(step(), msg::OperatingStateKind::kFault);  // the device resets its faults over a few cycles
+  EXPECT_EQ(step(),
+            msg::OperatingStateKind::kFault);  // the device resets its faults over a few cycles
   ASSERT_TRUE(step_until(msg::OperatingStateKind::kDisabled));
   for (int i = 0; i < 100 && !device->enabled(); ++i) (void)step();
   EXPECT_TRUE(device->enabled());  // pretension again
@@ -382,7 +383,8 @@ TEST_F(HapticLoopTest, ColdStartOnInconsistentLengthsIsBoundedPerCycleThenFaults
   while (step() != msg::OperatingStateKind::kFault && cycles < 200) {
     ++cycles;
     EXPECT_FALSE(loop->pose_valid());
-    EXPECT_LE(loop->estimator().dpk().iterations, cfg.estimator.cold_iterations_per_cycle);  // the per-cycle bound
+    EXPECT_LE(loop->estimator().dpk().iterations,
+              cfg.estimator.cold_iterations_per_cycle);  // the per-cycle bound
   }
   EXPECT_GE(cycles, 10);  // the budget is spread over cycles, not spent in one
   EXPECT_LE(cycles, cfg.estimator.cold_max_cycles + 5);
@@ -403,7 +405,8 @@ TEST_F(HapticLoopTest, PoseSampleMatchesTheOperatorAndCarriesSeq) {
   EXPECT_EQ(p.header.seq, loop->counters().poses);
   const Vec7& truth = device->true_pose();
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.position[i], truth[i] / 1000.0, 2e-6);
-  const Eigen::Quaterniond q(p.orientation[0], p.orientation[1], p.orientation[2], p.orientation[3]);
+  const Eigen::Quaterniond q(p.orientation[0], p.orientation[1], p.orientation[2],
+                             p.orientation[3]);
   EXPECT_NEAR(q.norm(), 1.0, 1e-12);
   const Eigen::AngleAxisd aa(q);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(aa.angle() * aa.axis()[i], truth[3 + i], 1e-4);
@@ -412,7 +415,8 @@ TEST_F(HapticLoopTest, PoseSampleMatchesTheOperatorAndCarriesSeq) {
   const double t = 1e-9 * static_cast<double>(now - 1001 * kPeriodNs);
   const double h = 1e-4;
   const Vec7 v = (device->scripted_pose(t + h) - device->scripted_pose(t - h)) / (2 * h);
-  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.linear_velocity[i], v[i] / 1000.0, 0.1 * std::abs(v[i] / 1000.0) + 1e-3);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(p.linear_velocity[i], v[i] / 1000.0, 0.1 * std::abs(v[i] / 1000.0) + 1e-3);
   EXPECT_NEAR(p.grasp_rate, v[6], 0.1 * std::abs(v[6]) + 5e-3);
   EXPECT_EQ(p.buttons, device::kButtonPresence);
 }
@@ -452,11 +456,13 @@ TEST_F(HapticLoopTest, FullCyclesNeverAllocate) {
       io->send_force(0, c, now);
       if (i % 1000 < 500) io->send_force(1, c, now);  // source 2 comes and goes: fades
       msg::OperatingStateCommand cmd;
-      cmd.command = i % 1000 == 700 ? msg::OperatingCommandKind::kPause : msg::OperatingCommandKind::kResume;
+      cmd.command =
+          i % 1000 == 700 ? msg::OperatingCommandKind::kPause : msg::OperatingCommandKind::kResume;
       if (i % 1000 == 700 || i % 1000 == 800) (void)loop->commands().push(cmd);
       now += kPeriodNs;
       (void)loop->step(now);
-      bounds = bounds && device::tensions_in_bounds(loop->motor_tensions(), geometry.t_min(), geometry.t_max());
+      bounds = bounds && device::tensions_in_bounds(loop->motor_tensions(), geometry.t_min(),
+                                                    geometry.t_max());
       LoopEvent e;
       while (loop->events().pop(e)) {
       }

@@ -51,10 +51,12 @@ std::string first_out_of_range(const MasterConfig& c) {
   if (!in(l.estimator.max_dpk_residual_mm, 0.001, 5)) return "loop.max_dpk_residual_mm";
   if (!in(l.estimator.velocity_cutoff_hz, 1, std::min(1000.0, l.rate_hz / 2)))
     return "loop.velocity_cutoff_hz";
-  if (l.estimator.dpk.max_iterations < 1 || l.estimator.dpk.max_iterations > 50) return "loop.dpk_max_iterations";
+  if (l.estimator.dpk.max_iterations < 1 || l.estimator.dpk.max_iterations > 50)
+    return "loop.dpk_max_iterations";
   if (l.estimator.cold_iterations_per_cycle < 1 || l.estimator.cold_iterations_per_cycle > 20)
     return "loop.cold_iterations_per_cycle";
-  if (l.estimator.cold_max_cycles < 1 || l.estimator.cold_max_cycles > 10000) return "loop.cold_max_cycles";
+  if (l.estimator.cold_max_cycles < 1 || l.estimator.cold_max_cycles > 10000)
+    return "loop.cold_max_cycles";
   if (c.realtime.priority < 0 || c.realtime.priority > 99) return "realtime.priority";
   if (c.realtime.cpu < -1 || c.realtime.cpu > 1023) return "realtime.cpu";
   if (c.realtime.spin_us < 0 || c.realtime.spin_us > 500) return "realtime.spin_us";
@@ -335,7 +337,8 @@ TEST(MasterConfigFuzz, EveryStatedBoundIsInclusiveAndJustBeyondIsRefused) {
       {"  max_dpk_residual_mm: 0.5", "  max_dpk_residual_mm: 5", "  max_dpk_residual_mm: 5.001"},
       {"  dpk_max_iterations: 8", "  dpk_max_iterations: 50", "  dpk_max_iterations: 51"},
       {"  dpk_max_iterations: 8", "  dpk_max_iterations: 1", "  dpk_max_iterations: 0"},
-      {"  cold_iterations_per_cycle: 6", "  cold_iterations_per_cycle: 20", "  cold_iterations_per_cycle: 21"},
+      {"  cold_iterations_per_cycle: 6", "  cold_iterations_per_cycle: 20",
+       "  cold_iterations_per_cycle: 21"},
       {"  cold_max_cycles: 100", "  cold_max_cycles: 1", "  cold_max_cycles: 0"},
       {"    fade_out_s: 0.05", "    fade_out_s: 0.01", "    fade_out_s: 0.0099"},
       {"    fade_in_s: 0.5", "    fade_in_s: 10", "    fade_in_s: 10.01"},

@@ -4,22 +4,21 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "cdhd/common/dds.hpp"
-#include "cdhd/common/topics.hpp"
-#include "cdhd/master/dds_io.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/process.hpp"
+#include "cdhd/common/topics.hpp"
+#include "cdhd/master/dds_io.hpp"
 #include "cdhd/remote/echo_node.hpp"
 #include "loop_fixture.hpp"
 
@@ -29,8 +28,12 @@ namespace {
 constexpr const char* kProfile = "cdhd.participant.loopback.udp";
 
 /// A domain and topic prefix of our own: other test runs on this host stay apart.
-std::uint32_t test_domain() { return 100u + static_cast<std::uint32_t>(getpid() % 100); }
-std::string test_device(const char* tag) { return std::string("t") + std::to_string(getpid()) + tag; }
+std::uint32_t test_domain() {
+  return 100u + static_cast<std::uint32_t>(getpid() % 100);
+}
+std::string test_device(const char* tag) {
+  return std::string("t") + std::to_string(getpid()) + tag;
+}
 
 common::ParticipantOptions participant(const char* name) {
   common::ParticipantOptions o;
@@ -114,7 +117,7 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   EXPECT_GT(rtt.percentile(0.5), 0);
   EXPECT_LT(rtt.percentile(0.5), 2000000);  // a sanity bound (2 ms), not a performance claim
   EXPECT_EQ(loop->state(), msg::OperatingStateKind::kDisabled);  // deactivated at the end
-  EXPECT_EQ(loop->counters().transitions, 2u);          // ENABLED, then DISABLED: no fault
+  EXPECT_EQ(loop->counters().transitions, 2u);                   // ENABLED, then DISABLED: no fault
 }
 
 // With the spec stream QoS the DDS deadline reports the miss; with the light QoS (no DDS
@@ -183,7 +186,9 @@ void source_that_stops_fades_out(bool light) {
   EXPECT_GE(intermediate, 2);
 }
 
-TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) { source_that_stops_fades_out(false); }
+TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMiss) {
+  source_that_stops_fades_out(false);
+}
 
 TEST(MasterDdsTest, SourceThatStopsFadesOutOnDeadlineMissLightQos) {
   source_that_stops_fades_out(true);
@@ -203,13 +208,14 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   const std::string domain = std::to_string(test_domain());
   const std::string tmp = ::testing::TempDir();
   const std::string summary = tmp + "/cdhd_master_summary_" + std::to_string(getpid()) + ".json";
-  common::ChildProcess echo = spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain,
-                                     "--device", device, "--stiffness", "50", "--duration", "20"},
-                                    tmp + "/cdhd_echo.log");
+  common::ChildProcess echo =
+      spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain, "--device",
+             device, "--stiffness", "50", "--duration", "20"},
+            tmp + "/cdhd_echo.log");
   common::ChildProcess master =
-      spawn({bin + "/master/cdhd-master", "--device", "sim", "--profile", kProfile, "--domain", domain,
-             "--device-name", device, "--duration", "3", "--enable", "--wait-sources", "1", "--summary-file",
-             summary},
+      spawn({bin + "/master/cdhd-master", "--device", "sim", "--profile", kProfile, "--domain",
+             domain, "--device-name", device, "--duration", "3", "--enable", "--wait-sources", "1",
+             "--summary-file", summary},
             tmp + "/cdhd_master.log");
   const int master_rc = master.wait_for(std::chrono::seconds(30)).value_or(-2);
   echo.signal(SIGTERM);  // a clean shutdown on SIGTERM

@@ -2,11 +2,10 @@
 // invariants) and its answers over DDS.
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <limits>
-
 #include <cdhd/common/topics.hpp>
 #include <cdhd/remote/echo_node.hpp>
+#include <cmath>
+#include <limits>
 
 #include "dds_test_support.hpp"
 
@@ -18,7 +17,9 @@ namespace topics = common::topics;
 using remote::EchoConfig;
 using namespace std::chrono_literals;
 
-double norm(const msg::Vec3& v) { return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+double norm(const msg::Vec3& v) {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
 
 TEST(EchoNode, SpringDamperPullsTowardsTheAnchor) {
   EchoConfig c;
@@ -104,10 +105,11 @@ TEST(EchoNode, AnswersEveryPoseWithItsSeqOverDds) {
   common::Participant echo_side(loopback_options("echo"));
   remote::EchoNode node(echo_side, c);
   common::Participant master_side(loopback_options("echo-master"));
-  common::Writer<cdhd::PoseGrasp> poses(master_side, topics::topic_name(c.device, topics::kMeasuredCp),
+  common::Writer<cdhd::PoseGrasp> poses(master_side,
+                                        topics::topic_name(c.device, topics::kMeasuredCp),
                                         topics::kMeasuredCp.writer_profile);
-  common::Reader<cdhd::ForceCommand> forces(master_side, topics::topic_name(c.device, topics::kServoCf),
-                                            topics::kServoCf.reader_profile);
+  common::Reader<cdhd::ForceCommand> forces(
+      master_side, topics::topic_name(c.device, topics::kServoCf), topics::kServoCf.reader_profile);
   ASSERT_TRUE(node.wait_for_peer(5s));
   ASSERT_TRUE(poses.wait_for_matched(1, 5s));
   ASSERT_TRUE(forces.wait_for_matched(1, 5s));
@@ -120,7 +122,8 @@ TEST(EchoNode, AnswersEveryPoseWithItsSeqOverDds) {
       const int slot = forces.find_slot(5);
       return slot >= 0 && forces.read(static_cast<std::size_t>(slot), got) &&
              got.pose_seq == static_cast<std::uint64_t>(i);
-    })) << "answer to pose " << i;
+    })) << "answer to pose "
+        << i;
     EXPECT_NEAR(got.force[0], -100.0 * 0.001 * i, 1e-12);
     EXPECT_GT(got.header.stamp_ns, 0u);
     EXPECT_GE(got.header.stamp_ns, got.pose_stamp_ns) << "answer stamped after the pose";

@@ -9,7 +9,8 @@
 #include <cstdlib>
 
 #if defined(__SANITIZE_ADDRESS__)
-extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, std::size_t),
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*,
+                                                                  std::size_t),
                                                          void (*)(const volatile void*));
 #else
 extern "C" {
@@ -31,9 +32,12 @@ inline void note() {
 
 #if defined(__SANITIZE_ADDRESS__)
 namespace {
-void on_malloc(const volatile void*, std::size_t) { note(); }
+void on_malloc(const volatile void*, std::size_t) {
+  note();
+}
 void on_free(const volatile void*) {}
-[[maybe_unused]] const int hooks_installed = __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
+[[maybe_unused]] const int hooks_installed =
+    __sanitizer_install_malloc_and_free_hooks(on_malloc, on_free);
 }  // namespace
 #else
 extern "C" {
@@ -69,9 +73,17 @@ int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
 
 namespace cdhd::test {
 
-AllocationTrap::AllocationTrap() : start_(trapped) { ++armed_depth; }
-AllocationTrap::~AllocationTrap() { --armed_depth; }
-std::size_t AllocationTrap::count() const { return trapped - start_; }
-std::size_t trapped_allocations() { return trapped; }
+AllocationTrap::AllocationTrap() : start_(trapped) {
+  ++armed_depth;
+}
+AllocationTrap::~AllocationTrap() {
+  --armed_depth;
+}
+std::size_t AllocationTrap::count() const {
+  return trapped - start_;
+}
+std::size_t trapped_allocations() {
+  return trapped;
+}
 
 }  // namespace cdhd::test

@@ -5,6 +5,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cdhd/common/dds.hpp>
+#include <cdhd/common/topics.hpp>
 #include <chrono>
 #include <functional>
 #include <string>
@@ -12,15 +14,11 @@
 #include <tuple>
 #include <utility>
 
-#include <cdhd/common/dds.hpp>
-#include <cdhd/common/topics.hpp>
-
 namespace cdhd::test {
 
 inline constexpr std::uint32_t kTestDomain = 77;
 
-inline common::ParticipantOptions loopback_options(const std::string& name,
-                                                   bool udp_only = false) {
+inline common::ParticipantOptions loopback_options(const std::string& name, bool udp_only = false) {
   common::ParticipantOptions o;
   o.profile = udp_only ? "cdhd.participant.loopback.udp" : "cdhd.participant.loopback";
   o.domain_id = kTestDomain;

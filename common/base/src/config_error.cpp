@@ -16,14 +16,17 @@ void require_finite(double v, const std::string& field) {
   if (!std::isfinite(v)) throw ConfigError(field, "must be a finite number, not " + number(v));
 }
 void require_positive(double v, const std::string& field) {
-  if (!(v > 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number > 0, not " + number(v));
+  if (!(v > 0.0) || !std::isfinite(v))
+    throw ConfigError(field, "must be a finite number > 0, not " + number(v));
 }
 void require_non_negative(double v, const std::string& field) {
-  if (!(v >= 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number >= 0, not " + number(v));
+  if (!(v >= 0.0) || !std::isfinite(v))
+    throw ConfigError(field, "must be a finite number >= 0, not " + number(v));
 }
 void require_in_range(double v, double lo, double hi, const std::string& field) {
   if (!(v >= lo && v <= hi)) {
-    throw ConfigError(field, "must be in [" + number(lo) + ", " + number(hi) + "], not " + number(v));
+    throw ConfigError(field,
+                      "must be in [" + number(lo) + ", " + number(hi) + "], not " + number(v));
   }
 }
 

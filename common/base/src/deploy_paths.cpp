@@ -24,11 +24,14 @@ std::string deploy_dir() {
     const fs::path up = exe.parent_path().parent_path().parent_path() / "share" / "cdhd";
     if (fs::is_directory(up, ec)) return up.string();
   }
-  throw std::runtime_error("deploy directory not found: set CDHD_DEPLOY_DIR, or run from an "
-                           "install prefix (bin/ beside share/cdhd) or the build tree (" +
-                           (ec ? std::string("/proc/self/exe unreadable") : exe.string()) + ")");
+  throw std::runtime_error(
+      "deploy directory not found: set CDHD_DEPLOY_DIR, or run from an "
+      "install prefix (bin/ beside share/cdhd) or the build tree (" +
+      (ec ? std::string("/proc/self/exe unreadable") : exe.string()) + ")");
 }
 
-std::string deploy_file(const std::string& relative) { return deploy_dir() + "/" + relative; }
+std::string deploy_file(const std::string& relative) {
+  return deploy_dir() + "/" + relative;
+}
 
 }  // namespace cdhd::common

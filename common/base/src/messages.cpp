@@ -18,52 +18,80 @@ std::string_view OperatingState::reason_view() const noexcept {
 
 std::string_view to_string(OperatingStateKind state) noexcept {
   switch (state) {
-    case OperatingStateKind::kDisabled: return "DISABLED";
-    case OperatingStateKind::kEnabled: return "ENABLED";
-    case OperatingStateKind::kPaused: return "PAUSED";
-    case OperatingStateKind::kFault: return "FAULT";
+    case OperatingStateKind::kDisabled:
+      return "DISABLED";
+    case OperatingStateKind::kEnabled:
+      return "ENABLED";
+    case OperatingStateKind::kPaused:
+      return "PAUSED";
+    case OperatingStateKind::kFault:
+      return "FAULT";
   }
   return "UNKNOWN";
 }
 
 std::string_view to_string(OperatingCommandKind command) noexcept {
   switch (command) {
-    case OperatingCommandKind::kEnable: return "enable";
-    case OperatingCommandKind::kDisable: return "disable";
-    case OperatingCommandKind::kPause: return "pause";
-    case OperatingCommandKind::kResume: return "resume";
-    case OperatingCommandKind::kHome: return "home";
-    case OperatingCommandKind::kClearFault: return "clear_fault";
+    case OperatingCommandKind::kEnable:
+      return "enable";
+    case OperatingCommandKind::kDisable:
+      return "disable";
+    case OperatingCommandKind::kPause:
+      return "pause";
+    case OperatingCommandKind::kResume:
+      return "resume";
+    case OperatingCommandKind::kHome:
+      return "home";
+    case OperatingCommandKind::kClearFault:
+      return "clear_fault";
   }
   return "unknown";
 }
 
 std::string_view to_string(SourceMode mode) noexcept {
   switch (mode) {
-    case SourceMode::kUnused: return "unused";
-    case SourceMode::kActive: return "active";
-    case SourceMode::kFadingIn: return "fading_in";
-    case SourceMode::kFadingOut: return "fading_out";
-    case SourceMode::kLost: return "lost";
+    case SourceMode::kUnused:
+      return "unused";
+    case SourceMode::kActive:
+      return "active";
+    case SourceMode::kFadingIn:
+      return "fading_in";
+    case SourceMode::kFadingOut:
+      return "fading_out";
+    case SourceMode::kLost:
+      return "lost";
   }
   return "unknown";
 }
 
 std::string_view to_string(StateReason r) noexcept {
   switch (r) {
-    case StateReason::kNone: return "none";
-    case StateReason::kStartup: return "startup";
-    case StateReason::kCommand: return "command";
-    case StateReason::kPresenceLost: return "presence lost";
-    case StateReason::kDeviceFault: return "device fault";
-    case StateReason::kEncoderInvalid: return "encoder frames invalid";
-    case StateReason::kEncoderJump: return "implausible encoder jump";
-    case StateReason::kDpkNotConverged: return "direct kinematics did not converge";
-    case StateReason::kDeviceWriteFailed: return "motor command refused";
-    case StateReason::kTensionOutOfBounds: return "tension outside bounds";
-    case StateReason::kHomed: return "homed";
-    case StateReason::kHomingFailed: return "homing failed";
-    case StateReason::kDurationElapsed: return "duration elapsed";
+    case StateReason::kNone:
+      return "none";
+    case StateReason::kStartup:
+      return "startup";
+    case StateReason::kCommand:
+      return "command";
+    case StateReason::kPresenceLost:
+      return "presence lost";
+    case StateReason::kDeviceFault:
+      return "device fault";
+    case StateReason::kEncoderInvalid:
+      return "encoder frames invalid";
+    case StateReason::kEncoderJump:
+      return "implausible encoder jump";
+    case StateReason::kDpkNotConverged:
+      return "direct kinematics did not converge";
+    case StateReason::kDeviceWriteFailed:
+      return "motor command refused";
+    case StateReason::kTensionOutOfBounds:
+      return "tension outside bounds";
+    case StateReason::kHomed:
+      return "homed";
+    case StateReason::kHomingFailed:
+      return "homing failed";
+    case StateReason::kDurationElapsed:
+      return "duration elapsed";
   }
   return "unknown";
 }

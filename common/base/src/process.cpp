@@ -16,7 +16,9 @@ extern char** environ;
 namespace cdhd::common {
 
 namespace {
-int decode(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status); }
+int decode(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
 }  // namespace
 
 ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const SpawnOptions& o) {
@@ -39,7 +41,8 @@ ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const Spa
     posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
     posix_spawn_file_actions_addclose(&actions, pipefd[0]);
   } else if (!o.log_file.empty()) {
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, o.log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, o.log_file.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   }
   posix_spawnattr_t attr;
@@ -71,7 +74,8 @@ ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const Spa
   return c;
 }
 
-ChildProcess::ChildProcess(ChildProcess&& other) noexcept : pid_(other.pid_), out_fd_(other.out_fd_) {
+ChildProcess::ChildProcess(ChildProcess&& other) noexcept
+    : pid_(other.pid_), out_fd_(other.out_fd_) {
   other.pid_ = -1;
   other.out_fd_ = -1;
 }

@@ -75,7 +75,8 @@ std::string describe_refusals(const RealtimeOptions& o, const RealtimeReport& r)
     add(std::string("mlockall refused (") + std::strerror(r.mlock_error) + ")");
   }
   if (o.cpu >= 0 && !r.pinned) {
-    add("pinning to CPU " + std::to_string(o.cpu) + " refused (" + std::strerror(r.pin_error) + ")");
+    add("pinning to CPU " + std::to_string(o.cpu) + " refused (" + std::strerror(r.pin_error) +
+        ")");
   }
   return out;
 }

@@ -16,7 +16,8 @@ sigset_t block_termination_signals() noexcept {
 }
 
 int wait_termination_signal(const sigset_t& set, std::chrono::milliseconds timeout) noexcept {
-  const timespec ts = to_timespec(std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count());
+  const timespec ts =
+      to_timespec(std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count());
   const int sig = sigtimedwait(&set, nullptr, &ts);
   return sig > 0 ? sig : 0;
 }

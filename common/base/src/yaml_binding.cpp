@@ -402,8 +402,8 @@ void YamlSchema::read_map(const YAML::Node& node, const std::string& path) const
       if (pass && hint.empty()) {
         if (pass->pass_pattern && !std::regex_match(key, *pass->pass_pattern))
           throw ConfigError(join(path, key), "unknown key (known: " + list_of(names) +
-                                                 ", or a key matching " +
-                                                 pass->pass_pattern_text + ")");
+                                                 ", or a key matching " + pass->pass_pattern_text +
+                                                 ")");
         passed.push_back(key);
         continue;
       }

@@ -1,26 +1,24 @@
 // DDS layer: profiles, participant, futex hand-off helpers.
 #include "cdhd/common/dds.hpp"
 
+#include <fastrtps/attributes/ParticipantAttributes.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <linux/futex.h>
+#include <pthread.h>
+#include <sched.h>
+#include <spdlog/spdlog.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
-#include <pthread.h>
-#include <sched.h>
-
 #include <cerrno>
-#include <cstring>
 #include <climits>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
-#include <filesystem>
-#include <set>
-
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
-#include <fastrtps/attributes/ParticipantAttributes.h>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
-#include <spdlog/spdlog.h>
+#include <filesystem>
+#include <set>
 
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/realtime.hpp"
@@ -110,12 +108,13 @@ fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type)
   if (auto* desc = participant_->lookup_topicdescription(name); desc != nullptr) {
     auto* existing = dynamic_cast<fdds::Topic*>(desc);
     if (existing == nullptr || existing->get_type_name() != type.get_type_name()) {
-      throw DdsError("DDS topic '" + name + "' already exists with type '" +
-                     desc->get_type_name() + "', not '" + type.get_type_name() + "'");
+      throw DdsError("DDS topic '" + name + "' already exists with type '" + desc->get_type_name() +
+                     "', not '" + type.get_type_name() + "'");
     }
     return *existing;
   }
-  fdds::Topic* topic = participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::Topic* topic =
+      participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   if (topic == nullptr) throw DdsError("cannot create DDS topic '" + name + "'");
   return *topic;
 }
@@ -139,8 +138,8 @@ void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
 void raise_publisher_priority(int priority, const std::string& what) {
   const int rc = set_fifo_priority(priority);
   if (rc != 0) {
-    spdlog::warn("DDS publisher thread of '{}': SCHED_FIFO {} refused ({}); normal priority",
-                 what, priority, std::strerror(rc));
+    spdlog::warn("DDS publisher thread of '{}': SCHED_FIFO {} refused ({}); normal priority", what,
+                 priority, std::strerror(rc));
   }
 }
 

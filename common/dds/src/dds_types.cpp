@@ -7,15 +7,19 @@
 namespace cdhd::common {
 
 // Every constant and enum value of the plain vocabulary equals the IDL's.
-static_assert(msg::kActiveCables == ::cdhd::ACTIVE_CABLES && msg::kAllCables == ::cdhd::ALL_CABLES &&
+static_assert(msg::kActiveCables == ::cdhd::ACTIVE_CABLES &&
+              msg::kAllCables == ::cdhd::ALL_CABLES &&
               msg::kMaxForceSources == ::cdhd::MAX_FORCE_SOURCES &&
-              msg::kMaxContacts == ::cdhd::MAX_CONTACTS && msg::kReasonLength == ::cdhd::REASON_LENGTH);
+              msg::kMaxContacts == ::cdhd::MAX_CONTACTS &&
+              msg::kReasonLength == ::cdhd::REASON_LENGTH);
 static_assert(msg::kActiveCables == 8 && msg::kAllCables == 18 && msg::kMaxForceSources == 8 &&
                   msg::kReasonLength == 127 && msg::kMaxContacts == 16,
               "idl/device.idl and idl/haptic.idl use literal bounds: keep them equal to the "
               "constants of idl/common.idl");
-static_assert(msg::kButtonClutch == ::cdhd::BUTTON_CLUTCH && msg::kButtonPresence == ::cdhd::BUTTON_PRESENCE &&
-              msg::kButtonUser1 == ::cdhd::BUTTON_USER_1 && msg::kButtonUser2 == ::cdhd::BUTTON_USER_2);
+static_assert(msg::kButtonClutch == ::cdhd::BUTTON_CLUTCH &&
+              msg::kButtonPresence == ::cdhd::BUTTON_PRESENCE &&
+              msg::kButtonUser1 == ::cdhd::BUTTON_USER_1 &&
+              msg::kButtonUser2 == ::cdhd::BUTTON_USER_2);
 template <typename Plain, typename Wire>
 constexpr bool same(Plain p, Wire w) {
   return static_cast<std::uint32_t>(p) == static_cast<std::uint32_t>(w);
@@ -62,8 +66,6 @@ void from_wire_header(const ::cdhd::SampleHeader& in, msg::SampleHeader& out) {
 }
 
 }  // namespace
-
-
 
 // PoseGrasp
 void WireTraits<::cdhd::PoseGrasp>::to_wire(const Plain& in, Wire& out) {

@@ -48,18 +48,18 @@ struct DeProgress {
 };
 
 struct DeOptions {
-  int population = 0;        // 0: 10 per parameter
-  int generations = 200;     // per run (the first run and every restart)
-  double mutation_min = 0.5; // F drawn per generation in [min, max] (dither)
+  int population = 0;         // 0: 10 per parameter
+  int generations = 200;      // per run (the first run and every restart)
+  double mutation_min = 0.5;  // F drawn per generation in [min, max] (dither)
   double mutation_max = 1.0;
   double crossover = 0.9;
   DeStrategy strategy = DeStrategy::kBest1Bin;
   std::uint64_t seed = 1;
-  int restarts = 0;              // fresh populations (keeping the best so far) after stagnation
-  int stall_generations = 40;    // a run ends after this many generations without improvement
-  double stall_tolerance = 1e-6; // improvement smaller than this does not count
-  int threads = 2;               // cost evaluations in parallel (results independent of it)
-  double time_limit = 0.0;       // s, 0 = none; checked between generations
+  int restarts = 0;               // fresh populations (keeping the best so far) after stagnation
+  int stall_generations = 40;     // a run ends after this many generations without improvement
+  double stall_tolerance = 1e-6;  // improvement smaller than this does not count
+  int threads = 2;                // cost evaluations in parallel (results independent of it)
+  double time_limit = 0.0;        // s, 0 = none; checked between generations
   std::function<void(const DeProgress&)> progress;  // called after every generation
 };
 
@@ -103,7 +103,7 @@ enum class FirstStage : std::uint8_t { kBox, kMargin };
 struct DesignObjectiveOptions {
   OrientationRanges ranges{};  // the useful-workspace box, symmetric (default ±15°, ρ 20–35°)
   FirstStage first_stage = FirstStage::kBox;
-  VolumeOptions volume{};      // resolution of the stage-2 volume (threads ignored: 1)
+  VolumeOptions volume{};  // resolution of the stage-2 volume (threads ignored: 1)
   double max_handle_length = std::numeric_limits<double>::infinity();  // bound on 2h (mm)
   double min_conditioning = 1e-4;  // below this at the centre pose, the design is penalised
   double min_corner_margin = 0.0;  // stage 2 only above this worst-corner margin (robust designs)
@@ -113,13 +113,13 @@ struct DesignObjectiveOptions {
 
 struct DesignScore {
   double cost = std::numeric_limits<double>::infinity();
-  bool valid = false;        // the geometry can be built and respects the handle bound
-  std::string reason;        // why not, when !valid
-  double handle_length = 0;  // 2h (mm)
+  bool valid = false;                    // the geometry can be built and respects the handle bound
+  std::string reason;                    // why not, when !valid
+  double handle_length = 0;              // 2h (mm)
   double centre_margin = kFailedMargin;  // worst corner margin at the centre
-  double box_scale = 0.0;    // κ: largest fraction of the target box passed at the centre (kBox)
+  double box_scale = 0.0;  // κ: largest fraction of the target box passed at the centre (kBox)
   bool centre_inside = false;
-  double volume = 0.0;       // useful volume (mm³), stage 2 only
+  double volume = 0.0;  // useful volume (mm³), stage 2 only
   double conditioning = 0.0;
 };
 

@@ -24,19 +24,20 @@ using Mat3x6 = Eigen::Matrix<double, 3, 6>;
 
 enum class Status : std::uint8_t {
   kOk = 0,
-  kNoClosure,         // the platform cannot close (C5/C6 do not exist) at this ρ
-  kNonFinite,         // a non-finite input
-  kSingular,          // a degenerate configuration (zero-length cable, singular A22)
-  kOutsideWorkspace,  // t0 has no common strict sign: no positive tension distribution
+  kNoClosure,             // the platform cannot close (C5/C6 do not exist) at this ρ
+  kNonFinite,             // a non-finite input
+  kSingular,              // a degenerate configuration (zero-length cable, singular A22)
+  kOutsideWorkspace,      // t0 has no common strict sign: no positive tension distribution
   kPretensionInfeasible,  // even f = 0 cannot keep every cable in [t_min, t_max]
-  kNotConverged,      // DPK did not converge
+  kNotConverged,          // DPK did not converge
 };
 const char* to_string(Status s) noexcept;
 
 /// Which wrench the first 7 rows of A^T describe (docs/model.md §3).
 enum class WrenchDefinition : std::uint8_t {
-  kWholeHand,  // default: force and moment on the whole hand (handle + fingers), exactly dual to q̇ = -A_p ṗ
-  kPaper,      // the paper's: handle force/moment plus the fingers' τ3 and τρ only
+  kWholeHand,  // default: force and moment on the whole hand (handle + fingers), exactly dual to q̇
+               // = -A_p ṗ
+  kPaper,  // the paper's: handle force/moment plus the fingers' τ3 and τρ only
 };
 
 /// Cable end points: body index 0..5 for C1..C6, or -1 for a frame anchor.
@@ -50,11 +51,11 @@ const std::array<CableEnds, 18>& cable_table() noexcept;
 
 /// Everything the IPK computes for one pose.
 struct IpkResult {
-  Mat3 R = Mat3::Identity();          // platform orientation
-  Mat3x6 local = Mat3x6::Zero();      // C1..C6 in the platform frame
-  Mat3x6 world = Mat3x6::Zero();      // C1..C6 in the world frame
-  Vec8 q = Vec8::Zero();              // active cable lengths
-  double rho = 0.0;                   // grasp half-angle the points were computed for
+  Mat3 R = Mat3::Identity();      // platform orientation
+  Mat3x6 local = Mat3x6::Zero();  // C1..C6 in the platform frame
+  Mat3x6 world = Mat3x6::Zero();  // C1..C6 in the world frame
+  Vec8 q = Vec8::Zero();          // active cable lengths
+  double rho = 0.0;               // grasp half-angle the points were computed for
 };
 
 /// Rotation matrix of a rotation vector (real-time safe).
@@ -86,9 +87,9 @@ struct NullSpace {
   Vec18 t0 = Vec18::Zero();
   double margin = -1.0;
   bool inside = false;
-  Mat8x7 a_p = Mat8x7::Zero();                    // velocity map at this pose
-  Eigen::Matrix<double, 10, 8> x;                 // A22^-1 A21: passive from active tensions
-  Eigen::HouseholderQR<Mat8x7> qr;                // of A_p, for particular solutions
+  Mat8x7 a_p = Mat8x7::Zero();      // velocity map at this pose
+  Eigen::Matrix<double, 10, 8> x;   // A22^-1 A21: passive from active tensions
+  Eigen::HouseholderQR<Mat8x7> qr;  // of A_p, for particular solutions
 };
 [[nodiscard]] Status null_vector(const Mat17x18& at, NullSpace& out) noexcept;
 
@@ -131,8 +132,9 @@ struct StaticsData {
 /// steps are small the Jacobian is reused (chord steps). `iterations` counts steps.
 struct DpkOptions {
   int max_iterations = 30;
-  double step_tolerance = 1e-7;   // stop when |δp|∞ (mm, rad) falls below: far below encoder resolution
-  double jacobian_refresh = 1e-3; // steps smaller than this reuse the last Jacobian (chord steps)
+  double step_tolerance =
+      1e-7;  // stop when |δp|∞ (mm, rad) falls below: far below encoder resolution
+  double jacobian_refresh = 1e-3;  // steps smaller than this reuse the last Jacobian (chord steps)
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
 };
 struct DpkResult {
@@ -142,8 +144,8 @@ struct DpkResult {
   double residual = 0.0;  // |q_measured - IPK(p)| (mm)
 };
 /// Solves from `guess` (warm start: the last pose). Real-time safe.
-[[nodiscard]] Status dpk(const Geometry& g, const Vec8& q, const Vec7& guess,
-                         const DpkOptions& opt, DpkResult& out) noexcept;
+[[nodiscard]] Status dpk(const Geometry& g, const Vec8& q, const Vec7& guess, const DpkOptions& opt,
+                         DpkResult& out) noexcept;
 /// Cold start: no previous pose; starts from the configured centre with θ = 0 and mid ρ,
 /// then from a few spread starts if that fails. Real-time safe.
 [[nodiscard]] Status dpk_cold(const Geometry& g, const Vec8& q, const DpkOptions& opt,

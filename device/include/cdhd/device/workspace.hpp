@@ -40,20 +40,21 @@ void parallel_for(std::size_t n, int threads, const std::function<void(std::size
 /// How one ray is searched.
 struct RayOptions {
   double tolerance = 0.5;  // bisection stops when the bracket is this short (same unit as the ray)
-  int samples = 16;        // samples up to the limit before bisection; 1 = plain bisection, no gap check
+  int samples = 16;  // samples up to the limit before bisection; 1 = plain bisection, no gap check
 };
 
 /// Where a ray starting inside (at s = 0) leaves the set.
 struct RayMarch {
-  double exit = 0.0;         // boundary estimate: midpoint of the final bracket
-  double inside = 0.0;       // last distance known inside
+  double exit = 0.0;           // boundary estimate: midpoint of the final bracket
+  double inside = 0.0;         // last distance known inside
   bool reached_limit = false;  // inside at every sample up to the limit: exit = limit
-  bool gap = false;          // a sample beyond the exit is inside again (not star-shaped)
-  double reentry = 0.0;      // first such sample
+  bool gap = false;            // a sample beyond the exit is inside again (not star-shaped)
+  double reentry = 0.0;        // first such sample
   int evaluations = 0;
 };
 /// Searches s in (0, limit] along a ray; `inside_at(0)` is assumed true and not evaluated.
-RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit, const RayOptions& opt);
+RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit,
+                   const RayOptions& opt);
 
 /// Options of the octahedron volume.
 struct VolumeOptions {
@@ -76,11 +77,12 @@ struct WorkspaceRay {
 
 struct VolumeResult {
   Vec3 centre = Vec3::Zero();
-  bool centre_inside = false;  // false: nothing is measured and the volume is 0
+  bool centre_inside = false;      // false: nothing is measured and the volume is 0
   double volume = 0.0;             // mm³, solid-angle quadrature (the default estimate)
   double volume_polyhedron = 0.0;  // mm³, eq. 31: the polyhedron spanned by the boundary points
   std::vector<WorkspaceRay> rays;
-  std::vector<std::array<int, 3>> triangles;  // indices into rays, counter-clockwise seen from outside
+  std::vector<std::array<int, 3>>
+      triangles;          // indices into rays, counter-clockwise seen from outside
   int rays_at_limit = 0;  // rays still inside at the bounding box
   int rays_with_gap = 0;  // rays along which the set is not star-shaped
   std::size_t evaluations = 0;
@@ -97,7 +99,8 @@ Octahedron subdivided_octahedron(int n);
 
 /// Volume of the star-shaped set `inside` seen from `centre` (must be strictly inside the box).
 /// Throws std::invalid_argument on bad options.
-VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre, const VolumeOptions& opt);
+VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre,
+                         const VolumeOptions& opt);
 
 /// Central boundaries (the paper's Table II): from `centre`, each coordinate moved alone in
 /// both directions until the pose leaves the set, searched up to `limit_lo` / `limit_hi`.

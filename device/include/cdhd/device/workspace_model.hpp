@@ -120,34 +120,33 @@ VolumeResult useful_volume(const Geometry& g, const OrientationRanges& r, const 
 /// Central boundaries of the full workspace from the centre pose (the paper's Table II):
 /// x, y, z searched to the frame, θ to ±90°, ρ in (0°, 90°).
 struct BoundaryOptions {
-  double length_tolerance = 0.5;                              // mm
+  double length_tolerance = 0.5;                             // mm
   double angle_tolerance = 0.05 * std::numbers::pi / 180.0;  // rad
   int samples = 32;
   int threads = 2;
 };
-CentralBoundaries full_central_boundaries(const Geometry& g, const Vec7& centre_pose,
-                                          const BoundaryOptions& opt = {},
-                                          WrenchDefinition def = WrenchDefinition::kWholeHand,
-                                          WorkspaceCriterion criterion = WorkspaceCriterion::kPhysical);
+CentralBoundaries full_central_boundaries(
+    const Geometry& g, const Vec7& centre_pose, const BoundaryOptions& opt = {},
+    WrenchDefinition def = WrenchDefinition::kWholeHand,
+    WorkspaceCriterion criterion = WorkspaceCriterion::kPhysical);
 
 /// Largest symmetric orientation box at a position: the largest s with every corner of
 /// (±s·tilt_ratio for θx, θy, ±s·roll_ratio for θz, ρ ∈ [rho_lo, rho_hi]) inside the full
 /// workspace, searched by sampling and bisection in (0, s_max].
 struct OrientationBox {
-  double scale = 0.0;      // s (rad)
-  double tilt = 0.0;       // s · tilt_ratio
-  double roll = 0.0;       // s · roll_ratio
+  double scale = 0.0;  // s (rad)
+  double tilt = 0.0;   // s · tilt_ratio
+  double roll = 0.0;   // s · roll_ratio
   bool reached_limit = false;
   bool gap = false;        // a larger box is inside again (the margin is not monotone in s)
   CornerMargins limiting;  // corner margins just beyond the boundary (what limits it)
 };
-OrientationBox largest_orientation_box(const Geometry& g, const Vec3& position, double tilt_ratio,
-                                       double roll_ratio, double rho_lo, double rho_hi,
-                                       double angle_tolerance = 0.01 * std::numbers::pi / 180.0,
-                                       double s_max = 90.0 * std::numbers::pi / 180.0,
-                                       int samples = 36,
-                                       WrenchDefinition def = WrenchDefinition::kWholeHand,
-                                       WorkspaceCriterion criterion = WorkspaceCriterion::kPhysical);
+OrientationBox largest_orientation_box(
+    const Geometry& g, const Vec3& position, double tilt_ratio, double roll_ratio, double rho_lo,
+    double rho_hi, double angle_tolerance = 0.01 * std::numbers::pi / 180.0,
+    double s_max = 90.0 * std::numbers::pi / 180.0, int samples = 36,
+    WrenchDefinition def = WrenchDefinition::kWholeHand,
+    WorkspaceCriterion criterion = WorkspaceCriterion::kPhysical);
 
 /// Smallest over largest singular value of A^T (17 x 18) at a pose: near 0 when A^T loses rank
 /// (cables aligned so that a second null vector appears), where t0 and its sign test become

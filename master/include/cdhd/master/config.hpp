@@ -3,24 +3,23 @@
 // Loading may allocate and throw common::ConfigError naming the field and the reason;
 // unknown keys are errors too (a typo must not silently fall back to a default).
 
+#include <yaml-cpp/yaml.h>
+
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
 
 #include "cdhd/common/realtime.hpp"
-#include "cdhd/device/device_interface.hpp"
-#include <yaml-cpp/yaml.h>
-
 #include "cdhd/device/backend_registry.hpp"
+#include "cdhd/device/device_interface.hpp"
 #include "cdhd/master/haptic_loop.hpp"
 
 namespace cdhd::master {
 
-
 struct DdsConfig {
-  std::string profiles_file;        // Fast DDS XML profiles ("" : the shipped default)
-  std::string participant_profile;  // participant profile name ("" : the DDS layer's default)
+  std::string profiles_file;         // Fast DDS XML profiles ("" : the shipped default)
+  std::string participant_profile;   // participant profile name ("" : the DDS layer's default)
   std::string device_name = "cdhd";  // topic prefix <dev>/measured_cp ...
   /// 1 kHz stream QoS: "spec" (DDS deadline + manual liveliness on the wire) or "light"
   /// (no DDS timers, the reader layer enforces the 2 ms deadline; ~3x lower round trip on
@@ -31,7 +30,7 @@ struct DdsConfig {
 struct MasterConfig {
   LoopConfig loop;
   common::RealtimeOptions realtime;
-  std::string device_backend = "sim";  // a device URI: "sim" (the simulated device), ...
+  std::string device_backend = "sim";     // a device URI: "sim" (the simulated device), ...
   std::string geometry = "default.yaml";  // a path, or the name of a shipped device config
   std::map<std::string, YAML::Node> backend_sections;  // device.<backend>: parsed by the backend
   DdsConfig dds;
@@ -41,7 +40,8 @@ struct MasterConfig {
 /// Parses YAML text; `origin` names the source in errors. Every key has a range and a unit
 /// (master_config_keys()); unknown and duplicate keys, an empty or comment-only text and
 /// out-of-range values are errors. Ends with validate(MasterConfig).
-MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin = "<string>");
+MasterConfig parse_master_config(const std::string& yaml_text,
+                                 const std::string& origin = "<string>");
 /// The relations the single-key ranges cannot state (status_rate_hz <= rate_hz,
 /// velocity_cutoff_hz <= rate_hz / 2, fades of at least 4 loop periods, stale_after_s of at
 /// least 2 loop periods), then validate(LoopConfig). Call it again after overriding values

@@ -33,8 +33,8 @@ class DdsIo final : public LoopIo {
   /// Creates the writers and readers of the device `device_name` for the configured sources.
   /// `light_streams`: the cdhd.stream.light profiles for measured_cp and servo_cf, with the
   /// 2 ms deadline enforced by the reader layer instead of DDS.
-  DdsIo(common::Participant& participant, const std::string& device_name,
-        const LoopConfig& config, std::uint32_t device_id = 0, bool light_streams = false);
+  DdsIo(common::Participant& participant, const std::string& device_name, const LoopConfig& config,
+        std::uint32_t device_id = 0, bool light_streams = false);
 
   // LoopIo (loop thread, real-time safe).
   std::uint64_t post_pose(const msg::PoseGrasp& pose) noexcept override;

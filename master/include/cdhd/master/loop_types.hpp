@@ -34,7 +34,13 @@ struct SourceLink {
 };
 
 /// Why a force sample was rejected.
-enum class RejectCause : std::uint8_t { kNone = 0, kNonFinite, kForceRange, kMomentRange, kGraspRange };
+enum class RejectCause : std::uint8_t {
+  kNone = 0,
+  kNonFinite,
+  kForceRange,
+  kMomentRange,
+  kGraspRange
+};
 const char* to_string(RejectCause c) noexcept;
 
 /// An event for the log (drained and logged outside the loop).
@@ -68,7 +74,9 @@ class EventLog {
     if (!queue_.push(e)) dropped_.fetch_add(1, std::memory_order_relaxed);
   }
   bool pop(LoopEvent& out) noexcept { return queue_.pop(out); }
-  [[nodiscard]] std::uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t dropped() const noexcept {
+    return dropped_.load(std::memory_order_relaxed);
+  }
 
  private:
   common::SpscQueue<LoopEvent> queue_;

@@ -34,8 +34,8 @@ struct MeasurementState {
 class SafetySupervisor {
  public:
   /// Every reference outlives the supervisor.
-  SafetySupervisor(const SupervisorConfig& config, device::Device& device, LoopIo& io, EventLog& events,
-                   msg::LoopCounters& counters);
+  SafetySupervisor(const SupervisorConfig& config, device::Device& device, LoopIo& io,
+                   EventLog& events, msg::LoopCounters& counters);
 
   /// Publishes the initial state and starts powering the drives (pretension), unless the
   /// device needs homing first (then a home command does it).
@@ -46,7 +46,8 @@ class SafetySupervisor {
   /// A state command. Returns true when force rendering (re)starts at once, so the caller
   /// fades its sources in from zero. A command the loop does not support is refused and
   /// counted, never dropped.
-  bool apply(const msg::OperatingStateCommand& command, const MeasurementState& m, std::int64_t now_ns) noexcept;
+  bool apply(const msg::OperatingStateCommand& command, const MeasurementState& m,
+             std::int64_t now_ns) noexcept;
   /// Once per cycle: polls the device's pending transition and completes the command that
   /// started it. Returns true when force rendering starts (an enable completed).
   bool poll_device(std::int64_t now_ns) noexcept;
@@ -61,7 +62,9 @@ class SafetySupervisor {
 
   [[nodiscard]] msg::OperatingStateKind state() const noexcept { return state_; }
   [[nodiscard]] msg::StateReason reason() const noexcept { return reason_; }
-  [[nodiscard]] bool renders_force() const noexcept { return state_ == msg::OperatingStateKind::kEnabled; }
+  [[nodiscard]] bool renders_force() const noexcept {
+    return state_ == msg::OperatingStateKind::kEnabled;
+  }
   [[nodiscard]] bool in_fault() const noexcept { return state_ == msg::OperatingStateKind::kFault; }
   /// Motor power is off (after the fault hold, or deactivated): no motor command is sent.
   [[nodiscard]] bool drives_off() const noexcept { return drives_off_; }
@@ -70,7 +73,15 @@ class SafetySupervisor {
 
  private:
   /// What the running device transition was requested for.
-  enum class Goal : std::uint8_t { kNone, kPower, kEnable, kResume, kPowerOffToHome, kHome, kClearFaults };
+  enum class Goal : std::uint8_t {
+    kNone,
+    kPower,
+    kEnable,
+    kResume,
+    kPowerOffToHome,
+    kHome,
+    kClearFaults
+  };
 
   void transition(msg::OperatingStateKind to, msg::StateReason why, std::int64_t now_ns) noexcept;
   void emit(LoopEventKind kind, std::int64_t now_ns, std::uint8_t code = 0) noexcept;

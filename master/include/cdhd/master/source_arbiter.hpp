@@ -79,8 +79,10 @@ class SourceArbiter {
     RttHistogram rtt{};
   };
 
-  [[nodiscard]] static RejectCause check(const SourceConfig& cfg, const msg::ForceCommand& c) noexcept;
-  void accept(Source& s, const ReceivedForce& r, std::int64_t now_ns, const SourceLink& link) noexcept;
+  [[nodiscard]] static RejectCause check(const SourceConfig& cfg,
+                                         const msg::ForceCommand& c) noexcept;
+  void accept(Source& s, const ReceivedForce& r, std::int64_t now_ns,
+              const SourceLink& link) noexcept;
   void emit(LoopEventKind kind, std::int64_t now_ns, int source, std::uint8_t code = 0) noexcept;
 
   EventLog& events_;

@@ -8,25 +8,24 @@
 // extra thread hop): the round trip measures DDS, not a scheduler.
 
 #include <atomic>
+#include <cdhd/common/dds.hpp>
 #include <cstdint>
 #include <memory>
 #include <string>
 
-#include <cdhd/common/dds.hpp>
-
 namespace cdhd::remote {
 
 struct EchoConfig {
-  std::string device = "cdhd";     // topic prefix of the device
-  std::uint32_t source_id = 1;     // key of our servo_cf instance
-  common::msg::Vec3 anchor{};      // m, spring rest point in the device base frame
-  double stiffness = 0.0;          // N/m, >= 0
-  double damping = 0.0;            // N*s/m, >= 0
+  std::string device = "cdhd";       // topic prefix of the device
+  std::uint32_t source_id = 1;       // key of our servo_cf instance
+  common::msg::Vec3 anchor{};        // m, spring rest point in the device base frame
+  double stiffness = 0.0;            // N/m, >= 0
+  double damping = 0.0;              // N*s/m, >= 0
   common::msg::Vec3 force_offset{};  // N, added to the spring force
-  common::msg::Vec3 torque{};      // N*m, constant
-  double grasp_moment = 0.0;       // N*m, constant
-  double max_force = 10.0;         // N, > 0: norm of the force is saturated to it
-  bool light_qos = false;          // cdhd.stream.light profiles (peer must use them too)
+  common::msg::Vec3 torque{};        // N*m, constant
+  double grasp_moment = 0.0;         // N*m, constant
+  double max_force = 10.0;           // N, > 0: norm of the force is saturated to it
+  bool light_qos = false;            // cdhd.stream.light profiles (peer must use them too)
 
   /// Throws std::invalid_argument naming the field and the reason.
   void validate() const;
@@ -40,9 +39,9 @@ void echo_wrench(const EchoConfig& config, const common::msg::PoseGrasp& pose,
                  common::msg::ForceCommand& out) noexcept;
 
 struct EchoStats {
-  std::uint64_t poses = 0;     // poses received
-  std::uint64_t answered = 0;  // force commands written
-  std::uint64_t failed = 0;    // writes that failed
+  std::uint64_t poses = 0;       // poses received
+  std::uint64_t answered = 0;    // force commands written
+  std::uint64_t failed = 0;      // writes that failed
   std::uint64_t poses_lost = 0;  // gaps in the pose sequence
 };
 

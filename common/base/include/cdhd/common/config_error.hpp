@@ -24,6 +24,7 @@ class ConfigError : public std::runtime_error {
 void require_finite(double v, const std::string& field);
 void require_positive(double v, const std::string& field);      // finite and > 0
 void require_non_negative(double v, const std::string& field);  // finite and >= 0
-void require_in_range(double v, double lo, double hi, const std::string& field);  // finite, [lo, hi]
+void require_in_range(double v, double lo, double hi,
+                      const std::string& field);  // finite, [lo, hi]
 
 }  // namespace cdhd::common

@@ -32,10 +32,14 @@ class DurationHistogram {
   [[nodiscard]] std::uint64_t count() const noexcept { return count_; }
   [[nodiscard]] std::int64_t max() const noexcept { return count_ ? max_ : 0; }
   [[nodiscard]] std::int64_t min() const noexcept { return count_ ? min_ : 0; }
-  [[nodiscard]] double mean() const noexcept { return count_ ? sum_ / static_cast<double>(count_) : 0.0; }
+  [[nodiscard]] double mean() const noexcept {
+    return count_ ? sum_ / static_cast<double>(count_) : 0.0;
+  }
   /// Values above the histogram range.
   [[nodiscard]] std::uint64_t overflow() const noexcept { return bins_[Bins]; }
-  static constexpr std::int64_t range_ns() noexcept { return static_cast<std::int64_t>(Bins) * BinNs; }
+  static constexpr std::int64_t range_ns() noexcept {
+    return static_cast<std::int64_t>(Bins) * BinNs;
+  }
 
   /// Upper edge of the bin holding quantile q in [0, 1] (the maximum for the overflow bin);
   /// 0 when empty. Resolution: one bin.

@@ -20,8 +20,8 @@ class LatestValue {
   /// Writer side (one thread). Real-time safe, wait-free.
   void write(const T& value) noexcept {
     slots_[back_] = value;
-    const std::uint8_t prev = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh),
-                                               std::memory_order_acq_rel);
+    const std::uint8_t prev =
+        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = prev & kIndex;
   }
 

@@ -43,7 +43,8 @@ struct LoopThreadStats {
 class LoopThread {
  public:
   /// `max_cycles` = 0: run until `request_stop`.
-  LoopThread(CyclicTask& task, double rate_hz, const RealtimeOptions& rt, std::uint64_t max_cycles = 0);
+  LoopThread(CyclicTask& task, double rate_hz, const RealtimeOptions& rt,
+             std::uint64_t max_cycles = 0);
   ~LoopThread();
   LoopThread(const LoopThread&) = delete;
   LoopThread& operator=(const LoopThread&) = delete;
@@ -60,7 +61,9 @@ class LoopThread {
   /// Valid after `join` (the loop thread owns it while running).
   [[nodiscard]] const LoopThreadStats& stats() const noexcept { return stats_; }
   /// Cycles run so far (any thread).
-  [[nodiscard]] std::uint64_t cycles() const noexcept { return cycles_.load(std::memory_order_relaxed); }
+  [[nodiscard]] std::uint64_t cycles() const noexcept {
+    return cycles_.load(std::memory_order_relaxed);
+  }
 
  private:
   void run() noexcept;

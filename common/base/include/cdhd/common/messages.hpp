@@ -16,10 +16,10 @@ inline constexpr std::size_t kActiveCables = 8;     // motor-driven cables (cabl
 inline constexpr std::size_t kAllCables = 18;       // active + passive cables (tensions t)
 inline constexpr std::size_t kMaxForceSources = 8;  // force sources one master renders
 inline constexpr std::size_t kMaxContacts = 16;
-inline constexpr std::size_t kReasonLength = 127;   // chars of OperatingState::reason
+inline constexpr std::size_t kReasonLength = 127;  // chars of OperatingState::reason
 
 using Vec3 = std::array<double, 3>;
-using Quat = std::array<double, 4>;  // w, x, y, z
+using Quat = std::array<double, 4>;     // w, x, y, z
 using Wrench7 = std::array<double, 7>;  // F (N), M (N*m) about the handle centre, τρ (N*m)
 
 struct SampleHeader {
@@ -28,7 +28,8 @@ struct SampleHeader {
 };
 
 /// Bits of PoseGrasp::buttons (and of the device's button reading).
-inline constexpr std::uint32_t kButtonClutch = 1u << 0;    // held: reposition without moving the slave
+inline constexpr std::uint32_t kButtonClutch = 1u
+                                               << 0;  // held: reposition without moving the slave
 inline constexpr std::uint32_t kButtonPresence = 1u << 1;  // operator's hand on the handle
 inline constexpr std::uint32_t kButtonUser1 = 1u << 2;
 inline constexpr std::uint32_t kButtonUser2 = 1u << 3;
@@ -39,10 +40,10 @@ struct PoseGrasp {
   std::uint32_t device_id = 0;
   Vec3 position{};  // m
   Quat orientation{1.0, 0.0, 0.0, 0.0};
-  Vec3 linear_velocity{};   // m/s
-  Vec3 angular_velocity{};  // rad/s
-  double grasp = 0.0;       // rad
-  double grasp_rate = 0.0;  // rad/s
+  Vec3 linear_velocity{};     // m/s
+  Vec3 angular_velocity{};    // rad/s
+  double grasp = 0.0;         // rad
+  double grasp_rate = 0.0;    // rad/s
   std::uint32_t buttons = 0;  // kButton* bits
 };
 
@@ -52,8 +53,8 @@ struct ForceCommand {
   SampleHeader header;
   std::uint64_t pose_seq = 0;
   std::uint64_t pose_stamp_ns = 0;
-  Vec3 force{};   // N
-  Vec3 torque{};  // N*m
+  Vec3 force{};               // N
+  Vec3 torque{};              // N*m
   double grasp_moment = 0.0;  // N*m
 };
 
@@ -103,8 +104,8 @@ enum class SourceMode : std::uint32_t {
 struct SourceState {
   std::uint32_t source_id = 0;
   SourceMode mode = SourceMode::kUnused;
-  double weight = 0.0;                // fade weight in [0, 1]
-  std::uint64_t received = 0;         // samples received (accepted + rejected)
+  double weight = 0.0;         // fade weight in [0, 1]
+  std::uint64_t received = 0;  // samples received (accepted + rejected)
   std::uint64_t accepted = 0;
   std::uint64_t rejected = 0;         // non-finite or out-of-range
   std::uint64_t superseded = 0;       // never used: a newer one came within the same cycle
@@ -122,7 +123,7 @@ struct LoopTiming {
   double period_jitter_p50_us = 0.0;  // |actual - nominal period| since start
   double period_jitter_p99_us = 0.0;
   double period_jitter_max_us = 0.0;
-  double cycle_time_max_us = 0.0;     // computation time per cycle
+  double cycle_time_max_us = 0.0;  // computation time per cycle
 };
 
 /// Counters of the master's loop (totals since start).
@@ -141,8 +142,8 @@ struct LoopCounters {
   std::uint64_t device_write_errors = 0;
   std::uint64_t transitions = 0;
   std::uint64_t commands = 0;
-  std::uint64_t commands_refused = 0;       // refused in this state or not supported
-  std::uint64_t events_dropped = 0;         // log events lost because the log was full
+  std::uint64_t commands_refused = 0;  // refused in this state or not supported
+  std::uint64_t events_dropped = 0;    // log events lost because the log was full
 };
 
 enum class OperatingStateKind : std::uint32_t {
@@ -175,14 +176,14 @@ struct DeviceStatus {
   std::uint32_t device_id = 0;
   OperatingStateKind state = OperatingStateKind::kDisabled;
   StateReason reason = StateReason::kStartup;
-  std::uint32_t device_faults = 0;  // device::DeviceFault bits
+  std::uint32_t device_faults = 0;                    // device::DeviceFault bits
   std::array<double, kActiveCables> cable_lengths{};  // m
   std::array<double, kAllCables> tensions{};          // N, as commanded
   double force_scale = 1.0;  // s of the rendered wrench s*f (1: fully rendered)
   Wrench7 wrench{};          // rendered wrench s*f
   Wrench7 requested{};       // blended wrench f before scaling
   std::uint32_t dpk_iterations = 0;
-  double dpk_residual = 0.0;  // m
+  double dpk_residual = 0.0;       // m
   std::uint32_t source_count = 0;  // valid entries of sources
   std::array<SourceState, kMaxForceSources> sources{};
   LoopTiming timing;

@@ -14,10 +14,10 @@
 namespace cdhd::common {
 
 struct SpawnOptions {
-  bool capture_stdout = false;          // read it with ChildProcess::read_output()
-  std::string log_file;                 // stdout and stderr to this file ("" : inherited)
-  std::vector<std::string> extra_env;   // "NAME=value" added to the parent's environment
-  int fifo_priority = 0;                // > 0: the child runs SCHED_FIFO at this priority
+  bool capture_stdout = false;         // read it with ChildProcess::read_output()
+  std::string log_file;                // stdout and stderr to this file ("" : inherited)
+  std::vector<std::string> extra_env;  // "NAME=value" added to the parent's environment
+  int fifo_priority = 0;               // > 0: the child runs SCHED_FIFO at this priority
 };
 
 class ChildProcess {

@@ -87,15 +87,6 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
-#include <functional>
-#include <memory>
-#include <mutex>
-#include <optional>
-#include <stdexcept>
-#include <string>
-#include <string_view>
-#include <thread>
-
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -107,6 +98,14 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <thread>
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/dds_types.hpp"
@@ -130,7 +129,9 @@ std::string default_profiles_file();
 void load_dds_profiles(const std::string& path);
 
 /// CLOCK_MONOTONIC in ns as the layer's unsigned receive times. Real-time safe (vDSO).
-inline std::uint64_t receive_clock_ns() noexcept { return static_cast<std::uint64_t>(monotonic_ns()); }
+inline std::uint64_t receive_clock_ns() noexcept {
+  return static_cast<std::uint64_t>(monotonic_ns());
+}
 
 struct ParticipantOptions {
   std::string profiles_file = default_profiles_file();
@@ -151,12 +152,15 @@ class Participant {
   /// Finds or creates the topic `name` of type Wire (registering the type once).
   template <typename Wire>
   eprosima::fastdds::dds::Topic& topic(const std::string& name) {
-    return topic(name, eprosima::fastdds::dds::TypeSupport(new typename WireTraits<Wire>::PubSub()));
+    return topic(name,
+                 eprosima::fastdds::dds::TypeSupport(new typename WireTraits<Wire>::PubSub()));
   }
   eprosima::fastdds::dds::Topic& topic(const std::string& name,
                                        eprosima::fastdds::dds::TypeSupport type);
 
-  [[nodiscard]] eprosima::fastdds::dds::DomainParticipant& native() noexcept { return *participant_; }
+  [[nodiscard]] eprosima::fastdds::dds::DomainParticipant& native() noexcept {
+    return *participant_;
+  }
   [[nodiscard]] eprosima::fastdds::dds::Publisher& publisher() noexcept { return *publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber& subscriber() noexcept { return *subscriber_; }
   [[nodiscard]] std::uint32_t domain_id() const noexcept { return domain_id_; }
@@ -216,9 +220,11 @@ class Writer {
   using Sample = typename Traits::Plain;
 
   /// Configure time. Throws DdsError if the profile is unknown or the writer cannot be made.
-  Writer(Participant& participant, const std::string& topic_name,
-         std::string_view writer_profile, WriterOptions options = {})
-      : participant_(participant), topic_name_(topic_name), options_(std::move(options)),
+  Writer(Participant& participant, const std::string& topic_name, std::string_view writer_profile,
+         WriterOptions options = {})
+      : participant_(participant),
+        topic_name_(topic_name),
+        options_(std::move(options)),
         listener_(*this) {
     auto& topic = participant_.template topic<Wire>(topic_name_);
     writer_ = participant_.publisher().create_datawriter_with_profile(
@@ -300,13 +306,15 @@ class Writer {
   class Listener final : public eprosima::fastdds::dds::DataWriterListener {
    public:
     explicit Listener(Writer& w) : w_(w) {}
-    void on_publication_matched(eprosima::fastdds::dds::DataWriter*,
-                                const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
+    void on_publication_matched(
+        eprosima::fastdds::dds::DataWriter*,
+        const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
       w_.matched_.store(s.current_count, std::memory_order_relaxed);
       if (w_.options_.on_matched) w_.options_.on_matched(s.current_count);
     }
-    void on_offered_deadline_missed(eprosima::fastdds::dds::DataWriter*,
-                                    const eprosima::fastdds::dds::OfferedDeadlineMissedStatus& s) override {
+    void on_offered_deadline_missed(
+        eprosima::fastdds::dds::DataWriter*,
+        const eprosima::fastdds::dds::OfferedDeadlineMissedStatus& s) override {
       w_.deadline_missed_.store(s.total_count, std::memory_order_relaxed);
       if (w_.options_.on_deadline_missed) w_.options_.on_deadline_missed();
     }
@@ -315,8 +323,9 @@ class Writer {
       w_.liveliness_lost_.store(s.total_count, std::memory_order_relaxed);
       if (w_.options_.on_liveliness_lost) w_.options_.on_liveliness_lost();
     }
-    void on_offered_incompatible_qos(eprosima::fastdds::dds::DataWriter*,
-                                     const eprosima::fastdds::dds::OfferedIncompatibleQosStatus& s) override {
+    void on_offered_incompatible_qos(
+        eprosima::fastdds::dds::DataWriter*,
+        const eprosima::fastdds::dds::OfferedIncompatibleQosStatus& s) override {
       w_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
       detail::warn_incompatible_qos("writer", w_.topic_name_, s.last_policy_id);
     }
@@ -375,15 +384,15 @@ class Writer {
 /// What the loop knows about one source slot (a key of a keyed topic; slot 0 of an
 /// unkeyed one). Snapshot of atomics, real-time safe.
 struct SlotStatus {
-  bool used = false;                   // a sample has been received into this slot
-  std::uint32_t source_id = 0;         // key of the slot (keyed topics)
-  bool alive = false;                  // false after liveliness lost or writer unmatched
-  std::uint64_t received = 0;          // valid samples received
-  std::uint64_t lost = 0;              // samples missing from sequence gaps
-  std::uint64_t deadline_missed = 0;   // requested deadline missed events on this slot
-  std::uint64_t liveliness_lost = 0;   // liveliness lost events of this slot's writer
-  std::uint64_t last_seq = 0;          // header.seq of the newest sample
-  std::uint64_t last_receive_ns = 0;   // receive_clock_ns() when the newest sample arrived
+  bool used = false;                  // a sample has been received into this slot
+  std::uint32_t source_id = 0;        // key of the slot (keyed topics)
+  bool alive = false;                 // false after liveliness lost or writer unmatched
+  std::uint64_t received = 0;         // valid samples received
+  std::uint64_t lost = 0;             // samples missing from sequence gaps
+  std::uint64_t deadline_missed = 0;  // requested deadline missed events on this slot
+  std::uint64_t liveliness_lost = 0;  // liveliness lost events of this slot's writer
+  std::uint64_t last_seq = 0;         // header.seq of the newest sample
+  std::uint64_t last_receive_ns = 0;  // receive_clock_ns() when the newest sample arrived
 };
 
 struct ReaderStats {
@@ -426,14 +435,17 @@ class Reader {
   static constexpr std::size_t kSlots = Traits::kKeyed ? msg::kMaxForceSources : 1;
 
   /// Configure time. Throws DdsError if the profile is unknown or the reader cannot be made.
-  Reader(Participant& participant, const std::string& topic_name,
-         std::string_view reader_profile, Options options = {})
-      : participant_(participant), topic_name_(topic_name), options_(std::move(options)),
+  Reader(Participant& participant, const std::string& topic_name, std::string_view reader_profile,
+         Options options = {})
+      : participant_(participant),
+        topic_name_(topic_name),
+        options_(std::move(options)),
         listener_(*this) {
     if (options_.deadline.count() < 0) {
       throw DdsError("ReaderOptions::deadline for topic '" + topic_name_ + "': negative");
     }
-    if (options_.queue_depth > 0) queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
+    if (options_.queue_depth > 0)
+      queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
     auto& topic = participant_.template topic<Wire>(topic_name_);
     reader_ = participant_.subscriber().create_datareader_with_profile(
         &topic, std::string(reader_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
@@ -546,15 +558,17 @@ class Reader {
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
       r_.take_all(*reader);
     }
-    void on_subscription_matched(eprosima::fastdds::dds::DataReader*,
-                                 const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
+    void on_subscription_matched(
+        eprosima::fastdds::dds::DataReader*,
+        const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
       std::lock_guard<std::mutex> lock(r_.mutex_);
       r_.matched_.store(s.current_count, std::memory_order_relaxed);
       if (s.current_count_change < 0) r_.mark_writer(s.last_publication_handle, false, false);
       if (r_.options_.on_matched) r_.options_.on_matched(s.current_count);
     }
-    void on_requested_deadline_missed(eprosima::fastdds::dds::DataReader*,
-                                      const eprosima::fastdds::dds::RequestedDeadlineMissedStatus& s) override {
+    void on_requested_deadline_missed(
+        eprosima::fastdds::dds::DataReader*,
+        const eprosima::fastdds::dds::RequestedDeadlineMissedStatus& s) override {
       std::lock_guard<std::mutex> lock(r_.mutex_);
       for (std::size_t i = 0; i < kSlots; ++i) {
         Slot& slot = r_.slots_[i];
@@ -577,8 +591,9 @@ class Reader {
         r_.mark_writer(s.last_publication_handle, true, false);
       }
     }
-    void on_requested_incompatible_qos(eprosima::fastdds::dds::DataReader*,
-                                       const eprosima::fastdds::dds::RequestedIncompatibleQosStatus& s) override {
+    void on_requested_incompatible_qos(
+        eprosima::fastdds::dds::DataReader*,
+        const eprosima::fastdds::dds::RequestedIncompatibleQosStatus& s) override {
       r_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
       detail::warn_incompatible_qos("reader", r_.topic_name_, s.last_policy_id);
     }
@@ -591,7 +606,8 @@ class Reader {
   void take_all(eprosima::fastdds::dds::DataReader& reader) {
     std::lock_guard<std::mutex> lock(mutex_);
     eprosima::fastdds::dds::SampleInfo info;
-    while (reader.take_next_sample(&wire_, &info) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+    while (reader.take_next_sample(&wire_, &info) ==
+           eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data) continue;
       Traits::from_wire(wire_, sample_);
       const int index = slot_for(sample_);
@@ -646,7 +662,8 @@ class Reader {
   // DDS thread, under mutex_: slot of the sample's key, assigned on first sight.
   int slot_for(const Sample& s) {
     if constexpr (!Traits::kKeyed) {
-      if (!slots_[0].used.load(std::memory_order_relaxed)) slots_[0].used.store(true, std::memory_order_release);
+      if (!slots_[0].used.load(std::memory_order_relaxed))
+        slots_[0].used.store(true, std::memory_order_release);
       return 0;
     } else {
       const std::uint32_t key = sample_key(s);

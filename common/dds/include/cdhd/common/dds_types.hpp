@@ -6,8 +6,6 @@
 // Conversion is real-time safe (no heap) except for ContactSet and OperatingState on the
 // wire side (std::vector / fixed_string assignments: done on DDS threads only).
 
-#include <cstdint>
-
 #include <cdhd/idl/common.h>
 #include <cdhd/idl/device.h>
 #include <cdhd/idl/devicePubSubTypes.h>
@@ -15,6 +13,8 @@
 #include <cdhd/idl/hapticPubSubTypes.h>
 #include <cdhd/idl/robot.h>
 #include <cdhd/idl/robotPubSubTypes.h>
+
+#include <cstdint>
 
 #include "cdhd/common/messages.hpp"
 
@@ -25,15 +25,15 @@ namespace cdhd::common {
 template <typename Wire>
 struct WireTraits;
 
-#define CDHD_WIRE_TRAITS(NAME, KEYED)                                                   \
-  template <>                                                                           \
-  struct WireTraits<::cdhd::NAME> {                                                     \
-    using Wire = ::cdhd::NAME;                                                          \
-    using PubSub = ::cdhd::NAME##PubSubType;                                            \
-    using Plain = msg::NAME;                                                            \
-    static constexpr bool kKeyed = KEYED;                                               \
-    static void to_wire(const Plain& in, Wire& out);                                    \
-    static void from_wire(const Wire& in, Plain& out);                                  \
+#define CDHD_WIRE_TRAITS(NAME, KEYED)                  \
+  template <>                                          \
+  struct WireTraits<::cdhd::NAME> {                    \
+    using Wire = ::cdhd::NAME;                         \
+    using PubSub = ::cdhd::NAME##PubSubType;           \
+    using Plain = msg::NAME;                           \
+    static constexpr bool kKeyed = KEYED;              \
+    static void to_wire(const Plain& in, Wire& out);   \
+    static void from_wire(const Wire& in, Plain& out); \
   }
 
 CDHD_WIRE_TRAITS(PoseGrasp, false);
@@ -48,6 +48,8 @@ CDHD_WIRE_TRAITS(OperatingStateCommand, false);
 #undef CDHD_WIRE_TRAITS
 
 /// Key of a keyed plain sample (the force source id).
-inline std::uint32_t sample_key(const msg::ForceCommand& s) noexcept { return s.source_id; }
+inline std::uint32_t sample_key(const msg::ForceCommand& s) noexcept {
+  return s.source_id;
+}
 
 }  // namespace cdhd::common

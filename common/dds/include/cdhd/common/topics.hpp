@@ -20,8 +20,7 @@ inline constexpr std::string_view kDefaultDevice = "cdhd";
 
 // Device (master process) topics, prefix = device name.
 /// cdhd::PoseGrasp, master -> remote, 1 kHz.
-inline constexpr TopicSpec kMeasuredCp{"measured_cp", "cdhd.stream.writer",
-                                       "cdhd.stream.reader"};
+inline constexpr TopicSpec kMeasuredCp{"measured_cp", "cdhd.stream.writer", "cdhd.stream.reader"};
 /// cdhd::ForceCommand (keyed by source_id), force sources -> master, 1 kHz per source.
 inline constexpr TopicSpec kServoCf{"servo_cf", "cdhd.stream.writer", "cdhd.stream.reader"};
 /// cdhd::DeviceStatus, master -> anyone, 50-100 Hz.
@@ -39,8 +38,7 @@ inline constexpr TopicSpec kContacts{"contacts", "cdhd.stream.writer", "cdhd.str
 
 // Robot topics, prefix = robot name.
 /// cdhd::RobotPose, mapper -> robot, 1 kHz.
-inline constexpr TopicSpec kRobotServoCp{"servo_cp", "cdhd.stream.writer",
-                                         "cdhd.stream.reader"};
+inline constexpr TopicSpec kRobotServoCp{"servo_cp", "cdhd.stream.writer", "cdhd.stream.reader"};
 /// cdhd::RobotPose, robot -> mapper, 1 kHz.
 inline constexpr TopicSpec kRobotMeasuredCp{"measured_cp", "cdhd.stream.writer",
                                             "cdhd.stream.reader"};
