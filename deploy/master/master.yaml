@@ -13,6 +13,7 @@ loop:
   dpk_max_iterations: 8       # [1, 50]: warm solve (2 iterations on a 1 kHz trajectory)
   cold_iterations_per_cycle: 6  # [1, 20]: cold start, Gauss-Newton iterations per cycle
   cold_max_cycles: 100        # [1, 10000]: cycles a cold start may take before it has failed
+  stall_periods: 100          # [2, 100000]: a longer gap between cycles is a stall: sources fade in again
   wrench: whole-hand          # whole-hand (default) or paper (docs/model.md §3)
 
 realtime:
@@ -48,8 +49,15 @@ enable_on_start: false        # --enable
 # force step. Ranges: gain [0, 10]; max_force_n and reject_force_n [0.1, 100] N (reject
 # default 100); max_moment_nm and reject_moment_nm [0.01, 5] N·m (reject default 5);
 # max_grasp_nm and reject_grasp_nm [0.01, 1] N·m (reject default 1); fade_out_s and
-# fade_in_s [0.01, 10] s and at least 4 loop periods; stale_after_s [0.0005, 1] s and at
-# least 2 loop periods.
+# fade_in_s [0.01, 10] s and at least 4 loop periods; hold_s [0.0005, 1] s and at
+# least 2 loop periods; max_pose_age_s [0.001, 1] s; max_stamp_skew_s [0.001, 3600] s.
+#
+# Hold: a source's last command is held through gaps up to hold_s, so transport and
+# scheduling jitter is not felt; only a source silent beyond it fades out. 50 ms: longer than
+# the scheduling gaps measured on a loaded 2-core VM (up to ~10 ms between samples), and
+# shorter than the period of the fastest force changes an operator follows (~10-20 Hz, 50-100
+# ms), so a real stop is still cut within one of them. A missed DDS deadline is counted and
+# reported, but does not by itself cut the force.
 sources:
   - name: echo
     id: 1                     # [1, 4294967295], unique
@@ -62,7 +70,9 @@ sources:
     reject_grasp_nm: 1.0      # [0.01, 1] N·m
     fade_out_s: 0.05          # [0.01, 10] s, >= 4 loop periods
     fade_in_s: 0.5            # [0.01, 10] s, >= 4 loop periods
-    stale_after_s: 0.005      # [0.0005, 1] s, >= 2 loop periods
+    hold_s: 0.05              # [0.0005, 1] s, >= 2 loop periods: held through gaps this long
+    max_pose_age_s: 0.05      # [0.001, 1] s: an answer to an older pose is rejected
+    max_stamp_skew_s: 1.0     # [0.001, 3600] s: |source stamp - master clock| beyond is rejected
   - name: environment
     id: 2
     gain: 1.0

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <string>
 
+#include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
@@ -31,15 +32,45 @@ namespace {
 using namespace cdhd::master;
 namespace common = cdhd::common;
 
-/// Losses of a source are safety events, but a loaded host can miss a 2 ms deadline many
-/// times a second: the first few are logged, the rest counted and reported in the summary.
-constexpr int kLoggedLosses = 5;
-std::array<int, kMaxSources> g_losses_logged{};
+/// Source events are safety events, but a loaded host can produce many a second: each
+/// (source, kind) is logged at most once per second, with the count of those not logged since.
+class RateLimitedLog {
+ public:
+  /// True when this event of `source` and `kind` is to be logged; `suppressed` is set to the
+  /// number of the same (source, kind) not logged since the last one.
+  bool allow(std::uint8_t source, LoopEventKind kind, std::int64_t stamp_ns,
+             std::uint64_t& suppressed) {
+    Entry& e = entries_[(source % kMaxSources) * kKinds + static_cast<std::size_t>(kind) % kKinds];
+    if (e.logged && stamp_ns - e.last_ns < 1000000000) {
+      ++e.suppressed;
+      return false;
+    }
+    suppressed = e.suppressed;
+    e = Entry{true, stamp_ns, 0};
+    return true;
+  }
+
+ private:
+  static constexpr std::size_t kKinds = 16;
+  struct Entry {
+    bool logged = false;
+    std::int64_t last_ns = 0;
+    std::uint64_t suppressed = 0;
+  };
+  std::array<Entry, kMaxSources * kKinds> entries_{};
+};
+RateLimitedLog g_source_log;
+
+std::string also(std::uint64_t suppressed) {
+  return suppressed == 0 ? ""
+                         : fmt::format(" ({} more in the last second, not logged)", suppressed);
+}
 
 void log_event(const LoopEvent& e, const HapticLoop& loop) {
   const auto source_name = [&](int i) -> std::string {
     return i < loop.sources().count() ? loop.sources().config(i).name : "?";
   };
+  std::uint64_t n = 0;
   switch (e.kind) {
     case LoopEventKind::kStateChanged:
       if (e.state == msg::OperatingStateKind::kFault) {
@@ -59,26 +90,31 @@ void log_event(const LoopEvent& e, const HapticLoop& loop) {
                    msg::to_string(static_cast<msg::OperatingCommandKind>(e.code)), e.code);
       break;
     case LoopEventKind::kSampleRejected:
-      spdlog::warn(
-          "force source '{}': sample rejected ({}); further rejections of this burst are counted "
-          "only",
-          source_name(e.source), to_string(static_cast<RejectCause>(e.code)));
+      if (g_source_log.allow(e.source, e.kind, e.stamp_ns, n)) {
+        spdlog::warn("force source '{}': sample rejected ({}); the rest of the burst is counted{}",
+                     source_name(e.source), to_string(static_cast<RejectCause>(e.code)), also(n));
+      }
       break;
-    case LoopEventKind::kSourceLost: {
-      int& n = g_losses_logged[e.source % kMaxSources];
-      if (n < kLoggedLosses) {
+    case LoopEventKind::kSourceLost:
+      if (g_source_log.allow(e.source, e.kind, e.stamp_ns, n)) {
         spdlog::warn(
-            "force source '{}' lost (deadline, liveliness or stale): fading out{}",
-            source_name(e.source),
-            n + 1 == kLoggedLosses ? "; further losses are counted in the summary only" : "");
+            "force source '{}' silent beyond its hold time or lost liveliness: fading out{}",
+            source_name(e.source), also(n));
       }
-      ++n;
       break;
-    }
     case LoopEventKind::kSourceReturned:
-      if (g_losses_logged[e.source % kMaxSources] <= kLoggedLosses) {
-        spdlog::info("force source '{}' active: fading in", source_name(e.source));
+      if (g_source_log.allow(e.source, e.kind, e.stamp_ns, n)) {
+        spdlog::info("force source '{}' active: fading in{}", source_name(e.source), also(n));
       }
+      break;
+    case LoopEventKind::kWriterRestarted:
+      if (g_source_log.allow(e.source, e.kind, e.stamp_ns, n)) {
+        spdlog::warn("force source '{}': sequence went backwards (a restarted writer){}",
+                     source_name(e.source), also(n));
+      }
+      break;
+    case LoopEventKind::kLoopStalled:
+      spdlog::warn("loop stalled (process frozen or starved): force sources fade in again");
       break;
     case LoopEventKind::kDistributionFailed:
       spdlog::warn("tension distribution failed ({}): holding pretension",
@@ -130,6 +166,8 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                        {"dpk_failures", c.dpk_failures},
                        {"scaled_cycles", c.scaled_cycles},
                        {"commands_refused", c.commands_refused},
+                       {"stalls", c.stalls},
+                       {"max_dip_force_n", loop.sources().max_dip_force_n()},
                        {"sources", nlohmann::json::array()},
                        {"topics", nlohmann::json::array()}};
 
@@ -164,6 +202,8 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                              {"rejected", s.rejected},
                              {"superseded", s.superseded},
                              {"deadline_misses", s.deadline_missed},
+                             {"writer_restarts", s.writer_restarts},
+                             {"dip_cycles", sources.dip_cycles(i)},
                              {"rtt_count", r.count()},
                              {"rtt_us", percentiles_us(r)}});
   }
@@ -213,9 +253,9 @@ int main(int argc, char** argv) {
   app.add_option("--device", device_backend, "device backend: sim (the simulated device)")
       ->check(CLI::IsMember({"sim"}));
   app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")
-      ->check(CLI::Range(100.0, 4000.0));
+      ->check(common::finite_in(100.0, 4000.0));
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(common::finite_in(0.0, 365.0 * 86400.0));
   common::add_dds_options(app, dds_cli);  // --profiles-file, --profile, --domain (config: dds.*)
   app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
   app.add_option("--geometry", geometry,
@@ -227,7 +267,7 @@ int main(int argc, char** argv) {
                  "before starting the loop, wait until this many force sources matched")
       ->check(CLI::Range(0, kMaxSources));
   app.add_option("--wait-timeout", wait_timeout_s, "give up waiting for sources after [s]")
-      ->check(CLI::PositiveNumber)
+      ->check(common::finite_in(0.001, 3600.0))
       ->capture_default_str();
   app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
   app.add_option("--stream-qos", stream_qos,

@@ -23,8 +23,8 @@ using Number = common::YamlSchema::Number;
 using Integer = common::YamlSchema::Integer;
 
 // Relations between keys the single-key ranges cannot state (validate(MasterConfig)):
-constexpr double kMinFadePeriods = 4.0;   // a fade lasts at least this many loop periods
-constexpr double kMinStalePeriods = 2.0;  // a source is stale after at least two periods
+constexpr double kMinFadePeriods = 4.0;  // a fade lasts at least this many loop periods
+constexpr double kMinHoldPeriods = 2.0;  // a source is stale after at least two periods
 
 // Defaults of the reject bounds inside their ranges (SourceConfig's own are wider).
 constexpr double kDefaultRejectForceN = 100.0;
@@ -51,6 +51,12 @@ void bind_loop(common::YamlSchema& l, LoopConfig& c) {
             {.optional = true, .doc = "ENABLED -> PAUSED when the presence button drops"});
   l.integer("dpk_max_iterations", &c.estimator.dpk.max_iterations,
             {.min = 1, .max = 50, .optional = true, .doc = "DPK Newton iterations per cycle"});
+  l.integer("stall_periods", &c.stall_periods,
+            {.min = 2,
+             .max = 100000,
+             .optional = true,
+             .doc = "a gap of more periods between two cycles (a frozen or starved process) is a "
+                    "stall: sources fade in again"});
   l.integer("cold_iterations_per_cycle", &c.estimator.cold_iterations_per_cycle,
             {.min = 1,
              .max = 20,
@@ -112,8 +118,15 @@ void bind_source(common::YamlSchema& item, SourceConfig& s) {
               num(0.01, 10, "s", "full contribution to zero on loss, at least 4 loop periods"));
   item.number("fade_in_s", &s.fade_in_s,
               num(0.01, 10, "s", "zero to full contribution on return, at least 4 loop periods"));
-  item.number("stale_after_s", &s.stale_after_s,
-              num(0.0005, 1, "s", "no new sample for this long: lost; at least 2 loop periods"));
+  item.number("hold_s", &s.hold_s,
+              num(0.0005, 1, "s",
+                  "the last command is held through gaps this long, then fades out; at least 2 "
+                  "loop periods"));
+  item.number("max_pose_age_s", &s.max_pose_age_s,
+              num(0.001, 1, "s", "a command answering an older pose is rejected (stale answer)"));
+  item.number("max_stamp_skew_s", &s.max_stamp_skew_s,
+              num(0.001, 3600, "s",
+                  "a command stamped further than this from the master's clock is rejected"));
 }
 
 common::YamlSchema master_schema(MasterConfig& c) {
@@ -206,8 +219,8 @@ void validate(const MasterConfig& c) {
     const std::string fade = fmt(kMinFadePeriods) + " loop periods: a fade must not step";
     require_at_least(s.fade_out_s, kMinFadePeriods * period_s, at + "fade_out_s", fade);
     require_at_least(s.fade_in_s, kMinFadePeriods * period_s, at + "fade_in_s", fade);
-    require_at_least(s.stale_after_s, kMinStalePeriods * period_s, at + "stale_after_s",
-                     fmt(kMinStalePeriods) + " loop periods");
+    require_at_least(s.hold_s, kMinHoldPeriods * period_s, at + "hold_s",
+                     fmt(kMinHoldPeriods) + " loop periods");
   }
   validate(l);
 }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cdhd/common/clock.hpp"
 #include "cdhd/common/config_error.hpp"
 
 namespace cdhd::master {
@@ -46,6 +47,7 @@ void validate(const LoopConfig& c) {
     throw ConfigError("loop.status_rate_hz", "must be in (0, rate_hz]");
   }
   common::require_non_negative(c.fault_hold_s, "loop.fault_hold_s");
+  if (c.stall_periods < 2) throw ConfigError("loop.stall_periods", "must be >= 2");
   device::validate(
       estimator_config(c));  // rate, speeds, residual, cut-off, DPK and cold-start budgets
   validate(c.sources);
@@ -61,6 +63,8 @@ HapticLoop::HapticLoop(const LoopConfig& config, device::Device& device, LoopIo&
       estimator_(device.geometry(), estimator_config(config)) {
   period_s_ = 1.0 / config_.rate_hz;
   status_every_ = std::max<std::int64_t>(1, std::llround(config_.rate_hz / config_.status_rate_hz));
+  stall_ns_ =
+      static_cast<std::int64_t>(std::llround(config_.stall_periods * 1e9 / config_.rate_hz));
   hold_pretension();
 }
 
@@ -234,6 +238,16 @@ void HapticLoop::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
 }
 
 msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
+  if (stepped_ && now_ns - last_step_ns_ > stall_ns_) {
+    // The process was frozen or starved: no resumption at full force.
+    ++counters_.stalls;
+    arbiter_.restart();
+    LoopEvent e;
+    e.stamp_ns = now_ns;
+    e.kind = LoopEventKind::kLoopStalled;
+    e.state = supervisor_.state();
+    events_.emit(e);
+  }
   const double dt = stepped_ ? std::clamp(1e-9 * static_cast<double>(now_ns - last_step_ns_), 0.0,
                                           4.0 * period_s_)
                              : period_s_;
@@ -244,7 +258,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   if (supervisor_.poll_device(now_ns)) arbiter_.restart();  // an enable completed: soft start
   handle_commands(now_ns);  // after the measurement: an enable needs a valid pose
   supervisor_.check_presence(encoders_.buttons, now_ns);
-  arbiter_.update(io_, now_ns, dt);
+  arbiter_.update(io_, now_ns, common::wire_clock_ns(), dt);
   requested_ = arbiter_.blended();
   if (!supervisor_.in_fault() && estimator_.valid()) {
     compute_tensions(now_ns);

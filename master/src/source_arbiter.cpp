@@ -52,6 +52,10 @@ const char* to_string(RejectCause c) noexcept {
       return "moment out of range";
     case RejectCause::kGraspRange:
       return "grasp moment out of range";
+    case RejectCause::kStaleAnswer:
+      return "answers a stale or unknown pose";
+    case RejectCause::kStampSkew:
+      return "stamp too far from the master's clock";
   }
   return "unknown";
 }
@@ -79,7 +83,9 @@ void validate(const std::vector<SourceConfig>& sources) {
     common::require_positive(s.reject_grasp_nm, field(i, "reject_grasp_nm"));
     common::require_positive(s.fade_out_s, field(i, "fade_out_s"));
     common::require_positive(s.fade_in_s, field(i, "fade_in_s"));
-    common::require_positive(s.stale_after_s, field(i, "stale_after_s"));
+    common::require_positive(s.hold_s, field(i, "hold_s"));
+    common::require_positive(s.max_pose_age_s, field(i, "max_pose_age_s"));
+    common::require_positive(s.max_stamp_skew_s, field(i, "max_stamp_skew_s"));
   }
 }
 
@@ -91,7 +97,9 @@ SourceArbiter::SourceArbiter(const std::vector<SourceConfig>& sources, EventLog&
     Source& s = sources_[i];
     s.cfg = sources[static_cast<std::size_t>(i)];
     s.state.source_id = s.cfg.id;
-    s.stale_ns = static_cast<std::int64_t>(s.cfg.stale_after_s * 1e9);
+    s.hold_ns = static_cast<std::int64_t>(s.cfg.hold_s * 1e9);
+    s.max_pose_age_ns = static_cast<std::int64_t>(s.cfg.max_pose_age_s * 1e9);
+    s.max_skew_ns = static_cast<std::uint64_t>(s.cfg.max_stamp_skew_s * 1e9);
   }
 }
 
@@ -130,26 +138,42 @@ void SourceArbiter::pose_sent(std::uint64_t seq, std::int64_t stamp_ns) noexcept
   pose_stamp_seq_[slot] = seq;
 }
 
-RejectCause SourceArbiter::check(const SourceConfig& cfg, const msg::ForceCommand& c) noexcept {
+RejectCause SourceArbiter::check(const Source& s, const msg::ForceCommand& c, std::int64_t now_ns,
+                                 std::uint64_t wire_now_ns) const noexcept {
+  const SourceConfig& cfg = s.cfg;
   if (!finite(c.force) || !finite(c.torque) || !std::isfinite(c.grasp_moment))
     return RejectCause::kNonFinite;
   if (norm3(c.force) > cfg.reject_force_n) return RejectCause::kForceRange;
   if (norm3(c.torque) > cfg.reject_moment_nm) return RejectCause::kMomentRange;
   if (std::abs(c.grasp_moment) > cfg.reject_grasp_nm) return RejectCause::kGraspRange;
+  // An answer to a pose: that pose must be one we sent, and recent (0: the source does not echo).
+  if (c.pose_seq != 0) {
+    const std::size_t slot = c.pose_seq & (kStampRing - 1);
+    if (pose_stamp_seq_[slot] != c.pose_seq || now_ns - pose_stamp_[slot] > s.max_pose_age_ns) {
+      return RejectCause::kStaleAnswer;
+    }
+  }
+  // The source's stamp (CLOCK_REALTIME; 0: not stamped) within the allowed skew of ours.
+  if (c.header.stamp_ns != 0 && wire_now_ns != 0) {
+    const std::uint64_t d = c.header.stamp_ns > wire_now_ns ? c.header.stamp_ns - wire_now_ns
+                                                            : wire_now_ns - c.header.stamp_ns;
+    if (d > s.max_skew_ns) return RejectCause::kStampSkew;
+  }
   return RejectCause::kNone;
 }
 
-void SourceArbiter::accept(Source& s, const ReceivedForce& r, std::int64_t now_ns,
-                           const SourceLink& link) noexcept {
+void SourceArbiter::accept(Source& s, const ReceivedForce& r, std::int64_t now_ns) noexcept {
   const msg::ForceCommand& c = r.command;
   if (s.has_sample && c.header.seq > s.last.header.seq + 1) {
     s.state.superseded += c.header.seq - s.last.header.seq - 1;
+  } else if (s.has_sample && c.header.seq <= s.last.header.seq) {
+    ++s.state.writer_restarts;  // the sequence went backwards: a restarted writer
+    emit(LoopEventKind::kWriterRestarted, now_ns, static_cast<int>(&s - sources_.data()));
   }
   s.last = c;
   s.has_sample = true;
   s.in_reject_burst = false;
   s.last_seen_ns = now_ns;
-  s.misses_seen = link.deadline_misses;
   ++s.state.accepted;
   const std::size_t slot = c.pose_seq & (kStampRing - 1);
   if (r.rx_ns > 0 && c.pose_seq != 0 && pose_stamp_seq_[slot] == c.pose_seq) {
@@ -170,8 +194,10 @@ void SourceArbiter::accept(Source& s, const ReceivedForce& r, std::int64_t now_n
   s.contribution = f;
 }
 
-void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, double dt) noexcept {
+void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, std::uint64_t wire_now_ns,
+                           double dt) noexcept {
   blended_.setZero();
+  Vec7 lacking = Vec7::Zero();
   for (int i = 0; i < count_; ++i) {
     Source& s = sources_[i];
     ReceivedForce r;
@@ -179,20 +205,20 @@ void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, double dt) noexcept 
     const SourceLink link = io.link(i);  // after the read: a miss before the sample is older
     if (fresh) {
       ++s.state.received;
-      const RejectCause cause = check(s.cfg, r.command);
+      const RejectCause cause = check(s, r.command, now_ns, wire_now_ns);
       if (cause != RejectCause::kNone) {
         ++s.state.rejected;
         if (!s.in_reject_burst)
           emit(LoopEventKind::kSampleRejected, now_ns, i, static_cast<std::uint8_t>(cause));
         s.in_reject_burst = true;
       } else {
-        accept(s, r, now_ns, link);
+        accept(s, r, now_ns);
       }
     }
     s.state.deadline_missed = link.deadline_misses;
     s.state.lost = link.lost;
-    const bool healthy = s.has_sample && link.alive && link.deadline_misses == s.misses_seen &&
-                         (now_ns - s.last_seen_ns) <= s.stale_ns;
+    // Held through gaps up to hold_s; a deadline miss alone is counted, not a loss.
+    const bool healthy = s.has_sample && link.alive && (now_ns - s.last_seen_ns) <= s.hold_ns;
     if (healthy != s.healthy) {
       emit(healthy ? LoopEventKind::kSourceReturned : LoopEventKind::kSourceLost, now_ns, i);
       s.healthy = healthy;
@@ -202,10 +228,17 @@ void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, double dt) noexcept 
                 : std::max(0.0, w - dt / s.cfg.fade_out_s);
     s.state.mode = mode_of(healthy, s.has_sample, w);
     blended_ += w * s.contribution;
+    if (w >= 1.0) s.reached_full = true;
+    if (s.reached_full && w < 1.0) {
+      ++s.dip_cycles;
+      lacking += (1.0 - w) * s.contribution;
+    }
   }
+  max_dip_force_n_ = std::max(max_dip_force_n_, lacking.head<3>().norm());
 }
 
 void SourceArbiter::restart() noexcept {
+  for (int i = 0; i < count_; ++i) sources_[i].reached_full = false;  // a fade-in, not a dip
   for (int i = 0; i < count_; ++i) sources_[i].state.weight = 0.0;
 }
 

@@ -184,10 +184,11 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
     src.lost = 2000 + i;
     src.rejected = 3000 + i;
     src.deadline_missed = 4000 + i;
+    src.writer_restarts = 4500 + i;
     src.round_trip_us = c();
   }
   s.timing = {4000.0, 5, 6, 7, c(), c(), c(), c()};
-  s.counters = {21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36};
+  s.counters = {21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37};
   cdhd::DeviceStatus wire;
   const msg::DeviceStatus t = round_trip(s, wire);
   EXPECT_EQ(wire.tensions()[17], s.tensions[17]);
@@ -214,6 +215,7 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
     EXPECT_EQ(t.sources[i].lost, s.sources[i].lost);
     EXPECT_EQ(t.sources[i].rejected, s.sources[i].rejected);
     EXPECT_EQ(t.sources[i].deadline_missed, s.sources[i].deadline_missed);
+    EXPECT_EQ(t.sources[i].writer_restarts, s.sources[i].writer_restarts);
     EXPECT_EQ(t.sources[i].round_trip_us, s.sources[i].round_trip_us);
   }
   EXPECT_EQ(t.timing.rate_hz, 4000.0);
@@ -226,7 +228,7 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   EXPECT_EQ(t.timing.skipped_periods, 7u);
   // Every counter keeps its own value (distinct values: a swapped field shows).
   const msg::LoopCounters& k = t.counters;
-  const std::array<std::uint64_t, 16> got = {
+  const std::array<std::uint64_t, 17> got = {
       k.cycles,          k.poses,           k.rejected_samples,
       k.deadline_misses, k.liveliness_lost, k.scaled_cycles,
       k.dpk_cold,        k.dpk_failures,    k.distribution_failures,
@@ -234,7 +236,7 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
       k.transitions,     k.commands,        k.commands_refused,
       k.events_dropped};
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 21u + i) << "counter " << i;
-  static_assert(sizeof(msg::LoopCounters) == 16 * sizeof(std::uint64_t),
+  static_assert(sizeof(msg::LoopCounters) == 17 * sizeof(std::uint64_t),
                 "a counter was added: test it");
 }
 

@@ -22,7 +22,7 @@ inline SourceConfig test_source(std::uint32_t id = 7) {
   s.id = id;
   s.fade_out_s = 0.05;
   s.fade_in_s = 0.2;
-  s.stale_after_s = 0.005;
+  s.hold_s = 0.005;
   return s;
 }
 

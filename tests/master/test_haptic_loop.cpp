@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "alloc_trap.hpp"
+#include "cdhd/common/clock.hpp"
 #include "loop_fixture.hpp"
 
 namespace cdhd::master::test {
@@ -219,7 +220,7 @@ TEST_F(FadeTest, StaleSourceFadesOutWithoutStepAndBackIn) {
   EXPECT_LE(out_step, kF * 0.001 / cfg.fade_out_s + 1e-9);  // slope bound: no step
   // Held while not stale yet, zero after stale + fade time.
   EXPECT_DOUBLE_EQ(trace[2], kF);
-  const auto done = static_cast<std::size_t>((cfg.stale_after_s + cfg.fade_out_s) * 1000.0) + 2;
+  const auto done = static_cast<std::size_t>((cfg.hold_s + cfg.fade_out_s) * 1000.0) + 2;
   EXPECT_DOUBLE_EQ(trace[done], 0.0);
   EXPECT_GT(trace[done - 10], 0.0);  // and not earlier than the fade time allows
   EXPECT_FALSE(loop->sources().healthy(0));
@@ -235,14 +236,93 @@ TEST_F(FadeTest, StaleSourceFadesOutWithoutStepAndBackIn) {
   EXPECT_GE(count(events, LoopEventKind::kSourceReturned), 2);  // first sample, and return
 }
 
-TEST_F(FadeTest, DeadlineMissStartsTheFadeAtOnce) {
+TEST_F(FadeTest, DeadlineMissIsCountedButTheCommandIsHeldThroughTheGap) {
   settle();
-  io->sources[0].deadline_misses.fetch_add(1);
-  (void)step();  // no sample: the miss is the newest news
-  EXPECT_LT(loop->requested_wrench()[0], kF);
-  EXPECT_GT(loop->requested_wrench()[0], kF * 0.9);
+  const SourceConfig cfg = test_source();
+  io->sources[0].deadline_misses.fetch_add(1);  // the transport reports a missed deadline
+  std::vector<double> trace;
+  (void)max_step(static_cast<int>(cfg.hold_s * 1000.0) - 1, false,
+                 &trace);                            // silent, within the hold
+  for (double fx : trace) EXPECT_DOUBLE_EQ(fx, kF);  // held at full force: no dip
+  EXPECT_TRUE(loop->sources().healthy(0));
+  EXPECT_EQ(loop->sources().state(0).deadline_missed, 1u);  // counted and reported
+  EXPECT_EQ(loop->sources().dip_cycles(0), 0u);
+  trace.clear();
+  (void)max_step(5, false, &trace);  // beyond the hold: now it fades
+  EXPECT_LT(trace.back(), kF);
   EXPECT_FALSE(loop->sources().healthy(0));
-  EXPECT_EQ(loop->sources().state(0).deadline_missed, 1u);
+  EXPECT_GT(loop->sources().dip_cycles(0), 0u);
+}
+
+TEST_F(FadeTest, JitteryArrivalsWithinTheHoldNeverDipTheForce) {
+  settle();
+  // Answers arriving in bursts with gaps of up to 4 ms (hold 5 ms): the force never dips.
+  std::vector<double> trace;
+  for (int burst = 0; burst < 50; ++burst) {
+    (void)max_step(1, true, &trace);
+    (void)max_step(burst % 5, false, &trace);
+  }
+  for (double fx : trace) EXPECT_DOUBLE_EQ(fx, kF);
+  EXPECT_EQ(loop->sources().dip_cycles(0), 0u);
+  EXPECT_DOUBLE_EQ(loop->sources().max_dip_force_n(), 0.0);
+}
+
+TEST_F(FadeTest, AnswersToStaleOrUnknownPosesAreRejected) {
+  settle();
+  const SourceConfig cfg = test_source();
+  const std::uint64_t rejected = loop->sources().state(0).rejected;
+  const std::uint64_t old_pose = loop->pose_seq() - 5;
+  run(static_cast<int>(cfg.max_pose_age_s * 1000.0) + 5);  // that pose is now too old
+  io->send_force(0, force_command({kF, 0, 0, 0, 0, 0, 0}, ++source_seq[0], old_pose), now);
+  (void)step();
+  EXPECT_EQ(loop->sources().state(0).rejected, rejected + 1);
+  // A pose this master never sent (another master's, or from the future).
+  io->send_force(0, force_command({kF, 0, 0, 0, 0, 0, 0}, ++source_seq[0], loop->pose_seq() + 1000),
+                 now);
+  (void)step();
+  EXPECT_EQ(loop->sources().state(0).rejected, rejected + 2);
+  // An answer to the newest pose is taken.
+  send({kF, 0, 0, 0, 0, 0, 0});
+  (void)step();
+  EXPECT_EQ(loop->sources().state(0).rejected, rejected + 2);
+}
+
+TEST_F(FadeTest, StampsFarFromTheMasterClockAreRejected) {
+  settle();
+  const std::uint64_t rejected = loop->sources().state(0).rejected;
+  for (const double offset_s : {-10.0, 10.0, 0.0}) {
+    msg::ForceCommand c = force_command({kF, 0, 0, 0, 0, 0, 0}, ++source_seq[0], loop->pose_seq());
+    c.header.stamp_ns =
+        static_cast<std::uint64_t>(static_cast<double>(common::wire_clock_ns()) + offset_s * 1e9);
+    io->send_force(0, c, now);
+    (void)step();
+  }
+  EXPECT_EQ(loop->sources().state(0).rejected, rejected + 2);  // ±10 s out, the on-time one in
+}
+
+TEST_F(FadeTest, SequenceGoingBackwardsIsCountedAsAWriterRestart) {
+  settle();
+  source_seq[0] = 0;  // the source restarted: its sequence begins again
+  send({kF, 0, 0, 0, 0, 0, 0});
+  (void)step();
+  EXPECT_EQ(loop->sources().state(0).writer_restarts, 1u);
+  EXPECT_DOUBLE_EQ(loop->requested_wrench()[0], kF);  // its command is used
+  EXPECT_EQ(count(drain(*loop), LoopEventKind::kWriterRestarted), 1);
+}
+
+TEST_F(FadeTest, ALoopStallRestartsTheSourcesSoftly) {
+  settle();
+  now += 5 * 1000 * kPeriodNs;  // the process was frozen for 5 s
+  send({kF, 0, 0, 0, 0, 0, 0});
+  (void)step();
+  EXPECT_EQ(loop->counters().stalls, 1u);
+  EXPECT_LT(loop->requested_wrench()[0], 0.1 * kF);  // no resumption at full force
+  std::vector<double> trace;
+  const double worst = max_step(600, true, &trace);
+  EXPECT_LE(worst, kF * 0.001 / test_source().fade_in_s + 1e-9);  // fades in, no step
+  EXPECT_DOUBLE_EQ(trace.back(), kF);
+  EXPECT_EQ(loop->sources().dip_cycles(0), 0u);  // a restart's fade-in is not a dip
+  EXPECT_EQ(count(drain(*loop), LoopEventKind::kLoopStalled), 1);
 }
 
 TEST_F(FadeTest, LostLivelinessFadesEvenWithSamples) {

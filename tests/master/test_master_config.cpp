@@ -100,7 +100,7 @@ enable_on_start: true
 sources:
   - {name: a, id: 7, gain: 0.5, max_force_n: 5, max_moment_nm: 0.2, max_grasp_nm: 0.1,
      reject_force_n: 50, reject_moment_nm: 2, reject_grasp_nm: 0.5, fade_out_s: 0.02,
-     fade_in_s: 0.3, stale_after_s: 0.01}
+     fade_in_s: 0.3, hold_s: 0.01}
   - {name: b, id: 8}
 )");
   EXPECT_EQ(c.loop.rate_hz, 2000.0);
@@ -132,7 +132,7 @@ sources:
   EXPECT_EQ(a.max_force_n, 5.0);
   EXPECT_EQ(a.reject_grasp_nm, 0.5);
   EXPECT_EQ(a.fade_out_s, 0.02);
-  EXPECT_EQ(a.stale_after_s, 0.01);
+  EXPECT_EQ(a.hold_s, 0.01);
   // Optional source keys: SourceConfig's defaults, but the reject bounds inside their ranges.
   const SourceConfig& b = c.loop.sources[1];
   EXPECT_EQ(b.max_force_n, SourceConfig{}.max_force_n);
@@ -191,20 +191,19 @@ TEST(MasterConfigTest, EveryNumberIsCheckedAgainstItsRangeAndUnit) {
   EXPECT_EQ(e.field, "sources[0].fade_out_s");
   EXPECT_EQ(e.reason, "must be in [0.01, 10] s, not 0.005");
   EXPECT_EQ(error_of(src + "fade_in_s: 0}]").field, "sources[0].fade_in_s");
-  EXPECT_EQ(error_of(src + "stale_after_s: 0.0001}]").field, "sources[0].stale_after_s");
-  EXPECT_EQ(error_of(src + "stale_after_s: 2}]").field, "sources[0].stale_after_s");
+  EXPECT_EQ(error_of(src + "hold_s: 0.0001}]").field, "sources[0].hold_s");
+  EXPECT_EQ(error_of(src + "hold_s: 2}]").field, "sources[0].hold_s");
   EXPECT_EQ(error_of("sources: [{name: a, id: 0}]").field, "sources[0].id");
   EXPECT_EQ(error_of("sources: [{name: '', id: 1}]").field, "sources[0].name");
   std::string nine = "sources:\n";
   for (int i = 1; i <= 9; ++i)
     nine += "  - {name: s" + std::to_string(i) + ", id: " + std::to_string(i) + "}\n";
   EXPECT_EQ(error_of(nine).field, "sources");
-  EXPECT_EQ(
-      error_of("loop: {rate_hz: 100}\nsources: [{name: a, id: 1, stale_after_s: 0.02}]").field,
-      "<accepted>");
-  // The default stale age (5 ms) is below two periods at 100 Hz: the relation refuses it.
-  EXPECT_EQ(error_of("loop: {rate_hz: 100}\nsources: [{name: a, id: 1}]").field,
-            "sources[0].stale_after_s");
+  EXPECT_EQ(error_of("loop: {rate_hz: 100}\nsources: [{name: a, id: 1, hold_s: 0.02}]").field,
+            "<accepted>");
+  // A hold of 15 ms is below two periods at 100 Hz: the relation refuses it.
+  EXPECT_EQ(error_of("loop: {rate_hz: 100}\nsources: [{name: a, id: 1, hold_s: 0.015}]").field,
+            "sources[0].hold_s");
 }
 
 TEST(MasterConfigTest, RelationsToTheLoopPeriodAreChecked) {
@@ -214,18 +213,17 @@ TEST(MasterConfigTest, RelationsToTheLoopPeriodAreChecked) {
   EXPECT_TRUE(has(e.reason, "at least 0.02 s")) << e.reason;
   e = error_of("loop: {rate_hz: 200}\nsources: [{name: a, id: 1, fade_in_s: 0.019}]");
   EXPECT_EQ(e.field, "sources[0].fade_in_s");
-  e = error_of("sources: [{name: a, id: 1, stale_after_s: 0.0015}]");
-  EXPECT_EQ(e.field, "sources[0].stale_after_s");
+  e = error_of("sources: [{name: a, id: 1, hold_s: 0.0015}]");
+  EXPECT_EQ(e.field, "sources[0].hold_s");
   EXPECT_TRUE(has(e.reason, "at least 0.002 s")) << e.reason;
-  EXPECT_EQ(error_of("sources: [{name: a, id: 1, stale_after_s: 0.002}]").field, "<accepted>");
-  EXPECT_EQ(
-      error_of("loop: {rate_hz: 4000}\nsources: [{name: a, id: 1, stale_after_s: 0.0005}]").field,
-      "<accepted>");
+  EXPECT_EQ(error_of("sources: [{name: a, id: 1, hold_s: 0.002}]").field, "<accepted>");
+  EXPECT_EQ(error_of("loop: {rate_hz: 4000}\nsources: [{name: a, id: 1, hold_s: 0.0005}]").field,
+            "<accepted>");
   EXPECT_EQ(error_of("loop: {rate_hz: 200, status_rate_hz: 300}").field, "loop.status_rate_hz");
   EXPECT_EQ(error_of("loop: {rate_hz: 200, velocity_cutoff_hz: 101}").field,
             "loop.velocity_cutoff_hz");
   // The same checks on a config changed after loading (command-line overrides).
-  MasterConfig c = parse_master_config("sources: [{name: a, id: 1, stale_after_s: 0.005}]");
+  MasterConfig c = parse_master_config("sources: [{name: a, id: 1, hold_s: 0.005}]");
   c.loop.rate_hz = 300;  // 2 periods: 6.7 ms
   EXPECT_THROW(validate(c), common::ConfigError);
 }
@@ -289,7 +287,7 @@ TEST(MasterConfigTest, KeysTableListsEveryKey) {
                           "sources[].reject_grasp_nm",
                           "sources[].fade_out_s",
                           "sources[].fade_in_s",
-                          "sources[].stale_after_s",
+                          "sources[].hold_s",
                           "enable_on_start"}) {
     EXPECT_TRUE(has(t, "| " + std::string(key) + " ")) << key << "\n" << t;
   }

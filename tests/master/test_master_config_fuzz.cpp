@@ -77,7 +77,9 @@ std::string first_out_of_range(const MasterConfig& c) {
     // Fades never step: at least 10 ms and 4 loop periods; stale after 2 periods at least.
     if (!in(s.fade_out_s, std::max(0.01, 4 * period), 10)) return "sources[].fade_out_s";
     if (!in(s.fade_in_s, std::max(0.01, 4 * period), 10)) return "sources[].fade_in_s";
-    if (!in(s.stale_after_s, std::max(0.0005, 2 * period), 1)) return "sources[].stale_after_s";
+    if (!in(s.hold_s, std::max(0.0005, 2 * period), 1)) return "sources[].hold_s";
+    if (!in(s.max_pose_age_s, 0.001, 1)) return "sources[].max_pose_age_s";
+    if (!in(s.max_stamp_skew_s, 0.001, 3600)) return "sources[].max_stamp_skew_s";
   }
   if (const auto it = c.backend_sections.find("sim"); it != c.backend_sections.end()) {
     const device::SimDeviceConfig sim = device::parse_sim_config(it->second);
@@ -330,7 +332,7 @@ TEST(MasterConfigFuzz, EveryStatedBoundIsInclusiveAndJustBeyondIsRefused) {
   const std::string original = read_file(shipped_master_config());
   const std::vector<Case> cases{
       {"  rate_hz: 1000", "  rate_hz: 4000", "  rate_hz: 4000.5"},
-      {"  rate_hz: 1000", "  rate_hz: 500", "  rate_hz: 99.9"},  // 100: stale_after_s too short
+      {"  rate_hz: 1000", "  rate_hz: 100", "  rate_hz: 99.9"},
       {"  fault_hold_s: 2.0", "  fault_hold_s: 60", "  fault_hold_s: 60.01"},
       {"  max_cable_speed_mm_s: 2000", "  max_cable_speed_mm_s: 10000",
        "  max_cable_speed_mm_s: 10000.1"},
@@ -342,8 +344,8 @@ TEST(MasterConfigFuzz, EveryStatedBoundIsInclusiveAndJustBeyondIsRefused) {
       {"  cold_max_cycles: 100", "  cold_max_cycles: 1", "  cold_max_cycles: 0"},
       {"    fade_out_s: 0.05", "    fade_out_s: 0.01", "    fade_out_s: 0.0099"},
       {"    fade_in_s: 0.5", "    fade_in_s: 10", "    fade_in_s: 10.01"},
-      {"    stale_after_s: 0.005", "    stale_after_s: 0.002", "    stale_after_s: 0.0019"},
-      {"    stale_after_s: 0.005", "    stale_after_s: 1", "    stale_after_s: 1.01"},
+      {"    hold_s: 0.05", "    hold_s: 0.002", "    hold_s: 0.0019"},
+      {"    hold_s: 0.05", "    hold_s: 1", "    hold_s: 1.01"},
       {"    reject_force_n: 100.0", "    reject_force_n: 100", "    reject_force_n: 100.1"},
       {"    reject_grasp_nm: 1.0", "    reject_grasp_nm: 1", "    reject_grasp_nm: 1.01"},
       {"    noise_mm: 0.0005", "    noise_mm: 10", "    noise_mm: 10.1"},

@@ -48,7 +48,7 @@ LoopConfig dds_loop_config() {
   SourceConfig s = test_source(1);
   s.fade_out_s = 0.05;
   s.fade_in_s = 0.1;
-  s.stale_after_s = 0.01;
+  s.hold_s = 0.01;
   cfg.sources.push_back(s);
   return cfg;
 }

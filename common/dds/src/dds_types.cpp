@@ -194,6 +194,7 @@ void to_wire_counters(const msg::LoopCounters& c, ::cdhd::LoopCounters& w) {
   w.transitions(c.transitions);
   w.commands(c.commands);
   w.commands_refused(c.commands_refused);
+  w.stalls(c.stalls);
   w.events_dropped(c.events_dropped);
 }
 void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
@@ -212,6 +213,7 @@ void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
   c.transitions = w.transitions();
   c.commands = w.commands();
   c.commands_refused = w.commands_refused();
+  c.stalls = w.stalls();
   c.events_dropped = w.events_dropped();
 }
 }  // namespace
@@ -242,6 +244,7 @@ void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
     w.superseded(s.superseded);
     w.lost(s.lost);
     w.deadline_missed(s.deadline_missed);
+    w.writer_restarts(s.writer_restarts);
     w.round_trip_us(s.round_trip_us);
   }
   ::cdhd::LoopTiming& t = out.timing();
@@ -281,6 +284,7 @@ void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
     s.superseded = w.superseded();
     s.lost = w.lost();
     s.deadline_missed = w.deadline_missed();
+    s.writer_restarts = w.writer_restarts();
     s.round_trip_us = w.round_trip_us();
   }
   const ::cdhd::LoopTiming& t = in.timing();

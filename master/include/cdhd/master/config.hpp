@@ -43,7 +43,7 @@ struct MasterConfig {
 MasterConfig parse_master_config(const std::string& yaml_text,
                                  const std::string& origin = "<string>");
 /// The relations the single-key ranges cannot state (status_rate_hz <= rate_hz,
-/// velocity_cutoff_hz <= rate_hz / 2, fades of at least 4 loop periods, stale_after_s of at
+/// velocity_cutoff_hz <= rate_hz / 2, fades of at least 4 loop periods, hold_s of at
 /// least 2 loop periods), then validate(LoopConfig). Call it again after overriding values
 /// (command-line options).
 void validate(const MasterConfig& config);

@@ -39,6 +39,7 @@ struct LoopConfig {
   double status_rate_hz = 100.0;
   double fault_hold_s = 2.0;           // FAULT: hold t_min this long, then motor power off
   bool pause_on_presence_lost = true;  // ENABLED -> PAUSED when the presence button drops
+  int stall_periods = 100;  // a longer gap between cycles is a stall: sources fade in again
   /// The pose estimator's settings (plausibility, DPK, twist filter, cold-start budget, wrench
   /// definition of the statics); its rate_hz is this loop's.
   device::EstimatorConfig estimator = loop_estimator_defaults();
@@ -110,6 +111,7 @@ class HapticLoop final : public common::CyclicTask {
   double period_s_ = 0.001;
   std::int64_t status_every_ = 10;
   bool distribution_burst_ = false;
+  std::int64_t stall_ns_ = 0;
 
   device::PoseEstimator estimator_;
   device::EncoderSample encoders_{};

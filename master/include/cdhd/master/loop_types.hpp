@@ -39,7 +39,9 @@ enum class RejectCause : std::uint8_t {
   kNonFinite,
   kForceRange,
   kMomentRange,
-  kGraspRange
+  kGraspRange,
+  kStaleAnswer,  // answers a pose older than max_pose_age_s, or one this master never sent
+  kStampSkew,    // stamped further than max_stamp_skew_s from the master's wire clock
 };
 const char* to_string(RejectCause c) noexcept;
 
@@ -53,6 +55,8 @@ enum class LoopEventKind : std::uint8_t {
   kSourceReturned,      // source
   kDistributionFailed,  // device::Status in `code`, first of a burst
   kDrivesOff,           // fault hold time elapsed: motor power removed
+  kLoopStalled,         // a gap of more than stall_periods: sources fade in again
+  kWriterRestarted,     // source: its sequence went backwards (a restarted writer)
 };
 
 struct LoopEvent {

@@ -27,9 +27,14 @@ struct SourceConfig {
   double reject_force_n = 100.0;  // a sample with |F| above this is rejected as out of range
   double reject_moment_nm = 5.0;
   double reject_grasp_nm = 1.0;
-  double fade_out_s = 0.05;      // full contribution to zero on loss
-  double fade_in_s = 0.5;        // zero to full contribution on return (soft start)
-  double stale_after_s = 0.005;  // no new sample for this long: treated as lost
+  double fade_out_s = 0.05;  // full contribution to zero on loss
+  double fade_in_s = 0.5;    // zero to full contribution on return (soft start)
+  // A source's last command is held through gaps up to hold_s (network and scheduling jitter
+  // must not be felt); only a source silent beyond it fades out. A DDS deadline miss is
+  // counted and reported, but does not by itself cut the force.
+  double hold_s = 0.05;
+  double max_pose_age_s = 0.05;   // a command answering an older pose is rejected (stale answer)
+  double max_stamp_skew_s = 1.0;  // a command stamped further from our wire clock is rejected
 };
 
 /// Throws ConfigError naming `sources[i].<key>` when a value is out of its range.
@@ -46,7 +51,8 @@ class SourceArbiter {
   /// Remembers the stamp of pose `seq` (for the round trip of the answers to it).
   void pose_sent(std::uint64_t seq, std::int64_t stamp_ns) noexcept;
   /// One cycle: reads, validates and weighs every source; `dt` is the cycle's time step.
-  void update(LoopIo& io, std::int64_t now_ns, double dt) noexcept;
+  /// `wire_now_ns` is CLOCK_REALTIME (the sources' stamps), `now_ns` CLOCK_MONOTONIC.
+  void update(LoopIo& io, std::int64_t now_ns, std::uint64_t wire_now_ns, double dt) noexcept;
   /// Soft start: every weight back to 0 (they fade in again while healthy).
   void restart() noexcept;
   /// Weighted sum of the contributions (model units: N, N*mm).
@@ -58,6 +64,10 @@ class SourceArbiter {
   [[nodiscard]] const msg::SourceState& state(int i) const noexcept { return sources_[i].state; }
   [[nodiscard]] bool healthy(int i) const noexcept { return sources_[i].healthy; }
   [[nodiscard]] const RttHistogram& rtt(int i) const noexcept { return sources_[i].rtt; }
+  /// Cycles a source spent below full weight after first reaching it (a dip: a gap longer
+  /// than its hold time, or a loop stall), and the largest force it then lacked (N, |Σ(1-w)F|).
+  [[nodiscard]] std::uint64_t dip_cycles(int i) const noexcept { return sources_[i].dip_cycles; }
+  [[nodiscard]] double max_dip_force_n() const noexcept { return max_dip_force_n_; }
   /// Index of the source with key `id`, or -1.
   [[nodiscard]] int index_of(std::uint32_t id) const noexcept;
   /// Totals over every source (for the loop counters).
@@ -72,23 +82,26 @@ class SourceArbiter {
     bool healthy = false;
     bool in_reject_burst = false;
     std::int64_t last_seen_ns = 0;
-    std::int64_t stale_ns = 0;
-    std::uint64_t misses_seen = 0;
+    std::int64_t hold_ns = 0;
+    std::int64_t max_pose_age_ns = 0;
+    std::uint64_t max_skew_ns = 0;
+    bool reached_full = false;
+    std::uint64_t dip_cycles = 0;
     device::Vec7 contribution = device::Vec7::Zero();  // gained, saturated, model units
     msg::SourceState state{};
     RttHistogram rtt{};
   };
 
-  [[nodiscard]] static RejectCause check(const SourceConfig& cfg,
-                                         const msg::ForceCommand& c) noexcept;
-  void accept(Source& s, const ReceivedForce& r, std::int64_t now_ns,
-              const SourceLink& link) noexcept;
+  [[nodiscard]] RejectCause check(const Source& s, const msg::ForceCommand& c, std::int64_t now_ns,
+                                  std::uint64_t wire_now_ns) const noexcept;
+  void accept(Source& s, const ReceivedForce& r, std::int64_t now_ns) noexcept;
   void emit(LoopEventKind kind, std::int64_t now_ns, int source, std::uint8_t code = 0) noexcept;
 
   EventLog& events_;
   std::array<Source, kMaxSources> sources_{};
   int count_ = 0;
   device::Vec7 blended_ = device::Vec7::Zero();
+  double max_dip_force_n_ = 0.0;
 
   static constexpr std::size_t kStampRing = 4096;  // poses remembered for round trips
   std::array<std::int64_t, kStampRing> pose_stamp_{};

@@ -110,7 +110,8 @@ struct SourceState {
   std::uint64_t rejected = 0;         // non-finite or out-of-range
   std::uint64_t superseded = 0;       // never used: a newer one came within the same cycle
   std::uint64_t lost = 0;             // missing from the source's sequence (on the wire)
-  std::uint64_t deadline_missed = 0;  // deadline-missed events
+  std::uint64_t deadline_missed = 0;  // deadline-missed events (counted; the hold decides)
+  std::uint64_t writer_restarts = 0;  // the source's sequence went backwards
   double round_trip_us = 0.0;         // last pose -> force round trip
 };
 
@@ -143,6 +144,7 @@ struct LoopCounters {
   std::uint64_t transitions = 0;
   std::uint64_t commands = 0;
   std::uint64_t commands_refused = 0;  // refused in this state or not supported
+  std::uint64_t stalls = 0;            // gaps of more than stall_periods between cycles
   std::uint64_t events_dropped = 0;    // log events lost because the log was full
 };
 
