@@ -234,7 +234,7 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
       k.dpk_cold,        k.dpk_failures,    k.distribution_failures,
       k.encoder_faults,  k.device_faults,   k.device_write_errors,
       k.transitions,     k.commands,        k.commands_refused,
-      k.events_dropped};
+      k.stalls,          k.events_dropped};
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 21u + i) << "counter " << i;
   static_assert(sizeof(msg::LoopCounters) == 17 * sizeof(std::uint64_t),
                 "a counter was added: test it");
