@@ -242,6 +242,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
     // The process was frozen or starved: no resumption at full force.
     ++counters_.stalls;
     arbiter_.restart();
+    estimator_.reset();  // the handle moved meanwhile: a (bounded) cold start, not a far warm one
     LoopEvent e;
     e.stamp_ns = now_ns;
     e.kind = LoopEventKind::kLoopStalled;
