@@ -70,3 +70,13 @@ add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_
          $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)
 add_test(NAME cdhd_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_install.sh ${CMAKE_BINARY_DIR})
 add_test(NAME cdhd_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_format.sh ${CDHD_SOURCE_DIR})
+
+# Transport and liveliness across processes (cdhd-master + cdhd-echo; docs/dds.md).
+if(TARGET cdhd-master AND TARGET cdhd-echo)
+  add_test(NAME cdhd_echo_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_echo_cli.sh $<TARGET_FILE:cdhd-echo>)
+  add_test(NAME cdhd_dds_frozen_peer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_dds_freeze.sh ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  add_test(NAME cdhd_dds_restarted_source COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_dds_restart.sh ${CMAKE_BINARY_DIR} cdhd.participant.loopback cdhd.participant)
+  add_test(NAME cdhd_echo_master_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_echo_master_loss.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
+                       PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
+endif()

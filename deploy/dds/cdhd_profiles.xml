@@ -6,10 +6,19 @@
   common/include/cdhd/common/topics.hpp.
 
   Participants (the domain id below is the default; the API and the CLIs can override it):
-    cdhd.participant                UDPv4 + shared memory, all interfaces (product default)
-    cdhd.participant.udp            UDPv4 only, all interfaces
-    cdhd.participant.loopback       UDPv4 on 127.0.0.1 + shared memory (tests, benchmarks)
-    cdhd.participant.loopback.udp   UDPv4 on 127.0.0.1 only
+    cdhd.participant                UDPv4 only, all interfaces (product default)
+    cdhd.participant.udp            the same (explicit name)
+    cdhd.participant.loopback       UDPv4 on 127.0.0.1 only (tests, benchmarks, one host)
+    cdhd.participant.loopback.udp   the same (explicit name)
+    cdhd.participant.shm            shared memory + UDPv4: UNSAFE with frozen peers (opt-in)
+    cdhd.participant.loopback.shm   shared memory + UDPv4 on 127.0.0.1: UNSAFE likewise
+  No default profile uses the shared-memory transport: in Fast DDS 2.9.1 a peer frozen for
+  about a second (SIGSTOP, a debugger, swap) made the other process abort with a boost
+  interprocess mutex timeout (docs/dds.md, "Transports").
+  Data-sharing (Fast DDS's zero-copy delivery on one host) is OFF in every topic profile: it
+  is shared memory too, with the same boost interprocess mutexes, and it aborted a process
+  with a frozen peer even on the UDP-only participants (docs/dds.md, "Transports").
+  Every participant profile has the same discovery timing (docs/dds.md, "Discovery timing").
   Topic classes (writer and reader pairs; offered deadline/lease <= requested):
     cdhd.stream.*    1 kHz streams: best effort, keep last 1, deadline 2 ms,
                      liveliness MANUAL_BY_TOPIC lease 100 ms (each write asserts it)
@@ -43,18 +52,31 @@
       </transport_descriptor>
     </transport_descriptors>
 
+    <!-- Product default: UDPv4 only, all interfaces, multicast discovery. -->
     <participant profile_name="cdhd.participant">
       <domainId>0</domainId>
       <rtps>
         <name>cdhd</name>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>cdhd.transport.shm</transport_id>
           <transport_id>cdhd.transport.udp</transport_id>
         </userTransports>
+        <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
 
+    <!-- The same as cdhd.participant (the name says the transport). -->
     <participant profile_name="cdhd.participant.udp">
       <domainId>0</domainId>
       <rtps>
@@ -63,19 +85,41 @@
         <userTransports>
           <transport_id>cdhd.transport.udp</transport_id>
         </userTransports>
+        <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
       </rtps>
     </participant>
 
+    <!-- Tests, benchmarks, one-host sessions: UDPv4 on 127.0.0.1, initial peer 127.0.0.1. -->
     <participant profile_name="cdhd.participant.loopback">
       <domainId>0</domainId>
       <rtps>
         <name>cdhd</name>
         <useBuiltinTransports>false</useBuiltinTransports>
         <userTransports>
-          <transport_id>cdhd.transport.shm</transport_id>
           <transport_id>cdhd.transport.udp.loopback</transport_id>
         </userTransports>
         <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
@@ -83,6 +127,7 @@
       </rtps>
     </participant>
 
+    <!-- The same as cdhd.participant.loopback. -->
     <participant profile_name="cdhd.participant.loopback.udp">
       <domainId>0</domainId>
       <rtps>
@@ -92,6 +137,71 @@
           <transport_id>cdhd.transport.udp.loopback</transport_id>
         </userTransports>
         <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+          <initialPeersList>
+            <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- UNSAFE WITH FROZEN PEERS (docs/dds.md): shared memory + UDPv4. A peer stopped for about a
+         second (debugger, swap, SIGSTOP) can make this process abort in Fast DDS 2.9.1's SHM
+         transport (boost interprocess mutex timeout). Opt-in only, for measurements. -->
+    <participant profile_name="cdhd.participant.shm">
+      <domainId>0</domainId>
+      <rtps>
+        <name>cdhd</name>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>cdhd.transport.shm</transport_id>
+          <transport_id>cdhd.transport.udp</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+
+    <!-- UNSAFE WITH FROZEN PEERS, as cdhd.participant.shm: shared memory + UDPv4 on 127.0.0.1. -->
+    <participant profile_name="cdhd.participant.loopback.shm">
+      <domainId>0</domainId>
+      <rtps>
+        <name>cdhd</name>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <userTransports>
+          <transport_id>cdhd.transport.shm</transport_id>
+          <transport_id>cdhd.transport.udp.loopback</transport_id>
+        </userTransports>
+        <builtin>
+          <discovery_config>
+            <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
+                 ~100 ms, a killed one is dropped after the lease. -->
+            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period><sec>0</sec><nanosec>20000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
           <initialPeersList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </initialPeersList>
@@ -105,6 +215,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>2000000</nanosec></period></deadline>
@@ -121,6 +232,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>2000000</nanosec></period></deadline>
@@ -144,6 +256,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>SYNCHRONOUS</kind></publishMode>
@@ -155,6 +268,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -167,9 +281,10 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
@@ -183,9 +298,10 @@
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
-        <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
         <liveliness>
           <kind>AUTOMATIC</kind>
           <lease_duration><sec>1</sec><nanosec>0</nanosec></lease_duration>
@@ -200,6 +316,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness>
@@ -215,6 +332,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <liveliness>
@@ -231,6 +349,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
@@ -241,6 +360,7 @@
         <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
       </topic>
       <qos>
+        <data_sharing><kind>OFF</kind></data_sharing>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>

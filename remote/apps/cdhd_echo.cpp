@@ -6,9 +6,68 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/remote/echo_node.hpp>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <iostream>
+#include <string>
+
+namespace {
+
+/// CLI11 check of a number: finite (CLI11's own range checks let nan through, nan < 0 being
+/// false) and `ok`. CLI11 prefixes the failure with the option's name.
+CLI::Validator number_check(const char* requirement, bool (*ok)(double)) {
+  return CLI::Validator(
+      [requirement, ok](std::string& input) -> std::string {
+        double v = 0.0;
+        try {
+          std::size_t used = 0;
+          v = std::stod(input, &used);
+          if (used != input.size()) return "not a number: '" + input + "'";
+        } catch (const std::exception&) {
+          return "not a number: '" + input + "'";
+        }
+        if (!std::isfinite(v) || !ok(v)) {
+          return std::string("must be ") + requirement + ", got '" + input + "'";
+        }
+        return {};
+      },
+      requirement);
+}
+
+const CLI::Validator kFinite = number_check("a finite number", [](double) { return true; });
+const CLI::Validator kNonNegative =
+    number_check("a finite number >= 0", [](double v) { return v >= 0.0; });
+const CLI::Validator kPositive =
+    number_check("a finite number > 0", [](double v) { return v > 0.0; });
+
+double ms(std::chrono::nanoseconds d) {
+  return 1e-6 * static_cast<double>(d.count());
+}
+
+void log_event(const cdhd::remote::EchoEvent& e, const std::string& device) {
+  using Kind = cdhd::remote::EchoEvent::Kind;
+  if (e.kind == Kind::kReceiving) {
+    if (e.first) {
+      spdlog::info(
+          "cdhd-echo: {}/measured_cp receiving: first pose {:.1f} ms after start, "
+          "commanding servo_cf",
+          device, ms(e.elapsed));
+    } else {
+      spdlog::info(
+          "cdhd-echo: {}/measured_cp receiving again after {:.1f} ms of silence: "
+          "commanding servo_cf",
+          device, ms(e.elapsed));
+    }
+  } else {
+    spdlog::warn(
+        "cdhd-echo: {}/measured_cp silent for {:.1f} ms (master lost?): stopped "
+        "commanding servo_cf; answered {} so far",
+        device, ms(e.elapsed), e.stats.answered);
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
@@ -18,29 +77,43 @@ int main(int argc, char** argv) {
   cdhd::common::add_dds_options(app, dds);
   cdhd::remote::EchoConfig config;
   double duration_s = 0.0;
+  double hold_s = std::chrono::duration<double>(config.hold).count();
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
   app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
       ->capture_default_str();
-  app.add_option("--anchor", config.anchor, "spring anchor x y z [m]");
-  app.add_option("--stiffness", config.stiffness, "spring stiffness [N/m]")->capture_default_str();
-  app.add_option("--damping", config.damping, "damping [N*s/m]")->capture_default_str();
-  app.add_option("--force", config.force_offset, "constant force x y z [N]");
-  app.add_option("--torque", config.torque, "constant torque x y z [N*m]");
+  app.add_option("--anchor", config.anchor, "spring anchor x y z [m]")->check(kFinite);
+  app.add_option("--stiffness", config.stiffness, "spring stiffness [N/m]")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  app.add_option("--damping", config.damping, "damping [N*s/m]")
+      ->check(kNonNegative)
+      ->capture_default_str();
+  app.add_option("--force", config.force_offset, "constant force x y z [N]")->check(kFinite);
+  app.add_option("--torque", config.torque, "constant torque x y z [N*m]")->check(kFinite);
   app.add_option("--grasp-moment", config.grasp_moment, "constant grasp moment [N*m]")
+      ->check(kFinite)
       ->capture_default_str();
   app.add_option("--max-force", config.max_force, "force norm saturation [N]")
+      ->check(kPositive)
       ->capture_default_str();
   app.add_flag("--light-qos", config.light_qos,
                "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kNonNegative);
+  app.add_option("--hold", hold_s,
+                 "measured_cp silent for longer than this [s]: master lost, stop commanding")
+      ->check(kPositive)
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  config.hold =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
 
   try {
     config.validate();
     cdhd::common::Participant participant(
         cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id)));
-    cdhd::remote::EchoNode node(participant, config);
+    cdhd::remote::EchoNode node(participant, config,
+                                [device = config.device](const auto& e) { log_event(e, device); });
     spdlog::info("cdhd-echo: source {} answering {}/measured_cp on domain {} ({})",
                  config.source_id, config.device, participant.domain_id(), dds.profile);
     const auto start = std::chrono::steady_clock::now();
@@ -53,9 +126,10 @@ int main(int argc, char** argv) {
       }
     }
     const cdhd::remote::EchoStats s = node.stats();
-    spdlog::info("cdhd-echo: {}; poses {}, answered {}, failed {}, poses lost {}",
-                 sig != 0 ? "signal received" : "duration reached", s.poses, s.answered, s.failed,
-                 s.poses_lost);
+    spdlog::info(
+        "cdhd-echo: {}; poses {}, answered {}, failed {}, poses lost {}, master silences {}",
+        sig != 0 ? "signal received" : "duration reached", s.poses, s.answered, s.failed,
+        s.poses_lost, s.silences);
   } catch (const std::exception& e) {
     std::cerr << "cdhd-echo: error: " << e.what() << "\n";
     return 1;

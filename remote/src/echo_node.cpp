@@ -1,6 +1,7 @@
 // Minimal force source (echo node).
 #include "cdhd/remote/echo_node.hpp"
 
+#include <algorithm>
 #include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -39,6 +40,7 @@ void EchoConfig::validate() const {
   if (!std::isfinite(max_force) || max_force <= 0.0) {
     throw std::invalid_argument("echo config: max_force: must be finite and > 0 N");
   }
+  if (hold.count() <= 0) throw std::invalid_argument("echo config: hold: must be > 0 s");
 }
 
 void echo_wrench(const EchoConfig& config, const msg::PoseGrasp& pose,
@@ -64,8 +66,9 @@ void echo_wrench(const EchoConfig& config, const msg::PoseGrasp& pose,
   out.grasp_moment = config.grasp_moment;
 }
 
-EchoNode::EchoNode(common::Participant& participant, EchoConfig config)
-    : config_(std::move(config)) {
+EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
+                   std::function<void(const EchoEvent&)> on_event)
+    : config_(std::move(config)), on_event_(std::move(on_event)), created_ns_(now_ns()) {
   config_.validate();
   writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
       participant, topics::topic_name(config_.device, topics::kServoCf),
@@ -76,17 +79,67 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config)
       participant, topics::topic_name(config_.device, topics::kMeasuredCp),
       config_.light_qos ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile,
       std::move(options));
+  watchdog_ = std::thread([this] { watch(); });
 }
 
 EchoNode::~EchoNode() {
   reader_.reset();  // no more answers once the reader is gone
+  {
+    const std::lock_guard<std::mutex> lock(stop_mutex_);
+    stop_ = true;
+  }
+  stop_cv_.notify_all();
+  if (watchdog_.joinable()) watchdog_.join();
   writer_.reset();
 }
 
+std::int64_t EchoNode::now_ns() noexcept {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 void EchoNode::answer(const msg::PoseGrasp& pose) {
+  const std::int64_t now = now_ns();
+  const std::int64_t previous = last_pose_ns_.exchange(now);
+  if (!commanding_.exchange(true) && on_event_) {
+    EchoEvent e;
+    e.kind = EchoEvent::Kind::kReceiving;
+    e.first = previous == 0;
+    e.elapsed = std::chrono::nanoseconds(now - (previous == 0 ? created_ns_ : previous));
+    e.stats = stats();
+    on_event_(e);
+  }
   echo_wrench(config_, pose, command_);
   command_.header.stamp_ns = 0;  // stamped by the writer
   (void)writer_->write(command_);
+}
+
+void EchoNode::watch() {
+  // Checked every hold / 5 (at least every 10 ms, at most every 1 ms): the silence is seen
+  // between hold and 1.2 hold after the last pose.
+  const auto step = std::clamp<std::chrono::nanoseconds>(
+      config_.hold / 5, std::chrono::milliseconds(1), std::chrono::milliseconds(10));
+  std::unique_lock<std::mutex> lock(stop_mutex_);
+  while (!stop_cv_.wait_for(lock, step, [this] { return stop_; })) {
+    if (!commanding_.load()) continue;
+    const std::int64_t last = last_pose_ns_.load();
+    const std::int64_t silent = now_ns() - last;
+    if (silent <= config_.hold.count()) continue;
+    bool expected = true;
+    // A pose that arrives meanwhile restarts commanding (answer() sets it after the stamp).
+    if (last_pose_ns_.load() != last || !commanding_.compare_exchange_strong(expected, false)) {
+      continue;
+    }
+    silences_.fetch_add(1);
+    if (on_event_) {
+      EchoEvent e;
+      e.kind = EchoEvent::Kind::kSilent;
+      e.elapsed = std::chrono::nanoseconds(silent);
+      e.stats = stats();
+      on_event_(e);
+    }
+  }
 }
 
 EchoStats EchoNode::stats() const noexcept {
@@ -97,6 +150,8 @@ EchoStats EchoNode::stats() const noexcept {
   s.poses_lost = r.lost;
   s.answered = w.sent;
   s.failed = w.failed;
+  s.silences = silences_.load();
+  s.commanding = commanding_.load();
   return s;
 }
 

@@ -6,12 +6,23 @@
 //
 // The answer is computed and written on the Fast DDS thread that delivers the pose (no
 // extra thread hop): the round trip measures DDS, not a scheduler.
+//
+// Loss of the master: a watchdog thread notices when measured_cp has been silent for longer
+// than `EchoConfig::hold` (the master was killed, frozen or cut off), reports it
+// (EchoEvent::kSilent) and the node stops commanding: no servo_cf is written until poses
+// return (EchoEvent::kReceiving). The node only ever writes in answer to a pose, so
+// "stopped" is also what goes out on the wire; the event says so to the operator.
 
 #include <atomic>
 #include <cdhd/common/dds.hpp>
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 
 namespace cdhd::remote {
 
@@ -26,6 +37,8 @@ struct EchoConfig {
   double grasp_moment = 0.0;         // N*m, constant
   double max_force = 10.0;           // N, > 0: norm of the force is saturated to it
   bool light_qos = false;            // cdhd.stream.light profiles (peer must use them too)
+  /// measured_cp silent for longer than this: the master is gone, stop commanding (> 0).
+  std::chrono::nanoseconds hold = std::chrono::milliseconds(50);
 
   /// Throws std::invalid_argument naming the field and the reason.
   void validate() const;
@@ -43,13 +56,32 @@ struct EchoStats {
   std::uint64_t answered = 0;    // force commands written
   std::uint64_t failed = 0;      // writes that failed
   std::uint64_t poses_lost = 0;  // gaps in the pose sequence
+  std::uint64_t silences = 0;    // times measured_cp went silent for longer than the hold
+  bool commanding = false;       // poses arriving within the hold: servo_cf being written
+};
+
+/// A change of the pose stream, reported by EchoNode (from a Fast DDS or the watchdog
+/// thread).
+struct EchoEvent {
+  enum class Kind {
+    kReceiving,  // first pose, or poses back after a silence: commanding again
+    kSilent,     // no pose for longer than the hold: stopped commanding
+  };
+  Kind kind = Kind::kReceiving;
+  /// kReceiving: since the node was created (first pose) or since the last pose before
+  /// the silence; kSilent: since the last pose.
+  std::chrono::nanoseconds elapsed{0};
+  bool first = false;  // kReceiving: the first pose of this node
+  EchoStats stats;     // at the event
 };
 
 class EchoNode {
  public:
   /// Configure time: validates the config, creates the reader and the writer on
   /// `participant`. Throws std::invalid_argument / common::DdsError.
-  EchoNode(common::Participant& participant, EchoConfig config);
+  /// `on_event` (optional) is called on a Fast DDS thread or the watchdog thread.
+  EchoNode(common::Participant& participant, EchoConfig config,
+           std::function<void(const EchoEvent&)> on_event = {});
   ~EchoNode();
   EchoNode(const EchoNode&) = delete;
   EchoNode& operator=(const EchoNode&) = delete;
@@ -61,11 +93,22 @@ class EchoNode {
 
  private:
   void answer(const common::msg::PoseGrasp& pose);
+  void watch();
+  static std::int64_t now_ns() noexcept;
 
   EchoConfig config_;
   std::unique_ptr<common::Writer<cdhd::ForceCommand>> writer_;
   std::unique_ptr<common::Reader<cdhd::PoseGrasp>> reader_;
   common::msg::ForceCommand command_{};  // DDS thread only
+  std::function<void(const EchoEvent&)> on_event_;
+  const std::int64_t created_ns_;
+  std::atomic<std::int64_t> last_pose_ns_{0};  // steady clock; 0: no pose yet
+  std::atomic<bool> commanding_{false};
+  std::atomic<std::uint64_t> silences_{0};
+  std::mutex stop_mutex_;
+  std::condition_variable stop_cv_;
+  bool stop_ = false;
+  std::thread watchdog_;
 };
 
 }  // namespace cdhd::remote
