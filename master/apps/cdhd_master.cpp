@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -16,6 +17,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
@@ -168,6 +170,17 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                              {"rtt_us", percentiles_us(r)}});
   }
   if (dds != nullptr) {
+    const std::vector<std::uint32_t> unknown = dds->unknown_source_ids();
+    std::string ids;
+    for (const std::uint32_t id : unknown) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+    spdlog::info(
+        "summary: device id {}; other masters on this device seen: {}; samples of unknown "
+        "source ids: {} (ids: {})",
+        dds->device_id(), dds->foreign_masters_seen(), dds->unknown_sources(),
+        ids.empty() ? "none" : ids);
+    js["device_id"] = dds->device_id();
+    js["foreign_masters"] = dds->foreign_masters_seen();
+    js["unknown_sources"] = {{"samples", dds->unknown_sources()}, {"ids", unknown}};
     for (const TopicCounters& tc : dds->traffic()) {
       spdlog::info(
           "summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
@@ -206,6 +219,7 @@ int main(int argc, char** argv) {
   bool enable = false;
   bool no_dds = false;
   int wait_sources = 0;
+  std::optional<std::uint32_t> device_id;
   double wait_timeout_s = 10.0;
   app.add_option("--config", config_path, "master YAML config")
       ->check(CLI::ExistingFile)
@@ -218,13 +232,17 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   common::add_dds_options(app, dds_cli);  // --profiles-file, --profile, --domain (config: dds.*)
   app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
+  app.add_option("--device-id", device_id,
+                 "device id on every published sample (config: dds.device_id; default: "
+                 "derived from the device name)")
+      ->check(CLI::Range(1u, 4294967295u));
   app.add_option("--geometry", geometry,
                  "device geometry YAML or shipped config name (config: device.geometry)");
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
   app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")
       ->check(CLI::Range(0, 99));
   app.add_option("--wait-sources", wait_sources,
-                 "before starting the loop, wait until this many force sources matched")
+                 "before enabling, wait until this many force sources delivered a valid sample")
       ->check(CLI::Range(0, kMaxSources));
   app.add_option("--wait-timeout", wait_timeout_s, "give up waiting for sources after [s]")
       ->check(CLI::PositiveNumber)
@@ -247,6 +265,7 @@ int main(int argc, char** argv) {
     if (!device_backend.empty()) cfg.device_backend = device_backend;
     if (rate) cfg.loop.rate_hz = *rate;
     if (!device_name.empty()) cfg.dds.device_name = device_name;
+    if (device_id) cfg.dds.device_id = *device_id;
     if (!stream_qos.empty()) cfg.dds.stream_qos = stream_qos;
     if (!geometry.empty()) cfg.geometry = geometry;
     if (priority) cfg.realtime.priority = *priority;
@@ -287,28 +306,32 @@ int main(int argc, char** argv) {
       }
       participant = std::make_unique<common::Participant>(
           common::participant_options(dds_cli, "cdhd-master"));
-      dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop, 0,
-                                    cfg.dds.stream_qos == "light");
+      dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop,
+                                    effective_device_id(cfg.dds), cfg.dds.stream_qos == "light");
       io = dds.get();
-      spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*", participant->domain_id(),
-                   dds_cli.profile, cfg.dds.device_name);
-      if (wait_sources > 0) {
-        const auto timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
-        if (!dds->wait_for_sources(wait_sources, timeout)) {
-          spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources,
-                        wait_timeout_s);
-          return 3;
-        }
-        spdlog::info("cdhd-master: {} force source(s) matched", wait_sources);
+      spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*, device id {}",
+                   participant->domain_id(), dds_cli.profile, cfg.dds.device_name,
+                   dds->device_id());
+    }
+    const auto wait_timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
+    const auto wait_start = std::chrono::steady_clock::now();
+    if (dds && wait_sources > 0) {
+      // Discovery first, before the loop runs; valid samples once it publishes poses.
+      if (!dds->wait_for_matched_sources(wait_sources, wait_timeout)) {
+        spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources,
+                      wait_timeout_s);
+        return 3;
       }
     }
 
     auto loop = std::make_unique<HapticLoop>(cfg.loop, *device, *io);
-    if (cfg.enable_on_start) {
+    const auto push_enable = [&] {
       msg::OperatingStateCommand c;
       c.command = msg::OperatingCommandKind::kEnable;
       (void)loop->commands().push(c);
-    }
+    };
+    const bool wait_delivery = dds && wait_sources > 0;
+    if (cfg.enable_on_start && !wait_delivery) push_enable();
     const auto max_cycles = static_cast<std::uint64_t>(std::llround(duration_s * cfg.loop.rate_hz));
     common::LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
     const auto start = std::chrono::steady_clock::now();
@@ -317,11 +340,54 @@ int main(int argc, char** argv) {
         !refused.empty()) {
       spdlog::warn("loop thread: {} (grant CAP_SYS_NICE, an rtprio and a memlock limit)", refused);
     }
+    if (wait_delivery) {
+      const auto left = std::max(std::chrono::milliseconds(1),
+                                 std::chrono::duration_cast<std::chrono::milliseconds>(
+                                     wait_start + wait_timeout - std::chrono::steady_clock::now()));
+      if (!dds->wait_for_sources(wait_sources, left)) {
+        spdlog::error(
+            "cdhd-master: {} force source(s) did not deliver a valid sample within {} s "
+            "(delivering: {})",
+            wait_sources, wait_timeout_s, dds->delivering_sources());
+        thread.request_stop();
+        thread.join();
+        return 3;
+      }
+      spdlog::info("cdhd-master: {} force source(s) delivering", wait_sources);
+      if (cfg.enable_on_start) push_enable();
+    }
 
     int sig = 0;
+    std::uint64_t unknown_logged = 0;
+    auto unknown_logged_at = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+    int foreign_logged = 0;
     while (!thread.finished()) {
       sig = common::wait_termination_signal(signals, std::chrono::milliseconds(50));
       drain_events(*loop);
+      if (dds) {
+        const auto now = std::chrono::steady_clock::now();
+        const std::uint64_t unknown = dds->unknown_sources();
+        if (unknown > unknown_logged && now - unknown_logged_at >= std::chrono::seconds(1)) {
+          spdlog::warn(
+              "servo_cf: {} sample(s) of source id {} (not configured) ignored; {} so far from "
+              "unknown ids",
+              unknown - unknown_logged, dds->last_unknown_source(), unknown);
+          unknown_logged = unknown;
+          unknown_logged_at = now;
+        }
+        const int foreign = dds->foreign_masters();
+        if (foreign != foreign_logged) {
+          if (foreign > 0) {
+            spdlog::error(
+                "another master on this device: {} other participant(s) write {}/status; "
+                "forces must not be rendered",
+                foreign, cfg.dds.device_name);
+          } else {
+            spdlog::info("no other master on this device any more");
+          }
+          foreign_logged = foreign;
+        }
+      }
       if (sig != 0) {
         spdlog::info("cdhd-master: {} received, shutting down",
                      sig == SIGINT ? "SIGINT" : "SIGTERM");

@@ -156,6 +156,12 @@ common::YamlSchema master_schema(MasterConfig& c) {
               d.choice<std::string>("stream_qos", &c.dds.stream_qos,
                                     {{"spec", "spec"}, {"light", "light"}},
                                     {.optional = true, .doc = "1 kHz stream QoS (docs/dds.md)"});
+              d.integer("device_id", &c.dds.device_id,
+                        {.min = 1,
+                         .max = 4294967295LL,
+                         .optional = true,
+                         .doc = "id on every published sample (--device-id; default 0 = "
+                                "FNV-1a of device_name)"});
             },
             {.optional = true, .doc = "DDS"});
   s.list("sources", &c.loop.sources, bind_source,
@@ -210,6 +216,19 @@ void validate(const MasterConfig& c) {
                      fmt(kMinStalePeriods) + " loop periods");
   }
   validate(l);
+}
+
+std::uint32_t device_id_for(const std::string& device_name) noexcept {
+  std::uint32_t h = 2166136261u;  // FNV-1a, 32 bits
+  for (const char ch : device_name) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 16777619u;
+  }
+  return h == 0 ? 1u : h;
+}
+
+std::uint32_t effective_device_id(const DdsConfig& config) noexcept {
+  return config.device_id != 0 ? config.device_id : device_id_for(config.device_name);
 }
 
 MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {

@@ -1,6 +1,11 @@
 // DDS edge of the master process: loop types <-> wire types.
 #include "cdhd/master/dds_io.hpp"
 
+#include <fastdds/rtps/common/InstanceHandle.h>
+
+#include <algorithm>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <functional>
 #include <thread>
 
 #include "cdhd/common/topics.hpp"
@@ -15,9 +20,12 @@ common::ReaderOptions<::cdhd::OperatingStateCommand> command_options() {
   o.queue_depth = 16;
   return o;
 }
-common::ReaderOptions<::cdhd::ForceCommand> force_options(bool light) {
+common::ReaderOptions<::cdhd::ForceCommand> force_options(
+    bool light, const LoopConfig& config, std::function<void(std::uint32_t)> on_unknown) {
   common::ReaderOptions<::cdhd::ForceCommand> o;
   if (light) o.deadline = topics::kStreamDeadline;
+  for (const SourceConfig& s : config.sources) o.expected_keys.push_back(s.id);
+  o.on_unknown_key = std::move(on_unknown);
   return o;
 }
 common::WriterOptions threaded() {
@@ -27,6 +35,76 @@ common::WriterOptions threaded() {
 }
 
 }  // namespace
+
+namespace dds = eprosima::fastdds::dds;
+
+/// A reader of <dev>/status that requests the least (best effort, volatile, no deadline,
+/// automatic liveliness) so that every status writer matches it, whatever its profile; it
+/// counts the matched writers of OTHER participants (GUID prefix not ours). Data is not read.
+class DdsIo::MasterWatch final : public dds::DataReaderListener {
+ public:
+  MasterWatch(common::Participant& participant, const std::string& topic_name,
+              std::atomic<int>& current, std::atomic<int>& seen)
+      : participant_(participant),
+        own_(participant.native().guid().guidPrefix),
+        current_(current),
+        seen_(seen) {
+    auto& topic = participant_.topic<::cdhd::DeviceStatus>(topic_name);
+    dds::DataReaderQos qos = dds::DATAREADER_QOS_DEFAULT;
+    qos.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+    qos.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+    qos.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+    qos.history().depth = 1;
+    qos.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+    qos.liveliness().lease_duration = eprosima::fastrtps::c_TimeInfinite;
+    qos.deadline().period = eprosima::fastrtps::c_TimeInfinite;
+    reader_ = participant_.subscriber().create_datareader(&topic, qos, this,
+                                                          dds::StatusMask::subscription_matched());
+    if (reader_ == nullptr) {
+      throw common::DdsError("cannot create the second-master watch on '" + topic_name + "'");
+    }
+  }
+  ~MasterWatch() override {
+    reader_->set_listener(nullptr);
+    { std::lock_guard<std::mutex> barrier(mutex_); }  // let a running callback finish
+    participant_.subscriber().delete_datareader(reader_);
+  }
+  MasterWatch(const MasterWatch&) = delete;
+  MasterWatch& operator=(const MasterWatch&) = delete;
+
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    const eprosima::fastrtps::rtps::GUID_t writer =
+        eprosima::fastrtps::rtps::iHandle2GUID(s.last_publication_handle);
+    if (writer.guidPrefix == own_) return;  // our own status writer
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (s.current_count_change > 0) {
+      writers_.push_back(writer);
+      if (std::find(seen_prefixes_.begin(), seen_prefixes_.end(), writer.guidPrefix) ==
+          seen_prefixes_.end()) {
+        seen_prefixes_.push_back(writer.guidPrefix);
+      }
+    } else if (s.current_count_change < 0) {
+      const auto it = std::find(writers_.begin(), writers_.end(), writer);
+      if (it != writers_.end()) writers_.erase(it);
+    }
+    std::vector<eprosima::fastrtps::rtps::GuidPrefix_t> now;
+    for (const auto& w : writers_) {
+      if (std::find(now.begin(), now.end(), w.guidPrefix) == now.end()) now.push_back(w.guidPrefix);
+    }
+    current_.store(static_cast<int>(now.size()), std::memory_order_relaxed);
+    seen_.store(static_cast<int>(seen_prefixes_.size()), std::memory_order_relaxed);
+  }
+
+ private:
+  common::Participant& participant_;
+  eprosima::fastrtps::rtps::GuidPrefix_t own_;
+  std::atomic<int>& current_;
+  std::atomic<int>& seen_;
+  dds::DataReader* reader_ = nullptr;
+  std::mutex mutex_;
+  std::vector<eprosima::fastrtps::rtps::GUID_t> writers_;              // under mutex_
+  std::vector<eprosima::fastrtps::rtps::GuidPrefix_t> seen_prefixes_;  // under mutex_
+};
 
 DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
              const LoopConfig& config, std::uint32_t device_id, bool light_streams)
@@ -44,7 +122,7 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
       force_reader_(
           participant, topics::topic_name(device_name, topics::kServoCf),
           light_streams ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile,
-          force_options(light_streams)),
+          force_options(light_streams, config, [this](std::uint32_t id) { unknown_source(id); })),
       command_reader_(participant, topics::topic_name(device_name, topics::kStateCommand),
                       topics::kStateCommand.reader_profile, command_options()) {
   slots_.fill(-1);
@@ -52,6 +130,23 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
   pose_msg_.device_id = device_id_;
   status_msg_.device_id = device_id_;
   state_msg_.device_id = device_id_;
+  master_watch_ =
+      std::make_unique<MasterWatch>(participant, topics::topic_name(device_name, topics::kStatus),
+                                    foreign_masters_, foreign_masters_seen_);
+}
+
+DdsIo::~DdsIo() = default;
+
+void DdsIo::unknown_source(std::uint32_t id) {
+  std::lock_guard<std::mutex> lock(unknown_mutex_);
+  if (unknown_ids_.size() >= kMaxUnknownIds) return;
+  if (std::find(unknown_ids_.begin(), unknown_ids_.end(), id) == unknown_ids_.end())
+    unknown_ids_.push_back(id);
+}
+
+std::vector<std::uint32_t> DdsIo::unknown_source_ids() const {
+  std::lock_guard<std::mutex> lock(unknown_mutex_);
+  return unknown_ids_;
 }
 
 std::uint64_t DdsIo::post_pose(const msg::PoseGrasp& p) noexcept {
@@ -114,12 +209,32 @@ bool DdsIo::pop_command(msg::OperatingStateCommand& out) noexcept {
   return false;
 }
 
-bool DdsIo::wait_for_sources(int writers, std::chrono::milliseconds timeout) const {
+bool DdsIo::wait_for_matched_sources(int writers, std::chrono::milliseconds timeout) const {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   if (!force_reader_.wait_for_matched(writers, timeout)) return false;
   const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
       deadline - std::chrono::steady_clock::now());
   return pose_writer_.wait_for_matched(writers, std::max(left, std::chrono::milliseconds(1)));
+}
+
+int DdsIo::delivering_sources() const noexcept {
+  int n = 0;
+  for (int i = 0; i < source_count_; ++i) {
+    const int k = force_reader_.find_slot(source_ids_[i]);
+    if (k >= 0 && force_reader_.slot_status(static_cast<std::size_t>(k)).received > 0) ++n;
+  }
+  return n;
+}
+
+bool DdsIo::wait_for_sources(int sources, std::chrono::milliseconds timeout) const {
+  // Matching is not delivering (Fast DDS 2.9 matches a peer whose data representation we
+  // cannot read): count the configured sources whose slot holds a valid sample.
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (delivering_sources() < sources) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return true;
 }
 
 std::uint64_t DdsIo::poses_superseded() const noexcept {

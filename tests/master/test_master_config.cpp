@@ -307,6 +307,21 @@ TEST(MasterConfigTest, HelpListsTheMasterAndSimKeys) {
   EXPECT_TRUE(has(out, device::sim_config_keys())) << out;
 }
 
+TEST(MasterConfigTest, DeviceIdIsConfiguredOrDerivedFromTheNameAndNeverZero) {
+  // FNV-1a 32-bit reference values (the offset basis for "", and "a").
+  EXPECT_EQ(device_id_for(""), 0x811c9dc5u);
+  EXPECT_EQ(device_id_for("a"), 0xe40c292cu);
+  EXPECT_NE(device_id_for("cdhd"), device_id_for("cdhd2"));
+  const MasterConfig d = parse_master_config("dds: {device_name: rig/a}");
+  EXPECT_EQ(d.dds.device_id, 0u);  // not configured
+  EXPECT_EQ(effective_device_id(d.dds), device_id_for("rig/a"));
+  const MasterConfig c = parse_master_config("dds: {device_name: rig/a, device_id: 4294967295}");
+  EXPECT_EQ(effective_device_id(c.dds), 4294967295u);
+  EXPECT_EQ(error_of("dds: {device_id: 0}").field, "dds.device_id");
+  EXPECT_EQ(error_of("dds: {device_id: 4294967296}").field, "dds.device_id");
+  EXPECT_EQ(error_of("dds: {device_id: -1}").field, "dds.device_id");
+}
+
 TEST(MasterConfigTest, DocsListTheKeysAsTheParserStatesThem) {
   std::ifstream in(std::string(CDHD_SOURCE_DIR) + "/docs/config.md");
   const std::string doc{std::istreambuf_iterator<char>(in), {}};

@@ -72,7 +72,7 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   const LoopConfig cfg = dds_loop_config();
   DdsIo io(master_participant, device, cfg);
   remote::EchoNode echo(echo_participant, echo_config(device));
-  ASSERT_TRUE(io.wait_for_sources(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(io.wait_for_matched_sources(1, std::chrono::seconds(10)));
   ASSERT_TRUE(echo.wait_for_peer(std::chrono::seconds(10)));
 
   auto loop = std::make_unique<HapticLoop>(cfg, sim, io);
@@ -147,7 +147,7 @@ void source_that_stops_fades_out(bool light) {
       common::topics::kStatus.reader_profile, ropt);
 
   auto echo = std::make_unique<remote::EchoNode>(echo_participant, echo_cfg);
-  ASSERT_TRUE(io.wait_for_sources(1, std::chrono::seconds(10)));
+  ASSERT_TRUE(io.wait_for_matched_sources(1, std::chrono::seconds(10)));
   ASSERT_TRUE(status_reader.wait_for_matched(1, std::chrono::seconds(10)));
 
   auto loop = std::make_unique<HapticLoop>(cfg, sim, io);

@@ -92,6 +92,8 @@ std::string_view to_string(StateReason r) noexcept {
       return "homing failed";
     case StateReason::kDurationElapsed:
       return "duration elapsed";
+    case StateReason::kSecondMaster:
+      return "another master on this device";
   }
   return "unknown";
 }

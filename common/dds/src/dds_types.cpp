@@ -51,7 +51,8 @@ static_assert(same(msg::StateReason::kNone, ::cdhd::REASON_NONE) &&
               same(msg::StateReason::kTensionOutOfBounds, ::cdhd::REASON_TENSION_OUT_OF_BOUNDS) &&
               same(msg::StateReason::kHomed, ::cdhd::REASON_HOMED) &&
               same(msg::StateReason::kHomingFailed, ::cdhd::REASON_HOMING_FAILED) &&
-              same(msg::StateReason::kDurationElapsed, ::cdhd::REASON_DURATION_ELAPSED));
+              same(msg::StateReason::kDurationElapsed, ::cdhd::REASON_DURATION_ELAPSED) &&
+              same(msg::StateReason::kSecondMaster, ::cdhd::REASON_SECOND_MASTER));
 
 namespace {
 

@@ -25,7 +25,15 @@ struct DdsConfig {
   /// (no DDS timers, the reader layer enforces the 2 ms deadline; ~3x lower round trip on
   /// Fast DDS 2.9, but a peer must use the light profiles too). See docs/dds.md.
   std::string stream_qos = "spec";
+  /// Stamped on every sample the master publishes; state commands must carry it. One master
+  /// per device. 0: derived from device_name (device_id_for()); configured: [1, 2^32-1].
+  std::uint32_t device_id = 0;
 };
+
+/// The default device id of a device name: its 32-bit FNV-1a hash (1 if that is 0).
+std::uint32_t device_id_for(const std::string& device_name) noexcept;
+/// config.device_id, or device_id_for(config.device_name) when it is 0. Never 0.
+std::uint32_t effective_device_id(const DdsConfig& config) noexcept;
 
 struct MasterConfig {
   LoopConfig loop;

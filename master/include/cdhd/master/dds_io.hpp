@@ -3,12 +3,20 @@
 // cycle, <dev>/status at the status rate, <dev>/operating_state on change (transient local),
 // reads <dev>/servo_cf (keyed per source) and queues <dev>/state_command.
 //
+// The configured source ids own their servo_cf slots: samples of any other source id are
+// counted (unknown_sources()) and dropped. Every sample it publishes carries the device id;
+// state commands for another device id are ignored. It watches <dev>/status for writers of
+// OTHER participants: another master on this device (foreign_master(), foreign_masters()).
+//
 // Construct from a normal-priority thread BEFORE the loop thread raises its priority (Fast
 // DDS threads inherit the creator's scheduling). The loop-side members are real-time safe:
 // they only post to the writers' publisher threads and read lock-free slots.
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -33,8 +41,12 @@ class DdsIo final : public LoopIo {
   /// Creates the writers and readers of the device `device_name` for the configured sources.
   /// `light_streams`: the cdhd.stream.light profiles for measured_cp and servo_cf, with the
   /// 2 ms deadline enforced by the reader layer instead of DDS.
+  /// `device_id`: stamped on every published sample; state commands must carry it.
   DdsIo(common::Participant& participant, const std::string& device_name, const LoopConfig& config,
         std::uint32_t device_id = 0, bool light_streams = false);
+  ~DdsIo() override;
+  DdsIo(const DdsIo&) = delete;
+  DdsIo& operator=(const DdsIo&) = delete;
 
   // LoopIo (loop thread, real-time safe).
   std::uint64_t post_pose(const msg::PoseGrasp& pose) noexcept override;
@@ -43,9 +55,38 @@ class DdsIo final : public LoopIo {
   bool read_force(int index, ReceivedForce& out) noexcept override;
   [[nodiscard]] SourceLink link(int index) noexcept override;
   bool pop_command(msg::OperatingStateCommand& out) noexcept override;
+  /// Lock-free: a writer of another participant is matched on <dev>/status.
+  [[nodiscard]] bool foreign_master() noexcept override {
+    return foreign_masters_.load(std::memory_order_relaxed) > 0;
+  }
 
-  /// Configure time: waits until `writers` servo_cf writers and as many pose readers matched.
-  bool wait_for_sources(int writers, std::chrono::milliseconds timeout) const;
+  /// Configure time: waits until `writers` servo_cf writers and as many pose readers matched
+  /// (discovery only: a matched writer may deliver nothing readable).
+  bool wait_for_matched_sources(int writers, std::chrono::milliseconds timeout) const;
+  /// Waits until `sources` configured sources each delivered at least one valid sample
+  /// (sources answering poses need the loop running). False on timeout.
+  bool wait_for_sources(int sources, std::chrono::milliseconds timeout) const;
+  /// Configured sources that delivered at least one valid sample (any thread).
+  [[nodiscard]] int delivering_sources() const noexcept;
+  /// servo_cf samples of source ids not in the config (dropped), and the newest such id.
+  [[nodiscard]] std::uint64_t unknown_sources() const noexcept {
+    return force_reader_.unknown_keys();
+  }
+  [[nodiscard]] std::uint32_t last_unknown_source() const noexcept {
+    return force_reader_.stats().last_unknown_key;
+  }
+  /// The distinct unknown source ids seen (the first kMaxUnknownIds), any thread.
+  [[nodiscard]] std::vector<std::uint32_t> unknown_source_ids() const;
+  static constexpr std::size_t kMaxUnknownIds = 64;
+  /// Other participants currently writing <dev>/status (another master on this device).
+  [[nodiscard]] int foreign_masters() const noexcept {
+    return foreign_masters_.load(std::memory_order_relaxed);
+  }
+  /// Other participants that wrote <dev>/status at any time during the run.
+  [[nodiscard]] int foreign_masters_seen() const noexcept {
+    return foreign_masters_seen_.load(std::memory_order_relaxed);
+  }
+  [[nodiscard]] std::uint32_t device_id() const noexcept { return device_id_; }
   /// Poses handed to the publisher thread but superseded before it sent them (any thread).
   [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
   /// Traffic per topic (any thread).
@@ -54,13 +95,19 @@ class DdsIo final : public LoopIo {
   [[nodiscard]] std::uint64_t foreign_commands() const noexcept { return foreign_commands_; }
 
  private:
+  class MasterWatch;
   [[nodiscard]] int slot(int index) noexcept;
+  void unknown_source(std::uint32_t id);
 
   std::string device_;
   std::uint32_t device_id_;
   int source_count_;
   std::array<std::uint32_t, kMaxSources> source_ids_{};
   std::array<int, kMaxSources> slots_{};
+  // Before the readers: their DDS-thread callbacks use these.
+  std::atomic<int> foreign_masters_{0}, foreign_masters_seen_{0};
+  mutable std::mutex unknown_mutex_;
+  std::vector<std::uint32_t> unknown_ids_;  // under unknown_mutex_
   common::Writer<::cdhd::PoseGrasp> pose_writer_;
   common::Writer<::cdhd::DeviceStatus> status_writer_;
   common::Writer<::cdhd::OperatingState> state_writer_;
@@ -70,6 +117,7 @@ class DdsIo final : public LoopIo {
   common::msg::DeviceStatus status_msg_{};
   common::msg::OperatingState state_msg_{};
   std::uint64_t foreign_commands_ = 0;
+  std::unique_ptr<MasterWatch> master_watch_;
 };
 
 }  // namespace cdhd::master

@@ -98,6 +98,8 @@ class LoopIo {
   [[nodiscard]] virtual SourceLink link(int index) noexcept = 0;
   /// The next state command addressed to this device, if any.
   virtual bool pop_command(msg::OperatingStateCommand& out) noexcept = 0;
+  /// Another master writes this device's topics (the loop must not render forces).
+  [[nodiscard]] virtual bool foreign_master() noexcept { return false; }
 };
 
 /// In-process LoopIo: the test or bench plays the force sources and the command issuer, and

@@ -168,6 +168,7 @@ enum class StateReason : std::uint32_t {
   kHomed,               // a homing run completed
   kHomingFailed,        // a homing run failed or timed out
   kDurationElapsed,     // the process ended its run
+  kSecondMaster,        // another master writes this device's topics
 };
 
 /// <dev>/status.

@@ -92,10 +92,12 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <functional>
@@ -106,6 +108,7 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <vector>
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/dds_types.hpp"
@@ -184,6 +187,11 @@ bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_le
                       std::chrono::milliseconds timeout);
 std::string describe(const char* what, const std::string& topic, std::string_view profile);
 void warn_incompatible_qos(const char* side, const std::string& topic, std::uint32_t policy_id);
+// Keyed topics: any number of instances (Fast DDS: a limit <= 0 is unlimited).
+inline void unlimited_instances(eprosima::fastdds::dds::ResourceLimitsQosPolicy& limits) noexcept {
+  limits.max_instances = 0;
+  limits.max_samples = 0;
+}
 }  // namespace detail
 
 // ---------------------------------------------------------------------------------------
@@ -227,8 +235,16 @@ class Writer {
         options_(std::move(options)),
         listener_(*this) {
     auto& topic = participant_.template topic<Wire>(topic_name_);
-    writer_ = participant_.publisher().create_datawriter_with_profile(
-        &topic, std::string(writer_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
+    eprosima::fastdds::dds::DataWriterQos qos;
+    if (participant_.publisher().get_datawriter_qos_from_profile(std::string(writer_profile),
+                                                                 qos) ==
+        eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      // Keyed topics: no instance limit (Fast DDS's default of 10 instances would refuse the
+      // 11th key, on the writer and on every reader: a lock-out below the slot layer).
+      if constexpr (Traits::kKeyed) detail::unlimited_instances(qos.resource_limits());
+      writer_ = participant_.publisher().create_datawriter(
+          &topic, qos, &listener_, eprosima::fastdds::dds::StatusMask::all());
+    }
     if (writer_ == nullptr) {
       throw DdsError(detail::describe("cannot create DataWriter", topic_name_, writer_profile));
     }
@@ -401,6 +417,9 @@ struct ReaderStats {
   std::uint64_t deadline_missed = 0;   // requested deadline missed events, all slots
   std::uint64_t liveliness_lost = 0;   // writers that lost liveliness (events)
   std::uint64_t slots_full = 0;        // samples of a new key dropped: no free slot
+  std::uint64_t unknown_keys = 0;      // samples whose key is not an expected key (dropped)
+  std::uint32_t last_unknown_key = 0;  // key of the newest such sample (valid if unknown_keys)
+  std::uint64_t slots_reclaimed = 0;   // slots given to a new key after their writer was gone
   std::uint64_t queue_full = 0;        // samples not queued: loop-side queue full
   std::uint64_t incompatible_qos = 0;  // writers rejected for incompatible QoS
   std::int32_t matched = 0;            // writers currently matched
@@ -412,6 +431,15 @@ struct ReaderOptions {
   using Sample = typename WireTraits<Wire>::Plain;
   /// Also queue every sample for pop() (0: no queue). For command streams.
   std::size_t queue_depth = 0;
+  /// Keyed topics: the keys this reader serves (the master's configured source ids), at
+  /// most kSlots, distinct. Expected key i owns slot i for the whole run: samples of any
+  /// other key are counted (ReaderStats::unknown_keys, last_unknown_key) and dropped, so
+  /// no number of unknown writers can lock a configured source out.
+  /// Empty (tools, monitors): first come, first served; when every slot is taken, a slot
+  /// whose writer is gone (unmatched or not alive) is given to the new key
+  /// (ReaderStats::slots_reclaimed; the slot's counters restart, slot_status().source_id
+  /// changes, so such callers must not cache a slot index across keys).
+  std::vector<std::uint32_t> expected_keys;
   /// Deadline enforced by the layer (0: off), for the cdhd.stream.light profiles that carry
   /// no DDS deadline: a monitor thread counts one miss per slot for every period without a
   /// sample (as the DDS deadline QoS does) into SlotStatus::deadline_missed and calls
@@ -423,6 +451,8 @@ struct ReaderOptions {
   /// A slot's writer lost (alive = false) or regained (alive = true) liveliness.
   std::function<void(std::size_t slot, bool alive)> on_liveliness;
   std::function<void(std::int32_t matched)> on_matched;
+  /// A sample whose key is not in expected_keys (dropped), with that key.
+  std::function<void(std::uint32_t key)> on_unknown_key;
 };
 
 template <typename Wire>
@@ -446,9 +476,17 @@ class Reader {
     }
     if (options_.queue_depth > 0)
       queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
+    reserve_expected_keys();
     auto& topic = participant_.template topic<Wire>(topic_name_);
-    reader_ = participant_.subscriber().create_datareader_with_profile(
-        &topic, std::string(reader_profile), &listener_, eprosima::fastdds::dds::StatusMask::all());
+    eprosima::fastdds::dds::DataReaderQos qos;
+    if (participant_.subscriber().get_datareader_qos_from_profile(std::string(reader_profile),
+                                                                  qos) ==
+        eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+      // Keyed topics: no instance limit (see Writer): unknown keys must not fill the history.
+      if constexpr (Traits::kKeyed) detail::unlimited_instances(qos.resource_limits());
+      reader_ = participant_.subscriber().create_datareader(
+          &topic, qos, &listener_, eprosima::fastdds::dds::StatusMask::all());
+    }
     if (reader_ == nullptr) {
       throw DdsError(detail::describe("cannot create DataReader", topic_name_, reader_profile));
     }
@@ -519,6 +557,9 @@ class Reader {
     }
     st.liveliness_lost = liveliness_lost_.load(std::memory_order_relaxed);
     st.slots_full = slots_full_.load(std::memory_order_relaxed);
+    st.unknown_keys = unknown_keys_.load(std::memory_order_relaxed);
+    st.last_unknown_key = last_unknown_key_.load(std::memory_order_relaxed);
+    st.slots_reclaimed = slots_reclaimed_.load(std::memory_order_relaxed);
     st.queue_full = queue_full_.load(std::memory_order_relaxed);
     st.incompatible_qos = incompatible_qos_.load(std::memory_order_relaxed);
     st.matched = matched_.load(std::memory_order_relaxed);
@@ -527,6 +568,10 @@ class Reader {
   }
   [[nodiscard]] std::int32_t matched() const noexcept {
     return matched_.load(std::memory_order_relaxed);
+  }
+  /// Samples dropped because their key is not an expected key. Real-time safe.
+  [[nodiscard]] std::uint64_t unknown_keys() const noexcept {
+    return unknown_keys_.load(std::memory_order_relaxed);
   }
 
   /// Configure time: waits until at least `writers` writers are matched.
@@ -544,6 +589,7 @@ class Reader {
     LatestValue<Sample> value;
     std::atomic<bool> used{false};
     std::atomic<std::uint32_t> source_id{0};
+    bool reserved = false;  // owned by an expected key (set at construction)
     std::atomic<bool> alive{false};
     std::atomic<std::uint64_t> received{0}, lost{0}, deadline_missed{0}, liveliness_lost{0};
     std::atomic<std::uint64_t> last_seq{0}, last_receive_ns{0};
@@ -611,10 +657,7 @@ class Reader {
       if (!info.valid_data) continue;
       Traits::from_wire(wire_, sample_);
       const int index = slot_for(sample_);
-      if (index < 0) {
-        slots_full_.fetch_add(1, std::memory_order_relaxed);
-        continue;
-      }
+      if (index < 0) continue;  // counted by slot_for
       Slot& slot = slots_[static_cast<std::size_t>(index)];
       slot.instance = info.instance_handle;
       slot.writer = info.publication_handle;
@@ -659,7 +702,32 @@ class Reader {
     }
   }
 
-  // DDS thread, under mutex_: slot of the sample's key, assigned on first sight.
+  // Constructor: expected key i owns slot i.
+  void reserve_expected_keys() {
+    const auto& keys = options_.expected_keys;
+    if (keys.empty()) return;
+    if (!Traits::kKeyed) {
+      throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': not keyed");
+    }
+    if (keys.size() > kSlots) {
+      throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': more than " +
+                     std::to_string(kSlots) + " keys");
+    }
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      for (std::size_t j = 0; j < i; ++j) {
+        if (keys[j] == keys[i]) {
+          throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': key " +
+                         std::to_string(keys[i]) + " twice");
+        }
+      }
+      slots_[i].source_id.store(keys[i], std::memory_order_relaxed);
+      slots_[i].reserved = true;
+    }
+  }
+
+  // DDS thread, under mutex_: slot of the sample's key, or -1 (counted: unknown key or no
+  // free slot). Expected keys own their slots; otherwise first come, first served, and a
+  // slot whose writer is gone is reclaimed for a new key.
   int slot_for(const Sample& s) {
     if constexpr (!Traits::kKeyed) {
       if (!slots_[0].used.load(std::memory_order_relaxed))
@@ -667,15 +735,54 @@ class Reader {
       return 0;
     } else {
       const std::uint32_t key = sample_key(s);
+      if (!options_.expected_keys.empty()) {
+        for (std::size_t i = 0; i < kSlots; ++i) {
+          Slot& slot = slots_[i];
+          if (!slot.reserved || slot.source_id.load(std::memory_order_relaxed) != key) continue;
+          if (!slot.used.load(std::memory_order_relaxed))
+            slot.used.store(true, std::memory_order_release);
+          return static_cast<int>(i);
+        }
+        last_unknown_key_.store(key, std::memory_order_relaxed);
+        unknown_keys_.fetch_add(1, std::memory_order_relaxed);
+        if (options_.on_unknown_key) options_.on_unknown_key(key);
+        return -1;
+      }
+      int free_slot = -1;
+      int gone_slot = -1;
       for (std::size_t i = 0; i < kSlots; ++i) {
         Slot& slot = slots_[i];
         if (!slot.used.load(std::memory_order_relaxed)) {
-          slot.source_id.store(key, std::memory_order_relaxed);
-          slot.used.store(true, std::memory_order_release);
-          return static_cast<int>(i);
+          if (free_slot < 0) free_slot = static_cast<int>(i);
+          continue;
         }
         if (slot.source_id.load(std::memory_order_relaxed) == key) return static_cast<int>(i);
+        if (gone_slot < 0 && !slot.alive.load(std::memory_order_relaxed))
+          gone_slot = static_cast<int>(i);
       }
+      if (free_slot >= 0) {
+        Slot& slot = slots_[static_cast<std::size_t>(free_slot)];
+        slot.source_id.store(key, std::memory_order_relaxed);
+        slot.used.store(true, std::memory_order_release);
+        return free_slot;
+      }
+      if (gone_slot >= 0) {
+        Slot& slot = slots_[static_cast<std::size_t>(gone_slot)];
+        slot.used.store(false, std::memory_order_release);
+        slot.source_id.store(key, std::memory_order_relaxed);
+        slot.received.store(0, std::memory_order_relaxed);
+        slot.lost.store(0, std::memory_order_relaxed);
+        slot.deadline_missed.store(0, std::memory_order_relaxed);
+        slot.liveliness_lost.store(0, std::memory_order_relaxed);
+        slot.last_seq.store(0, std::memory_order_relaxed);
+        slot.last_receive_ns.store(0, std::memory_order_relaxed);
+        slot.instance = InstanceHandle();
+        slot.writer = InstanceHandle();
+        slot.used.store(true, std::memory_order_release);
+        slots_reclaimed_.fetch_add(1, std::memory_order_relaxed);
+        return gone_slot;
+      }
+      slots_full_.fetch_add(1, std::memory_order_relaxed);
       return -1;
     }
   }
@@ -708,7 +815,8 @@ class Reader {
   std::array<Slot, kSlots> slots_{};
   std::unique_ptr<SpscQueue<Sample>> queue_;
   std::atomic<std::uint64_t> liveliness_lost_{0}, slots_full_{0}, queue_full_{0},
-      incompatible_qos_{0};
+      incompatible_qos_{0}, unknown_keys_{0}, slots_reclaimed_{0};
+  std::atomic<std::uint32_t> last_unknown_key_{0};
   std::atomic<std::int32_t> matched_{0}, alive_writers_{0};
   std::atomic<bool> stop_monitor_{false};
   std::atomic<std::uint32_t> monitor_wake_{0};
