@@ -119,3 +119,23 @@ TEST(DdsSlots, WithoutExpectedKeysTheSlotOfAGoneWriterGoesToANewKey) {
 
 }  // namespace
 }  // namespace cdhd::test
+
+namespace cdhd::test {
+namespace {
+
+TEST(DdsSlots, SecondMasterReasonCrossesTheWire) {
+  common::msg::OperatingState s;
+  s.state = common::msg::OperatingStateKind::kFault;
+  s.reason_code = common::msg::StateReason::kSecondMaster;
+  ::cdhd::OperatingState wire;
+  common::WireTraits<::cdhd::OperatingState>::to_wire(s, wire);
+  EXPECT_EQ(wire.reason_code(), ::cdhd::REASON_SECOND_MASTER);
+  common::msg::OperatingState back;
+  common::WireTraits<::cdhd::OperatingState>::from_wire(wire, back);
+  EXPECT_EQ(back.reason_code, common::msg::StateReason::kSecondMaster);
+  EXPECT_EQ(common::msg::to_string(common::msg::StateReason::kSecondMaster),
+            "another master on this device");
+}
+
+}  // namespace
+}  // namespace cdhd::test
