@@ -231,17 +231,8 @@ void validate(const MasterConfig& c) {
   validate(l);
 }
 
-std::uint32_t device_id_for(const std::string& device_name) noexcept {
-  std::uint32_t h = 2166136261u;  // FNV-1a, 32 bits
-  for (const char ch : device_name) {
-    h ^= static_cast<unsigned char>(ch);
-    h *= 16777619u;
-  }
-  return h == 0 ? 1u : h;
-}
-
 std::uint32_t effective_device_id(const DdsConfig& config) noexcept {
-  return config.device_id != 0 ? config.device_id : device_id_for(config.device_name);
+  return config.device_id != 0 ? config.device_id : common::msg::device_id_for(config.device_name);
 }
 
 MasterConfig parse_master_config(const std::string& yaml_text, const std::string& origin) {

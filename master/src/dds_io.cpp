@@ -109,7 +109,7 @@ class DdsIo::MasterWatch final : public dds::DataReaderListener {
 DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
              const LoopConfig& config, std::uint32_t device_id, bool light_streams)
     : device_(device_name),
-      device_id_(device_id),
+      device_id_(device_id != 0 ? device_id : msg::device_id_for(device_name)),
       source_count_(static_cast<int>(config.sources.size())),
       pose_writer_(
           participant, topics::topic_name(device_name, topics::kMeasuredCp),

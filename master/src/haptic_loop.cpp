@@ -258,6 +258,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   if (measure(now_ns)) publish_pose();
   if (supervisor_.poll_device(now_ns)) arbiter_.restart();  // an enable completed: soft start
   handle_commands(now_ns);  // after the measurement: an enable needs a valid pose
+  supervisor_.check_foreign_master(now_ns);
   supervisor_.check_presence(encoders_.buttons, now_ns);
   arbiter_.update(io_, now_ns, common::wire_clock_ns(), dt);
   requested_ = arbiter_.blended();

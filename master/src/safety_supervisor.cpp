@@ -98,7 +98,8 @@ bool SafetySupervisor::apply(const msg::OperatingStateCommand& cmd, const Measur
           !config_.pause_on_presence_lost || (m.buttons & msg::kButtonPresence) != 0;
       const bool powering = goal_ == Goal::kPower;  // the drives are powering up: enable when done
       if ((busy() && !powering) || state_ == Kind::kFault || !m.pose_valid ||
-          device_.faults() != 0 || !present || (c == Command::kResume && state_ != Kind::kPaused)) {
+          device_.faults() != 0 || !present || io_.foreign_master() ||
+          (c == Command::kResume && state_ != Kind::kPaused)) {
         refuse(c, now_ns);
         return false;
       }
@@ -210,6 +211,12 @@ bool SafetySupervisor::poll_device(std::int64_t now_ns) noexcept {
       break;
   }
   return false;
+}
+
+void SafetySupervisor::check_foreign_master(std::int64_t now_ns) noexcept {
+  if (state_ != Kind::kFault && state_ != Kind::kDisabled && io_.foreign_master()) {
+    fault(Reason::kSecondMaster, now_ns);
+  }
 }
 
 void SafetySupervisor::check_presence(std::uint32_t buttons, std::int64_t now_ns) noexcept {

@@ -79,6 +79,9 @@ int main(int argc, char** argv) {
   double duration_s = 0.0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  app.add_option("--device-id", config.device_id,
+                 "answer only poses of this device id (default: derived from --device, as the "
+                 "master derives it)");
   app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
       ->capture_default_str();
   app.add_option("--anchor", config.anchor, "spring anchor x y z [m]")->check(kFinite);

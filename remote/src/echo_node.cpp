@@ -70,6 +70,7 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
                    std::function<void(const EchoEvent&)> on_event)
     : config_(std::move(config)), on_event_(std::move(on_event)), created_ns_(now_ns()) {
   config_.validate();
+  device_id_ = config_.device_id != 0 ? config_.device_id : msg::device_id_for(config_.device);
   writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
       participant, topics::topic_name(config_.device, topics::kServoCf),
       config_.light_qos ? topics::kLightStreamWriterProfile : topics::kServoCf.writer_profile);
@@ -100,6 +101,10 @@ std::int64_t EchoNode::now_ns() noexcept {
 }
 
 void EchoNode::answer(const msg::PoseGrasp& pose) {
+  if (pose.device_id != device_id_) {  // another device's master on this topic: not ours
+    foreign_poses_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
   const std::int64_t now = now_ns();
   const std::int64_t previous = last_pose_ns_.exchange(now);
   if (!commanding_.exchange(true) && on_event_) {
@@ -152,6 +157,7 @@ EchoStats EchoNode::stats() const noexcept {
   s.failed = w.failed;
   s.silences = silences_.load();
   s.commanding = commanding_.load();
+  s.foreign_poses = foreign_poses_.load();
   return s;
 }
 

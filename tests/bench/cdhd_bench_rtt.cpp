@@ -156,6 +156,7 @@ OursResult run_ours(const cdhd::common::DdsCli& dds, const std::string& echo_pat
     timespec t{};
     clock_gettime(CLOCK_MONOTONIC, &t);
     msg::PoseGrasp pose;
+    pose.device_id = msg::device_id_for(dev);  // the device the echo serves
     for (std::size_t i = 0; i < total; ++i) {
       sleep_until(t, period_ns);
       const double phase = 2.0 * M_PI * static_cast<double>(i) / rate_hz;

@@ -66,6 +66,7 @@ TEST(DdsProcess, EchoProcessAnswersAndItsSigkillIsDetected) {
   std::atomic<bool> stop{false};
   std::thread pacer([&] {
     msg::PoseGrasp pose;
+    pose.device_id = msg::device_id_for(dev);  // the device the echo serves
     pose.position = {0.02, 0.0, 0.0};
     auto next = std::chrono::steady_clock::now();
     while (!stop.load()) {

@@ -119,5 +119,50 @@ TEST_F(LoopLifecycleTest, UnsupportedCommandIsRefusedAndCountedNotDropped) {
   EXPECT_EQ(count(*loop, LoopEventKind::kCommandUnsupported), 1);
 }
 
+/// A LocalIo whose transport reports another master on the device.
+class SecondMasterIo final : public LoopIo {
+ public:
+  explicit SecondMasterIo(LocalIo& inner) : inner_(inner) {}
+  std::uint64_t post_pose(const msg::PoseGrasp& p) noexcept override { return inner_.post_pose(p); }
+  void post_state(const msg::OperatingState& s) noexcept override { inner_.post_state(s); }
+  void post_status(const msg::DeviceStatus& s) noexcept override { inner_.post_status(s); }
+  bool read_force(int i, ReceivedForce& out) noexcept override { return inner_.read_force(i, out); }
+  SourceLink link(int i) noexcept override { return inner_.link(i); }
+  bool pop_command(msg::OperatingStateCommand& out) noexcept override {
+    return inner_.pop_command(out);
+  }
+  bool foreign_master() noexcept override { return other.load(); }
+  std::atomic<bool> other{false};
+
+ private:
+  LocalIo& inner_;
+};
+
+TEST_F(LoopLifecycleTest, ASecondMasterFaultsAnEnabledLoopAndBlocksEnable) {
+  device = std::make_unique<device::SimDevice>(geometry, device::SimDeviceConfig{});
+  device->configure();
+  io = std::make_unique<LocalIo>();
+  SecondMasterIo two(*io);
+  LoopConfig cfg;
+  cfg.sources.push_back(test_source());
+  loop = std::make_unique<HapticLoop>(cfg, *device, two);
+  now = 1000 * kPeriodNs;
+  loop->activate(now);
+  for (int i = 0; i < 100 && !device->enabled(); ++i) (void)step();
+  enable();
+  two.other = true;  // another master appears on this device's topics
+  EXPECT_EQ(step(), Kind::kFault);
+  EXPECT_EQ(loop->reason(), msg::StateReason::kSecondMaster);
+  command(Command::kClearFault);
+  ASSERT_TRUE(step_until(Kind::kDisabled));
+  command(Command::kEnable);  // still there: refused
+  run(5);
+  EXPECT_EQ(loop->state(), Kind::kDisabled);
+  EXPECT_GE(loop->counters().commands_refused, 1u);
+  two.other = false;  // gone: the operator may enable again
+  command(Command::kEnable);
+  EXPECT_TRUE(step_until(Kind::kEnabled));
+}
+
 }  // namespace
 }  // namespace cdhd::master::test

@@ -65,6 +65,7 @@ TEST(EchoNode, StopsCommandingWhenPosesStopAndResumesWhenTheyReturn) {
 
   const auto stream = [&](int n) {
     msg::PoseGrasp pose;
+    pose.device_id = msg::device_id_for(c.device);  // the device the echo serves
     for (int i = 0; i < n; ++i) {
       ASSERT_TRUE(poses.write(pose));
       std::this_thread::sleep_for(1ms);

@@ -114,6 +114,7 @@ TEST(EchoNode, AnswersEveryPoseWithItsSeqOverDds) {
   ASSERT_TRUE(poses.wait_for_matched(1, 5s));
   ASSERT_TRUE(forces.wait_for_matched(1, 5s));
   msg::PoseGrasp pose;
+  pose.device_id = msg::device_id_for(c.device);  // the device the echo serves
   msg::ForceCommand got;
   for (int i = 1; i <= 20; ++i) {
     pose.position = {0.001 * i, 0.0, 0.0};
@@ -131,6 +132,12 @@ TEST(EchoNode, AnswersEveryPoseWithItsSeqOverDds) {
   EXPECT_EQ(node.stats().poses, 20u);
   EXPECT_EQ(node.stats().answered, 20u);
   EXPECT_EQ(node.stats().failed, 0u);
+  // A pose of another device id on the same topic (a second master) is not answered.
+  pose.device_id = msg::device_id_for(c.device) + 1;
+  ASSERT_TRUE(poses.write(pose));
+  ASSERT_TRUE(eventually([&] { return node.stats().foreign_poses == 1; }));
+  std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(node.stats().answered, 20u);
 }
 
 }  // namespace

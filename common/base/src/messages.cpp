@@ -16,6 +16,15 @@ std::string_view OperatingState::reason_view() const noexcept {
   return std::string_view(reason.data(), ::strnlen(reason.data(), reason.size()));
 }
 
+std::uint32_t device_id_for(std::string_view device_name) noexcept {
+  std::uint32_t h = 2166136261u;  // FNV-1a, 32 bits
+  for (const char ch : device_name) {
+    h ^= static_cast<unsigned char>(ch);
+    h *= 16777619u;
+  }
+  return h == 0 ? 1u : h;
+}
+
 std::string_view to_string(OperatingStateKind state) noexcept {
   switch (state) {
     case OperatingStateKind::kDisabled:

@@ -31,7 +31,7 @@ struct DdsConfig {
 };
 
 /// The default device id of a device name: its 32-bit FNV-1a hash (1 if that is 0).
-std::uint32_t device_id_for(const std::string& device_name) noexcept;
+using common::msg::device_id_for;
 /// config.device_id, or device_id_for(config.device_name) when it is 0. Never 0.
 std::uint32_t effective_device_id(const DdsConfig& config) noexcept;
 

@@ -38,7 +38,8 @@ struct TopicCounters {
 
 class DdsIo final : public LoopIo {
  public:
-  /// Creates the writers and readers of the device `device_name` for the configured sources.
+  /// Creates the writers and readers of the device `device_name` for the configured sources;
+  /// `device_id` 0: msg::device_id_for(device_name), as the nodes bound to that device derive it.
   /// `light_streams`: the cdhd.stream.light profiles for measured_cp and servo_cf, with the
   /// 2 ms deadline enforced by the reader layer instead of DDS.
   /// `device_id`: stamped on every published sample; state commands must carry it.

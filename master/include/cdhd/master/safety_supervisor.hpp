@@ -51,6 +51,9 @@ class SafetySupervisor {
   /// Once per cycle: polls the device's pending transition and completes the command that
   /// started it. Returns true when force rendering starts (an enable completed).
   bool poll_device(std::int64_t now_ns) noexcept;
+  /// Another master writes this device's topics: FAULT when enabled (forces computed from
+  /// two poses), and enable is refused while it lasts.
+  void check_foreign_master(std::int64_t now_ns) noexcept;
   /// ENABLED -> PAUSED when the operator's presence is lost (if configured).
   void check_presence(std::uint32_t buttons, std::int64_t now_ns) noexcept;
   /// Enters FAULT for `why` (the first cause stays the reason until cleared).

@@ -28,6 +28,7 @@ namespace cdhd::remote {
 
 struct EchoConfig {
   std::string device = "cdhd";       // topic prefix of the device
+  std::uint32_t device_id = 0;       // answer only poses of this device (0: device_id_for(device))
   std::uint32_t source_id = 1;       // key of our servo_cf instance
   common::msg::Vec3 anchor{};        // m, spring rest point in the device base frame
   double stiffness = 0.0;            // N/m, >= 0
@@ -52,12 +53,13 @@ void echo_wrench(const EchoConfig& config, const common::msg::PoseGrasp& pose,
                  common::msg::ForceCommand& out) noexcept;
 
 struct EchoStats {
-  std::uint64_t poses = 0;       // poses received
-  std::uint64_t answered = 0;    // force commands written
-  std::uint64_t failed = 0;      // writes that failed
-  std::uint64_t poses_lost = 0;  // gaps in the pose sequence
-  std::uint64_t silences = 0;    // times measured_cp went silent for longer than the hold
-  bool commanding = false;       // poses arriving within the hold: servo_cf being written
+  std::uint64_t poses = 0;          // poses received
+  std::uint64_t answered = 0;       // force commands written
+  std::uint64_t failed = 0;         // writes that failed
+  std::uint64_t poses_lost = 0;     // gaps in the pose sequence
+  std::uint64_t silences = 0;       // times measured_cp went silent for longer than the hold
+  bool commanding = false;          // poses arriving within the hold: servo_cf being written
+  std::uint64_t foreign_poses = 0;  // poses of another device id (ignored)
 };
 
 /// A change of the pose stream, reported by EchoNode (from a Fast DDS or the watchdog
@@ -105,6 +107,8 @@ class EchoNode {
   std::atomic<std::int64_t> last_pose_ns_{0};  // steady clock; 0: no pose yet
   std::atomic<bool> commanding_{false};
   std::atomic<std::uint64_t> silences_{0};
+  std::atomic<std::uint64_t> foreign_poses_{0};
+  std::uint32_t device_id_ = 0;
   std::mutex stop_mutex_;
   std::condition_variable stop_cv_;
   bool stop_ = false;

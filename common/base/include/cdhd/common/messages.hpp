@@ -226,6 +226,10 @@ struct OperatingStateCommand {
   OperatingCommandKind command = OperatingCommandKind::kDisable;
 };
 
+/// The default device id of a device name (32-bit FNV-1a, never 0): every sample of a device
+/// carries it, and nodes bound to a device ignore samples of others.
+std::uint32_t device_id_for(std::string_view device_name) noexcept;
+
 std::string_view to_string(OperatingStateKind state) noexcept;
 std::string_view to_string(OperatingCommandKind command) noexcept;
 std::string_view to_string(SourceMode mode) noexcept;
