@@ -80,3 +80,4 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "cdhd/common/cli_checks.hpp"
+
 namespace cdhd::tool {
 
 /// Largest magnitude of a length on the command line (mm): beyond it a pose, a cable length or
@@ -57,25 +59,8 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
   return out;
 }
 
-/// CLI11 check for a number option: finite and within [lo, hi] (CLI11's own Range lets NaN
-/// through). CLI11 prefixes the message with the option's name.
-inline CLI::Validator finite_in(double lo, double hi) {
-  std::ostringstream desc;
-  desc << "FINITE in [" << lo << ", " << hi << "]";
-  return CLI::Validator(
-      [lo, hi](std::string& input) -> std::string {
-        double v = 0.0;
-        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v)) {
-          return "'" + input + "' is not a finite number";
-        }
-        if (v < lo || v > hi) {
-          std::ostringstream msg;
-          msg << "'" << input << "' is out of range [" << lo << ", " << hi << "]";
-          return msg.str();
-        }
-        return {};
-      },
-      desc.str());
-}
+/// CLI11 check for a number option: finite and within [lo, hi] (the base's, shared by every
+/// executable).
+using common::finite_in;
 
 }  // namespace cdhd::tool

@@ -9,29 +9,25 @@
 
 namespace cdhd::common {
 
-/// A finite number in [lo, hi]; the error names the range (CLI11 adds the option).
+/// CLI11 check for a number option: finite and within [lo, hi] (CLI11's own Range lets NaN
+/// through). CLI11 prefixes the message with the option's name.
 inline CLI::Validator finite_in(double lo, double hi) {
-  std::ostringstream name;
-  name << "FINITE in [" << lo << ", " << hi << "]";
+  std::ostringstream desc;
+  desc << "FINITE in [" << lo << ", " << hi << "]";
   return CLI::Validator(
-      [lo, hi](std::string& text) -> std::string {
+      [lo, hi](std::string& input) -> std::string {
         double v = 0.0;
-        std::size_t used = 0;
-        try {
-          v = std::stod(text, &used);
-        } catch (const std::exception&) {
-          return "'" + text + "' is not a number";
+        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v)) {
+          return "'" + input + "' is not a finite number";
         }
-        if (used != text.size()) return "'" + text + "' is not a number";
-        if (!std::isfinite(v)) return "'" + text + "' is not finite";
         if (v < lo || v > hi) {
-          std::ostringstream s;
-          s << v << " is outside [" << lo << ", " << hi << "]";
-          return s.str();
+          std::ostringstream msg;
+          msg << "'" << input << "' is out of range [" << lo << ", " << hi << "]";
+          return msg.str();
         }
         return {};
       },
-      name.str());
+      desc.str());
 }
 
 }  // namespace cdhd::common
