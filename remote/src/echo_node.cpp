@@ -81,9 +81,11 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
       config_.light_qos ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile,
       std::move(options));
   watchdog_ = std::thread([this] { watch(); });
+  ready_.store(true, std::memory_order_release);
 }
 
 EchoNode::~EchoNode() {
+  ready_.store(false, std::memory_order_release);
   reader_.reset();  // no more answers once the reader is gone
   {
     const std::lock_guard<std::mutex> lock(stop_mutex_);
@@ -101,6 +103,7 @@ std::int64_t EchoNode::now_ns() noexcept {
 }
 
 void EchoNode::answer(const msg::PoseGrasp& pose) {
+  if (!ready_.load(std::memory_order_acquire)) return;  // still being constructed
   if (pose.device_id != device_id_) {  // another device's master on this topic: not ours
     foreign_poses_.fetch_add(1, std::memory_order_relaxed);
     return;

@@ -108,6 +108,9 @@ class EchoNode {
   std::atomic<bool> commanding_{false};
   std::atomic<std::uint64_t> silences_{0};
   std::atomic<std::uint64_t> foreign_poses_{0};
+  // Set once the reader and writer exist: a pose can arrive on a Fast DDS thread while the
+  // reader is still being created, before reader_ holds it.
+  std::atomic<bool> ready_{false};
   std::uint32_t device_id_ = 0;
   std::mutex stop_mutex_;
   std::condition_variable stop_cv_;
