@@ -18,24 +18,24 @@
 #include <vector>
 
 #include "cdhd/device/geometry.hpp"
+#include "yaml_text_mutation.hpp"
 
 using namespace cdhd::device;
 
 namespace {
+
+using cdhd::test::in;
+using cdhd::test::is_key_line;
+using cdhd::test::joined;
+using cdhd::test::lines_of;
+using cdhd::test::numbers_in;
+using cdhd::test::read_file;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 const std::vector<std::string> kConfigs{"best_design.yaml",      "best_handle300.yaml",
                                         "best_robust_m002.yaml", "d16x10.yaml",
                                         "default.yaml",          "table1.yaml"};
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
-bool in(double v, double lo, double hi) {
-  return std::isfinite(v) && v >= lo && v <= hi;
-}
 bool in(const Vec3& v, double lo, double hi) {
   return in(v.x(), lo, hi) && in(v.y(), lo, hi) && in(v.z(), lo, hi);
 }
@@ -58,51 +58,6 @@ std::string first_out_of_range(const GeometrySpec& s) {
   if (!in(s.centre, -kCoord, kCoord)) return "centre";
   if (s.name.empty() || s.name.size() > 64) return "name";
   return "";
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    const std::size_t end = text.find('\n', start);
-    out.push_back(text.substr(start, end == std::string::npos ? std::string::npos : end - start));
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return out;
-}
-
-std::string joined(const std::vector<std::string>& lines) {
-  std::string s;
-  for (const auto& l : lines) s += l + "\n";
-  return s;
-}
-
-/// Positions and lengths of every number token outside comments.
-std::vector<std::pair<std::size_t, std::size_t>> numbers_in(const std::string& text) {
-  std::vector<std::pair<std::size_t, std::size_t>> out;
-  static const std::regex number(R"(-?[0-9]+(\.[0-9]+)?(e-?[0-9]+)?)");
-  std::size_t offset = 0;
-  for (const auto& line : lines_of(text)) {
-    const std::size_t hash = line.find('#');
-    const std::string code = line.substr(0, hash);
-    for (auto it = std::sregex_iterator(code.begin(), code.end(), number);
-         it != std::sregex_iterator(); ++it) {
-      // Skip digits inside names (Q1, l14, d16x10): the token must start a value.
-      const auto pos = static_cast<std::size_t>(it->position());
-      if (pos > 0 &&
-          (std::isalnum(static_cast<unsigned char>(code[pos - 1])) || code[pos - 1] == '_'))
-        continue;
-      out.emplace_back(offset + pos, static_cast<std::size_t>(it->length()));
-    }
-    offset += line.size() + 1;
-  }
-  return out;
-}
-
-bool is_key_line(const std::string& line) {
-  static const std::regex key(R"(^\s*[A-Za-z_][A-Za-z0-9_]*:.*)");
-  return std::regex_match(line, key);
 }
 
 enum Kind {

@@ -24,20 +24,20 @@
 
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
+#include "yaml_text_mutation.hpp"
 
 namespace cdhd::master {
 namespace {
 
+using cdhd::test::in;
+using cdhd::test::is_key_line;
+using cdhd::test::joined;
+using cdhd::test::lines_of;
+using cdhd::test::numbers_in;
+using cdhd::test::read_file;
+using cdhd::test::scalar_values_in;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
-
-bool in(double v, double lo, double hi) {
-  return std::isfinite(v) && v >= lo && v <= hi;
-}
 
 /// The stated ranges, written out again independently of the schema; "" if every value is
 /// inside, else the first key out of range.
@@ -93,64 +93,6 @@ std::string first_out_of_range(const MasterConfig& c) {
     }
   }
   return "";
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    const std::size_t end = text.find('\n', start);
-    out.push_back(text.substr(start, end == std::string::npos ? std::string::npos : end - start));
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return out;
-}
-
-std::string joined(const std::vector<std::string>& lines) {
-  std::string s;
-  for (const auto& l : lines) s += l + "\n";
-  return s;
-}
-
-/// Positions and lengths of every number token outside comments.
-std::vector<std::pair<std::size_t, std::size_t>> numbers_in(const std::string& text) {
-  std::vector<std::pair<std::size_t, std::size_t>> out;
-  static const std::regex number(R"(-?[0-9]+(\.[0-9]+)?(e-?[0-9]+)?)");
-  std::size_t offset = 0;
-  for (const auto& line : lines_of(text)) {
-    const std::string code = line.substr(0, line.find('#'));
-    for (auto it = std::sregex_iterator(code.begin(), code.end(), number);
-         it != std::sregex_iterator(); ++it) {
-      const auto pos = static_cast<std::size_t>(it->position());
-      if (pos > 0 && (std::isalnum(static_cast<unsigned char>(code[pos - 1])) ||
-                      code[pos - 1] == '_' || code[pos - 1] == '.'))
-        continue;  // digits inside a name or a file name (default.yaml)
-      out.emplace_back(offset + pos, static_cast<std::size_t>(it->length()));
-    }
-    offset += line.size() + 1;
-  }
-  return out;
-}
-
-/// "  key: value  # comment" (also "  - key: value"): the position and length of `value`.
-std::vector<std::pair<std::size_t, std::size_t>> scalar_values_in(const std::string& text) {
-  std::vector<std::pair<std::size_t, std::size_t>> out;
-  static const std::regex kv(R"(^(\s*(- )?[A-Za-z_][A-Za-z0-9_]*: )([^#\[\s][^#]*?)\s*(#.*)?$)");
-  std::size_t offset = 0;
-  for (const auto& line : lines_of(text)) {
-    std::smatch m;
-    if (std::regex_match(line, m, kv))
-      out.emplace_back(offset + static_cast<std::size_t>(m.position(3)),
-                       static_cast<std::size_t>(m.length(3)));
-    offset += line.size() + 1;
-  }
-  return out;
-}
-
-bool is_key_line(const std::string& line) {
-  static const std::regex key(R"(^\s*[A-Za-z_][A-Za-z0-9_]*:.*)");
-  return std::regex_match(line, key);
 }
 
 enum Kind {
