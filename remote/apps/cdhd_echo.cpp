@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/remote/echo_node.hpp>
@@ -14,32 +15,12 @@
 
 namespace {
 
-/// CLI11 check of a number: finite (CLI11's own range checks let nan through, nan < 0 being
-/// false) and `ok`. CLI11 prefixes the failure with the option's name.
-CLI::Validator number_check(const char* requirement, bool (*ok)(double)) {
-  return CLI::Validator(
-      [requirement, ok](std::string& input) -> std::string {
-        double v = 0.0;
-        try {
-          std::size_t used = 0;
-          v = std::stod(input, &used);
-          if (used != input.size()) return "not a number: '" + input + "'";
-        } catch (const std::exception&) {
-          return "not a number: '" + input + "'";
-        }
-        if (!std::isfinite(v) || !ok(v)) {
-          return std::string("must be ") + requirement + ", got '" + input + "'";
-        }
-        return {};
-      },
-      requirement);
-}
-
-const CLI::Validator kFinite = number_check("a finite number", [](double) { return true; });
+const CLI::Validator kFinite =
+    cdhd::common::finite_number("a finite number", [](double) { return true; });
 const CLI::Validator kNonNegative =
-    number_check("a finite number >= 0", [](double v) { return v >= 0.0; });
+    cdhd::common::finite_number("a finite number >= 0", [](double v) { return v >= 0.0; });
 const CLI::Validator kPositive =
-    number_check("a finite number > 0", [](double v) { return v > 0.0; });
+    cdhd::common::finite_number("a finite number > 0", [](double v) { return v > 0.0; });
 
 double ms(std::chrono::nanoseconds d) {
   return 1e-6 * static_cast<double>(d.count());

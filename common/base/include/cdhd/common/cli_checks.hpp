@@ -1,33 +1,34 @@
 #pragma once
 // Command-line checks every executable shares (CLI11, header-only): a number option must be
-// finite and in its range; CLI::Range alone lets NaN through (every comparison is false).
+// finite and meet its requirement; CLI::Range alone lets NaN through (every comparison with
+// NaN is false). CLI11 prefixes each failure with the option's name.
 
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <sstream>
 #include <string>
+#include <utility>
 
 namespace cdhd::common {
 
-/// CLI11 check for a number option: finite and within [lo, hi] (CLI11's own Range lets NaN
-/// through). CLI11 prefixes the message with the option's name.
-inline CLI::Validator finite_in(double lo, double hi) {
-  std::ostringstream desc;
-  desc << "FINITE in [" << lo << ", " << hi << "]";
+/// A finite number for which `ok(v)` holds; `requirement` says which ("a finite number > 0").
+template <typename Ok>
+CLI::Validator finite_number(std::string requirement, Ok ok) {
   return CLI::Validator(
-      [lo, hi](std::string& input) -> std::string {
+      [requirement, ok](std::string& input) -> std::string {
         double v = 0.0;
-        if (!CLI::detail::lexical_cast(input, v) || !std::isfinite(v)) {
-          return "'" + input + "' is not a finite number";
-        }
-        if (v < lo || v > hi) {
-          std::ostringstream msg;
-          msg << "'" << input << "' is out of range [" << lo << ", " << hi << "]";
-          return msg.str();
-        }
+        if (!CLI::detail::lexical_cast(input, v)) return "not a number: '" + input + "'";
+        if (!std::isfinite(v) || !ok(v)) return "must be " + requirement + ", got '" + input + "'";
         return {};
       },
-      desc.str());
+      requirement);
+}
+
+/// A finite number in [lo, hi].
+inline CLI::Validator finite_in(double lo, double hi) {
+  std::ostringstream requirement;
+  requirement << "a finite number in [" << lo << ", " << hi << "]";
+  return finite_number(requirement.str(), [lo, hi](double v) { return v >= lo && v <= hi; });
 }
 
 }  // namespace cdhd::common
