@@ -2,7 +2,7 @@
 # committed). Consumers include <cdhd/idl/haptic.h>, <cdhd/idl/hapticPubSubTypes.h>, ...
 find_program(FASTDDSGEN_EXECUTABLE fastddsgen REQUIRED)
 
-set(CDHD_IDL_FILES common haptic robot device)
+set(CDHD_IDL_FILES common haptic robot device node)
 set(CDHD_IDL_GEN_ROOT ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set(CDHD_IDL_GEN_DIR ${CDHD_IDL_GEN_ROOT}/cdhd/idl)
 

@@ -143,5 +143,46 @@ TEST(DdsRoundTrip, LateJoinerGetsTheCurrentOperatingState) {
   EXPECT_EQ(reader.stats().received, 1u);
 }
 
+TEST(DdsRoundTrip, NodeStatusArrivesFieldForField) {
+  Link<cdhd::NodeStatus> link(topics::kNodeStatus);
+  ASSERT_TRUE(link.matched());
+  msg::NodeStatus st;
+  st.node_id = 7;
+  st.kind = msg::NodeKind::kMapper;
+  st.state = msg::NodeState::kHolding;
+  st.flags = msg::kNodeClutched | msg::kNodePeerLost;
+  st.cycles = 11;
+  st.overruns = 12;
+  st.received = 13;
+  st.lost = 14;
+  st.rejected = 15;
+  st.deadline_missed = 16;
+  st.round_trip_p50_us = 17.5;
+  st.round_trip_p99_us = 18.5;
+  st.force = {0.1, -0.2, 0.3};
+  st.grasp_moment = -0.04;
+  st.set_reason(std::string(200, 'r'));  // truncated to the bound, never past it
+  ASSERT_TRUE(link.writer.write(st));
+  msg::NodeStatus got;
+  ASSERT_TRUE(eventually([&] { return link.reader.read(got); }));
+  EXPECT_EQ(got.node_id, 7u);
+  EXPECT_EQ(got.kind, msg::NodeKind::kMapper);
+  EXPECT_EQ(got.state, msg::NodeState::kHolding);
+  EXPECT_EQ(got.flags, st.flags);
+  EXPECT_EQ(got.cycles, 11u);
+  EXPECT_EQ(got.overruns, 12u);
+  EXPECT_EQ(got.received, 13u);
+  EXPECT_EQ(got.lost, 14u);
+  EXPECT_EQ(got.rejected, 15u);
+  EXPECT_EQ(got.deadline_missed, 16u);
+  EXPECT_EQ(got.round_trip_p50_us, 17.5);
+  EXPECT_EQ(got.round_trip_p99_us, 18.5);
+  EXPECT_EQ(got.force, st.force);
+  EXPECT_EQ(got.grasp_moment, -0.04);
+  EXPECT_EQ(got.reason_view(), std::string(msg::kReasonLength, 'r'));
+  EXPECT_EQ(msg::to_string(got.state), "HOLDING");
+  EXPECT_EQ(msg::to_string(got.kind), "mapper");
+}
+
 }  // namespace
 }  // namespace cdhd::test

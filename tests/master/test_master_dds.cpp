@@ -106,10 +106,12 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   }
   EXPECT_EQ(servo_lost, 0u);
   // Every answer was used by the loop or superseded by a newer one within the same cycle
-  // (a few arrive after the last cycle); most were used.
+  // (a few arrive after the last cycle). How many two-in-a-cycle arrivals there are depends on
+  // the machine's load (7886 of 10000 accepted on a loaded 2-core CI run), so the bound is only
+  // that most were used.
   EXPECT_GE(src.accepted + src.superseded + 20, es.answered)
       << "accepted " << src.accepted << " superseded " << src.superseded;
-  EXPECT_GT(src.accepted, 8000u);
+  EXPECT_GT(src.accepted, es.answered / 2);
   EXPECT_EQ(src.rejected, 0u);
   // Round trip through the echoed seq: one per accepted sample.
   const RttHistogram& rtt = loop->sources().rtt(0);
@@ -230,14 +232,15 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   ASSERT_FALSE(js["sources"].empty());
   const nlohmann::json& echo_source = js["sources"][0];  // the echo source, first in the config
   EXPECT_EQ(echo_source["id"], 1);
-  EXPECT_GT(echo_source["accepted"].get<double>(), 2500.0);
-  EXPECT_GT(echo_source["rtt_count"].get<double>(), 2500.0);
+  // Most cycles used an answer (how many depends on the machine's load: see above).
+  EXPECT_GT(echo_source["accepted"].get<double>(), 1500.0);
+  EXPECT_EQ(echo_source["rtt_count"], echo_source["accepted"]);
   EXPECT_EQ(js["state"], "DISABLED");
   bool servo_seen = false;
   for (const auto& t : js["topics"]) {
     if (t["topic"].get<std::string>().find("servo_cf[1]") == std::string::npos) continue;
     servo_seen = true;
-    EXPECT_GT(t["received"].get<double>(), 2500.0);
+    EXPECT_GE(t["received"].get<double>(), echo_source["accepted"].get<double>());
     EXPECT_EQ(t["lost"].get<double>(), 0.0);
   }
   EXPECT_TRUE(servo_seen) << js.dump(2);

@@ -6,14 +6,28 @@
 
 namespace cdhd::common::msg {
 
-void OperatingState::set_reason(std::string_view text) noexcept {
+namespace {
+void copy_reason(std::array<char, kReasonLength + 1>& reason, std::string_view text) noexcept {
   const std::size_t n = std::min(text.size(), kReasonLength);
   std::memcpy(reason.data(), text.data(), n);
   reason[n] = '\0';
 }
-
-std::string_view OperatingState::reason_view() const noexcept {
+std::string_view view_reason(const std::array<char, kReasonLength + 1>& reason) noexcept {
   return std::string_view(reason.data(), ::strnlen(reason.data(), reason.size()));
+}
+}  // namespace
+
+void OperatingState::set_reason(std::string_view text) noexcept {
+  copy_reason(reason, text);
+}
+std::string_view OperatingState::reason_view() const noexcept {
+  return view_reason(reason);
+}
+void NodeStatus::set_reason(std::string_view text) noexcept {
+  copy_reason(reason, text);
+}
+std::string_view NodeStatus::reason_view() const noexcept {
+  return view_reason(reason);
 }
 
 std::uint32_t device_id_for(std::string_view device_name) noexcept {
@@ -105,6 +119,40 @@ std::string_view to_string(StateReason r) noexcept {
       return "another master on this device";
   }
   return "unknown";
+}
+
+std::string_view to_string(NodeKind kind) noexcept {
+  switch (kind) {
+    case NodeKind::kOther:
+      return "other";
+    case NodeKind::kEcho:
+      return "echo";
+    case NodeKind::kMapper:
+      return "mapper";
+    case NodeKind::kRobotSim:
+      return "robot-sim";
+    case NodeKind::kRobot:
+      return "robot";
+    case NodeKind::kVirtualEnv:
+      return "virtual-env";
+  }
+  return "unknown";
+}
+
+std::string_view to_string(NodeState state) noexcept {
+  switch (state) {
+    case NodeState::kStarting:
+      return "STARTING";
+    case NodeState::kWaiting:
+      return "WAITING";
+    case NodeState::kActive:
+      return "ACTIVE";
+    case NodeState::kHolding:
+      return "HOLDING";
+    case NodeState::kFault:
+      return "FAULT";
+  }
+  return "UNKNOWN";
 }
 
 }  // namespace cdhd::common::msg

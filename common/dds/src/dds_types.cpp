@@ -54,6 +54,25 @@ static_assert(same(msg::StateReason::kNone, ::cdhd::REASON_NONE) &&
               same(msg::StateReason::kDurationElapsed, ::cdhd::REASON_DURATION_ELAPSED) &&
               same(msg::StateReason::kSecondMaster, ::cdhd::REASON_SECOND_MASTER));
 
+static_assert(same(msg::NodeKind::kOther, ::cdhd::NODE_OTHER) &&
+              same(msg::NodeKind::kEcho, ::cdhd::NODE_ECHO) &&
+              same(msg::NodeKind::kMapper, ::cdhd::NODE_MAPPER) &&
+              same(msg::NodeKind::kRobotSim, ::cdhd::NODE_ROBOT_SIM) &&
+              same(msg::NodeKind::kRobot, ::cdhd::NODE_ROBOT) &&
+              same(msg::NodeKind::kVirtualEnv, ::cdhd::NODE_VIRTUAL_ENV));
+static_assert(same(msg::NodeState::kStarting, ::cdhd::NODE_STARTING) &&
+              same(msg::NodeState::kWaiting, ::cdhd::NODE_WAITING) &&
+              same(msg::NodeState::kActive, ::cdhd::NODE_ACTIVE) &&
+              same(msg::NodeState::kHolding, ::cdhd::NODE_HOLDING) &&
+              same(msg::NodeState::kFault, ::cdhd::NODE_FAULT));
+static_assert(msg::kNodeFollowing == ::cdhd::NODE_FLAG_FOLLOWING &&
+              msg::kNodeClutched == ::cdhd::NODE_FLAG_CLUTCHED &&
+              msg::kNodeAligning == ::cdhd::NODE_FLAG_ALIGNING &&
+              msg::kNodeInContact == ::cdhd::NODE_FLAG_IN_CONTACT &&
+              msg::kNodeGrasping == ::cdhd::NODE_FLAG_GRASPING &&
+              msg::kNodeMasterLost == ::cdhd::NODE_FLAG_MASTER_LOST &&
+              msg::kNodePeerLost == ::cdhd::NODE_FLAG_PEER_LOST);
+
 namespace {
 
 void to_wire_header(const msg::SampleHeader& in, ::cdhd::SampleHeader& out) {
@@ -336,6 +355,46 @@ void WireTraits<::cdhd::OperatingStateCommand>::from_wire(const Wire& in, Plain&
   out.device_id = in.device_id();
   out.issuer_id = in.issuer_id();
   out.command = static_cast<msg::OperatingCommandKind>(in.command());
+}
+
+// NodeStatus
+void WireTraits<::cdhd::NodeStatus>::to_wire(const Plain& in, Wire& out) {
+  to_wire_header(in.header, out.header());
+  out.node_id(in.node_id);
+  out.kind(static_cast<::cdhd::NodeKind>(in.kind));
+  out.state(static_cast<::cdhd::NodeState>(in.state));
+  out.flags(in.flags);
+  out.cycles(in.cycles);
+  out.overruns(in.overruns);
+  out.received(in.received);
+  out.lost(in.lost);
+  out.rejected(in.rejected);
+  out.deadline_missed(in.deadline_missed);
+  out.round_trip_p50_us(in.round_trip_p50_us);
+  out.round_trip_p99_us(in.round_trip_p99_us);
+  std::copy(in.force.begin(), in.force.end(), out.force().begin());
+  out.grasp_moment(in.grasp_moment);
+  std::array<char, msg::kReasonLength + 1> text = in.reason;
+  text.back() = '\0';
+  out.reason() = text.data();
+}
+void WireTraits<::cdhd::NodeStatus>::from_wire(const Wire& in, Plain& out) {
+  from_wire_header(in.header(), out.header);
+  out.node_id = in.node_id();
+  out.kind = static_cast<msg::NodeKind>(in.kind());
+  out.state = static_cast<msg::NodeState>(in.state());
+  out.flags = in.flags();
+  out.cycles = in.cycles();
+  out.overruns = in.overruns();
+  out.received = in.received();
+  out.lost = in.lost();
+  out.rejected = in.rejected();
+  out.deadline_missed = in.deadline_missed();
+  out.round_trip_p50_us = in.round_trip_p50_us();
+  out.round_trip_p99_us = in.round_trip_p99_us();
+  std::copy(in.force().begin(), in.force().end(), out.force.begin());
+  out.grasp_moment = in.grasp_moment();
+  out.set_reason(std::string_view(in.reason().c_str(), in.reason().size()));
 }
 
 }  // namespace cdhd::common

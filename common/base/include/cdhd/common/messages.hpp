@@ -230,7 +230,59 @@ struct OperatingStateCommand {
 /// carries it, and nodes bound to a device ignore samples of others.
 std::uint32_t device_id_for(std::string_view device_name) noexcept;
 
+enum class NodeKind : std::uint32_t {
+  kOther = 0,
+  kEcho = 1,
+  kMapper = 2,
+  kRobotSim = 3,
+  kRobot = 4,
+  kVirtualEnv = 5,
+};
+
+enum class NodeState : std::uint32_t {
+  kStarting = 0,  // configured, inputs not yet seen
+  kWaiting = 1,   // running, waiting for an input or a condition (alignment, presence)
+  kActive = 2,    // doing its job (following, rendering)
+  kHolding = 3,   // an input missed its deadline: outputs held safe, no force commanded
+  kFault = 4,
+};
+
+/// Bits of NodeStatus::flags.
+inline constexpr std::uint32_t kNodeFollowing = 1;
+inline constexpr std::uint32_t kNodeClutched = 2;
+inline constexpr std::uint32_t kNodeAligning = 4;
+inline constexpr std::uint32_t kNodeInContact = 8;
+inline constexpr std::uint32_t kNodeGrasping = 16;
+inline constexpr std::uint32_t kNodeMasterLost = 32;
+inline constexpr std::uint32_t kNodePeerLost = 64;
+
+/// <node>/status: health of a remote node, 50 Hz.
+struct NodeStatus {
+  SampleHeader header;
+  std::uint32_t node_id = 0;
+  NodeKind kind = NodeKind::kOther;
+  NodeState state = NodeState::kStarting;
+  std::uint32_t flags = 0;
+  std::uint64_t cycles = 0;
+  std::uint64_t overruns = 0;
+  std::uint64_t received = 0;
+  std::uint64_t lost = 0;
+  std::uint64_t rejected = 0;
+  std::uint64_t deadline_missed = 0;
+  double round_trip_p50_us = 0.0;
+  double round_trip_p99_us = 0.0;
+  Vec3 force{};
+  double grasp_moment = 0.0;
+  std::array<char, kReasonLength + 1> reason{};
+
+  /// Sets `reason`, truncated to kReasonLength characters. Real-time safe.
+  void set_reason(std::string_view text) noexcept;
+  [[nodiscard]] std::string_view reason_view() const noexcept;
+};
+
 std::string_view to_string(OperatingStateKind state) noexcept;
+std::string_view to_string(NodeKind kind) noexcept;
+std::string_view to_string(NodeState state) noexcept;
 std::string_view to_string(OperatingCommandKind command) noexcept;
 std::string_view to_string(SourceMode mode) noexcept;
 std::string_view to_string(StateReason reason) noexcept;

@@ -3,14 +3,16 @@
 // generated wire types (fastddsgen, idl/*.idl). The generated classes have accessors and
 // user-declared copy operations, so they are not trivially copyable and cannot go through
 // LatestValue; every node works with the plain types and the DDS layer converts at its edge.
-// Conversion is real-time safe (no heap) except for ContactSet and OperatingState on the
-// wire side (std::vector / fixed_string assignments: done on DDS threads only).
+// Conversion is real-time safe (no heap) except for ContactSet, OperatingState and NodeStatus on
+// the wire side (std::vector / fixed_string assignments: done on DDS threads only).
 
 #include <cdhd/idl/common.h>
 #include <cdhd/idl/device.h>
 #include <cdhd/idl/devicePubSubTypes.h>
 #include <cdhd/idl/haptic.h>
 #include <cdhd/idl/hapticPubSubTypes.h>
+#include <cdhd/idl/node.h>
+#include <cdhd/idl/nodePubSubTypes.h>
 #include <cdhd/idl/robot.h>
 #include <cdhd/idl/robotPubSubTypes.h>
 
@@ -44,6 +46,7 @@ CDHD_WIRE_TRAITS(RobotWrench, false);
 CDHD_WIRE_TRAITS(DeviceStatus, false);
 CDHD_WIRE_TRAITS(OperatingState, false);
 CDHD_WIRE_TRAITS(OperatingStateCommand, false);
+CDHD_WIRE_TRAITS(NodeStatus, false);
 
 #undef CDHD_WIRE_TRAITS
 

@@ -46,6 +46,10 @@ inline constexpr TopicSpec kRobotMeasuredCp{"measured_cp", "cdhd.stream.writer",
 inline constexpr TopicSpec kRobotMeasuredCf{"measured_cf", "cdhd.stream.writer",
                                             "cdhd.stream.reader"};
 
+// Node topics, prefix = node name (the mapper's, the robot's, the environment's name).
+/// cdhd::NodeStatus, node -> anyone, 50 Hz.
+inline constexpr TopicSpec kNodeStatus{"status", "cdhd.status.writer", "cdhd.status.reader"};
+
 /// Light variant of the 1 kHz stream profiles: no DDS deadline / liveliness (lower latency
 /// on Fast DDS 2.9); readers then set ReaderOptions::deadline = kStreamDeadline. Both ends
 /// of a topic must use the same variant.
