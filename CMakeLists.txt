@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(cdhd VERSION 0.1.0 LANGUAGES CXX)
+project(cdhd VERSION 0.4.0 LANGUAGES CXX)
 
 # 7-DOF cable-driven haptic device stack: device model, DDS layer, master process.
 
@@ -50,6 +50,43 @@ add_subdirectory(common)
 add_subdirectory(device)
 add_subdirectory(master)
 add_subdirectory(remote)
+
+# The project version, one place: the generated header <cdhd/common/version_config.hpp>
+# behind cdhd/common/version.hpp (--version on every binary, "version" in every summary).
+set(CDHD_GENERATED_INCLUDE_DIR ${CMAKE_BINARY_DIR}/generated/include)
+configure_file(cmake/version_config.hpp.in
+               ${CDHD_GENERATED_INCLUDE_DIR}/cdhd/common/version_config.hpp @ONLY)
+target_include_directories(cdhd_base PUBLIC $<BUILD_INTERFACE:${CDHD_GENERATED_INCLUDE_DIR}>)
+install(FILES ${CDHD_GENERATED_INCLUDE_DIR}/cdhd/common/version_config.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cdhd/common)
+
+# The SDK (docs/sdk.md): libraries, public headers, generated IDL headers, the package
+# config (find_package(cdhd): cdhd::base, cdhd::idl, cdhd::dds, cdhd::device, cdhd::master,
+# cdhd::remote) and a pkg-config file. The libraries are static unless BUILD_SHARED_LIBS.
+cdhd_install_library(cdhd_base base ${CMAKE_CURRENT_SOURCE_DIR}/common/base/include)
+cdhd_install_library(cdhd_idl idl)
+cdhd_install_library(cdhd_dds dds ${CMAKE_CURRENT_SOURCE_DIR}/common/dds/include)
+cdhd_install_library(cdhd_device device ${CMAKE_CURRENT_SOURCE_DIR}/device/include)
+cdhd_install_library(cdhd_master master ${CMAKE_CURRENT_SOURCE_DIR}/master/include)
+cdhd_install_library(cdhd_remote remote ${CMAKE_CURRENT_SOURCE_DIR}/remote/include)
+install(DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/idl/generated/cdhd/idl
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/cdhd FILES_MATCHING PATTERN "*.h")
+install(FILES LICENSE CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR} OPTIONAL)
+install(DIRECTORY examples DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+include(CMakePackageConfigHelpers)
+set(CDHD_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/cdhd)
+install(EXPORT cdhdTargets NAMESPACE cdhd:: DESTINATION ${CDHD_CMAKE_DIR})
+configure_package_config_file(cmake/cdhdConfig.cmake.in ${CMAKE_BINARY_DIR}/cdhdConfig.cmake
+                              INSTALL_DESTINATION ${CDHD_CMAKE_DIR}
+                              PATH_VARS CMAKE_INSTALL_DATADIR)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/cdhdConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/cdhdConfig.cmake ${CMAKE_BINARY_DIR}/cdhdConfigVersion.cmake
+        DESTINATION ${CDHD_CMAKE_DIR})
+file(RELATIVE_PATH CDHD_PC_TO_PREFIX /root/${CMAKE_INSTALL_LIBDIR}/pkgconfig /root)
+configure_file(cmake/cdhd.pc.in ${CMAKE_BINARY_DIR}/cdhd.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/cdhd.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 if(CDHD_BUILD_TESTS)
   enable_testing()

@@ -32,6 +32,7 @@ add_library(cdhd_idl ${idl_outputs})
 # Generated code is not ours to fix: compile it without warnings instead of loosening the
 # project flags, and expose its headers as system headers.
 set_source_files_properties(${idl_cxx} PROPERTIES COMPILE_OPTIONS "-w")
-target_include_directories(cdhd_idl SYSTEM PUBLIC ${CDHD_IDL_GEN_ROOT})
+target_include_directories(cdhd_idl SYSTEM PUBLIC $<BUILD_INTERFACE:${CDHD_IDL_GEN_ROOT}>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(cdhd_idl PUBLIC fastrtps fastcdr)
 set_target_properties(cdhd_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)

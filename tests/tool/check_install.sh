@@ -1,28 +1,122 @@
 #!/usr/bin/env bash
-# `cmake --install` puts a working stack under a prefix: the executables find their shipped
-# files at run time (<prefix>/share/cdhd), not in the source tree.
+# `cmake --install` puts a working stack and an SDK under a prefix: the executables find
+# their shipped files at run time (<prefix>/share/cdhd), not in the source tree; the
+# libraries, headers, find_package(cdhd) config and pkg-config file build the examples
+# (examples/, installed under share/doc/cdhd/examples) against the install tree alone, and
+# the examples run against an installed cdhd-master on loopback DDS (docs/sdk.md).
 # Usage: check_install.sh BUILD_DIR
 set -euo pipefail
-build=$1
-prefix=$(mktemp -d)
-trap 'rm -rf "$prefix"' EXIT
+build=$(realpath "$1")
+# A prefix of this build directory's own, the same on every run: the examples' compile lines
+# (paths, the profiles path they embed) repeat, so ccache serves a re-run.
+prefix=${TMPDIR:-/tmp}/cdhd_install_$(echo "$build" | md5sum | cut -c1-12)
+rm -rf "$prefix"
+mkdir -p "$prefix"
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -KILL "$p" 2>/dev/null || true; done
+  rm -rf "$prefix"
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  for f in "$prefix"/*.log; do [ -e "$f" ] && { echo "--- $f"; tail -n 30 "$f"; }; done
+  exit 1
+}
 cmake --install "$build" --prefix "$prefix" >/dev/null
+libdir=$(ls -d "$prefix"/lib*/cmake/cdhd | sed 's|/cmake/cdhd$||')
 for f in bin/cdhd bin/cdhd-master bin/cdhd-echo share/cdhd/configs/default.yaml \
-         share/cdhd/dds/cdhd_profiles.xml share/cdhd/master/master.yaml; do
-  [ -e "$prefix/$f" ] || { echo "FAIL: $f not installed"; exit 1; }
+         share/cdhd/dds/cdhd_profiles.xml share/cdhd/master/master.yaml \
+         include/cdhd/common/messages.hpp include/cdhd/common/dds.hpp \
+         include/cdhd/common/version.hpp include/cdhd/common/version_config.hpp \
+         include/cdhd/idl/haptic.h include/cdhd/idl/hapticPubSubTypes.h \
+         include/cdhd/device/model.hpp share/doc/cdhd/LICENSE \
+         share/doc/cdhd/examples/spring_source/main.cpp; do
+  [ -e "$prefix/$f" ] || fail "$f not installed"
 done
+for f in cmake/cdhd/cdhdConfig.cmake cmake/cdhd/cdhdConfigVersion.cmake pkgconfig/cdhd.pc \
+         libcdhd_base.a libcdhd_dds.a libcdhd_idl.a libcdhd_device.a libcdhd_remote.a; do
+  [ -e "$libdir/$f" ] || [ -e "$libdir/${f%.a}.so" ] || fail "$libdir/$f not installed"
+done
+version=$(sed -n 's/^project(cdhd VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
+pc=$(PKG_CONFIG_PATH="$libdir/pkgconfig" pkg-config --modversion cdhd)
+[ "$pc" = "$version" ] || fail "pkg-config cdhd version '$pc', the project's is '$version'"
+pc_include=$(PKG_CONFIG_PATH="$libdir/pkgconfig" pkg-config --cflags-only-I cdhd | tr ' ' '\n' | sed -n '1s/^-I//p')
+[ "$(realpath "$pc_include")" = "$(realpath "$prefix/include")" ] ||
+  fail "pkg-config cdhd: include dir '$pc_include' is not the prefix's"
+
 # Run from a directory with no source tree in reach, with no override in the environment.
 cd "$prefix"
 unset CDHD_DEPLOY_DIR CDHD_DDS_PROFILES
 out=$("$prefix/bin/cdhd" model --pose 0,-40,-10,0,0,0,27.5)
-grep -q '"status": "ok"' <<<"$out" || { echo "FAIL: installed cdhd model: $out"; exit 1; }
+grep -q '"status": "ok"' <<<"$out" || fail "installed cdhd model: $out"
+[ "$("$prefix/bin/cdhd-master" --version)" = "cdhd-master $version" ] || fail "cdhd-master --version"
 "$prefix/bin/cdhd-master" --no-dds --duration 0.2 --priority 0 >"$prefix/master.log" 2>&1 ||
-  { echo "FAIL: installed cdhd-master:"; cat "$prefix/master.log"; exit 1; }
-grep -q "summary:" "$prefix/master.log" || { echo "FAIL: no summary"; cat "$prefix/master.log"; exit 1; }
+  fail "installed cdhd-master"
+grep -q "summary:" "$prefix/master.log" || fail "no summary"
+
+# The examples, each a standalone CMake project, built against the install tree only (one
+# configure of the three, ccache when present; paths relative to the prefix so it hits).
+mkdir -p "$prefix/ex"
+cat >"$prefix/ex/CMakeLists.txt" <<CM
+cmake_minimum_required(VERSION 3.22)
+project(cdhd_examples LANGUAGES CXX)
+foreach(e spring_source pose_logger state_client)
+  add_subdirectory($prefix/share/doc/cdhd/examples/\${e} \${e})
+endforeach()
+CM
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+export CCACHE_BASEDIR=$prefix CCACHE_NOHASHDIR=1
+cmake -S "$prefix/ex" -B "$prefix/ex/build" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF "${launcher[@]}" \
+  >"$prefix/examples-configure.log" 2>&1 || fail "examples: configure against the install tree"
+cmake --build "$prefix/ex/build" -j2 >"$prefix/examples-build.log" 2>&1 ||
+  fail "examples: build against the install tree"
+grep -q "$build" "$prefix/ex/build/CMakeCache.txt" && fail "examples found the build tree"
+ex=$prefix/ex/build
+for e in spring_source/spring_source pose_logger/pose_logger state_client/state_client; do
+  help=$("$ex/$e" --help) && grep -q -- "--domain" <<<"$help" || fail "$e --help: $help"
+  v=$("$ex/$e" --version) && [ "$v" = "${e#*/} $version" ] || fail "$e --version: $v"
+done
+
+# Against an installed master (simulated device, enabled) on loopback, a unique device name:
+# the pose logger receives poses, the spring answers them, the master accepts the answers,
+# and the state client's disable is confirmed and its resume (not paused) refused.
+domain=$((150 + $$ % 80))
+dev=install$$
+common=(--profile cdhd.participant.loopback --domain "$domain")
+"$prefix/bin/cdhd-master" --device sim --enable --priority 0 --duration 30 "${common[@]}" \
+  --device-name "$dev" >"$prefix/master-dds.log" 2>&1 &
+pids+=($!)
+master=$!
+"$ex/pose_logger/pose_logger" "${common[@]}" --device "$dev" --duration 3 --every 500 \
+  >"$prefix/pose_logger.log" 2>&1 &
+pids+=($!)
+logger=$!
+"$ex/spring_source/spring_source" "${common[@]}" --device "$dev" --duration 2 \
+  --anchor 0,-0.04,-0.01 --stiffness 50 >"$prefix/spring.log" 2>&1 || fail "spring_source"
+wait "$logger" || fail "pose_logger received no pose"
+grep -q '"position_m"' "$prefix/pose_logger.log" || fail "pose_logger printed no pose"
+answered=$(sed -n 's/.*answered \([0-9]*\),.*/\1/p' "$prefix/spring.log")
+[ "${answered:-0}" -gt 0 ] || fail "the spring answered no pose"
+"$ex/state_client/state_client" disable "${common[@]}" --device "$dev" --timeout 10 \
+  >"$prefix/state.log" 2>&1 || fail "disable not confirmed"
+grep -q "disable: confirmed, state DISABLED" "$prefix/state.log" || fail "disable: $(cat "$prefix/state.log")"
+rc=0
+"$ex/state_client/state_client" resume "${common[@]}" --device "$dev" --timeout 10 \
+  >"$prefix/state.log" 2>&1 || rc=$?
+[ "$rc" = 2 ] || fail "resume while disabled: exit $rc, expected 2 (refused)"
+kill -INT "$master"
+wait "$master" || fail "cdhd-master exit"
+accepted=$(sed -n "s/.*source 'echo' (id 1): accepted \([0-9]*\),.*/\1/p" "$prefix/master-dds.log")
+[ "${accepted:-0}" -gt 0 ] || fail "the master accepted no spring force"
+echo "examples: spring answered $answered poses, master accepted $accepted; state client ok"
+
 # A missing deploy directory is a clear error, not a crash.
 mv "$prefix/share/cdhd" "$prefix/share/cdhd.moved"
 if "$prefix/bin/cdhd" model --pose 0,0,0,0,0,0,27.5 >"$prefix/err.log" 2>&1; then
-  echo "FAIL: ran without its deploy directory"; exit 1
+  fail "ran without its deploy directory"
 fi
-grep -q "deploy directory not found" "$prefix/err.log" || { echo "FAIL: unclear error:"; cat "$prefix/err.log"; exit 1; }
-echo "ok: installed stack runs from $prefix"
+grep -q "deploy directory not found" "$prefix/err.log" || fail "unclear error: $(cat "$prefix/err.log")"
+echo "ok: installed stack and SDK run from $prefix"

@@ -1,0 +1,11 @@
+# A virtual spring force source, built against the installed cdhd SDK:
+#   cmake -S . -B build -DCMAKE_PREFIX_PATH=<cdhd prefix> && cmake --build build
+cmake_minimum_required(VERSION 3.22)
+project(cdhd_spring_source LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+find_package(cdhd 0.4 REQUIRED)
+add_executable(spring_source main.cpp)
+target_link_libraries(spring_source PRIVATE cdhd::dds CLI11::CLI11)
+# The SDK's Fast DDS profiles, for a binary that does not live beside <prefix>/share/cdhd.
+target_compile_definitions(spring_source PRIVATE CDHD_SDK_PROFILES_FILE="${CDHD_PROFILES_FILE}")
