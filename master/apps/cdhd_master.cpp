@@ -24,6 +24,7 @@
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/common/version.hpp"
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
 #include "cdhd/master/dds_io.hpp"
@@ -153,7 +154,8 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                double rate_hz, double elapsed_s, const std::string& json_path) {
   const common::LoopThreadStats& t = thread.stats();
   const msg::LoopCounters& c = loop.counters();
-  nlohmann::json js = {{"rate_hz", rate_hz},
+  nlohmann::json js = {{"version", common::version()},
+                       {"rate_hz", rate_hz},
                        {"elapsed_s", elapsed_s},
                        {"cycles", t.cycles},
                        {"overruns", t.overruns},
@@ -245,6 +247,7 @@ int main(int argc, char** argv) {
   const sigset_t signals = common::block_termination_signals();
 
   CLI::App app{"cdhd-master: the haptic process of the 7-DOF cable device"};
+  common::add_version_flag(app, "cdhd-master");
   std::string config_path = shipped_master_config();
   std::string device_backend;
   std::optional<double> rate;

@@ -12,6 +12,7 @@
 #include <benchmark/benchmark.h>
 
 #include <atomic>
+#include <cdhd/common/version.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -153,6 +154,7 @@ bool parse_value(const char* option, const char* text, double lo, double hi, dou
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (cdhd::common::print_version_if_asked(argc, argv, "cdhd_bench_master_jitter")) return 0;
   double seconds = 10.0;
   double rate = 1000.0;
   double priority = 80;

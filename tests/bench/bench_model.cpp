@@ -10,6 +10,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -496,6 +497,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (cdhd::common::print_version_if_asked(argc, argv, "cdhd_bench_model")) return 0;
   benchmark::Initialize(&argc, argv);
   RatioReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);

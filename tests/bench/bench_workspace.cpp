@@ -2,6 +2,7 @@
 // objective, on the shipped best design.
 #include <benchmark/benchmark.h>
 
+#include <cdhd/common/version.hpp>
 #include <numbers>
 #include <string>
 
@@ -57,4 +58,11 @@ void BM_DesignObjective(benchmark::State& state) {
 BENCHMARK(BM_DesignObjective)->Unit(benchmark::kMillisecond);
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (cdhd::common::print_version_if_asked(argc, argv, "cdhd_bench_workspace")) return 0;
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

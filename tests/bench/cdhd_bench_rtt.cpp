@@ -18,6 +18,7 @@
 #include <cdhd/common/sample_stats.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/common/topics.hpp>
+#include <cdhd/common/version.hpp>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -303,6 +304,7 @@ void print_ours(const char* label, const OursResult& o) {
 int main(int argc, char** argv) {
   (void)cdhd::common::block_termination_signals();
   CLI::App app{"cdhd-bench-rtt: pose -> force round trip through cdhd-echo vs. ddsperf ping-pong"};
+  cdhd::common::add_version_flag(app, "cdhd-bench-rtt");
   cdhd::common::DdsCli dds;
   dds.profile = "cdhd.participant.loopback";
   dds.domain = 78;
