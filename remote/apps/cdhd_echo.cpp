@@ -6,6 +6,7 @@
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/version.hpp>
 #include <cdhd/remote/echo_node.hpp>
 #include <cmath>
 #include <cstdio>
@@ -53,7 +54,11 @@ void log_event(const cdhd::remote::EchoEvent& e, const std::string& device) {
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
 
-  CLI::App app{"cdhd-echo: test force source answering every pose with a force command"};
+  CLI::App app{
+      "cdhd-echo: test spring force source (not a topic echo: for printing a topic use `cdhd "
+      "topic echo`). Answers every <device>/measured_cp pose with a <device>/servo_cf force "
+      "command (spring-damper to an anchor, echoing the pose seq), the master's test peer"};
+  cdhd::common::add_version_flag(app, "cdhd-echo");
   cdhd::common::DdsCli dds;
   cdhd::common::add_dds_options(app, dds);
   cdhd::remote::EchoConfig config;
@@ -65,15 +70,21 @@ int main(int argc, char** argv) {
                  "master derives it)");
   app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
       ->capture_default_str();
-  app.add_option("--anchor", config.anchor, "spring anchor x y z [m]")->check(kFinite);
+  app.add_option("--anchor", config.anchor, "spring anchor x,y,z [m] (or x y z)")
+      ->delimiter(',')
+      ->check(kFinite);
   app.add_option("--stiffness", config.stiffness, "spring stiffness [N/m]")
       ->check(kNonNegative)
       ->capture_default_str();
   app.add_option("--damping", config.damping, "damping [N*s/m]")
       ->check(kNonNegative)
       ->capture_default_str();
-  app.add_option("--force", config.force_offset, "constant force x y z [N]")->check(kFinite);
-  app.add_option("--torque", config.torque, "constant torque x y z [N*m]")->check(kFinite);
+  app.add_option("--force", config.force_offset, "constant force x,y,z [N] (or x y z)")
+      ->delimiter(',')
+      ->check(kFinite);
+  app.add_option("--torque", config.torque, "constant torque x,y,z [N*m] (or x y z)")
+      ->delimiter(',')
+      ->check(kFinite);
   app.add_option("--grasp-moment", config.grasp_moment, "constant grasp moment [N*m]")
       ->check(kFinite)
       ->capture_default_str();

@@ -35,6 +35,22 @@ check --grasp-moment --grasp-moment nan
 check --anchor --anchor 0 nan 0
 check --force --force inf 0 0
 check --torque --torque 0 0 -nan
+check --anchor --anchor 0,nan,0
+check --anchor --anchor 0,1
+check --force --force 1,inf,0
+# The comma form its help shows is accepted, like the space form.
+for a in "--anchor 0,-0.04,-0.01" "--anchor 0 -0.04 -0.01" "--force 0,0,1 --torque 0,0.01,0"; do
+  # shellcheck disable=SC2086
+  if ! timeout 10 "$echo_bin" --profile cdhd.participant.loopback --domain 79 --duration 0.1 \
+    $a >/dev/null 2>&1; then
+    echo "FAIL $a: refused"
+    status=1
+  else
+    echo "ok   $a: accepted"
+  fi
+done
+"$echo_bin" --help | grep -q "test spring force source" || { echo "FAIL: --help does not say what it is"; status=1; }
+"$echo_bin" --version | grep -Eq "^cdhd-echo [0-9]+\.[0-9]+\.[0-9]+$" || { echo "FAIL: --version"; status=1; }
 # A valid command line still runs (and stops at its duration).
 if ! timeout 10 "$echo_bin" --profile cdhd.participant.loopback --domain 79 --duration 0.3 \
   --hold 0.02 --stiffness 10 >/dev/null 2>&1; then

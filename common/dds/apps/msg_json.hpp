@@ -1,0 +1,201 @@
+#pragma once
+// The plain messages (cdhd/common/messages.hpp) as JSON, each key carrying its unit (SI:
+// m, rad, N, N*m, s, ns): what `cdhd topic echo` prints, one line per sample.
+
+#include <array>
+#include <cdhd/common/messages.hpp>
+#include <cstddef>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace cdhd::topic_tool {
+
+using Json = nlohmann::ordered_json;
+namespace msg = cdhd::common::msg;
+
+template <std::size_t N>
+Json arr(const std::array<double, N>& a) {
+  Json j = Json::array();
+  for (double v : a) j.push_back(v);
+  return j;
+}
+
+inline void header(Json& j, const msg::SampleHeader& h) {
+  j["seq"] = h.seq;
+  j["stamp_ns"] = h.stamp_ns;
+}
+
+inline Json wrench7(const msg::Wrench7& w) {
+  return Json{{"force_n", Json::array({w[0], w[1], w[2]})},
+              {"moment_nm", Json::array({w[3], w[4], w[5]})},
+              {"grasp_moment_nm", w[6]}};
+}
+
+inline Json to_json(const msg::PoseGrasp& p) {
+  Json j;
+  header(j, p.header);
+  j["device_id"] = p.device_id;
+  j["position_m"] = arr(p.position);
+  j["orientation_wxyz"] = arr(p.orientation);
+  j["linear_velocity_m_s"] = arr(p.linear_velocity);
+  j["angular_velocity_rad_s"] = arr(p.angular_velocity);
+  j["grasp_rad"] = p.grasp;
+  j["grasp_rate_rad_s"] = p.grasp_rate;
+  j["buttons"] = p.buttons;
+  return j;
+}
+
+inline Json to_json(const msg::ForceCommand& c) {
+  Json j;
+  header(j, c.header);
+  j["source_id"] = c.source_id;
+  j["pose_seq"] = c.pose_seq;
+  j["pose_stamp_ns"] = c.pose_stamp_ns;
+  j["force_n"] = arr(c.force);
+  j["torque_nm"] = arr(c.torque);
+  j["grasp_moment_nm"] = c.grasp_moment;
+  return j;
+}
+
+inline Json to_json(const msg::ContactSet& s) {
+  Json j;
+  header(j, s.header);
+  j["source_id"] = s.source_id;
+  j["count"] = s.count;
+  Json contacts = Json::array();
+  for (std::size_t i = 0; i < s.count && i < s.contacts.size(); ++i) {
+    const msg::Contact& c = s.contacts[i];
+    contacts.push_back(Json{{"object_id", c.object_id},
+                            {"point_m", arr(c.point)},
+                            {"normal", arr(c.normal)},
+                            {"depth_m", c.depth},
+                            {"force_n", arr(c.force)}});
+  }
+  j["contacts"] = contacts;
+  return j;
+}
+
+inline Json to_json(const msg::RobotPose& p) {
+  Json j;
+  header(j, p.header);
+  j["robot_id"] = p.robot_id;
+  j["position_m"] = arr(p.position);
+  j["orientation_wxyz"] = arr(p.orientation);
+  j["jaw_rad"] = p.jaw;
+  return j;
+}
+
+inline Json to_json(const msg::RobotWrench& w) {
+  Json j;
+  header(j, w.header);
+  j["robot_id"] = w.robot_id;
+  j["force_n"] = arr(w.force);
+  j["torque_nm"] = arr(w.torque);
+  j["jaw_effort_nm"] = w.jaw_effort;
+  return j;
+}
+
+inline Json to_json(const msg::DeviceStatus& s) {
+  Json j;
+  header(j, s.header);
+  j["device_id"] = s.device_id;
+  j["state"] = msg::to_string(s.state);
+  j["reason"] = msg::to_string(s.reason);
+  j["device_faults"] = s.device_faults;
+  j["cable_lengths_m"] = arr(s.cable_lengths);
+  j["tensions_n"] = arr(s.tensions);
+  j["force_scale"] = s.force_scale;
+  j["wrench"] = wrench7(s.wrench);
+  j["requested"] = wrench7(s.requested);
+  j["dpk_iterations"] = s.dpk_iterations;
+  j["dpk_residual_m"] = s.dpk_residual;
+  Json sources = Json::array();
+  for (std::size_t i = 0; i < s.source_count && i < s.sources.size(); ++i) {
+    const msg::SourceState& q = s.sources[i];
+    sources.push_back(Json{{"source_id", q.source_id},
+                           {"mode", msg::to_string(q.mode)},
+                           {"weight", q.weight},
+                           {"received", q.received},
+                           {"accepted", q.accepted},
+                           {"rejected", q.rejected},
+                           {"superseded", q.superseded},
+                           {"lost", q.lost},
+                           {"deadline_missed", q.deadline_missed},
+                           {"writer_restarts", q.writer_restarts},
+                           {"round_trip_us", q.round_trip_us}});
+  }
+  j["sources"] = sources;
+  const msg::LoopTiming& t = s.timing;
+  j["timing"] = Json{{"rate_hz", t.rate_hz},
+                     {"cycles", t.cycles},
+                     {"overruns", t.overruns},
+                     {"skipped_periods", t.skipped_periods},
+                     {"period_jitter_p50_us", t.period_jitter_p50_us},
+                     {"period_jitter_p99_us", t.period_jitter_p99_us},
+                     {"period_jitter_max_us", t.period_jitter_max_us},
+                     {"cycle_time_max_us", t.cycle_time_max_us}};
+  const msg::LoopCounters& c = s.counters;
+  j["counters"] = Json{{"cycles", c.cycles},
+                       {"poses", c.poses},
+                       {"rejected_samples", c.rejected_samples},
+                       {"deadline_misses", c.deadline_misses},
+                       {"liveliness_lost", c.liveliness_lost},
+                       {"scaled_cycles", c.scaled_cycles},
+                       {"dpk_cold", c.dpk_cold},
+                       {"dpk_failures", c.dpk_failures},
+                       {"distribution_failures", c.distribution_failures},
+                       {"encoder_faults", c.encoder_faults},
+                       {"device_faults", c.device_faults},
+                       {"device_write_errors", c.device_write_errors},
+                       {"transitions", c.transitions},
+                       {"commands", c.commands},
+                       {"commands_refused", c.commands_refused},
+                       {"stalls", c.stalls},
+                       {"events_dropped", c.events_dropped}};
+  return j;
+}
+
+inline Json to_json(const msg::OperatingState& s) {
+  Json j;
+  header(j, s.header);
+  j["device_id"] = s.device_id;
+  j["state"] = msg::to_string(s.state);
+  j["homed"] = s.homed;
+  j["reason_code"] = msg::to_string(s.reason_code);
+  j["reason"] = std::string(s.reason_view());
+  j["device_faults"] = s.device_faults;
+  j["transitions"] = s.transitions;
+  return j;
+}
+
+inline Json to_json(const msg::OperatingStateCommand& c) {
+  Json j;
+  header(j, c.header);
+  j["device_id"] = c.device_id;
+  j["issuer_id"] = c.issuer_id;
+  j["command"] = msg::to_string(c.command);
+  return j;
+}
+
+inline Json to_json(const msg::NodeStatus& s) {
+  Json j;
+  header(j, s.header);
+  j["node_id"] = s.node_id;
+  j["kind"] = msg::to_string(s.kind);
+  j["state"] = msg::to_string(s.state);
+  j["flags"] = s.flags;
+  j["cycles"] = s.cycles;
+  j["overruns"] = s.overruns;
+  j["received"] = s.received;
+  j["lost"] = s.lost;
+  j["rejected"] = s.rejected;
+  j["deadline_missed"] = s.deadline_missed;
+  j["round_trip_p50_us"] = s.round_trip_p50_us;
+  j["round_trip_p99_us"] = s.round_trip_p99_us;
+  j["force_n"] = arr(s.force);
+  j["grasp_moment_nm"] = s.grasp_moment;
+  j["reason"] = std::string(s.reason_view());
+  return j;
+}
+
+}  // namespace cdhd::topic_tool
