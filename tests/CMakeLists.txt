@@ -69,6 +69,7 @@ add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/c
 add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_layering.sh
          $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)
 add_test(NAME cdhd_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_install.sh ${CMAKE_BINARY_DIR})
+add_test(NAME cdhd_doc_links COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_doc_links.sh ${CDHD_SOURCE_DIR})
 add_test(NAME cdhd_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_format.sh ${CDHD_SOURCE_DIR})
 
 # Transport and liveliness across processes (cdhd-master + cdhd-echo; docs/dds.md).
@@ -80,4 +81,10 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+# The topic tools and the state console against a real master and echo (docs/tools.md).
+if(TARGET cdhd-topic AND TARGET cdhd-master AND TARGET cdhd-echo)
+  add_test(NAME cdhd_topic_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_topic_tools.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(cdhd_topic_tools PROPERTIES TIMEOUT 180 ${CDHD_DDS_TEST_PROPERTIES})
+endif()
+set_tests_properties(cdhd_install PROPERTIES TIMEOUT 300)
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)

@@ -4,10 +4,12 @@
 #include <iomanip>
 #include <iostream>
 #include <numbers>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "cdhd/common/cli_checks.hpp"
 #include "cdhd/device/model.hpp"
 #include "commands.hpp"
 #include "json_out.hpp"
@@ -64,6 +66,9 @@ Vec7 pose_to_user(const Vec7& p) {
 struct ModelArgs {
   std::string config = shipped_config("default.yaml");
   std::string pose, wrench = "0,0,0,0,0,0,0", lengths, guess, definition = "whole-hand";
+  // A least-squares DPK with a larger residual says the lengths do not fit this design (the
+  // master's loop.max_dpk_residual_mm has the same default).
+  double max_residual_mm = 0.5;
 };
 
 int run_model(const ModelArgs& a) {
@@ -91,8 +96,19 @@ int run_model(const ModelArgs& a) {
     d["converged"] = r.converged;
     d["iterations"] = r.iterations;
     d["residual_mm"] = r.residual;
-    j["dpk"] = std::move(d);
+    d["max_residual_mm"] = a.max_residual_mm;
     code = s == Status::kOk ? kExitOk : kExitNotOk;
+    if (s == Status::kOk && !(r.residual <= a.max_residual_mm)) {
+      // Converged to the best fit, but no pose of this design has these lengths.
+      d["status"] = "inconsistent";
+      std::ostringstream why;
+      why << "the lengths do not fit this design: least-squares residual " << r.residual << " mm > "
+          << a.max_residual_mm << " mm (lengths of another design or a wrong "
+          << "reading?)";
+      d["error"] = why.str();
+      code = kExitNotOk;
+    }
+    j["dpk"] = std::move(d);
   } else {
     const Vec7 p = pose_from_user(parse_pose(a.pose, "--pose"));
     const auto fv = parse_numbers(a.wrench, 7, "--wrench");
@@ -197,6 +213,10 @@ void add_model_command(CLI::App& app) {
       cmd->add_option("-q,--lengths", args->lengths, "eight cable lengths (mm): solve the DPK");
   cmd->add_option("-g,--guess", args->guess,
                   "DPK warm start pose (as --pose); cold start without it");
+  cmd->add_option("--max-residual", args->max_residual_mm,
+                  "DPK: a larger least-squares residual (mm) is reported \"inconsistent\"")
+      ->check(common::finite_in(1e-6, 1e3))
+      ->capture_default_str();
   cmd->add_option("--wrench-def", args->definition, "wrench definition: whole-hand or paper")
       ->check(CLI::IsMember({"whole-hand", "paper"}));
   pose->excludes(lengths);

@@ -29,6 +29,25 @@ want = [5, -35, -8, 2, -3, 4, 25]
 assert d["converged"], d
 assert all(abs(a - b) < 1e-6 for a, b in zip(d["pose_mm_deg"], want)), d["pose_mm_deg"]
 '
+# Lengths no pose of this design has (one cable 10 mm longer): the least-squares fit is not
+# called ok, it says "inconsistent" with its residual and exits 2.
+bad=$(echo "$lengths" | "$py" -c 'import sys; q = [float(x) for x in sys.stdin.read().split(",")]; q[2] += 10; print(",".join(map(repr, q)))')
+rc=0
+out=$("$cdhd" model --lengths "$bad") || rc=$?
+[ "$rc" = 2 ] || { echo "inconsistent lengths: exit $rc, expected 2: $out" >&2; exit 1; }
+echo "$out" | "$py" -c '
+import json, sys
+d = json.load(sys.stdin)["dpk"]
+assert d["status"] == "inconsistent", d
+assert d["residual_mm"] > d["max_residual_mm"] == 0.5, d
+assert "residual" in d["error"], d
+'
+# A looser bound accepts the same fit.
+"$cdhd" model --lengths "$bad" --max-residual 50 | "$py" -c '
+import json, sys
+d = json.load(sys.stdin)["dpk"]
+assert d["status"] == "ok", d
+'
 fails() {
   local err
   if err=$("$cdhd" "$@" 2>&1 >/dev/null); then echo "accepted: $*" >&2; exit 1; fi
