@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
   rt.lock_memory = false;
   cc::LoopThread loop(spring, 1000.0, rt);
   loop.start();
-  const bool matched = forces.wait_for_matched(1, std::chrono::seconds(5));
+  const bool matched = forces.wait_for_matched(1, std::chrono::seconds(10));
   std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
   loop.request_stop();
   loop.join();

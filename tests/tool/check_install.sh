@@ -90,7 +90,11 @@ common=(--profile cdhd.participant.loopback --domain "$domain")
   --device-name "$dev" >"$prefix/master-dds.log" 2>&1 &
 pids+=($!)
 master=$!
-"$ex/pose_logger/pose_logger" "${common[@]}" --device "$dev" --duration 3 --every 500 \
+for _ in $(seq 200); do  # up to 20 s for the master to come up on a loaded machine
+  grep -q "loop thread" "$prefix/master-dds.log" 2>/dev/null && break
+  sleep 0.1
+done
+"$ex/pose_logger/pose_logger" "${common[@]}" --device "$dev" --duration 6 --every 500 \
   >"$prefix/pose_logger.log" 2>&1 &
 pids+=($!)
 logger=$!

@@ -550,7 +550,7 @@ int cmd_hz(const Common& c, const std::string& topic, double duration_s, double 
   std::array<std::uint64_t, kSlots> last_seq{};
   std::uint64_t window_samples = 0, total = 0, gaps = 0, lost = 0, window_gaps = 0, window_lost = 0;
   std::int64_t last_rx = 0;
-  double max_dt_s = 0.0;
+  double max_dt_s = 0.0, total_max_dt_s = 0.0;
   auto window_start = Clock::now();
   const auto start = window_start;
   auto report = [&](bool final) {
@@ -562,7 +562,7 @@ int cmd_hz(const Common& c, const std::string& topic, double duration_s, double 
     j["rate_hz"] = span > 0 ? static_cast<double>(final ? total : window_samples) / span : 0.0;
     j["gaps"] = final ? gaps : window_gaps;
     j["lost"] = final ? lost : window_lost;
-    j["max_interval_ms"] = 1e3 * max_dt_s;
+    j["max_interval_ms"] = 1e3 * (final ? total_max_dt_s : max_dt_s);
     if (final) j["duration_s"] = span;
     print_line(j);
   };
@@ -571,7 +571,10 @@ int cmd_hz(const Common& c, const std::string& topic, double duration_s, double 
       [&](Json, std::size_t slot, std::uint64_t seq) {
         std::lock_guard<std::mutex> lock(m);
         const std::int64_t now = cc::monotonic_ns();
-        if (last_rx != 0) max_dt_s = std::max(max_dt_s, 1e-9 * static_cast<double>(now - last_rx));
+        if (last_rx != 0) {
+          max_dt_s = std::max(max_dt_s, 1e-9 * static_cast<double>(now - last_rx));
+          total_max_dt_s = std::max(total_max_dt_s, max_dt_s);
+        }
         last_rx = now;
         if (slot < kSlots) {
           const std::uint64_t prev = last_seq[slot];
