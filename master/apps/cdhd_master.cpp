@@ -234,6 +234,23 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                               {"deadline_missed", tc.deadline_missed}});
     }
   }
+  // What a user would have wanted to be told (also in the JSON as "warnings").
+  nlohmann::json warnings = nlohmann::json::array();
+  if (c.transitions == 0 && loop.state() != msg::OperatingStateKind::kEnabled) {
+    warnings.push_back(
+        "the run ended without ever being enabled: no force was rendered (--enable, "
+        "enable_on_start, or `cdhd state enable --device NAME`)");
+  }
+  if (dds != nullptr && !dds->unknown_source_ids().empty()) {
+    std::string ids;
+    for (const std::uint32_t id : dds->unknown_source_ids())
+      ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+    warnings.push_back("force samples from source id(s) " + ids +
+                       " not in the config's sources were ignored (give the source a "
+                       "configured --source-id, or add it under sources:)");
+  }
+  for (const auto& w : warnings) spdlog::warn("summary: {}", w.get<std::string>());
+  js["warnings"] = warnings;
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << js.dump(2) << "\n";
