@@ -86,5 +86,7 @@ if(TARGET cdhd-topic AND TARGET cdhd-master AND TARGET cdhd-echo)
   add_test(NAME cdhd_topic_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_topic_tools.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(cdhd_topic_tools PROPERTIES TIMEOUT 180 ${CDHD_DDS_TEST_PROPERTIES})
 endif()
-set_tests_properties(cdhd_install PROPERTIES TIMEOUT 300)
+# Builds the three examples against the install tree: minutes on a cold ccache and a busy
+# machine, ~30 s warm.
+set_tests_properties(cdhd_install PROPERTIES TIMEOUT 600)
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)

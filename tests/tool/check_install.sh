@@ -56,7 +56,7 @@ grep -q '"status": "ok"' <<<"$out" || fail "installed cdhd model: $out"
 grep -q "summary:" "$prefix/master.log" || fail "no summary"
 
 # The examples, each a standalone CMake project, built against the install tree only (one
-# configure of the three, ccache when present; paths relative to the prefix so it hits).
+# configure of the three, no optimisation (the quickest compile), ccache when present).
 mkdir -p "$prefix/ex"
 cat >"$prefix/ex/CMakeLists.txt" <<CM
 cmake_minimum_required(VERSION 3.22)
@@ -68,7 +68,7 @@ CM
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 export CCACHE_BASEDIR=$prefix CCACHE_NOHASHDIR=1
-cmake -S "$prefix/ex" -B "$prefix/ex/build" -DCMAKE_BUILD_TYPE=Release \
+cmake -S "$prefix/ex" -B "$prefix/ex/build" -DCMAKE_BUILD_TYPE= \
   -DCMAKE_PREFIX_PATH="$prefix" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF "${launcher[@]}" \
   >"$prefix/examples-configure.log" 2>&1 || fail "examples: configure against the install tree"
 cmake --build "$prefix/ex/build" -j2 >"$prefix/examples-build.log" 2>&1 ||
