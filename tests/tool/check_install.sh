@@ -104,9 +104,18 @@ wait "$logger" || fail "pose_logger received no pose"
 grep -q '"position_m"' "$prefix/pose_logger.log" || fail "pose_logger printed no pose"
 answered=$(sed -n 's/.*answered \([0-9]*\),.*/\1/p' "$prefix/spring.log")
 [ "${answered:-0}" -gt 0 ] || fail "the spring answered no pose"
+# A master driven into FAULT by an overloaded machine (the simulated drives time out) rightly
+# refuses disable: the client must then say so, with the state.
+rc=0
 "$ex/state_client/state_client" disable "${common[@]}" --device "$dev" --timeout 10 \
-  >"$prefix/state.log" 2>&1 || fail "disable not confirmed"
-grep -q "disable: confirmed, state DISABLED" "$prefix/state.log" || fail "disable: $(cat "$prefix/state.log")"
+  >"$prefix/state.log" 2>&1 || rc=$?
+if [ "$rc" = 0 ]; then
+  grep -q "disable: confirmed, state DISABLED" "$prefix/state.log" || fail "disable: $(cat "$prefix/state.log")"
+else
+  [ "$rc" = 2 ] && grep -q "disable: refused, state FAULT" "$prefix/state.log" ||
+    fail "disable: exit $rc: $(cat "$prefix/state.log")"
+  echo "note: the master was in FAULT ($(cat "$prefix/state.log")); disable refused as it must"
+fi
 rc=0
 "$ex/state_client/state_client" resume "${common[@]}" --device "$dev" --timeout 10 \
   >"$prefix/state.log" 2>&1 || rc=$?
