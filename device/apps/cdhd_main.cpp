@@ -51,16 +51,17 @@ int main(int argc, char** argv) {
     return exec_topic_tool(argc, argv);
   }
   CLI::App app{"cdhd: model, workspace and design tools for the 7-DOF cable haptic device"};
-  cdhd::common::add_version_flag(app, "cdhd");
-  app.require_subcommand(1);
-  cdhd::tool::add_model_command(app);
-  cdhd::tool::add_workspace_commands(app);
-  // Listed for --help; run by cdhd-topic (above).
-  app.add_subcommand("topic", "list | echo | hz | info TOPIC: the DDS topics (runs cdhd-topic)");
-  app.add_subcommand("state",
-                     "enable | disable | pause | resume | home | clear-fault --device NAME: "
-                     "command a master (runs cdhd-topic)");
   try {
+    cdhd::common::add_version_flag(app, "cdhd");
+    app.require_subcommand(1);
+    // The defaults name shipped configs: a missing deploy directory throws here already.
+    cdhd::tool::add_model_command(app);
+    cdhd::tool::add_workspace_commands(app);
+    // Listed for --help; run by cdhd-topic (above).
+    app.add_subcommand("topic", "list | echo | hz | info TOPIC: the DDS topics (runs cdhd-topic)");
+    app.add_subcommand("state",
+                       "enable | disable | pause | resume | home | clear-fault --device NAME: "
+                       "command a master (runs cdhd-topic)");
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);

@@ -128,8 +128,8 @@ echo "examples: spring answered $answered poses, master accepted $accepted; stat
 
 # A missing deploy directory is a clear error, not a crash.
 mv "$prefix/share/cdhd" "$prefix/share/cdhd.moved"
-if "$prefix/bin/cdhd" model --pose 0,0,0,0,0,0,27.5 >"$prefix/err.log" 2>&1; then
-  fail "ran without its deploy directory"
-fi
+rc=0
+"$prefix/bin/cdhd" model --pose 0,0,0,0,0,0,27.5 >"$prefix/err.log" 2>&1 || rc=$?
+[ "$rc" = 1 ] || fail "without its deploy directory: exit $rc, expected 1 (an error, not a crash)"
 grep -q "deploy directory not found" "$prefix/err.log" || fail "unclear error: $(cat "$prefix/err.log")"
 echo "ok: installed stack and SDK run from $prefix"
