@@ -1,9 +1,17 @@
 # cdhd_remote: slave-robot mapper, simulated slave robot, virtual-environment renderer,
 # and the minimal echo force source.
-cdhd_add_module(cdhd_remote DEPS cdhd_dds)
+# The virtual environment reads meshes through assimp (Debian libassimp-dev) and places the
+# fingertips with the device model (cdhd_device, no DDS).
+find_package(assimp REQUIRED)
+cdhd_add_module(cdhd_remote DEPS cdhd_dds cdhd_device assimp::assimp)
 
 # cdhd-echo: test force source / round-trip peer.
 add_executable(cdhd-echo apps/cdhd_echo.cpp)
 target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11)
 
-install(TARGETS cdhd-echo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# cdhd-virtual-env: the virtual-environment renderer (docs/virtual_env.md).
+add_executable(cdhd-virtual-env apps/cdhd_virtual_env.cpp)
+target_link_libraries(cdhd-virtual-env PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+install(TARGETS cdhd-echo cdhd-virtual-env RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)

@@ -1,0 +1,196 @@
+// `cdhd-virtual-env`: the virtual-environment renderer. Reads <device>/measured_cp, renders the
+// handle tool point and both fingertips against the scene with god-object proxies on a 1 kHz
+// loop thread, and writes <device>/servo_cf, <name>/contacts and <name>/status
+// (docs/virtual_env.md).
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/device/geometry.hpp>
+#include <cdhd/remote/virtual_env.hpp>
+#include <chrono>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace {
+
+const CLI::Validator kNonNegative =
+    cdhd::common::finite_number("a finite number >= 0", [](double v) { return v >= 0.0; });
+const CLI::Validator kPositive =
+    cdhd::common::finite_number("a finite number > 0", [](double v) { return v > 0.0; });
+
+std::string resolve_geometry(const std::string& name) {
+  if (std::filesystem::exists(name)) return name;
+  return cdhd::device::shipped_config(name);
+}
+
+nlohmann::json summary_json(const cdhd::remote::VirtualEnvStats& s,
+                            const cdhd::remote::VirtualEnvNode& node, double seconds,
+                            const std::string& ending) {
+  return {
+      {"node", "cdhd-virtual-env"},
+      {"name", node.config().name},
+      {"device", node.config().device},
+      {"source_id", node.config().source_id},
+      {"scene", node.scene().origin},
+      {"objects", node.scene().objects.size()},
+      {"triangles", node.scene().triangle_count()},
+      {"duration_s", seconds},
+      {"ending", ending},
+      {"state", std::string(cdhd::common::msg::to_string(s.state))},
+      {"cycles", s.cycles},
+      {"overruns", s.overruns},
+      {"poses", s.poses},
+      {"rejected", s.rejected},
+      {"foreign_poses", s.foreign_poses},
+      {"commands", s.commands},
+      {"contact_sets", s.contact_sets},
+      {"statuses", s.statuses},
+      {"silences", s.silences},
+      {"contacts", s.contact_onsets},
+      {"contact_cycles", s.contact_cycles},
+      {"grasp_cycles", s.grasp_cycles},
+      {"max_force_n", s.max_force},
+      {"max_grasp_moment_nm", s.max_grasp_moment},
+  };
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = cdhd::common::block_termination_signals();
+
+  CLI::App app{
+      "cdhd-virtual-env: virtual-environment renderer (proxy contacts of the handle and both "
+      "fingertips against a scene; servo_cf, contacts and status)"};
+  cdhd::common::DdsCli dds;
+  cdhd::common::add_dds_options(app, dds);
+  cdhd::remote::VirtualEnvConfig config;
+  std::string scene_path;
+  std::string geometry = "default.yaml";
+  std::string summary_file;
+  double duration_s = 0.0;
+  double hold_s = std::chrono::duration<double>(config.hold).count();
+  bool print_keys = false;
+  app.add_option("--scene", scene_path,
+                 "scene file (YAML; default: the shipped <deploy>/scenes/default.yaml)");
+  app.add_option("--geometry", geometry,
+                 "device config (a path, or a config shipped in deploy/configs): places the "
+                 "fingertips")
+      ->capture_default_str();
+  app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  app.add_option("--device-id", config.device_id,
+                 "render only poses of this device id (default: derived from --device)");
+  app.add_option("--name", config.name, "environment name: <name>/contacts, <name>/status")
+      ->capture_default_str();
+  app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
+      ->capture_default_str();
+  app.add_flag("--light-qos", config.light_qos,
+               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
+  app.add_option("--rate", config.rate_hz, "loop rate [Hz]")
+      ->check(CLI::Range(100.0, 4000.0))
+      ->capture_default_str();
+  app.add_option("--status-rate", config.status_rate_hz, "<name>/status rate [Hz]")
+      ->check(kPositive)
+      ->capture_default_str();
+  app.add_option("--hold", hold_s,
+                 "measured_cp silent for longer than this [s]: master lost, fade the force out")
+      ->check(kPositive)
+      ->capture_default_str();
+  app.add_option("--fade", config.fade_s, "force fade out / in time [s]")
+      ->check(kPositive)
+      ->capture_default_str();
+  app.add_option("--max-force", config.max_force, "force norm limit [N]")
+      ->check(kPositive)
+      ->capture_default_str();
+  app.add_option("--rt-priority", config.realtime.priority,
+                 "SCHED_FIFO priority of the loop thread (0: normal scheduling)")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
+  app.add_option("--cpu", config.realtime.cpu, "pin the loop thread to this CPU (-1: no pinning)")
+      ->check(CLI::Range(-1, 1023))
+      ->capture_default_str();
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
+      ->check(kNonNegative);
+  app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
+  app.add_flag("--scene-keys", print_keys, "print the scene file keys (Markdown) and exit");
+  CLI11_PARSE(app, argc, argv);
+  config.hold =
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
+
+  if (print_keys) {
+    std::cout << cdhd::remote::scene_keys();
+    return 0;
+  }
+
+  try {
+    config.validate();
+    if (scene_path.empty()) scene_path = cdhd::remote::default_scene_path();
+    cdhd::remote::Scene scene = cdhd::remote::load_scene(scene_path);
+    const cdhd::device::Geometry g = cdhd::device::load_geometry(resolve_geometry(geometry));
+    spdlog::info("cdhd-virtual-env: scene {}: {} objects, {} triangles; device {} ({})", scene_path,
+                 scene.objects.size(), scene.triangle_count(), geometry, g.spec().name);
+    cdhd::common::Participant participant(
+        cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name));
+    cdhd::remote::VirtualEnvNode node(participant, config, std::move(scene), g);
+    node.start();
+    const std::string rt = cdhd::common::describe_refusals(config.realtime, node.loop().realtime());
+    if (!rt.empty()) spdlog::warn("cdhd-virtual-env: {}", rt);
+    spdlog::info(
+        "cdhd-virtual-env: '{}' rendering {}/measured_cp -> {}/servo_cf (source {}), "
+        "{}/contacts, {}/status at {} Hz on domain {} ({})",
+        config.name, config.device, config.device, config.source_id, config.name, config.name,
+        config.rate_hz, participant.domain_id(), dds.profile);
+
+    const auto start = std::chrono::steady_clock::now();
+    auto state = cdhd::common::msg::NodeState::kStarting;
+    int sig = 0;
+    while (true) {
+      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(100));
+      if (sig != 0) break;
+      const cdhd::remote::VirtualEnvStats s = node.stats();
+      if (s.state != state) {
+        if (s.state == cdhd::common::msg::NodeState::kHolding) {
+          spdlog::warn(
+              "cdhd-virtual-env: {}/measured_cp silent beyond the hold (master lost?): force "
+              "faded out",
+              config.device);
+        } else {
+          spdlog::info("cdhd-virtual-env: {} ({} poses rendered)",
+                       cdhd::common::msg::to_string(s.state), s.poses);
+        }
+        state = s.state;
+      }
+      if (duration_s > 0.0 &&
+          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
+        break;
+      }
+    }
+    node.stop();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const cdhd::remote::VirtualEnvStats s = node.stats();
+    spdlog::info(
+        "cdhd-virtual-env: {}; {} cycles, {} poses rendered ({} rejected, {} foreign), {} "
+        "commands, {} contacts ({} cycles in contact, {} grasping), max force {:.2f} N, max "
+        "grasp moment {:.3f} N*m, {} master silences, {} overruns",
+        sig != 0 ? "signal received" : "duration reached", s.cycles, s.poses, s.rejected,
+        s.foreign_poses, s.commands, s.contact_onsets, s.contact_cycles, s.grasp_cycles,
+        s.max_force, s.max_grasp_moment, s.silences, s.overruns);
+    if (!summary_file.empty()) {
+      std::ofstream out(summary_file);
+      out << summary_json(s, node, seconds, sig != 0 ? "signal" : "duration").dump(2) << "\n";
+      if (!out) throw std::runtime_error("cannot write the summary file '" + summary_file + "'");
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "cdhd-virtual-env: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
