@@ -12,9 +12,9 @@ tool_point: [0, 0, 0]          # m, platform frame: the handle touches with its 
 materials:
   - {name: tray,   stiffness: 1500, damping: 2.0, static_friction: 0.5, dynamic_friction: 0.35}
   - {name: tissue, stiffness: 600,  damping: 1.5, static_friction: 0.6, dynamic_friction: 0.4}
-  - {name: sponge, stiffness: 300,  damping: 1.0, static_friction: 0.8, dynamic_friction: 0.6}
+  - {name: sponge, stiffness: 150,  damping: 1.0, static_friction: 0.8, dynamic_friction: 0.6}
   - {name: vessel, stiffness: 800,  damping: 1.5, static_friction: 0.2, dynamic_friction: 0.1}
-  - {name: bone,   stiffness: 2000, damping: 2.5, static_friction: 0.2, dynamic_friction: 0.15}
+  - {name: bone,   stiffness: 1200, damping: 2.0, static_friction: 0.2, dynamic_friction: 0.15}
 
 objects:
   - name: tray                 # under the hand: touched at the bottom of the z motion
@@ -27,7 +27,7 @@ objects:
     mesh: tissue_patch.obj     # relative to this file; in mm, hence the scale
     scale: 0.001
     material: tissue
-    position: [0.047, 0.022, -0.009]
+    position: [0.050, 0.022, -0.009]
     rpy_deg: [0, -90, 0]       # the patch's +z towards -x
   - name: sponge               # deformable object between the fingertips: the pinch
     shape: sphere
@@ -44,5 +44,5 @@ objects:
   - name: bone                 # a hard box on the F2 (-x) side
     shape: box
     material: bone
-    position: [-0.060, 0.022, -0.009]
+    position: [-0.063, 0.022, -0.009]
     half_extents: [0.010, 0.020, 0.020]

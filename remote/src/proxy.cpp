@@ -1,6 +1,8 @@
 // God-object proxy of one contact point.
 #include "cdhd/remote/proxy.hpp"
 
+#include <Eigen/LU>
+#include <array>
 #include <cmath>
 
 namespace cdhd::remote {
@@ -55,8 +57,12 @@ ProxyResult ProxyPoint::step(const Scene& scene, const Vec3& point, const Vec3& 
   SegmentHit h2;
   int o2 = -1;
   Vec3 q;
+  std::array<Vec3, 3> normals{n1, Vec3::Zero(), Vec3::Zero()};
+  std::array<int, 3> objects{o1, -1, -1};
   if (move(scene, p, g1, q, h2, o2)) {
     r.constraints = 2;
+    normals[1] = h2.normal;
+    objects[1] = o2;
     Vec3 dir = n1.cross(h2.normal);
     const double len = dir.norm();
     if (len < 1e-9) {
@@ -68,7 +74,11 @@ ProxyResult ProxyPoint::step(const Scene& scene, const Vec3& point, const Vec3& 
       SegmentHit h3;
       int o3 = -1;
       Vec3 s;
-      if (move(scene, q, g2, s, h3, o3)) r.constraints = 3;
+      if (move(scene, q, g2, s, h3, o3)) {
+        r.constraints = 3;
+        normals[2] = h3.normal;
+        objects[2] = o3;
+      }
       free_goal = s;
     }
   } else {
@@ -109,7 +119,40 @@ ProxyResult ProxyPoint::step(const Scene& scene, const Vec3& point, const Vec3& 
 
   proxy_ = final_proxy;
   r.proxy = final_proxy;
-  r.force = mat.stiffness * (final_proxy - point) - mat.damping * velocity;
+  // The spring acts from the surface (the proxy less its stand-off), so the force is k times
+  // the penetration exactly.
+  r.force = mat.stiffness * (final_proxy - eps * n1 - point) - mat.damping * velocity;
+  if (r.constraints > 1) {
+    // An edge or a corner, possibly of two objects of different materials: split the
+    // proxy's offset along the constraint normals, each with its own stiffness (damping: the
+    // largest of them).
+    const int nc = r.constraints;
+    const Vec3 delta = final_proxy - point;
+    Eigen::Matrix3d gram = Eigen::Matrix3d::Identity();
+    Vec3 rhs = Vec3::Zero();
+    for (int i = 0; i < nc; ++i) {
+      for (int j = 0; j < nc; ++j) {
+        gram(i, j) = normals[static_cast<std::size_t>(i)].dot(normals[static_cast<std::size_t>(j)]);
+      }
+      rhs[i] = delta.dot(normals[static_cast<std::size_t>(i)]);
+    }
+    const double det = gram.determinant();
+    if (std::abs(det) > 1e-6) {
+      const Vec3 a = gram.inverse() * rhs;  // (3x3 fixed size: no allocation)
+      Vec3 along = delta;                   // what the normals do not explain (line direction)
+      Vec3 f = Vec3::Zero();
+      double b = 0.0;
+      for (int i = 0; i < nc; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        const Material& mi =
+            scene.materials[scene.objects[static_cast<std::size_t>(objects[k])].material];
+        along -= a[i] * normals[k];
+        f += mi.stiffness * std::max(0.0, a[i] - eps) * normals[k];
+        b = std::max(b, mi.damping);
+      }
+      r.force = f + mat.stiffness * along - b * velocity;
+    }
+  }
   return r;
 }
 

@@ -22,6 +22,10 @@ using common::ConfigError;
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Casts accept a crossing up to this fraction (and report it at 1): an end point that the
+// inside test puts on or just inside a surface is hit, never missed by rounding (a missed
+// crossing would let the proxy in, and a point inside leaves freely).
+constexpr double kEnd = 1.0 + 1e-9;
 
 // Slab test of the segment a + t d, t in [t0, t1], against an axis-aligned box. Narrows
 // [t0, t1] to the overlap; `axis` gets the axis of the entering slab (-1: started inside).
@@ -61,9 +65,9 @@ bool cast_sphere(const Vec3& a, const Vec3& d, const Vec3& c, double r, double& 
   const double disc = bb * bb - aa * cc;
   if (disc < 0.0) return false;
   const double tt = (-bb - std::sqrt(disc)) / aa;
-  if (tt < 0.0 || tt > 1.0) return false;
-  t = tt;
-  n = (m + tt * d) / r;
+  if (tt < 0.0 || tt > kEnd) return false;
+  t = std::min(tt, 1.0);
+  n = (m + t * d).normalized();
   return true;
 }
 
@@ -79,11 +83,11 @@ bool cast_cylinder_side(const Vec3& a, const Vec3& d, double r, double l, double
   const double disc = bb * bb - aa * cc;
   if (disc < 0.0) return false;
   const double tt = (-bb - std::sqrt(disc)) / aa;
-  if (tt < 0.0 || tt > 1.0) return false;
-  const Vec3 p = a + tt * d;
+  if (tt < 0.0 || tt > kEnd) return false;
+  const Vec3 p = a + std::min(tt, 1.0) * d;
   if (p.z() < -l || p.z() > l) return false;
-  t = tt;
-  n = Vec3(p.x(), p.y(), 0.0) / r;
+  t = std::min(tt, 1.0);
+  n = Vec3(p.x(), p.y(), 0.0).normalized();
   return true;
 }
 
@@ -211,7 +215,7 @@ bool TriangleMesh::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) c
   while (top > 0) {
     const Node& node = nodes_[static_cast<std::size_t>(stack[--top])];
     double t0 = 0.0;
-    double t1 = std::min(1.0, best);
+    double t1 = std::min(kEnd, best);
     if (!clip_box(a, d, node.box.min(), node.box.max(), t0, t1)) continue;
     if (node.left < 0) {
       for (std::uint32_t k = 0; k < node.count; ++k) {
@@ -226,8 +230,8 @@ bool TriangleMesh::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) c
         const Vec3 q = s.cross(tri.e1);
         const double v = d.dot(q) * inv;
         if (v < -kTol || u + v > 1.0 + kTol) continue;
-        const double t = tri.e2.dot(q) * inv;
-        if (t < 0.0 || t > 1.0 || t >= best) continue;
+        const double t = std::min(tri.e2.dot(q) * inv, kEnd);
+        if (t < 0.0 || t >= kEnd || t >= best) continue;
         best = t;
         best_tri = &tri;
       }
@@ -237,8 +241,8 @@ bool TriangleMesh::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) c
     stack[top++] = node.right;
   }
   if (best_tri == nullptr) return false;
-  hit.t = best;
-  hit.point = a + best * d;
+  hit.t = std::min(best, 1.0);
+  hit.point = a + hit.t * d;
   hit.normal = best_tri->n.dot(d) <= 0.0 ? best_tri->n : Vec3(-best_tri->n);
   return true;
 }
@@ -293,7 +297,7 @@ bool SceneObject::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) co
   bool found = false;
   switch (shape) {
     case ShapeKind::kPlane:
-      if (al.z() > 0.0 && bl.z() < 0.0) {
+      if (al.z() > 0.0 && bl.z() <= 0.0) {
         t = al.z() / (al.z() - bl.z());
         n = Vec3::UnitZ();
         found = true;
@@ -307,10 +311,10 @@ bool SceneObject::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) co
       const Vec3 hi = half_extents;
       if ((al.array() >= lo.array()).all() && (al.array() <= hi.array()).all()) break;  // inside
       double t0 = 0.0;
-      double t1 = 1.0;
+      double t1 = kEnd;
       int axis = -1;
       if (clip_box(al, d, lo, hi, t0, t1, &axis) && axis >= 0) {
-        t = t0;
+        t = std::min(t0, 1.0);
         n = Vec3::Zero();
         n[axis] = d[axis] > 0.0 ? -1.0 : 1.0;
         found = true;
@@ -332,7 +336,7 @@ bool SceneObject::segment_cast(const Vec3& a, const Vec3& b, SegmentHit& hit) co
           n = nn;
         }
       }
-      if (best <= 1.0) {
+      if (best <= 1.0) {  // (the casts clamp to 1)
         t = best;
         found = true;
       }

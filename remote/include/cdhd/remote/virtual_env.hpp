@@ -160,6 +160,8 @@ class VirtualEnvTask final : public common::CyclicTask {
 
   [[nodiscard]] VirtualEnvStats stats() const noexcept;
   [[nodiscard]] const HandRenderer& renderer() const noexcept { return renderer_; }
+  /// The last force command posted (loop thread, or a test running the cycles itself).
+  [[nodiscard]] const common::msg::ForceCommand& last_command() const noexcept { return command_; }
 
  private:
   void post_status(std::int64_t now_ns, const common::msg::LoopTiming& timing) noexcept;
