@@ -35,6 +35,10 @@ if(FASTDDS_CLI)
 endif()
 cdhd_add_test_suite(dds DEPS cdhd_dds cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 cdhd_add_test_suite(remote DEPS cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
+if(TARGET cdhd_remote_tests)
+  # The virtual environment's CLI tests start the executable.
+  add_dependencies(cdhd_remote_tests cdhd-virtual-env)
+endif()
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.

@@ -243,6 +243,7 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
   } else if (have_pose_ && !lost_ && now_ns - last_pose_ns_ > hold_ns_) {
     lost_ = true;  // the master is gone: fade out from the last wrench, forget the contacts
     zero_sent_ = false;
+    zero_repeats_ = 0;
     silences_.fetch_add(1, std::memory_order_relaxed);
     renderer_.reset();
     in_contact_ = {};
@@ -267,7 +268,9 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
     commands_.fetch_add(1, std::memory_order_relaxed);
     atomic_max(max_force_, w.head<3>().norm());
     atomic_max(max_grasp_, std::abs(w[6]));
-    if (lost_ && weight_ <= 0.0) zero_sent_ = true;
+    // Faded out: the zero command goes out kZeroRepeats times (best effort: one may be lost),
+    // then the node stops commanding until poses return.
+    if (lost_ && weight_ <= 0.0 && ++zero_repeats_ >= kZeroRepeats) zero_sent_ = true;
   }
 
   contact_set_.header.stamp_ns = 0;

@@ -378,7 +378,7 @@ TEST_F(VirtualEnvTaskTest, ForceFadesOutOnMasterLossAndBackIn) {
   EXPECT_EQ(task->stats().commands, commands_before) << "no answers without poses";
   double previous = f_full;
   int fading = 0;
-  for (int c = 0; c < 100; ++c) {
+  for (int c = 0; c < 120; ++c) {
     task->cycle(now += period, timing);
     const msg::ForceCommand& cmd = task->last_command();
     const double f = std::hypot(cmd.force[0], cmd.force[1], cmd.force[2]);
@@ -389,6 +389,8 @@ TEST_F(VirtualEnvTaskTest, ForceFadesOutOnMasterLossAndBackIn) {
   }
   EXPECT_EQ(previous, 0.0);
   EXPECT_NEAR(fading, fade_cycles, 2);
+  EXPECT_EQ(task->stats().commands - commands_before, static_cast<std::uint64_t>(fading) + 20u)
+      << "the fade, then the zero command 20 times (best effort)";
   const remote::VirtualEnvStats lost = task->stats();
   EXPECT_EQ(lost.state, msg::NodeState::kHolding);
   EXPECT_NE(lost.flags & msg::kNodeMasterLost, 0u);

@@ -187,6 +187,8 @@ class VirtualEnvTask final : public common::CyclicTask {
   bool have_pose_ = false;
   bool lost_ = false;
   bool zero_sent_ = true;  // while lost: the faded-out zero command went out
+  int zero_repeats_ = 0;
+  static constexpr int kZeroRepeats = 20;
   double weight_ = 0.0;
   std::uint64_t cycle_count_ = 0;
   std::array<bool, kHandPoints> in_contact_{};
