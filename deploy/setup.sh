@@ -5,6 +5,7 @@ packages=(
   build-essential cmake git pkg-config
   libfastrtps-dev fastddsgen fastdds-tools
   libeigen3-dev libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
+  libassimp-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   cyclonedds-tools python3 python3-matplotlib iproute2 procps
 )
