@@ -7,3 +7,22 @@ add_executable(cdhd-echo apps/cdhd_echo.cpp)
 target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11)
 
 install(TARGETS cdhd-echo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+# cdhd_monitor (src/monitor*.cpp): the live view's library, kept out of cdhd_remote so the
+# force-source nodes link neither the web server nor the device model. cdhd-monitor serves
+# the page in deploy/monitor with the scripts of libjs-three and libjs-chart.js.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+get_target_property(cdhd_remote_sources cdhd_remote SOURCES)
+set(cdhd_monitor_sources ${cdhd_remote_sources})
+list(FILTER cdhd_remote_sources EXCLUDE REGEX "/src/monitor[^/]*\\.cpp$")
+list(FILTER cdhd_monitor_sources INCLUDE REGEX "/src/monitor[^/]*\\.cpp$")
+set_property(TARGET cdhd_remote PROPERTY SOURCES ${cdhd_remote_sources})
+add_library(cdhd_monitor ${cdhd_monitor_sources})
+target_include_directories(cdhd_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(cdhd_monitor PUBLIC cdhd_dds cdhd_device nlohmann_json::nlohmann_json
+                      PRIVATE PkgConfig::CPPHTTPLIB)
+add_executable(cdhd-monitor apps/cdhd_monitor.cpp)
+target_link_libraries(cdhd-monitor PRIVATE cdhd_monitor CLI11::CLI11)
+install(TARGETS cdhd-monitor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/monitor DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)

@@ -34,7 +34,7 @@ if(FASTDDS_CLI)
   set(CDHD_DDS_TEST_PROPERTIES FIXTURES_REQUIRED fastdds_shm)
 endif()
 cdhd_add_test_suite(dds DEPS cdhd_dds cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
-cdhd_add_test_suite(remote DEPS cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
+cdhd_add_test_suite(remote DEPS cdhd_remote cdhd_monitor PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.

@@ -1,0 +1,289 @@
+// `cdhd-monitor`: a live view of the running system in a web browser (docs/monitor.md).
+// Subscribes to the device's topics and the configured nodes' ones (never in the 1 kHz
+// path: every sample is queued by the DDS layer and taken at the display rate), decimates to
+// 30-60 Hz keeping each window's extremes, computes the device's points in the live pose
+// from the loaded design, and serves one page (three.js, chart.js from the Debian packages)
+// with a server-sent-event stream. State buttons need the start-up token.
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/clock.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/deploy_paths.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/device/geometry.hpp>
+#include <cdhd/device/workspace_model.hpp>
+#include <cdhd/remote/monitor_node.hpp>
+#include <cdhd/remote/monitor_server.hpp>
+#include <cdhd/remote/monitor_state.hpp>
+#include <chrono>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+namespace {
+
+namespace msg = cdhd::common::msg;
+using nlohmann::json;
+
+std::string dump(const json& j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+/// The useful-workspace boundary of the design, computed once on a background thread at the
+/// lowest CPU priority (the same computation as `cdhd workspace volume --ply`).
+class WorkspaceMesh {
+ public:
+  WorkspaceMesh(const cdhd::device::Geometry* g, int subdivisions) {
+    if (g == nullptr || subdivisions <= 0) {
+      body_ = dump(
+          {{"status", "off"}, {"message", g == nullptr ? "no geometry loaded" : "--workspace 0"}});
+      return;
+    }
+    body_ = dump({{"status", "computing"}});
+    thread_ = std::thread([this, g, subdivisions] { compute(*g, subdivisions); });
+  }
+  ~WorkspaceMesh() {
+    if (thread_.joinable()) thread_.join();
+  }
+  std::string body() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return body_;
+  }
+
+ private:
+  void compute(const cdhd::device::Geometry& g, int n) {
+    // Lowest priority for this thread only (Linux: a thread id is a process id here).
+    (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+    json j;
+    try {
+      cdhd::device::VolumeOptions base;
+      base.subdivisions = n;
+      base.threads = 1;
+      const cdhd::device::VolumeOptions opt = cdhd::device::frame_volume_options(g, base);
+      const cdhd::device::OrientationRanges ranges;  // ±15°, ρ 20-35°: the useful workspace
+      const cdhd::device::VolumeResult r = cdhd::device::useful_volume(g, ranges, opt);
+      j = cdhd::remote::workspace_mesh_json(r);
+      j["subdivisions"] = n;
+      spdlog::info("cdhd-monitor: useful workspace boundary ready ({} rays, {:.1f} s)",
+                   r.rays.size(), r.seconds);
+    } catch (const std::exception& e) {
+      j = {{"status", "failed"}, {"message", e.what()}};
+      spdlog::warn("cdhd-monitor: workspace boundary failed: {}", e.what());
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    body_ = dump(j);
+  }
+
+  mutable std::mutex mutex_;
+  std::string body_;
+  std::thread thread_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = cdhd::common::block_termination_signals();
+
+  CLI::App app{
+      "cdhd-monitor: a live view of the running system (3D device, tensions, forces, round "
+      "trips, operating state) in a web browser; docs/monitor.md"};
+  cdhd::common::DdsCli dds;
+  cdhd::common::add_dds_options(app, dds);
+  cdhd::remote::MonitorConfig config;
+  cdhd::remote::MonitorServerConfig server_config;
+  std::string geometry = "default.yaml";
+  std::string assets;
+  int workspace_n = 8;
+  double duration_s = 0.0;
+  std::string log_level = "info";
+  std::vector<std::string> envs, nodes;
+  bool no_envs = false, no_nodes = false;
+  app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  app.add_option("--device-id", config.device_id,
+                 "show only samples of this device id (default: derived from --device)");
+  app.add_option("--env", envs,
+                 "virtual environment whose <env>/contacts to show (repeatable; default: env)");
+  app.add_flag("--no-env", no_envs, "show no environment's contacts");
+  app.add_option("--node", nodes,
+                 "node whose <node>/status (NodeStatus) to show (repeatable; default: mapper, "
+                 "psm1, env)");
+  app.add_flag("--no-node", no_nodes, "show no node's status");
+  app.add_option("--geometry", geometry,
+                 "device design for the 3D view: a path or a config shipped in deploy/configs "
+                 "(the master's device.geometry); 'none': no 3D device")
+      ->capture_default_str();
+  app.add_option("--rate", config.display_rate_hz, "display rate [Hz]: frames per second")
+      ->check(cdhd::common::finite_in(1.0, 120.0))
+      ->capture_default_str();
+  app.add_option("--workspace", workspace_n,
+                 "subdivisions of the useful-workspace boundary mesh (0: none), as `cdhd "
+                 "workspace volume -n`")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
+  app.add_option("--listen", server_config.listen,
+                 "address to listen on (127.0.0.1: this machine only; 0.0.0.0: every interface)")
+      ->capture_default_str();
+  app.add_option("--port", server_config.port, "HTTP port (0: any free port)")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--token", server_config.token,
+                 "token the state buttons need (default: generated and printed)");
+  app.add_option("--assets", assets, "the page's folder (default: <deploy dir>/monitor)");
+  app.add_option("--js-dir", server_config.js_dir,
+                 "where libjs-three and libjs-chart.js are installed")
+      ->capture_default_str();
+  app.add_option("--max-streams", server_config.max_streams, "open pages at most")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
+      ->check(cdhd::common::finite_in(0.0, 1e9));
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (no_envs) {
+    config.environments.clear();
+  } else if (!envs.empty()) {
+    config.environments = envs;
+  }
+  if (no_nodes) {
+    config.nodes.clear();
+  } else if (!nodes.empty()) {
+    config.nodes = nodes;
+  }
+
+  try {
+    config.validate();
+    const bool generated = server_config.token.empty();
+    if (generated) server_config.token = cdhd::remote::random_token();
+    server_config.assets_dir = assets.empty() ? cdhd::common::deploy_file("monitor") : assets;
+
+    std::optional<cdhd::device::Geometry> g;
+    if (geometry != "none") {
+      const std::string path =
+          std::filesystem::exists(geometry) ? geometry : cdhd::device::shipped_config(geometry);
+      g = cdhd::device::load_geometry(path);
+      spdlog::info("cdhd-monitor: design '{}' from {}", g->spec().name, path);
+    }
+    const cdhd::device::Geometry* gp = g ? &*g : nullptr;
+
+    const std::int64_t start_ns = cdhd::common::monotonic_ns();
+    cdhd::remote::MonitorState state(config, gp, start_ns);
+    std::mutex state_mutex;
+
+    cdhd::common::Participant participant(cdhd::common::participant_options(dds, "cdhd-monitor"));
+    cdhd::remote::MonitorNode node(participant, config);
+    WorkspaceMesh workspace(gp, workspace_n);
+
+    const std::string cmd_topic = config.device + "/state_command";
+    cdhd::remote::MonitorServer server(
+        server_config,
+        [&] {
+          std::lock_guard<std::mutex> lock(state_mutex);
+          return dump(state.hello(cdhd::common::monotonic_ns()));
+        },
+        [&](const cdhd::remote::CommandAttempt& a) {
+          cdhd::remote::CommandRecord r;
+          r.t_ns = cdhd::common::monotonic_ns();
+          r.wall_ns = cdhd::common::wire_clock_ns();
+          r.command = a.command.substr(0, 32);
+          r.remote = a.remote;
+          cdhd::remote::CommandReply reply;
+          msg::OperatingCommandKind kind{};
+          if (!a.authorized) {
+            r.detail = "refused: no or wrong token";
+            spdlog::warn("cdhd-monitor: command '{}' from {} refused: no or wrong token", r.command,
+                         a.remote);
+          } else if (!cdhd::remote::parse_command(a.command, kind)) {
+            r.detail = "refused: unknown command";
+            reply = {400, "unknown command '" + r.command +
+                              "' (enable, disable, pause, resume, clear_fault, home)"};
+            spdlog::warn("cdhd-monitor: unknown command '{}' from {}", r.command, a.remote);
+          } else if (node.command_readers() == 0) {
+            r.detail = "not sent: no master listening";
+            reply = {503, "no master listening on " + cmd_topic};
+            spdlog::warn("cdhd-monitor: command '{}' from {} not sent: no master on {}", r.command,
+                         a.remote, cmd_topic);
+          } else if (!node.send(kind)) {
+            r.detail = "write failed";
+            reply = {500, "the DDS write failed"};
+            spdlog::error("cdhd-monitor: command '{}' from {}: write on {} failed", r.command,
+                          a.remote, cmd_topic);
+          } else {
+            r.accepted = true;
+            r.detail = "sent";
+            reply = {200, "sent '" + r.command + "' on " + cmd_topic};
+            spdlog::info("cdhd-monitor: command '{}' from {} sent on {}", r.command, a.remote,
+                         cmd_topic);
+          }
+          std::lock_guard<std::mutex> lock(state_mutex);
+          state.add_command(r);
+          return reply;
+        },
+        [&] { return workspace.body(); });
+    server.start();
+    const std::string url =
+        "http://" + server_config.listen + ":" + std::to_string(server.port()) + "/";
+    spdlog::info("cdhd-monitor: {} on domain {} ({}), serving {}", config.device,
+                 participant.domain_id(), dds.profile, url);
+    if (generated) {
+      spdlog::info("cdhd-monitor: command token {} (open {}#token={})", server_config.token, url,
+                   server_config.token);
+    }
+    if (server_config.listen != "127.0.0.1" && server_config.listen != "localhost") {
+      spdlog::warn("cdhd-monitor: listening on {}: plain HTTP, the token travels unencrypted",
+                   server_config.listen);
+    }
+
+    std::atomic<bool> stop{false};
+    std::thread frames([&] {
+      const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(1.0 / config.display_rate_hz));
+      auto next = std::chrono::steady_clock::now();
+      while (!stop.load()) {
+        next += period;
+        std::this_thread::sleep_until(next);
+        const auto now = std::chrono::steady_clock::now();
+        if (now - next > 10 * period) next = now;  // stalled: do not catch up in a burst
+        std::string text;
+        {
+          std::lock_guard<std::mutex> lock(state_mutex);
+          const std::int64_t t = cdhd::common::monotonic_ns();
+          node.pump(state, t);
+          state.set_clients(server.streams());
+          text = dump(state.frame(t));
+        }
+        server.publish(std::move(text));
+      }
+    });
+
+    const auto start = std::chrono::steady_clock::now();
+    int sig = 0;
+    while (sig == 0) {
+      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(200));
+      if (duration_s > 0.0 &&
+          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
+        break;
+      }
+    }
+    stop.store(true);
+    frames.join();
+    server.stop();
+    spdlog::info("cdhd-monitor: {}; {} frames published",
+                 sig != 0 ? "signal received" : "duration reached", server.frames_published());
+  } catch (const std::exception& e) {
+    std::cerr << "cdhd-monitor: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

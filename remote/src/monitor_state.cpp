@@ -1,0 +1,656 @@
+// The monitor's model of the running system and its JSON stream format (docs/monitor.md).
+#include "cdhd/remote/monitor_state.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cdhd/device/model.hpp>
+#include <cmath>
+#include <stdexcept>
+
+namespace cdhd::remote {
+
+namespace msg = common::msg;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kMmPerM = 1000.0;
+
+double ns_to_s(std::int64_t ns) {
+  return 1e-9 * static_cast<double>(ns);
+}
+
+template <std::size_t N>
+bool all_finite(const std::array<double, N>& a) {
+  return std::all_of(a.begin(), a.end(), [](double v) { return std::isfinite(v); });
+}
+
+template <std::size_t N>
+json array_json(const std::array<double, N>& a) {
+  json j = json::array();
+  for (double v : a) j.push_back(v);
+  return j;
+}
+
+json vec_json(const Eigen::Vector3d& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+// NaN (an empty window) as null, as JSON has no NaN.
+json num(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+
+// "Q1".."Q8", "C1".."C6" for a 0-based index.
+std::string point_name(char kind, int index) {
+  std::string s(1, kind);
+  s += std::to_string(index + 1);
+  return s;
+}
+
+json extremes_json(const Extremes& e) {
+  return json{{"min", num(e.min)}, {"max", num(e.max)}, {"last", num(e.last)}, {"n", e.count}};
+}
+
+}  // namespace
+
+void MonitorConfig::validate() const {
+  if (device.empty()) throw std::invalid_argument("monitor config: device: empty topic prefix");
+  if (!std::isfinite(display_rate_hz) || display_rate_hz < 1.0 || display_rate_hz > 120.0) {
+    throw std::invalid_argument("monitor config: display_rate_hz: must be in [1, 120] Hz");
+  }
+  for (const auto& [value, name] :
+       {std::pair{pose_stale_s, "pose_stale_s"}, std::pair{status_stale_s, "status_stale_s"},
+        std::pair{node_stale_s, "node_stale_s"}}) {
+    if (!std::isfinite(value) || value <= 0.0) {
+      throw std::invalid_argument(std::string("monitor config: ") + name + ": must be > 0 s");
+    }
+  }
+  if (history_length == 0) {
+    throw std::invalid_argument("monitor config: history_length: must be > 0");
+  }
+  for (const auto& e : environments) {
+    if (e.empty()) throw std::invalid_argument("monitor config: environments: empty name");
+  }
+  for (const auto& n : nodes) {
+    if (n.empty()) throw std::invalid_argument("monitor config: nodes: empty name");
+    // <node>/status would be the device's DeviceStatus topic, of another type.
+    if (n == device) {
+      throw std::invalid_argument("monitor config: nodes: '" + n +
+                                  "' is the device name (its status is a DeviceStatus)");
+    }
+  }
+  if (environments.size() > 16) throw std::invalid_argument("monitor config: environments: > 16");
+  if (nodes.size() > 16) throw std::invalid_argument("monitor config: nodes: > 16");
+}
+
+std::uint32_t MonitorConfig::effective_device_id() const noexcept {
+  return device_id != 0 ? device_id : msg::device_id_for(device);
+}
+
+MonitorState::MonitorState(MonitorConfig config, const device::Geometry* geometry,
+                           std::int64_t start_ns)
+    : config_(std::move(config)),
+      device_id_(config_.effective_device_id()),
+      geometry_(geometry),
+      start_ns_(start_ns) {
+  config_.validate();
+  contacts_.resize(config_.environments.size());
+  nodes_.resize(config_.nodes.size());
+}
+
+double MonitorState::seconds(std::int64_t t_ns) const noexcept {
+  return ns_to_s(t_ns - start_ns_);
+}
+
+void MonitorState::add_pose(const msg::PoseGrasp& pose, std::int64_t rx_ns) {
+  if (pose.device_id != device_id_) {
+    ++foreign_["measured_cp"];
+    return;
+  }
+  if (!all_finite(pose.position) || !all_finite(pose.orientation) || !std::isfinite(pose.grasp)) {
+    reject("measured_cp");
+    return;
+  }
+  pose_ = pose;
+  pose_rx_ns_ = rx_ns;
+  ++poses_;
+  const double v[] = {pose.position[0], pose.position[1], pose.position[2], pose.grasp};
+  pose_window_.add(v);
+}
+
+MonitorState::SourceTrack* MonitorState::source_track(std::uint32_t id) {
+  for (auto& s : sources_) {
+    if (s.id == id) return &s;
+  }
+  if (sources_.size() >= kMaxSources) {
+    ++sources_overflow_;
+    return nullptr;
+  }
+  sources_.push_back(SourceTrack{});
+  sources_.back().id = id;
+  return &sources_.back();
+}
+
+MonitorState::ForceTrack* MonitorState::force_track(std::uint32_t id) {
+  for (auto& f : forces_) {
+    if (f.id == id) return &f;
+  }
+  if (forces_.size() >= kMaxSources) {
+    ++sources_overflow_;
+    return nullptr;
+  }
+  forces_.push_back(ForceTrack{});
+  forces_.back().id = id;
+  return &forces_.back();
+}
+
+void MonitorState::add_status(const msg::DeviceStatus& status, std::int64_t rx_ns) {
+  if (status.device_id != device_id_) {
+    ++foreign_["status"];
+    return;
+  }
+  if (!all_finite(status.tensions) || !all_finite(status.wrench) ||
+      status.source_count > msg::kMaxForceSources) {
+    reject("status");
+    return;
+  }
+  status_ = status;
+  status_rx_ns_ = rx_ns;
+  ++status_samples_;
+  tension_window_.add(status.tensions);
+  const auto [lo, hi] = std::minmax_element(status.tensions.begin(), status.tensions.end());
+  tension_min_window_.add(*lo);
+  tension_max_window_.add(*hi);
+  for (std::uint32_t i = 0; i < status.source_count; ++i) {
+    const msg::SourceState& s = status.sources[i];
+    SourceTrack* t = source_track(s.source_id);
+    if (t == nullptr) continue;
+    t->weight.add(s.weight);
+    // 0: no round trip measured yet (no answer used).
+    if (s.round_trip_us > 0.0) {
+      t->round_trip.add(s.round_trip_us);
+      t->rtt_1s.add(rx_ns, s.round_trip_us);
+    }
+  }
+}
+
+void MonitorState::set_operating_state(const msg::OperatingState& state, std::int64_t rx_ns) {
+  if (state.device_id != device_id_) {
+    ++foreign_["operating_state"];
+    return;
+  }
+  const bool changed =
+      !state_ || state_->state != state.state || state_->reason_code != state.reason_code ||
+      state_->transitions != state.transitions || state_->homed != state.homed ||
+      state_->device_faults != state.device_faults || state_->reason_view() != state.reason_view();
+  state_ = state;
+  state_rx_ns_ = rx_ns;
+  if (!changed) return;
+  HistoryEntry e;
+  e.t_ns = rx_ns;
+  e.stamp_ns = state.header.stamp_ns;
+  e.state = std::string(msg::to_string(state.state));
+  e.reason = std::string(state.reason_view());
+  e.reason_code = std::string(msg::to_string(state.reason_code));
+  e.homed = state.homed;
+  e.faults = state.device_faults;
+  e.transitions = state.transitions;
+  history_.push_back(std::move(e));
+  ++history_total_;
+  while (history_.size() > config_.history_length) history_.pop_front();
+}
+
+void MonitorState::add_force(const msg::ForceCommand& force, std::int64_t rx_ns) {
+  if (!all_finite(force.force) || !all_finite(force.torque) || !std::isfinite(force.grasp_moment)) {
+    reject("servo_cf");
+    return;
+  }
+  ForceTrack* t = force_track(force.source_id);
+  if (t == nullptr) return;
+  t->last = force;
+  t->rx_ns = rx_ns;
+  ++t->samples;
+  t->norm.add(std::hypot(force.force[0], force.force[1], force.force[2]));
+}
+
+void MonitorState::add_contacts(std::size_t env, const msg::ContactSet& contacts,
+                                std::int64_t rx_ns) {
+  if (env >= contacts_.size()) return;
+  bool ok = contacts.count <= msg::kMaxContacts;
+  for (std::uint32_t i = 0; ok && i < contacts.count; ++i) {
+    const msg::Contact& c = contacts.contacts[i];
+    ok = all_finite(c.point) && all_finite(c.normal) && all_finite(c.force) &&
+         std::isfinite(c.depth);
+  }
+  if (!ok) {
+    reject("contacts");
+    return;
+  }
+  ContactTrack& t = contacts_[env];
+  t.last = contacts;
+  t.rx_ns = rx_ns;
+  ++t.samples;
+  ++t.window;
+}
+
+void MonitorState::add_node_status(std::size_t node, const msg::NodeStatus& status,
+                                   std::int64_t rx_ns) {
+  if (node >= nodes_.size()) return;
+  NodeTrack& t = nodes_[node];
+  t.last = status;
+  t.rx_ns = rx_ns;
+  ++t.samples;
+}
+
+void MonitorState::add_command(const CommandRecord& record) {
+  commands_.push_back(record);
+  ++commands_total_;
+  while (commands_.size() > config_.history_length) commands_.pop_front();
+}
+
+void MonitorState::set_dropped(const std::string& topic, std::uint64_t count) {
+  if (count > 0) dropped_[topic] = count;
+}
+
+json MonitorState::history_json(const HistoryEntry& e) const {
+  return json{{"t", seconds(e.t_ns)}, {"stamp_ns", e.stamp_ns},       {"state", e.state},
+              {"reason", e.reason},   {"reason_code", e.reason_code}, {"homed", e.homed},
+              {"faults", e.faults},   {"transitions", e.transitions}};
+}
+
+json MonitorState::command_json(const CommandRecord& c) const {
+  return json{{"t", seconds(c.t_ns)}, {"wall_ns", c.wall_ns},   {"command", c.command},
+              {"remote", c.remote},   {"accepted", c.accepted}, {"detail", c.detail}};
+}
+
+json MonitorState::points_json() const {
+  if (geometry_ == nullptr) return json{{"ok", false}, {"error", "no geometry loaded"}};
+  if (!pose_) return json{{"ok", false}, {"error", "no pose yet"}};
+  const msg::PoseGrasp& p = *pose_;
+  const Eigen::Quaterniond q(p.orientation[0], p.orientation[1], p.orientation[2],
+                             p.orientation[3]);
+  if (q.norm() < 1e-9) return json{{"ok", false}, {"error", "zero quaternion"}};
+  const Eigen::AngleAxisd aa(q.normalized());
+  device::Vec7 pose;
+  pose << p.position[0] * kMmPerM, p.position[1] * kMmPerM, p.position[2] * kMmPerM,
+      aa.axis() * aa.angle(), p.grasp;
+  device::IpkResult k;
+  const device::Status s = device::ipk(*geometry_, pose, k);
+  if (s != device::Status::kOk) {
+    return json{{"ok", false}, {"error", std::string("IPK: ") + device::to_string(s)}};
+  }
+  json c = json::array();
+  for (int i = 0; i < 6; ++i) c.push_back(vec_json(k.world.col(i) / kMmPerM));
+  json axes = json::array();  // platform frame axes X, Y, Z (unit, world frame)
+  for (int i = 0; i < 3; ++i) axes.push_back(vec_json(k.R.col(i)));
+  json lengths = json::array();
+  for (int i = 0; i < 8; ++i) lengths.push_back(k.q[i] / kMmPerM);
+  return json{{"ok", true}, {"C", c}, {"axes", axes}, {"q", lengths}};
+}
+
+json MonitorState::frame(std::int64_t now_ns) {
+  json f;
+  f["type"] = "frame";
+  f["version"] = kMonitorStreamVersion;
+  f["seq"] = ++frames_;
+  f["t"] = seconds(now_ns);
+
+  // measured_cp
+  {
+    const std::vector<Extremes> w = pose_window_.take();
+    json j;
+    j["seen"] = pose_.has_value();
+    j["samples"] = w[0].count;
+    j["total"] = poses_;
+    if (pose_) {
+      const double age = ns_to_s(now_ns - pose_rx_ns_);
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.pose_stale_s;
+      j["seq"] = pose_->header.seq;
+      j["stamp_ns"] = pose_->header.stamp_ns;
+      j["position"] = array_json(pose_->position);
+      j["orientation"] = array_json(pose_->orientation);
+      j["rho"] = pose_->grasp;
+      j["linear_velocity"] = array_json(pose_->linear_velocity);
+      j["buttons"] = pose_->buttons;
+      j["clutch"] = (pose_->buttons & msg::kButtonClutch) != 0;
+      j["presence"] = (pose_->buttons & msg::kButtonPresence) != 0;
+      if (!w[0].empty()) {
+        j["min"] = {{"position", {w[0].min, w[1].min, w[2].min}}, {"rho", w[3].min}};
+        j["max"] = {{"position", {w[0].max, w[1].max, w[2].max}}, {"rho", w[3].max}};
+      }
+    } else {
+      j["fresh"] = false;
+    }
+    f["pose"] = std::move(j);
+  }
+  f["points"] = points_json();
+
+  // status
+  {
+    const std::vector<Extremes> t = tension_window_.take();
+    json j;
+    j["seen"] = status_.has_value();
+    j["samples"] = tension_min_window_.count;
+    j["total"] = status_samples_;
+    if (status_) {
+      const msg::DeviceStatus& s = *status_;
+      const double age = ns_to_s(now_ns - status_rx_ns_);
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.status_stale_s;
+      j["seq"] = s.header.seq;
+      j["state"] = msg::to_string(s.state);
+      j["reason"] = msg::to_string(s.reason);
+      j["faults"] = s.device_faults;
+      j["tensions"] = array_json(s.tensions);
+      json tmin = json::array(), tmax = json::array();
+      for (const Extremes& e : t) {
+        tmin.push_back(num(e.empty() ? e.last : e.min));
+        tmax.push_back(num(e.empty() ? e.last : e.max));
+      }
+      if (!t[0].empty()) {
+        j["tensions_min"] = std::move(tmin);
+        j["tensions_max"] = std::move(tmax);
+      }
+      j["tension_min"] = extremes_json(tension_min_window_);
+      j["tension_max"] = extremes_json(tension_max_window_);
+      j["cable_lengths"] = array_json(s.cable_lengths);
+      j["force_scale"] = s.force_scale;
+      j["wrench"] = array_json(s.wrench);
+      j["requested"] = array_json(s.requested);
+      j["dpk_iterations"] = s.dpk_iterations;
+      j["dpk_residual"] = s.dpk_residual;
+      const msg::LoopTiming& tm = s.timing;
+      j["timing"] = {{"rate_hz", tm.rate_hz},
+                     {"cycles", tm.cycles},
+                     {"overruns", tm.overruns},
+                     {"skipped_periods", tm.skipped_periods},
+                     {"period_jitter_p50_us", tm.period_jitter_p50_us},
+                     {"period_jitter_p99_us", tm.period_jitter_p99_us},
+                     {"period_jitter_max_us", tm.period_jitter_max_us},
+                     {"cycle_time_max_us", tm.cycle_time_max_us}};
+      const msg::LoopCounters& c = s.counters;
+      j["counters"] = {{"cycles", c.cycles},
+                       {"poses", c.poses},
+                       {"rejected_samples", c.rejected_samples},
+                       {"deadline_misses", c.deadline_misses},
+                       {"liveliness_lost", c.liveliness_lost},
+                       {"scaled_cycles", c.scaled_cycles},
+                       {"dpk_cold", c.dpk_cold},
+                       {"dpk_failures", c.dpk_failures},
+                       {"distribution_failures", c.distribution_failures},
+                       {"encoder_faults", c.encoder_faults},
+                       {"device_faults", c.device_faults},
+                       {"device_write_errors", c.device_write_errors},
+                       {"transitions", c.transitions},
+                       {"commands", c.commands},
+                       {"commands_refused", c.commands_refused},
+                       {"stalls", c.stalls},
+                       {"events_dropped", c.events_dropped}};
+      json sources = json::array();
+      for (std::uint32_t i = 0; i < s.source_count; ++i) {
+        const msg::SourceState& src = s.sources[i];
+        json js = {{"id", src.source_id},
+                   {"mode", msg::to_string(src.mode)},
+                   {"weight", src.weight},
+                   {"received", src.received},
+                   {"accepted", src.accepted},
+                   {"rejected", src.rejected},
+                   {"superseded", src.superseded},
+                   {"lost", src.lost},
+                   {"deadline_missed", src.deadline_missed},
+                   {"writer_restarts", src.writer_restarts},
+                   {"round_trip_us", src.round_trip_us}};
+        if (SourceTrack* tr = source_track(src.source_id)) {
+          js["weight_window"] = extremes_json(tr->weight);
+          js["round_trip_window_us"] = extremes_json(tr->round_trip);
+          const double qs[] = {0.5, 0.99};
+          const std::vector<double> p = tr->rtt_1s.percentiles(now_ns, qs);
+          js["round_trip_1s_us"] = {
+              {"p50", num(p[0])}, {"p99", num(p[1])}, {"n", tr->rtt_1s.size()}};
+        }
+        sources.push_back(std::move(js));
+      }
+      j["sources"] = std::move(sources);
+    } else {
+      j["fresh"] = false;
+    }
+    for (SourceTrack& tr : sources_) tr.weight = tr.round_trip = Extremes{};
+    tension_min_window_ = tension_max_window_ = Extremes{};
+    f["status"] = std::move(j);
+  }
+
+  // operating_state and its history
+  {
+    json j;
+    j["seen"] = state_.has_value();
+    if (state_) {
+      j["state"] = msg::to_string(state_->state);
+      j["homed"] = state_->homed;
+      j["reason"] = std::string(state_->reason_view());
+      j["reason_code"] = msg::to_string(state_->reason_code);
+      j["faults"] = state_->device_faults;
+      j["transitions"] = state_->transitions;
+      j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
+    }
+    f["operating_state"] = std::move(j);
+    json added = json::array();
+    const std::uint64_t n_new =
+        std::min<std::uint64_t>(history_total_ - history_total_sent_, history_.size());
+    for (std::size_t i = history_.size() - n_new; i < history_.size(); ++i) {
+      added.push_back(history_json(history_[i]));
+    }
+    history_total_sent_ = history_total_;
+    f["history_new"] = std::move(added);
+  }
+
+  // servo_cf, per source
+  {
+    json arr = json::array();
+    for (ForceTrack& t : forces_) {
+      const double age = ns_to_s(now_ns - t.rx_ns);
+      json j = {{"id", t.id},
+                {"samples", t.norm.count},
+                {"total", t.samples},
+                {"age_s", age},
+                {"fresh", age <= config_.pose_stale_s},
+                {"force", array_json(t.last.force)},
+                {"torque", array_json(t.last.torque)},
+                {"grasp_moment", t.last.grasp_moment},
+                {"pose_seq", t.last.pose_seq},
+                {"force_norm", extremes_json(t.norm)}};
+      t.norm = Extremes{};
+      arr.push_back(std::move(j));
+    }
+    f["forces"] = std::move(arr);
+  }
+
+  // contacts, per environment
+  {
+    json arr = json::array();
+    for (std::size_t e = 0; e < contacts_.size(); ++e) {
+      ContactTrack& t = contacts_[e];
+      json j = {{"env", config_.environments[e]},
+                {"seen", t.last.has_value()},
+                {"samples", t.window},
+                {"total", t.samples}};
+      t.window = 0;
+      if (t.last) {
+        const double age = ns_to_s(now_ns - t.rx_ns);
+        j["age_s"] = age;
+        j["fresh"] = age <= config_.pose_stale_s;
+        j["source_id"] = t.last->source_id;
+        json cs = json::array();
+        for (std::uint32_t i = 0; i < t.last->count; ++i) {
+          const msg::Contact& c = t.last->contacts[i];
+          cs.push_back({{"object_id", c.object_id},
+                        {"point", array_json(c.point)},
+                        {"normal", array_json(c.normal)},
+                        {"depth", c.depth},
+                        {"force", array_json(c.force)}});
+        }
+        j["contacts"] = std::move(cs);
+      } else {
+        j["fresh"] = false;
+        j["contacts"] = json::array();
+      }
+      arr.push_back(std::move(j));
+    }
+    f["contacts"] = std::move(arr);
+  }
+
+  // nodes
+  {
+    json arr = json::array();
+    for (std::size_t n = 0; n < nodes_.size(); ++n) {
+      const NodeTrack& t = nodes_[n];
+      json j = {{"name", config_.nodes[n]}, {"seen", t.last.has_value()}, {"total", t.samples}};
+      if (t.last) {
+        const msg::NodeStatus& s = *t.last;
+        const double age = ns_to_s(now_ns - t.rx_ns);
+        j["age_s"] = age;
+        j["fresh"] = age <= config_.node_stale_s;
+        j["node_id"] = s.node_id;
+        j["kind"] = msg::to_string(s.kind);
+        j["state"] = msg::to_string(s.state);
+        j["flags"] = node_flag_names(s.flags);
+        j["cycles"] = s.cycles;
+        j["overruns"] = s.overruns;
+        j["received"] = s.received;
+        j["lost"] = s.lost;
+        j["rejected"] = s.rejected;
+        j["deadline_missed"] = s.deadline_missed;
+        j["round_trip_p50_us"] = s.round_trip_p50_us;
+        j["round_trip_p99_us"] = s.round_trip_p99_us;
+        j["force"] = array_json(s.force);
+        j["grasp_moment"] = s.grasp_moment;
+        j["reason"] = std::string(s.reason_view());
+      } else {
+        j["fresh"] = false;
+      }
+      arr.push_back(std::move(j));
+    }
+    f["nodes"] = std::move(arr);
+  }
+
+  // commands sent from pages since the last frame
+  {
+    json added = json::array();
+    const std::uint64_t n_new =
+        std::min<std::uint64_t>(commands_total_ - commands_total_sent_, commands_.size());
+    for (std::size_t i = commands_.size() - n_new; i < commands_.size(); ++i) {
+      added.push_back(command_json(commands_[i]));
+    }
+    commands_total_sent_ = commands_total_;
+    f["commands_new"] = std::move(added);
+  }
+
+  f["monitor"] = {{"clients", clients_},
+                  {"rejected", rejected_},
+                  {"foreign", foreign_},
+                  {"dropped", dropped_},
+                  {"sources_overflow", sources_overflow_}};
+  return f;
+}
+
+json MonitorState::hello(std::int64_t now_ns) const {
+  json h;
+  h["type"] = "hello";
+  h["version"] = kMonitorStreamVersion;
+  h["t"] = seconds(now_ns);
+  h["device"] = config_.device;
+  h["device_id"] = device_id_;
+  h["display_rate_hz"] = config_.display_rate_hz;
+  h["environments"] = config_.environments;
+  h["nodes"] = config_.nodes;
+  if (geometry_ != nullptr) {
+    const device::Geometry& g = *geometry_;
+    const device::GeometrySpec& s = g.spec();
+    json anchors = json::array();
+    for (int j = 0; j < 8; ++j) anchors.push_back(vec_json(g.anchor(j) / kMmPerM));
+    // Each cable as its two ends: "Q1".."Q8" (frame points) or "C1".."C6" (platform points).
+    json cables = json::array();
+    const auto& table = device::cable_table();
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      const device::CableEnds& e = table[i];
+      const std::string a = e.a < 0 ? point_name('Q', e.anchor) : point_name('C', e.a);
+      const std::string b = point_name('C', e.b);
+      cables.push_back({{"index", i + 1}, {"active", i < 8}, {"from", a}, {"to", b}});
+    }
+    h["geometry"] = {
+        {"name", s.name},
+        {"anchors", anchors},
+        {"cables", cables},
+        {"t_min", g.t_min()},
+        {"t_max", g.t_max()},
+        {"finger_radius", g.m() / kMmPerM},
+        {"handle_half_length", g.h() / kMmPerM},
+        {"centre", vec_json(s.centre / kMmPerM)},
+        {"frame",
+         {{"min", vec_json(s.frame.min / kMmPerM)}, {"max", vec_json(s.frame.max / kMmPerM)}}},
+        {"rho_range", {s.rho_min, s.rho_max}}};
+  } else {
+    h["geometry"] = nullptr;
+  }
+  json hist = json::array();
+  for (const HistoryEntry& e : history_) hist.push_back(history_json(e));
+  h["history"] = std::move(hist);
+  json cmds = json::array();
+  for (const CommandRecord& c : commands_) cmds.push_back(command_json(c));
+  h["commands"] = std::move(cmds);
+  h["commands_need_token"] = true;
+  return h;
+}
+
+json workspace_mesh_json(const device::VolumeResult& r) {
+  json j;
+  j["kind"] = "useful";
+  j["criterion"] = "physical";
+  j["centre"] = vec_json(r.centre / kMmPerM);
+  j["seconds"] = r.seconds;
+  if (!r.centre_inside) {
+    j["status"] = "empty";
+    j["message"] = "the design's centre is outside its useful workspace";
+    return j;
+  }
+  json v = json::array();
+  for (const device::WorkspaceRay& ray : r.rays) {
+    const Eigen::Vector3d p = ray.point(r.centre) / kMmPerM;
+    v.push_back(vec_json(p));
+  }
+  j["status"] = "ready";
+  j["vertices"] = std::move(v);
+  j["triangles"] = r.triangles;
+  j["volume_m3"] = r.volume / (kMmPerM * kMmPerM * kMmPerM);
+  j["rays_with_gap"] = r.rays_with_gap;
+  j["rays_at_limit"] = r.rays_at_limit;
+  return j;
+}
+
+std::vector<std::string> node_flag_names(std::uint32_t flags) {
+  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
+      {msg::kNodeFollowing, "following"}, {msg::kNodeClutched, "clutched"},
+      {msg::kNodeAligning, "aligning"},   {msg::kNodeInContact, "in_contact"},
+      {msg::kNodeGrasping, "grasping"},   {msg::kNodeMasterLost, "master_lost"},
+      {msg::kNodePeerLost, "peer_lost"},
+  };
+  std::vector<std::string> out;
+  for (const auto& [bit, name] : kNames) {
+    if ((flags & bit) != 0) out.emplace_back(name);
+  }
+  return out;
+}
+
+bool parse_command(const std::string& name, msg::OperatingCommandKind& out) noexcept {
+  using K = msg::OperatingCommandKind;
+  for (K k : {K::kEnable, K::kDisable, K::kPause, K::kResume, K::kHome, K::kClearFault}) {
+    if (name == msg::to_string(k)) {
+      out = k;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace cdhd::remote
