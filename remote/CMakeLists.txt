@@ -12,7 +12,7 @@ install(TARGETS cdhd-echo RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # force-source nodes link neither the web server nor the device model. cdhd-monitor serves
 # the page in deploy/monitor with the scripts of libjs-three and libjs-chart.js.
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 get_target_property(cdhd_remote_sources cdhd_remote SOURCES)
 set(cdhd_monitor_sources ${cdhd_remote_sources})
 list(FILTER cdhd_remote_sources EXCLUDE REGEX "/src/monitor[^/]*\\.cpp$")
@@ -21,7 +21,7 @@ set_property(TARGET cdhd_remote PROPERTY SOURCES ${cdhd_remote_sources})
 add_library(cdhd_monitor ${cdhd_monitor_sources})
 target_include_directories(cdhd_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cdhd_monitor PUBLIC cdhd_dds cdhd_device nlohmann_json::nlohmann_json
-                      PRIVATE PkgConfig::CPPHTTPLIB)
+                      PkgConfig::CPPHTTPLIB)
 add_executable(cdhd-monitor apps/cdhd_monitor.cpp)
 target_link_libraries(cdhd-monitor PRIVATE cdhd_monitor CLI11::CLI11)
 install(TARGETS cdhd-monitor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
