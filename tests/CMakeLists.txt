@@ -81,3 +81,10 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
+
+# The monitor page in headless Chromium against the simulated system (tests/tool).
+if(TARGET cdhd-monitor AND TARGET cdhd-master AND TARGET cdhd-echo)
+  add_test(NAME cdhd_monitor_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_monitor_browser.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(cdhd_monitor_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+  add_dependencies(cdhd_remote_tests cdhd-monitor)
+endif()

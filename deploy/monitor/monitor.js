@@ -6,7 +6,9 @@
 
 (function () {
   const WINDOW_S = 10;           // plot history
-  const CHART_EVERY_MS = 100;    // chart redraw period (frames arrive at 30-60 Hz)
+  const CHART_EVERY_MS = 250;    // chart redraw period (frames arrive at 30-60 Hz)
+  const PANEL_EVERY_MS = 200;    // tables and text
+  const SCENE_EVERY_MS = 40;     // 3D redraw at most 25 Hz
   const LOST_AFTER_MS = 2500;    // no frame for this long: the stream is lost
   const FORCE_MM_PER_N = 10;
   const MOMENT_MM_PER_NM = 1000;
@@ -97,13 +99,20 @@
       r.setSize(w, h);
       view.camera.aspect = w / Math.max(h, 1);
       view.camera.updateProjectionMatrix();
+      view.dirty = true;
     };
     window.addEventListener('resize', resize);
     resize();
+    // Render on demand (new data, camera moved, resize), not on every animation frame: a
+    // software-rendered browser on a loaded machine has better things to do.
+    view.controls.addEventListener('change', () => { view.dirty = true; });
     const loop = () => {
       requestAnimationFrame(loop);
+      if (!view.dirty) return;
+      view.dirty = false;
       r.render(view.scene, view.camera);
     };
+    view.dirty = true;
     loop();
   }
 
@@ -199,6 +208,7 @@
 
   function updateScene(f) {
     if (!view.ok || !view.device || !hello || !hello.geometry) return;
+    view.dirty = true;
     const g = hello.geometry;
     const pts = f.points;
     ds.pointsOk = pts && pts.ok ? '1' : '0';
@@ -298,6 +308,7 @@
   }
   $('show-workspace').addEventListener('change', (e) => {
     if (workspaceMesh) workspaceMesh.visible = e.target.checked;
+    view.dirty = true;
   });
   if (new URLSearchParams(location.search).get('workspace') === '1') $('show-workspace').checked = true;
 
@@ -472,10 +483,22 @@
     while (ol.children.length > 64) ol.removeChild(ol.lastChild);
   }
 
+  let lastPanels = 0, lastScene = 0;
+  // The sources' modes in the status element on every frame (cheap; the table is not).
+  function mirrorSources(f) {
+    const st = f.status;
+    if (!st.seen) return;
+    const ids = [];
+    for (const s of st.sources || []) {
+      ids.push(s.id);
+      ds['source' + s.id + 'Mode'] = s.mode;
+      ds['source' + s.id + 'Weight'] = fmt(s.weight, 3);
+    }
+    ds.sourceIds = ids.join(',');
+  }
+
   function updatePanels(f) {
     setState(f.operating_state);
-    addHistory(f.history_new || []);
-    addCommands(f.commands_new || []);
     const st = f.status;
     const forces = {};
     (f.forces || []).forEach((s) => { forces[s.id] = s; });
@@ -581,8 +604,22 @@
       ds.tensionMin = Math.min(...f.status.tensions);
       ds.tensionMax = Math.max(...f.status.tensions);
     }
-    updatePanels(f);
-    updateScene(f);
+    // Every frame goes into the plots (its min/max window); the DOM and the 3D view are
+    // redrawn at their own, lower rates. History and command logs are never skipped.
+    addHistory(f.history_new || []);
+    addCommands(f.commands_new || []);
+    const now = performance.now();
+    if (now - lastPanels >= PANEL_EVERY_MS) {
+      lastPanels = now;
+      updatePanels(f);
+    } else {
+      setState(f.operating_state);
+      mirrorSources(f);
+    }
+    if (now - lastScene >= SCENE_EVERY_MS) {
+      lastScene = now;
+      updateScene(f);
+    }
     plotFrame(f);
     drawCharts();
   }
