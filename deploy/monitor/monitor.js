@@ -6,9 +6,10 @@
 
 (function () {
   const WINDOW_S = 10;           // plot history
-  const CHART_EVERY_MS = 250;    // chart redraw period (frames arrive at 30-60 Hz)
+  const CHART_EVERY_MS = 600;    // chart redraw period (frames arrive at 30-60 Hz)
+  const PLOT_PERIOD_S = 0.1;     // one plotted point per series per 100 ms (merged frames)
   const PANEL_EVERY_MS = 200;    // tables and text
-  const SCENE_EVERY_MS = 40;     // 3D redraw at most 25 Hz
+  const SCENE_EVERY_MS = 100;    // 3D redraw at most 10 Hz (software WebGL is costly)
   const LOST_AFTER_MS = 2500;    // no frame for this long: the stream is lost
   const FORCE_MM_PER_N = 10;
   const MOMENT_MM_PER_NM = 1000;
@@ -103,17 +104,13 @@
     };
     window.addEventListener('resize', resize);
     resize();
-    // Render on demand (new data, camera moved, resize), not on every animation frame: a
-    // software-rendered browser on a loaded machine has better things to do.
-    view.controls.addEventListener('change', () => { view.dirty = true; });
-    const loop = () => {
-      requestAnimationFrame(loop);
-      if (!view.dirty) return;
-      view.dirty = false;
+    // Rendered by draw() at most every SCENE_EVERY_MS when something changed, and when the
+    // camera is moved.
+    view.controls.addEventListener('change', () => {
+      view.dirty = true;
       r.render(view.scene, view.camera);
-    };
+    });
     view.dirty = true;
-    loop();
   }
 
   const UP = new THREE.Vector3(0, 1, 0);
@@ -189,7 +186,7 @@
     view.scene.add(group);
     const c = mm(g.centre);
     view.controls.target.copy(c);
-    view.camera.position.copy(c).add(new THREE.Vector3(520, -760, 330));
+    view.camera.position.copy(c).add(new THREE.Vector3(640, -930, 400));
     view.controls.update();
   }
 
@@ -301,6 +298,8 @@
           new THREE.LineBasicMaterial({color: 0x3fa7ff, transparent: true, opacity: 0.18})));
       workspaceMesh.visible = $('show-workspace').checked;
       view.scene.add(workspaceMesh);
+      view.dirty = true;
+      ds.workspace = 'shown';
     } catch (e) {
       ds.workspace = 'error';
       setTimeout(loadWorkspace, 2000);
@@ -330,7 +329,7 @@
       data: {datasets: []},
       options: {
         animation: false, responsive: true, maintainAspectRatio: false, parsing: false,
-        normalized: true, spanGaps: false,
+        normalized: true, spanGaps: false, events: [],
         elements: {point: {radius: 0}, line: {borderWidth: 1.3, tension: 0}},
         plugins: {title: {display: true, text: title},
                   legend: {labels: {boxWidth: 10, filter: (item) => !/ (min|max)$/.test(item.text)}},
@@ -358,12 +357,34 @@
     chart.$series[key] = s;
     return s;
   }
+  // Frames arrive at 30-60 Hz; the plots get one point per PLOT_PERIOD_S per series: the
+  // frames of that period merged (min of the minima, max of the maxima, the last value), so
+  // the extremes survive this second decimation too.
+  const pending = new Map();
   function pushPoint(chart, key, label, colour, t, v, lo, hi, opts = {}) {
-    const s = series(chart, key, label, colour, opts);
-    s.line.data.push({x: t, y: v});
-    if (s.lo) {
-      s.lo.data.push({x: t, y: lo === undefined ? v : lo});
-      s.hi.data.push({x: t, y: hi === undefined ? v : hi});
+    const id = chart.canvas.id + '/' + key;
+    let p = pending.get(id);
+    if (!p) {
+      p = {chart, key, label, colour, opts, t0: t, v: null, lo: null, hi: null};
+      pending.set(id, p);
+    }
+    const l = lo === undefined || lo === null ? v : lo;
+    const h = hi === undefined || hi === null ? v : hi;
+    p.t = t;
+    p.v = v;
+    if (l !== null && l !== undefined && (p.lo === null || l < p.lo)) p.lo = l;
+    if (h !== null && h !== undefined && (p.hi === null || h > p.hi)) p.hi = h;
+  }
+  function flushPoints(t, force) {
+    for (const [id, p] of pending) {
+      if (!force && t - p.t0 < PLOT_PERIOD_S) continue;
+      const s = series(p.chart, p.key, p.label, p.colour, p.opts);
+      s.line.data.push({x: p.t, y: p.v});
+      if (s.lo) {
+        s.lo.data.push({x: p.t, y: p.lo});
+        s.hi.data.push({x: p.t, y: p.hi});
+      }
+      pending.delete(id);
     }
   }
   function trim(chart, t) {
@@ -431,15 +452,10 @@
       pushPoint(charts['ch-wrench'], 'requested', 'requested |F|', '#90a4ae', t, Math.hypot(q[0], q[1], q[2]), undefined, undefined, {dash: [4, 3]});
       pushPoint(charts['ch-wrench'], 'scale', 'scale s', '#4fc3f7', t, st.force_scale, undefined, undefined, {axis: 'y2'});
     }
+    flushPoints(t, false);
     for (const c of Object.values(charts)) trim(c, t);
   }
-  let lastChartDraw = 0;
-  function drawCharts() {
-    const now = performance.now();
-    if (now - lastChartDraw < CHART_EVERY_MS) return;
-    lastChartDraw = now;
-    for (const c of Object.values(charts)) c.update('none');
-  }
+  let lastChartDraw = 0, nextChart = -1;
 
   // ---- panels -----------------------------------------------------------------------------
   function setState(os) {
@@ -604,24 +620,53 @@
       ds.tensionMin = Math.min(...f.status.tensions);
       ds.tensionMax = Math.max(...f.status.tensions);
     }
-    // Every frame goes into the plots (its min/max window); the DOM and the 3D view are
-    // redrawn at their own, lower rates. History and command logs are never skipped.
+    // Every frame goes into the plots (its min/max window) and the logs; the DOM, the 3D
+    // view and the charts are redrawn from the newest frame by draw(), at their own lower
+    // rates, so a slow machine shows older pictures but never falls behind the stream.
     addHistory(f.history_new || []);
     addCommands(f.commands_new || []);
+    setState(f.operating_state);
+    mirrorSources(f);
+    plotFrame(f);
+    latest = f;
+  }
+
+  let latest = null, drawn = null;
+  const cost = {};
+  function timed(name, fn) {
+    const t = performance.now();
+    fn();
+    const dt = performance.now() - t;
+    cost[name] = cost[name] === undefined ? dt : 0.8 * cost[name] + 0.2 * dt;
+    ds['cost' + name] = cost[name].toFixed(1);  // ms, smoothed: the page's own load
+  }
+  function draw() {
+    requestAnimationFrame(draw);
+    if (latest === null || latest === drawn) return;
+    drawn = latest;
     const now = performance.now();
     if (now - lastPanels >= PANEL_EVERY_MS) {
       lastPanels = now;
-      updatePanels(f);
-    } else {
-      setState(f.operating_state);
-      mirrorSources(f);
+      timed('Panels', () => updatePanels(drawn));
     }
     if (now - lastScene >= SCENE_EVERY_MS) {
       lastScene = now;
-      updateScene(f);
+      timed('Scene', () => {
+        updateScene(drawn);
+        if (view.ok && view.dirty) {
+          view.dirty = false;
+          view.renderer.render(view.scene, view.camera);
+        }
+      });
     }
-    plotFrame(f);
-    drawCharts();
+    // One chart at a time, round robin: each is redrawn every CHART_EVERY_MS and no single
+    // task blocks the page for long.
+    const list = Object.values(charts);
+    if (list.length && now - lastChartDraw >= CHART_EVERY_MS / list.length) {
+      lastChartDraw = now;
+      nextChart = (nextChart + 1) % list.length;
+      timed('Chart', () => list[nextChart].update('none'));
+    }
   }
 
   let source = null;
@@ -651,4 +696,5 @@
   initCharts();
   loadWorkspace();
   connect();
+  requestAnimationFrame(draw);
 })();

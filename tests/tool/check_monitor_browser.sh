@@ -180,7 +180,11 @@ class Browser:
         return json.loads(v or '{}')
 
     def screenshot(self, path):
-        data = self.call('Page.captureScreenshot', {'format': 'png'}, timeout=60)['data']
+        m = self.call('Page.getLayoutMetrics')['cssContentSize']
+        clip = {'x': 0, 'y': 0, 'width': m['width'], 'height': m['height'], 'scale': 1}
+        data = self.call('Page.captureScreenshot', {'format': 'png', 'clip': clip,
+                                                     'captureBeyondViewport': True},
+                         timeout=60)['data']
         with open(path, 'wb') as f:
             f.write(base64.b64decode(data))
 
@@ -238,7 +242,8 @@ try:
     a = s
     time.sleep(1.5)
     b = browser.status()
-    log(f"page: {b.get('frames')} frames, webgl {b.get('webgl')}, state {b.get('state')}")
+    log(f"page: {b.get('frames')} frames, webgl {b.get('webgl')}, state {b.get('state')}, "
+        f"redraw ms: scene {b.get('costScene')}, chart {b.get('costChart')}, panels {b.get('costPanels')}")
     if not num(b, 'poseSeq') > num(a, 'poseSeq'):
         fail(f"pose seq did not advance on the page: {a.get('poseSeq')} -> {b.get('poseSeq')}")
     if not num(b, 'poseChanges') > num(a, 'poseChanges'):
@@ -249,7 +254,8 @@ try:
         fail('the page has no valid device points')
     if b.get('source1Mode') != 'active':
         fail(f"source 1 not active on the page: {b.get('source1Mode')}")
-    eventually('the workspace surface loaded', lambda: browser.status().get('workspace') == 'ready')
+    eventually('the workspace surface loaded',
+               lambda: browser.status().get('workspace') in ('ready', 'shown'))
     time.sleep(1.0)
     shot = os.path.join(ART, 'monitor.png')
     browser.screenshot(shot)
