@@ -146,8 +146,7 @@ TEST(MonitorState, PointsOfTheLivePoseSatisfyTheDesign) {
   ASSERT_EQ(pts["C"].size(), 6u);
   std::map<std::string, Eigen::Vector3d> at;
   for (int i = 0; i < 6; ++i) at[name('C', i + 1)] = vec(pts["C"][i]) * 1000.0;
-  for (int j = 0; j < 8; ++j)
-    at[name('Q', j + 1)] = vec(h["geometry"]["anchors"][j]) * 1000.0;
+  for (int j = 0; j < 8; ++j) at[name('Q', j + 1)] = vec(h["geometry"]["anchors"][j]) * 1000.0;
   const Eigen::Vector3d c1 = at["C1"], c2 = at["C2"];
   EXPECT_NEAR(((c1 + c2) / 2.0 - x * 1000.0).norm(), 0.0, 1e-6);
   EXPECT_NEAR((c1 - c2).norm(), 2.0 * geometry().h(), 1e-6);

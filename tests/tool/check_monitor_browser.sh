@@ -12,7 +12,8 @@
 #
 #   check_monitor_browser.sh BUILD_DIR [ARTEFACT_DIR]
 #
-# Environment: CDHD_MONITOR_DOMAIN (79), CDHD_MONITOR_TIMEOUT_S (per wait, 25).
+# Environment: CDHD_MONITOR_DOMAIN (79), CDHD_MONITOR_TIMEOUT_S (per wait, 40; the page's
+# first load waits twice that: Chromium compiling three.js on a loaded 2-core VM is slow).
 # Exits 77 (skipped) when chromium is not installed.
 set -u
 BUILD=$(cd "$1" && pwd)
@@ -25,7 +26,7 @@ import urllib.error, urllib.request
 
 BUILD, ART = sys.argv[1], sys.argv[2]
 DOMAIN = os.environ.get('CDHD_MONITOR_DOMAIN', '79')
-TIMEOUT = float(os.environ.get('CDHD_MONITOR_TIMEOUT_S', '25'))
+TIMEOUT = float(os.environ.get('CDHD_MONITOR_TIMEOUT_S', '40'))
 PROFILE = 'cdhd.participant.loopback.udp'  # UDP only: a SIGKILL leaves no SHM behind
 DEVICE = f'mon{os.getpid()}'
 TOKEN = 'browser-test-token'
@@ -72,7 +73,7 @@ def stop(name, sig=signal.SIGTERM):
 
 
 def fail(msg):
-    print(f'FAIL: {msg}')
+    print(f'FAIL: {msg}', flush=True)
     for name in procs:
         path = os.path.join(WORK, name + '.log')
         print(f'--- {name} log (tail)')
@@ -238,7 +239,8 @@ try:
     log('browser attached')
     s = eventually('the page connected and receiving frames',
                    lambda: (lambda s: s if s.get('connected') == '1' and num(s, 'frames') > 10
-                            and s.get('hello') == '1' else None)(browser.status()))
+                            and s.get('hello') == '1' else None)(browser.status()),
+                   timeout=2 * TIMEOUT)
     a = s
     time.sleep(1.5)
     b = browser.status()
