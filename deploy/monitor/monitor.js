@@ -468,7 +468,8 @@
     }
     el.className = 'op-state st-' + os.state;
     el.textContent = os.state;
-    $('op-reason').textContent = os.reason ? `${os.reason_code}: ${os.reason}` : os.reason_code;
+    $('op-reason').textContent = os.reason && os.reason !== os.reason_code ?
+        `${os.reason_code}: ${os.reason}` : os.reason_code;
     $('homed').textContent = os.homed ? 'homed' : 'not homed';
     $('homed').className = os.homed ? 'flag' : 'flag stale';
     ds.state = os.state;
@@ -482,7 +483,8 @@
     for (const e of entries) {
       const li = document.createElement('li');
       li.className = e.state;
-      li.textContent = `${fmt(e.t, 1)} s  ${e.state}  ${e.reason_code}${e.reason ? ' (' + e.reason + ')' : ''}` +
+      li.textContent = `${fmt(e.t, 1)} s  ${e.state}  ${e.reason_code}` +
+          `${e.reason && e.reason !== e.reason_code ? ' (' + e.reason + ')' : ''}` +
           `${e.faults ? '  faults 0x' + e.faults.toString(16) : ''}${e.homed ? '  homed' : ''}`;
       ol.prepend(li);
     }
