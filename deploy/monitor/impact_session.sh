@@ -21,7 +21,7 @@ n=$(nproc)
 if [ "$n" -ge 2 ] && command -v taskset >/dev/null 2>&1; then
   pin="taskset -c $(seq 0 $((n - 1)) | grep -vx 1 | paste -sd, -)"  # off the loop's CPU 1
 fi
-variants="none monitor page"
+variants=${CDHD_IMPACT_VARIANTS:-"none monitor page"}
 command -v chromium >/dev/null 2>&1 || variants="none monitor"
 
 run() {  # run VARIANT ROUND

@@ -106,6 +106,7 @@ int main(int argc, char** argv) {
   int workspace_n = 8;
   double duration_s = 0.0;
   std::string log_level = "info";
+  int nice_level = 10;
   std::vector<std::string> envs, nodes;
   bool no_envs = false, no_nodes = false;
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
@@ -147,6 +148,11 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
       ->check(cdhd::common::finite_in(0.0, 1e9));
+  app.add_option("--nice", nice_level,
+                 "CPU niceness of the whole monitor (its DDS threads too): a viewer yields to "
+                 "the nodes that close the loop")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -163,6 +169,11 @@ int main(int argc, char** argv) {
   }
 
   try {
+    // Before any thread exists (Fast DDS's inherit it): every thread of the monitor yields
+    // to the nodes that close the loop on this machine.
+    if (nice_level > 0 && setpriority(PRIO_PROCESS, 0, nice_level) != 0) {
+      spdlog::warn("cdhd-monitor: cannot set niceness {}", nice_level);
+    }
     config.validate();
     const bool generated = server_config.token.empty();
     if (generated) server_config.token = cdhd::remote::random_token();
