@@ -8,6 +8,7 @@ packages=(
   libassimp-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   cyclonedds-tools python3 python3-matplotlib iproute2 procps
+  libcpp-httplib-dev libjs-three libjs-chart.js chromium
 )
 missing=()
 for p in "${packages[@]}"; do

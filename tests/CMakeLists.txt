@@ -34,7 +34,7 @@ if(FASTDDS_CLI)
   set(CDHD_DDS_TEST_PROPERTIES FIXTURES_REQUIRED fastdds_shm)
 endif()
 cdhd_add_test_suite(dds DEPS cdhd_dds cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
-cdhd_add_test_suite(remote DEPS cdhd_remote PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
+cdhd_add_test_suite(remote DEPS cdhd_remote cdhd_monitor PROPERTIES ${CDHD_DDS_TEST_PROPERTIES})
 if(TARGET cdhd_remote_tests)
   # The virtual environment's CLI tests start the executable.
   add_dependencies(cdhd_remote_tests cdhd-virtual-env)
@@ -94,3 +94,10 @@ endif()
 # machine, ~30 s warm.
 set_tests_properties(cdhd_install PROPERTIES TIMEOUT 600)
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
+
+# The monitor page in headless Chromium against the simulated system (tests/tool).
+if(TARGET cdhd-monitor AND TARGET cdhd-master AND TARGET cdhd-echo)
+  add_test(NAME cdhd_monitor_browser COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_monitor_browser.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(cdhd_monitor_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+  add_dependencies(cdhd_remote_tests cdhd-monitor)
+endif()
