@@ -1,0 +1,209 @@
+// `cdhd-mapper`: the slave-robot mapper. Maps <device>/measured_cp onto <robot>/servo_cp
+// (scaling, registration, clutch, alignment, jaw, limits) and the robot's measured wrench
+// back onto <device>/servo_cf; <name>/status says what it does. docs/remote.md.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/loop_thread.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/remote/mapper_node.hpp>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+namespace {
+
+namespace common = cdhd::common;
+namespace msg = cdhd::common::msg;
+namespace remote = cdhd::remote;
+
+double us(std::int64_t ns) {
+  return 1e-3 * static_cast<double>(ns);
+}
+
+template <typename Histogram>
+nlohmann::json percentiles_us(const Histogram& h) {
+  return {{"p50", us(h.percentile(0.5))},
+          {"p99", us(h.percentile(0.99))},
+          {"max", us(h.max())},
+          {"count", h.count()}};
+}
+
+nlohmann::json reader_json(const common::ReaderStats& r) {
+  return {{"received", r.received},
+          {"lost", r.lost},
+          {"deadline_missed", r.deadline_missed},
+          {"matched", r.matched}};
+}
+
+nlohmann::json writer_json(const common::WriterStats& w) {
+  return {{"posted", w.posted}, {"sent", w.sent}, {"failed", w.failed}, {"matched", w.matched}};
+}
+
+void summarise(const remote::MapperNode& node, const common::LoopThread& thread, double elapsed_s,
+               const std::string& path) {
+  const common::LoopThreadStats& t = thread.stats();
+  const remote::MapperNodeStats s = node.stats();
+  const remote::MapperCounters& c = node.mapper().counters();
+  const remote::MapperOutput& o = node.last_output();
+  nlohmann::json js = {
+      {"node", node.config().name},
+      {"kind", msg::to_string(msg::NodeKind::kMapper)},
+      {"device", node.config().device},
+      {"robot", node.config().robot},
+      {"source_id", node.config().source_id},
+      {"elapsed_s", elapsed_s},
+      {"cycles", t.cycles},
+      {"overruns", t.overruns},
+      {"jitter_us", percentiles_us(t.jitter)},
+      {"compute_us", percentiles_us(t.compute)},
+      {"state", msg::to_string(o.state)},
+      {"reason", std::string(o.reason)},
+      {"flags", o.flags},
+      {"master_poses", s.master_poses},
+      {"robot_poses", s.robot_poses},
+      {"robot_wrenches", s.robot_wrenches},
+      {"answers", s.answers},
+      {"commands", s.commands},
+      {"foreign", s.foreign},
+      {"rejected", c.rejected},
+      {"engagements", c.engagements},
+      {"clutches", c.clutches},
+      {"alignments", c.alignments},
+      {"presence_losses", c.presence_losses},
+      {"master_losses", c.master_losses},
+      {"robot_losses", c.robot_losses},
+      {"holding_cycles", s.holding_cycles},
+      {"clamped_cycles", c.clamped_cycles},
+      {"limited_force_cycles", c.limited_force_cycles},
+      {"master_pose_age_us", percentiles_us(node.master_pose_age())},
+      {"pose_to_answer_us", percentiles_us(node.answer_latency())},
+      {"robot_sample_age_us", percentiles_us(node.robot_sample_age())},
+      {"readers",
+       {{"master_measured_cp", reader_json(node.master_reader_stats())},
+        {"robot_measured_cp", reader_json(node.robot_pose_reader_stats())},
+        {"robot_measured_cf", reader_json(node.robot_wrench_reader_stats())}}},
+      {"writers",
+       {{"servo_cp", writer_json(node.servo_cp_writer_stats())},
+        {"servo_cf", writer_json(node.servo_cf_writer_stats())}}},
+  };
+  const common::ReaderStats m = node.master_reader_stats();
+  const common::ReaderStats rp = node.robot_pose_reader_stats();
+  const common::ReaderStats rw = node.robot_wrench_reader_stats();
+  js["lost"] = m.lost + rp.lost + rw.lost;
+  js["deadline_missed"] = m.deadline_missed + rp.deadline_missed + rw.deadline_missed;
+  spdlog::info("cdhd-mapper: {} cycles in {:.2f} s, {} overruns; final state {} ({})", t.cycles,
+               elapsed_s, t.overruns, msg::to_string(o.state), o.reason);
+  spdlog::info(
+      "cdhd-mapper: master poses {}, answers {}, robot samples {}/{}, servo_cp {}; engaged {}, "
+      "clutches {}, alignments {}, master losses {}, robot losses {}, rejected {}, foreign {}",
+      s.master_poses, s.answers, s.robot_poses, s.robot_wrenches, s.commands, c.engagements,
+      c.clutches, c.alignments, c.master_losses, c.robot_losses, c.rejected, s.foreign);
+  spdlog::info(
+      "cdhd-mapper: master pose age p50 {:.1f} us p99 {:.1f} us; pose -> answer p50 {:.1f} us "
+      "p99 {:.1f} us; robot sample age p50 {:.1f} us p99 {:.1f} us",
+      us(node.master_pose_age().percentile(0.5)), us(node.master_pose_age().percentile(0.99)),
+      us(node.answer_latency().percentile(0.5)), us(node.answer_latency().percentile(0.99)),
+      us(node.robot_sample_age().percentile(0.5)), us(node.robot_sample_age().percentile(0.99)));
+  if (!path.empty()) {
+    std::ofstream out(path);
+    out << js.dump(2) << "\n";
+    if (!out) spdlog::error("cdhd-mapper: cannot write the summary to {}", path);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = common::block_termination_signals();
+
+  CLI::App app{
+      "cdhd-mapper: maps the master's pose onto the slave robot's servo_cp and the robot's "
+      "measured wrench back onto the master's servo_cf"};
+  common::DdsCli dds;
+  common::add_dds_options(app, dds);
+  std::string config_path;
+  std::optional<std::string> device, robot, name;
+  std::optional<std::uint32_t> source_id;
+  bool light_qos = false;
+  double duration_s = 0.0;
+  std::string summary_file;
+  app.add_option("--config", config_path,
+                 "mapper YAML (shipped defaults: deploy/remote/mapper.yaml; without it the "
+                 "built-in defaults)")
+      ->check(CLI::ExistingFile);
+  app.add_option("--device", device, "master device name (overrides the config's device)");
+  app.add_option("--robot", robot, "robot name (overrides the config's robot)");
+  app.add_option("--name", name, "node name, <name>/status (overrides the config's name)");
+  app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
+      ->check(CLI::Range(1u, 4294967295u));
+  app.add_flag("--light-qos", light_qos,
+               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
+               "every peer must use them)");
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
+      ->check(CLI::Range(0.0, 1e9));
+  app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
+  app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
+             remote::MapperNodeConfig::describe());
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    remote::MapperNodeConfig cfg = config_path.empty()
+                                       ? remote::MapperNodeConfig{}
+                                       : remote::MapperNodeConfig::load(config_path);
+    if (device) cfg.device = *device;
+    if (robot) cfg.robot = *robot;
+    if (name) cfg.name = *name;
+    if (source_id) cfg.source_id = *source_id;
+    if (light_qos) cfg.light_qos = true;
+    cfg.validate();
+
+    common::Participant participant(common::participant_options(dds, "cdhd-mapper-" + cfg.name));
+    remote::MapperNode node(participant, cfg);
+    common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
+    spdlog::info(
+        "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "
+        "(source {}) at {} Hz on domain {} ({}{})",
+        cfg.name, cfg.device, cfg.robot, cfg.robot, cfg.device, cfg.source_id, cfg.rate_hz,
+        participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
+    const auto start = std::chrono::steady_clock::now();
+    thread.start();
+    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime());
+        !refused.empty()) {
+      spdlog::warn("cdhd-mapper: loop thread: {}", refused);
+    }
+    int sig = 0;
+    msg::NodeState last_state = msg::NodeState::kStarting;
+    std::uint32_t last_flags = ~0u;
+    while (sig == 0) {
+      sig = common::wait_termination_signal(signals, std::chrono::milliseconds(100));
+      const remote::MapperNodeStats s = node.stats();
+      if (s.state != last_state || s.flags != last_flags) {
+        spdlog::info("cdhd-mapper: state {} (flags {:#x}), engaged {}, master poses {}",
+                     msg::to_string(s.state), s.flags, s.engagements, s.master_poses);
+        last_state = s.state;
+        last_flags = s.flags;
+      }
+      if (duration_s > 0.0 &&
+          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
+        break;
+      }
+    }
+    thread.request_stop();
+    thread.join();
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    spdlog::info("cdhd-mapper: {}", sig != 0 ? "signal received" : "duration reached");
+    summarise(node, thread, elapsed, summary_file);
+  } catch (const std::exception& e) {
+    std::cerr << "cdhd-mapper: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,285 @@
+// The slave-robot mapper node (mapper_node.hpp).
+#include "cdhd/remote/mapper_node.hpp"
+
+#include <cdhd/common/clock.hpp>
+#include <cdhd/common/config_error.hpp>
+#include <cdhd/common/topics.hpp>
+#include <cdhd/common/yaml_binding.hpp>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "mapper_robot_common.hpp"
+
+namespace cdhd::remote {
+
+namespace msg = common::msg;
+namespace topics = common::topics;
+
+// ---------------------------------------------------------------------------------------
+// Config
+
+void MapperNodeConfig::validate() const {
+  detail::require_name(device, "device");
+  detail::require_name(robot, "robot");
+  detail::require_name(name, "name");
+  if (source_id == 0) throw common::ConfigError("source_id", "must be >= 1");
+  common::require_in_range(rate_hz, 100.0, 4000.0, "rate_hz");
+  common::require_in_range(status_rate_hz, 1.0, 200.0, "status_rate_hz");
+  if (status_rate_hz > rate_hz) {
+    throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
+  }
+  mapping.validate();
+}
+
+namespace {
+
+void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
+  detail::bind_names(s, c.device, c.robot, c.name, c.device_id, c.robot_id);
+  s.integer("source_id", &c.source_id,
+            {.min = 1,
+             .max = 4294967295LL,
+             .optional = true,
+             .doc = "key of the mapper's servo_cf instance (the master's source id)"});
+  s.number("rate_hz", &c.rate_hz,
+           {.min = 100, .max = 4000, .unit = "Hz", .optional = true, .doc = "loop rate"});
+  s.number("status_rate_hz", &c.status_rate_hz,
+           {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<name>/status rate"});
+  s.boolean("light_qos", &c.light_qos,
+            {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
+  s.section("realtime", [&](common::YamlSchema& r) { detail::bind_realtime(r, c.realtime); },
+            {.optional = true, .doc = "loop thread real-time settings"});
+  s.section("mapping", [&](common::YamlSchema& m) { MapperConfig::bind(m, c.mapping); },
+            {.optional = true, .doc = "the master -> robot mapping (docs/remote.md)"});
+}
+
+}  // namespace
+
+MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::string& origin) {
+  MapperNodeConfig c;
+  common::YamlSchema s;
+  bind_node(s, c);
+  s.read_text(text, origin);
+  try {
+    c.validate();
+  } catch (const common::ConfigError& e) {
+    throw common::ConfigError(origin + ": " + e.field(), e.reason());
+  }
+  return c;
+}
+
+MapperNodeConfig MapperNodeConfig::load(const std::string& path) {
+  return parse(detail::read_text_file(path, "mapper config"), path);
+}
+
+std::string MapperNodeConfig::describe() {
+  MapperNodeConfig c;
+  common::YamlSchema s;
+  bind_node(s, c);
+  return s.describe();
+}
+
+// ---------------------------------------------------------------------------------------
+// Node
+
+MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config)
+    : config_(std::move(config)),
+      device_id_(config_.device_id != 0 ? config_.device_id : msg::device_id_for(config_.device)),
+      robot_id_(config_.robot_id != 0 ? config_.robot_id : msg::device_id_for(config_.robot)),
+      node_id_(msg::device_id_for(config_.name)),
+      mapper_((config_.validate(), config_.mapping), config_.device, config_.robot) {
+  status_every_ = static_cast<std::uint64_t>(
+      std::max(1.0, std::round(config_.rate_hz / config_.status_rate_hz)));
+  const detail::StreamProfiles p(config_.light_qos);
+  common::WriterOptions wopt;
+  wopt.publisher_thread = true;
+  servo_cp_writer_ = std::make_unique<common::Writer<cdhd::RobotPose>>(
+      participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.writer, wopt);
+  servo_cf_writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
+      participant, topics::topic_name(config_.device, topics::kServoCf), p.writer, wopt);
+  status_writer_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
+      participant, topics::topic_name(config_.name, topics::kNodeStatus),
+      topics::kNodeStatus.writer_profile, wopt);
+  master_reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
+      participant, topics::topic_name(config_.device, topics::kMeasuredCp), p.reader,
+      p.reader_options<cdhd::PoseGrasp>());
+  robot_pose_reader_ = std::make_unique<common::Reader<cdhd::RobotPose>>(
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.reader,
+      p.reader_options<cdhd::RobotPose>());
+  robot_wrench_reader_ = std::make_unique<common::Reader<cdhd::RobotWrench>>(
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.reader,
+      p.reader_options<cdhd::RobotWrench>());
+  status_.node_id = node_id_;
+  status_.kind = msg::NodeKind::kMapper;
+  servo_cp_.robot_id = robot_id_;
+  answer_cmd_.source_id = config_.source_id;
+}
+
+MapperNode::~MapperNode() {
+  // Readers first (no more samples), then the writers' publisher threads.
+  master_reader_.reset();
+  robot_pose_reader_.reset();
+  robot_wrench_reader_.reset();
+  servo_cp_writer_.reset();
+  servo_cf_writer_.reset();
+  status_writer_.reset();
+}
+
+void MapperNode::activate(std::int64_t) noexcept {}
+
+void MapperNode::deactivate(std::int64_t now_ns) noexcept {
+  // A last status saying the node stops (the robot holds its own pose from here).
+  out_.state = msg::NodeState::kWaiting;
+  out_.reason = "stopped";
+  post_status(now_ns, msg::LoopTiming{});
+}
+
+void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexcept {
+  cycles_.fetch_add(1, std::memory_order_relaxed);
+  overruns_.store(timing.overruns, std::memory_order_relaxed);
+  const std::uint64_t wire_now = common::wire_clock_ns();
+  auto age = [wire_now](std::uint64_t stamp) {
+    return static_cast<std::int64_t>(wire_now) - static_cast<std::int64_t>(stamp);
+  };
+
+  if (master_reader_->read(pose_)) {
+    if (pose_.device_id != device_id_) {
+      foreign_.fetch_add(1, std::memory_order_relaxed);
+    } else if (mapper_.set_master(pose_, static_cast<std::int64_t>(
+                                             master_reader_->slot_status(0).last_receive_ns))) {
+      master_poses_.fetch_add(1, std::memory_order_relaxed);
+      pose_age_.add(age(pose_.header.stamp_ns));
+      answer_pending_ = true;
+      pending_answer_seq_ = pose_.header.seq;
+      pending_answer_stamp_ = pose_.header.stamp_ns;
+    }
+  }
+  if (robot_pose_reader_->read(robot_pose_)) {
+    if (robot_pose_.robot_id != robot_id_) {
+      foreign_.fetch_add(1, std::memory_order_relaxed);
+    } else if (mapper_.set_robot_pose(
+                   robot_pose_,
+                   static_cast<std::int64_t>(robot_pose_reader_->slot_status(0).last_receive_ns))) {
+      robot_poses_.fetch_add(1, std::memory_order_relaxed);
+      robot_age_.add(age(robot_pose_.header.stamp_ns));
+    }
+  }
+  if (robot_wrench_reader_->read(robot_wrench_)) {
+    if (robot_wrench_.robot_id != robot_id_) {
+      foreign_.fetch_add(1, std::memory_order_relaxed);
+    } else if (mapper_.set_robot_wrench(
+                   robot_wrench_, static_cast<std::int64_t>(
+                                      robot_wrench_reader_->slot_status(0).last_receive_ns))) {
+      robot_wrenches_.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+
+  mapper_.step(now_ns, out_);
+
+  if (out_.command_robot) {
+    servo_cp_.header = {};
+    servo_cp_.position = out_.position;
+    servo_cp_.orientation = out_.orientation;
+    servo_cp_.jaw = out_.jaw;
+    servo_cp_writer_->post(servo_cp_);
+    commands_.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (answer_pending_) {  // one answer per new master pose, echoing it
+    answer_cmd_.header = {};
+    answer_cmd_.pose_seq = pending_answer_seq_;
+    answer_cmd_.pose_stamp_ns = pending_answer_stamp_;
+    answer_cmd_.force = out_.force;
+    answer_cmd_.torque = out_.torque;
+    answer_cmd_.grasp_moment = out_.grasp_moment;
+    servo_cf_writer_->post(answer_cmd_);
+    answer_.add(static_cast<std::int64_t>(common::wire_clock_ns()) -
+                static_cast<std::int64_t>(pending_answer_stamp_));
+    answers_.fetch_add(1, std::memory_order_relaxed);
+    answer_pending_ = false;
+  }
+
+  if (out_.state == msg::NodeState::kHolding)
+    holding_cycles_.fetch_add(1, std::memory_order_relaxed);
+  const MapperCounters& c = mapper_.counters();
+  state_.store(static_cast<std::uint32_t>(out_.state), std::memory_order_relaxed);
+  flags_.store(out_.flags, std::memory_order_relaxed);
+  rejected_.store(c.rejected, std::memory_order_relaxed);
+  engagements_.store(c.engagements, std::memory_order_relaxed);
+  clutches_.store(c.clutches, std::memory_order_relaxed);
+  alignments_.store(c.alignments, std::memory_order_relaxed);
+  presence_losses_.store(c.presence_losses, std::memory_order_relaxed);
+  master_losses_.store(c.master_losses, std::memory_order_relaxed);
+  robot_losses_.store(c.robot_losses, std::memory_order_relaxed);
+
+  if (c.steps % status_every_ == 1 || status_every_ == 1) post_status(now_ns, timing);
+}
+
+void MapperNode::post_status(std::int64_t, const msg::LoopTiming& timing) noexcept {
+  const common::ReaderStats m = master_reader_->stats();
+  const common::ReaderStats rp = robot_pose_reader_->stats();
+  const common::ReaderStats rw = robot_wrench_reader_->stats();
+  status_.header = {};
+  status_.state = out_.state;
+  status_.flags = out_.flags;
+  status_.cycles = cycles_.load(std::memory_order_relaxed);
+  status_.overruns = timing.overruns;
+  status_.received = m.received;
+  status_.lost = m.lost + rp.lost + rw.lost;
+  status_.rejected = mapper_.counters().rejected;
+  status_.deadline_missed = m.deadline_missed + rp.deadline_missed + rw.deadline_missed;
+  status_.round_trip_p50_us = 1e-3 * static_cast<double>(answer_.percentile(0.5));
+  status_.round_trip_p99_us = 1e-3 * static_cast<double>(answer_.percentile(0.99));
+  status_.force = out_.force;
+  status_.grasp_moment = out_.grasp_moment;
+  status_.set_reason(out_.reason);
+  status_writer_->post(status_);
+}
+
+bool MapperNode::wait_for_peers(std::chrono::milliseconds timeout) const {
+  return master_reader_->wait_for_matched(1, timeout) &&
+         robot_pose_reader_->wait_for_matched(1, timeout) &&
+         robot_wrench_reader_->wait_for_matched(1, timeout) &&
+         servo_cp_writer_->wait_for_matched(1, timeout) &&
+         servo_cf_writer_->wait_for_matched(1, timeout);
+}
+
+MapperNodeStats MapperNode::stats() const noexcept {
+  MapperNodeStats s;
+  s.state = static_cast<msg::NodeState>(state_.load(std::memory_order_relaxed));
+  s.flags = flags_.load(std::memory_order_relaxed);
+  s.cycles = cycles_.load(std::memory_order_relaxed);
+  s.master_poses = master_poses_.load(std::memory_order_relaxed);
+  s.robot_poses = robot_poses_.load(std::memory_order_relaxed);
+  s.robot_wrenches = robot_wrenches_.load(std::memory_order_relaxed);
+  s.answers = answers_.load(std::memory_order_relaxed);
+  s.commands = commands_.load(std::memory_order_relaxed);
+  s.foreign = foreign_.load(std::memory_order_relaxed);
+  s.rejected = rejected_.load(std::memory_order_relaxed);
+  s.engagements = engagements_.load(std::memory_order_relaxed);
+  s.clutches = clutches_.load(std::memory_order_relaxed);
+  s.alignments = alignments_.load(std::memory_order_relaxed);
+  s.presence_losses = presence_losses_.load(std::memory_order_relaxed);
+  s.master_losses = master_losses_.load(std::memory_order_relaxed);
+  s.robot_losses = robot_losses_.load(std::memory_order_relaxed);
+  s.holding_cycles = holding_cycles_.load(std::memory_order_relaxed);
+  s.overruns = overruns_.load(std::memory_order_relaxed);
+  return s;
+}
+
+common::ReaderStats MapperNode::master_reader_stats() const noexcept {
+  return master_reader_->stats();
+}
+common::ReaderStats MapperNode::robot_pose_reader_stats() const noexcept {
+  return robot_pose_reader_->stats();
+}
+common::ReaderStats MapperNode::robot_wrench_reader_stats() const noexcept {
+  return robot_wrench_reader_->stats();
+}
+common::WriterStats MapperNode::servo_cp_writer_stats() const noexcept {
+  return servo_cp_writer_->stats();
+}
+common::WriterStats MapperNode::servo_cf_writer_stats() const noexcept {
+  return servo_cf_writer_->stats();
+}
+
+}  // namespace cdhd::remote
