@@ -81,3 +81,11 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
+
+# cdhd-mapper and cdhd-robot-sim as processes: CLI, config errors, loopback, clean exits
+# (docs/remote.md).
+if(TARGET cdhd-mapper AND TARGET cdhd-robot-sim)
+  add_test(NAME cdhd_mapper_robot COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_mapper_robot.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_mapper_robot PROPERTIES TIMEOUT 120 ${CDHD_DDS_TEST_PROPERTIES})
+endif()

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/signals.hpp>
@@ -147,7 +148,7 @@ int main(int argc, char** argv) {
                "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
                "every peer must use them)");
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(CLI::Range(0.0, 1e9));
+      ->check(common::finite_in(0.0, 1e9));
   app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());

@@ -53,8 +53,21 @@ double approach(double value, double target, double max_step) noexcept {
   return value + std::clamp(target - value, -max_step, max_step);
 }
 
-void require_range(double v, double lo, double hi, const char* field) {
-  common::require_in_range(v, lo, hi, std::string("mapping.") + field);
+// "mapping.<field>" or "mapping.<field>[i]", built by appending (GCC 12 warns, -Wrestrict,
+// on literal + std::string here).
+std::string field_name(const char* field, int index = -1) {
+  std::string name = "mapping.";
+  name += field;
+  if (index >= 0) {
+    name += '[';
+    name += std::to_string(index);
+    name += ']';
+  }
+  return name;
+}
+
+void require_range(double v, double lo, double hi, const char* field, int index = -1) {
+  common::require_in_range(v, lo, hi, field_name(field, index));
 }
 
 common::YamlNumber num(double lo, double hi, std::string unit, std::string doc) {
@@ -102,17 +115,13 @@ void MapperConfig::validate() const {
   require_range(translation_scale, 1e-3, 10.0, "translation_scale");
   require_range(rotation_scale, 0.0, 2.0, "rotation_scale");
   for (int i = 0; i < 3; ++i) {
-    const std::string idx = "[" + std::to_string(i) + "]";
-    require_range(registration_rpy_deg[i], -360.0, 360.0,
-                  ("registration.rotation_rpy_deg" + idx).c_str());
-    require_range(registration_translation_m[i], -10.0, 10.0,
-                  ("registration.translation_m" + idx).c_str());
-    require_range(tool_rpy_deg[i], -360.0, 360.0, ("registration.tool_rpy_deg" + idx).c_str());
-    require_range(workspace_min_m[i], -5.0, 5.0, ("workspace.min_m" + idx).c_str());
-    require_range(workspace_max_m[i], -5.0, 5.0, ("workspace.max_m" + idx).c_str());
+    require_range(registration_rpy_deg[i], -360.0, 360.0, "registration.rotation_rpy_deg", i);
+    require_range(registration_translation_m[i], -10.0, 10.0, "registration.translation_m", i);
+    require_range(tool_rpy_deg[i], -360.0, 360.0, "registration.tool_rpy_deg", i);
+    require_range(workspace_min_m[i], -5.0, 5.0, "workspace.min_m", i);
+    require_range(workspace_max_m[i], -5.0, 5.0, "workspace.max_m", i);
     if (!(workspace_min_m[i] < workspace_max_m[i])) {
-      throw ConfigError("mapping.workspace.max_m" + idx,
-                        "must be greater than workspace.min_m" + idx);
+      throw ConfigError(field_name("workspace.max_m", i), "must be greater than workspace.min_m");
     }
   }
   require_range(align_tolerance_deg, 0.1, 180.0, "alignment.tolerance_deg");
@@ -227,8 +236,10 @@ Mapper::Mapper(MapperConfig config, std::string device_name, std::string robot_n
   align_tol_rad_ = config_.align_tolerance_deg * kDegToRad;
   master_hold_ns_ = static_cast<std::int64_t>(config_.master_hold_s * 1e9);
   robot_hold_ns_ = static_cast<std::int64_t>(config_.robot_hold_s * 1e9);
-  reason_no_robot_ = "waiting for " + robot_name + "/measured_cp and measured_cf";
-  reason_no_master_ = "waiting for " + device_name + "/measured_cp";
+  reason_no_robot_ = "waiting for ";
+  reason_no_robot_ += robot_name + "/measured_cp and measured_cf";
+  reason_no_master_ = "waiting for ";
+  reason_no_master_ += device_name + "/measured_cp";
   reason_robot_lost_ = robot_name + " stream missed its deadline (silent > " +
                        std::to_string(static_cast<int>(config_.robot_hold_s * 1000.0)) +
                        " ms): robot held, force faded out";

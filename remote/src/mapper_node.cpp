@@ -60,11 +60,7 @@ MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::str
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
-  try {
-    c.validate();
-  } catch (const common::ConfigError& e) {
-    throw common::ConfigError(origin + ": " + e.field(), e.reason());
-  }
+  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
 

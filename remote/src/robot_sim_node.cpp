@@ -70,11 +70,7 @@ RobotNodeConfig RobotNodeConfig::parse(const std::string& text, const std::strin
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
-  try {
-    c.validate();
-  } catch (const common::ConfigError& e) {
-    throw common::ConfigError(origin + ": " + e.field(), e.reason());
-  }
+  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
 
