@@ -309,6 +309,13 @@ void Mapper::step(std::int64_t now_ns, MapperOutput& out) noexcept {
   }
   if (have_robot) {
     if (!robot_fresh && !robot_lost_) ++counters_.robot_losses;
+    if (robot_fresh && robot_lost_) {
+      // Back after a loss (a cut stream, or a restarted robot that may be elsewhere): hold
+      // where the robot is, not where it was last told to be.
+      hold_p_ = vec(robot_.position);
+      hold_r_ = to_matrix(robot_.orientation);
+      hold_jaw_ = robot_.jaw;
+    }
     robot_lost_ = !robot_fresh;
   }
   if (have_master) {

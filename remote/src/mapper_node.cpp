@@ -127,6 +127,7 @@ void MapperNode::deactivate(std::int64_t now_ns) noexcept {
   // A last status saying the node stops (the robot holds its own pose from here).
   out_.state = msg::NodeState::kWaiting;
   out_.reason = "stopped";
+  state_.store(static_cast<std::uint32_t>(out_.state), std::memory_order_relaxed);
   post_status(now_ns, msg::LoopTiming{});
 }
 

@@ -157,6 +157,7 @@ void RobotNode::activate(std::int64_t now_ns) noexcept {
 void RobotNode::deactivate(std::int64_t) noexcept {
   reason_ = "stopped";
   state_value_ = msg::NodeState::kWaiting;
+  state_.store(static_cast<std::uint32_t>(state_value_), std::memory_order_relaxed);
   post_status(msg::LoopTiming{});
 }
 

@@ -385,10 +385,12 @@ TEST(Mapper, RobotDeadlineHoldsTheRobotAndFadesTheForceOut) {
   EXPECT_EQ(rig.out.force[2], 0.0);
   EXPECT_NE(rig.out.reason.find("deadline"), std::string_view::npos) << rig.out.reason;
   EXPECT_EQ(rig.mapper.counters().robot_losses, 1u);
-  // The robot returns: following restarts from the held pose, no jump.
+  // The robot returns (here: still where it was at the start, as a restarted robot may be):
+  // following restarts from where the robot is, not from the stale held pose.
   rig.step(1);
   EXPECT_TRUE(rig.mapper.following());
-  EXPECT_NEAR((v3(rig.out.position) - held).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((v3(rig.out.position) - v3(rig.robot.position)).norm(), 0.0, 1e-12);
+  EXPECT_GT((held - v3(rig.robot.position)).norm(), 1e-3) << "the test distinguishes the two";
 }
 
 TEST(Mapper, MasterLossHoldsTheRobot) {
