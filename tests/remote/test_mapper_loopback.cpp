@@ -239,6 +239,25 @@ TEST(MapperRobotLoopback, NodeCyclesDoNotAllocate) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_GT(mapper_node.stats().answers, answers) << "the trapped cycles did answer poses";
   EXPECT_GT(robot_node.stats().commands, commands) << "and applied commands";
+
+  // The mapper stops: the robot holds where it is once servo_cp is silent beyond its hold.
+  const bool holding = eventually(
+      [&] {
+        for (int i = 0; i < 10; ++i) {
+          robot_node.cycle(common::monotonic_ns(), timing);
+          std::this_thread::sleep_for(1ms);
+        }
+        return robot_node.stats().state == msg::NodeState::kHolding;
+      },
+      20s);
+  EXPECT_TRUE(holding);
+  EXPECT_TRUE(robot_node.stats().flags & msg::kNodePeerLost);
+  EXPECT_EQ(robot_node.stats().command_losses, 1u);
+  const msg::Vec3 p0 = robot_node.last_measurement().position;
+  for (int i = 0; i < 100; ++i) robot_node.cycle(common::monotonic_ns(), timing);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(robot_node.last_measurement().position[k], p0[k], 1e-4) << "held still";
+  }
   master.stop();
 }
 
