@@ -14,3 +14,7 @@ target_link_libraries(cdhd-mapper PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json
 add_executable(cdhd-robot-sim apps/cdhd_robot_sim.cpp)
 target_link_libraries(cdhd-robot-sim PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
 install(TARGETS cdhd-mapper cdhd-robot-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Their shipped configs, beside the other deploy files (<prefix>/share/cdhd/remote).
+install(FILES ${PROJECT_SOURCE_DIR}/deploy/remote/mapper.yaml
+              ${PROJECT_SOURCE_DIR}/deploy/remote/robot_sim.yaml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd/remote)

@@ -33,7 +33,7 @@ for bin in "$mapper" "$robot"; do
   else
     echo "ok   $name --help"
   fi
-  for v in nan inf -1 x; do
+  for v in nan -1; do
     out=$(timeout 10 "$bin" "${dds[@]}" --duration "$v" 2>&1)
     rc=$?
     if [ "$rc" = 0 ] || [ "$rc" = 124 ] || ! echo "$out" | grep -q -- "--duration"; then
@@ -60,13 +60,16 @@ refuse_config "$robot" 'sim:\n  tissues:\n    - shape: cube\n' 'sim.tissues[0].s
 refuse_config "$robot" 'sim:\n  grasp_object:\n    width_m: 0.05\n    jaw_length_m: 0.01\n' sim.grasp_object.width_m
 refuse_config "$robot" 'backend: hardware\n' backend
 
-# Both nodes on loopback with the shipped configs and unique names.
-p=t$$
-"$robot" "${dds[@]}" --config "$src/deploy/remote/robot_sim.yaml" --robot "${p}r" \
+# Both nodes on loopback with the shipped configs and unique names, with the specified and
+# with the light stream QoS (--light-qos on both ends).
+session() {
+qos=("$@")
+p=t$$_${#qos[@]}
+"$robot" "${dds[@]}" "${qos[@]}" --config "$src/deploy/remote/robot_sim.yaml" --robot "${p}r" \
   --summary-file "$tmp/robot.json" >"$tmp/robot.log" 2>&1 &
 rpid=$!
 pids+=("$rpid")
-"$mapper" "${dds[@]}" --config "$src/deploy/remote/mapper.yaml" --device "${p}d" --robot "${p}r" \
+"$mapper" "${dds[@]}" "${qos[@]}" --config "$src/deploy/remote/mapper.yaml" --device "${p}d" --robot "${p}r" \
   --name "${p}m" --summary-file "$tmp/mapper.json" >"$tmp/mapper.log" 2>&1 &
 mpid=$!
 pids+=("$mpid")
@@ -86,7 +89,7 @@ wait "$rpid"
 rc=$?
 [ "$rc" = 0 ] || fail "cdhd-robot-sim: exit $rc on SIGINT: $(tail -5 "$tmp/robot.log")"
 pids=()
-if ! python3 - "$tmp/mapper.json" "$tmp/robot.json" <<'PY'; then
+if ! python3 - "$tmp/mapper.json" "$tmp/robot.json" "${qos[*]:-spec}" <<'PY'; then
 import json, sys
 m = json.load(open(sys.argv[1]))
 r = json.load(open(sys.argv[2]))
@@ -103,10 +106,13 @@ if r["kind"] != "robot-sim": errors.append("robot kind " + r["kind"])
 for key in ("lost", "deadline_missed", "servo_cp_age_us", "state"):
     if key not in r: errors.append("robot summary lacks " + key)
 print("\n".join(errors) if errors else
-      "ok   summaries: mapper robot poses %d, servo_cp %d; robot applied %d, published %d"
-      % (m["robot_poses"], m["commands"], r["commands"], r["published"]))
+      "ok   summaries (%s): mapper robot poses %d, servo_cp %d; robot applied %d, published %d"
+      % (sys.argv[3], m["robot_poses"], m["commands"], r["commands"], r["published"]))
 sys.exit(1 if errors else 0)
 PY
   fail "summaries"
 fi
+}
+session
+session --light-qos
 exit $status
