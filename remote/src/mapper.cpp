@@ -452,7 +452,7 @@ void Mapper::compute_force(double dt, bool deliver, bool guide, const Eigen::Vec
   bool limited = limit_norm(f, config_.max_force_n);
   limited = limit_norm(m, config_.max_torque_nm) || limited;
   const double g = std::clamp(g_filt_, -config_.max_grasp_nm, config_.max_grasp_nm);
-  if (limited || g != g_filt_) ++counters_.limited_force_cycles;
+  if ((limited || g != g_filt_) && force_weight_ > 0.0) ++counters_.limited_force_cycles;
   out.force = arr(force_weight_ * f);
   out.torque = arr(force_weight_ * m + guide_weight_ * guide_torque_);
   out.grasp_moment = force_weight_ * g;

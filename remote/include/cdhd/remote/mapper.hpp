@@ -116,7 +116,7 @@ struct MapperCounters {
   std::uint64_t robot_losses = 0;          // robot stream went silent beyond robot_hold_s
   std::uint64_t rejected = 0;              // non-finite or malformed samples refused
   std::uint64_t clamped_cycles = 0;        // cycles whose goal was clamped to the workspace
-  std::uint64_t limited_force_cycles = 0;  // cycles whose force was limited in norm
+  std::uint64_t limited_force_cycles = 0;  // cycles whose delivered force was limited
 };
 
 /// What one step commands.
