@@ -18,7 +18,7 @@ realtime:
   isolate_cpu: true           # keep the process's other threads off the pinned CPU
 
 mapping:
-  translation_scale: 0.3      # [0.001, 10]: robot m per master m
+  translation_scale: 0.5      # [0.001, 10]: robot m per master m (a 43 mm master cube: ~21 mm of tool motion)
   rotation_scale: 1.0         # [0, 2]: fraction of the master's rotation (1 with alignment: absolute)
   registration:               # p_B = R_BD p_D + t_BD
     rotation_rpy_deg: [0, 0, 0]     # [-360, 360] deg: R_BD = Rz(yaw) Ry(pitch) Rx(roll)

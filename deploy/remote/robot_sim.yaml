@@ -32,19 +32,22 @@ sim:
   initial_rpy_deg: [0, 0, 0]        # [-360, 360] deg
   initial_jaw: 0.5                  # rad, within [jaw_min, jaw_max]
   tissues:                    # at most 8; spring-damper normal force, stick/slip friction
+    # Within reach of the small master at the mapper's default scale 0.5 (about +-10 mm of
+    # tool motion): a plane 5 mm below the tool's start, a sphere 6 mm beside it, the grasp
+    # object 6 mm to the other side.
     - shape: plane
-      point: [0, 0, -0.1]     # m
+      point: [0, 0, -0.055]   # m
       normal: [0, 0, 1]       # outward
-      stiffness: 300          # [0, 1e5] N/m
+      stiffness: 500          # [0, 1e5] N/m
       damping: 2              # [0, 1e3] N·s/m
-      tangential_stiffness: 300   # [1, 1e5] N/m
+      tangential_stiffness: 500   # [1, 1e5] N/m
       tangential_damping: 1   # [0, 1e3] N·s/m
       static_friction: 0.6    # [0, 5]
       kinetic_friction: 0.4   # [0, 5], <= static_friction
       stick_velocity: 0.002   # [0, 1] m/s
     - shape: sphere
-      point: [0.06, 0, -0.08] # centre, m
-      radius: 0.02            # [1e-4, 1] m
+      point: [0.012, 0, -0.05]    # centre, m
+      radius: 0.006           # [1e-4, 1] m
       stiffness: 500
       damping: 2
       tangential_stiffness: 500
@@ -54,8 +57,8 @@ sim:
       stick_velocity: 0.002
   grasp_object:               # a deformable ball the jaws can squeeze
     enabled: true
-    position: [0, 0.03, -0.08]    # m
-    reach_m: 0.01             # [1e-4, 0.1] m: tip this close: the object is between the jaws
+    position: [0, -0.006, -0.05]  # m
+    reach_m: 0.003            # [1e-4, 0.1] m: tip this close: the object is between the jaws
     width_m: 0.006            # [1e-4, 0.1] m
     jaw_length_m: 0.01        # [0.001, 0.1] m: the jaws touch it at 2 asin(width / 2 length)
     stiffness_nm_per_rad: 0.2 # [0, 100] N·m/rad

@@ -128,12 +128,14 @@ SimRobotConfig SimRobotConfig::with_default_scene() {
   SimRobotConfig c;
   TissueConfig plane;
   plane.shape = TissueConfig::Shape::kPlane;
-  plane.point = {0.0, 0.0, -0.1};
+  plane.point = {0.0, 0.0, -0.055};  // 5 mm below the tool's start
   plane.normal = {0.0, 0.0, 1.0};
+  plane.stiffness = 500.0;
+  plane.tangential_stiffness = 500.0;
   TissueConfig sphere;
   sphere.shape = TissueConfig::Shape::kSphere;
-  sphere.point = {0.06, 0.0, -0.08};
-  sphere.radius = 0.02;
+  sphere.point = {0.012, 0.0, -0.05};  // surface 6 mm beside the tool's start
+  sphere.radius = 0.006;
   sphere.stiffness = 500.0;
   sphere.tangential_stiffness = 500.0;
   sphere.static_friction = 0.3;

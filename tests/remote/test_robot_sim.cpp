@@ -346,7 +346,7 @@ TEST(RobotNodeConfig, ShippedFileParsesAndErrorsNameTheField) {
 TEST(SimRobot, UpdateDoesNotAllocate) {
   SimRobot robot(SimRobotConfig::with_default_scene());
   RobotCommand cmd;
-  cmd.position = {0.0, 0.03, -0.08};  // at the grasp object, then into the plane
+  cmd.position = {0.0, -0.006, -0.05};  // at the grasp object, then into the plane
   cmd.jaw = 0.1;
   RobotMeasurement m;
   for (int i = 0; i < 10; ++i) robot.update(kDt, &cmd, m);
@@ -354,7 +354,7 @@ TEST(SimRobot, UpdateDoesNotAllocate) {
   {
     AllocationTrap trap;
     for (int i = 0; i < 2000; ++i) {
-      cmd.position[2] = -0.08 - 0.03 * (i / 2000.0);
+      cmd.position[2] = -0.05 - 0.02 * (i / 2000.0);
       robot.update(kDt, i % 100 == 99 ? nullptr : &cmd, m);
     }
     allocations = trap.count();

@@ -51,7 +51,7 @@ namespace cdhd::remote {
 
 struct MapperConfig {
   // Scaling.
-  double translation_scale = 0.3;  // robot m per master m
+  double translation_scale = 0.5;  // robot m per master m
   double rotation_scale = 1.0;     // fraction of the master's rotation (0: none)
   // Registration device base -> robot base (p_B = R_BD p_D + t_BD); R_BD from roll, pitch,
   // yaw (fixed x, y, z axes: R = Rz(yaw) Ry(pitch) Rx(roll)).

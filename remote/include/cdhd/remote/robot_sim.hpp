@@ -112,8 +112,8 @@ class TissueContact {
 /// A deformable object the jaws can squeeze (a ball of `width_m` held at `position`).
 struct GraspObjectConfig {
   bool enabled = true;
-  std::array<double, 3> position{0.0, 0.03, -0.08};  // m, robot base frame
-  double reach_m = 0.01;       // the tip within this distance: the object is between the jaws
+  std::array<double, 3> position{0.0, -0.006, -0.05};  // m, robot base frame
+  double reach_m = 0.003;      // the tip within this distance: the object is between the jaws
   double width_m = 0.006;      // object width between the jaws at first touch
   double jaw_length_m = 0.01;  // jaw length: jaws touch it at 2 asin(width / 2 length)
   double stiffness_nm_per_rad = 0.2;  // object stiffness against the jaw angle
@@ -140,7 +140,9 @@ struct SimRobotConfig {
   GraspObjectConfig grasp_object;
 
   static constexpr std::size_t kMaxTissues = 8;
-  /// A plane below the tool and a sphere beside it (the shipped scene).
+  /// The shipped scene, within reach of a small master at the default scale 0.5 (a 43 mm
+  /// master workspace is about +-10 mm of tool motion): a plane 5 mm below the tool's start,
+  /// a sphere whose surface is 6 mm beside it, the grasp object 6 mm to its side.
   static SimRobotConfig with_default_scene();
   /// Throws common::ConfigError naming the field ("sim.tissues[1].stiffness").
   void validate() const;
