@@ -363,5 +363,36 @@ TEST(SimRobot, UpdateDoesNotAllocate) {
   EXPECT_TRUE(m.in_contact);
 }
 
+// The shipped scene is what docs/remote.md says: free at the start, the plane 5 mm below, the
+// sphere 6 mm along +x, the grasp object 6 mm along -y.
+TEST(SimRobot, ShippedSceneIsWithinReachOfTheDefaultMapping) {
+  const auto cfg =
+      remote::RobotNodeConfig::load(std::string(CDHD_SOURCE_DIR) + "/deploy/remote/robot_sim.yaml");
+  auto settle_at = [&](const msg::Vec3& p, double jaw) {
+    SimRobot robot(cfg.sim);
+    RobotCommand cmd;
+    cmd.position = p;
+    cmd.jaw = jaw;
+    RobotMeasurement m;
+    for (int i = 0; i < 3000; ++i) robot.update(kDt, &cmd, m);
+    return m;
+  };
+  const msg::Vec3 start = cfg.sim.initial_position;
+  RobotMeasurement m = settle_at(start, 0.5);
+  EXPECT_FALSE(m.in_contact);
+  EXPECT_FALSE(m.grasping);
+  m = settle_at({start[0], start[1], start[2] - 0.007}, 0.5);  // 2 mm into the plane
+  EXPECT_TRUE(m.in_contact);
+  EXPECT_NEAR(m.force[2], cfg.sim.tissues[0].stiffness * 0.002, 1e-3);
+  m = settle_at({start[0] + 0.008, start[1], start[2]}, 0.5);  // 2 mm into the sphere
+  EXPECT_TRUE(m.in_contact);
+  EXPECT_LT(m.force[0], -0.5) << "pushed back along -x";
+  m = settle_at({start[0], start[1] - 0.006, start[2]}, 0.1);  // jaws closed on the object
+  EXPECT_TRUE(m.grasping);
+  EXPECT_GT(m.jaw_effort, 0.0);
+  // At the default scale 0.5, 20 mm of master motion reaches each of them.
+  EXPECT_LE(0.007 / remote::MapperConfig{}.translation_scale, 0.02);
+}
+
 }  // namespace
 }  // namespace cdhd::test
