@@ -101,3 +101,11 @@ if(TARGET cdhd-monitor AND TARGET cdhd-master AND TARGET cdhd-echo)
   set_tests_properties(cdhd_monitor_browser PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
   add_dependencies(cdhd_remote_tests cdhd-monitor)
 endif()
+
+# cdhd-mapper and cdhd-robot-sim as processes: CLI, config errors, loopback, clean exits
+# (docs/remote.md).
+if(TARGET cdhd-mapper AND TARGET cdhd-robot-sim)
+  add_test(NAME cdhd_mapper_robot COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_mapper_robot.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_mapper_robot PROPERTIES TIMEOUT 120 ${CDHD_DDS_TEST_PROPERTIES})
+endif()
