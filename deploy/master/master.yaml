@@ -73,8 +73,16 @@ sources:
     hold_s: 0.05              # [0.0005, 1] s, >= 2 loop periods: held through gaps this long
     max_pose_age_s: 0.05      # [0.001, 1] s: an answer to an older pose is rejected
     max_stamp_skew_s: 1.0     # [0.001, 3600] s: |source stamp - master clock| beyond is rejected
-  - name: environment
+  - name: mapper              # cdhd-mapper: the slave robot's force (its default source id)
     id: 2
+    gain: 1.0
+    max_force_n: 10.0
+    max_moment_nm: 0.5
+    max_grasp_nm: 0.2
+    fade_out_s: 0.05
+    fade_in_s: 0.5
+  - name: environment         # cdhd-virtual-env (its default source id)
+    id: 3
     gain: 1.0
     max_force_n: 10.0
     max_moment_nm: 0.5
