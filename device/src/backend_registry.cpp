@@ -7,6 +7,7 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "cdhd/device/can_device.hpp"
 #include "cdhd/device/sim_device.hpp"
 
 namespace cdhd::device {
@@ -26,6 +27,10 @@ Registry& registry() {
                           "the sim backend takes no address ('sim', not 'sim:" + c.address + "')");
       }
       return make_sim_device(c.config, c.geometry, c.field);
+    });
+    // CANopen CiA 402 drives on a CAN bus: can:udp://host:port, can:socketcan:can0.
+    reg->factories.emplace("can", [](const BackendContext& c) {
+      return make_can_device(c.address, c.config, c.geometry, c.field);
     });
     return reg;
   }();

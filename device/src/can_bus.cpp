@@ -182,6 +182,12 @@ class UdpCanBus final : public CanBus {
     if (rx_pos_ < rx_n_) return;
     (void)poll_fd(fd_, timeout_ns);
   }
+  [[nodiscard]] std::uint16_t local_port() const noexcept override {
+    sockaddr_in a{};
+    socklen_t len = sizeof(a);
+    if (::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len) != 0) return 0;
+    return ntohs(a.sin_port);
+  }
 
  private:
   int fd_ = -1;
@@ -369,7 +375,8 @@ InProcessPair make_in_process_pair(std::size_t capacity) {
 // --- URI ---
 
 std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
-  const auto split_host_port = [&](const std::string& rest, std::string& host, std::string& port) {
+  const auto split_host_port = [&](const std::string& rest, std::string& host, std::string& port,
+                                   bool listen) {
     const auto colon = rest.rfind(':');
     if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size()) {
       throw std::runtime_error("CAN bus '" + uri + "': expected host:port after the scheme");
@@ -380,16 +387,19 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
       if (c < '0' || c > '9') throw std::runtime_error("CAN bus '" + uri + "': bad port '" + port + "'");
     }
     const long p = std::stol(port);
-    if (p < 1 || p > 65535) throw std::runtime_error("CAN bus '" + uri + "': port out of 1..65535");
+    if (p < (listen ? 0 : 1) || p > 65535) {
+      throw std::runtime_error("CAN bus '" + uri + "': port out of " + (listen ? "0" : "1") +
+                               "..65535");
+    }
   };
   std::string host;
   std::string port;
   if (uri.rfind("udp://", 0) == 0) {
-    split_host_port(uri.substr(6), host, port);
+    split_host_port(uri.substr(6), host, port, false);
     return std::make_unique<UdpCanBus>(host, port, false, uri);
   }
   if (uri.rfind("udp-listen://", 0) == 0) {
-    split_host_port(uri.substr(13), host, port);
+    split_host_port(uri.substr(13), host, port, true);
     return std::make_unique<UdpCanBus>(host, port, true, uri);
   }
   if (uri.rfind("socketcan:", 0) == 0) {

@@ -536,6 +536,7 @@ void DriveSim::on_nmt(const CanFrame& f, std::int64_t now) noexcept {
   const auto cmd = static_cast<canopen::NmtCommand>(f.data[0]);
   for (Drive* d : drives_) {
     if (f.data[1] != 0 && f.data[1] != d->node) continue;
+    const NmtState before = d->nmt;
     switch (cmd) {
       case canopen::NmtCommand::kStart:
         d->nmt = NmtState::kOperational;
@@ -556,6 +557,13 @@ void DriveSim::on_nmt(const CanFrame& f, std::int64_t now) noexcept {
       case canopen::NmtCommand::kResetCommunication:
         reset_communication(*d, now);
         break;
+    }
+    // A changed state is reported at once (then with the producer period).
+    if (d->booted && d->nmt != before && d->hb_ms > 0 && !silent_) {
+      CanFrame h = canopen::heartbeat_frame(d->node, d->nmt);
+      h.stamp_ns = now;
+      (void)bus_.send(h);
+      d->next_hb = now + d->hb_ms * kMs;
     }
     publish(*d);
   }
@@ -602,7 +610,15 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
 
   // Bus-off requests.
   const int off = bus_off_req_.exchange(-1);
-  if (off == 1 && !silent_) {
+  if (off == 2) {
+    CanFrame e;
+    e.id = kErrFlag | kErrClassBusOff;
+    e.len = 8;
+    e.stamp_ns = now_ns;
+    (void)bus_.send(e);
+    e.id = kErrFlag | kErrClassRestarted;
+    (void)bus_.send(e);
+  } else if (off == 1 && !silent_) {
     CanFrame e;
     e.id = kErrFlag | kErrClassBusOff;
     e.len = 8;

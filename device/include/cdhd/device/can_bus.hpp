@@ -90,6 +90,8 @@ class CanBus {
   virtual bool receive(CanFrame& f) noexcept = 0;
   /// Waits up to timeout_ns for received data (configure time and simulator threads only).
   virtual void wait(std::int64_t timeout_ns) noexcept = 0;
+  /// The local UDP port (0 for other backends): a listener on port 0 reports its own.
+  [[nodiscard]] virtual std::uint16_t local_port() const noexcept { return 0; }
 
   [[nodiscard]] const CanBusCounters& counters() const noexcept { return counters_; }
   /// Frames sent and received are recorded while `log` is enabled (nullptr: none).

@@ -67,6 +67,8 @@ class DriveSim {
   void set_tpdo_delay(int syncs) noexcept { tpdo_delay_.store(syncs < 0 ? 0 : syncs > 8 ? 8 : syncs); }
   /// Bus-off: an error frame (bus-off), then silence; false: an error frame (restarted).
   void set_bus_off(bool off) noexcept { bus_off_req_.store(off ? 1 : 0); }
+  /// A bus-off the controller recovers from at once (bus-off, then restarted).
+  void pulse_bus_off() noexcept { bus_off_req_.store(2); }
   /// Adds `counts` to a cable's encoder (an encoder jump or slip).
   void add_encoder_jump(int cable, std::int32_t counts) noexcept;
   /// A drive fault with an EMCY of `code`; `persistent`: a fault reset does not clear it.

@@ -1,0 +1,243 @@
+#pragma once
+// The CAN-backed device (backend `can`, backend_registry.hpp): eight CiA 402 drives on a CAN bus
+// (can_bus.hpp: SocketCAN, CAN over UDP, in-process) through the CANopen stack (canopen.hpp).
+//
+// configure(): opens the bus, resets the drives' communication (NMT), configures every drive
+// over SDO (heartbeats, the fault reaction, torque limit, the fixed PDO mapping, cyclic
+// synchronous torque mode), starts them (NMT operational) and validates the persisted homing
+// offsets. Each cycle: read() sends SYNC, waits at most `sync_window_s` for the eight TPDOs
+// (position, torque, statusword), produces the master heartbeat and watches the drives';
+// write() sends the eight RPDOs (target torque, controlword); poll() advances the CiA 402
+// power state machine, homing and fault clearing, all non-blocking, each with its timeout.
+//
+// Scaling per cable: length (mm) = (counts - zero_offset) / counts_per_mm with
+// counts_per_mm = counts_per_rev * gear_ratio / (2 pi drum_radius_mm); motor torque (mN m) =
+// tension (N) * drum_radius_mm / (gear_ratio * efficiency), sent in per mille of the drive's
+// rated torque (0x6076, read at configure).
+//
+// Faults (device_interface.hpp bits), each with a reason (fault_info()):
+//   TPDO missing for tpdo_missing_cycles SYNCs   kFaultEncoderFrameLost (self-clearing)
+//   EMCY, a drive in Fault, an encoder jump      kFaultDrive
+//   an error frame reporting bus-off             kFaultBusOff
+//   drive heartbeat lost, SDO timeout or abort   kFaultCommunication
+//   during a transition
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "cdhd/device/can_bus.hpp"
+#include "cdhd/device/can_drive_sim.hpp"
+#include "cdhd/device/canopen.hpp"
+#include "cdhd/device/device_interface.hpp"
+
+namespace YAML {
+class Node;
+}
+
+namespace cdhd::device {
+
+struct CanCableConfig {
+  int node_id = 0;                  // CANopen node id 1..127 (required)
+  double drum_radius_mm = 16.0;     // cable drum radius
+  double counts_per_rev = 4096.0;   // encoder counts per motor revolution
+  double gear_ratio = 1.0;          // motor revolutions per drum revolution
+  double efficiency = 1.0;          // gearbox efficiency (0, 1]
+  double zero_offset_counts = 0.0;  // counts at zero cable length (without homing)
+  double max_torque_mnm = 1000.0;   // drive torque limit (0x6072)
+  int tpdo_cob = 0;                 // 0: 0x180 + node id
+  int rpdo_cob = 0;                 // 0: 0x200 + node id
+
+  [[nodiscard]] double counts_per_mm() const noexcept;
+  /// Motor torque (mN m) for a cable tension (N).
+  [[nodiscard]] double torque_mnm(double tension_n) const noexcept;
+  /// Cable tension (N) for a motor torque (mN m).
+  [[nodiscard]] double tension_n(double torque_mnm) const noexcept;
+};
+
+struct CanDeviceConfig {
+  std::string bus;  // bus URI when the device URI has no address ("udp://127.0.0.1:47000")
+  int master_node_id = 100;
+  double period_s = 0.001;
+  double max_tension_rate_n_s = 5000.0;
+  double sync_window_s = 0.0004;  // read() waits at most this long for the eight TPDOs
+  int tpdo_missing_cycles = 3;    // SYNCs without a TPDO before the reading is lost
+  double sdo_timeout_s = 0.05;
+  double boot_timeout_s = 2.0;  // configure: boot-up / operational answers
+  double master_heartbeat_s = 0.01;
+  double drive_heartbeat_s = 0.05;          // the drives' producer period (0x1017)
+  double drive_heartbeat_timeout_s = 0.25;  // our consumer of theirs (0: not watched)
+  double drive_consumer_timeout_s = 0.1;    // the drives' watchdog of our heartbeat (0x1016)
+  can::DriveReaction fault_reaction = can::DriveReaction::kQuickStopHold;
+  double fault_hold_s = 0.5;  // the drives hold t_min this long before powering off
+  double encoder_jump_mm = 5.0;  // a larger step between two readings is a drive fault (0: off)
+  int fault_reset_polls = 20;    // polls a drive may take to leave Fault after a reset
+  double activate_timeout_s = 0.5;
+  double deactivate_timeout_s = 0.2;
+  double homing_timeout_s = 2.0;
+  double clear_faults_timeout_s = 0.5;
+  std::array<CanCableConfig, 8> cables{};
+  // Homing
+  bool homing_required = true;
+  bool calibration_pose_from_geometry = true;  // the docking pose: the workspace centre
+  Vec7 calibration_pose = Vec7::Zero();        // mm, rad
+  std::string offsets_file;                    // "" : offsets are not persisted
+  int homing_samples = 20;
+  double homing_max_spread_mm = 0.05;          // the handle must rest while homing
+  double calibration_max_residual_mm = 0.05;   // DPK residual bound of the calibration check
+  // Bus log (candump -l)
+  std::string bus_log;
+  bool bus_log_enabled = true;
+};
+
+/// Parses the `device.can` section (YamlSchema: every error names the field, unknown keys are
+/// refused). Configure time.
+CanDeviceConfig parse_can_config(const YAML::Node& node, const std::string& where = "device.can");
+/// Markdown table of the section's keys.
+std::string can_config_keys(const std::string& where = "device.can");
+/// The factory of the `can` backend: `address` is the bus URI (or config.bus when empty).
+std::unique_ptr<Device> make_can_device(const std::string& address, const YAML::Node& node,
+                                        const Geometry& geometry,
+                                        const std::string& where = "device.can");
+/// The drive simulator's config matching a device config (node ids, encoder scaling; the
+/// count offsets are the ones the config's zero offsets expect).
+can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c);
+
+/// Homing offsets file: 8 zero offsets with the geometry name and a CRC-32 (docs/can.md).
+struct HomingOffsets {
+  std::string geometry;
+  std::array<double, 8> zero_offset_counts{};
+};
+std::string format_offsets_file(const HomingOffsets& o);
+/// Parses and validates a file's text; false with the reason in `why`.
+bool parse_offsets_file(const std::string& text, HomingOffsets& out, std::string& why);
+
+/// The first latched fault with its cause (real-time safe static strings).
+struct CanFaultInfo {
+  std::uint32_t bit = kFaultNone;
+  int cable = -1;          // 0-based, -1: the bus / all
+  std::uint32_t code = 0;  // EMCY code, SDO abort code, ...
+  const char* what = "";   // "EMCY", "TPDO missing", "heartbeat lost", ...
+  const char* detail = "";  // emcy_code_name / sdo_abort_name / ...
+  std::int64_t at_ns = 0;
+};
+
+struct CanDeviceCounters {
+  std::uint64_t syncs = 0;
+  std::uint64_t tpdos = 0;
+  std::uint64_t tpdos_missed = 0;  // (cable, cycle) pairs without a TPDO
+  std::uint64_t rpdos = 0;
+  std::uint64_t emcys = 0;
+  std::uint64_t unknown_frames = 0;  // unknown COB-ID
+  std::uint64_t bad_frames = 0;      // known COB-ID, wrong DLC
+  std::uint64_t heartbeats_sent = 0;
+};
+
+class CanDevice final : public Device {
+ public:
+  /// A test or tool may hand in a bus (else configure() opens config.bus) and a clock for
+  /// configure time (defaults to CLOCK_MONOTONIC).
+  struct Options {
+    std::unique_ptr<can::CanBus> bus;
+    std::int64_t (*clock)() = nullptr;
+  };
+  CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Options options);
+  CanDevice(const Geometry& geometry, const CanDeviceConfig& config);
+  ~CanDevice() override;
+
+  [[nodiscard]] const char* backend_name() const noexcept override { return "can"; }
+  [[nodiscard]] const Geometry& geometry() const noexcept override { return geometry_; }
+  [[nodiscard]] const DeviceSpec& spec() const noexcept override { return spec_; }
+  void configure() override;
+  [[nodiscard]] bool configured() const noexcept override { return configured_; }
+  [[nodiscard]] DeviceResult request_activate(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_deactivate(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_home(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] DeviceResult request_clear_faults(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] const Pending& poll(std::int64_t now_ns) noexcept override;
+  [[nodiscard]] const Pending& pending() const noexcept override { return tracker_.pending(); }
+  [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
+  [[nodiscard]] bool homed() const noexcept override { return homed_; }
+  [[nodiscard]] DeviceResult read(std::int64_t now_ns, EncoderSample& out) noexcept override;
+  [[nodiscard]] DeviceResult write(const MotorCommand& cmd) noexcept override;
+  [[nodiscard]] std::uint32_t faults() const noexcept override;
+
+  // --- CAN specifics ---
+  /// Handles what the bus received so far, without a SYNC (harnesses; real-time safe).
+  void service() noexcept;
+  [[nodiscard]] const CanFaultInfo& fault_info() const noexcept { return fault_info_; }
+  /// "fault: drive fault: EMCY 0x2310 (continuous over current) on cable 3" (configure time).
+  [[nodiscard]] std::string fault_text() const;
+  /// Why the device is not homed ("" when homed): the offsets file's problem.
+  [[nodiscard]] const std::string& homing_status() const noexcept { return homing_status_; }
+  [[nodiscard]] const CanDeviceCounters& counters() const noexcept { return counters_; }
+  [[nodiscard]] const can::CanBus* bus() const noexcept { return bus_.get(); }
+  [[nodiscard]] const std::array<double, 8>& zero_offsets() const noexcept { return offsets_; }
+  [[nodiscard]] canopen::cia402::State drive_state(int cable) const noexcept;
+  /// The bus log's switch (no-op without a bus_log file). Any thread.
+  void set_bus_log_enabled(bool on) noexcept;
+  /// SYNC time of the last read() and when the last RPDO of the last write() was sent.
+  [[nodiscard]] std::int64_t last_sync_ns() const noexcept { return last_sync_wall_ns_; }
+  [[nodiscard]] std::int64_t last_rpdo_ns() const noexcept { return last_rpdo_wall_ns_; }
+  /// The tension the last accepted write() asked (N).
+  [[nodiscard]] const Vec8& commanded_tension() const noexcept { return commanded_; }
+
+ private:
+  struct Node;
+  enum class Step : std::uint8_t;
+  void dispatch(const can::CanFrame& f, std::int64_t now_ns) noexcept;
+  void drain(std::int64_t now_ns) noexcept;
+  void latch(std::uint32_t bit, int cable, std::uint32_t code, const char* what,
+             const char* detail, std::int64_t now_ns) noexcept;
+  void send_rpdo(int cable, std::int16_t torque, std::uint16_t cw) noexcept;
+  void advance(std::int64_t now_ns) noexcept;
+  void abandon(std::int64_t now_ns) noexcept;
+  bool all_fresh() const noexcept;
+  std::int16_t torque_per_mille(int cable, double tension) const noexcept;
+  void configure_drives();
+  bool pump_until(const std::function<bool()>& done, double timeout_s);
+  void validate_offsets_file();
+  Vec8 lengths(const std::array<double, 8>& offsets) const noexcept;
+
+  Geometry geometry_;
+  CanDeviceConfig config_;
+  DeviceSpec spec_;
+  std::unique_ptr<can::CanBus> bus_;
+  std::int64_t (*clock_)() = nullptr;
+  std::unique_ptr<can::CanLog> log_;
+  std::array<Node*, 8> nodes_{};
+  std::int16_t cob_kind_[2048];   // -1 unknown; else (kind << 8) | cable
+  bool configured_ = false;
+  bool enabled_ = false;
+  bool homed_ = false;
+  std::string homing_status_;
+  TransitionTracker tracker_;
+  Step step_{};
+  int polls_ = 0;
+  std::uint32_t latched_ = kFaultNone;
+  bool frame_lost_now_ = false;
+  bool bus_off_present_ = false;
+  CanFaultInfo fault_info_;
+  CanDeviceCounters counters_;
+  std::array<double, 8> offsets_{};
+  Vec8 t_min_torque_ = Vec8::Zero();
+  Vec8 commanded_ = Vec8::Zero();
+  std::int64_t last_now_ = 0;
+  std::int64_t next_heartbeat_ns_ = 0;
+  std::int64_t last_sync_wall_ns_ = 0;
+  std::int64_t last_rpdo_wall_ns_ = 0;
+  // Homing
+  int homing_n_ = 0;
+  std::array<double, 8> homing_sum_{};
+  std::array<std::int32_t, 8> homing_min_{};
+  std::array<std::int32_t, 8> homing_max_{};
+  Vec8 calibration_q_ = Vec8::Zero();
+  Vec7 calibration_pose_ = Vec7::Zero();
+  // Persisting homing offsets off the loop thread.
+  struct Persister;
+  std::unique_ptr<Persister> persister_;
+};
+
+}  // namespace cdhd::device
