@@ -339,8 +339,7 @@ bool InProcessBus::send(const CanFrame& f) noexcept {
     ++counters_.tx_dropped;
     return false;
   }
-  CanFrame g = f;
-  if (g.stamp_ns == 0) g.stamp_ns = common::monotonic_ns();
+  const CanFrame& g = f;  // the sender's stamp (0: none) is the receive stamp: one time line
   if (!peer_->rx_.push(g)) {
     ++counters_.tx_dropped;
     return false;

@@ -177,6 +177,8 @@ struct CanDevice::Node {
   bool booted = false;
   std::int64_t last_hb_ns = 0;
   std::uint16_t last_cw = 0;
+  std::uint64_t tpdo_count = 0;
+  std::uint64_t tpdo_mark = 0;  // tpdo_count at the start of a transition
   std::string name;
 };
 
@@ -405,6 +407,7 @@ void CanDevice::dispatch(const CanFrame& f, std::int64_t now_ns) noexcept {
       n.have_prev = true;
       n.tpdo = t;
       n.have_tpdo = true;
+      ++n.tpdo_count;
       n.fresh = true;
       n.state = cia402::decode(t.statusword);
       if (configured_ && (n.state == State::kFault || n.state == State::kFaultReactionActive)) {
@@ -768,6 +771,7 @@ DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
   for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cw);
   bus_->flush();
   tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
+  for (Node* n : nodes_) n->tpdo_mark = n->tpdo_count;
   step_ = Step::kDeactPower;
   polls_ = 0;
   return DeviceResult::kOk;
@@ -900,6 +904,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       bool any_powered = false;
       for (int j = 0; j < 8; ++j) {
         const Node& n = *nodes_[j];
+        if (n.tpdo_count == n.tpdo_mark) any_powered = true;  // no statusword since the request
         if (n.state == State::kOperationEnabled || n.state == State::kQuickStopActive) {
           any_powered = true;
           send_rpdo(j, 0, n.state == State::kQuickStopActive ? cia402::kCwDisableVoltage
@@ -1056,6 +1061,7 @@ DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     } else {
       ++n->missed;
       ++counters_.tpdos_missed;
+      n->have_prev = false;  // the jump check compares TPDOs of consecutive SYNCs only
     }
     if (n->missed >= config_.tpdo_missing_cycles || !n->have_tpdo) lost = true;
   }
@@ -1091,8 +1097,9 @@ DeviceResult CanDevice::write(const MotorCommand& cmd) noexcept {
     return DeviceResult::kRejected;
   }
   if (!configured_) return DeviceResult::kNotConfigured;
-  if (!enabled_) return DeviceResult::kNotEnabled;
+  // A drive fault removes power (enabled() false): the result names the fault.
   if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;
+  if (!enabled_) return DeviceResult::kNotEnabled;
   for (int j = 0; j < 8; ++j) {
     send_rpdo(j, torque_per_mille(j, cmd.tension[j]), cia402::kCwEnableOperation);
   }

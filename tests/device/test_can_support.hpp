@@ -181,7 +181,7 @@ class CanHarness final : public conformance::Harness {
   }
   void set_frames_lost(bool lost) override {
     lost_ = lost;
-    rig_.sim().set_drop_tpdo(lost_ || stall_home_ ? 0xFF : 0);
+    rig_.sim().set_drop_tpdo(lost_ || stall_home_ || stall_deact_ ? 0xFF : 0);
   }
   void set_stalled(Transition kind, bool stalled) override {
     switch (kind) {
@@ -190,10 +190,12 @@ class CanHarness final : public conformance::Harness {
         break;
       case Transition::kDeactivate:
         rig_.sim().set_ignore_power_down(stalled);
+        stall_deact_ = stalled;  // and no statusword confirms it
+        rig_.sim().set_drop_tpdo(lost_ || stall_home_ || stall_deact_ ? 0xFF : 0);
         break;
       case Transition::kHome:
         stall_home_ = stalled;  // no readings: homing collects nothing
-        rig_.sim().set_drop_tpdo(lost_ || stall_home_ ? 0xFF : 0);
+        rig_.sim().set_drop_tpdo(lost_ || stall_home_ || stall_deact_ ? 0xFF : 0);
         break;
       case Transition::kClearFaults:
         rig_.sim().set_sdo_silent(stalled);
@@ -209,6 +211,7 @@ class CanHarness final : public conformance::Harness {
   CanRig rig_;
   bool lost_ = false;
   bool stall_home_ = false;
+  bool stall_deact_ = false;
 };
 
 }  // namespace cdhd::device::cantest

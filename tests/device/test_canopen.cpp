@@ -139,9 +139,9 @@ TEST(Sdo, ATransferWithoutAnswerTimesOutAndAbortsTowardsTheServer) {
   r.client.poll(*r.bus.a, r.now + 10'000'001);
   ASSERT_EQ(r.client.state(), SdoClient::State::kFailed);
   EXPECT_EQ(r.client.error(), SdoClient::Error::kTimeout);
+  EXPECT_EQ(r.frames_to_server, 1);  // the upload request (unanswered)
   can::CanFrame f;
-  ASSERT_TRUE(r.bus.b->receive(f));  // the upload request
-  ASSERT_TRUE(r.bus.b->receive(f));  // the abort
+  ASSERT_TRUE(r.bus.b->receive(f));  // then the abort
   EXPECT_EQ(f.data[0], 0x80);
   EXPECT_EQ(f.data[4] | (f.data[5] << 8) | (f.data[6] << 16) | (f.data[7] << 24),
             static_cast<int>(kAbortTimeout));

@@ -114,8 +114,8 @@ class InProcessBus;
 struct InProcessPair;
 [[nodiscard]] InProcessPair make_in_process_pair(std::size_t capacity = 4096);
 
-/// Two connected endpoints: what one sends the other receives (stamped with the sender's
-/// stamp, or the monotonic clock when it is 0). `on_delivery`, when set on an endpoint, runs
+/// Two connected endpoints: what one sends the other receives, stamped with the sender's
+/// stamp (0 stays 0: tests run the peers on one simulated time line). `on_delivery`, when set on an endpoint, runs
 /// in the sender's thread after each frame reached that endpoint (a synchronous peer).
 class InProcessBus final : public CanBus {
  public:

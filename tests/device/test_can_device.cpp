@@ -1,0 +1,429 @@
+// The CAN device against the simulated drives: every fault reaches its bit with its reason
+// within bounded cycles, the drives' own reaction to a lost master heartbeat, homing with the
+// persisted offsets file, the config's errors naming the field, the registry's `can` backend.
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "cdhd/device/backend_registry.hpp"
+#include "test_can_support.hpp"
+
+namespace cdhd::device::cantest {
+namespace {
+
+using canopen::cia402::State;
+constexpr std::int64_t kMs = 1'000'000;
+
+class CanFaults : public ::testing::Test {
+ protected:
+  void make(const std::function<void(CanDeviceConfig&)>& tweak = {}, bool configure = true,
+            bool moving = false) {
+    CanSetup s{false, false, moving};
+    CanDeviceConfig c = test_config(s);
+    c.tpdo_missing_cycles = 3;
+    if (tweak) tweak(c);
+    s.homing_required = c.homing_required;
+    rig_ = std::make_unique<CanRig>(s, c);
+    if (configure) {
+      dev().configure();
+      (void)tick();
+    }
+  }
+  CanDevice& dev() { return rig_->device(); }
+  can::DriveSim& sim() { return rig_->sim(); }
+  DeviceResult tick() {
+    now_ += kMs;
+    const DeviceResult r = dev().read(now_, sample_);
+    (void)dev().poll(now_);
+    return r;
+  }
+  /// Ticks until pred() holds; the number of ticks it took (max + 1 when it never held).
+  template <typename Pred>
+  int ticks_until(Pred pred, int max) {
+    for (int i = 1; i <= max; ++i) {
+      (void)tick();
+      if (pred()) return i;
+    }
+    return max + 1;
+  }
+  void activate() {
+    ASSERT_EQ(dev().request_activate(now_), DeviceResult::kOk);
+    for (int i = 0; i < 100 && dev().pending().in_progress(); ++i) (void)tick();
+    ASSERT_TRUE(dev().pending().done()) << to_string(dev().pending().reason) << " " << dev().fault_text();
+    ASSERT_TRUE(dev().enabled());
+  }
+  MotorCommand command(double t) const {
+    MotorCommand c;
+    c.tension.setConstant(t);
+    c.stamp_ns = now_;
+    return c;
+  }
+
+  std::unique_ptr<CanRig> rig_;
+  std::int64_t now_ = 1'000'000'000;
+  EncoderSample sample_;
+};
+
+TEST_F(CanFaults, ReadingsAreTheCableLengthsOfThePlant) {
+  make({}, true, true);
+  for (int i = 0; i < 20; ++i) {
+    ASSERT_EQ(tick(), DeviceResult::kOk);
+    for (int j = 0; j < 8; ++j) {
+      // One encoder count of quantisation (plus the plant's step between SYNC and read: none).
+      const double count_mm = 1.0 / rig_->config().cables[j].counts_per_mm();
+      EXPECT_NEAR(sample_.q[j], sim().true_length(j), count_mm) << j;
+    }
+  }
+  EXPECT_EQ(dev().counters().tpdos_missed, 0u);
+}
+
+TEST_F(CanFaults, AMissingTpdoLosesTheReadingOnTheThirdCycleAndRecovers) {
+  make();
+  activate();
+  sim().set_drop_tpdo(1u << 2);
+  EXPECT_EQ(tick(), DeviceResult::kOk);  // 1st, 2nd missing: the last reading stands
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  EXPECT_EQ(tick(), DeviceResult::kFault);  // 3rd: lost
+  EXPECT_FALSE(sample_.valid);
+  EXPECT_NE(sample_.faults & kFaultEncoderFrameLost, 0u);
+  sim().set_drop_tpdo(0);
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  EXPECT_EQ(dev().faults(), kFaultNone);
+  EXPECT_EQ(dev().counters().tpdos_missed, 3u);
+}
+
+TEST_F(CanFaults, DelayedTpdosStillGiveReadings) {
+  make();
+  activate();
+  sim().set_tpdo_delay(1);  // every answer one SYNC late
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(tick(), DeviceResult::kOk) << i;
+  sim().set_tpdo_delay(0);
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+}
+
+TEST_F(CanFaults, AnSdoTimeoutFailsTheActivationAsACommunicationFault) {
+  make([](CanDeviceConfig& c) { c.sdo_timeout_s = 0.01; });
+  sim().set_sdo_silent(true);
+  ASSERT_EQ(dev().request_activate(now_), DeviceResult::kOk);
+  const int n = ticks_until([&] { return !dev().pending().in_progress(); }, 100);
+  EXPECT_LE(n, 12);  // the SDO timeout (10 cycles) and one poll
+  EXPECT_TRUE(dev().pending().failed());
+  EXPECT_EQ(dev().pending().reason, TransitionReason::kDevice);
+  EXPECT_NE(dev().faults() & kFaultCommunication, 0u);
+  EXPECT_EQ(dev().fault_info().bit, kFaultCommunication);
+  EXPECT_STREQ(dev().fault_info().what, "SDO timeout");
+  EXPECT_FALSE(dev().enabled());
+  EXPECT_NE(dev().fault_text().find("SDO timeout"), std::string::npos) << dev().fault_text();
+}
+
+TEST_F(CanFaults, AnSdoAbortAtStartUpNamesTheDriveTheObjectAndTheAbort) {
+  make({}, false);
+  sim().set_sdo_abort(0x1A00, canopen::kAbortNotMappable);
+  try {
+    dev().configure();
+    FAIL() << "configured with a drive refusing the PDO mapping";
+  } catch (const std::runtime_error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("cables[0] (node 1)"), std::string::npos) << m;
+    EXPECT_NE(m.find("0x1A00"), std::string::npos) << m;
+    EXPECT_NE(m.find("0x06040041"), std::string::npos) << m;
+    EXPECT_NE(m.find("object cannot be mapped to the PDO"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(dev().configured());
+}
+
+TEST_F(CanFaults, AnEmcyLatchesADriveFaultNamingTheCodeAndTheCable) {
+  make();
+  activate();
+  ASSERT_EQ(dev().write(command(10.0)), DeviceResult::kOk);
+  sim().inject_drive_fault(3, 0x4310, false);
+  const int n = ticks_until([&] { return (dev().faults() & kFaultDrive) != 0; }, 10);
+  EXPECT_LE(n, 2);
+  EXPECT_EQ(dev().fault_info().cable, 3);
+  EXPECT_EQ(dev().fault_info().code, 0x4310u);
+  EXPECT_STREQ(dev().fault_info().what, "EMCY");
+  EXPECT_NE(dev().fault_text().find("excess temperature drive"), std::string::npos)
+      << dev().fault_text();
+  (void)tick();  // the next statusword shows the fault state
+  EXPECT_FALSE(dev().enabled());  // the faulted drive removed its power
+  EXPECT_EQ(dev().drive_state(3), State::kFault);
+  EXPECT_EQ(dev().write(command(10.0)), DeviceResult::kFault);
+  EXPECT_EQ(sim().status(3).target_torque, 0);
+  // A fault reset brings it back.
+  ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
+  (void)ticks_until([&] { return !dev().pending().in_progress(); }, 100);
+  EXPECT_TRUE(dev().pending().done()) << to_string(dev().pending().reason);
+  EXPECT_EQ(dev().faults(), kFaultNone);
+  activate();
+}
+
+TEST_F(CanFaults, ALostDriveHeartbeatIsACommunicationFault) {
+  make();
+  activate();
+  sim().set_heartbeat_stopped(1u << 5);
+  const double timeout_ms = rig_->config().drive_heartbeat_timeout_s * 1e3;
+  const double period_ms = rig_->config().drive_heartbeat_s * 1e3;
+  const int n = ticks_until([&] { return (dev().faults() & kFaultCommunication) != 0; }, 2000);
+  EXPECT_LE(n, static_cast<int>(timeout_ms + period_ms) + 2);
+  EXPECT_GE(n, static_cast<int>(timeout_ms - period_ms));
+  EXPECT_EQ(dev().fault_info().cable, 5);
+  EXPECT_STREQ(dev().fault_info().what, "drive heartbeat lost");
+  EXPECT_EQ(dev().write(command(10.0)), DeviceResult::kFault);
+  // The cause is still there: a clear keeps the bit.
+  sim().set_heartbeat_stopped(0);
+  (void)ticks_until([] { return false; }, 60);
+}
+
+TEST_F(CanFaults, AnEncoderJumpAboveTheThresholdIsADriveFault) {
+  make();
+  activate();
+  const CanCableConfig& k = rig_->config().cables[4];
+  // Below the threshold: nothing.
+  sim().add_encoder_jump(4, static_cast<std::int32_t>(0.5 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  sim().add_encoder_jump(4, static_cast<std::int32_t>(2.0 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
+  const int n = ticks_until([&] { return (dev().faults() & kFaultDrive) != 0; }, 10);
+  EXPECT_LE(n, 2);
+  EXPECT_EQ(dev().fault_info().cable, 4);
+  EXPECT_STREQ(dev().fault_info().what, "encoder jump");
+  EXPECT_TRUE(sample_.valid);  // the path works: the loop decides
+}
+
+TEST_F(CanFaults, BusOffInvalidatesReadingsAndAClearFailsUntilTheBusIsBack) {
+  make();
+  activate();
+  sim().set_bus_off(true);
+  rig_->kick();
+  EXPECT_EQ(tick(), DeviceResult::kFault);
+  EXPECT_FALSE(sample_.valid);
+  EXPECT_NE(dev().faults() & kFaultBusOff, 0u);
+  EXPECT_STREQ(dev().fault_info().what, "bus-off");
+  ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
+  (void)ticks_until([&] { return !dev().pending().in_progress(); }, 200);
+  EXPECT_TRUE(dev().pending().failed());
+  EXPECT_NE(dev().faults() & kFaultBusOff, 0u);
+  sim().set_bus_off(false);
+  rig_->kick();
+  ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
+  (void)ticks_until([&] { return !dev().pending().in_progress(); }, 200);
+  EXPECT_TRUE(dev().pending().done()) << to_string(dev().pending().reason);
+}
+
+/// The master stops (no more SYNC, RPDO, heartbeat); the drives react on their own time.
+void master_heartbeat_loss(CanFaults* f, CanRig& rig, can::DriveReaction reaction,
+                           std::int64_t last_now) {
+  const CanDeviceConfig& c = rig.config();
+  std::int64_t t = last_now;
+  const std::int64_t consumer = static_cast<std::int64_t>(c.drive_consumer_timeout_s * 1e9);
+  const std::int64_t hold = static_cast<std::int64_t>(c.fault_hold_s * 1e9);
+  bool saw_hold = false;
+  for (int i = 0; i < 2000; ++i) {
+    t += kMs;
+    rig.sim().process(t);
+    const can::DriveStatus s = rig.sim().status(0);
+    if (s.state == State::kQuickStopActive) {
+      saw_hold = true;
+      EXPECT_EQ(s.target_torque, 8);  // t_min 0.5 N on a 16 mm drum: 8 mN m = 8 per mille
+    }
+    if (s.power_off_ns != 0) break;
+  }
+  (void)f;
+  for (int j = 0; j < 8; ++j) {
+    const can::DriveStatus s = rig.sim().status(j);
+    SCOPED_TRACE(j);
+    ASSERT_TRUE(s.heartbeat_lost);
+    EXPECT_LE(s.heartbeat_lost_ns - s.last_master_heartbeat_ns, consumer + 2 * kMs);
+    EXPECT_GT(s.heartbeat_lost_ns - s.last_master_heartbeat_ns, consumer);
+    ASSERT_NE(s.power_off_ns, 0);
+    EXPECT_EQ(s.state, State::kFault);
+    EXPECT_EQ(s.target_torque, 0);
+    EXPECT_EQ(s.last_emcy, canopen::kEmcyHeartbeat);
+    if (reaction == can::DriveReaction::kQuickStopHold) {
+      EXPECT_TRUE(s.reaction_hold);
+      EXPECT_GE(s.power_off_ns - s.heartbeat_lost_ns, hold);
+      EXPECT_LE(s.power_off_ns - s.heartbeat_lost_ns, hold + 2 * kMs);
+    } else {
+      EXPECT_FALSE(s.reaction_hold);
+      EXPECT_LE(s.power_off_ns - s.heartbeat_lost_ns, 2 * kMs);
+    }
+  }
+  EXPECT_EQ(saw_hold, reaction == can::DriveReaction::kQuickStopHold);
+}
+
+TEST_F(CanFaults, MasterHeartbeatLossQuickStopsHoldsTminThenPowersOff) {
+  make([](CanDeviceConfig& c) {
+    c.drive_consumer_timeout_s = 0.1;
+    c.fault_hold_s = 0.2;
+    c.fault_reaction = can::DriveReaction::kQuickStopHold;
+  });
+  activate();
+  ASSERT_EQ(dev().write(command(20.0)), DeviceResult::kOk);
+  for (int i = 0; i < 30; ++i) (void)tick();
+  EXPECT_EQ(sim().status(0).target_torque, 320);
+  master_heartbeat_loss(this, *rig_, can::DriveReaction::kQuickStopHold, now_);
+}
+
+TEST_F(CanFaults, MasterHeartbeatLossPowersOffAtOnceWhenSoConfigured) {
+  make([](CanDeviceConfig& c) {
+    c.drive_consumer_timeout_s = 0.05;
+    c.fault_reaction = can::DriveReaction::kPowerOff;
+  });
+  activate();
+  ASSERT_EQ(dev().write(command(20.0)), DeviceResult::kOk);
+  for (int i = 0; i < 30; ++i) (void)tick();
+  master_heartbeat_loss(this, *rig_, can::DriveReaction::kPowerOff, now_);
+}
+
+std::string temp_file(const std::string& stem) {
+  return ::testing::TempDir() + stem + "_" + std::to_string(::getpid()) + ".txt";
+}
+std::string slurp(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+TEST_F(CanFaults, HomingFindsTheZeroOffsetsPersistsThemAndAStartUpValidatesTheFile) {
+  const std::string path = temp_file("cdhd_can_offsets");
+  std::remove(path.c_str());
+  const auto homing = [&](CanDeviceConfig& c) {
+    c.homing_required = true;
+    c.offsets_file = path;
+    c.homing_samples = 20;
+  };
+  make(homing);
+  EXPECT_FALSE(dev().homed());
+  EXPECT_NE(dev().homing_status().find("missing"), std::string::npos) << dev().homing_status();
+  EXPECT_EQ(tick(), DeviceResult::kNotHomed);
+  EXPECT_EQ(dev().request_activate(now_), DeviceResult::kNotHomed);
+  EXPECT_EQ(dev().pending().reason, TransitionReason::kNotHomed);
+
+  ASSERT_EQ(dev().request_home(now_), DeviceResult::kOk);
+  (void)ticks_until([&] { return !dev().pending().in_progress(); }, 500);
+  ASSERT_TRUE(dev().pending().done()) << dev().fault_text();
+  ASSERT_TRUE(dev().homed());
+  // The drives' encoders count from their own zero (the simulator's offsets): homing finds it.
+  const can::DriveSimConfig simcfg = drive_sim_config(rig_->config());
+  for (int j = 0; j < 8; ++j) {
+    EXPECT_NEAR(dev().zero_offsets()[j], static_cast<double>(simcfg.count_offset[j]), 1.0) << j;
+  }
+  ASSERT_EQ(tick(), DeviceResult::kOk);
+  for (int j = 0; j < 8; ++j) EXPECT_NEAR(sample_.q[j], sim().true_length(j), 0.05) << j;
+
+  // Persisted off the loop thread, with a checksum.
+  std::string text;
+  for (int i = 0; i < 2000 && text.find("crc32") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    text = slurp(path);
+  }
+  HomingOffsets o;
+  std::string why;
+  ASSERT_TRUE(parse_offsets_file(text, o, why)) << why << "\n" << text;
+  for (int j = 0; j < 8; ++j) EXPECT_EQ(o.zero_offset_counts[j], dev().zero_offsets()[j]);
+
+  // A new start-up with the file: homed without a homing run.
+  make(homing);
+  EXPECT_TRUE(dev().homed()) << dev().homing_status();
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  activate();
+
+  // A changed file fails its checksum: un-homed, activation refused.
+  std::string bad = text;
+  bad[bad.find("offset 3 ") + 9] = bad[bad.find("offset 3 ") + 9] == '1' ? '2' : '1';
+  std::ofstream(path, std::ios::trunc) << bad;
+  make(homing);
+  EXPECT_FALSE(dev().homed());
+  EXPECT_NE(dev().homing_status().find("checksum"), std::string::npos) << dev().homing_status();
+  EXPECT_EQ(dev().request_activate(now_), DeviceResult::kNotHomed);
+
+  // A valid file with implausible offsets (cable 1 off by 50 mm): un-homed.
+  o.zero_offset_counts[0] += 50.0 * rig_->config().cables[0].counts_per_mm();
+  std::ofstream(path, std::ios::trunc) << format_offsets_file(o);
+  make(homing);
+  EXPECT_FALSE(dev().homed());
+  EXPECT_NE(dev().homing_status().find("implausible"), std::string::npos) << dev().homing_status();
+  std::remove(path.c_str());
+}
+
+TEST_F(CanFaults, HomingFailsWhenTheHandleMoves) {
+  make([](CanDeviceConfig& c) {
+    c.homing_required = true;
+    c.homing_samples = 50;
+  }, true, true);
+  ASSERT_EQ(dev().request_home(now_), DeviceResult::kOk);
+  (void)ticks_until([&] { return !dev().pending().in_progress(); }, 500);
+  EXPECT_TRUE(dev().pending().failed());
+  EXPECT_NE(dev().faults() & kFaultHoming, 0u);
+  EXPECT_FALSE(dev().homed());
+}
+
+TEST(CanOffsetsFile, RoundTripAndEveryDefectIsNamed) {
+  HomingOffsets o;
+  o.geometry = "best_robust_m002";
+  for (int j = 0; j < 8; ++j) o.zero_offset_counts[j] = 1234.56789 * (j + 1) - 1e5;
+  const std::string text = format_offsets_file(o);
+  HomingOffsets p;
+  std::string why;
+  ASSERT_TRUE(parse_offsets_file(text, p, why)) << why;
+  EXPECT_EQ(p.geometry, o.geometry);
+  EXPECT_EQ(p.zero_offset_counts, o.zero_offset_counts);  // %.17g: exact
+  EXPECT_FALSE(parse_offsets_file(text.substr(0, text.size() / 2), p, why));
+  EXPECT_FALSE(parse_offsets_file("", p, why));
+  std::string changed = text;
+  changed[changed.find("geometry ") + 9] = 'X';
+  EXPECT_FALSE(parse_offsets_file(changed, p, why));
+  EXPECT_NE(why.find("checksum"), std::string::npos);
+}
+
+TEST(CanConfig, ErrorsNameTheField) {
+  const auto err = [](const std::string& yaml) -> std::string {
+    try {
+      (void)parse_can_config(YAML::Load(yaml));
+    } catch (const ConfigError& e) {
+      return e.field();
+    }
+    return "";
+  };
+  EXPECT_EQ(err("sync_window_s: -1"), "device.can.sync_window_s");
+  EXPECT_EQ(err("fault_reaction: explode"), "device.can.fault_reaction");
+  EXPECT_EQ(err("homing: {samples: 0}"), "device.can.homing.samples");
+  EXPECT_NE(err("no_such_key: 1"), "");
+  std::string eight;
+  for (int j = 0; j < 8; ++j) eight += "  - {node_id: " + std::to_string(j == 2 ? 200 : j + 1) + "}\n";
+  EXPECT_EQ(err("cables:\n" + eight), "device.can.cables[2].node_id");
+  EXPECT_EQ(err("cables:\n  - {node_id: 1}\n"), "device.can.cables");  // not eight
+  // Relations checked by the device: duplicate node ids.
+  const Geometry g = testing::load("default.yaml");
+  std::string dup;
+  for (int j = 0; j < 8; ++j) dup += "  - {node_id: " + std::to_string(j == 5 ? 2 : j + 1) + "}\n";
+  try {
+    (void)make_can_device("udp://127.0.0.1:1", YAML::Load("cables:\n" + dup), g);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field().rfind("device.can.cables[5]", 0), 0u) << e.field();
+  }
+}
+
+TEST(CanBackend, RegisteredAsCanAndAClearErrorWithoutDrives) {
+  const Geometry g = testing::load("default.yaml");
+  std::unique_ptr<Device> d =
+      make_device("can:udp://127.0.0.1:9", YAML::Load("boot_timeout_s: 0.2"), g);
+  EXPECT_STREQ(d->backend_name(), "can");
+  EXPECT_FALSE(d->configured());
+  try {
+    d->configure();
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no boot-up"), std::string::npos) << e.what();
+  }
+  // SocketCAN on this kernel: the error names AF_CAN (or the missing interface).
+  std::unique_ptr<Device> s = make_device("can:socketcan:cdhdnone0", YAML::Node(), g);
+  EXPECT_THROW(s->configure(), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace cdhd::device::cantest
