@@ -4,6 +4,7 @@ cdhd_add_module(cdhd_device DEPS cdhd_base Eigen3::Eigen yaml-cpp)
 
 # The `cdhd` command-line tool: one source file per subcommand under apps/.
 file(GLOB CDHD_TOOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
+list(REMOVE_ITEM CDHD_TOOL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/apps/cdhd_drive_sim.cpp)
 add_executable(cdhd ${CDHD_TOOL_SOURCES})
 target_link_libraries(cdhd PRIVATE cdhd_device CLI11::CLI11 nlohmann_json::nlohmann_json)
 
@@ -13,4 +14,8 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set_source_files_properties(src/model.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 endif()
 
-install(TARGETS cdhd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# `cdhd-drive-sim`: eight simulated CiA 402 drives on the CAN-over-UDP bus (docs/can.md).
+add_executable(cdhd-drive-sim apps/cdhd_drive_sim.cpp)
+target_link_libraries(cdhd-drive-sim PRIVATE cdhd_device CLI11::CLI11)
+
+install(TARGETS cdhd cdhd-drive-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

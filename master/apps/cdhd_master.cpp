@@ -24,6 +24,7 @@
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/device/can_device.hpp"
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
 #include "cdhd/master/dds_io.hpp"
@@ -264,8 +265,17 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_path, "master YAML config")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
-  app.add_option("--device", device_backend, "device backend: sim (the simulated device)")
-      ->check(CLI::IsMember({"sim"}));
+  app.add_option("--device", device_backend,
+                 "device URI: sim (the simulated device), can:udp://HOST:PORT (CiA 402 drives "
+                 "over CAN-over-UDP, e.g. cdhd-drive-sim), can:socketcan:can0")
+      ->check(CLI::Validator(
+          [](const std::string& uri) -> std::string {
+            const std::string backend = uri.substr(0, uri.find(':'));
+            for (const std::string& b : cdhd::device::registered_backends())
+              if (b == backend) return "";
+            return "unknown device backend '" + backend + "' (sim, can:...)";
+          },
+          "URI"));
   app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")
       ->check(common::finite_in(100.0, 4000.0));
   app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
@@ -296,7 +306,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.footer("\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
              master_config_keys() + "\nThe sim backend's section:\n\n" +
-             cdhd::device::sim_config_keys());
+             cdhd::device::sim_config_keys() + "\nThe can backend's section (docs/can.md):\n\n" +
+             cdhd::device::can_config_keys());
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(log_level));
 

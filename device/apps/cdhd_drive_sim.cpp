@@ -1,0 +1,229 @@
+// `cdhd-drive-sim`: eight simulated CiA 402 motor drives on a CAN-over-UDP bus (docs/can.md),
+// the hardware double `cdhd-master --device can:udp://HOST:PORT` drives. The plant is the
+// simulated device's (scripted operator hand, IPK cable lengths, encoder counts, first-order
+// torque). Faults switch on from the command line or a schedule file. It prints one JSON status
+// line per --status-period and a final JSON summary (also to --summary-file).
+#include <yaml-cpp/yaml.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "cdhd/common/clock.hpp"
+#include "cdhd/common/signals.hpp"
+#include "cdhd/device/can_bus.hpp"
+#include "cdhd/device/can_device.hpp"
+#include "cdhd/device/can_drive_sim.hpp"
+
+namespace {
+
+using cdhd::device::can::DriveSim;
+
+/// "AT:KIND[:ARG[:ARG2]]": a fault switched at AT seconds after start.
+struct FaultEvent {
+  double at_s = 0.0;
+  std::string kind;
+  std::vector<std::string> args;
+  std::string text;
+};
+
+FaultEvent parse_fault(const std::string& spec) {
+  std::vector<std::string> parts;
+  std::stringstream ss(spec);
+  std::string p;
+  while (std::getline(ss, p, ':')) parts.push_back(p);
+  if (parts.size() < 2) throw std::runtime_error("fault '" + spec + "': expected AT:KIND[:ARGS]");
+  FaultEvent e;
+  e.text = spec;
+  try {
+    e.at_s = std::stod(parts[0]);
+  } catch (...) {
+    throw std::runtime_error("fault '" + spec + "': AT must be a number of seconds");
+  }
+  if (!(e.at_s >= 0.0 && e.at_s < 1e6)) throw std::runtime_error("fault '" + spec + "': AT out of range");
+  e.kind = parts[1];
+  e.args.assign(parts.begin() + 2, parts.end());
+  static const char* kinds[] = {"drop_tpdo", "delay_tpdo", "bus_off", "bus_restart", "encoder_jump",
+                                "drive_fault", "heartbeat_stop", "sdo_abort", "sdo_silent",
+                                "clear"};
+  bool ok = false;
+  for (const char* k : kinds) ok = ok || e.kind == k;
+  if (!ok) throw std::runtime_error("fault '" + spec + "': unknown kind '" + e.kind + "'");
+  return e;
+}
+
+long arg(const FaultEvent& e, std::size_t i, long def) {
+  if (i >= e.args.size() || e.args[i].empty()) return def;
+  try {
+    return std::stol(e.args[i], nullptr, 0);
+  } catch (...) {
+    throw std::runtime_error("fault '" + e.text + "': argument '" + e.args[i] + "' is not a number");
+  }
+}
+
+void apply(DriveSim& sim, const FaultEvent& e) {
+  if (e.kind == "drop_tpdo") sim.set_drop_tpdo(static_cast<std::uint8_t>(arg(e, 0, 0xFF)));
+  if (e.kind == "delay_tpdo") sim.set_tpdo_delay(static_cast<int>(arg(e, 0, 1)));
+  if (e.kind == "bus_off") sim.set_bus_off(true);
+  if (e.kind == "bus_restart") sim.set_bus_off(false);
+  if (e.kind == "encoder_jump") sim.add_encoder_jump(static_cast<int>(arg(e, 0, 1)) - 1,
+                                                     static_cast<std::int32_t>(arg(e, 1, 10000)));
+  if (e.kind == "drive_fault") {
+    sim.inject_drive_fault(static_cast<int>(arg(e, 0, 1)) - 1,
+                           static_cast<std::uint16_t>(arg(e, 1, 0x2310)), arg(e, 2, 0) != 0);
+  }
+  if (e.kind == "heartbeat_stop") sim.set_heartbeat_stopped(static_cast<std::uint8_t>(arg(e, 0, 0xFF)));
+  if (e.kind == "sdo_abort") {
+    sim.set_sdo_abort(static_cast<std::uint16_t>(arg(e, 0, 0)),
+                      static_cast<std::uint32_t>(arg(e, 1, 0x08000000)));
+  }
+  if (e.kind == "sdo_silent") sim.set_sdo_silent(arg(e, 0, 1) != 0);
+  if (e.kind == "clear") {
+    sim.set_drop_tpdo(0);
+    sim.set_tpdo_delay(0);
+    sim.set_heartbeat_stopped(0);
+    sim.set_sdo_abort(0, 0);
+    sim.set_sdo_silent(false);
+    sim.clear_fault_causes();
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = cdhd::common::block_termination_signals();
+  CLI::App app{
+      "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)"};
+  std::string listen = "127.0.0.1:47000";
+  std::string config_path;
+  std::string geometry = "default.yaml";
+  double duration_s = 0.0;
+  double status_period_s = 0.5;
+  std::string summary_file;
+  std::string log_file;
+  std::string schedule_file;
+  std::vector<std::string> faults;
+  bool exit_after_reaction = false;
+  std::string motion = "hold";
+  app.add_option("--listen", listen, "HOST:PORT of the UDP bus (the master: can:udp://HOST:PORT)")
+      ->capture_default_str();
+  app.add_option("--config", config_path,
+                 "YAML with the master's device.can section (node ids, scaling, zero offsets); "
+                 "default: the device.can defaults")
+      ->check(CLI::ExistingFile);
+  app.add_option("--geometry", geometry, "device geometry YAML or shipped config name")
+      ->capture_default_str();
+  app.add_option("--motion", motion, "the operator's hand: hold (docking pose) or lissajous")
+      ->check(CLI::IsMember({"hold", "lissajous"}))
+      ->capture_default_str();
+  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
+      ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--status-period", status_period_s, "seconds between JSON status lines (0: none)")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
+  app.add_option("--summary-file", summary_file, "also write the final JSON summary here");
+  app.add_option("--log", log_file, "candump -l bus log of every frame the drives see and send");
+  app.add_option("--fault", faults,
+                 "AT:KIND[:ARGS] (repeatable): drop_tpdo[:MASK], delay_tpdo[:SYNCS], bus_off, "
+                 "bus_restart, encoder_jump:CABLE:COUNTS, drive_fault:DRIVE[:CODE[:PERSISTENT]], "
+                 "heartbeat_stop[:MASK], sdo_abort[:INDEX[:CODE]], sdo_silent[:0|1], clear");
+  app.add_option("--fault-schedule", schedule_file, "a file of --fault specs, one per line (#: comment)")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--exit-after-reaction", exit_after_reaction,
+               "exit once every drive lost the master's heartbeat and powered off");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    std::vector<FaultEvent> schedule;
+    for (const std::string& f : faults) schedule.push_back(parse_fault(f));
+    if (!schedule_file.empty()) {
+      std::ifstream in(schedule_file);
+      std::string line;
+      while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#') continue;
+        schedule.push_back(parse_fault(line));
+      }
+    }
+    YAML::Node section;
+    if (!config_path.empty()) {
+      const YAML::Node root = YAML::LoadFile(config_path);
+      if (root["device"] && root["device"]["can"]) section = root["device"]["can"];
+      if (root["device"] && root["device"]["geometry"] && geometry == "default.yaml") {
+        geometry = root["device"]["geometry"].as<std::string>();
+      }
+    }
+    const cdhd::device::CanDeviceConfig cfg = cdhd::device::parse_can_config(section);
+    cdhd::device::can::DriveSimConfig simcfg = cdhd::device::drive_sim_config(cfg);
+    if (motion == "lissajous") {
+      simcfg.plant.motion = cdhd::device::SimMotion::kLissajous;
+      simcfg.plant.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
+      simcfg.plant.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
+    }
+    const std::string gpath = std::ifstream(geometry).good() ? geometry
+                                                              : cdhd::device::shipped_config(geometry);
+    const cdhd::device::Geometry g = cdhd::device::load_geometry(gpath);
+
+    std::unique_ptr<cdhd::device::can::CanBus> bus =
+        cdhd::device::can::open_can_bus("udp-listen://" + listen);
+    std::unique_ptr<cdhd::device::can::CanLog> log;
+    if (!log_file.empty()) {
+      log = std::make_unique<cdhd::device::can::CanLog>(log_file, "udp0");
+      bus->set_log(log.get());
+    }
+    DriveSim sim(g, simcfg, *bus);
+    std::fprintf(stderr, "cdhd-drive-sim: 8 CiA 402 drives (nodes %d..%d) on udp %s (port %u)\n",
+                 cfg.cables[0].node_id, cfg.cables[7].node_id, listen.c_str(), bus->local_port());
+
+    const std::int64_t start = cdhd::common::monotonic_ns();
+    std::int64_t next_status = start;
+    std::size_t next_fault = 0;
+    std::stable_sort(schedule.begin(), schedule.end(),
+                     [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
+    const auto reacted = [&] {
+      for (int j = 0; j < 8; ++j) {
+        const auto s = sim.status(j);
+        if (!s.heartbeat_lost || (s.power_off_ns == 0 && s.state != cdhd::device::canopen::cia402::State::kFault)) {
+          return false;
+        }
+      }
+      return true;
+    };
+    for (;;) {
+      const std::int64_t now = cdhd::common::monotonic_ns();
+      const double t = 1e-9 * static_cast<double>(now - start);
+      while (next_fault < schedule.size() && schedule[next_fault].at_s <= t) {
+        std::fprintf(stderr, "cdhd-drive-sim: %.3f s: fault %s\n", t, schedule[next_fault].text.c_str());
+        apply(sim, schedule[next_fault++]);
+      }
+      sim.process(now);
+      if (status_period_s > 0 && now >= next_status) {
+        std::printf("{\"t\":%.3f,\"status\":%s}\n", t, sim.status_json().c_str());
+        std::fflush(stdout);
+        next_status = now + static_cast<std::int64_t>(status_period_s * 1e9);
+      }
+      if (duration_s > 0 && t >= duration_s) break;
+      if (exit_after_reaction && reacted()) break;
+      if (cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(0)) != 0) break;
+      bus->wait(200'000);
+    }
+    const std::string summary =
+        "{\"summary\":" + sim.status_json() + ",\"reacted\":" + (reacted() ? "true" : "false") +
+        ",\"rx_bad_datagrams\":" + std::to_string(bus->counters().rx_bad_datagrams) +
+        ",\"rx_frames\":" + std::to_string(bus->counters().rx_frames) + "}";
+    std::printf("%s\n", summary.c_str());
+    std::fflush(stdout);
+    if (!summary_file.empty()) std::ofstream(summary_file, std::ios::trunc) << summary << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "cdhd-drive-sim: %s\n", e.what());
+    return 2;
+  }
+}
