@@ -65,6 +65,14 @@ endif()
 add_test(NAME cdhd_model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_model_cli.sh $<TARGET_FILE:cdhd>)
 add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_workspace_cli.sh $<TARGET_FILE:cdhd>)
 
+# CAN: cdhd-master against cdhd-drive-sim over CAN-over-UDP; the drives react to a killed or
+# frozen master on their own (docs/can.md).
+if(TARGET cdhd-master AND TARGET cdhd-drive-sim)
+  add_test(NAME cdhd_can_master_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_can_master_loss.sh
+           $<TARGET_FILE:cdhd-drive-sim> $<TARGET_FILE:cdhd-master> ${CDHD_SOURCE_DIR}/deploy/configs/can_master.yaml)
+  set_tests_properties(cdhd_can_master_loss PROPERTIES TIMEOUT 120)
+endif()
+
 # The layering and the install tree.
 add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_layering.sh
          $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)

@@ -48,12 +48,13 @@ FaultEvent parse_fault(const std::string& spec) {
   } catch (...) {
     throw std::runtime_error("fault '" + spec + "': AT must be a number of seconds");
   }
-  if (!(e.at_s >= 0.0 && e.at_s < 1e6)) throw std::runtime_error("fault '" + spec + "': AT out of range");
+  if (!(e.at_s >= 0.0 && e.at_s < 1e6))
+    throw std::runtime_error("fault '" + spec + "': AT out of range");
   e.kind = parts[1];
   e.args.assign(parts.begin() + 2, parts.end());
-  static const char* kinds[] = {"drop_tpdo", "delay_tpdo", "bus_off", "bus_restart", "encoder_jump",
-                                "drive_fault", "heartbeat_stop", "sdo_abort", "sdo_silent",
-                                "clear"};
+  static const char* kinds[] = {"drop_tpdo",    "delay_tpdo",  "bus_off",        "bus_restart",
+                                "encoder_jump", "drive_fault", "heartbeat_stop", "sdo_abort",
+                                "sdo_silent",   "clear"};
   bool ok = false;
   for (const char* k : kinds) ok = ok || e.kind == k;
   if (!ok) throw std::runtime_error("fault '" + spec + "': unknown kind '" + e.kind + "'");
@@ -65,7 +66,8 @@ long arg(const FaultEvent& e, std::size_t i, long def) {
   try {
     return std::stol(e.args[i], nullptr, 0);
   } catch (...) {
-    throw std::runtime_error("fault '" + e.text + "': argument '" + e.args[i] + "' is not a number");
+    throw std::runtime_error("fault '" + e.text + "': argument '" + e.args[i] +
+                             "' is not a number");
   }
 }
 
@@ -74,13 +76,15 @@ void apply(DriveSim& sim, const FaultEvent& e) {
   if (e.kind == "delay_tpdo") sim.set_tpdo_delay(static_cast<int>(arg(e, 0, 1)));
   if (e.kind == "bus_off") sim.set_bus_off(true);
   if (e.kind == "bus_restart") sim.set_bus_off(false);
-  if (e.kind == "encoder_jump") sim.add_encoder_jump(static_cast<int>(arg(e, 0, 1)) - 1,
-                                                     static_cast<std::int32_t>(arg(e, 1, 10000)));
+  if (e.kind == "encoder_jump")
+    sim.add_encoder_jump(static_cast<int>(arg(e, 0, 1)) - 1,
+                         static_cast<std::int32_t>(arg(e, 1, 10000)));
   if (e.kind == "drive_fault") {
     sim.inject_drive_fault(static_cast<int>(arg(e, 0, 1)) - 1,
                            static_cast<std::uint16_t>(arg(e, 1, 0x2310)), arg(e, 2, 0) != 0);
   }
-  if (e.kind == "heartbeat_stop") sim.set_heartbeat_stopped(static_cast<std::uint8_t>(arg(e, 0, 0xFF)));
+  if (e.kind == "heartbeat_stop")
+    sim.set_heartbeat_stopped(static_cast<std::uint8_t>(arg(e, 0, 0xFF)));
   if (e.kind == "sdo_abort") {
     sim.set_sdo_abort(static_cast<std::uint16_t>(arg(e, 0, 0)),
                       static_cast<std::uint32_t>(arg(e, 1, 0x08000000)));
@@ -135,7 +139,8 @@ int main(int argc, char** argv) {
                  "AT:KIND[:ARGS] (repeatable): drop_tpdo[:MASK], delay_tpdo[:SYNCS], bus_off, "
                  "bus_restart, encoder_jump:CABLE:COUNTS, drive_fault:DRIVE[:CODE[:PERSISTENT]], "
                  "heartbeat_stop[:MASK], sdo_abort[:INDEX[:CODE]], sdo_silent[:0|1], clear");
-  app.add_option("--fault-schedule", schedule_file, "a file of --fault specs, one per line (#: comment)")
+  app.add_option("--fault-schedule", schedule_file,
+                 "a file of --fault specs, one per line (#: comment)")
       ->check(CLI::ExistingFile);
   app.add_flag("--exit-after-reaction", exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
@@ -167,8 +172,8 @@ int main(int argc, char** argv) {
       simcfg.plant.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
       simcfg.plant.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
     }
-    const std::string gpath = std::ifstream(geometry).good() ? geometry
-                                                              : cdhd::device::shipped_config(geometry);
+    const std::string gpath =
+        std::ifstream(geometry).good() ? geometry : cdhd::device::shipped_config(geometry);
     const cdhd::device::Geometry g = cdhd::device::load_geometry(gpath);
 
     std::unique_ptr<cdhd::device::can::CanBus> bus =
@@ -190,7 +195,8 @@ int main(int argc, char** argv) {
     const auto reacted = [&] {
       for (int j = 0; j < 8; ++j) {
         const auto s = sim.status(j);
-        if (!s.heartbeat_lost || (s.power_off_ns == 0 && s.state != cdhd::device::canopen::cia402::State::kFault)) {
+        if (!s.heartbeat_lost ||
+            (s.power_off_ns == 0 && s.state != cdhd::device::canopen::cia402::State::kFault)) {
           return false;
         }
       }
@@ -200,7 +206,8 @@ int main(int argc, char** argv) {
       const std::int64_t now = cdhd::common::monotonic_ns();
       const double t = 1e-9 * static_cast<double>(now - start);
       while (next_fault < schedule.size() && schedule[next_fault].at_s <= t) {
-        std::fprintf(stderr, "cdhd-drive-sim: %.3f s: fault %s\n", t, schedule[next_fault].text.c_str());
+        std::fprintf(stderr, "cdhd-drive-sim: %.3f s: fault %s\n", t,
+                     schedule[next_fault].text.c_str());
         apply(sim, schedule[next_fault++]);
       }
       sim.process(now);

@@ -120,16 +120,16 @@ class UdpCanBus final : public CanBus {
 
   void flush() noexcept override {
     if (tx_n_ == 0) return;
-    const std::size_t n = encode_datagram(tx_, tx_n_, tx_seq_++, common::monotonic_ns(), buf_,
-                                          sizeof(buf_));
+    const std::size_t n =
+        encode_datagram(tx_, tx_n_, tx_seq_++, common::monotonic_ns(), buf_, sizeof(buf_));
     const std::size_t frames = tx_n_;
     tx_n_ = 0;
     if (!has_peer_) {  // a listener that has heard nobody yet: nobody to tell
       counters_.tx_dropped += frames;
       return;
     }
-    const ssize_t s = ::sendto(fd_, buf_, n, MSG_DONTWAIT, reinterpret_cast<const sockaddr*>(&peer_),
-                               sizeof(peer_));
+    const ssize_t s = ::sendto(fd_, buf_, n, MSG_DONTWAIT,
+                               reinterpret_cast<const sockaddr*>(&peer_), sizeof(peer_));
     if (s != static_cast<ssize_t>(n)) {
       counters_.tx_dropped += frames;
     } else {
@@ -383,7 +383,8 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
     host = rest.substr(0, colon);
     port = rest.substr(colon + 1);
     for (char c : port) {
-      if (c < '0' || c > '9') throw std::runtime_error("CAN bus '" + uri + "': bad port '" + port + "'");
+      if (c < '0' || c > '9')
+        throw std::runtime_error("CAN bus '" + uri + "': bad port '" + port + "'");
     }
     const long p = std::stol(port);
     if (p < (listen ? 0 : 1) || p > 65535) {
@@ -404,7 +405,8 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
   if (uri.rfind("socketcan:", 0) == 0) {
     const std::string iface = uri.substr(10);
     if (iface.empty() || iface.size() >= IFNAMSIZ) {
-      throw std::runtime_error("CAN bus '" + uri + "': expected an interface name (socketcan:can0)");
+      throw std::runtime_error("CAN bus '" + uri +
+                               "': expected an interface name (socketcan:can0)");
     }
     return std::make_unique<SocketCanBus>(iface, uri);
   }

@@ -1,6 +1,8 @@
 // The CAN-backed device: CANopen CiA 402 drives behind the Device lifecycle.
 #include "cdhd/device/can_device.hpp"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -14,8 +16,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
-
-#include <yaml-cpp/yaml.h>
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/yaml_binding.hpp"
@@ -242,11 +242,14 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
     if (!(c.drum_radius_mm > 0) || !(c.counts_per_rev > 0) || !(c.gear_ratio > 0)) {
       throw ConfigError(f, "drum_radius_mm, counts_per_rev and gear_ratio must be > 0");
     }
-    if (!(c.efficiency > 0 && c.efficiency <= 1)) throw ConfigError(f + ".efficiency", "must be in (0, 1]");
+    if (!(c.efficiency > 0 && c.efficiency <= 1))
+      throw ConfigError(f + ".efficiency", "must be in (0, 1]");
     auto* n = new Node;
     n->id = static_cast<std::uint8_t>(c.node_id);
-    n->tpdo_cob = c.tpdo_cob != 0 ? static_cast<std::uint32_t>(c.tpdo_cob) : canopen::kCobTpdo1 + n->id;
-    n->rpdo_cob = c.rpdo_cob != 0 ? static_cast<std::uint32_t>(c.rpdo_cob) : canopen::kCobRpdo1 + n->id;
+    n->tpdo_cob =
+        c.tpdo_cob != 0 ? static_cast<std::uint32_t>(c.tpdo_cob) : canopen::kCobTpdo1 + n->id;
+    n->rpdo_cob =
+        c.rpdo_cob != 0 ? static_cast<std::uint32_t>(c.rpdo_cob) : canopen::kCobRpdo1 + n->id;
     n->cpm = c.counts_per_mm();
     n->sdo.set_node(n->id);
     nodes_[j] = n;
@@ -279,7 +282,8 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
     cob_kind_[canopen::kCobSdoTx + n.id] = static_cast<std::int16_t>((kKindSdo << 8) | j);
     cob_kind_[canopen::kCobHeartbeat + n.id] = static_cast<std::int16_t>((kKindHeartbeat << 8) | j);
   }
-  if (!(config_.homing_max_spread_mm > 0)) throw ConfigError(w + "homing.max_spread_mm", "must be > 0");
+  if (!(config_.homing_max_spread_mm > 0))
+    throw ConfigError(w + "homing.max_spread_mm", "must be > 0");
 
   calibration_pose_ =
       config_.calibration_pose_from_geometry ? centre_pose(geometry_) : config_.calibration_pose;
@@ -342,7 +346,8 @@ void CanDevice::latch(std::uint32_t bit, int cable, std::uint32_t code, const ch
 std::string CanDevice::fault_text() const {
   if (fault_info_.bit == kFaultNone) return "";
   std::string s = std::string(fault_name(fault_info_.bit)) + ": " + fault_info_.what;
-  if (fault_info_.code != 0) s += " " + hex(fault_info_.code, fault_info_.bit == kFaultDrive ? 4 : 8);
+  if (fault_info_.code != 0)
+    s += " " + hex(fault_info_.code, fault_info_.bit == kFaultDrive ? 4 : 8);
   if (fault_info_.detail[0] != '\0') s += std::string(" (") + fault_info_.detail + ")";
   if (fault_info_.cable >= 0) {
     s += " on cable " + std::to_string(fault_info_.cable + 1) + " (node " +
@@ -494,8 +499,9 @@ bool CanDevice::pump_until(const std::function<bool()>& done, double timeout_s) 
 void CanDevice::configure() {
   if (!bus_) {
     if (config_.bus.empty()) {
-      throw ConfigError("device.can.bus", "no CAN bus: give the device URI an address "
-                                          "(can:udp://127.0.0.1:47000, can:socketcan:can0) or set bus");
+      throw ConfigError("device.can.bus",
+                        "no CAN bus: give the device URI an address "
+                        "(can:udp://127.0.0.1:47000, can:socketcan:can0) or set bus");
     }
     bus_ = can::open_can_bus(config_.bus);  // throws with the reason (AF_CAN missing, ...)
   }
@@ -549,11 +555,13 @@ void CanDevice::configure() {
     std::size_t bytes;
   };
   const auto u = [](std::uint32_t v) { return [v](int) { return v; }; };
-  const std::uint32_t hb_ms = static_cast<std::uint32_t>(std::lround(config_.drive_heartbeat_s * 1000));
+  const std::uint32_t hb_ms =
+      static_cast<std::uint32_t>(std::lround(config_.drive_heartbeat_s * 1000));
   const std::uint32_t consumer =
       (static_cast<std::uint32_t>(config_.master_node_id) << 16) |
       static_cast<std::uint32_t>(std::lround(config_.drive_consumer_timeout_s * 1000));
-  const std::uint32_t hold_ms = static_cast<std::uint32_t>(std::lround(config_.fault_hold_s * 1000));
+  const std::uint32_t hold_ms =
+      static_cast<std::uint32_t>(std::lround(config_.fault_hold_s * 1000));
   const std::vector<SdoStep> steps = {
       {"device name", od::kDeviceName, 0, true, nullptr, 0},
       {"rated torque", od::kRatedTorque, 0, true, nullptr, 0},
@@ -564,7 +572,8 @@ void CanDevice::configure() {
       {"fault reaction hold time", od::kFaultReaction, 2, false, u(hold_ms), 2},
       {"fault reaction hold torque", od::kFaultReaction, 3, false,
        [this](int j) {
-         return static_cast<std::uint32_t>(static_cast<std::uint16_t>(torque_per_mille(j, spec_.t_min)));
+         return static_cast<std::uint32_t>(
+             static_cast<std::uint16_t>(torque_per_mille(j, spec_.t_min)));
        },
        2},
       {"max torque", od::kMaxTorque, 0, false,
@@ -576,12 +585,14 @@ void CanDevice::configure() {
       {"TPDO1 COB-ID (disable)", od::kTpdo1Comm, 1, false,
        [this](int j) { return nodes_[j]->tpdo_cob | canopen::kPdoInvalid; }, 4},
       {"TPDO1 mapping count (clear)", od::kTpdo1Map, 0, false, u(0), 1},
-      {"TPDO1 mapping 1 (position actual)", od::kTpdo1Map, 1, false, u(canopen::kTpdo1Mapping[0]), 4},
+      {"TPDO1 mapping 1 (position actual)", od::kTpdo1Map, 1, false, u(canopen::kTpdo1Mapping[0]),
+       4},
       {"TPDO1 mapping 2 (torque actual)", od::kTpdo1Map, 2, false, u(canopen::kTpdo1Mapping[1]), 4},
       {"TPDO1 mapping 3 (statusword)", od::kTpdo1Map, 3, false, u(canopen::kTpdo1Mapping[2]), 4},
       {"TPDO1 mapping count", od::kTpdo1Map, 0, false, u(3), 1},
       {"TPDO1 transmission type (every SYNC)", od::kTpdo1Comm, 2, false, u(1), 1},
-      {"TPDO1 COB-ID (enable)", od::kTpdo1Comm, 1, false, [this](int j) { return nodes_[j]->tpdo_cob; }, 4},
+      {"TPDO1 COB-ID (enable)", od::kTpdo1Comm, 1, false,
+       [this](int j) { return nodes_[j]->tpdo_cob; }, 4},
       {"RPDO1 COB-ID (disable)", od::kRpdo1Comm, 1, false,
        [this](int j) { return nodes_[j]->rpdo_cob | canopen::kPdoInvalid; }, 4},
       {"RPDO1 mapping count (clear)", od::kRpdo1Map, 0, false, u(0), 1},
@@ -589,7 +600,8 @@ void CanDevice::configure() {
       {"RPDO1 mapping 2 (controlword)", od::kRpdo1Map, 2, false, u(canopen::kRpdo1Mapping[1]), 4},
       {"RPDO1 mapping count", od::kRpdo1Map, 0, false, u(2), 1},
       {"RPDO1 transmission type (on receipt)", od::kRpdo1Comm, 2, false, u(255), 1},
-      {"RPDO1 COB-ID (enable)", od::kRpdo1Comm, 1, false, [this](int j) { return nodes_[j]->rpdo_cob; }, 4},
+      {"RPDO1 COB-ID (enable)", od::kRpdo1Comm, 1, false,
+       [this](int j) { return nodes_[j]->rpdo_cob; }, 4},
       {"modes of operation (cyclic synchronous torque)", od::kModesOfOperation, 0, false,
        u(static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque)), 1},
   };
@@ -616,7 +628,8 @@ void CanDevice::configure() {
       const SdoClient& c = nodes_[j]->sdo;
       if (c.state() == SdoClient::State::kDone) continue;
       std::string why = c.error_text();
-      if (c.error() == SdoClient::Error::kAbort) why = "abort " + hex(c.abort_code(), 8) + " (" + why + ")";
+      if (c.error() == SdoClient::Error::kAbort)
+        why = "abort " + hex(c.abort_code(), 8) + " (" + why + ")";
       if (c.busy()) why = "no answer";
       throw std::runtime_error(where + ".cables[" + std::to_string(j) + "] (node " +
                                std::to_string(nodes_[j]->id) + "): SDO " +
@@ -624,7 +637,8 @@ void CanDevice::configure() {
                                hex(st.sub, 2).substr(2) + " (" + st.what + ") failed: " + why);
     }
     if (st.index == od::kDeviceName) {
-      for (Node* n : nodes_) n->name.assign(reinterpret_cast<const char*>(n->sdo.data()), n->sdo.size());
+      for (Node* n : nodes_)
+        n->name.assign(reinterpret_cast<const char*>(n->sdo.data()), n->sdo.size());
     }
     if (st.index == od::kRatedTorque) {
       for (int j = 0; j < 8; ++j) {
@@ -646,10 +660,13 @@ void CanDevice::configure() {
   bus_->flush();
   if (config_.drive_heartbeat_s > 0 &&
       !pump_until(
-          [&] { return node_list([](const Node& n) { return n.nmt != NmtState::kOperational; }).empty(); },
+          [&] {
+            return node_list([](const Node& n) { return n.nmt != NmtState::kOperational; }).empty();
+          },
           config_.boot_timeout_s)) {
-    throw std::runtime_error(where + ": drive node(s) " +
-                             node_list([](const Node& n) { return n.nmt != NmtState::kOperational; }) +
+    throw std::runtime_error(where + ": drive node(s) " + node_list([](const Node& n) {
+                               return n.nmt != NmtState::kOperational;
+                             }) +
                              " did not report NMT operational in their heartbeat");
   }
   for (Node* n : nodes_) n->fresh = false;
@@ -751,7 +768,8 @@ DeviceResult CanDevice::request_activate(std::int64_t now_ns) noexcept {
   for (Node* n : nodes_) {
     n->sdo.reset();
     (void)n->sdo.download_u32(*bus_, od::kModesOfOperation, 0,
-                              static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque), 1, now_ns, t);
+                              static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque), 1, now_ns,
+                              t);
   }
   bus_->flush();
   return DeviceResult::kOk;
@@ -907,8 +925,9 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
         if (n.tpdo_count == n.tpdo_mark) any_powered = true;  // no statusword since the request
         if (n.state == State::kOperationEnabled || n.state == State::kQuickStopActive) {
           any_powered = true;
-          send_rpdo(j, 0, n.state == State::kQuickStopActive ? cia402::kCwDisableVoltage
-                                                             : cia402::kCwShutdown);
+          send_rpdo(
+              j, 0,
+              n.state == State::kQuickStopActive ? cia402::kCwDisableVoltage : cia402::kCwShutdown);
         }
       }
       if (!any_powered) {
@@ -929,7 +948,8 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       for (int j = 0; j < 8; ++j) {
         const double spread = (homing_max_[j] - homing_min_[j]) / nodes_[j]->cpm;
         if (spread > config_.homing_max_spread_mm) {
-          latch(kFaultHoming, j, 0, "homing: the handle moved", "spread above max_spread_mm", now_ns);
+          latch(kFaultHoming, j, 0, "homing: the handle moved", "spread above max_spread_mm",
+                now_ns);
           step_ = Step::kNone;
           tracker_.fail(TransitionReason::kDevice, now_ns);
           return;
@@ -942,7 +962,8 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       DpkOptions opt;
       const Status s = dpk(geometry_, q, calibration_pose_, opt, r);
       if (s != Status::kOk || !r.converged || r.residual > config_.calibration_max_residual_mm) {
-        latch(kFaultHoming, -1, 0, "calibration check failed", "DPK residual above the bound", now_ns);
+        latch(kFaultHoming, -1, 0, "calibration check failed", "DPK residual above the bound",
+              now_ns);
         step_ = Step::kNone;
         tracker_.fail(TransitionReason::kDevice, now_ns);
         return;
@@ -964,8 +985,9 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
         if (n.state == State::kFault || n.state == State::kFaultReactionActive) {
           any_fault = true;
           // A rising edge of bit 7: 0x00 then 0x80.
-          send_rpdo(j, 0, (n.last_cw & cia402::kCwFaultReset) != 0 ? cia402::kCwDisableVoltage
-                                                                    : cia402::kCwFaultReset);
+          send_rpdo(j, 0,
+                    (n.last_cw & cia402::kCwFaultReset) != 0 ? cia402::kCwDisableVoltage
+                                                             : cia402::kCwFaultReset);
         }
       }
       if (any_fault) {
@@ -1141,12 +1163,16 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
   s.number("sync_window_s", &c.sync_window_s,
            sec(0, 0.5, "read() waits at most this long after SYNC for the eight TPDOs"));
   s.integer("tpdo_missing_cycles", &c.tpdo_missing_cycles,
-            {.min = 1, .max = 1000, .unit = "cycles", .optional = true,
+            {.min = 1,
+             .max = 1000,
+             .unit = "cycles",
+             .optional = true,
              .doc = "SYNCs without a TPDO before the reading is lost"});
   s.number("sdo_timeout_s", &c.sdo_timeout_s, sec(1e-3, 10, "one SDO transfer"));
   s.number("boot_timeout_s", &c.boot_timeout_s, sec(1e-3, 60, "configure: boot-up, operational"));
   s.number("master_heartbeat_s", &c.master_heartbeat_s, sec(1e-3, 10, "our heartbeat period"));
-  s.number("drive_heartbeat_s", &c.drive_heartbeat_s, sec(0, 10, "the drives' period (0x1017), 0: off"));
+  s.number("drive_heartbeat_s", &c.drive_heartbeat_s,
+           sec(0, 10, "the drives' period (0x1017), 0: off"));
   s.number("drive_heartbeat_timeout_s", &c.drive_heartbeat_timeout_s,
            sec(0, 60, "a drive heartbeat older than this is a communication fault (0: off)"));
   s.number("drive_consumer_timeout_s", &c.drive_consumer_timeout_s,
@@ -1158,7 +1184,10 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
                                 "and hold t_min for fault_hold_s, or power off at once"});
   s.number("fault_hold_s", &c.fault_hold_s, sec(0, 60, "hold time of quick_stop_hold"));
   s.number("encoder_jump_mm", &c.encoder_jump_mm,
-           {.min = 0, .max = 1000, .unit = "mm", .optional = true,
+           {.min = 0,
+            .max = 1000,
+            .unit = "mm",
+            .optional = true,
             .doc = "a larger step between two readings is a drive fault (0: off)"});
   s.integer("fault_reset_polls", &c.fault_reset_polls,
             {.min = 1, .max = 10000, .unit = "polls", .optional = true});
@@ -1173,11 +1202,15 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
                        {.min = 0.1, .max = 1000, .unit = "mm", .optional = true});
            item.number("counts_per_rev", &k.counts_per_rev,
                        {.min = 1, .max = 1e9, .unit = "counts", .optional = true});
-           item.number("gear_ratio", &k.gear_ratio,
-                       {.min = 0.001, .max = 10000, .optional = true, .doc = "motor rev per drum rev"});
+           item.number(
+               "gear_ratio", &k.gear_ratio,
+               {.min = 0.001, .max = 10000, .optional = true, .doc = "motor rev per drum rev"});
            item.number("efficiency", &k.efficiency, {.min = 0.01, .max = 1, .optional = true});
            item.number("zero_offset_counts", &k.zero_offset_counts,
-                       {.min = -2.0e9, .max = 2.0e9, .unit = "counts", .optional = true,
+                       {.min = -2.0e9,
+                        .max = 2.0e9,
+                        .unit = "counts",
+                        .optional = true,
                         .doc = "counts at zero cable length (used when homing.required is false)"});
            item.number("max_torque_mnm", &k.max_torque_mnm,
                        {.min = 1, .max = 1e6, .unit = "mN m", .optional = true});
@@ -1204,7 +1237,10 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
         h.number("max_spread_mm", &c.homing_max_spread_mm,
                  {.min = 1e-6, .max = 100, .unit = "mm", .optional = true});
         h.number("max_residual_mm", &c.calibration_max_residual_mm,
-                 {.min = 1e-6, .max = 100, .unit = "mm", .optional = true,
+                 {.min = 1e-6,
+                  .max = 100,
+                  .unit = "mm",
+                  .optional = true,
                   .doc = "calibration check: DPK residual bound"});
       },
       {.optional = true});
@@ -1233,11 +1269,12 @@ CanDeviceConfig parse_can_config(const YAML::Node& n, const std::string& where) 
   if (b.cables.size() == 8) {
     for (int j = 0; j < 8; ++j) b.c.cables[j] = b.cables[j];
   }
-  b.c.fault_reaction =
-      b.reaction == "power_off" ? can::DriveReaction::kPowerOff : can::DriveReaction::kQuickStopHold;
+  b.c.fault_reaction = b.reaction == "power_off" ? can::DriveReaction::kPowerOff
+                                                 : can::DriveReaction::kQuickStopHold;
   if (b.pose_given) {
     b.c.calibration_pose_from_geometry = false;
-    for (int i = 0; i < 7; ++i) b.c.calibration_pose[i] = i < 3 ? b.pose[i] : b.pose[i] * std::numbers::pi / 180.0;
+    for (int i = 0; i < 7; ++i)
+      b.c.calibration_pose[i] = i < 3 ? b.pose[i] : b.pose[i] * std::numbers::pi / 180.0;
   }
   return b.c;
 }

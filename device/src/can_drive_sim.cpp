@@ -132,8 +132,9 @@ class DriveSim::Od final : public canopen::ObjectDictionary {
         return sub == 0 ? value(d_.error_register, 1) : canopen::kAbortSubIndex;
       case od::kDeviceName: {
         if (sub != 0) return canopen::kAbortSubIndex;
-        const int n = std::snprintf(reinterpret_cast<char*>(out), cap, "cdhd-drive-sim CiA 402 node %u",
-                                    static_cast<unsigned>(d_.node));
+        const int n =
+            std::snprintf(reinterpret_cast<char*>(out), cap, "cdhd-drive-sim CiA 402 node %u",
+                          static_cast<unsigned>(d_.node));
         len = static_cast<std::size_t>(n);
         return 0;
       }
@@ -176,7 +177,8 @@ class DriveSim::Od final : public canopen::ObjectDictionary {
       case od::kModesDisplay:
         return sub == 0 ? value(static_cast<std::uint8_t>(d_.mode), 1) : canopen::kAbortSubIndex;
       case od::kPositionActual:
-        return sub == 0 ? value(static_cast<std::uint32_t>(d_.position), 4) : canopen::kAbortSubIndex;
+        return sub == 0 ? value(static_cast<std::uint32_t>(d_.position), 4)
+                        : canopen::kAbortSubIndex;
       case od::kTargetTorque:
         return sub == 0 ? value(static_cast<std::uint16_t>(d_.target), 2) : canopen::kAbortSubIndex;
       case od::kMaxTorque:
@@ -257,9 +259,9 @@ class DriveSim::Od final : public canopen::ObjectDictionary {
         if (n != 0) return canopen::kAbortDeviceState;  // sub 0 must be 0 while mapping
         const auto entry = static_cast<std::uint32_t>(v);
         const std::uint16_t obj = static_cast<std::uint16_t>(entry >> 16);
-        const bool ok = t ? (obj == od::kPositionActual || obj == od::kTorqueActual ||
-                             obj == od::kStatusword)
-                          : (obj == od::kTargetTorque || obj == od::kControlword);
+        const bool ok =
+            t ? (obj == od::kPositionActual || obj == od::kTorqueActual || obj == od::kStatusword)
+              : (obj == od::kTargetTorque || obj == od::kControlword);
         if (!ok) return canopen::kAbortNotMappable;
         map[sub - 1] = entry;
         return 0;
@@ -579,7 +581,8 @@ void DriveSim::on_sync(std::int64_t now) noexcept {
     const int j = d->index;
     true_q_[j].store(q[j]);
     d->jump += jump_req_[j].exchange(0);
-    const double counts = q[j] * config_.counts_per_mm[j] + static_cast<double>(config_.count_offset[j]);
+    const double counts =
+        q[j] * config_.counts_per_mm[j] + static_cast<double>(config_.count_offset[j]);
     d->position = static_cast<std::int32_t>(std::llround(counts)) + d->jump;
     if (d->nmt != NmtState::kOperational || !d->tpdo_mapped()) continue;
     canopen::Tpdo1 t;

@@ -432,7 +432,8 @@ void SdoClient::poll(CanBus& bus, std::int64_t now_ns) noexcept {
 
 std::uint32_t SdoClient::value_u32() const noexcept {
   std::uint32_t v = 0;
-  for (std::size_t i = 0; i < size_ && i < 4; ++i) v |= static_cast<std::uint32_t>(buf_[i]) << (8 * i);
+  for (std::size_t i = 0; i < size_ && i < 4; ++i)
+    v |= static_cast<std::uint32_t>(buf_[i]) << (8 * i);
   return v;
 }
 

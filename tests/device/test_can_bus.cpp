@@ -47,7 +47,8 @@ TEST(CanDatagram, RoundTripKeepsEveryFieldAndTheHeader) {
   }
   in[4].id = 0x1ABCDE | kEffFlag;
   std::uint8_t buf[kMaxDatagramBytes];
-  const std::size_t n = encode_datagram(in.data(), in.size(), 0xDEADBEEF, 123456789012345, buf, sizeof(buf));
+  const std::size_t n =
+      encode_datagram(in.data(), in.size(), 0xDEADBEEF, 123456789012345, buf, sizeof(buf));
   ASSERT_EQ(n, kDatagramHeaderBytes + 5 * kDatagramFrameBytes);
   EXPECT_EQ(std::memcmp(buf, "CDCN", 4), 0);
   DatagramHeader h;
@@ -132,7 +133,8 @@ TEST(CanDatagram, FuzzedInputNeverCrashesAndEveryFrameOutIsValid) {
       if (it % 4 == 0 && d.size() >= 6) std::memcpy(d.data(), "CDCN\x01", 5);
     } else {  // a valid datagram with a few bytes flipped and maybe cut
       d.assign(good, good + n);
-      for (int k = 0; k < 3; ++k) d[rng() % d.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8));
+      for (int k = 0; k < 3; ++k)
+        d[rng() % d.size()] ^= static_cast<std::uint8_t>(1u << (rng() % 8));
       if (rng() % 3 == 0) d.resize(rng() % d.size());
     }
     DatagramHeader h;
@@ -158,7 +160,8 @@ TEST(CanUdpBus, FramesCrossInDatagramsAndGarbageIsCountedNotDelivered) {
   const std::uint16_t port = server->local_port();
   ASSERT_NE(port, 0);
   std::unique_ptr<CanBus> client = open_can_bus("udp://127.0.0.1:" + std::to_string(port));
-  for (int i = 0; i < 10; ++i) ASSERT_TRUE(client->send(frame(0x100 + i, {static_cast<std::uint8_t>(i)})));
+  for (int i = 0; i < 10; ++i)
+    ASSERT_TRUE(client->send(frame(0x100 + i, {static_cast<std::uint8_t>(i)})));
   client->flush();
   EXPECT_EQ(client->counters().tx_datagrams, 1u);  // ten frames, one datagram
 
@@ -174,7 +177,8 @@ TEST(CanUdpBus, FramesCrossInDatagramsAndGarbageIsCountedNotDelivered) {
 
   std::vector<CanFrame> got;
   const std::int64_t end = common::monotonic_ns() + 5'000'000'000;
-  while (common::monotonic_ns() < end && (got.size() < 10 || server->counters().rx_bad_datagrams < 1)) {
+  while (common::monotonic_ns() < end &&
+         (got.size() < 10 || server->counters().rx_bad_datagrams < 1)) {
     server->wait(10'000'000);
     CanFrame f;
     while (server->receive(f)) got.push_back(f);
@@ -249,7 +253,8 @@ TEST(CanLog, WritesCandumpLinesAndSwitchesAtRunTime) {
   CanFrame r = frame(0x7FF | kRtrFlag, {});
   EXPECT_EQ(CanLog::format_line(r, 0, "can0"), "(0.000000) can0 7FF#R");
 
-  const std::string path = ::testing::TempDir() + "cdhd_can_log_" + std::to_string(::getpid()) + ".log";
+  const std::string path =
+      ::testing::TempDir() + "cdhd_can_log_" + std::to_string(::getpid()) + ".log";
   std::remove(path.c_str());
   {
     InProcessPair p = make_in_process_pair(64);

@@ -51,7 +51,8 @@ class CanFaults : public ::testing::Test {
   void activate() {
     ASSERT_EQ(dev().request_activate(now_), DeviceResult::kOk);
     for (int i = 0; i < 100 && dev().pending().in_progress(); ++i) (void)tick();
-    ASSERT_TRUE(dev().pending().done()) << to_string(dev().pending().reason) << " " << dev().fault_text();
+    ASSERT_TRUE(dev().pending().done())
+        << to_string(dev().pending().reason) << " " << dev().fault_text();
     ASSERT_TRUE(dev().enabled());
   }
   MotorCommand command(double t) const {
@@ -146,7 +147,7 @@ TEST_F(CanFaults, AnEmcyLatchesADriveFaultNamingTheCodeAndTheCable) {
   EXPECT_STREQ(dev().fault_info().what, "EMCY");
   EXPECT_NE(dev().fault_text().find("excess temperature drive"), std::string::npos)
       << dev().fault_text();
-  (void)tick();  // the next statusword shows the fault state
+  (void)tick();                   // the next statusword shows the fault state
   EXPECT_FALSE(dev().enabled());  // the faulted drive removed its power
   EXPECT_EQ(dev().drive_state(3), State::kFault);
   EXPECT_EQ(dev().write(command(10.0)), DeviceResult::kFault);
@@ -181,10 +182,12 @@ TEST_F(CanFaults, AnEncoderJumpAboveTheThresholdIsADriveFault) {
   activate();
   const CanCableConfig& k = rig_->config().cables[4];
   // Below the threshold: nothing.
-  sim().add_encoder_jump(4, static_cast<std::int32_t>(0.5 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
+  sim().add_encoder_jump(
+      4, static_cast<std::int32_t>(0.5 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
   EXPECT_EQ(tick(), DeviceResult::kOk);
   EXPECT_EQ(tick(), DeviceResult::kOk);
-  sim().add_encoder_jump(4, static_cast<std::int32_t>(2.0 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
+  sim().add_encoder_jump(
+      4, static_cast<std::int32_t>(2.0 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
   const int n = ticks_until([&] { return (dev().faults() & kFaultDrive) != 0; }, 10);
   EXPECT_LE(n, 2);
   EXPECT_EQ(dev().fault_info().cable, 4);
@@ -350,10 +353,12 @@ TEST_F(CanFaults, HomingFindsTheZeroOffsetsPersistsThemAndAStartUpValidatesTheFi
 }
 
 TEST_F(CanFaults, HomingFailsWhenTheHandleMoves) {
-  make([](CanDeviceConfig& c) {
-    c.homing_required = true;
-    c.homing_samples = 50;
-  }, true, true);
+  make(
+      [](CanDeviceConfig& c) {
+        c.homing_required = true;
+        c.homing_samples = 50;
+      },
+      true, true);
   ASSERT_EQ(dev().request_home(now_), DeviceResult::kOk);
   (void)ticks_until([&] { return !dev().pending().in_progress(); }, 500);
   EXPECT_TRUE(dev().pending().failed());
@@ -393,7 +398,8 @@ TEST(CanConfig, ErrorsNameTheField) {
   EXPECT_EQ(err("homing: {samples: 0}"), "device.can.homing.samples");
   EXPECT_NE(err("no_such_key: 1"), "");
   std::string eight;
-  for (int j = 0; j < 8; ++j) eight += "  - {node_id: " + std::to_string(j == 2 ? 200 : j + 1) + "}\n";
+  for (int j = 0; j < 8; ++j)
+    eight += "  - {node_id: " + std::to_string(j == 2 ? 200 : j + 1) + "}\n";
   EXPECT_EQ(err("cables:\n" + eight), "device.can.cables[2].node_id");
   EXPECT_EQ(err("cables:\n  - {node_id: 1}\n"), "device.can.cables");  // not eight
   // Relations checked by the device: duplicate node ids.

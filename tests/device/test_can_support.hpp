@@ -88,7 +88,9 @@ class CanRig {
       can::InProcessPair pair = can::make_in_process_pair(8192);
       sim_bus_ = std::move(pair.b);
       sim_ = std::make_unique<can::DriveSim>(geometry_, simcfg, *sim_bus_);
-      static_cast<can::InProcessBus*>(sim_bus_.get())->set_on_delivery([this] { sim_->process(0); });
+      static_cast<can::InProcessBus*>(sim_bus_.get())->set_on_delivery([this] {
+        sim_->process(0);
+      });
       device_ = std::make_unique<CanDevice>(geometry_, config_,
                                             CanDevice::Options{std::move(pair.a), &fake_clock});
     } else {
@@ -103,7 +105,8 @@ class CanRig {
       });
       device_ = std::make_unique<CanDevice>(
           geometry_, config_,
-          CanDevice::Options{can::open_can_bus("udp://127.0.0.1:" + std::to_string(port)), nullptr});
+          CanDevice::Options{can::open_can_bus("udp://127.0.0.1:" + std::to_string(port)),
+                             nullptr});
     }
   }
   ~CanRig() {

@@ -115,8 +115,9 @@ struct InProcessPair;
 [[nodiscard]] InProcessPair make_in_process_pair(std::size_t capacity = 4096);
 
 /// Two connected endpoints: what one sends the other receives, stamped with the sender's
-/// stamp (0 stays 0: tests run the peers on one simulated time line). `on_delivery`, when set on an endpoint, runs
-/// in the sender's thread after each frame reached that endpoint (a synchronous peer).
+/// stamp (0 stays 0: tests run the peers on one simulated time line). `on_delivery`, when set on an
+/// endpoint, runs in the sender's thread after each frame reached that endpoint (a synchronous
+/// peer).
 class InProcessBus final : public CanBus {
  public:
   explicit InProcessBus(std::size_t capacity);

@@ -71,7 +71,7 @@ struct CanDeviceConfig {
   double drive_heartbeat_timeout_s = 0.25;  // our consumer of theirs (0: not watched)
   double drive_consumer_timeout_s = 0.1;    // the drives' watchdog of our heartbeat (0x1016)
   can::DriveReaction fault_reaction = can::DriveReaction::kQuickStopHold;
-  double fault_hold_s = 0.5;  // the drives hold t_min this long before powering off
+  double fault_hold_s = 0.5;     // the drives hold t_min this long before powering off
   double encoder_jump_mm = 5.0;  // a larger step between two readings is a drive fault (0: off)
   int fault_reset_polls = 20;    // polls a drive may take to leave Fault after a reset
   double activate_timeout_s = 0.5;
@@ -85,8 +85,8 @@ struct CanDeviceConfig {
   Vec7 calibration_pose = Vec7::Zero();        // mm, rad
   std::string offsets_file;                    // "" : offsets are not persisted
   int homing_samples = 20;
-  double homing_max_spread_mm = 0.05;          // the handle must rest while homing
-  double calibration_max_residual_mm = 0.05;   // DPK residual bound of the calibration check
+  double homing_max_spread_mm = 0.05;         // the handle must rest while homing
+  double calibration_max_residual_mm = 0.05;  // DPK residual bound of the calibration check
   // Bus log (candump -l)
   std::string bus_log;
   bool bus_log_enabled = true;
@@ -117,9 +117,9 @@ bool parse_offsets_file(const std::string& text, HomingOffsets& out, std::string
 /// The first latched fault with its cause (real-time safe static strings).
 struct CanFaultInfo {
   std::uint32_t bit = kFaultNone;
-  int cable = -1;          // 0-based, -1: the bus / all
-  std::uint32_t code = 0;  // EMCY code, SDO abort code, ...
-  const char* what = "";   // "EMCY", "TPDO missing", "heartbeat lost", ...
+  int cable = -1;           // 0-based, -1: the bus / all
+  std::uint32_t code = 0;   // EMCY code, SDO abort code, ...
+  const char* what = "";    // "EMCY", "TPDO missing", "heartbeat lost", ...
   const char* detail = "";  // emcy_code_name / sdo_abort_name / ...
   std::int64_t at_ns = 0;
 };
@@ -189,8 +189,8 @@ class CanDevice final : public Device {
   enum class Step : std::uint8_t;
   void dispatch(const can::CanFrame& f, std::int64_t now_ns) noexcept;
   void drain(std::int64_t now_ns) noexcept;
-  void latch(std::uint32_t bit, int cable, std::uint32_t code, const char* what,
-             const char* detail, std::int64_t now_ns) noexcept;
+  void latch(std::uint32_t bit, int cable, std::uint32_t code, const char* what, const char* detail,
+             std::int64_t now_ns) noexcept;
   void send_rpdo(int cable, std::int16_t torque, std::uint16_t cw) noexcept;
   void advance(std::int64_t now_ns) noexcept;
   void abandon(std::int64_t now_ns) noexcept;
@@ -208,7 +208,7 @@ class CanDevice final : public Device {
   std::int64_t (*clock_)() = nullptr;
   std::unique_ptr<can::CanLog> log_;
   std::array<Node*, 8> nodes_{};
-  std::int16_t cob_kind_[2048];   // -1 unknown; else (kind << 8) | cable
+  std::int16_t cob_kind_[2048];  // -1 unknown; else (kind << 8) | cable
   bool configured_ = false;
   bool enabled_ = false;
   bool homed_ = false;

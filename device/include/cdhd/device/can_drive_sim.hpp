@@ -40,11 +40,11 @@ struct DriveStatus {
   canopen::NmtState nmt = canopen::NmtState::kBootUp;
   std::int16_t target_torque = 0;  // the torque the drive commands now (per mille)
   std::int16_t actual_torque = 0;
-  bool heartbeat_lost = false;              // the master's heartbeat stopped (latched)
-  std::int64_t heartbeat_lost_ns = 0;       // when it was detected
+  bool heartbeat_lost = false;         // the master's heartbeat stopped (latched)
+  std::int64_t heartbeat_lost_ns = 0;  // when it was detected
   std::int64_t last_master_heartbeat_ns = 0;
-  std::int64_t power_off_ns = 0;            // when the fault reaction removed power (0: not)
-  bool reaction_hold = false;               // the reaction went through the hold phase
+  std::int64_t power_off_ns = 0;  // when the fault reaction removed power (0: not)
+  bool reaction_hold = false;     // the reaction went through the hold phase
   std::uint16_t last_emcy = 0;
 };
 
@@ -64,7 +64,9 @@ class DriveSim {
   // --- Switchable faults (any thread; applied at the next process/tick) ---
   void set_drop_tpdo(std::uint8_t drive_mask) noexcept { drop_tpdo_.store(drive_mask); }
   /// TPDOs answer the SYNC `syncs` periods late (0..8).
-  void set_tpdo_delay(int syncs) noexcept { tpdo_delay_.store(syncs < 0 ? 0 : syncs > 8 ? 8 : syncs); }
+  void set_tpdo_delay(int syncs) noexcept {
+    tpdo_delay_.store(syncs < 0 ? 0 : syncs > 8 ? 8 : syncs);
+  }
   /// Bus-off: an error frame (bus-off), then silence; false: an error frame (restarted).
   void set_bus_off(bool off) noexcept { bus_off_req_.store(off ? 1 : 0); }
   /// A bus-off the controller recovers from at once (bus-off, then restarted).
