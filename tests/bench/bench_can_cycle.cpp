@@ -64,7 +64,10 @@ device::CanDeviceConfig can_config() {
   }
   c.homing_required = false;
   c.sync_window_s = 0.0005;
-  c.drive_heartbeat_timeout_s = 1.0;
+  // This shared machine stalls threads for 100+ ms at times: the bench measures the cycle, so the
+  // drives' watchdog on the master heartbeat is relaxed from 0.1 s to 2 s here.
+  c.drive_heartbeat_timeout_s = 2.0;
+  c.drive_consumer_timeout_s = 2.0;
   return c;
 }
 
@@ -103,7 +106,13 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can) {
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     const std::int64_t t0 = common::monotonic_ns();
     const device::DeviceResult rr = dev.read(t0, s);
-    if (rr != device::DeviceResult::kOk || !s.valid) ++r.missed;
+    if (rr != device::DeviceResult::kOk || !s.valid) {
+      ++r.missed;
+      if (r.missed == 1 && can != nullptr) {
+        std::printf("first missed cycle %zu: faults 0x%x %s\n", k, can->faults(),
+                    can->fault_text().c_str());
+      }
+    }
     if (s.valid && device::dpk(g, s.q, guess, opt, dpk) == device::Status::kOk && dpk.converged) {
       guess = dpk.p;
     }
@@ -120,6 +129,11 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can) {
     const std::int64_t now = common::monotonic_ns();
     if (next < now) next = now + period;  // overrun: skip, not catch up
   }
+  if (can != nullptr && can->faults() != 0) {
+    std::printf("CAN device faults at the end: %s\n", can->fault_text().c_str());
+  }
+  if (!dev.enabled())
+    std::printf("%s: the drives were not enabled at the end\n", dev.backend_name());
   (void)dev.request_deactivate(common::monotonic_ns());
   return r;
 }
