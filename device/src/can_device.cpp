@@ -170,6 +170,7 @@ struct CanDevice::Node {
   bool fresh = false;
   int missed = 0;
   std::int32_t prev_position = 0;
+  std::int64_t prev_ns = 0;
   bool have_prev = false;
   State state = State::kNotReadyToSwitchOn;
   NmtState nmt = NmtState::kUnknown;
@@ -403,12 +404,16 @@ void CanDevice::dispatch(const CanFrame& f, std::int64_t now_ns) noexcept {
       }
       ++counters_.tpdos;
       if (n.have_prev && config_.encoder_jump_mm > 0.0 && homed_) {
+        // encoder_jump_mm per period: a late cycle (a stalled loop) allows proportionally more.
         const double step = std::abs(static_cast<double>(t.position) - n.prev_position) / n.cpm;
-        if (step > config_.encoder_jump_mm) {
+        const double periods =
+            static_cast<double>(now_ns - n.prev_ns) / static_cast<double>(spec_.read_period_ns);
+        if (step > config_.encoder_jump_mm * std::max(1.0, periods)) {
           latch(kFaultDrive, j, 0, "encoder jump", "position step above encoder_jump_mm", now_ns);
         }
       }
       n.prev_position = t.position;
+      n.prev_ns = now_ns;
       n.have_prev = true;
       n.tpdo = t;
       n.have_tpdo = true;

@@ -68,6 +68,7 @@ device::CanDeviceConfig can_config() {
   // drives' watchdog on the master heartbeat is relaxed from 0.1 s to 2 s here.
   c.drive_heartbeat_timeout_s = 2.0;
   c.drive_consumer_timeout_s = 2.0;
+  c.encoder_jump_mm = 0.0;  // stalls of the drive thread here move the plant in bursts
   return c;
 }
 
