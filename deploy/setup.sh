@@ -7,6 +7,7 @@ packages=(
   libeigen3-dev libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   cyclonedds-tools python3 python3-matplotlib iproute2 procps
+  openssl faketime clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do
