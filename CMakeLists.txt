@@ -42,7 +42,7 @@ include(GNUInstallDirs)
 # to deploy/, an install copies them to <prefix>/share/cdhd.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/deploy ${CMAKE_BINARY_DIR}/share/cdhd SYMBOLIC)
-install(DIRECTORY deploy/configs deploy/dds deploy/master deploy/tools
+install(DIRECTORY deploy/configs deploy/dds deploy/master deploy/tools deploy/security
         DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd USE_SOURCE_PERMISSIONS)
 
 add_subdirectory(idl)

@@ -81,3 +81,17 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
+
+# DDS Security (deploy/security/make_security.sh, docs/security.md): cdhd-dds-probe plays the
+# intruders (no credentials, no permission, expired certificate, forged permissions) and the
+# console against a secure cdhd-master + cdhd-echo.
+add_executable(cdhd-dds-probe security/cdhd_dds_probe.cpp)
+target_link_libraries(cdhd-dds-probe PRIVATE cdhd_dds CLI11::CLI11)
+if(TARGET cdhd-master AND TARGET cdhd-echo)
+  add_dependencies(cdhd-dds-probe cdhd-master cdhd-echo)
+  add_test(NAME cdhd_dds_security COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_security.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_dds_security PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE
+                       ${CDHD_DDS_TEST_PROPERTIES})
+endif()
+

@@ -120,18 +120,26 @@ x509_extensions = node_ext
 [ policy_node ]
 organizationName = supplied
 commonName = supplied
+[ ca_ext ]
+basicConstraints = critical, CA:TRUE
+keyUsage = critical, keyCertSign, cRLSign, digitalSignature
+subjectKeyIdentifier = hash
 [ node_ext ]
 basicConstraints = critical, CA:FALSE
 keyUsage = critical, digitalSignature, keyAgreement
 subjectKeyIdentifier = hash
 authorityKeyIdentifier = keyid
 CNF
-  openssl req -x509 -new -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
-    -keyout "$CA/ca.key" -out "$CA/ca.pem" -days "$days" -sha256 \
-    -subj "/O=cdhd/CN=cdhd DDS CA" \
-    -addext "basicConstraints=critical,CA:TRUE" \
-    -addext "keyUsage=critical,keyCertSign,cRLSign,digitalSignature" 2>/dev/null
+  # Self-signed, valid from a week back: a node whose clock lags (or a test that sets a
+  # node's clock back to try an expired certificate) still verifies the CA itself.
+  openssl req -new -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
+    -keyout "$CA/ca.key" -out "$CA/ca.csr" -subj "/O=cdhd/CN=cdhd DDS CA" 2>/dev/null
   chmod 600 "$CA/ca.key"
+  openssl ca -batch -notext -selfsign -config "$CA/ca.cnf" -keyfile "$CA/ca.key" \
+    -extensions ca_ext -startdate "$(date -u -d '-7 days' +%Y%m%d%H%M%SZ)" \
+    -enddate "$(date -u -d "+$days days" +%Y%m%d%H%M%SZ)" -in "$CA/ca.csr" \
+    -out "$CA/ca.pem" 2>"$CA/ca.log" || { cat "$CA/ca.log" >&2; exit 1; }
+  rm -f "$CA/ca.csr" "$CA/ca.log"
 fi
 
 # ---------------------------------------------------------------------------------------
@@ -236,11 +244,12 @@ make_node() {
   cp "$CA/ca.pem" "$dir/permissions_ca.pem"
   cp "$OUT/governance.p7s" "$dir/governance.p7s"
   # The subject as Fast DDS compares it (RFC 2253: CN=<node>,O=cdhd).
-  subject=$(openssl x509 -in "$dir/cert.pem" -noout -subject -nameopt RFC2253 | sed 's/^subject=//')
-  local not_before not_after
+  local info not_before not_after
+  info=$(openssl x509 -in "$dir/cert.pem" -noout -subject -startdate -enddate -nameopt RFC2253)
+  subject=$(echo "$info" | sed -n 's/^subject=//p')
   # The grant starts a day before the certificate: clocks a little behind still accept it.
-  not_before=$(xml_date "$(openssl x509 -in "$dir/cert.pem" -noout -startdate)" "-1 day")
-  not_after=$(xml_date "$(openssl x509 -in "$dir/cert.pem" -noout -enddate)")
+  not_before=$(xml_date "$(echo "$info" | grep '^notBefore=')" "-1 day")
+  not_after=$(xml_date "$(echo "$info" | grep '^notAfter=')")
   {
     cat <<XML
 <?xml version="1.0" encoding="utf-8"?>

@@ -16,9 +16,11 @@
 #include <cstring>
 #include <ctime>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <filesystem>
 #include <set>
+#include <sstream>
 
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/realtime.hpp"
@@ -42,6 +44,15 @@ void load_dds_profiles(const std::string& path) {
   const std::filesystem::path canonical = std::filesystem::weakly_canonical(path, ec);
   const std::string key = ec ? path : canonical.string();
   std::lock_guard<std::mutex> lock(mutex);
+  // Fast DDS's own default files first (FASTRTPS_DEFAULT_PROFILES_FILE, a
+  // DEFAULT_FASTRTPS_PROFILES.xml in the working directory; SKIP_DEFAULT_XML=1 skips them):
+  // create_participant would load them too, but only after the profile lookup below, so a
+  // participant profile defined there (deploy/security's secure_profiles.xml) was not found.
+  static const bool defaults_loaded = [] {
+    (void)fdds::DomainParticipantFactory::get_instance()->load_profiles();
+    return true;
+  }();
+  (void)defaults_loaded;
   if (loaded.count(key) != 0) return;
   if (!std::filesystem::is_regular_file(key)) {
     throw DdsError("DDS profiles file '" + path + "': not found");
@@ -53,6 +64,79 @@ void load_dds_profiles(const std::string& path) {
   loaded.insert(key);
 }
 
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir) {
+  namespace fs = std::filesystem;
+  const auto file = [&](const char* name) {
+    std::error_code ec;
+    const fs::path p = fs::absolute(fs::path(dir) / name, ec);
+    if (ec || !fs::is_regular_file(p)) {
+      throw DdsError("DDS Security directory '" + dir + "': no " + name +
+                     " (make one with deploy/security/make_security.sh)");
+    }
+    return "file://" + p.string();
+  };
+  const std::string auth = "dds.sec.auth.builtin.PKI-DH.";
+  const std::string access = "dds.sec.access.builtin.Access-Permissions.";
+  return {
+      {"dds.sec.auth.plugin", "builtin.PKI-DH"},
+      {auth + "identity_ca", file("identity_ca.pem")},
+      {auth + "identity_certificate", file("cert.pem")},
+      {auth + "private_key", file("key.pem")},
+      {"dds.sec.access.plugin", "builtin.Access-Permissions"},
+      {access + "permissions_ca", file("permissions_ca.pem")},
+      {access + "governance", file("governance.p7s")},
+      {access + "permissions", file("permissions.p7s")},
+      {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
+  };
+}
+
+/// Participant listener of a secure participant: authentication events only (StatusMask
+/// none: no entity status reaches it, so the per-entity listeners stay the only ones).
+class Participant::Listener final : public fdds::DomainParticipantListener {
+ public:
+  explicit Listener(std::string name) : name_(std::move(name)) {}
+
+  void onParticipantAuthentication(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override {
+    std::ostringstream guid;
+    guid << info.guid;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (info.status ==
+        eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::AUTHORIZED_PARTICIPANT) {
+      ++stats_.authorized;
+      spdlog::info("DDS security ({}): participant {} authenticated", name_, guid.str());
+      return;
+    }
+    ++stats_.unauthorized;
+    // A rejected participant keeps announcing itself: log each one once.
+    const std::string prefix = guid.str().substr(0, guid.str().find('|'));
+    if (rejected_.insert(prefix).second) {
+      ++stats_.rejected_participants;
+      spdlog::error(
+          "DDS security ({}): participant {} REJECTED: authentication failed (no or invalid "
+          "credentials, untrusted or expired certificate, or permissions not signed by the "
+          "permissions CA); it can neither read nor write this participant's topics",
+          name_, guid.str());
+    }
+  }
+
+  AuthenticationStats stats() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return stats_;
+  }
+
+ private:
+  std::string name_;
+  mutable std::mutex mutex_;
+  AuthenticationStats stats_;
+  std::set<std::string> rejected_;
+};
+
+AuthenticationStats Participant::authentication() const noexcept {
+  return listener_ ? listener_->stats() : AuthenticationStats{};
+}
+
 Participant::Participant(const ParticipantOptions& options) {
   load_dds_profiles(options.profiles_file);
   auto* factory = fdds::DomainParticipantFactory::get_instance();
@@ -62,6 +146,25 @@ Participant::Participant(const ParticipantOptions& options) {
                    options.profiles_file + "'");
   }
   if (!options.name.empty()) qos.name(options.name);
+  if (!options.security_dir.empty()) {
+    for (auto& [name, value] : security_properties(options.security_dir)) {
+      auto& props = qos.properties().properties();
+      bool replaced = false;
+      for (auto& p : props) {
+        if (p.name() == name) {
+          p.value() = value;
+          replaced = true;
+        }
+      }
+      if (!replaced) props.emplace_back(name, value);
+    }
+  }
+  for (const auto& p : qos.properties().properties()) {
+    if (p.name() == "dds.sec.auth.plugin") secure_ = true;
+  }
+  if (secure_) {
+    listener_ = std::make_unique<Listener>(qos.name().to_string());
+  }
   // Domain id: explicit option, else the profile's <domainId>.
   std::uint32_t domain = 0;
   if (options.domain_id) {
@@ -77,10 +180,20 @@ Participant::Participant(const ParticipantOptions& options) {
     throw DdsError("DDS domain id " + std::to_string(domain) + ": out of range [0, 232]");
   }
   domain_id_ = domain;
-  participant_ = factory->create_participant(domain, qos, nullptr, fdds::StatusMask::none());
+  participant_ =
+      factory->create_participant(domain, qos, listener_.get(), fdds::StatusMask::none());
   if (participant_ == nullptr) {
     throw DdsError("cannot create DDS participant from profile '" + options.profile +
-                   "' on domain " + std::to_string(domain));
+                   "' on domain " + std::to_string(domain) +
+                   (secure_ ? " with DDS Security (check the certificate, its dates and the "
+                              "signed governance and permissions; Fast DDS logged the reason)"
+                            : ""));
+  }
+  if (secure_) {
+    spdlog::info("DDS security ({}): PKI-DH authentication, Access-Permissions, AES-GCM-GMAC{}",
+                 qos.name().to_string(),
+                 options.security_dir.empty() ? " (from the profile)"
+                                              : " (credentials " + options.security_dir + ")");
   }
   publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT, nullptr,
                                               fdds::StatusMask::none());
@@ -96,6 +209,13 @@ Participant::Participant(const ParticipantOptions& options) {
 Participant::~Participant() {
   participant_->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  if (listener_) {
+    const AuthenticationStats a = listener_->stats();
+    spdlog::info(
+        "DDS security: {} remote participant(s) authenticated, {} rejected ({} failed "
+        "authentication events)",
+        a.authorized, a.rejected_participants, a.unauthorized);
+  }
 }
 
 fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type) {
@@ -155,7 +275,8 @@ bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_le
 
 std::string describe(const char* what, const std::string& topic, std::string_view profile) {
   return std::string(what) + " for topic '" + topic + "' with profile '" + std::string(profile) +
-         "' (profile missing from the loaded XML, or QoS inconsistent)";
+         "' (profile missing from the loaded XML, QoS inconsistent, or not permitted by the "
+         "participant's DDS Security permissions)";
 }
 
 void warn_incompatible_qos(const char* side, const std::string& topic, std::uint32_t policy_id) {

@@ -108,6 +108,7 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "cdhd/common/clock.hpp"
@@ -141,6 +142,23 @@ struct ParticipantOptions {
   std::string profile = "cdhd.participant";
   std::optional<std::uint32_t> domain_id;  // empty: the profile's <domainId>
   std::string name;                        // empty: the profile's name
+  /// DDS Security: a node directory made by deploy/security/make_security.sh (identity_ca.pem,
+  /// cert.pem, key.pem, permissions_ca.pem, governance.p7s, permissions.p7s). Non-empty: the
+  /// participant gets the dds.sec.* properties of PKI-DH authentication, Access-Permissions
+  /// and AES-GCM-GMAC over those files (added to the profile's properties; docs/security.md).
+  std::string security_dir;
+};
+
+/// The dds.sec.* participant properties (name, value) of DDS Security over the files of a
+/// node directory (see ParticipantOptions::security_dir). Throws DdsError naming the
+/// directory and the missing file.
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir);
+
+/// Remote participants seen by this participant's DDS Security (counters since creation).
+struct AuthenticationStats {
+  std::uint64_t authorized = 0;             // handshakes that succeeded
+  std::uint64_t unauthorized = 0;           // handshakes or validations that failed (events)
+  std::uint64_t rejected_participants = 0;  // distinct remote participants rejected
 };
 
 /// One DomainParticipant with one Publisher and one Subscriber (no listeners on them).
@@ -167,8 +185,16 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher& publisher() noexcept { return *publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber& subscriber() noexcept { return *subscriber_; }
   [[nodiscard]] std::uint32_t domain_id() const noexcept { return domain_id_; }
+  /// DDS Security on (ParticipantOptions::security_dir or dds.sec.* in the profile).
+  [[nodiscard]] bool secure() const noexcept { return secure_; }
+  /// Authentication events (DDS threads count them; each rejected remote participant is
+  /// logged once, as an error naming its GUID; the destructor logs the totals).
+  [[nodiscard]] AuthenticationStats authentication() const noexcept;
 
  private:
+  class Listener;
+  std::unique_ptr<Listener> listener_;
+  bool secure_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;

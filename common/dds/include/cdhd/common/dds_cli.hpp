@@ -1,6 +1,6 @@
 #pragma once
 // The DDS command-line options every executable of the stack shares (--profiles-file,
-// --profile, --domain: one spelling everywhere), header-only over CLI11.
+// --profile, --domain, --security: one spelling everywhere), header-only over CLI11.
 
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -16,6 +16,7 @@ struct DdsCli {
   std::string profiles_file = default_profiles_file();
   std::string profile = "cdhd.participant";
   std::optional<std::uint32_t> domain;
+  std::string security_dir;  // empty: no DDS Security (unless the profile has dds.sec.*)
 };
 
 inline void add_dds_options(CLI::App& app, DdsCli& cli) {
@@ -28,6 +29,10 @@ inline void add_dds_options(CLI::App& app, DdsCli& cli) {
       ->capture_default_str();
   app.add_option("--domain", cli.domain, "DDS domain id (default: the profile's)")
       ->check(CLI::Range(0, 232));
+  app.add_option("--security", cli.security_dir,
+                 "DDS Security: this node's directory made by deploy/security/make_security.sh "
+                 "(PKI-DH, Access-Permissions, AES-GCM-GMAC; docs/security.md)")
+      ->check(CLI::ExistingDirectory);
 }
 
 inline ParticipantOptions participant_options(const DdsCli& cli, std::string name) {
@@ -36,6 +41,7 @@ inline ParticipantOptions participant_options(const DdsCli& cli, std::string nam
   o.profile = cli.profile;
   o.domain_id = cli.domain;
   o.name = std::move(name);
+  o.security_dir = cli.security_dir;
   return o;
 }
 
