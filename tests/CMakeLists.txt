@@ -93,5 +93,9 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
            ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   set_tests_properties(cdhd_dds_security PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE
                        ${CDHD_DDS_TEST_PROPERTIES})
+  # Two hosts: network namespaces and a veth pair (root; skipped otherwise, exit 77).
+  add_test(NAME cdhd_two_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_two_hosts.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_two_hosts PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 endif()
 
