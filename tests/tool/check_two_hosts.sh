@@ -112,8 +112,10 @@ run_variant() {  # run_variant NAME PROFILE [SECURITY_ROOT]
   n=$(echo "$line" | sed -n 's/.*round trip n=\([0-9]*\).*/\1/p')
   p50=$(echo "$line" | sed -n 's/.*round trip n=[0-9]* p50 \([0-9.]*\) us.*/\1/p')
   p99=$(echo "$line" | sed -n 's/.*p99 \([0-9.]*\) us.*/\1/p')
+  local first
+  first=$(sed -n 's/.*first pose \([0-9.]*\) ms after start.*/\1/p' "$WORK/$name.echo.log" | head -n1)
   if [ "${accepted:-0}" -gt 0 ] && [ "${n:-0}" -gt 0 ]; then
-    echo "ok   $name: master $A <-> echo $B over UDP ($profile${sec:+, DDS Security}): accepted $accepted, round trip n=$n p50 $p50 us, p99 $p99 us"
+    echo "ok   $name: master $A <-> echo $B over UDP ($profile${sec:+, DDS Security}): accepted $accepted, round trip n=$n p50 $p50 us, p99 $p99 us; echo's first pose ${first:-?} ms after its start"
     report+=("$name p50 $p50 us p99 $p99 us")
   else
     echo "FAIL $name: no force exchanged (master summary: ${line:-none})"
