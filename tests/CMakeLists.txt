@@ -99,3 +99,27 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   set_tests_properties(cdhd_two_hosts PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
 endif()
 
+# libFuzzer targets (tests/fuzz): a separate clang build, never part of this one.
+option(CDHD_FUZZ "Build the libFuzzer targets (clang only; tests/tool/check_fuzz.sh)" OFF)
+if(CDHD_FUZZ)
+  add_subdirectory(fuzz)
+else()
+  # In this (g++) build's tests: the clang build in <build>/fuzz (fixture cdhd_fuzz_build,
+  # configure + build only), then a 10 s smoke run per target (cdhd_fuzz_<target>). The
+  # bounded run of 20 s per target is opt-in: tests/tool/check_fuzz.sh SRC DIR 20.
+  find_program(CDHD_CLANGXX clang++)
+  if(CDHD_CLANGXX)
+    add_test(NAME cdhd_fuzz_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_fuzz.sh
+             ${CDHD_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 0)
+    set_tests_properties(cdhd_fuzz_build PROPERTIES TIMEOUT 3600 FIXTURES_SETUP cdhd_fuzz
+                         LABELS fuzz)
+    file(GLOB fuzz_targets CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.cpp)
+    foreach(src ${fuzz_targets})
+      get_filename_component(target ${src} NAME_WE)
+      add_test(NAME cdhd_${target} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_fuzz.sh
+               ${CDHD_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 10 ${target})
+      set_tests_properties(cdhd_${target} PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED cdhd_fuzz
+                           LABELS fuzz ENVIRONMENT CDHD_FUZZ_RUN_ONLY=1)
+    endforeach()
+  endif()
+endif()

@@ -161,6 +161,24 @@ struct AuthenticationStats {
   std::uint64_t rejected_participants = 0;  // distinct remote participants rejected
 };
 
+/// The generated PubSubType whose deserialize never throws. fastddsgen's code catches only
+/// fastcdr's NotEnoughMemoryException: other malformed bytes from the wire (an unknown
+/// encapsulation kind, ...) throw BadParamException out of DataReader::take (or out of the
+/// key computation of a keyed topic, on the receive thread), and so std::terminate the
+/// process. Found by tests/fuzz (fuzz_*_command, fuzz_pose_grasp); a malformed sample is now
+/// dropped like any sample that does not deserialise. Participant::topic registers this.
+template <typename PubSub>
+class CheckedPubSub final : public PubSub {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return PubSub::deserialize(payload, data);
+    } catch (const std::exception&) {
+      return false;
+    }
+  }
+};
+
 /// One DomainParticipant with one Publisher and one Subscriber (no listeners on them).
 /// Configure time only; not copyable. Outlives its writers and readers.
 class Participant {
@@ -173,8 +191,8 @@ class Participant {
   /// Finds or creates the topic `name` of type Wire (registering the type once).
   template <typename Wire>
   eprosima::fastdds::dds::Topic& topic(const std::string& name) {
-    return topic(name,
-                 eprosima::fastdds::dds::TypeSupport(new typename WireTraits<Wire>::PubSub()));
+    return topic(name, eprosima::fastdds::dds::TypeSupport(
+                           new CheckedPubSub<typename WireTraits<Wire>::PubSub>()));
   }
   eprosima::fastdds::dds::Topic& topic(const std::string& name,
                                        eprosima::fastdds::dds::TypeSupport type);

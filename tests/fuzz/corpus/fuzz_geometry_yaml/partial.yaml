@@ -1,0 +1,2 @@
+name: tiny
+tension: {min: 0.5, max: 50}

@@ -1,0 +1,1 @@
+loop: {rate_hz: nan}
