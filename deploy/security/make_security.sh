@@ -88,6 +88,19 @@ if [ -n "$valid_from$valid_until" ] && { [ -z "$valid_from" ] || [ -z "$valid_un
 fi
 command -v openssl >/dev/null || { echo "make_security.sh: openssl not found" >&2; exit 1; }
 
+IFS=, read -r -a node_list <<<"$nodes"
+[ ${#node_list[@]} -gt 0 ] || { echo "make_security.sh: --nodes is empty" >&2; exit 2; }
+known_roles=" master source echo env mapper robot console viewer none "
+for spec in "${node_list[@]}"; do
+  n=${spec%%:*} r=${spec#*:}
+  [ "$r" != "$spec" ] || r=$n
+  [[ $n =~ $name_re ]] || { echo "make_security.sh: bad node name '$n'" >&2; exit 2; }
+  [[ $known_roles == *" $r "* ]] || {
+    echo "make_security.sh: node '$n': unknown role '$r' (master, source, echo, env, mapper, robot, console, viewer, none)" >&2
+    exit 2
+  }
+done
+
 CA=$OUT/ca
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
@@ -383,7 +396,5 @@ $props
 XML
 }
 
-IFS=, read -r -a node_list <<<"$nodes"
-[ ${#node_list[@]} -gt 0 ] || { echo "make_security.sh: --nodes is empty" >&2; exit 2; }
 for spec in "${node_list[@]}"; do make_node "$spec"; done
 echo "make_security.sh: credentials in $OUT (run a node with --security $OUT/<node>)"
