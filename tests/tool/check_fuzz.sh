@@ -23,7 +23,7 @@ if ! command -v "$CXX" >/dev/null; then
   exit 0
 fi
 mkdir -p "$FB"
-FB=$(cd "$FB" && pwd)
+FB=$(cd "$FB" && pwd -P)
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 flags="-fsanitize=address,undefined -fsanitize=fuzzer-no-link -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g"

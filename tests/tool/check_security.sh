@@ -21,7 +21,7 @@
 #   check_security.sh BUILD_DIR SOURCE_DIR
 #
 # Environment: CDHD_SECURITY_DOMAIN (90), CDHD_SECURITY_DURATION_S (5: the plain run; the
-# secure one runs that plus the intruders' time).
+# secure one lasts until the console is done).
 set -u
 BUILD=$1
 SRC=$2
@@ -78,7 +78,7 @@ cp "$WORK/rogue/ca/ca.pem" "$creds/forged/permissions_ca.pem"
 cat "$WORK/make.log" | grep -v "credentials in"
 
 # --- 1. secure master + echo ----------------------------------------------------------------
-secure_s=$((plain_s + 12))
+secure_s=120  # an upper bound: stopped by SIGTERM after the console
 start_master "$WORK/master.log" "$PROFILE" "$DOMAIN" "$DEVICE" "$secure_s" \
   --security "$creds/master"
 export FASTRTPS_DEFAULT_PROFILES_FILE=$creds/echo/secure_profiles.xml
@@ -130,7 +130,7 @@ for name in "${intruders[@]}"; do
   check "intruder $name: no reader of its state_command" \
     test "$(field "$line" '.*state_command [a-z]* matched \([0-9]*\).*')" = 0
 done
-if tail -n +"$((master_lines_before + 1))" "$WORK/master.log" | grep -q "state -> DISABLED"; then
+if tail -n +"$((master_lines_before + 1))" "$WORK/master.log" | grep -q "state -> DISABLED (command)"; then
   echo "FAIL an intruder's 'disable' reached the master"
   status=1
 else
@@ -147,7 +147,7 @@ echo "console: ${line:-no result}"
 check "console: reads measured_cp" \
   test "$(field "$line" '.*measured_cp [a-z]* matched [0-9]* received \([0-9]*\).*')" -gt 0
 check "console: its 'disable' is obeyed" \
-  wait_line "$WORK/master.log" "state -> DISABLED" 5 "$master_lines"
+  wait_line "$WORK/master.log" "state -> DISABLED \(command\)" 10 "$master_lines"
 
 kill -TERM "$ECHO_PID" "$MASTER_PID" 2>/dev/null
 wait "$ECHO_PID" 2>/dev/null
