@@ -9,6 +9,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   cyclonedds-tools python3 python3-matplotlib iproute2 procps
   libcpp-httplib-dev libjs-three libjs-chart.js chromium
+  openssl faketime clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -117,3 +117,48 @@ if(TARGET cdhd-mapper AND TARGET cdhd-robot-sim)
            ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   set_tests_properties(cdhd_mapper_robot PROPERTIES TIMEOUT 120 ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+
+# DDS Security (deploy/security/make_security.sh, docs/security.md): cdhd-dds-probe plays the
+# intruders (no credentials, no permission, expired certificate, forged permissions) and the
+# console against a secure cdhd-master + cdhd-echo.
+add_executable(cdhd-dds-probe security/cdhd_dds_probe.cpp)
+target_link_libraries(cdhd-dds-probe PRIVATE cdhd_dds CLI11::CLI11)
+if(TARGET cdhd-master AND TARGET cdhd-echo)
+  add_dependencies(cdhd-dds-probe cdhd-master cdhd-echo)
+  add_test(NAME cdhd_dds_security COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_security.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_dds_security PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE
+                       ${CDHD_DDS_TEST_PROPERTIES})
+  # Two hosts: network namespaces and a veth pair (root; skipped otherwise, exit 77).
+  add_test(NAME cdhd_two_hosts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_two_hosts.sh
+           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_two_hosts PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+endif()
+
+# libFuzzer targets (tests/fuzz): a separate clang build, never part of this one.
+option(CDHD_FUZZ "Build the libFuzzer targets (clang only; tests/tool/check_fuzz.sh)" OFF)
+if(CDHD_FUZZ)
+  add_subdirectory(fuzz)
+else()
+  # Opt-in (-DCDHD_FUZZ_TESTS=ON): in this (g++) build's tests, the clang build in
+  # <build>/fuzz (fixture cdhd_fuzz_build, configure + build only: the whole stack again with
+  # ASan/UBSan, too long for the default test command on a 2-core machine), then a 10 s smoke
+  # run per target (cdhd_fuzz_<target>). The bounded run of 20 s per target:
+  # tests/tool/check_fuzz.sh SRC DIR 20.
+  option(CDHD_FUZZ_TESTS "Run the libFuzzer smoke tests from this build's ctest" OFF)
+  find_program(CDHD_CLANGXX clang++)
+  if(CDHD_CLANGXX AND CDHD_FUZZ_TESTS)
+    add_test(NAME cdhd_fuzz_build COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_fuzz.sh
+             ${CDHD_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 0)
+    set_tests_properties(cdhd_fuzz_build PROPERTIES TIMEOUT 3600 FIXTURES_SETUP cdhd_fuzz
+                         LABELS fuzz)
+    file(GLOB fuzz_targets CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.cpp)
+    foreach(src ${fuzz_targets})
+      get_filename_component(target ${src} NAME_WE)
+      add_test(NAME cdhd_${target} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_fuzz.sh
+               ${CDHD_SOURCE_DIR} ${CMAKE_BINARY_DIR}/fuzz 10 ${target})
+      set_tests_properties(cdhd_${target} PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED cdhd_fuzz
+                           LABELS fuzz ENVIRONMENT CDHD_FUZZ_RUN_ONLY=1)
+    endforeach()
+  endif()
+endif()

@@ -108,6 +108,7 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "cdhd/common/clock.hpp"
@@ -141,6 +142,41 @@ struct ParticipantOptions {
   std::string profile = "cdhd.participant";
   std::optional<std::uint32_t> domain_id;  // empty: the profile's <domainId>
   std::string name;                        // empty: the profile's name
+  /// DDS Security: a node directory made by deploy/security/make_security.sh (identity_ca.pem,
+  /// cert.pem, key.pem, permissions_ca.pem, governance.p7s, permissions.p7s). Non-empty: the
+  /// participant gets the dds.sec.* properties of PKI-DH authentication, Access-Permissions
+  /// and AES-GCM-GMAC over those files (added to the profile's properties; docs/security.md).
+  std::string security_dir;
+};
+
+/// The dds.sec.* participant properties (name, value) of DDS Security over the files of a
+/// node directory (see ParticipantOptions::security_dir). Throws DdsError naming the
+/// directory and the missing file.
+std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir);
+
+/// Remote participants seen by this participant's DDS Security (counters since creation).
+struct AuthenticationStats {
+  std::uint64_t authorized = 0;             // handshakes that succeeded
+  std::uint64_t unauthorized = 0;           // handshakes or validations that failed (events)
+  std::uint64_t rejected_participants = 0;  // distinct remote participants rejected
+};
+
+/// The generated PubSubType whose deserialize never throws. fastddsgen's code catches only
+/// fastcdr's NotEnoughMemoryException: other malformed bytes from the wire (an unknown
+/// encapsulation kind, ...) throw BadParamException out of DataReader::take (or out of the
+/// key computation of a keyed topic, on the receive thread), and so std::terminate the
+/// process. Found by tests/fuzz (fuzz_*_command, fuzz_pose_grasp); a malformed sample is now
+/// dropped like any sample that does not deserialise. Participant::topic registers this.
+template <typename PubSub>
+class CheckedPubSub final : public PubSub {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return PubSub::deserialize(payload, data);
+    } catch (const std::exception&) {
+      return false;
+    }
+  }
 };
 
 /// One DomainParticipant with one Publisher and one Subscriber (no listeners on them).
@@ -155,8 +191,8 @@ class Participant {
   /// Finds or creates the topic `name` of type Wire (registering the type once).
   template <typename Wire>
   eprosima::fastdds::dds::Topic& topic(const std::string& name) {
-    return topic(name,
-                 eprosima::fastdds::dds::TypeSupport(new typename WireTraits<Wire>::PubSub()));
+    return topic(name, eprosima::fastdds::dds::TypeSupport(
+                           new CheckedPubSub<typename WireTraits<Wire>::PubSub>()));
   }
   eprosima::fastdds::dds::Topic& topic(const std::string& name,
                                        eprosima::fastdds::dds::TypeSupport type);
@@ -167,8 +203,16 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher& publisher() noexcept { return *publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber& subscriber() noexcept { return *subscriber_; }
   [[nodiscard]] std::uint32_t domain_id() const noexcept { return domain_id_; }
+  /// DDS Security on (ParticipantOptions::security_dir or dds.sec.* in the profile).
+  [[nodiscard]] bool secure() const noexcept { return secure_; }
+  /// Authentication events (DDS threads count them; each rejected remote participant is
+  /// logged once, as an error naming its GUID; the destructor logs the totals).
+  [[nodiscard]] AuthenticationStats authentication() const noexcept;
 
  private:
+  class Listener;
+  std::unique_ptr<Listener> listener_;
+  bool secure_ = false;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
