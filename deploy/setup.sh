@@ -2,7 +2,7 @@
 # Installs the Debian bookworm packages the stack needs (only those missing), as root.
 set -euo pipefail
 packages=(
-  build-essential cmake git pkg-config
+  build-essential cmake git pkg-config ccache
   libfastrtps-dev fastddsgen fastdds-tools
   libeigen3-dev libspdlog-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libassimp-dev
