@@ -58,10 +58,13 @@ struct SimDeviceConfig {
   int activate_polls = 3;                // polls until an activation completes (>= 1)
   int deactivate_polls = 1;              // polls until a deactivation completes (>= 1)
   int clear_faults_polls = 1;            // polls until a fault clear completes (>= 1)
-  double activate_timeout_s = 0.05;      // per-transition timeouts (> 0)
-  double deactivate_timeout_s = 0.05;
+  // Per-transition timeouts (> 0). The simulator completes in polls, so these only catch a
+  // stuck transition; they exceed the scheduling stalls of a loaded machine (tens of ms
+  // between two cycles), which would otherwise time an activation out.
+  double activate_timeout_s = 1.0;
+  double deactivate_timeout_s = 1.0;
   double homing_timeout_s = 1.0;  // must exceed homing_time_s
-  double clear_faults_timeout_s = 0.05;
+  double clear_faults_timeout_s = 1.0;
 
   // --- Scripted faults ---
   std::vector<SimFaultEvent> inject;
