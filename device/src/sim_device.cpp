@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <string>
 
 namespace cdhd::device {
@@ -65,13 +66,65 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
       throw ConfigError(where + ".duration_s", "must be a finite number >= 0");
     }
   }
+  if (config_.motion == SimMotion::kScript && config_.script.size() < 2) {
+    throw ConfigError("sim.script", "motion: script needs at least 2 waypoints");
+  }
+  if (config_.motion != SimMotion::kScript && !config_.script.empty()) {
+    throw ConfigError("sim.script", "only for motion: script");
+  }
+  for (std::size_t i = 0; i < config_.script.size(); ++i) {
+    const SimWaypoint& w = config_.script[i];
+    const std::string where = "sim.script[" + std::to_string(i) + "]";
+    if (!(w.at_s >= 0.0) || !std::isfinite(w.at_s)) {
+      throw ConfigError(where + ".at_s", "must be a finite number >= 0");
+    }
+    if (i > 0 && !(w.at_s > config_.script[i - 1].at_s)) {
+      throw ConfigError(where + ".at_s", "must be later than the waypoint before (" +
+                                             std::to_string(config_.script[i - 1].at_s) + " s)");
+    }
+    require_finite7(w.offset, where + ".offset");
+  }
+  centre_ = config_.centre_from_geometry ? centre_pose(geometry_) : config_.centre;
+  for (std::size_t i = 0; i < config_.script.size(); ++i) {
+    const double rho = centre_[6] + config_.script[i].offset[6];
+    const double lo = geometry_.spec().rho_min, hi = geometry_.spec().rho_max;
+    if (!(rho >= lo - 1e-12 && rho <= hi + 1e-12)) {
+      constexpr double kToDeg = 180.0 / std::numbers::pi;
+      throw ConfigError("sim.script[" + std::to_string(i) + "].offset",
+                        "the grasp ρ = centre + offset is " + std::to_string(rho * kToDeg) +
+                            " deg, outside the geometry's [" + std::to_string(lo * kToDeg) + ", " +
+                            std::to_string(hi * kToDeg) + "] deg");
+    }
+  }
   std::stable_sort(config_.inject.begin(), config_.inject.end(),
                    [](const SimFaultEvent& a, const SimFaultEvent& b) { return a.at_s < b.at_s; });
   centre_ = config_.centre_from_geometry ? centre_pose(geometry_) : config_.centre;
 
-  // Every pose the motion can reach at its extremes must close and give lengths.
-  const int samples = config_.motion == SimMotion::kHold ? 1 : 64;
-  for (int k = 0; k < samples; ++k) {
+  // Every pose the motion can reach at its extremes must close and give lengths. A script
+  // moves on straight lines in pose space between waypoints: its waypoints and points along
+  // each segment are checked, an error names the waypoint that ends the segment.
+  if (config_.motion == SimMotion::kScript) {
+    constexpr int kPerSegment = 8;
+    for (std::size_t i = 0; i < config_.script.size(); ++i) {
+      const int steps = i == 0 ? 1 : kPerSegment;
+      for (int k = 0; k < steps; ++k) {
+        const double a = i == 0 ? 0.0 : static_cast<double>(k + 1) / kPerSegment;
+        const Vec7 off = i == 0
+                             ? config_.script[0].offset
+                             : Vec7(config_.script[i - 1].offset +
+                                    a * (config_.script[i].offset - config_.script[i - 1].offset));
+        IpkResult kin;
+        const Status s = ipk(geometry_, Vec7(centre_ + off), kin);
+        if (s != Status::kOk) {
+          throw ConfigError("sim.script[" + std::to_string(i) + "].offset",
+                            std::string("the scripted pose has no valid IPK (") + to_string(s) +
+                                ")" + (i == 0 ? "" : " on the way from the waypoint before"));
+        }
+      }
+    }
+  }
+  const int samples = config_.motion == SimMotion::kLissajous ? 64 : 1;
+  for (int k = 0; k < samples && config_.motion != SimMotion::kScript; ++k) {
     const Vec7 p = scripted_pose(static_cast<double>(k) * 0.173);
     IpkResult kin;
     const Status s = ipk(geometry_, p, kin);
@@ -107,12 +160,34 @@ void SimDevice::configure() {
 
 Vec7 SimDevice::scripted_pose(double t) const noexcept {
   if (config_.motion == SimMotion::kHold) return centre_;
+  if (config_.motion == SimMotion::kScript) {
+    const std::vector<SimWaypoint>& w = config_.script;
+    if (!(t > w.front().at_s)) return centre_ + w.front().offset;
+    if (t >= w.back().at_s) return centre_ + w.back().offset;
+    // The segment [w[i-1], w[i]) holding t: the first waypoint later than t (no allocation).
+    const auto next = std::upper_bound(w.begin(), w.end(), t,
+                                       [](double v, const SimWaypoint& p) { return v < p.at_s; });
+    const SimWaypoint& b = *next;
+    const SimWaypoint& a = *(next - 1);
+    const double tau = (t - a.at_s) / (b.at_s - a.at_s);
+    const double s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+    return centre_ + a.offset + s * (b.offset - a.offset);
+  }
   Vec7 p = centre_;
   for (int i = 0; i < 7; ++i) {
     p[i] +=
         config_.amplitude[i] * std::sin(kTwoPi * config_.frequency_hz[i] * t + config_.phase[i]);
   }
   return p;
+}
+
+std::uint32_t SimDevice::scripted_buttons(double t) const noexcept {
+  if (config_.motion != SimMotion::kScript || buttons_set_) return config_.buttons;
+  const std::vector<SimWaypoint>& w = config_.script;
+  if (t < w.front().at_s) return config_.buttons;
+  const auto next = std::upper_bound(w.begin(), w.end(), t,
+                                     [](double v, const SimWaypoint& p) { return v < p.at_s; });
+  return (next - 1)->buttons;
 }
 
 std::uint32_t SimDevice::faults() const noexcept {
@@ -281,6 +356,7 @@ DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
   const double t = 1e-9 * static_cast<double>(now_ns - start_ns_);
   run_scripted_faults(t);
   true_pose_ = scripted_pose(t);
+  out.buttons = scripted_buttons(t);
   statics_valid_ = statics(geometry_, true_pose_, config_.wrench, statics_) == Status::kOk &&
                    velocity_map(statics_.at, a_p_) == Status::kOk;
   true_q_ = statics_.kin.q;

@@ -27,6 +27,16 @@ struct InjectEntry {
   bool has_duration = false;
 };
 
+/// One `script` waypoint as written in the file (degrees; buttons default to the previous).
+struct WaypointEntry {
+  double at_s = 0.0;
+  std::array<double, 7> offset{};
+  bool presence = true;
+  bool clutch = false;
+  bool has_presence = false;
+  bool has_clutch = false;
+};
+
 /// The section in file units (degrees), converted to a SimDeviceConfig after reading.
 struct Bound {
   SimDeviceConfig c;
@@ -39,6 +49,8 @@ struct Bound {
   bool presence = true;
   bool clutch = false;
   std::vector<InjectEntry> inject;
+  std::vector<WaypointEntry> script;
+  bool script_given = false;
 };
 
 /// [x y z (mm), θx θy θz ρ (deg)] with one range for the lengths, one for the angles, one for ρ.
@@ -82,10 +94,12 @@ common::YamlSchema sim_schema(Bound& b, const std::string& where) {
   const common::YamlSchema::Integer polls{
       .min = 1, .max = 100000, .unit = "polls", .optional = true};
   common::YamlSchema s(where);
-  s.choice<std::string>("motion", &b.motion, {{"hold", "hold"}, {"lissajous", "lissajous"}},
+  s.choice<std::string>("motion", &b.motion,
+                        {{"hold", "hold"}, {"lissajous", "lissajous"}, {"script", "script"}},
                         {.optional = true,
                          .doc = "hold: stay at centre; lissajous: p_i(t) = "
-                                "centre_i + amplitude_i sin(2π f_i t + phase_i)"});
+                                "centre_i + amplitude_i sin(2π f_i t + phase_i); script: "
+                                "through the `script` waypoints (minimum-jerk)"});
   s.numbers("centre", b.centre,
             pose_ranges({.min = -5000,
                          .max = 5000,
@@ -147,6 +161,34 @@ common::YamlSchema sim_schema(Bound& b, const std::string& where) {
                         .present = &e.has_duration});
          },
          {.max_size = 64, .optional = true, .doc = "scripted faults"});
+  s.list("script", &b.script,
+         [](common::YamlSchema& item, WaypointEntry& w) {
+           item.number("at_s", &w.at_s,
+                       {.min = 0,
+                        .max = 86400,
+                        .unit = "s",
+                        .doc = "since the first read; strictly increasing"});
+           item.numbers("offset", w.offset,
+                        pose_ranges({.min = -1000,
+                                     .max = 1000,
+                                     .doc = "[x y z, θx θy θz ρ] from centre, reached at at_s "
+                                            "with zero velocity (minimum-jerk in between)"},
+                                    {.min = -180, .max = 180}, {.min = -90, .max = 90}));
+           item.boolean("presence", &w.presence,
+                        {.optional = true,
+                         .doc = "from at_s on (default: the waypoint before's, the section's "
+                                "for the first)",
+                         .present = &w.has_presence});
+           item.boolean("clutch", &w.clutch,
+                        {.optional = true,
+                         .doc = "from at_s on (default: as presence)",
+                         .present = &w.has_clutch});
+         },
+         {.min_size = 2,
+          .max_size = 256,
+          .optional = true,
+          .doc = "motion: script: the operator session's waypoints",
+          .present = &b.script_given});
   return s;
 }
 
@@ -168,7 +210,13 @@ SimDeviceConfig parse_sim_config(const YAML::Node& n, const std::string& where) 
   const common::YamlSchema s = sim_schema(b, where);
   s.read(n, where);
   SimDeviceConfig c = b.c;
-  c.motion = b.motion == "lissajous" ? SimMotion::kLissajous : SimMotion::kHold;
+  c.motion = b.motion == "lissajous" ? SimMotion::kLissajous
+             : b.motion == "script"  ? SimMotion::kScript
+                                     : SimMotion::kHold;
+  if (c.motion == SimMotion::kScript && !b.script_given)
+    throw ConfigError(where + ".script", "required for motion: script");
+  if (c.motion != SimMotion::kScript && b.script_given)
+    throw ConfigError(where + ".script", "only for motion: script");
   if (b.centre_given) c.centre_from_geometry = false;
   c.centre = from_file(b.centre, Degrees::kAngles);
   c.amplitude = from_file(b.amplitude, Degrees::kAngles);
@@ -176,6 +224,20 @@ SimDeviceConfig parse_sim_config(const YAML::Node& n, const std::string& where) 
   c.phase = from_file(b.phase_deg, Degrees::kAll);
   c.buttons =
       (b.presence ? kButtonPresence : kButtonNone) | (b.clutch ? kButtonClutch : kButtonNone);
+  c.script.clear();
+  std::uint32_t buttons = c.buttons;
+  for (std::size_t i = 0; i < b.script.size(); ++i) {
+    const WaypointEntry& e = b.script[i];
+    if (i > 0 && !(e.at_s > b.script[i - 1].at_s)) {
+      throw ConfigError(where + ".script[" + std::to_string(i) + "].at_s",
+                        "must be later than the waypoint before");
+    }
+    if (e.has_presence) {
+      buttons = e.presence ? (buttons | kButtonPresence) : (buttons & ~kButtonPresence);
+    }
+    if (e.has_clutch) buttons = e.clutch ? (buttons | kButtonClutch) : (buttons & ~kButtonClutch);
+    c.script.push_back({e.at_s, from_file(e.offset, Degrees::kAngles), buttons});
+  }
   c.inject.clear();
   for (std::size_t i = 0; i < b.inject.size(); ++i) {
     const InjectEntry& e = b.inject[i];

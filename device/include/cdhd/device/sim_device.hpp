@@ -23,8 +23,22 @@ namespace cdhd::device {
 
 /// How the virtual operator moves the platform.
 enum class SimMotion : std::uint8_t {
-  kHold,      // the pose stays at `centre`
-  kLissajous  // p_i(t) = centre_i + amplitude_i sin(2π frequency_i t + phase_i)
+  kHold,       // the pose stays at `centre`
+  kLissajous,  // p_i(t) = centre_i + amplitude_i sin(2π frequency_i t + phase_i)
+  kScript      // through the `script` waypoints (minimum-jerk between them), buttons per waypoint
+};
+
+/// One waypoint of the scripted operator session (SimMotion::kScript): the hand is at
+/// centre + offset at `at_s` (seconds since the first read) and holds `buttons` from then
+/// until the next waypoint. Between two waypoints the pose follows the minimum-jerk profile
+/// p = p_i + (p_{i+1} - p_i) s(τ), s(τ) = 10τ³ - 15τ⁴ + 6τ⁵, τ = (t - t_i) / (t_{i+1} - t_i):
+/// it passes every waypoint at its time with zero velocity and acceleration, so velocity and
+/// acceleration are continuous. Before the first waypoint the hand is at the first one with
+/// the section's buttons; after the last it stays at the last one.
+struct SimWaypoint {
+  double at_s = 0.0;
+  Vec7 offset = Vec7::Zero();  // from centre: x y z [mm], θx θy θz ρ [rad]
+  std::uint32_t buttons = kButtonPresence;
 };
 
 /// A fault the simulator injects at a scripted time (seconds since the first read).
@@ -42,6 +56,7 @@ struct SimDeviceConfig {
   Vec7 amplitude = Vec7::Zero();     // mm and rad
   Vec7 frequency_hz = Vec7::Zero();
   Vec7 phase = Vec7::Zero();                // rad
+  std::vector<SimWaypoint> script;          // kScript: at least 2, at_s strictly increasing
   std::uint32_t buttons = kButtonPresence;  // common::msg::kButton* bits the operator holds
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
 
@@ -121,6 +136,9 @@ class SimDevice final : public Device {
   [[nodiscard]] std::uint64_t commands_rejected() const noexcept { return rejected_; }
   /// The pose at time t (s since the first read) of the scripted motion.
   [[nodiscard]] Vec7 scripted_pose(double t) const noexcept;
+  /// The operator's buttons at time t: the script's (kScript: the last waypoint at or before
+  /// t, the section's before the first) unless set_buttons() replaced them.
+  [[nodiscard]] std::uint32_t scripted_buttons(double t) const noexcept;
 
   // --- Fault injection (real-time safe) ---
   /// Latches DeviceFault bits until a fault clear (a drive fault, bus-off...).
@@ -134,8 +152,11 @@ class SimDevice final : public Device {
   void set_stalled(Transition kind, bool stalled) noexcept;
   /// Adds a constant offset to the measured lengths (a calibration error or encoder slip).
   void set_length_offset(const Vec8& offset_mm) noexcept { offset_ = offset_mm; }
-  /// Replaces the operator's buttons.
-  void set_buttons(std::uint32_t buttons) noexcept { config_.buttons = buttons; }
+  /// Replaces the operator's buttons (also those of a script, from now on).
+  void set_buttons(std::uint32_t buttons) noexcept {
+    config_.buttons = buttons;
+    buttons_set_ = true;
+  }
 
  private:
   void advance(std::int64_t now_ns) noexcept;
@@ -148,6 +169,7 @@ class SimDevice final : public Device {
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
   bool configured_ = false;
+  bool buttons_set_ = false;
   bool started_ = false;
   std::int64_t start_ns_ = 0;
   bool enabled_ = false;
