@@ -148,6 +148,20 @@ nlohmann::json percentiles_us(const Histogram& h) {
           {"count", h.count()}};
 }
 
+/// Tension ranges and force extremes over every cycle (HapticLoop::extremes()).
+nlohmann::json extremes_json(const HapticLoop& loop) {
+  const HapticLoop::Extremes& x = loop.extremes();
+  return {{"motor_tension_min_n", x.motor_min_n},
+          {"motor_tension_max_n", x.motor_max_n},
+          {"tension_min_n", x.all_min_n},
+          {"tension_max_n", x.all_max_n},
+          {"distributed_cycles", x.distributed_cycles},
+          {"t_min_n", x.t_min_n},
+          {"t_max_n", x.t_max_n},
+          {"max_force_n", x.max_force_n},
+          {"max_force_step_n", x.max_force_step_n}};
+}
+
 /// Prints the final summary (and writes it as JSON when `json_path` is set).
 void summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds,
                double rate_hz, double elapsed_s, const std::string& json_path) {
@@ -170,6 +184,7 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                        {"commands_refused", c.commands_refused},
                        {"stalls", c.stalls},
                        {"max_dip_force_n", loop.sources().max_dip_force_n()},
+                       {"extremes", extremes_json(loop)},
                        {"sources", nlohmann::json::array()},
                        {"topics", nlohmann::json::array()}};
 
@@ -186,6 +201,12 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
       "distribution failures {}, commands refused {}",
       msg::to_string(loop.state()), msg::to_string(loop.reason()), c.poses, c.dpk_failures,
       c.scaled_cycles, c.distribution_failures, c.commands_refused);
+  spdlog::info(
+      "summary: motor tensions in [{:.2f}, {:.2f}] N, all 18 in [{:.2f}, {:.2f}] N over {} "
+      "distributed cycles; rendered force max {:.2f} N, largest step between cycles {:.3f} N",
+      loop.extremes().motor_min_n, loop.extremes().motor_max_n, loop.extremes().all_min_n,
+      loop.extremes().all_max_n, loop.extremes().distributed_cycles, loop.extremes().max_force_n,
+      loop.extremes().max_force_step_n);
   const SourceArbiter& sources = loop.sources();
   for (int i = 0; i < sources.count(); ++i) {
     const msg::SourceState& s = sources.state(i);

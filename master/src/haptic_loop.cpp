@@ -161,7 +161,7 @@ void HapticLoop::hold_pretension() noexcept {
   commanded_.setZero();
 }
 
-void HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
+bool HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
   // ENABLED: the blended wrench; DISABLED and PAUSED: zero wrench (pretension only).
   const Vec7 f = supervisor_.renders_force() ? requested_ : Vec7::Zero();
   // The estimator's statics at the pose it solved (its last iterate): no second evaluation.
@@ -185,7 +185,7 @@ void HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
     }
     distribution_burst_ = true;
     hold_pretension();
-    return;
+    return false;
   }
   distribution_burst_ = false;
   bool in_bounds = tensions_.t.allFinite();
@@ -195,11 +195,40 @@ void HapticLoop::compute_tensions(std::int64_t now_ns) noexcept {
   if (!in_bounds || !(tensions_.scale >= 0.0 && tensions_.scale <= 1.0)) {
     supervisor_.fault(Reason::kTensionOutOfBounds, now_ns);
     hold_pretension();
-    return;
+    return false;
   }
   if (tensions_.scale < 1.0 && supervisor_.renders_force()) ++counters_.scaled_cycles;
   commanded_ = tensions_.scale * f;
   command_.tension = tensions_.t.head<8>();
+  return true;
+}
+
+void HapticLoop::track_extremes(bool distributed) noexcept {
+  Extremes& x = extremes_;
+  const double mmin = command_.tension.minCoeff();
+  const double mmax = command_.tension.maxCoeff();
+  const double force = commanded_.head<3>().norm();
+  if (!extremes_started_) {
+    x.motor_min_n = mmin;
+    x.motor_max_n = mmax;
+    x.all_min_n = mmin;
+    x.all_max_n = mmax;
+    x.t_min_n = geometry_.t_min();
+    x.t_max_n = geometry_.t_max();
+    last_commanded_ = commanded_;
+    extremes_started_ = true;
+  }
+  x.motor_min_n = std::min(x.motor_min_n, mmin);
+  x.motor_max_n = std::max(x.motor_max_n, mmax);
+  if (distributed) {
+    x.all_min_n = std::min(x.all_min_n, tensions_.t.minCoeff());
+    x.all_max_n = std::max(x.all_max_n, tensions_.t.maxCoeff());
+    ++x.distributed_cycles;
+  }
+  x.max_force_n = std::max(x.max_force_n, force);
+  x.max_force_step_n =
+      std::max(x.max_force_step_n, (commanded_.head<3>() - last_commanded_.head<3>()).norm());
+  last_commanded_ = commanded_;
 }
 
 void HapticLoop::send(std::int64_t now_ns) noexcept {
@@ -262,12 +291,14 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   supervisor_.check_presence(encoders_.buttons, now_ns);
   arbiter_.update(io_, now_ns, common::wire_clock_ns(), dt);
   requested_ = arbiter_.blended();
+  bool distributed = false;
   if (!supervisor_.in_fault() && estimator_.valid()) {
-    compute_tensions(now_ns);
+    distributed = compute_tensions(now_ns);
   } else {
     hold_pretension();
   }
   send(now_ns);
+  track_extremes(distributed);
   supervisor_.tick(now_ns);
 
   ++counters_.cycles;

@@ -90,11 +90,26 @@ class HapticLoop final : public common::CyclicTask {
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t pose_seq() const noexcept { return pose_seq_; }
 
+  /// Extremes over every cycle since construction, for the run's summary (loop thread, or
+  /// after the loop stopped): the range of the eight motor tensions commanded, the range of
+  /// all 18 tensions over the cycles the distribution ran, the largest rendered force norm
+  /// and the largest change of the rendered force between two consecutive cycles (N).
+  struct Extremes {
+    double motor_min_n = 0.0, motor_max_n = 0.0;
+    double all_min_n = 0.0, all_max_n = 0.0;
+    std::uint64_t distributed_cycles = 0;
+    double max_force_n = 0.0;
+    double max_force_step_n = 0.0;
+    double t_min_n = 0.0, t_max_n = 0.0;  // the geometry's bounds, for comparison
+  };
+  [[nodiscard]] const Extremes& extremes() const noexcept { return extremes_; }
+
  private:
+  void track_extremes(bool distributed) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
   bool measure(std::int64_t now_ns) noexcept;  // read + estimate; false: no valid pose
   void publish_pose() noexcept;
-  void compute_tensions(std::int64_t now_ns) noexcept;
+  bool compute_tensions(std::int64_t now_ns) noexcept;  // false: pretension held
   void hold_pretension() noexcept;
   void send(std::int64_t now_ns) noexcept;
   void publish_status(std::int64_t now_ns) noexcept;
@@ -127,6 +142,9 @@ class HapticLoop final : public common::CyclicTask {
   bool stepped_ = false;
   msg::LoopTiming timing_{};
   msg::DeviceStatus status_{};
+  Extremes extremes_{};
+  bool extremes_started_ = false;
+  device::Vec7 last_commanded_ = device::Vec7::Zero();
 };
 
 }  // namespace cdhd::master
