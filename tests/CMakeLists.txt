@@ -80,4 +80,13 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+
+# The whole system: cdhd-launch runs deploy/system/system.yaml (master, mapper, robot
+# simulator, virtual environment, echo) and the test asserts its report (docs/system.md).
+if(TARGET cdhd-launch AND TARGET cdhd-master)
+  add_test(NAME cdhd_system COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system.sh
+                                    ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_system PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                                              ${CDHD_DDS_TEST_PROPERTIES})
+endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
