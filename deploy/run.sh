@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
-# Set-up, build and the main job on its embedded default: the master-side haptic process on
-# the simulated device with the echo force source as a separate process, over loopback DDS,
-# for 10 s at 1 kHz (arguments: [SECONDS] [RATE_HZ]); prints the final summary.
+# Set-up, build and the main job: the whole system on loopback DDS for one scripted operator
+# session (~20 s): cdhd-master on the simulated device, cdhd-mapper with cdhd-robot-sim,
+# cdhd-virtual-env and the cdhd-echo test spring, as separate processes started by
+# cdhd-launch from deploy/system/system.yaml. One line per second, then the report (also
+# build/system/report.json and report.txt); exits 0 only when every stream met its budget.
+# Arguments go to cdhd-launch (--duration S, --disable NODE, --no-restart, --help).
+# The master with the echo alone, as before: deploy/master/sim_session.sh build 10 1000.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/setup.sh
 bash deploy/build.sh
 fastdds shm clean >/dev/null 2>&1 || true
-export CDHD_SUMMARY=${CDHD_SUMMARY:-build/cdhd_master_summary.json}
-exec bash deploy/master/sim_session.sh build "${1:-10}" "${2:-1000}"
+exec build/master/cdhd-launch --system deploy/system/system.yaml --report-dir build/system "$@"

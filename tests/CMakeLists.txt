@@ -81,6 +81,10 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 
+# The systemd units of deploy/systemd (systemd-analyze verify when installed).
+add_test(NAME cdhd_systemd_units COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_systemd_units.sh
+                                         ${CDHD_SOURCE_DIR})
+
 # The whole system: cdhd-launch runs deploy/system/system.yaml (master, mapper, robot
 # simulator, virtual environment, echo) and the test asserts its report (docs/system.md).
 if(TARGET cdhd-launch AND TARGET cdhd-master)

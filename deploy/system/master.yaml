@@ -31,32 +31,32 @@ device:
   geometry: default.yaml
   sim:
     # The operator session (seconds since the master's first cycle; offsets from the
-    # workspace centre: x y z mm, θx θy θz ρ deg; minimum-jerk between waypoints, buttons
-    # from each waypoint's time on). The scene (scene.yaml) has a plane 12 mm below the
-    # centre and an object to pinch; the robot's tissue (robot.yaml) is met the same way
-    # through the mapper.
+    # workspace centre: x y z mm, θx θy θz ρ deg; minimum-jerk between waypoints, so the hand
+    # stops at each; buttons from each waypoint's time on). The virtual tray (scene.yaml) and
+    # the robot's tissue (robot.yaml, through the mapper at scale 1) are 7.5 mm below the
+    # centre: a 10 mm press goes 2.5 mm in. The sponge sits between the fingertips and the
+    # robot's graspable object at the tool's start: closing ρ by 7 deg pinches both.
     motion: script
     presence: true
     encoder_resolution_mm: 0.001
     noise_mm: 0.0005
     seed: 1
     script:
-      - {at_s: 0.0,  offset: [0, 0, 0, 0, 0, 0, 0]}      # discovery, sources fade in
-      - {at_s: 3.0,  offset: [0, 0, 0, 0, 0, 0, 0]}
-      - {at_s: 5.0,  offset: [0, 0, -10, 0, 0, 0, 0]}    # approach
-      - {at_s: 6.0,  offset: [0, 0, -16, 0, 0, 0, 0]}    # touch: press into the surface
-      - {at_s: 8.0,  offset: [15, 5, -16, 0, 0, 0, 0]}   # slide with friction
-      - {at_s: 9.0,  offset: [15, 5, -5, 0, 0, 0, 0]}    # lift
-      - {at_s: 10.0, offset: [-10, 0, -5, 0, 0, 0, 0]}   # to the object
-      - {at_s: 11.0, offset: [-10, 0, -5, 0, 0, 0, -7]}  # pinch
-      - {at_s: 12.0, offset: [-10, 0, -5, 0, 0, 0, -7]}
-      - {at_s: 13.0, offset: [-10, 0, -5, 0, 0, 0, 0]}   # release
-      - {at_s: 13.5, offset: [-10, 0, -5, 0, 0, 0, 0], clutch: true}   # clutch: index
-      - {at_s: 15.0, offset: [5, 0, 0, 0, 0, 0, 0]}
-      - {at_s: 15.5, offset: [5, 0, 0, 0, 0, 0, 0], clutch: false}     # re-engage
-      - {at_s: 17.0, offset: [5, 0, -16, 0, 0, 0, 0]}    # touch again (a source stops here)
-      - {at_s: 21.0, offset: [-5, 0, -16, 0, 0, 0, 0]}   # slide while it comes back
-      - {at_s: 23.0, offset: [0, 0, 0, 0, 0, 0, 0]}      # lift off
+      - {at_s: 0.0,  offset: [0, 0, 0, 0, 0, 0, 0]}       # the sources fade in
+      - {at_s: 2.0,  offset: [0, 0, 0, 0, 0, 0, 0]}
+      - {at_s: 3.5,  offset: [0, 0, -5, 0, 0, 0, 0]}      # approach
+      - {at_s: 4.5,  offset: [0, 0, -10, 0, 0, 0, 0]}     # touch: 2.5 mm into the surface
+      - {at_s: 6.5,  offset: [0, -15, -10, 0, 0, 0, 0]}   # slide with friction
+      - {at_s: 7.5,  offset: [0, 0, 0, 0, 0, 0, 0]}       # lift off, back
+      - {at_s: 8.5,  offset: [0, 0, 0, 0, 0, 0, -7]}      # pinch
+      - {at_s: 9.5,  offset: [0, 0, 0, 0, 0, 0, -7]}
+      - {at_s: 10.5, offset: [0, 0, 0, 0, 0, 0, 0]}       # release
+      - {at_s: 11.0, offset: [0, 0, 0, 0, 0, 0, 0], clutch: true}    # clutch: index
+      - {at_s: 12.0, offset: [5, 0, 0, 0, 0, 0, 0]}      # the hand moves, the robot stays
+      - {at_s: 12.5, offset: [5, 0, 0, 0, 0, 0, 0], clutch: false}  # re-engage: no jump
+      - {at_s: 13.5, offset: [5, 0, -10, 0, 0, 0, 0]}    # touch again
+      - {at_s: 18.0, offset: [5, -10, -10, 0, 0, 0, 0]}  # slow slide; a source stops and returns
+      - {at_s: 19.0, offset: [5, -10, 0, 0, 0, 0, 0]}    # lift off
 
 dds:
   device_name: cdhd           # topic prefix: cdhd/measured_cp, cdhd/servo_cf, ... ([A-Za-z0-9_/.-], 1 to 64)

@@ -17,21 +17,61 @@ dds:
   profile: cdhd.participant.loopback.udp   # loopback UDP only: no shared memory
   domain: 42
 
-duration_s: 24
+duration_s: 20.5        # the session (master.yaml's script) from the master's first status
 stop_timeout_s: 10
+startup_timeout_s: 30   # until the master's first status
 
-# A source that stops and comes back: SIGTERM at at_s, started again down_s later. Its
-# deadline budget is not charged from the stop until grace_s after it is back at full weight.
+# A source that stops and comes back: SIGTERM at at_s (in contact: the second press), started
+# again down_s later. Its streams are not charged from the stop until grace_s after the
+# master has it back at full weight.
 restart:
-  node: echo
-  at_s: 6
+  node: env
+  at_s: 15.0
   down_s: 1.0
   grace_s: 1.0
 
-# Start order: as listed, the master last. Stop order: the master first, then the others in
-# reverse. cpus: taskset -c list (the master pins its own loop thread to CPU 1, master.yaml).
+# Start order: as listed, the master last; stop order: the master first, then the others in
+# reverse. Every node but the master switches off with enabled: false (or --disable NAME).
+# cpus: taskset -c list (the master pins its own loop thread to CPU 1, master.yaml).
+# kind: master | source (a servo_cf source_id of master.yaml) | node; status: the prefix of
+# its NodeStatus (<prefix>/status), read for the per-second line and the budgets.
 nodes:
-  - name: echo
+  - name: robot
+    kind: node
+    status: ${robot}
+    executable: cdhd-robot-sim
+    cpus: "0"
+    args: >-
+      --config ${system_dir}/robot.yaml --robot ${robot}
+      --profile ${profile} --domain ${domain} --light-qos
+
+  - name: mapper
+    kind: source
+    source_id: 2
+    status: ${mapper}
+    path: "pose -> mapper -> robot -> mapper -> master"
+    # The master measures pose -> mapper -> master (the mapper echoes the newest pose); the
+    # robot's hops come from the summaries: servo_cp's age at the robot, the robot sample's
+    # age at the mapper.
+    path_adds: "robot:servo_cp_age_us mapper:robot_sample_age_us"
+    executable: cdhd-mapper
+    cpus: "0"
+    args: >-
+      --config ${system_dir}/mapper.yaml --device ${device} --robot ${robot} --name ${mapper}
+      --source-id 2 --profile ${profile} --domain ${domain} --light-qos
+
+  - name: env
+    kind: source
+    source_id: 3
+    status: ${env}
+    path: "pose -> virtual env -> master"
+    executable: cdhd-virtual-env
+    cpus: "0"
+    args: >-
+      --scene ${system_dir}/scene.yaml --device ${device} --name ${env} --source-id 3
+      --profile ${profile} --domain ${domain} --light-qos
+
+  - name: echo          # the test spring (optional): its round trip beside the others'
     kind: source
     source_id: 1
     path: "pose -> echo -> master"
@@ -39,19 +79,27 @@ nodes:
     summary_file: false   # the echo writes no summary: the master's covers its path
     cpus: "0"
     args: >-
-      --profile ${profile} --domain ${domain} --light-qos --device ${device} --source-id 1
-      --stiffness 20 --max-force 2
+      --device ${device} --source-id 1 --anchor 0 -0.040 -0.010 --stiffness 10 --max-force 1
+      --profile ${profile} --domain ${domain} --light-qos
 
   - name: master
     kind: master
     executable: cdhd-master
     args: >-
-      --config ${system_dir}/master.yaml --profile ${profile} --domain ${domain}
-      --device-name ${device} --stream-qos light --enable
+      --config ${system_dir}/master.yaml --device-name ${device} --enable
+      --profile ${profile} --domain ${domain} --stream-qos light
 
-# Force ranges (N) in script time: "master" is the rendered force (DeviceStatus), a node's
-# name its commanded force (NodeStatus).
-envelopes: []
+# Force (|F|, N) and grasp moment (|τρ|, N·m) ranges in session time: "master" is what it
+# rendered (<dev>/status), a node's name what that node commanded (its NodeStatus). The
+# windows leave the start of each contact out (the robot follows with 8 Hz bandwidth).
+envelopes:
+  - {node: env,    quantity: force, from_s: 1.0,  to_s: 2.8,  min: 0.0,   max: 0.1}   # free
+  - {node: env,    quantity: force, from_s: 4.7,  to_s: 6.4,  min: 0.5,   max: 8.0}   # press, slide
+  - {node: mapper, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 0.3,   max: 5.0}
+  - {node: master, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 1.0,   max: 10.0}
+  - {node: env,    quantity: grasp, from_s: 8.7,  to_s: 9.4,  min: 0.005, max: 0.2}   # pinch
+  - {node: mapper, quantity: grasp, from_s: 8.9,  to_s: 9.4,  min: 0.002, max: 0.1}
+  - {node: env,    quantity: force, from_s: 13.8, to_s: 14.9, min: 0.5,   max: 8.0}   # press again
 
 # Budgets for a loopback run on a loaded 2-core VM: generous, but each can fail.
 budgets:
