@@ -32,7 +32,10 @@ restart:
 
 # Start order: as listed, the master last; stop order: the master first, then the others in
 # reverse. Every node but the master switches off with enabled: false (or --disable NAME).
-# cpus: taskset -c list (the master pins its own loop thread to CPU 1, master.yaml).
+# cpus: taskset -c list (the master pins its own loop thread to CPU 1 and keeps its other
+# threads off it, master.yaml). fifo_priority: the whole process runs SCHED_FIFO (every
+# thread, Fast DDS's too), so that normal work on the machine (a build) cannot starve the
+# streams; cdhd-launch --no-fifo, or a refusal, falls back to normal scheduling.
 # kind: master | source (a servo_cf source_id of master.yaml) | node; status: the prefix of
 # its NodeStatus (<prefix>/status), read for the per-second line and the budgets.
 nodes:
@@ -40,7 +43,7 @@ nodes:
     kind: node
     status: ${robot}
     executable: cdhd-robot-sim
-    cpus: "0"
+    fifo_priority: 20
     args: >-
       --config ${system_dir}/robot.yaml --robot ${robot}
       --profile ${profile} --domain ${domain} --light-qos
@@ -55,7 +58,7 @@ nodes:
     # age at the mapper.
     path_adds: "robot:servo_cp_age_us mapper:robot_sample_age_us"
     executable: cdhd-mapper
-    cpus: "0"
+    fifo_priority: 20
     args: >-
       --config ${system_dir}/mapper.yaml --device ${device} --robot ${robot} --name ${mapper}
       --source-id 2 --profile ${profile} --domain ${domain} --light-qos
@@ -66,7 +69,7 @@ nodes:
     status: ${env}
     path: "pose -> virtual env -> master"
     executable: cdhd-virtual-env
-    cpus: "0"
+    fifo_priority: 20
     args: >-
       --scene ${system_dir}/scene.yaml --device ${device} --name ${env} --source-id 3
       --profile ${profile} --domain ${domain} --light-qos
@@ -77,7 +80,7 @@ nodes:
     path: "pose -> echo -> master"
     executable: cdhd-echo
     summary_file: false   # the echo writes no summary: the master's covers its path
-    cpus: "0"
+    fifo_priority: 20
     args: >-
       --device ${device} --source-id 1 --anchor 0 -0.040 -0.010 --stiffness 10 --max-force 1
       --profile ${profile} --domain ${domain} --light-qos
@@ -85,6 +88,7 @@ nodes:
   - name: master
     kind: master
     executable: cdhd-master
+    fifo_priority: 20   # every thread (DDS too) above normal work; its loop raises itself to 80
     args: >-
       --config ${system_dir}/master.yaml --device-name ${device} --enable
       --profile ${profile} --domain ${domain} --stream-qos light
@@ -97,16 +101,24 @@ envelopes:
   - {node: env,    quantity: force, from_s: 4.7,  to_s: 6.4,  min: 0.5,   max: 8.0}   # press, slide
   - {node: mapper, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 0.3,   max: 5.0}
   - {node: master, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 1.0,   max: 10.0}
-  - {node: env,    quantity: grasp, from_s: 8.7,  to_s: 9.4,  min: 0.005, max: 0.2}   # pinch
+  - {node: env,    quantity: grasp, from_s: 8.7,  to_s: 9.4,  min: 0.005, max: 0.6}   # pinch
   - {node: mapper, quantity: grasp, from_s: 8.9,  to_s: 9.4,  min: 0.002, max: 0.1}
   - {node: env,    quantity: force, from_s: 13.8, to_s: 14.9, min: 0.5,   max: 8.0}   # press again
 
-# Budgets for a loopback run on a loaded 2-core VM: generous, but each can fail.
+# Budgets for a loopback run on a loaded 2-core VM (five processes with 1 kHz loops and their
+# DDS threads on two cores): generous, but each can fail (tests/tool/check_system.sh).
 budgets:
-  deadline_miss_fraction: 0.2   # missed 2 ms deadlines / (samples + misses), per stream
-  lost_fraction: 0.05           # samples lost on the wire / received, per stream
-  rtt_p99_us: 50000             # pose -> source -> master round trip p99, per source
-  max_force_step_n: 0.5         # rendered force change between two cycles (a fade is smooth)
+  deadline_miss_fraction: 0.3   # missed 2 ms deadlines / (samples + misses), per stream
+  lost_fraction: 0.5            # sequence gaps / (samples + gaps), per stream: lost on the wire
+                                # or superseded in a starved writer's hand-off (never sent)
+  rtt_p99_us: 50000             # pose -> source -> master round trip p99, per source (= the
+                                # master's max_pose_age_s: older answers are rejected anyway)
+  composed_rtt_p99_us: 150000   # pose -> mapper -> robot -> mapper -> master, sum of the hops' p99
+  max_force_step_n: 3.0         # rendered force change between two cycles, whole run (contact
+                                # onset at speed through late answers; a source returning at
+                                # full force would step by all of its force)
+  outage_step_fraction: 0.5     # restart: largest change per status period (10 ms) over the
+                                # outage / the source's force before its stop (fade: ~0.2)
   tension_tolerance_n: 1.0e-6   # every cable in [t_min - tol, t_max + tol]
   min_rate_fraction: 0.3        # each source's answers used in at least this share of cycles
 

@@ -17,6 +17,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -65,16 +66,21 @@ struct NodeSpec {
   bool enabled = true;
   std::string kind = "node";  // master | source | node
   std::string executable;
-  std::string args;  // whitespace-separated, with ${...} placeholders
-  std::string cpus;  // taskset -c list ("": inherit)
+  std::string args;       // whitespace-separated, with ${...} placeholders
+  std::string cpus;       // taskset -c list ("": inherit)
+  int fifo_priority = 0;  // > 0: the whole process SCHED_FIFO (its threads too)
   std::uint32_t source_id = 0;
   std::string status;   // NodeStatus topic prefix ("" : none)
   std::string path;     // source: the round-trip path it closes, for the report
   bool summary = true;  // pass --summary-file (a node without one: false)
+  /// Hops of the path the master's round trip does not see, "node:key ..." (a key of that
+  /// node's summary with p50 / p99 in µs): added to the round trip for the composed path.
+  std::string path_adds;
 };
 
 struct Envelope {
-  std::string node;  // "master": the rendered force; else the node's NodeStatus force
+  std::string node;  // "master": the rendered wrench; else the node's NodeStatus command
+  std::string quantity = "force";  // force: |F| (N); grasp: |τρ| (N·m)
   double from_s = 0, to_s = 0, min_n = 0, max_n = 0;
 };
 
@@ -82,6 +88,8 @@ struct Budgets {
   double deadline_miss_fraction = 0.1;  // missed 2 ms deadlines / expected samples, per stream
   double lost_fraction = 0.05;          // lost samples / received, per stream
   double rtt_p99_us = 20000;            // per source, the master's round trip p99
+  double composed_rtt_p99_us = 100000;  // a composed path's p99 (the sum of its hops' p99s)
+  double outage_step_fraction = 0.5;    // restart: largest 10 ms force change / the source's force
   double max_force_step_n = 1.0;        // largest rendered force change between two cycles
   double tension_tolerance_n = 1e-6;    // cables in [t_min - tol, t_max + tol]
   double min_rate_fraction = 0.5;       // each source delivered at least this share of poses
@@ -96,6 +104,7 @@ struct SystemSpec {
   std::uint32_t domain = 42;
   double duration_s = 20;
   double stop_timeout_s = 10;
+  double startup_timeout_s = 30;
   std::string restart_node;  // "" : none
   double restart_at_s = 0, restart_down_s = 1;
   double outage_grace_s = 2;  // after the source returned, its fade-in and first misses
@@ -124,11 +133,12 @@ SystemSpec load_system(const std::string& path) {
               d.integer("domain", &s.domain, {.min = 0, .max = 232, .optional = true});
             },
             {.optional = true});
-  y.number(
-      "duration_s", &s.duration_s,
-      {.min = 1, .max = 86400, .unit = "s", .optional = true, .doc = "from the master's start"});
+  y.number("duration_s", &s.duration_s,
+           {.min = 1, .max = 86400, .unit = "s", .optional = true, .doc = "from the first status"});
   y.number("stop_timeout_s", &s.stop_timeout_s,
            {.min = 0.5, .max = 120, .unit = "s", .optional = true, .doc = "SIGTERM, then SIGKILL"});
+  y.number("startup_timeout_s", &s.startup_timeout_s,
+           {.min = 1, .max = 600, .unit = "s", .optional = true, .doc = "until the first status"});
   y.section(
       "restart",
       [&](common::YamlSchema& r) {
@@ -156,21 +166,34 @@ SystemSpec load_system(const std::string& path) {
            n.text(
                "cpus", &e.cpus,
                {.non_empty = false, .pattern = "[0-9,-]*", .optional = true, .doc = "taskset -c"});
+           n.integer("fifo_priority", &e.fifo_priority,
+                     {.min = 0,
+                      .max = 99,
+                      .optional = true,
+                      .doc = "SCHED_FIFO for the whole process (0: normal); its loop thread "
+                             "may raise itself further"});
            n.integer("source_id", &e.source_id, {.min = 0, .max = 4294967295LL, .optional = true});
            n.text("status", &e.status,
                   {.non_empty = false, .optional = true, .doc = "NodeStatus topic prefix"});
            n.text("path", &e.path, {.non_empty = false, .optional = true});
+           n.text("path_adds", &e.path_adds,
+                  {.non_empty = false,
+                   .pattern = "([A-Za-z0-9_-]+:[A-Za-z0-9_]+ *)*",
+                   .optional = true,
+                   .doc = "node:summary_key of hops the master's round trip does not include"});
            n.boolean("summary_file", &e.summary,
                      {.optional = true, .doc = "the node takes --summary-file FILE"});
          },
          {.min_size = 1, .max_size = 16});
   y.list("envelopes", &s.envelopes,
          [](common::YamlSchema& n, Envelope& e) {
-           n.text("node", &e.node);
+           n.text("node", &e.node, {.doc = "master (rendered) or a node's name"});
+           n.choice<std::string>("quantity", &e.quantity, {{"force", "force"}, {"grasp", "grasp"}},
+                                 {.optional = true, .doc = "force |F| [N] or grasp |τρ| [N·m]"});
            n.number("from_s", &e.from_s, {.min = 0, .max = 86400, .unit = "s"});
            n.number("to_s", &e.to_s, {.min = 0, .max = 86400, .unit = "s"});
-           n.number("min_n", &e.min_n, {.min = 0, .max = 100, .unit = "N"});
-           n.number("max_n", &e.max_n, {.min = 0, .max = 100, .unit = "N"});
+           n.number("min", &e.min_n, {.min = 0, .max = 100, .unit = "N or N·m"});
+           n.number("max", &e.max_n, {.min = 0, .max = 100, .unit = "N or N·m"});
          },
          {.optional = true, .doc = "force ranges during contact, script time"});
   y.section("budgets",
@@ -181,6 +204,10 @@ SystemSpec load_system(const std::string& path) {
               b.number("lost_fraction", &g.lost_fraction, {.min = 0, .max = 1, .optional = true});
               b.number("rtt_p99_us", &g.rtt_p99_us,
                        {.min = 1, .max = 1e7, .unit = "us", .optional = true});
+              b.number("composed_rtt_p99_us", &g.composed_rtt_p99_us,
+                       {.min = 1, .max = 1e7, .unit = "us", .optional = true});
+              b.number("outage_step_fraction", &g.outage_step_fraction,
+                       {.min = 0, .max = 10, .optional = true});
               b.number("max_force_step_n", &g.max_force_step_n,
                        {.min = 0, .max = 100, .unit = "N", .optional = true});
               b.number("tension_tolerance_n", &g.tension_tolerance_n,
@@ -219,13 +246,19 @@ SystemSpec load_system(const std::string& path) {
     const Envelope& e = s.envelopes[i];
     const std::string at = "envelopes[" + std::to_string(i) + "]";
     if (!(e.to_s > e.from_s)) throw common::ConfigError(at + ".to_s", "must exceed from_s");
-    if (!(e.max_n >= e.min_n)) throw common::ConfigError(at + ".max_n", "must be >= min_n");
+    if (!(e.max_n >= e.min_n)) throw common::ConfigError(at + ".max", "must be >= min");
   }
   return s;
 }
 
 // ---------------------------------------------------------------------------------------
 // Processes
+
+std::string fmt_s(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 
 std::vector<std::string> split(const std::string& text) {
   std::istringstream in(text);
@@ -293,6 +326,7 @@ struct Node {
   std::vector<int> exit_codes;                // one per finished run
   std::vector<std::string> unexpected_exits;  // runs that ended on their own
   std::string log_dir;
+  bool fifo = true;  // false: --no-fifo, or SCHED_FIFO refused
 
   void start() {
     ++runs;
@@ -308,7 +342,17 @@ struct Node {
     }
     common::SpawnOptions o;
     o.log_file = log_dir + "/" + tag + ".log";
-    child = common::ChildProcess::spawn(args, o);
+    o.fifo_priority = fifo ? spec.fifo_priority : 0;
+    try {
+      child = common::ChildProcess::spawn(args, o);
+    } catch (const std::exception& e) {
+      if (o.fifo_priority == 0) throw;
+      spdlog::warn("cdhd-launch: {} not started SCHED_FIFO {} ({}): normal scheduling", spec.name,
+                   o.fifo_priority, e.what());
+      fifo = false;
+      o.fifo_priority = 0;
+      child = common::ChildProcess::spawn(args, o);
+    }
     planned_stop = false;
     exit_code.reset();
     spdlog::info("cdhd-launch: started {} (pid {}): {}", spec.name, child.pid(), [&] {
@@ -409,9 +453,17 @@ struct Monitor {
   struct ForceSample {
     double t;
     std::string who;
-    double f;
+    double f;      // |F| N
+    double grasp;  // |τρ| N·m
   };
   std::vector<ForceSample> forces;
+  /// The rendered force of every status sample: (session time s, status seq, F).
+  struct StatusForce {
+    double t;
+    std::uint64_t seq;
+    std::array<double, 3> f;
+  };
+  std::vector<StatusForce> status_forces;
 
   double script_time(Clock::time_point now) const {
     return have_status ? std::chrono::duration<double>(now - first_status).count() : -1.0;
@@ -434,6 +486,10 @@ struct StreamBudget {
   std::uint64_t samples = 0, missed = 0, lost = 0;
   std::uint64_t excused_missed = 0;  // during the planned outage
   bool counted = false;              // at least one tick seen
+  /// A node's NodeStatus sums the gaps of all its inputs but counts the samples of one
+  /// (the mapper: three streams), so its loss is reported, not budgeted; the master's
+  /// per-source counters are exact.
+  bool check_lost = true;
 };
 
 }  // namespace
@@ -450,6 +506,7 @@ int main(int argc, char** argv) {
   std::optional<std::string> profile;
   std::vector<std::string> disable;
   bool no_restart = false;
+  bool no_fifo = false;
   bool quiet = false;
   try {
     system_path = common::deploy_file("system/system.yaml");
@@ -468,6 +525,7 @@ int main(int argc, char** argv) {
   app.add_option("--disable", disable, "do not start this node (repeatable)");
   app.add_flag("--no-restart", no_restart, "do not stop and restart the restart.node");
   app.add_flag("--quiet", quiet, "no per-second line");
+  app.add_flag("--no-fifo", no_fifo, "start every node with normal scheduling (no fifo_priority)");
   app.footer(
       "\nThe system YAML names the nodes (executable, args with ${device} ${robot} ${env} "
       "${mapper} ${profile} ${domain} ${system_dir} ${deploy_dir} placeholders, cpus, kind, "
@@ -519,6 +577,7 @@ int main(int argc, char** argv) {
       spec.status = expand(spec.status, vars, at + ".status");
       n->spec = spec;
       n->log_dir = report_dir;
+      n->fifo = !no_fifo;
       if (!spec.cpus.empty() && taskset) n->argv = {"taskset", "-c", spec.cpus};
       n->argv.push_back(find_executable(spec.executable, at + ".executable"));
       for (const std::string& a : split(expand(spec.args, vars, at + ".args"))) {
@@ -586,7 +645,9 @@ int main(int argc, char** argv) {
       }
       const double f = force_norm(s.wrench);
       mon.tick_force_max = std::max(mon.tick_force_max, f);
-      mon.forces.push_back({mon.script_time(now), "master", f});
+      mon.forces.push_back({mon.script_time(now), "master", f, std::abs(s.wrench[6])});
+      mon.status_forces.push_back(
+          {mon.script_time(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}});
     };
     status_reader = std::make_unique<common::Reader<cdhd::DeviceStatus>>(
         *participant, topics::topic_name(sys.device, topics::kStatus),
@@ -600,7 +661,10 @@ int main(int argc, char** argv) {
         std::lock_guard<std::mutex> lock(mon.m);
         mon.nodes[prefix] = s;
         ++mon.node_samples[prefix];
-        if (mon.have_status) mon.forces.push_back({mon.script_time(now), prefix, norm3(s.force)});
+        if (mon.have_status) {
+          mon.forces.push_back(
+              {mon.script_time(now), prefix, norm3(s.force), std::abs(s.grasp_moment)});
+        }
       };
       node_readers.push_back(std::make_unique<common::Reader<cdhd::NodeStatus>>(
           *participant, topics::topic_name(prefix, topics::kNodeStatus),
@@ -628,7 +692,10 @@ int main(int argc, char** argv) {
     for (auto& n : nodes) n->stop(stop_timeout);
     return 1;
   }
-  const Clock::time_point t0 = Clock::now();
+  // The session's clock starts with the master's first status (its first cycles: the scripted
+  // operator starts there too); until then only the start-up timeout runs.
+  const Clock::time_point spawned = Clock::now();
+  Clock::time_point t0 = spawned;
   const auto since = [&](Clock::time_point t) {
     return std::chrono::duration<double>(t - t0).count();
   };
@@ -661,8 +728,8 @@ int main(int argc, char** argv) {
            outage != Outage::kDone;
   };
 
-  Clock::time_point next_line = t0 + std::chrono::seconds(1);
-  const Clock::time_point end = t0 + std::chrono::milliseconds(std::llround(sys.duration_s * 1e3));
+  bool started = false;
+  Clock::time_point next_line{}, end{};
   std::vector<json> lines;
   std::uint64_t prev_poses = 0;
   while (true) {
@@ -674,7 +741,30 @@ int main(int argc, char** argv) {
       break;
     }
     const Clock::time_point now = Clock::now();
-    if (now >= end) break;
+    if (!started) {
+      bool have = false;
+      {
+        std::lock_guard<std::mutex> lock(mon.m);
+        have = mon.have_status;
+        if (have) t0 = mon.first_status;
+      }
+      if (have) {
+        started = true;
+        next_line = t0 + std::chrono::seconds(1);
+        end = t0 + std::chrono::milliseconds(std::llround(sys.duration_s * 1e3));
+        spdlog::info(
+            "cdhd-launch: {}/status received {:.2f} s after the master's start: the "
+            "session runs {} s from here",
+            sys.device, std::chrono::duration<double>(t0 - spawned).count(), sys.duration_s);
+      } else if (now - spawned >
+                 std::chrono::milliseconds(std::llround(sys.startup_timeout_s * 1e3))) {
+        failures.push_back("no " + sys.device + "/status within " + fmt_s(sys.startup_timeout_s) +
+                           " s of the master's start");
+        spdlog::error("cdhd-launch: {}", failures.back());
+        break;
+      }
+    }
+    if (started && now >= end) break;
     for (auto& n : nodes) {
       if (n->check_exited()) {
         failures.push_back(n->spec.name + " exited on its own with " +
@@ -685,7 +775,7 @@ int main(int argc, char** argv) {
     }
     if (!master->child.running()) break;
     // The restart.
-    if (restart != nullptr) {
+    if (restart != nullptr && started) {
       if (outage == Outage::kBefore && since(now) >= sys.restart_at_s) {
         spdlog::info("cdhd-launch: stopping {} (a source that stops and comes back)",
                      restart->spec.name);
@@ -727,7 +817,7 @@ int main(int argc, char** argv) {
         outage = Outage::kDone;
       }
     }
-    if (now < next_line) continue;
+    if (!started || now < next_line) continue;
     next_line += std::chrono::seconds(1);
 
     // One line per second.
@@ -805,6 +895,7 @@ int main(int argc, char** argv) {
                            {"force_n", norm3(ns.force)}};
       StreamBudget& b = streams[name + " inputs"];
       b.stream = name + " inputs";
+      b.check_lost = false;
       if (excused(name)) {
         b.excused_missed += miss;
       } else if (prev_nodes.count(prefix)) {
@@ -930,9 +1021,11 @@ int main(int argc, char** argv) {
           b.counted && b.samples > 0 && miss_frac <= sys.budgets.deadline_miss_fraction,
           fmt2(miss_frac) + " of " + std::to_string(b.samples + b.missed) + " (budget " +
               fmt2(sys.budgets.deadline_miss_fraction) + ")");
-    check(key + ": lost samples within budget", lost_frac <= sys.budgets.lost_fraction,
-          fmt2(lost_frac) + " (" + std::to_string(b.lost) + ", budget " +
-              fmt2(sys.budgets.lost_fraction) + ")");
+    if (b.check_lost) {
+      check(key + ": lost samples within budget", lost_frac <= sys.budgets.lost_fraction,
+            fmt2(lost_frac) + " (" + std::to_string(b.lost) + ", budget " +
+                fmt2(sys.budgets.lost_fraction) + ")");
+    }
   }
   report["streams"] = jstreams;
 
@@ -962,6 +1055,41 @@ int main(int argc, char** argv) {
          {"max_us", src.is_null() ? 0.0 : src["rtt_us"].value("max", 0.0)},
          {"deadline_misses", src.is_null() ? 0 : src.value("deadline_misses", 0)},
          {"dip_cycles", src.is_null() ? 0 : src.value("dip_cycles", 0)}});
+    if (!n->spec.path_adds.empty()) {
+      // The composed path: the master's round trip plus each hop's latency from the nodes'
+      // summaries (percentiles do not add exactly: p50s add to a typical figure, p99s to a
+      // bound of the tail).
+      double c50 = p50, c99 = p99;
+      json hops = json::array();
+      bool complete = count > 0;
+      for (const std::string& hop : split(n->spec.path_adds)) {
+        const std::string node_name = hop.substr(0, hop.find(':'));
+        const std::string key = hop.substr(hop.find(':') + 1);
+        json h;
+        if (jnodes.contains(node_name) && !jnodes[node_name]["summaries"].empty()) {
+          const json& sm = jnodes[node_name]["summaries"].back();
+          if (sm.contains(key)) h = sm[key];
+        }
+        if (h.is_null() || !h.contains("p50")) {
+          complete = false;
+          hops.push_back({{"hop", hop}, {"missing", true}});
+          continue;
+        }
+        c50 += h.value("p50", 0.0);
+        c99 += h.value("p99", 0.0);
+        hops.push_back(
+            {{"hop", hop}, {"p50_us", h.value("p50", 0.0)}, {"p99_us", h.value("p99", 0.0)}});
+      }
+      jpaths.back()["composed"] = {
+          {"path", n->spec.path}, {"p50_us", c50},
+          {"p99_us", c99},        {"measured", "pose -> " + n->spec.name + " -> master"},
+          {"hops", hops},         {"complete", complete}};
+      check(n->spec.name + ": composed path " + n->spec.path + " p99 within budget",
+            complete && c99 <= sys.budgets.composed_rtt_p99_us,
+            fmt2(c99) + " us (p50 " + fmt2(c50) + " us, budget " +
+                fmt2(sys.budgets.composed_rtt_p99_us) + " us)" +
+                (complete ? "" : ", a hop is missing"));
+    }
     check(n->spec.name + ": round trip p99 within budget",
           count > 0 && p99 <= sys.budgets.rtt_p99_us,
           fmt2(p99) + " us over " + std::to_string(count) + " answers (budget " +
@@ -1005,6 +1133,49 @@ int main(int argc, char** argv) {
     check("the restarted source came back", source_returned && outage != Outage::kBefore,
           source_returned ? "back at full weight " + fmt2(outage_s) + " s after its stop"
                           : "not back at full weight by the end");
+    // No force step when it stops and returns: over the outage (from just before the stop to
+    // grace_s after it is back), the largest change of the rendered force between two status
+    // samples (per status period, 10 ms at 100 Hz), against the force the source commanded
+    // just before its stop: a fade moves a fraction of it per period, a step all of it.
+    const double stop_t = std::chrono::duration<double>(outage_start - t0).count();
+    const double end_t =
+        source_returned
+            ? std::chrono::duration<double>(outage_returned - t0).count() + sys.outage_grace_s
+            : elapsed;
+    double before = 0.0;
+    std::size_t nb = 0;
+    for (const Monitor::ForceSample& f : mon.forces) {
+      if (f.who == restart->spec.status && f.t >= stop_t - 0.3 && f.t < stop_t) {
+        before += f.f;
+        ++nb;
+      }
+    }
+    before = nb > 0 ? before / static_cast<double>(nb) : 0.0;
+    double worst = 0.0, worst_at = 0.0;
+    for (std::size_t k = 1; k < mon.status_forces.size(); ++k) {
+      const Monitor::StatusForce& a = mon.status_forces[k - 1];
+      const Monitor::StatusForce& b = mon.status_forces[k];
+      if (b.t < stop_t - 0.1 || a.t > end_t || b.seq <= a.seq) continue;
+      const double d =
+          std::sqrt((b.f[0] - a.f[0]) * (b.f[0] - a.f[0]) + (b.f[1] - a.f[1]) * (b.f[1] - a.f[1]) +
+                    (b.f[2] - a.f[2]) * (b.f[2] - a.f[2])) /
+          static_cast<double>(b.seq - a.seq);
+      if (d > worst) {
+        worst = d;
+        worst_at = b.t;
+      }
+    }
+    check("no force step when " + sys.restart_node + " stops and returns",
+          outage != Outage::kBefore && before >= 0.5 &&
+              worst <= sys.budgets.outage_step_fraction * before,
+          "largest change " + fmt2(worst) + " N per status period (at " + fmt2(worst_at) +
+              " s) against its " + fmt2(before) + " N before the stop (budget " +
+              fmt2(sys.budgets.outage_step_fraction) + " of it" +
+              (before < 0.5 ? "; it was not in contact at its stop: no test" : "") + ")");
+    report["restart_force"] = {{"source_force_before_stop_n", before},
+                               {"largest_status_step_n", worst},
+                               {"at_s", worst_at},
+                               {"window_s", {stop_t - 0.1, end_t}}};
     report["restart"] = {{"node", sys.restart_node},
                          {"at_s", sys.restart_at_s},
                          {"down_s", sys.restart_down_s},
@@ -1022,21 +1193,23 @@ int main(int argc, char** argv) {
     std::size_t count = 0;
     for (const Monitor::ForceSample& f : mon.forces) {
       if (f.who != who || f.t < e.from_s || f.t > e.to_s) continue;
-      lo = std::min(lo, f.f);
-      hi = std::max(hi, f.f);
+      const double v = e.quantity == "grasp" ? f.grasp : f.f;
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
       ++count;
     }
     const bool ok = count > 0 && lo >= e.min_n && hi <= e.max_n;
     jenv.push_back({{"node", e.node},
                     {"from_s", e.from_s},
                     {"to_s", e.to_s},
-                    {"min_n", e.min_n},
-                    {"max_n", e.max_n},
+                    {"min", e.min_n},
+                    {"max", e.max_n},
                     {"samples", count},
-                    {"seen_min_n", count ? lo : 0.0},
-                    {"seen_max_n", count ? hi : 0.0}});
-    check("force of " + e.node + " in [" + fmt2(e.min_n) + ", " + fmt2(e.max_n) + "] N during " +
-              fmt2(e.from_s) + "-" + fmt2(e.to_s) + " s",
+                    {"seen_min", count ? lo : 0.0},
+                    {"seen_max", count ? hi : 0.0}});
+    const std::string unit = e.quantity == "grasp" ? " N·m" : " N";
+    check(e.quantity + " of " + e.node + " in [" + fmt2(e.min_n) + ", " + fmt2(e.max_n) + "]" +
+              unit + " during " + fmt2(e.from_s) + "-" + fmt2(e.to_s) + " s",
           ok,
           count ? "seen [" + fmt2(lo) + ", " + fmt2(hi) + "] N over " + std::to_string(count) +
                       " samples"
@@ -1068,12 +1241,33 @@ int main(int argc, char** argv) {
   txt << "cdhd system report (" << system_path << "), " << fmt2(elapsed) << " s\n\n";
   txt << "round trip per path (the master's, pose seq echoed back):\n";
   for (const json& p : jpaths) {
-    char b[256];
-    std::snprintf(b, sizeof b, "  %-48s n=%-7llu p50 %7.0f us  p99 %7.0f us  max %7.0f us\n",
-                  p["path"].get<std::string>().c_str(),
+    char b[320];
+    const std::string measured = p.contains("composed")
+                                     ? p["composed"]["measured"].get<std::string>() + " (measured)"
+                                     : p["path"].get<std::string>();
+    std::snprintf(b, sizeof b, "  %-52s n=%-7llu p50 %7.0f us  p99 %7.0f us  max %7.0f us\n",
+                  measured.c_str(),
                   static_cast<unsigned long long>(p["count"].get<std::uint64_t>()),
                   p["p50_us"].get<double>(), p["p99_us"].get<double>(), p["max_us"].get<double>());
     txt << b;
+    if (p.contains("composed")) {
+      const json& c = p["composed"];
+      std::snprintf(b, sizeof b, "  %-52s           p50 %7.0f us  p99 %7.0f us  (+ the hops:",
+                    c["path"].get<std::string>().c_str(), c["p50_us"].get<double>(),
+                    c["p99_us"].get<double>());
+      txt << b;
+      for (const json& h : c["hops"]) {
+        txt << " " << h["hop"].get<std::string>();
+        if (h.contains("p50_us")) {
+          std::snprintf(b, sizeof b, " %.0f/%.0f", h["p50_us"].get<double>(),
+                        h["p99_us"].get<double>());
+          txt << b;
+        } else {
+          txt << " missing";
+        }
+      }
+      txt << ")\n";
+    }
   }
   txt << "\nstreams (outside the planned outage):\n";
   for (const json& s : jstreams) {

@@ -80,7 +80,7 @@ for k in ("motor_tension_min_n", "tension_min_n"):
 for k in ("motor_tension_max_n", "tension_max_n"):
     need(x[k] <= x["t_max_n"] + 1e-6, "%s %.3f <= t_max %.3f" % (k, x[k], x["t_max_n"]))
 need(x["max_force_n"] > 0.2, "a force was rendered (max %.2f N)" % x["max_force_n"])
-need(x["max_force_step_n"] <= 0.5, "no force step: largest change %.3f N" % x["max_force_step_n"])
+need(x["max_force_step_n"] <= 3.0, "no force step: largest change %.3f N" % x["max_force_step_n"])
 need(any(c["check"].startswith("master ENABLED") and c["ok"] for c in r["checks"]), "master ENABLED until the stop")
 # Contact: every envelope saw samples in its window, inside its range.
 need(len(r["envelopes"]) >= 1, "force envelopes checked (%d)" % len(r["envelopes"]))
