@@ -238,9 +238,6 @@ SystemSpec load_system(const std::string& path) {
     if (it == s.nodes.end() || it->kind == "master") {
       throw common::ConfigError("restart.node", "not a node of the list other than the master");
     }
-    if (!(s.restart_at_s < s.duration_s)) {
-      throw common::ConfigError("restart.at_s", "must be before duration_s");
-    }
   }
   for (std::size_t i = 0; i < s.envelopes.size(); ++i) {
     const Envelope& e = s.envelopes[i];
@@ -465,8 +462,16 @@ struct Monitor {
   };
   std::vector<StatusForce> status_forces;
 
-  double script_time(Clock::time_point now) const {
-    return have_status ? std::chrono::duration<double>(now - first_status).count() : -1.0;
+  /// Sample times are seconds since `epoch`; the session's start (the master's first cycle)
+  /// is estimated from every status as its arrival minus the master's cycles so far: the
+  /// earliest estimate (the least delayed status) wins.
+  Clock::time_point epoch = Clock::now();
+  double raw(Clock::time_point now) const {
+    return std::chrono::duration<double>(now - epoch).count();
+  }
+  /// Session time of a raw sample time.
+  double session(double raw_s) const {
+    return raw_s - std::chrono::duration<double>(first_status - epoch).count();
   }
 };
 
@@ -621,10 +626,13 @@ int main(int argc, char** argv) {
     so.on_sample = [&mon](const msg::DeviceStatus& s, std::size_t) {
       const auto now = Clock::now();
       std::lock_guard<std::mutex> lock(mon.m);
-      if (!mon.have_status) {
-        mon.have_status = true;
-        mon.first_status = now;
-      }
+      const double rate = s.timing.rate_hz > 0.0 ? s.timing.rate_hz : 1000.0;
+      const auto since_start =
+          std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+              static_cast<double>(s.timing.cycles + s.timing.skipped_periods) / rate));
+      const Clock::time_point start = now - since_start;
+      if (!mon.have_status || start < mon.first_status) mon.first_status = start;
+      mon.have_status = true;
       mon.last = s;
       ++mon.statuses;
       for (std::uint32_t i = 0; i < s.source_count && i < s.sources.size(); ++i) {
@@ -645,9 +653,9 @@ int main(int argc, char** argv) {
       }
       const double f = force_norm(s.wrench);
       mon.tick_force_max = std::max(mon.tick_force_max, f);
-      mon.forces.push_back({mon.script_time(now), "master", f, std::abs(s.wrench[6])});
+      mon.forces.push_back({mon.raw(now), "master", f, std::abs(s.wrench[6])});
       mon.status_forces.push_back(
-          {mon.script_time(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}});
+          {mon.raw(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}});
     };
     status_reader = std::make_unique<common::Reader<cdhd::DeviceStatus>>(
         *participant, topics::topic_name(sys.device, topics::kStatus),
@@ -662,8 +670,7 @@ int main(int argc, char** argv) {
         mon.nodes[prefix] = s;
         ++mon.node_samples[prefix];
         if (mon.have_status) {
-          mon.forces.push_back(
-              {mon.script_time(now), prefix, norm3(s.force), std::abs(s.grasp_moment)});
+          mon.forces.push_back({mon.raw(now), prefix, norm3(s.force), std::abs(s.grasp_moment)});
         }
       };
       node_readers.push_back(std::make_unique<common::Reader<cdhd::NodeStatus>>(
@@ -748,6 +755,7 @@ int main(int argc, char** argv) {
         have = mon.have_status;
         if (have) t0 = mon.first_status;
       }
+      // (t0 follows later estimates below, while the session runs.)
       if (have) {
         started = true;
         next_line = t0 + std::chrono::seconds(1);
@@ -762,6 +770,14 @@ int main(int argc, char** argv) {
                            " s of the master's start");
         spdlog::error("cdhd-launch: {}", failures.back());
         break;
+      }
+    }
+    if (started) {
+      std::lock_guard<std::mutex> lock(mon.m);
+      if (mon.first_status < t0) {  // a less delayed status: the session started earlier
+        end -= t0 - mon.first_status;
+        next_line -= t0 - mon.first_status;
+        t0 = mon.first_status;
       }
     }
     if (started && now >= end) break;
@@ -1145,7 +1161,8 @@ int main(int argc, char** argv) {
     double before = 0.0;
     std::size_t nb = 0;
     for (const Monitor::ForceSample& f : mon.forces) {
-      if (f.who == restart->spec.status && f.t >= stop_t - 0.3 && f.t < stop_t) {
+      const double t = mon.session(f.t);
+      if (f.who == restart->spec.status && t >= stop_t - 0.3 && t < stop_t) {
         before += f.f;
         ++nb;
       }
@@ -1155,14 +1172,16 @@ int main(int argc, char** argv) {
     for (std::size_t k = 1; k < mon.status_forces.size(); ++k) {
       const Monitor::StatusForce& a = mon.status_forces[k - 1];
       const Monitor::StatusForce& b = mon.status_forces[k];
-      if (b.t < stop_t - 0.1 || a.t > end_t || b.seq <= a.seq) continue;
+      if (mon.session(b.t) < stop_t - 0.1 || mon.session(a.t) > end_t || b.seq <= a.seq) {
+        continue;
+      }
       const double d =
           std::sqrt((b.f[0] - a.f[0]) * (b.f[0] - a.f[0]) + (b.f[1] - a.f[1]) * (b.f[1] - a.f[1]) +
                     (b.f[2] - a.f[2]) * (b.f[2] - a.f[2])) /
           static_cast<double>(b.seq - a.seq);
       if (d > worst) {
         worst = d;
-        worst_at = b.t;
+        worst_at = mon.session(b.t);
       }
     }
     check("no force step when " + sys.restart_node + " stops and returns",
@@ -1192,7 +1211,8 @@ int main(int argc, char** argv) {
     double lo = 1e300, hi = -1e300;
     std::size_t count = 0;
     for (const Monitor::ForceSample& f : mon.forces) {
-      if (f.who != who || f.t < e.from_s || f.t > e.to_s) continue;
+      const double t = mon.session(f.t);
+      if (f.who != who || t < e.from_s || t > e.to_s) continue;
       const double v = e.quantity == "grasp" ? f.grasp : f.f;
       lo = std::min(lo, v);
       hi = std::max(hi, v);
@@ -1200,6 +1220,7 @@ int main(int argc, char** argv) {
     }
     const bool ok = count > 0 && lo >= e.min_n && hi <= e.max_n;
     jenv.push_back({{"node", e.node},
+                    {"quantity", e.quantity},
                     {"from_s", e.from_s},
                     {"to_s", e.to_s},
                     {"min", e.min_n},
@@ -1211,8 +1232,8 @@ int main(int argc, char** argv) {
     check(e.quantity + " of " + e.node + " in [" + fmt2(e.min_n) + ", " + fmt2(e.max_n) + "]" +
               unit + " during " + fmt2(e.from_s) + "-" + fmt2(e.to_s) + " s",
           ok,
-          count ? "seen [" + fmt2(lo) + ", " + fmt2(hi) + "] N over " + std::to_string(count) +
-                      " samples"
+          count ? "seen [" + fmt2(lo) + ", " + fmt2(hi) + "]" + unit + " over " +
+                      std::to_string(count) + " samples"
                 : "no samples");
   }
   report["envelopes"] = jenv;

@@ -85,10 +85,15 @@ need(any(c["check"].startswith("master ENABLED") and c["ok"] for c in r["checks"
 # Contact: every envelope saw samples in its window, inside its range.
 need(len(r["envelopes"]) >= 1, "force envelopes checked (%d)" % len(r["envelopes"]))
 for e in r["envelopes"]:
-    need(e["samples"] > 0 and e["min_n"] <= e["seen_min_n"] and e["seen_max_n"] <= e["max_n"],
-         "%s in [%.2f, %.2f] N during %.1f-%.1f s: seen [%.2f, %.2f] N (%d samples)" %
-         (e["node"], e["min_n"], e["max_n"], e["from_s"], e["to_s"], e["seen_min_n"],
-          e["seen_max_n"], e["samples"]))
+    need(e["samples"] > 0 and e["min"] <= e["seen_min"] and e["seen_max"] <= e["max"],
+         "%s %s in [%.3f, %.3f] during %.1f-%.1f s: seen [%.3f, %.3f] (%d samples)" %
+         (e["node"], e["quantity"], e["min"], e["max"], e["from_s"], e["to_s"], e["seen_min"],
+          e["seen_max"], e["samples"]))
+# Contact made force: the envelopes of the presses ask for a positive minimum.
+need(any(e["quantity"] == "force" and e["min"] > 0 for e in r["envelopes"]),
+     "an envelope asks for contact force")
+need(any(e["quantity"] == "grasp" and e["min"] > 0 for e in r["envelopes"]),
+     "an envelope asks for a grasp moment (the pinch)")
 need(r["shm_segments_left"] == [], "no shared-memory segment left")
 need(len(r["lines"]) >= 10, "one line per second (%d)" % len(r["lines"]))
 sys.exit(1 if bad else 0)
