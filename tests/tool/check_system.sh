@@ -9,7 +9,8 @@
 #  - every cable in [t_min, t_max] over every cycle (the master's extremes);
 #  - no Fast DDS shared-memory segment left behind; cdhd-launch exits 0 exactly when every
 #    check passed.
-# Then that the checks can fail: a short run with an impossible round-trip budget and a
+# Ctrl-C (SIGINT) mid-session stops every node cleanly (exit 130, the report written). Then
+# that the checks can fail: a short run with an impossible round-trip budget and a
 # zero force-step budget exits 1 naming them, and a bad system file exits 2 naming the field.
 #
 #   check_system.sh BUILD_DIR SOURCE_DIR
@@ -112,7 +113,33 @@ check "the report names the round-trip budget" grep -q "FAIL\] .*round trip p99 
 check "the report names the force-step budget" grep -q "FAIL\] no force step" \
   "$WORK/tight/report.txt"
 
-# 3. A bad system file: exit 2, the field named.
+# 3. Ctrl-C: SIGINT to cdhd-launch mid-session stops every process cleanly (each exits 0),
+#    the report is still written, and the exit status says interrupted (130).
+"$launch" --system "$SRC/deploy/system/system.yaml" --report-dir "$WORK/int" --domain "$domain" \
+  --no-restart --quiet >"$WORK/int.out" 2>&1 &
+lpid=$!
+for _ in $(seq 1 300); do
+  grep -q "status received" "$WORK/int.out" 2>/dev/null && break
+  sleep 0.1
+done
+sleep 2
+kill -INT "$lpid"
+wait "$lpid"
+rc=$?
+check "Ctrl-C: cdhd-launch exits 130 (exit $rc)" [ "$rc" -eq 130 ]
+left=$(pgrep -f "summary-file $WORK/int/" || true)
+check "Ctrl-C: no node of the run left (${left:-none})" [ -z "$left" ]
+python3 - "$WORK/int/report.json" <<'EOF2' || fail=1
+import json, sys
+r = json.load(open(sys.argv[1]))
+ok = r["system"]["interrupted"] and all(
+    n["exit_codes"] and all(c == 0 for c in n["exit_codes"]) for n in r["nodes"].values())
+print(("ok   " if ok else "FAIL ") + "Ctrl-C: report written, every node exited 0: " +
+      ", ".join("%s %s" % (k, n["exit_codes"]) for k, n in r["nodes"].items()))
+sys.exit(0 if ok else 1)
+EOF2
+
+# 4. A bad system file: exit 2, the field named.
 sed -e 's/^  domain: .*/  domain: 999/' "$SRC/deploy/system/system.yaml" >"$WORK/bad.yaml"
 "$launch" --system "$WORK/bad.yaml" --report-dir "$WORK/bad" >"$WORK/bad.out" 2>&1
 rc=$?
