@@ -22,3 +22,7 @@ target_link_libraries(cdhd-virtual-env PRIVATE cdhd_remote CLI11::CLI11 nlohmann
 install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
+# The mapper's and the robot's shipped configs, beside the other deploy files (<prefix>/share/cdhd/remote).
+install(FILES ${PROJECT_SOURCE_DIR}/deploy/remote/mapper.yaml
+              ${PROJECT_SOURCE_DIR}/deploy/remote/robot_sim.yaml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd/remote)

@@ -60,11 +60,7 @@ MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::str
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
-  try {
-    c.validate();
-  } catch (const common::ConfigError& e) {
-    throw common::ConfigError(origin + ": " + e.field(), e.reason());
-  }
+  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
 
@@ -131,6 +127,7 @@ void MapperNode::deactivate(std::int64_t now_ns) noexcept {
   // A last status saying the node stops (the robot holds its own pose from here).
   out_.state = msg::NodeState::kWaiting;
   out_.reason = "stopped";
+  state_.store(static_cast<std::uint32_t>(out_.state), std::memory_order_relaxed);
   post_status(now_ns, msg::LoopTiming{});
 }
 

@@ -70,11 +70,7 @@ RobotNodeConfig RobotNodeConfig::parse(const std::string& text, const std::strin
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
-  try {
-    c.validate();
-  } catch (const common::ConfigError& e) {
-    throw common::ConfigError(origin + ": " + e.field(), e.reason());
-  }
+  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
 
@@ -161,6 +157,7 @@ void RobotNode::activate(std::int64_t now_ns) noexcept {
 void RobotNode::deactivate(std::int64_t) noexcept {
   reason_ = "stopped";
   state_value_ = msg::NodeState::kWaiting;
+  state_.store(static_cast<std::uint32_t>(state_value_), std::memory_order_relaxed);
   post_status(msg::LoopTiming{});
 }
 

@@ -51,7 +51,7 @@ namespace cdhd::remote {
 
 struct MapperConfig {
   // Scaling.
-  double translation_scale = 0.3;  // robot m per master m
+  double translation_scale = 0.5;  // robot m per master m
   double rotation_scale = 1.0;     // fraction of the master's rotation (0: none)
   // Registration device base -> robot base (p_B = R_BD p_D + t_BD); R_BD from roll, pitch,
   // yaw (fixed x, y, z axes: R = Rz(yaw) Ry(pitch) Rx(roll)).
@@ -116,7 +116,7 @@ struct MapperCounters {
   std::uint64_t robot_losses = 0;          // robot stream went silent beyond robot_hold_s
   std::uint64_t rejected = 0;              // non-finite or malformed samples refused
   std::uint64_t clamped_cycles = 0;        // cycles whose goal was clamped to the workspace
-  std::uint64_t limited_force_cycles = 0;  // cycles whose force was limited in norm
+  std::uint64_t limited_force_cycles = 0;  // cycles whose delivered force was limited
 };
 
 /// What one step commands.
