@@ -160,6 +160,8 @@ class VirtualEnvTask final : public common::CyclicTask {
 
   [[nodiscard]] VirtualEnvStats stats() const noexcept;
   [[nodiscard]] const HandRenderer& renderer() const noexcept { return renderer_; }
+  /// The last force command posted (loop thread, or a test running the cycles itself).
+  [[nodiscard]] const common::msg::ForceCommand& last_command() const noexcept { return command_; }
 
  private:
   void post_status(std::int64_t now_ns, const common::msg::LoopTiming& timing) noexcept;
@@ -185,6 +187,8 @@ class VirtualEnvTask final : public common::CyclicTask {
   bool have_pose_ = false;
   bool lost_ = false;
   bool zero_sent_ = true;  // while lost: the faded-out zero command went out
+  int zero_repeats_ = 0;
+  static constexpr int kZeroRepeats = 20;
   double weight_ = 0.0;
   std::uint64_t cycle_count_ = 0;
   std::array<bool, kHandPoints> in_contact_{};
