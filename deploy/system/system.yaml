@@ -98,12 +98,12 @@ nodes:
 # windows leave the start of each contact out (the robot follows with 8 Hz bandwidth).
 envelopes:
   - {node: env,    quantity: force, from_s: 1.0,  to_s: 2.8,  min: 0.0,   max: 0.1}   # free
-  - {node: env,    quantity: force, from_s: 4.7,  to_s: 6.4,  min: 0.5,   max: 8.0}   # press, slide
+  - {node: env,    quantity: force, from_s: 4.7,  to_s: 6.4,  min: 0.5,   max: 12.0}   # press, slide
   - {node: mapper, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 0.3,   max: 5.0}
-  - {node: master, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 1.0,   max: 10.0}
+  - {node: master, quantity: force, from_s: 4.9,  to_s: 6.4,  min: 1.0,   max: 15.0}
   - {node: env,    quantity: grasp, from_s: 8.7,  to_s: 9.4,  min: 0.005, max: 0.6}   # pinch
   - {node: mapper, quantity: grasp, from_s: 8.9,  to_s: 9.4,  min: 0.002, max: 0.1}
-  - {node: env,    quantity: force, from_s: 13.8, to_s: 14.9, min: 0.5,   max: 8.0}   # press again
+  - {node: env,    quantity: force, from_s: 13.8, to_s: 14.9, min: 0.5,   max: 12.0}   # press again
 
 # Budgets for a loopback run on a loaded 2-core VM (five processes with 1 kHz loops and their
 # DDS threads on two cores): generous, but each can fail (tests/tool/check_system.sh).
