@@ -1,24 +1,32 @@
-# cdhd_remote: slave-robot mapper, simulated slave robot, virtual-environment renderer,
-# and the minimal echo force source.
+# cdhd_remote: slave-robot mapper, simulated surgical robot, virtual-environment renderer,
+# and the echo test spring force source.
 # The virtual environment reads meshes through assimp (Debian libassimp-dev) and places the
 # fingertips with the device model (cdhd_device, no DDS).
 find_package(assimp REQUIRED)
 cdhd_add_module(cdhd_remote DEPS cdhd_dds cdhd_device assimp::assimp)
 
-# cdhd-echo: test force source / round-trip peer.
+# cdhd-echo: the test spring force source / round-trip peer; cdhd-mapper: the slave-robot
+# mapper; cdhd-robot-sim: the simulated surgical robot (docs/remote.md); cdhd-virtual-env:
+# the virtual-environment renderer (docs/virtual_env.md).
 add_executable(cdhd-echo apps/cdhd_echo.cpp)
 target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11)
-
-# cdhd-virtual-env: the virtual-environment renderer (docs/virtual_env.md).
-add_executable(cdhd-virtual-env apps/cdhd_virtual_env.cpp)
-target_link_libraries(cdhd-virtual-env PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
-
-install(TARGETS cdhd-echo cdhd-virtual-env RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(node mapper robot_sim virtual_env)
+  string(REPLACE "_" "-" exe "cdhd-${node}")
+  add_executable(${exe} apps/cdhd_${node}.cpp)
+  target_link_libraries(${exe} PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
+endforeach()
+install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
+# The mapper's and the robot's shipped configs, beside the other deploy files
+# (<prefix>/share/cdhd/remote).
+install(FILES ${PROJECT_SOURCE_DIR}/deploy/remote/mapper.yaml
+              ${PROJECT_SOURCE_DIR}/deploy/remote/robot_sim.yaml
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd/remote)
 
 # cdhd_monitor (src/monitor*.cpp): the live view's library, kept out of cdhd_remote so the
-# force-source nodes do not link the web server. cdhd-monitor serves
-# the page in deploy/monitor with the scripts of libjs-three and libjs-chart.js.
+# force-source nodes do not link the web server. cdhd-monitor serves the page in
+# deploy/monitor with the scripts of libjs-three and libjs-chart.js.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CPPHTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 get_target_property(cdhd_remote_sources cdhd_remote SOURCES)
@@ -34,14 +42,3 @@ add_executable(cdhd-monitor apps/cdhd_monitor.cpp)
 target_link_libraries(cdhd-monitor PRIVATE cdhd_monitor CLI11::CLI11)
 install(TARGETS cdhd-monitor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/monitor DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
-
-# cdhd-mapper: the slave-robot mapper; cdhd-robot-sim: the simulated surgical robot.
-add_executable(cdhd-mapper apps/cdhd_mapper.cpp)
-target_link_libraries(cdhd-mapper PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
-add_executable(cdhd-robot-sim apps/cdhd_robot_sim.cpp)
-target_link_libraries(cdhd-robot-sim PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
-install(TARGETS cdhd-mapper cdhd-robot-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-# Their shipped configs, beside the other deploy files (<prefix>/share/cdhd/remote).
-install(FILES ${PROJECT_SOURCE_DIR}/deploy/remote/mapper.yaml
-              ${PROJECT_SOURCE_DIR}/deploy/remote/robot_sim.yaml
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd/remote)

@@ -101,6 +101,19 @@ endif()
 # Builds the three examples against the install tree: minutes on a cold ccache and a busy
 # machine, ~30 s warm.
 set_tests_properties(cdhd_install PROPERTIES TIMEOUT 600)
+
+# The systemd units of deploy/systemd (systemd-analyze verify when installed).
+add_test(NAME cdhd_systemd_units COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_systemd_units.sh
+                                         ${CDHD_SOURCE_DIR})
+
+# The whole system: cdhd-launch runs deploy/system/system.yaml (master, mapper, robot
+# simulator, virtual environment, echo) and the test asserts its report (docs/system.md).
+if(TARGET cdhd-launch AND TARGET cdhd-master)
+  add_test(NAME cdhd_system COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system.sh
+                                    ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_system PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
+                                              ${CDHD_DDS_TEST_PROPERTIES})
+endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
 
 # The monitor page in headless Chromium against the simulated system (tests/tool).
