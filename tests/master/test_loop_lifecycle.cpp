@@ -83,6 +83,7 @@ TEST_F(LoopLifecycleTest, HomeIsRefusedWhileRenderingAndRehomesWhenDisabled) {
 
 TEST_F(LoopLifecycleTest, AStalledActivationIsAFaultNotAHang) {
   device::SimDeviceConfig sim;
+  sim.activate_timeout_s = 0.05;
   build(sim, {}, false);
   device->set_stalled(device::Transition::kActivate, true);
   // The activation requested at start-up never completes: its timeout (50 ms) makes it fail.
@@ -94,7 +95,9 @@ TEST_F(LoopLifecycleTest, AStalledActivationIsAFaultNotAHang) {
 TEST_F(LoopLifecycleTest, APowerUpThatStallsAfterAFaultClearIsAFault) {
   LoopConfig cfg;
   cfg.fault_hold_s = 0.01;
-  build({}, cfg);
+  device::SimDeviceConfig sim;
+  sim.activate_timeout_s = 0.05;  // 50 cycles
+  build(sim, cfg);
   enable();
   device->inject_faults(device::kFaultDrive);
   ASSERT_EQ(step(), Kind::kFault);

@@ -44,9 +44,13 @@ bool has(const std::string& s, const std::string& part) {
 TEST(MasterConfigTest, ShippedConfigLoadsAndBuildsTheSimulatedDevice) {
   const MasterConfig c = load_master_config(shipped_master_config());
   EXPECT_EQ(c.loop.rate_hz, 1000.0);
-  ASSERT_EQ(c.loop.sources.size(), 2u);
+  ASSERT_EQ(c.loop.sources.size(), 3u);
   EXPECT_EQ(c.loop.sources[0].name, "echo");
   EXPECT_EQ(c.loop.sources[0].id, 1u);
+  EXPECT_EQ(c.loop.sources[1].name, "mapper");  // the nodes' default source ids
+  EXPECT_EQ(c.loop.sources[1].id, 2u);
+  EXPECT_EQ(c.loop.sources[2].name, "environment");
+  EXPECT_EQ(c.loop.sources[2].id, 3u);
   EXPECT_EQ(c.device_backend, "sim");
   ASSERT_EQ(c.backend_sections.count("sim"), 1u);
   const device::SimDeviceConfig sim = device::parse_sim_config(c.backend_sections.at("sim"));
