@@ -3,10 +3,10 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <sstream>
 
+#include "cdhd/common/config_file.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/yaml_binding.hpp"
 #include "cdhd/device/model.hpp"
@@ -184,12 +184,9 @@ Geometry parse_geometry(const std::string& yaml_text, const std::string& origin)
 }
 
 Geometry load_geometry(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path, "cannot open the device config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = common::read_config_file(path, "device config");
   try {
-    return parse_geometry(ss.str(), path);
+    return parse_geometry(text, path);
   } catch (const ConfigError& e) {
     throw ConfigError(path + ": " + e.field(), e.reason());
   }

@@ -7,9 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
+#include "cdhd/common/config_file.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/yaml_binding.hpp"
 
@@ -73,28 +73,6 @@ void bind_loop(common::YamlSchema& l, LoopConfig& c) {
            {.optional = true, .doc = "wrench definition (docs/model.md)"});
 }
 
-void bind_realtime(common::YamlSchema& r, common::RealtimeOptions& o) {
-  r.integer("priority", &o.priority,
-            {.min = 0,
-             .max = 99,
-             .optional = true,
-             .doc = "SCHED_FIFO priority of the loop thread (0: normal scheduling)"});
-  r.boolean("lock_memory", &o.lock_memory, {.optional = true, .doc = "mlockall"});
-  r.integer("cpu", &o.cpu,
-            {.min = -1,
-             .max = 1023,
-             .optional = true,
-             .doc = "pin the loop thread to this CPU (-1: no pinning)"});
-  r.integer("spin_us", &o.spin_us,
-            {.min = 0,
-             .max = 500,
-             .unit = "µs",
-             .optional = true,
-             .doc = "sleep until this long before each period, then spin (0: sleep only)"});
-  r.boolean("isolate_cpu", &o.isolate_cpu,
-            {.optional = true, .doc = "keep every other thread of the process off that CPU"});
-}
-
 void bind_source(common::YamlSchema& item, SourceConfig& s) {
   s.reject_force_n = kDefaultRejectForceN;
   s.reject_moment_nm = kDefaultRejectMomentNm;
@@ -133,7 +111,8 @@ common::YamlSchema master_schema(MasterConfig& c) {
   common::YamlSchema s;
   s.section("loop", [&](common::YamlSchema& l) { bind_loop(l, c.loop); },
             {.optional = true, .doc = "the haptic loop"});
-  s.section("realtime", [&](common::YamlSchema& r) { bind_realtime(r, c.realtime); },
+  s.section("realtime",
+            [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "scheduling of the loop thread"});
   s.section("device",
             [&](common::YamlSchema& d) {
@@ -243,11 +222,7 @@ MasterConfig parse_master_config(const std::string& yaml_text, const std::string
 }
 
 MasterConfig load_master_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path, "cannot open the master config file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_master_config(ss.str(), path);
+  return parse_master_config(common::read_config_file(path, "master config"), path);
 }
 
 std::string shipped_master_config(const std::string& file_name) {

@@ -47,7 +47,8 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
            {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<name>/status rate"});
   s.boolean("light_qos", &c.light_qos,
             {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
-  s.section("realtime", [&](common::YamlSchema& r) { detail::bind_realtime(r, c.realtime); },
+  s.section("realtime",
+            [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "loop thread real-time settings"});
   s.section("mapping", [&](common::YamlSchema& m) { MapperConfig::bind(m, c.mapping); },
             {.optional = true, .doc = "the master -> robot mapping (docs/remote.md)"});
@@ -65,7 +66,7 @@ MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::str
 }
 
 MapperNodeConfig MapperNodeConfig::load(const std::string& path) {
-  return parse(detail::read_text_file(path, "mapper config"), path);
+  return parse(common::read_config_file(path, "mapper config"), path);
 }
 
 std::string MapperNodeConfig::describe() {

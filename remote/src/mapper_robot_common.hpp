@@ -2,14 +2,13 @@
 // Configure-time helpers shared by the mapper and the robot nodes (private to cdhd_remote).
 
 #include <cdhd/common/config_error.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/realtime.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/common/yaml_binding.hpp>
 #include <cstdint>
-#include <fstream>
 #include <regex>
-#include <sstream>
 #include <string>
 #include <string_view>
 
@@ -22,14 +21,6 @@ inline void require_name(const std::string& value, const std::string& field) {
     throw common::ConfigError(
         field, "'" + value + "' is not a topic prefix (" + std::string(kNamePattern) + ")");
   }
-}
-
-inline std::string read_text_file(const std::string& path, const std::string& what) {
-  std::ifstream in(path);
-  if (!in) throw common::ConfigError(path, "cannot open the " + what + " file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 /// device / robot / name and their ids (the mapper's top-level keys).
@@ -51,28 +42,6 @@ inline void bind_names(common::YamlSchema& s, std::string& device, std::string& 
              .doc = "robot id on every robot sample (0: derived from robot)"});
   s.text("name", &name,
          {.pattern = kNamePattern, .optional = true, .doc = "node name (<name>/status)"});
-}
-
-inline void bind_realtime(common::YamlSchema& r, common::RealtimeOptions& o) {
-  r.integer("priority", &o.priority,
-            {.min = 0,
-             .max = 99,
-             .optional = true,
-             .doc = "SCHED_FIFO priority of the loop thread (0: normal scheduling)"});
-  r.boolean("lock_memory", &o.lock_memory, {.optional = true, .doc = "mlockall"});
-  r.integer("cpu", &o.cpu,
-            {.min = -1,
-             .max = 1023,
-             .optional = true,
-             .doc = "pin the loop thread to this CPU (-1: no pinning)"});
-  r.integer("spin_us", &o.spin_us,
-            {.min = 0,
-             .max = 500,
-             .unit = "µs",
-             .optional = true,
-             .doc = "sleep until this long before each period, then spin (0: sleep only)"});
-  r.boolean("isolate_cpu", &o.isolate_cpu,
-            {.optional = true, .doc = "keep every other thread of the process off that CPU"});
 }
 
 /// The 1 kHz stream profiles, specified or light (readers then count deadlines in software).

@@ -57,7 +57,8 @@ void bind_node(common::YamlSchema& s, RobotNodeConfig& c) {
             .doc = "servo_cp silent longer: the tool holds where it is"});
   s.boolean("light_qos", &c.light_qos,
             {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
-  s.section("realtime", [&](common::YamlSchema& r) { detail::bind_realtime(r, c.realtime); },
+  s.section("realtime",
+            [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "loop thread real-time settings"});
   s.section("sim", [&](common::YamlSchema& m) { SimRobotConfig::bind(m, c.sim); },
             {.optional = true, .doc = "the simulated tool and tissue (docs/remote.md)"});
@@ -75,7 +76,7 @@ RobotNodeConfig RobotNodeConfig::parse(const std::string& text, const std::strin
 }
 
 RobotNodeConfig RobotNodeConfig::load(const std::string& path) {
-  return parse(detail::read_text_file(path, "robot config"), path);
+  return parse(common::read_config_file(path, "robot config"), path);
 }
 
 std::string RobotNodeConfig::describe() {

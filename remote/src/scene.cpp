@@ -6,14 +6,13 @@
 
 #include <algorithm>
 #include <assimp/Importer.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/deploy_paths.hpp>
 #include <cdhd/common/yaml_binding.hpp>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <numbers>
-#include <sstream>
 
 namespace cdhd::remote {
 
@@ -719,12 +718,9 @@ Scene parse_scene(const std::string& yaml_text, const std::string& origin,
 }
 
 Scene load_scene(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path, "cannot open the scene file");
-  std::stringstream text;
-  text << in.rdbuf();
+  const std::string text = common::read_config_file(path, "scene");
   const std::filesystem::path p(path);
-  return parse_scene(text.str(), path, p.has_parent_path() ? p.parent_path().string() : ".");
+  return parse_scene(text, path, p.has_parent_path() ? p.parent_path().string() : ".");
 }
 
 std::string default_scene_path() {
