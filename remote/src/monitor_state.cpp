@@ -3,6 +3,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cdhd/common/msg_json.hpp>
 #include <cdhd/device/model.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -361,33 +362,8 @@ json MonitorState::frame(std::int64_t now_ns) {
       j["requested"] = array_json(s.requested);
       j["dpk_iterations"] = s.dpk_iterations;
       j["dpk_residual"] = s.dpk_residual;
-      const msg::LoopTiming& tm = s.timing;
-      j["timing"] = {{"rate_hz", tm.rate_hz},
-                     {"cycles", tm.cycles},
-                     {"overruns", tm.overruns},
-                     {"skipped_periods", tm.skipped_periods},
-                     {"period_jitter_p50_us", tm.period_jitter_p50_us},
-                     {"period_jitter_p99_us", tm.period_jitter_p99_us},
-                     {"period_jitter_max_us", tm.period_jitter_max_us},
-                     {"cycle_time_max_us", tm.cycle_time_max_us}};
-      const msg::LoopCounters& c = s.counters;
-      j["counters"] = {{"cycles", c.cycles},
-                       {"poses", c.poses},
-                       {"rejected_samples", c.rejected_samples},
-                       {"deadline_misses", c.deadline_misses},
-                       {"liveliness_lost", c.liveliness_lost},
-                       {"scaled_cycles", c.scaled_cycles},
-                       {"dpk_cold", c.dpk_cold},
-                       {"dpk_failures", c.dpk_failures},
-                       {"distribution_failures", c.distribution_failures},
-                       {"encoder_faults", c.encoder_faults},
-                       {"device_faults", c.device_faults},
-                       {"device_write_errors", c.device_write_errors},
-                       {"transitions", c.transitions},
-                       {"commands", c.commands},
-                       {"commands_refused", c.commands_refused},
-                       {"stalls", c.stalls},
-                       {"events_dropped", c.events_dropped}};
+      j["timing"] = common::msg_json::to_json(s.timing);
+      j["counters"] = common::msg_json::to_json(s.counters);
       json sources = json::array();
       for (std::uint32_t i = 0; i < s.source_count; ++i) {
         const msg::SourceState& src = s.sources[i];

@@ -43,7 +43,7 @@
 #include <type_traits>
 #include <vector>
 
-#include "msg_json.hpp"
+#include "cdhd/common/msg_json.hpp"
 
 namespace {
 
@@ -51,7 +51,7 @@ namespace cc = cdhd::common;
 namespace topics = cdhd::common::topics;
 namespace fdds = eprosima::fastdds::dds;
 namespace rtps = eprosima::fastrtps::rtps;
-using cdhd::topic_tool::Json;
+using cdhd::common::msg_json::Json;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kExitOk = 0;
@@ -495,7 +495,7 @@ ReadResult read_topic(const Common& c, const std::string& topic, double duration
     using W = typename decltype(tag)::Wire;
     cc::ReaderOptions<W> options;
     options.on_sample = [&](const typename cc::WireTraits<W>::Plain& s, std::size_t slot) {
-      on_sample(cdhd::topic_tool::to_json(s), slot, s.header.seq);
+      on_sample(cdhd::common::msg_json::to_json(s), slot, s.header.seq);
     };
     cc::Reader<W> reader(participant, topic, tool_reader_profile<W>(), options);
     const auto start = Clock::now();

@@ -1,6 +1,7 @@
 #pragma once
 // The plain messages (cdhd/common/messages.hpp) as JSON, each key carrying its unit (SI:
-// m, rad, N, N*m, s, ns): what `cdhd topic echo` prints, one line per sample.
+// m, rad, N, N*m, s, ns): what `cdhd topic echo` prints, one line per sample, and the
+// monitor's stream reuses. Header-only: the includer links nlohmann_json.
 
 #include <array>
 #include <cdhd/common/messages.hpp>
@@ -8,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace cdhd::topic_tool {
+namespace cdhd::common::msg_json {
 
 using Json = nlohmann::ordered_json;
 namespace msg = cdhd::common::msg;
@@ -95,6 +96,37 @@ inline Json to_json(const msg::RobotWrench& w) {
   return j;
 }
 
+inline Json to_json(const msg::LoopTiming& t) {
+  return Json{{"rate_hz", t.rate_hz},
+              {"cycles", t.cycles},
+              {"overruns", t.overruns},
+              {"skipped_periods", t.skipped_periods},
+              {"period_jitter_p50_us", t.period_jitter_p50_us},
+              {"period_jitter_p99_us", t.period_jitter_p99_us},
+              {"period_jitter_max_us", t.period_jitter_max_us},
+              {"cycle_time_max_us", t.cycle_time_max_us}};
+}
+
+inline Json to_json(const msg::LoopCounters& c) {
+  return Json{{"cycles", c.cycles},
+              {"poses", c.poses},
+              {"rejected_samples", c.rejected_samples},
+              {"deadline_misses", c.deadline_misses},
+              {"liveliness_lost", c.liveliness_lost},
+              {"scaled_cycles", c.scaled_cycles},
+              {"dpk_cold", c.dpk_cold},
+              {"dpk_failures", c.dpk_failures},
+              {"distribution_failures", c.distribution_failures},
+              {"encoder_faults", c.encoder_faults},
+              {"device_faults", c.device_faults},
+              {"device_write_errors", c.device_write_errors},
+              {"transitions", c.transitions},
+              {"commands", c.commands},
+              {"commands_refused", c.commands_refused},
+              {"stalls", c.stalls},
+              {"events_dropped", c.events_dropped}};
+}
+
 inline Json to_json(const msg::DeviceStatus& s) {
   Json j;
   header(j, s.header);
@@ -125,33 +157,8 @@ inline Json to_json(const msg::DeviceStatus& s) {
                            {"round_trip_us", q.round_trip_us}});
   }
   j["sources"] = sources;
-  const msg::LoopTiming& t = s.timing;
-  j["timing"] = Json{{"rate_hz", t.rate_hz},
-                     {"cycles", t.cycles},
-                     {"overruns", t.overruns},
-                     {"skipped_periods", t.skipped_periods},
-                     {"period_jitter_p50_us", t.period_jitter_p50_us},
-                     {"period_jitter_p99_us", t.period_jitter_p99_us},
-                     {"period_jitter_max_us", t.period_jitter_max_us},
-                     {"cycle_time_max_us", t.cycle_time_max_us}};
-  const msg::LoopCounters& c = s.counters;
-  j["counters"] = Json{{"cycles", c.cycles},
-                       {"poses", c.poses},
-                       {"rejected_samples", c.rejected_samples},
-                       {"deadline_misses", c.deadline_misses},
-                       {"liveliness_lost", c.liveliness_lost},
-                       {"scaled_cycles", c.scaled_cycles},
-                       {"dpk_cold", c.dpk_cold},
-                       {"dpk_failures", c.dpk_failures},
-                       {"distribution_failures", c.distribution_failures},
-                       {"encoder_faults", c.encoder_faults},
-                       {"device_faults", c.device_faults},
-                       {"device_write_errors", c.device_write_errors},
-                       {"transitions", c.transitions},
-                       {"commands", c.commands},
-                       {"commands_refused", c.commands_refused},
-                       {"stalls", c.stalls},
-                       {"events_dropped", c.events_dropped}};
+  j["timing"] = to_json(s.timing);
+  j["counters"] = to_json(s.counters);
   return j;
 }
 
@@ -198,4 +205,4 @@ inline Json to_json(const msg::NodeStatus& s) {
   return j;
 }
 
-}  // namespace cdhd::topic_tool
+}  // namespace cdhd::common::msg_json
