@@ -189,7 +189,7 @@ Json volume_json(const VolumeResult& r, const VolumeOptions& o, const Orientatio
   j["rays_with_gap"] = r.rays_with_gap;
   j["gaps"] = std::move(gaps);
   j["evaluations"] = r.evaluations;
-  j["seconds"] = r.seconds;
+  j["elapsed_s"] = r.seconds;
   return j;
 }
 
@@ -213,16 +213,17 @@ Json corners_json(const CornerMargins& cm) {
 }
 
 Json boundaries_json(const CentralBoundaries& b) {
-  static const char* names[7] = {"x_mm",        "y_mm",        "z_mm",   "theta_x_deg",
-                                 "theta_y_deg", "theta_z_deg", "rho_deg"};
+  // One object per coordinate; every number carries its unit in its own key.
+  static const char* names[7] = {"x", "y", "z", "theta_x", "theta_y", "theta_z", "rho"};
   Json o;
   o["centre_inside"] = b.centre_inside;
   for (int k = 0; k < 7; ++k) {
     const double s = k < 3 ? 1.0 : 1.0 / kDeg;
+    const std::string unit = k < 3 ? "_mm" : "_deg";
     const auto& ax = b.axes[static_cast<std::size_t>(k)];
     Json a;
-    a["lower"] = b.lower(k) * s;
-    a["upper"] = b.upper(k) * s;
+    a["lower" + unit] = b.lower(k) * s;
+    a["upper" + unit] = b.upper(k) * s;
     a["lower_at_limit"] = ax.lower.reached_limit;
     a["upper_at_limit"] = ax.upper.reached_limit;
     a["gap"] = ax.lower.gap || ax.upper.gap;
@@ -324,6 +325,18 @@ std::string describe(const Vec3& x) {
   return os.str();
 }
 
+/// The warnings for a centre outside, one wording for every subcommand: `which` is "useful" or
+/// "translational".
+std::string centre_outside_volume(const Vec3& centre, const std::string& which) {
+  return "the centre " + describe(centre) + " is outside the " + which +
+         " workspace; volume 0 (see `cdhd workspace corners`)";
+}
+
+std::string centre_outside_full(const Vec3& centre, WorkspaceCriterion criterion) {
+  return "the centre pose at " + describe(centre) + " is outside the full workspace (criterion " +
+         to_string(criterion) + "); no central boundaries";
+}
+
 template <typename F>
 void guarded(F&& f) {
   try {
@@ -354,19 +367,22 @@ void run_volume(const VolumeArgs& a) {
   j["geometry"] = geometry_json(c.g);
   j["volume"] = volume_json(v, c.vol, r);
   if (!v.centre_inside) {
-    centre_outside(j, "the centre " + describe(c.centre) +
-                          " is outside this workspace; volume 0 (see `cdhd workspace corners`)");
+    centre_outside(j,
+                   centre_outside_volume(c.centre, a.translational ? "translational" : "useful"));
   }
   if (!a.csv.empty()) write_boundary_csv(a.csv, v);
   if (!a.ply.empty() || !a.png.empty()) {
     const std::string ply = a.ply.empty() ? a.png + ".ply" : a.ply;
     write_boundary_ply(ply, v);
     if (!a.png.empty()) {
+      // The picture's input has the report's shape: the geometry and the volume under its label.
+      const std::string label = a.translational ? "translational" : "useful";
       const std::string summary = a.png + ".json";
-      Json s;
-      s["geometry"] = geometry_json(c.g);
+      Json s = header(c);
+      s["geometry"] = j["geometry"];
+      s[label] = j["volume"];
       write_text(summary, to_text(s) + "\n");
-      plot(summary, {{a.translational ? "translational" : "useful", ply}}, a.png);
+      plot(summary, {{label, ply}}, a.png);
     }
   }
   finish(j, v.centre_inside ? kExitOk : kExitNotOk, a.json);
@@ -392,17 +408,9 @@ void run_report(const CommonArgs& ca, const std::string& out_dir, bool pictures)
   j["corners"] = corners_json(corner_margins(c.g, c.centre, c.ranges, c.def, c.criterion));
   j["central_boundaries"] = boundaries_json(b);
   j["orientation_boxes"] = boxes_json(c);
-  const std::string at = "the centre " + describe(c.centre);
-  if (!useful.centre_inside) {
-    centre_outside(j, at + " is outside the useful workspace; useful volume 0 (see `corners`)");
-  }
-  if (!trans.centre_inside) {
-    centre_outside(j, at + " is outside the translational workspace; translational volume 0");
-  }
-  if (!b.centre_inside) {
-    centre_outside(j, "the centre pose at " + describe(c.centre) +
-                          " is outside the full workspace; no central boundaries");
-  }
+  if (!useful.centre_inside) centre_outside(j, centre_outside_volume(c.centre, "useful"));
+  if (!trans.centre_inside) centre_outside(j, centre_outside_volume(c.centre, "translational"));
+  if (!b.centre_inside) centre_outside(j, centre_outside_full(c.centre, c.criterion));
   const bool inside = useful.centre_inside && trans.centre_inside && b.centre_inside;
   finish(j, inside ? kExitOk : kExitNotOk, base + "summary.json");
   if (pictures) {
@@ -487,7 +495,7 @@ void run_design(const DesignArgs& a) {
   j["generations"] = r.search.generations;
   j["runs"] = r.search.runs;
   j["stopped_by_time"] = r.search.stopped_by_time;
-  j["seconds"] = r.search.seconds;
+  j["elapsed_s"] = r.search.seconds;
   j["geometry"] = geometry_json(g);
   finish(j, kExitOk);
 }
@@ -529,9 +537,7 @@ void add_workspace_commands(CLI::App& app) {
       j["centre_pose_mm_deg"] = json_vec(cp);
       j.update(boundaries_json(b));
       if (!b.centre_inside) {
-        centre_outside(j, "the centre pose at " + describe(c.centre) +
-                              " is outside the full workspace (criterion " +
-                              to_string(c.criterion) + ")");
+        centre_outside(j, centre_outside_full(c.centre, c.criterion));
       }
       finish(j, b.centre_inside ? kExitOk : kExitNotOk);
     });

@@ -261,7 +261,7 @@ std::ofstream open_out(const std::string& path) {
 
 void write_boundary_csv(const std::string& path, const VolumeResult& r) {
   std::ofstream f = open_out(path);
-  f << "ray,ux,uy,uz,x,y,z,distance,limit,reached_limit,gap,reentry\n";
+  f << "ray,ux,uy,uz,x_mm,y_mm,z_mm,distance_mm,limit_mm,reached_limit,gap,reentry_mm\n";
   for (std::size_t i = 0; i < r.rays.size(); ++i) {
     const auto& ray = r.rays[i];
     const Vec3 p = ray.point(r.centre);
