@@ -68,6 +68,8 @@ endif()
 # The `cdhd` tool end to end.
 add_test(NAME cdhd_model_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_model_cli.sh $<TARGET_FILE:cdhd>)
 add_test(NAME cdhd_workspace_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_workspace_cli.sh $<TARGET_FILE:cdhd>)
+add_test(NAME cdhd_workspace_pictures COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_workspace_pictures.sh $<TARGET_FILE:cdhd>)
+set_tests_properties(cdhd_workspace_pictures PROPERTIES SKIP_RETURN_CODE 77)
 
 # CAN: cdhd-master against cdhd-drive-sim over CAN-over-UDP; the drives react to a killed or
 # frozen master on their own (docs/can.md).

@@ -191,12 +191,8 @@ def place_labels(fig, ax, points_px, texts, outward_from, fontsize=8, avoid_px=(
     return boxes, left
 
 
-def info_text(summary, meshes):
-    lines = [volume_line(label, summary.get(label)) for label, _ in meshes]
-    crit = summary.get("criterion")
-    if crit:
-        lines.append("criterion %s, wrench %s" % (crit, summary.get("wrench_definition", "?")))
-    return "\n".join(lines)
+def all_texts(fig):
+    return sorted({t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text()})
 
 
 # ---- footprint -----------------------------------------------------------------------------
@@ -257,14 +253,15 @@ def footprint(summary, geo, meshes, out, layout):
             texts.append("Q%d" % (g[0] + 1))
         else:
             g = sorted(g, key=lambda j: -anchors[j, 2])
-            texts.append("\n".join("Q%d z %+.0f" % (j + 1, anchors[j, 2]) for j in g))
+            texts.append("\n".join("Q%d z %+.0f mm" % (j + 1, anchors[j, 2]) for j in g))
         points.append(px[g[0]])
     mid = ax.transData.transform([0.5 * (x0 + x1), 0.5 * (y0 + y1)])
     centre_px = ax.transData.transform([centre[0], centre[1]])
     boxes, left = place_labels(fig, ax, points, texts, mid, avoid_px=[centre_px])
     fig.savefig(out, dpi=DPI)
+    layout[out] = {"labels": texts, "boxes_px": boxes, "overlaps": left, "texts": all_texts(fig),
+                   "size_px": [int(fig.bbox.width), int(fig.bbox.height)]}
     plt.close(fig)
-    layout[out] = {"labels": texts, "boxes_px": boxes, "overlaps": left}
 
 
 # ---- 3D ------------------------------------------------------------------------------------
@@ -403,9 +400,10 @@ def view_3d(summary, geo, meshes, out, layout):
     boxes, left = place_labels(fig, ax, px, ["Q%d" % (j + 1) for j in range(len(anchors))], mid,
                                avoid_px=cpx)
     fig.savefig(out, dpi=DPI)
-    plt.close(fig)
     layout[out] = {"labels": ["Q%d" % (j + 1) for j in range(len(anchors))], "boxes_px": boxes,
-                   "overlaps": left, "zoom": zoom[0] if zoom else None}
+                   "overlaps": left, "zoom": zoom[0] if zoom else None, "texts": all_texts(fig),
+                   "size_px": [int(fig.bbox.width), int(fig.bbox.height)]}
+    plt.close(fig)
 
 
 def main():
