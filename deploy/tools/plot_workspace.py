@@ -191,6 +191,16 @@ def place_labels(fig, ax, points_px, texts, outward_from, fontsize=8, avoid_px=(
     return boxes, left
 
 
+def outside_note(fig, summary, meshes, y):
+    """A red line under the title when the centre is outside a mesh's workspace."""
+    out = [label for label, _ in meshes if not (summary.get(label) or {}).get("centre_inside", True)]
+    if out:
+        c = summary["geometry"]["centre_mm"]
+        fig.text(0.5, y, "the centre (%g, %g, %g) mm is outside the %s workspace%s: volume 0"
+                 % (c[0], c[1], c[2], " and the ".join(out), "s" if len(out) > 1 else ""),
+                 ha="center", va="top", fontsize=9, color=OPEN_FRONT)
+
+
 def all_texts(fig):
     return sorted({t.get_text() for t in fig.findobj(matplotlib.text.Text) if t.get_text()})
 
@@ -201,7 +211,7 @@ def footprint(summary, geo, meshes, out, layout):
     anchors = np.array(geo["anchors_mm"], dtype=float)
     centre = geo["centre_mm"]
     fig = plt.figure(figsize=(7.2, 8.4), dpi=DPI)
-    ax = fig.add_axes([0.10, 0.24, 0.86, 0.70])
+    ax = fig.add_axes([0.10, 0.225, 0.86, 0.69])
     x0, x1, y0, y1 = lo[0], hi[0], lo[1], hi[1]
     ax.plot([x0, x0, x1, x1], [y0, y1, y1, y0], "k-", lw=1.8)  # side and back panels
     ax.plot([x0, x1], [y0, y0], ls=(0, (5, 3)), color=OPEN_FRONT, lw=1.8)  # open front
@@ -229,6 +239,7 @@ def footprint(summary, geo, meshes, out, layout):
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_title("%s: workspace seen from above" % geo.get("name", ""))
+    outside_note(fig, summary, meshes, 0.985)
     fig.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.04, 0.01), fontsize=8,
                frameon=False)
     crit = summary.get("criterion")
@@ -319,7 +330,7 @@ def view_3d(summary, geo, meshes, out, layout):
     if candidates and extent(candidates[0][1][0]) < 0.3 * frame_extent:
         zoom = candidates[0]
     fig = plt.figure(figsize=(13.0 if zoom else 7.5, 7.4), dpi=DPI)
-    ax = fig.add_axes([0.0, 0.12, 0.56 if zoom else 1.0, 0.80], projection="3d")
+    ax = fig.add_axes([0.0, 0.12, 0.56 if zoom else 1.0, 0.77], projection="3d")
     clean_panes(ax)
     ax.computed_zorder = False  # draw in order: frame, translucent outer mesh, inner mesh, points
     frame_3d(ax, lo, hi)
@@ -342,15 +353,17 @@ def view_3d(summary, geo, meshes, out, layout):
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
-    ax.set_title("in the frame (translucent: translational; opaque: useful)" if len(meshes) > 1
-                 else "in the frame", fontsize=10)
+    fig.text(0.28 if zoom else 0.5, 0.905,
+             "in the frame (translucent: translational; opaque: useful)" if len(meshes) > 1
+             else "in the frame", ha="center", va="top", fontsize=10)
     handles += [Line2D([], [], color="k", lw=0.9, label="frame: left, back, right panels"),
                 Line2D([], [], color=OPEN_FRONT, ls=(0, (5, 3)), lw=1.4,
                        label="open front (y = %g mm): no panel, the operator reaches in" % lo[1]),
                 Line2D([], [], color="k", marker="^", ls="none", label="frame points Q1..Q8"),
                 Line2D([], [], color="k", marker="+", ms=10, ls="none",
                        label="centre (%g, %g, %g) mm" % tuple(centre))]
-    fig.suptitle("%s: workspace" % geo.get("name", ""), fontsize=13)
+    fig.suptitle("%s: workspace" % geo.get("name", ""), fontsize=13, y=0.985)
+    outside_note(fig, summary, meshes, 0.945)
     fig.legend(handles=handles, loc="lower left", bbox_to_anchor=(0.02, 0.0), fontsize=8,
                frameon=False, ncol=2 if zoom else 1)
     crit = summary.get("criterion")
@@ -360,7 +373,7 @@ def view_3d(summary, geo, meshes, out, layout):
 
     if zoom:
         label, (v, faces) = zoom
-        az = fig.add_axes([0.55, 0.12, 0.44, 0.80], projection="3d")
+        az = fig.add_axes([0.55, 0.12, 0.44, 0.77], projection="3d")
         clean_panes(az)
         vol = summary.get(label) or {}
         k = [m[0] for m in meshes].index(label)
@@ -391,7 +404,7 @@ def view_3d(summary, geo, meshes, out, layout):
         title = "%s workspace alone, zoomed" % label
         if vol.get("volume_mm3"):
             title += ": %s mm³" % fmt_si(vol["volume_mm3"])
-        az.set_title(title, fontsize=10)
+        fig.text(0.77, 0.905, title, ha="center", va="top", fontsize=10)
 
     fig.canvas.draw()
     px = project(ax, anchors)

@@ -378,9 +378,9 @@ void run_volume(const VolumeArgs& a) {
       // The picture's input has the report's shape: the geometry and the volume under its label.
       const std::string label = a.translational ? "translational" : "useful";
       const std::string summary = a.png + ".json";
-      Json s = header(c);
-      s["geometry"] = j["geometry"];
-      s[label] = j["volume"];
+      Json s = j;
+      s[label] = std::move(s["volume"]);
+      s.erase("volume");
       write_text(summary, to_text(s) + "\n");
       plot(summary, {{label, ply}}, a.png);
     }
