@@ -298,7 +298,10 @@ def frame_3d(ax, lo, hi):
 def clean_panes(ax):
     for a in (ax.xaxis, ax.yaxis, ax.zaxis):
         a.set_pane_color((1, 1, 1, 0))
-        a._axinfo["grid"]["color"] = (0.85, 0.85, 0.85, 1)
+        try:
+            a._axinfo["grid"]["color"] = (0.85, 0.85, 0.85, 1)
+        except (AttributeError, KeyError, TypeError):  # private in matplotlib; cosmetic only
+            pass
 
 
 def add_mesh(ax, v, faces, c, alpha, edges):

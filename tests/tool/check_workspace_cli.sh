@@ -133,6 +133,15 @@ for a in ("useful", "translational"):
 keys "$tmp/best/summary.json"
 head -1 "$tmp/best/useful.csv" | grep -qx 'ray,ux,uy,uz,x_mm,y_mm,z_mm,distance_mm,limit_mm,reached_limit,gap,reentry_mm' ||
   { echo "useful.csv: header without units" >&2; exit 1; }
+"$py" - "$tmp/best/useful.csv" "$tmp/best/translational.csv" <<'PY'
+import csv, math, sys
+for f in sys.argv[1:]:
+    rows = list(csv.DictReader(open(f)))
+    assert len(rows) == 66, (f, len(rows))  # n = 4: 4n^2 + 2 rays
+    for r in rows:
+        assert all(math.isfinite(float(v)) for v in r.values()), (f, r)
+        assert 0 < float(r["distance_mm"]) <= float(r["limit_mm"]) + 1e-6, (f, r)
+PY
 for f in useful.csv useful.ply translational.csv translational.ply; do
   [ -s "$tmp/best/$f" ] || { echo "report: $f missing" >&2; exit 1; }
 done
