@@ -15,7 +15,12 @@ foreach(node mapper robot_sim virtual_env)
   add_executable(${exe} apps/cdhd_${node}.cpp)
   target_link_libraries(${exe} PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
 endforeach()
-install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env
+# cdhd-bench: latency and dropout of each path (echo, virtual env, mapper -> robot) against
+# Cyclone DDS ddsperf ping-pong; it starts the nodes above from its own directory.
+add_executable(cdhd-bench apps/cdhd_bench.cpp)
+target_link_libraries(cdhd-bench PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_dependencies(cdhd-bench cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env)
+install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env cdhd-bench
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
 # The mapper's and the robot's shipped configs, beside the other deploy files

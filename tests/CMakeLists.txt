@@ -45,12 +45,6 @@ if(TARGET cdhd_master_tests)
   add_dependencies(cdhd_master_tests cdhd-master cdhd-echo)
 endif()
 
-# cdhd-bench-rtt: pose -> force round trip through cdhd-echo against Cyclone ddsperf (a tool
-# with its own command line, not a Google Benchmark).
-add_executable(cdhd-bench-rtt bench/cdhd_bench_rtt.cpp)
-target_link_libraries(cdhd-bench-rtt PRIVATE cdhd_remote CLI11::CLI11)
-add_dependencies(cdhd-bench-rtt cdhd-echo)
-
 # Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
 foreach(src ${bench_sources})
@@ -92,6 +86,12 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   add_test(NAME cdhd_echo_master_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_echo_master_loss.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
+endif()
+# cdhd-bench over each path (echo, env, mapper -> robot) with the ddsperf floor: the summary
+# and CSVs are consistent (docs/dds.md).
+if(TARGET cdhd-bench)
+  add_test(NAME cdhd_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_bench.sh $<TARGET_FILE:cdhd-bench>)
+  set_tests_properties(cdhd_bench PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 # The topic tools and the state console against a real master and echo (docs/tools.md).
 if(TARGET cdhd-topic AND TARGET cdhd-master AND TARGET cdhd-echo)

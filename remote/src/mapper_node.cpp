@@ -150,6 +150,7 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
       answer_pending_ = true;
       pending_answer_seq_ = pose_.header.seq;
       pending_answer_stamp_ = pose_.header.stamp_ns;
+      master_stamp_ns_ = pose_.header.stamp_ns;
     }
   }
   if (robot_pose_reader_->read(robot_pose_)) {
@@ -169,6 +170,7 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
                    robot_wrench_, static_cast<std::int64_t>(
                                       robot_wrench_reader_->slot_status(0).last_receive_ns))) {
       robot_wrenches_.fetch_add(1, std::memory_order_relaxed);
+      robot_command_seq_ = robot_wrench_.command_seq;
     }
   }
 
@@ -179,13 +181,17 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
     servo_cp_.position = out_.position;
     servo_cp_.orientation = out_.orientation;
     servo_cp_.jaw = out_.jaw;
-    servo_cp_writer_->post(servo_cp_);
+    const std::uint64_t seq = servo_cp_writer_->post(servo_cp_);
+    origin_[seq % kOriginRing] = {seq, master_stamp_ns_};
     commands_.fetch_add(1, std::memory_order_relaxed);
   }
   if (answer_pending_) {  // one answer per new master pose, echoing it
     answer_cmd_.header = {};
     answer_cmd_.pose_seq = pending_answer_seq_;
     answer_cmd_.pose_stamp_ns = pending_answer_stamp_;
+    const OriginEntry& o = origin_[robot_command_seq_ % kOriginRing];
+    answer_cmd_.origin_stamp_ns =
+        (robot_command_seq_ != 0 && o.servo_seq == robot_command_seq_) ? o.pose_stamp_ns : 0;
     answer_cmd_.force = out_.force;
     answer_cmd_.torque = out_.torque;
     answer_cmd_.grasp_moment = out_.grasp_moment;

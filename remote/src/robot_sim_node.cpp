@@ -176,6 +176,8 @@ void RobotNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexce
       command_.orientation = sample_.orientation;
       command_.jaw = sample_.jaw;
       command_rx_ns_ = static_cast<std::int64_t>(command_reader_->slot_status(0).last_receive_ns);
+      applied_seq_ = sample_.header.seq;
+      applied_stamp_ns_ = sample_.header.stamp_ns;
       command_age_.add(static_cast<std::int64_t>(common::wire_clock_ns()) -
                        static_cast<std::int64_t>(sample_.header.stamp_ns));
       commands_.fetch_add(1, std::memory_order_relaxed);
@@ -195,11 +197,15 @@ void RobotNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexce
   pose_out_.position = meas_.position;
   pose_out_.orientation = meas_.orientation;
   pose_out_.jaw = meas_.jaw;
+  pose_out_.command_seq = applied_seq_;  // the servo_cp this state answers (end-to-end timing)
+  pose_out_.command_stamp_ns = applied_stamp_ns_;
   pose_writer_->post(pose_out_);
   wrench_out_.header = {};
   wrench_out_.force = meas_.force;
   wrench_out_.torque = meas_.torque;
   wrench_out_.jaw_effort = meas_.jaw_effort;
+  wrench_out_.command_seq = applied_seq_;
+  wrench_out_.command_stamp_ns = applied_stamp_ns_;
   wrench_writer_->post(wrench_out_);
   published_.fetch_add(1, std::memory_order_relaxed);
 

@@ -77,6 +77,7 @@ TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
   cmd.source_id = 42;
   cmd.pose_seq = 1234;
   cmd.pose_stamp_ns = 5678;
+  cmd.origin_stamp_ns = 4321;
   cmd.force = {1.5, -2.5, 3.5};
   cmd.torque = {0.25, -0.125, 0.0625};
   cmd.grasp_moment = -0.03125;
@@ -89,6 +90,7 @@ TEST(DdsRoundTrip, ForceCommandArrivesInTheSlotOfItsSource) {
   EXPECT_EQ(got.header.seq, 1u);
   EXPECT_EQ(got.pose_seq, 1234u);
   EXPECT_EQ(got.pose_stamp_ns, 5678u);
+  EXPECT_EQ(got.origin_stamp_ns, 4321u);
   EXPECT_EQ(got.force, cmd.force);
   EXPECT_EQ(got.torque, cmd.torque);
   EXPECT_EQ(got.grasp_moment, cmd.grasp_moment);

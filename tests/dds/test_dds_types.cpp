@@ -71,6 +71,7 @@ TEST(DdsTypes, ForceCommandMapsEveryFieldAndKey) {
   f.header = {77, 78};
   f.pose_seq = 79;
   f.pose_stamp_ns = 80;
+  f.origin_stamp_ns = 81;
   fill(f.force, c);
   fill(f.torque, c);
   f.grasp_moment = c();
@@ -83,6 +84,8 @@ TEST(DdsTypes, ForceCommandMapsEveryFieldAndKey) {
   EXPECT_EQ(g.header.seq, 78u);
   EXPECT_EQ(g.pose_seq, 79u);
   EXPECT_EQ(g.pose_stamp_ns, 80u);
+  EXPECT_EQ(wire.origin_stamp_ns(), 81u);
+  EXPECT_EQ(g.origin_stamp_ns, 81u);
   EXPECT_EQ(g.force, f.force);
   EXPECT_EQ(g.torque, f.torque);
   EXPECT_EQ(g.grasp_moment, f.grasp_moment);
@@ -134,6 +137,8 @@ TEST(DdsTypes, RobotTypesMapEveryField) {
   fill(p.position, c);
   fill(p.orientation, c);
   p.jaw = c();
+  p.command_seq = 61;
+  p.command_stamp_ns = 62;
   cdhd::RobotPose pw;
   const msg::RobotPose q = round_trip(p, pw);
   EXPECT_EQ(q.header.seq, 6u);
@@ -141,6 +146,9 @@ TEST(DdsTypes, RobotTypesMapEveryField) {
   EXPECT_EQ(q.position, p.position);
   EXPECT_EQ(q.orientation, p.orientation);
   EXPECT_EQ(q.jaw, p.jaw);
+  EXPECT_EQ(pw.command_seq(), 61u);
+  EXPECT_EQ(q.command_seq, 61u);
+  EXPECT_EQ(q.command_stamp_ns, 62u);
 
   msg::RobotWrench w;
   w.header = {7, 8};
@@ -148,6 +156,8 @@ TEST(DdsTypes, RobotTypesMapEveryField) {
   fill(w.force, c);
   fill(w.torque, c);
   w.jaw_effort = c();
+  w.command_seq = 63;
+  w.command_stamp_ns = 64;
   cdhd::RobotWrench ww;
   const msg::RobotWrench v = round_trip(w, ww);
   EXPECT_EQ(v.header.stamp_ns, 7u);
@@ -155,6 +165,9 @@ TEST(DdsTypes, RobotTypesMapEveryField) {
   EXPECT_EQ(v.force, w.force);
   EXPECT_EQ(v.torque, w.torque);
   EXPECT_EQ(v.jaw_effort, w.jaw_effort);
+  EXPECT_EQ(ww.command_stamp_ns(), 64u);
+  EXPECT_EQ(v.command_seq, 63u);
+  EXPECT_EQ(v.command_stamp_ns, 64u);
 }
 
 TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {

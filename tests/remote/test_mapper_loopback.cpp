@@ -153,6 +153,15 @@ TEST(MapperRobotLoopback, RobotFollowsTheScaledPoseAndTheForceComesBack) {
   EXPECT_GT(f.pose_seq, 0u) << "answers a master pose";
   EXPECT_LE(f.pose_seq, master.writer.last_seq());
   EXPECT_GT(f.pose_stamp_ns, 0u);
+  // End to end through the robot: the robot state names the servo_cp it applied, the answer
+  // the master pose behind that servo_cp (no newer than the pose it answers).
+  EXPECT_GT(f.origin_stamp_ns, 0u) << "the robot chain names its origin pose";
+  EXPECT_LE(f.origin_stamp_ns, f.pose_stamp_ns);
+  ASSERT_TRUE(robot_pose.read(rp) || rp.header.seq > 0);
+  EXPECT_GT(rp.command_seq, 0u);
+  EXPECT_LE(rp.command_seq, mapper_node.servo_cp_writer_stats().posted);
+  EXPECT_GT(rp.command_stamp_ns, 0u);
+  EXPECT_LE(rp.command_stamp_ns, rp.header.stamp_ns) << "applied before it was measured";
   EXPECT_NEAR(f.force[0], 0.0, 0.05);
   EXPECT_NEAR(f.force[1], 0.0, 0.05);
   EXPECT_EQ(forces.find_slot(1), -1) << "only the mapper's key";

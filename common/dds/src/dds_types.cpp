@@ -117,6 +117,7 @@ void WireTraits<::cdhd::ForceCommand>::to_wire(const Plain& in, Wire& out) {
   to_wire_header(in.header, out.header());
   out.pose_seq(in.pose_seq);
   out.pose_stamp_ns(in.pose_stamp_ns);
+  out.origin_stamp_ns(in.origin_stamp_ns);
   out.force(in.force);
   out.torque(in.torque);
   out.grasp_moment(in.grasp_moment);
@@ -126,6 +127,7 @@ void WireTraits<::cdhd::ForceCommand>::from_wire(const Wire& in, Plain& out) {
   from_wire_header(in.header(), out.header);
   out.pose_seq = in.pose_seq();
   out.pose_stamp_ns = in.pose_stamp_ns();
+  out.origin_stamp_ns = in.origin_stamp_ns();
   out.force = in.force();
   out.torque = in.torque();
   out.grasp_moment = in.grasp_moment();
@@ -171,6 +173,8 @@ void WireTraits<::cdhd::RobotPose>::to_wire(const Plain& in, Wire& out) {
   out.position(in.position);
   out.orientation(in.orientation);
   out.jaw(in.jaw);
+  out.command_seq(in.command_seq);
+  out.command_stamp_ns(in.command_stamp_ns);
 }
 void WireTraits<::cdhd::RobotPose>::from_wire(const Wire& in, Plain& out) {
   from_wire_header(in.header(), out.header);
@@ -178,6 +182,8 @@ void WireTraits<::cdhd::RobotPose>::from_wire(const Wire& in, Plain& out) {
   out.position = in.position();
   out.orientation = in.orientation();
   out.jaw = in.jaw();
+  out.command_seq = in.command_seq();
+  out.command_stamp_ns = in.command_stamp_ns();
 }
 
 // RobotWrench
@@ -187,6 +193,8 @@ void WireTraits<::cdhd::RobotWrench>::to_wire(const Plain& in, Wire& out) {
   out.force(in.force);
   out.torque(in.torque);
   out.jaw_effort(in.jaw_effort);
+  out.command_seq(in.command_seq);
+  out.command_stamp_ns(in.command_stamp_ns);
 }
 void WireTraits<::cdhd::RobotWrench>::from_wire(const Wire& in, Plain& out) {
   from_wire_header(in.header(), out.header);
@@ -194,6 +202,8 @@ void WireTraits<::cdhd::RobotWrench>::from_wire(const Wire& in, Plain& out) {
   out.force = in.force();
   out.torque = in.torque();
   out.jaw_effort = in.jaw_effort();
+  out.command_seq = in.command_seq();
+  out.command_stamp_ns = in.command_stamp_ns();
 }
 
 // DeviceStatus

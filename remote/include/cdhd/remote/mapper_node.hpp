@@ -18,6 +18,7 @@
 // own servo_cp -> measured_cp round trip is not measurable without a field on measured_cp
 // naming the servo_cp it applied (see docs/remote.md).
 
+#include <array>
 #include <atomic>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/histogram.hpp>
@@ -132,6 +133,17 @@ class MapperNode final : public common::CyclicTask {
   std::uint64_t status_every_ = 20;
   std::uint64_t pending_answer_seq_ = 0, pending_answer_stamp_ = 0;
   bool answer_pending_ = false;
+  // servo_cp seq -> stamp of the newest master pose when that servo_cp was posted, so that
+  // an answer can say which pose the robot state behind its force answers
+  // (ForceCommand::origin_stamp_ns). Fixed ring: older servo_cp than kOriginRing cycles are
+  // not known (origin 0).
+  static constexpr std::size_t kOriginRing = 256;
+  struct OriginEntry {
+    std::uint64_t servo_seq = 0, pose_stamp_ns = 0;
+  };
+  std::array<OriginEntry, kOriginRing> origin_{};
+  std::uint64_t master_stamp_ns_ = 0;    // newest accepted master pose
+  std::uint64_t robot_command_seq_ = 0;  // servo_cp seq the newest robot wrench answers
 
   // Published to other threads (relaxed atomics, written by the loop).
   std::atomic<std::uint32_t> state_{0}, flags_{0};

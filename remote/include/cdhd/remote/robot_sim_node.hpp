@@ -102,6 +102,7 @@ class RobotNode final : public common::CyclicTask {
   common::msg::RobotPose sample_{};
   RobotCommand command_{};
   std::int64_t command_rx_ns_ = 0;
+  std::uint64_t applied_seq_ = 0, applied_stamp_ns_ = 0;  // servo_cp header last applied
   std::int64_t command_hold_ns_ = 0;
   std::int64_t last_ns_ = 0;
   bool command_lost_ = false;

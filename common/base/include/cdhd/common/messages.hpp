@@ -53,9 +53,10 @@ struct ForceCommand {
   SampleHeader header;
   std::uint64_t pose_seq = 0;
   std::uint64_t pose_stamp_ns = 0;
-  Vec3 force{};               // N
-  Vec3 torque{};              // N*m
-  double grasp_moment = 0.0;  // N*m
+  std::uint64_t origin_stamp_ns = 0;  // through a robot: the pose the robot state answers (0)
+  Vec3 force{};                       // N
+  Vec3 torque{};                      // N*m
+  double grasp_moment = 0.0;          // N*m
 };
 
 struct Contact {
@@ -81,6 +82,8 @@ struct RobotPose {
   Vec3 position{};
   Quat orientation{1.0, 0.0, 0.0, 0.0};
   double jaw = 0.0;
+  std::uint64_t command_seq = 0;       // measured_cp: seq of the servo_cp last applied (0)
+  std::uint64_t command_stamp_ns = 0;  // measured_cp: its stamp
 };
 
 /// <robot>/measured_cf.
@@ -90,6 +93,8 @@ struct RobotWrench {
   Vec3 force{};
   Vec3 torque{};
   double jaw_effort = 0.0;
+  std::uint64_t command_seq = 0;       // seq of the servo_cp last applied (0: none)
+  std::uint64_t command_stamp_ns = 0;  // its stamp
 };
 
 enum class SourceMode : std::uint32_t {

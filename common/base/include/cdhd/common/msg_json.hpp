@@ -52,6 +52,7 @@ inline Json to_json(const msg::ForceCommand& c) {
   j["source_id"] = c.source_id;
   j["pose_seq"] = c.pose_seq;
   j["pose_stamp_ns"] = c.pose_stamp_ns;
+  j["origin_stamp_ns"] = c.origin_stamp_ns;
   j["force_n"] = arr(c.force);
   j["torque_nm"] = arr(c.torque);
   j["grasp_moment_nm"] = c.grasp_moment;
@@ -83,6 +84,8 @@ inline Json to_json(const msg::RobotPose& p) {
   j["position_m"] = arr(p.position);
   j["orientation_wxyz"] = arr(p.orientation);
   j["jaw_rad"] = p.jaw;
+  j["command_seq"] = p.command_seq;
+  j["command_stamp_ns"] = p.command_stamp_ns;
   return j;
 }
 
@@ -93,6 +96,8 @@ inline Json to_json(const msg::RobotWrench& w) {
   j["force_n"] = arr(w.force);
   j["torque_nm"] = arr(w.torque);
   j["jaw_effort_nm"] = w.jaw_effort;
+  j["command_seq"] = w.command_seq;
+  j["command_stamp_ns"] = w.command_stamp_ns;
   return j;
 }
 
