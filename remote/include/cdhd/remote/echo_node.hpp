@@ -2,7 +2,7 @@
 // Minimal force source: answers every measured_cp pose with a servo_cf force command that
 // echoes the pose's seq and stamp. The wrench is a spring-damper to an anchor point plus a
 // constant offset, saturated in norm. Used as the test force source of the master tests
-// and as the round-trip peer of the benchmark (`cdhd-echo`, `cdhd-bench-rtt`).
+// and as the round-trip peer of the benchmark (`cdhd-echo`, `cdhd-bench`).
 //
 // The answer is computed and written on the Fast DDS thread that delivers the pose (no
 // extra thread hop): the round trip measures DDS, not a scheduler.
