@@ -238,7 +238,7 @@ std::vector<Far> start_far_end(const Settings& s, const std::string& path, const
     // The node's loop runs at the bench's rate: it answers the newest pose of each period.
     far.push_back(
         {"cdhd-virtual-env", spawn(with({s.bin_dir + "/cdhd-virtual-env", "--device", dev, "--name",
-                                         dev + "env", "--source-id", "3", "--rate", rate}),
+                                         dev + "_ve", "--source-id", "3", "--rate", rate}),
                                    dir + "/cdhd-virtual-env.log")});
   } else {
     // The shipped configs at the bench's rate; the mapper follows without the orientation
@@ -250,13 +250,13 @@ std::vector<Far> start_far_end(const Settings& s, const std::string& path, const
     mapper_cfg = set_yaml_key(mapper_cfg, "required", "false");
     write_text(dir + "/robot_sim.yaml", robot_cfg);
     write_text(dir + "/mapper.yaml", mapper_cfg);
-    const std::string robot = dev + "robot";
+    const std::string robot = dev + "_robot";
     far.push_back({"cdhd-robot-sim", spawn(with({s.bin_dir + "/cdhd-robot-sim", "--config",
                                                  dir + "/robot_sim.yaml", "--robot", robot}),
                                            dir + "/cdhd-robot-sim.log")});
     far.push_back({"cdhd-mapper", spawn(with({s.bin_dir + "/cdhd-mapper", "--config",
                                               dir + "/mapper.yaml", "--device", dev, "--robot",
-                                              robot, "--name", dev + "mapper", "--source-id", "2"}),
+                                              robot, "--name", dev + "_node", "--source-id", "2"}),
                                         dir + "/cdhd-mapper.log")});
   }
   return far;
@@ -272,7 +272,7 @@ void stop_far_end(std::vector<Far>& far, PathRun& run) {
 
 /// Runs one path: far end up, warm-up + measured poses, drain, far end down.
 void run_path(const Settings& s, PathRun& run, const std::string& dir) {
-  const std::string dev = "bench" + std::to_string(getpid()) + run.name;
+  const std::string dev = "bench" + std::to_string(getpid()) + "_" + run.name;
   std::vector<Far> far = start_far_end(s, run.name, dev, dir);
   const bool mapper = run.name == "mapper";
   try {
@@ -768,6 +768,7 @@ int main(int argc, char** argv) {
           fs::exists("/usr/bin/python3") ? std::string("/usr/bin/python3") : "python3";
       const std::string cmd =
           py + " '" + script + "' --dir '" + out_dir + "' --out '" + out_dir + "/bench.png'";
+      std::fflush(stdout);
       if (std::system(cmd.c_str()) != 0) {
         std::cerr << "cdhd-bench: --png: plot failed: " << cmd << "\n";
         return 1;
