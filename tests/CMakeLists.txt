@@ -115,6 +115,12 @@ if(TARGET cdhd-launch AND TARGET cdhd-master)
                                               ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
+# The master's summary, verdict against its budgets (exit 4), warnings and the wrong-unit
+# warnings of the CLIs (docs/master.md).
+if(TARGET cdhd-master AND TARGET cdhd-echo AND TARGET cdhd)
+  add_test(NAME cdhd_master_summary COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_summary.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(cdhd_master_summary PROPERTIES TIMEOUT 120 ${CDHD_DDS_TEST_PROPERTIES})
+endif()
 
 # The monitor page in headless Chromium against the simulated system (tests/tool).
 if(TARGET cdhd-monitor AND TARGET cdhd-master AND TARGET cdhd-echo)

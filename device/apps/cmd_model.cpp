@@ -38,9 +38,20 @@ Json geometry_json(const Geometry& g) {
   return j;
 }
 
+// Below these, millimetre values look like metres (a warning on stderr, not an error): a
+// cable length of a few mm, or a position within 1 mm of the origin on every axis.
+constexpr double kPlausibleLengthMm = 5.0;
+constexpr double kPlausiblePositionMm = 1.0;
+
+void warn_unit(const std::string& warning) {
+  if (!warning.empty()) std::cerr << "cdhd model: warning: " << warning << "\n";
+}
+
 /// A pose option: x, y, z within ±kMaxLengthMm, angles within ±360°.
 std::vector<double> parse_pose(const std::string& text, const std::string& option) {
   auto v = parse_numbers(text, 7, option, -kMaxLengthMm, kMaxLengthMm);
+  warn_unit(cdhd::common::millimetres_look_like_metres(
+      option + " x,y,z", std::span<const double>(v.data(), 3), kPlausiblePositionMm));
   for (int i = 3; i < 7; ++i) {
     if (std::abs(v[static_cast<std::size_t>(i)]) > 360.0) {
       throw std::invalid_argument(option + ": angle " +
@@ -81,6 +92,7 @@ int run_model(const ModelArgs& a) {
   int code = kExitOk;
   if (!a.lengths.empty()) {
     const auto v = parse_numbers(a.lengths, 8, "--lengths", 0.0, kMaxLengthMm);
+    warn_unit(cdhd::common::millimetres_look_like_metres("--lengths", v, kPlausibleLengthMm));
     const Vec8 q = Eigen::Map<const Vec8>(v.data());
     DpkResult r;
     DpkOptions opt;

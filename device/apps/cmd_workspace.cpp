@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/workspace_model.hpp"
@@ -119,6 +120,11 @@ Context make_context(const CommonArgs& a) {
   c.centre = c.g.spec().centre;
   if (!a.centre.empty()) {
     const auto x = parse_numbers(a.centre, 3, "--centre", -kMaxLengthMm, kMaxLengthMm);
+    // Millimetres: a centre within 1 mm of the origin on every axis was given in metres.
+    if (const std::string w = cdhd::common::millimetres_look_like_metres("--centre", x, 1.0);
+        !w.empty()) {
+      std::cerr << "cdhd workspace: warning: " << w << "\n";
+    }
     c.centre = Vec3(x[0], x[1], x[2]);
   }
   VolumeOptions base;

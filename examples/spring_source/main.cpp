@@ -3,6 +3,7 @@
 // handle to an anchor point. The cycle never touches DDS, allocates or locks: Reader::read
 // and Writer::post are wait-free (the DDS threads do the rest).
 #include <CLI/CLI.hpp>
+#include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
@@ -11,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <thread>
 
 namespace cc = cdhd::common;
@@ -65,6 +67,9 @@ int main(int argc, char** argv) {
   app.add_flag("--light-qos", light,
                "cdhd.stream.light profiles (the master's --stream-qos light)");
   CLI11_PARSE(app, argc, argv);
+  // SI lengths: an anchor beyond 2 m was most likely given in millimetres.
+  const std::string unit = cc::metres_look_like_millimetres("--anchor", anchor, 2.0);
+  if (!unit.empty()) std::fprintf(stderr, "spring_source: warning: %s\n", unit.c_str());
 
   cc::Participant participant(cc::participant_options(dds, "spring_source"));  // before the loop
   cc::ReaderOptions<cdhd::PoseGrasp> ropt;

@@ -36,6 +36,9 @@ namespace {
 using namespace cdhd::master;
 namespace common = cdhd::common;
 
+/// After this long without a matched peer, the master says so (with a hint).
+constexpr std::chrono::seconds kMatchHint{3};
+
 /// Source events are safety events, but a loaded host can produce many a second: each
 /// (source, kind) is logged at most once per second, with the count of those not logged since.
 class RateLimitedLog {
@@ -164,30 +167,94 @@ nlohmann::json extremes_json(const HapticLoop& loop) {
           {"max_force_step_n", x.max_force_step_n}};
 }
 
-/// Prints the final summary (and writes it as JSON when `json_path` is set).
-void summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds,
-               double rate_hz, double elapsed_s, const std::string& json_path) {
+nlohmann::json range_json(const HapticLoop::Range& r, std::uint64_t n) {
+  return {{"min", r.min}, {"mean", r.mean(n)}, {"max", r.max}};
+}
+
+/// The rendered wrench over the rendered cycles and the share of them the supervisor scaled.
+nlohmann::json rendered_json(const HapticLoop& loop) {
+  const HapticLoop::Extremes& x = loop.extremes();
+  const std::uint64_t n = x.rendered_cycles;
+  const std::uint64_t scaled = loop.counters().scaled_cycles;
+  return {{"enabled_cycles", x.enabled_cycles},
+          {"rendered_cycles", n},
+          {"force_n", range_json(x.force_n, n)},
+          {"moment_nm", range_json(x.moment_nm, n)},
+          {"grasp_moment_nm", range_json(x.grasp_nm, n)},
+          {"scaled_cycles", scaled},
+          {"scaled_share",
+           n > 0 ? static_cast<double>(std::min(scaled, n)) / static_cast<double>(n) : 0.0}};
+}
+
+nlohmann::json budgets_json(const RunBudgets& b) {
+  return {{"max_overruns", b.max_overruns},
+          {"max_overrun_fraction", b.max_overrun_fraction},
+          {"max_jitter_p99_us", b.max_jitter_p99_us},
+          {"max_deadline_misses_per_s", b.max_deadline_misses_per_s},
+          {"max_lost_fraction", b.max_lost_fraction},
+          {"max_superseded_fraction", b.max_superseded_fraction}};
+}
+
+/// Where and how the master talks DDS, for the hints of the warnings.
+struct DdsContext {
+  std::string device_name;
+  int domain = 0;
+  std::string profile;
+  std::string stream_qos;
+};
+
+std::string nothing_matched_hint(const DdsContext& c) {
+  return fmt::format(
+      "check that the peers use device name '{}' (this master's --device-name; cdhd-echo "
+      "--device), domain {} (--domain) and a participant profile that can reach this one's "
+      "('{}', stream QoS {}: a light peer needs --stream-qos light here); `cdhd topic info "
+      "{}/measured_cp --domain {}` shows what is matched and why not",
+      c.device_name, c.domain, c.profile, c.stream_qos, c.device_name, c.domain);
+}
+
+/// How the run ended, for the summary ("duration elapsed", "SIGINT", "SIGTERM").
+struct RunEnd {
+  std::string ended_by;
+  bool ever_matched = false;  // a reader of measured_cp or a writer of servo_cf at any time
+};
+
+/// Prints the final summary (and writes it as JSON when `json_path` is set). Returns true
+/// when every budget was met.
+bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const DdsIo* dds,
+               const DdsContext& ctx, const RunBudgets& budgets, double rate_hz, double elapsed_s,
+               const RunEnd& end, const std::string& json_path) {
   const common::LoopThreadStats& t = thread.stats();
   const msg::LoopCounters& c = loop.counters();
+  const HapticLoop::Extremes& x = loop.extremes();
+  const std::vector<TopicCounters> traffic = dds ? dds->traffic() : std::vector<TopicCounters>{};
+  const TopicCounters* pose_topic = traffic.empty() ? nullptr : &traffic.front();
   nlohmann::json js = {{"version", common::version()},
                        {"rate_hz", rate_hz},
                        {"elapsed_s", elapsed_s},
+                       {"ended_by", end.ended_by},
                        {"cycles", t.cycles},
                        {"overruns", t.overruns},
                        {"skipped_periods", t.skipped_periods},
-                       {"poses_superseded", dds ? dds->poses_superseded() : 0},
                        {"jitter_us", percentiles_us(t.jitter)},
                        {"latency_us", percentiles_us(t.latency)},
                        {"compute_us", percentiles_us(t.compute)},
                        {"state", msg::to_string(loop.state())},
                        {"reason", msg::to_string(loop.reason())},
                        {"poses", c.poses},
+                       {"poses_superseded_before_sending", pose_topic ? pose_topic->superseded : 0},
+                       {"pose_handoff_depth", dds ? DdsIo::kPoseHandoffDepth : 0},
                        {"dpk_failures", c.dpk_failures},
                        {"scaled_cycles", c.scaled_cycles},
                        {"commands_refused", c.commands_refused},
                        {"stalls", c.stalls},
                        {"max_dip_force_n", loop.sources().max_dip_force_n()},
                        {"extremes", extremes_json(loop)},
+                       {"tension_range_n",
+                        {{"min", x.motor_min_n},
+                         {"max", x.motor_max_n},
+                         {"t_min", x.t_min_n},
+                         {"t_max", x.t_max_n}}},
+                       {"rendered", rendered_json(loop)},
                        {"sources", nlohmann::json::array()},
                        {"topics", nlohmann::json::array()}};
 
@@ -200,65 +267,137 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
       us(t.jitter.max()), us(t.latency.percentile(0.99)), us(t.compute.percentile(0.5)),
       us(t.compute.max()));
   spdlog::info(
-      "summary: final state {} ({}); poses {}, DPK failures {}, scaled cycles {}, "
-      "distribution failures {}, commands refused {}",
-      msg::to_string(loop.state()), msg::to_string(loop.reason()), c.poses, c.dpk_failures,
-      c.scaled_cycles, c.distribution_failures, c.commands_refused);
+      "summary: run ended: {}; final state {} (last transition: {}); poses {}, DPK failures "
+      "{}, distribution failures {}, commands refused {}",
+      end.ended_by, msg::to_string(loop.state()), msg::to_string(loop.reason()), c.poses,
+      c.dpk_failures, c.distribution_failures, c.commands_refused);
+  const nlohmann::json& r = js["rendered"];
   spdlog::info(
-      "summary: motor tensions in [{:.2f}, {:.2f}] N, all 18 in [{:.2f}, {:.2f}] N over {} "
-      "distributed cycles; rendered force max {:.2f} N, largest step between cycles {:.3f} N",
-      loop.extremes().motor_min_n, loop.extremes().motor_max_n, loop.extremes().all_min_n,
-      loop.extremes().all_max_n, loop.extremes().distributed_cycles, loop.extremes().max_force_n,
-      loop.extremes().max_force_step_n);
+      "summary: rendered over {} cycles ({} enabled): |F| min {:.3f} mean {:.3f} max {:.3f} N, "
+      "|M| min {:.4f} mean {:.4f} max {:.4f} N*m, grasp moment min {:.4f} mean {:.4f} max "
+      "{:.4f} N*m; scaled {} cycles ({:.1f} %)",
+      x.rendered_cycles, x.enabled_cycles, x.force_n.min, x.force_n.mean(x.rendered_cycles),
+      x.force_n.max, x.moment_nm.min, x.moment_nm.mean(x.rendered_cycles), x.moment_nm.max,
+      x.grasp_nm.min, x.grasp_nm.mean(x.rendered_cycles), x.grasp_nm.max, c.scaled_cycles,
+      100.0 * r["scaled_share"].get<double>());
+  spdlog::info(
+      "summary: commanded motor tensions in [{:.2f}, {:.2f}] N (bounds [{:.2f}, {:.2f}] N), all "
+      "18 in [{:.2f}, {:.2f}] N over {} distributed cycles; largest force step between cycles "
+      "{:.3f} N",
+      x.motor_min_n, x.motor_max_n, x.t_min_n, x.t_max_n, x.all_min_n, x.all_max_n,
+      x.distributed_cycles, x.max_force_step_n);
+
+  RunFigures figures;
+  figures.elapsed_s = elapsed_s;
+  figures.cycles = t.cycles;
+  figures.overruns = t.overruns;
+  figures.jitter_p99_us = us(t.jitter.percentile(0.99));
   const SourceArbiter& sources = loop.sources();
   for (int i = 0; i < sources.count(); ++i) {
     const msg::SourceState& s = sources.state(i);
-    const RttHistogram& r = sources.rtt(i);
+    const RttHistogram& rtt = sources.rtt(i);
     const SourceConfig& cfg = sources.config(i);
     spdlog::info(
-        "summary: source '{}' (id {}): accepted {}, rejected {}, superseded {}, deadline "
-        "misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, "
-        "max {:.1f} us",
-        cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.deadline_missed, s.weight,
-        r.count(), us(r.percentile(0.5)), us(r.percentile(0.9)), us(r.percentile(0.99)),
-        us(r.max()));
+        "summary: source '{}' (id {}): accepted {}, rejected {}, superseded in the loop {}, "
+        "lost on the wire {}, deadline misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, "
+        "p90 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
+        cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.lost, s.deadline_missed, s.weight,
+        rtt.count(), us(rtt.percentile(0.5)), us(rtt.percentile(0.9)), us(rtt.percentile(0.99)),
+        us(rtt.max()));
     js["sources"].push_back({{"name", cfg.name},
                              {"id", cfg.id},
                              {"accepted", s.accepted},
                              {"rejected", s.rejected},
                              {"superseded", s.superseded},
+                             {"lost_on_wire", s.lost},
                              {"deadline_misses", s.deadline_missed},
                              {"writer_restarts", s.writer_restarts},
                              {"dip_cycles", sources.dip_cycles(i)},
-                             {"rtt_count", r.count()},
-                             {"rtt_us", percentiles_us(r)}});
+                             {"rtt_count", rtt.count()},
+                             {"rtt_us", percentiles_us(rtt)}});
+    // Every sample that arrived was accepted, rejected or superseded by a newer one.
+    figures.sources.push_back({cfg.name, s.accepted + s.rejected + s.superseded, s.lost});
   }
   if (dds != nullptr) {
     const std::vector<std::uint32_t> unknown = dds->unknown_source_ids();
     std::string ids;
     for (const std::uint32_t id : unknown) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
     spdlog::info(
-        "summary: device id {}; other masters on this device seen: {}; samples of unknown "
+        "summary: device id {}; other masters on this device seen: {}; samples of unconfigured "
         "source ids: {} (ids: {})",
         dds->device_id(), dds->foreign_masters_seen(), dds->unknown_sources(),
         ids.empty() ? "none" : ids);
     js["device_id"] = dds->device_id();
     js["foreign_masters"] = dds->foreign_masters_seen();
     js["unknown_sources"] = {{"samples", dds->unknown_sources()}, {"ids", unknown}};
-    for (const TopicCounters& tc : dds->traffic()) {
-      spdlog::info(
-          "summary: topic {}: sent {}, received {}, lost {}, deadline missed {}, matched {}",
-          tc.topic, tc.sent, tc.received, tc.lost, tc.deadline_missed, tc.matched);
-      js["topics"].push_back({{"topic", tc.topic},
-                              {"sent", tc.sent},
-                              {"received", tc.received},
-                              {"lost", tc.lost},
-                              {"deadline_missed", tc.deadline_missed}});
+    for (const TopicCounters& tc : traffic) {
+      if (tc.writer) {
+        spdlog::info(
+            "summary: topic {} (out): posted {}, sent {}, superseded before sending {}, write "
+            "failures {}, deadline missed {}, matched readers {}",
+            tc.topic, tc.posted, tc.sent, tc.superseded, tc.write_failures, tc.deadline_missed,
+            tc.matched);
+        js["topics"].push_back({{"topic", tc.topic},
+                                {"direction", "out"},
+                                {"posted", tc.posted},
+                                {"sent", tc.sent},
+                                {"superseded_before_sending", tc.superseded},
+                                {"write_failures", tc.write_failures},
+                                {"deadline_missed", tc.deadline_missed},
+                                {"matched", tc.matched}});
+      } else {
+        spdlog::info(
+            "summary: topic {} (in): received {}, lost on the wire {}, queue full {}, deadline "
+            "missed {}, matched writers {}",
+            tc.topic, tc.received, tc.lost_on_wire, tc.queue_full, tc.deadline_missed, tc.matched);
+        js["topics"].push_back({{"topic", tc.topic},
+                                {"direction", "in"},
+                                {"received", tc.received},
+                                {"lost_on_wire", tc.lost_on_wire},
+                                {"queue_full", tc.queue_full},
+                                {"deadline_missed", tc.deadline_missed},
+                                {"matched", tc.matched}});
+      }
+    }
+    if (pose_topic != nullptr) {
+      figures.poses_posted = pose_topic->posted;
+      figures.poses_superseded = pose_topic->superseded;
+      figures.streams.push_back({pose_topic->topic, pose_topic->deadline_missed});
+    }
+    for (int i = 0; i < sources.count(); ++i) {
+      figures.streams.push_back({"servo_cf[" + std::to_string(sources.config(i).id) + "] ('" +
+                                     sources.config(i).name + "')",
+                                 sources.state(i).deadline_missed});
     }
   }
+
+  // The verdict against the configured budgets.
+  const std::vector<BudgetCheck> checks = check_budgets(budgets, figures);
+  nlohmann::json jchecks = nlohmann::json::array();
+  nlohmann::json missed = nlohmann::json::array();
+  for (const BudgetCheck& b : checks) {
+    jchecks.push_back({{"budget", b.budget},
+                       {"what", b.what},
+                       {"value", b.value},
+                       {"limit", b.limit},
+                       {"ok", b.ok},
+                       {"why", b.why}});
+    if (!b.ok) missed.push_back(b.why);
+  }
+  const bool ok = missed.empty();
+  js["budgets"] = budgets_json(budgets);
+  js["verdict"] = {{"ok", ok}, {"missed", missed}, {"checks", jchecks}};
+  if (ok) {
+    spdlog::info("summary: verdict: every budget met ({} checks)", checks.size());
+  } else {
+    for (const auto& m : missed) spdlog::error("summary: budget missed: {}", m.get<std::string>());
+    spdlog::error("summary: verdict: {} of {} budget checks missed (exit {})", missed.size(),
+                  checks.size(), kExitBudgetMissed);
+  }
+
   // What a user would have wanted to be told (also in the JSON as "warnings").
   nlohmann::json warnings = nlohmann::json::array();
-  if (c.transitions == 0 && loop.state() != msg::OperatingStateKind::kEnabled) {
+  if (x.enabled_cycles == 0) {
     warnings.push_back(
         "the run ended without ever being enabled: no force was rendered (--enable, "
         "enable_on_start, or `cdhd state enable --device NAME`)");
@@ -271,6 +410,11 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                        " not in the config's sources were ignored (give the source a "
                        "configured --source-id, or add it under sources:)");
   }
+  if (dds != nullptr && !end.ever_matched) {
+    warnings.push_back("nothing matched during the run: no reader of " + ctx.device_name +
+                       "/measured_cp, no writer of " + ctx.device_name + "/servo_cf; " +
+                       nothing_matched_hint(ctx));
+  }
   for (const auto& w : warnings) spdlog::warn("summary: {}", w.get<std::string>());
   js["warnings"] = warnings;
   if (!json_path.empty()) {
@@ -278,6 +422,7 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
     out << js.dump(2) << "\n";
     if (!out) spdlog::error("cannot write the summary to {}", json_path);
   }
+  return ok;
 }
 
 }  // namespace
@@ -345,10 +490,15 @@ int main(int argc, char** argv) {
   app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
-  app.footer("\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
-             master_config_keys() + "\nThe sim backend's section:\n\n" +
-             cdhd::device::sim_config_keys() + "\nThe can backend's section (docs/can.md):\n\n" +
-             cdhd::device::can_config_keys());
+  app.footer(
+      "\nExit codes: 0 the run ended (duration, SIGINT or SIGTERM) and met every budget; 1 an "
+      "error; 2 a config error (a bad command line: 100 and above); 3 --wait-sources: the sources "
+      "did not match or "
+      "deliver within --wait-timeout; 4 a budget (config budgets:) was missed, each named in the "
+      "summary (docs/master.md).\n"
+      "\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
+      master_config_keys() + "\nThe sim backend's section:\n\n" + cdhd::device::sim_config_keys() +
+      "\nThe can backend's section (docs/can.md):\n\n" + cdhd::device::can_config_keys());
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::from_str(log_level));
 
@@ -405,6 +555,11 @@ int main(int argc, char** argv) {
                    participant->domain_id(), dds_cli.profile, cfg.dds.device_name,
                    dds->device_id());
     }
+    DdsContext ctx;
+    ctx.device_name = cfg.dds.device_name;
+    ctx.domain = participant ? static_cast<int>(participant->domain_id()) : 0;
+    ctx.profile = dds_cli.profile;
+    ctx.stream_qos = cfg.dds.stream_qos;
     const auto wait_timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
     const auto wait_start = std::chrono::steady_clock::now();
     if (dds && wait_sources > 0) {
@@ -450,6 +605,8 @@ int main(int argc, char** argv) {
     }
 
     int sig = 0;
+    RunEnd end;
+    bool match_hint_given = false;
     std::uint64_t unknown_logged = 0;
     auto unknown_logged_at = std::chrono::steady_clock::now() - std::chrono::seconds(1);
     int foreign_logged = 0;
@@ -466,6 +623,25 @@ int main(int argc, char** argv) {
               unknown - unknown_logged, dds->last_unknown_source(), unknown);
           unknown_logged = unknown;
           unknown_logged_at = now;
+        }
+        const std::int32_t pose_readers = dds->pose_readers();
+        const std::int32_t force_writers = dds->force_writers();
+        end.ever_matched = end.ever_matched || pose_readers > 0 || force_writers > 0;
+        if (!match_hint_given && now - start >= kMatchHint) {
+          match_hint_given = true;
+          if (!end.ever_matched) {
+            spdlog::warn(
+                "nothing matched within {} s: no reader of {}/measured_cp and no writer of "
+                "{}/servo_cf; {}",
+                kMatchHint.count(), cfg.dds.device_name, cfg.dds.device_name,
+                nothing_matched_hint(ctx));
+          } else if (force_writers == 0 && !cfg.loop.sources.empty()) {
+            spdlog::warn(
+                "no force source matched within {} s: {} reader(s) of {}/measured_cp but no "
+                "writer of {}/servo_cf; {}",
+                kMatchHint.count(), pose_readers, cfg.dds.device_name, cfg.dds.device_name,
+                nothing_matched_hint(ctx));
+          }
         }
         const int foreign = dds->foreign_masters();
         if (foreign != foreign_logged) {
@@ -490,11 +666,17 @@ int main(int argc, char** argv) {
     thread.join();
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    end.ended_by = sig == SIGINT    ? "SIGINT"
+                   : sig == SIGTERM ? "SIGTERM"
+                   : max_cycles > 0 ? "duration elapsed"
+                                    : "loop stopped";
     drain_events(*loop);
-    summarise(*loop, thread, dds.get(), cfg.loop.rate_hz, elapsed, summary_file);
+    const bool budgets_met = summarise(*loop, thread, dds.get(), ctx, cfg.budgets, cfg.loop.rate_hz,
+                                       elapsed, end, summary_file);
     loop.reset();
     dds.reset();
     participant.reset();
+    if (!budgets_met) return kExitBudgetMissed;
   } catch (const common::ConfigError& e) {
     std::cerr << "cdhd-master: config error: " << e.what() << "\n";
     return 2;

@@ -107,6 +107,27 @@ void bind_source(common::YamlSchema& item, SourceConfig& s) {
                   "a command stamped further than this from the master's clock is rejected"));
 }
 
+void bind_budgets(common::YamlSchema& b, RunBudgets& r) {
+  b.integer("max_overruns", &r.max_overruns,
+            {.min = -1,
+             .max = 1000000000000LL,
+             .optional = true,
+             .doc = "cycles that overran their period, at most (-1: no count budget)"});
+  b.number("max_overrun_fraction", &r.max_overrun_fraction,
+           num(0, 1, "", "overrun cycles / cycles, at most"));
+  b.number("max_jitter_p99_us", &r.max_jitter_p99_us,
+           num(0, 1e6, "µs", "period jitter p99 (wake-up vs the ideal period start), at most"));
+  b.number("max_deadline_misses_per_s", &r.max_deadline_misses_per_s,
+           num(-1, 1e6, "1/s",
+               "missed 2 ms deadlines per second of run, per stream (servo_cf of each source, "
+               "measured_cp offered; -1: not checked); a stream silent all run misses 500 per "
+               "second"));
+  b.number("max_lost_fraction", &r.max_lost_fraction,
+           num(0, 1, "", "per source: samples lost on the wire / (received + lost), at most"));
+  b.number("max_superseded_fraction", &r.max_superseded_fraction,
+           num(0, 1, "", "poses superseded before sending / poses posted, at most"));
+}
+
 common::YamlSchema master_schema(MasterConfig& c) {
   common::YamlSchema s;
   s.section("loop", [&](common::YamlSchema& l) { bind_loop(l, c.loop); },
@@ -160,6 +181,9 @@ common::YamlSchema master_schema(MasterConfig& c) {
          {.max_size = static_cast<std::size_t>(kMaxSources),
           .optional = true,
           .doc = "force sources on <dev>/servo_cf"});
+  s.section("budgets", [&](common::YamlSchema& b) { bind_budgets(b, c.budgets); },
+            {.optional = true,
+             .doc = "the run's verdict: a missed budget makes cdhd-master exit with 4"});
   s.boolean("enable_on_start", &c.enable_on_start,
             {.optional = true, .doc = "enable force rendering on start (--enable)"});
   return s;

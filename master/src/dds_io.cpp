@@ -28,9 +28,10 @@ common::ReaderOptions<::cdhd::ForceCommand> force_options(
   o.on_unknown_key = std::move(on_unknown);
   return o;
 }
-common::WriterOptions threaded() {
+common::WriterOptions threaded(std::size_t handoff_depth) {
   common::WriterOptions o;
   o.publisher_thread = true;
+  o.handoff_depth = handoff_depth;
   return o;
 }
 
@@ -114,11 +115,11 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
       pose_writer_(
           participant, topics::topic_name(device_name, topics::kMeasuredCp),
           light_streams ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile,
-          threaded()),
+          threaded(kPoseHandoffDepth)),
       status_writer_(participant, topics::topic_name(device_name, topics::kStatus),
-                     topics::kStatus.writer_profile, threaded()),
+                     topics::kStatus.writer_profile, threaded(4)),
       state_writer_(participant, topics::topic_name(device_name, topics::kOperatingState),
-                    topics::kOperatingState.writer_profile, threaded()),
+                    topics::kOperatingState.writer_profile, threaded(16)),
       force_reader_(
           participant, topics::topic_name(device_name, topics::kServoCf),
           light_streams ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile,
@@ -238,8 +239,7 @@ bool DdsIo::wait_for_sources(int sources, std::chrono::milliseconds timeout) con
 }
 
 std::uint64_t DdsIo::poses_superseded() const noexcept {
-  const common::WriterStats s = pose_writer_.stats();
-  return s.posted - s.sent - s.failed;
+  return pose_writer_.stats().superseded;
 }
 
 std::vector<TopicCounters> DdsIo::traffic() const {
@@ -248,8 +248,11 @@ std::vector<TopicCounters> DdsIo::traffic() const {
     const common::WriterStats s = w.stats();
     TopicCounters t;
     t.topic = w.topic_name();
+    t.writer = true;
+    t.posted = s.posted;
     t.sent = s.sent;
-    t.lost = s.failed + (s.posted - s.sent - s.failed);  // failed or superseded before sending
+    t.superseded = s.superseded;
+    t.write_failures = s.failed;
     t.deadline_missed = s.deadline_missed;
     t.matched = s.matched;
     out.push_back(t);
@@ -257,14 +260,14 @@ std::vector<TopicCounters> DdsIo::traffic() const {
   writer(pose_writer_);
   writer(status_writer_);
   writer(state_writer_);
-  for (int i = 0; i < source_count_; ++i) {
+  for (int i = 0; i < source_count_; ++i) {  // the configured sources only
     TopicCounters t;
     t.topic = force_reader_.topic_name() + "[" + std::to_string(source_ids_[i]) + "]";
     const int k = force_reader_.find_slot(source_ids_[i]);
     if (k >= 0) {
       const common::SlotStatus s = force_reader_.slot_status(static_cast<std::size_t>(k));
       t.received = s.received;
-      t.lost = s.lost;
+      t.lost_on_wire = s.lost;
       t.deadline_missed = s.deadline_missed;
     }
     t.matched = force_reader_.matched();
@@ -274,7 +277,8 @@ std::vector<TopicCounters> DdsIo::traffic() const {
   TopicCounters t;
   t.topic = command_reader_.topic_name();
   t.received = c.received;
-  t.lost = c.lost + c.queue_full;
+  t.lost_on_wire = c.lost;
+  t.queue_full = c.queue_full;
   t.matched = c.matched;
   out.push_back(t);
   return out;

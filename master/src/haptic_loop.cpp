@@ -225,6 +225,20 @@ void HapticLoop::track_extremes(bool distributed) noexcept {
     x.all_max_n = std::max(x.all_max_n, tensions_.t.maxCoeff());
     ++x.distributed_cycles;
   }
+  if (supervisor_.state() == Kind::kEnabled) ++x.enabled_cycles;
+  if (distributed && supervisor_.renders_force()) {
+    const double moment = commanded_.segment<3>(3).norm() / kMmPerM;
+    const double grasp = commanded_[6] / kMmPerM;
+    const auto add = [first = x.rendered_cycles == 0](Range& r, double v) {
+      r.min = first ? v : std::min(r.min, v);
+      r.max = first ? v : std::max(r.max, v);
+      r.sum += v;
+    };
+    add(x.force_n, force);
+    add(x.moment_nm, moment);
+    add(x.grasp_nm, grasp);
+    ++x.rendered_cycles;
+  }
   x.max_force_n = std::max(x.max_force_n, force);
   x.max_force_step_n =
       std::max(x.max_force_step_n, (commanded_.head<3>() - last_commanded_.head<3>()).norm());

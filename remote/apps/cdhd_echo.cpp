@@ -51,6 +51,9 @@ void log_event(const cdhd::remote::EchoEvent& e, const std::string& device) {
 
 }  // namespace
 
+/// An anchor further than this from the device's origin (m) is not near a desktop device.
+constexpr double kPlausibleAnchorM = 2.0;
+
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
 
@@ -100,6 +103,12 @@ int main(int argc, char** argv) {
       ->check(kPositive)
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  // SI on the command line: an anchor beyond 2 m of a desktop device's origin was given in mm.
+  if (const std::string w =
+          cdhd::common::metres_look_like_millimetres("--anchor", config.anchor, kPlausibleAnchorM);
+      !w.empty()) {
+    spdlog::warn("cdhd-echo: {}", w);
+  }
   config.hold =
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
 

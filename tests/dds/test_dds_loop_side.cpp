@@ -88,6 +88,59 @@ TEST(DdsLoopSide, PostHandsOffToThePublisherThreadWithoutAllocating) {
   EXPECT_GE(writer.stats().sent, 100u) << "the publisher thread wakes for posts 1 ms apart";
 }
 
+// A queued hand-off (handoff_depth n) sends every sample of a burst of up to n, in order,
+// however late the publisher thread is: nothing is superseded before sending. The latest-value
+// hand-off (depth 0) counts what it replaced: sent + superseded == posted once drained.
+TEST(DdsLoopSide, QueuedHandOffSendsEveryPostedSampleWithoutAllocating) {
+  constexpr std::size_t kDepth = 16;
+  common::WriterOptions wopt;
+  wopt.publisher_thread = true;
+  wopt.handoff_depth = kDepth;
+  common::ReaderOptions<cdhd::PoseGrasp> ropt;
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp, wopt, ropt);
+  ASSERT_TRUE(link.matched());
+  auto [writer, reader] = std::tie(link.writer, link.reader);
+  msg::PoseGrasp pose;
+  std::size_t allocations = 0;
+  for (int burst = 0; burst < 5; ++burst) {
+    const std::uint64_t before = writer.stats().sent;
+    {
+      AllocationTrap trap;
+      for (std::size_t i = 0; i < kDepth; ++i) {  // back to back: faster than any write
+        pose.grasp = static_cast<double>(i);
+        (void)writer.post(pose);
+      }
+      allocations += trap.count();
+    }
+    ASSERT_TRUE(eventually([&] { return writer.stats().sent == before + kDepth; }))
+        << "sent " << writer.stats().sent - before << " of a burst of " << kDepth;
+  }
+  EXPECT_EQ(allocations, 0u);
+  const common::WriterStats st = writer.stats();
+  EXPECT_EQ(st.posted, 5 * kDepth);
+  EXPECT_EQ(st.superseded, 0u);
+  EXPECT_EQ(st.failed, 0u);
+  // The reader saw consecutive sequence numbers from this writer (best effort on loopback may
+  // still drop on the wire; that is counted as lost there, never as superseded here).
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(0).last_seq == 5 * kDepth; }));
+}
+
+TEST(DdsLoopSide, LatestValueHandOffCountsWhatItSuperseded) {
+  common::WriterOptions wopt;
+  wopt.publisher_thread = true;  // handoff_depth 0
+  Link<cdhd::PoseGrasp> link(topics::kMeasuredCp, wopt);
+  ASSERT_TRUE(link.matched());
+  msg::PoseGrasp pose;
+  for (int i = 0; i < 200; ++i) (void)link.writer.post(pose);  // faster than it can write
+  ASSERT_TRUE(eventually([&] {
+    const common::WriterStats s = link.writer.stats();
+    return s.sent + s.failed + s.superseded == s.posted;
+  })) << "sent "
+      << link.writer.stats().sent << ", superseded " << link.writer.stats().superseded;
+  EXPECT_GT(link.writer.stats().superseded, 0u) << "200 back-to-back posts, one slot";
+  EXPECT_EQ(link.writer.stats().posted, 200u);
+}
+
 TEST(DdsLoopSide, DirectWriteAllocationsAreMeasured) {
   // DataWriter::write from the calling thread: measured and stated, not assumed. The loop
   // uses post() (previous test) whatever this count is.

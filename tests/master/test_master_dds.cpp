@@ -90,9 +90,9 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   const msg::SourceState& src = loop->sources().state(0);
   EXPECT_EQ(loop->counters().cycles, 10000u);
   EXPECT_EQ(loop->counters().poses, 10000u);
-  // Loss on the wire: pose gaps the echo saw beyond those the publisher thread superseded
-  // (never sent), and force-command gaps the master's reader saw. Poses superseded after the
-  // last one sent leave no gap the echo can see: at most a few at the end.
+  // Poses superseded before sending (the hand-off to the publisher thread) leave gaps the echo
+  // sees; the loopback wire loses none on top. The hand-off queue holds 16 poses, so none
+  // is superseded unless the publisher thread was starved for 16 periods.
   const std::uint64_t superseded = io.poses_superseded();
   EXPECT_LE(es.poses_lost, superseded);
   EXPECT_LE(superseded - std::min(superseded, es.poses_lost), 3u) << "lost " << es.poses_lost;
@@ -100,7 +100,7 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   std::uint64_t servo_lost = 1;
   for (const TopicCounters& t : io.traffic()) {
     if (t.topic.find("servo_cf[1]") != std::string::npos) {
-      servo_lost = t.lost;
+      servo_lost = t.lost_on_wire;
       EXPECT_EQ(t.received, es.answered);
     }
   }
@@ -241,7 +241,7 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
     if (t["topic"].get<std::string>().find("servo_cf[1]") == std::string::npos) continue;
     servo_seen = true;
     EXPECT_GE(t["received"].get<double>(), echo_source["accepted"].get<double>());
-    EXPECT_EQ(t["lost"].get<double>(), 0.0);
+    EXPECT_EQ(t["lost_on_wire"].get<double>(), 0.0);
   }
   EXPECT_TRUE(servo_seen) << js.dump(2);
 }

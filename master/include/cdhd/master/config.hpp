@@ -14,6 +14,7 @@
 #include "cdhd/device/backend_registry.hpp"
 #include "cdhd/device/device_interface.hpp"
 #include "cdhd/master/haptic_loop.hpp"
+#include "cdhd/master/run_verdict.hpp"
 
 namespace cdhd::master {
 
@@ -42,6 +43,7 @@ struct MasterConfig {
   std::string geometry = "default.yaml";  // a path, or the name of a shipped device config
   std::map<std::string, YAML::Node> backend_sections;  // device.<backend>: parsed by the backend
   DdsConfig dds;
+  RunBudgets budgets;  // the run's verdict (budgets: section; run_verdict.hpp)
   bool enable_on_start = false;
 };
 

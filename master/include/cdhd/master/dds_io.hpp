@@ -26,12 +26,20 @@
 
 namespace cdhd::master {
 
-/// Traffic of one topic, for the summary.
+/// Traffic of one topic, for the summary. Losses are named for where they happen: a writer's
+/// samples superseded in the hand-off to its publisher thread (never sent) or refused by
+/// DataWriter::write; a reader's samples lost on the wire (sequence gaps it saw) or dropped
+/// because its queue was full.
 struct TopicCounters {
   std::string topic;
-  std::uint64_t sent = 0;
-  std::uint64_t received = 0;
-  std::uint64_t lost = 0;  // from sequence gaps (readers) or failed writes (writers)
+  bool writer = false;               // this process writes the topic
+  std::uint64_t posted = 0;          // writers: handed to the publisher thread
+  std::uint64_t sent = 0;            // writers: DataWriter::write succeeded
+  std::uint64_t superseded = 0;      // writers: superseded before sending (hand-off)
+  std::uint64_t write_failures = 0;  // writers: DataWriter::write failed
+  std::uint64_t received = 0;        // readers: valid samples
+  std::uint64_t lost_on_wire = 0;    // readers: missing from the writers' sequences
+  std::uint64_t queue_full = 0;      // readers: dropped, the reader's queue was full
   std::uint64_t deadline_missed = 0;
   std::int32_t matched = 0;
 };
@@ -90,6 +98,12 @@ class DdsIo final : public LoopIo {
   [[nodiscard]] std::uint32_t device_id() const noexcept { return device_id_; }
   /// Poses handed to the publisher thread but superseded before it sent them (any thread).
   [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
+  /// Depth of the pose hand-off queue to the publisher thread: at 1 kHz, a publisher thread
+  /// late by up to this many periods still sends every pose.
+  static constexpr std::size_t kPoseHandoffDepth = 16;
+  /// Matched readers of <dev>/measured_cp and writers of <dev>/servo_cf (any thread).
+  [[nodiscard]] std::int32_t pose_readers() const noexcept { return pose_writer_.matched(); }
+  [[nodiscard]] std::int32_t force_writers() const noexcept { return force_reader_.matched(); }
   /// Traffic per topic (any thread).
   [[nodiscard]] std::vector<TopicCounters> traffic() const;
   /// State commands addressed to another device id (ignored).

@@ -94,6 +94,17 @@ class HapticLoop final : public common::CyclicTask {
   /// after the loop stopped): the range of the eight motor tensions commanded, the range of
   /// all 18 tensions over the cycles the distribution ran, the largest rendered force norm
   /// and the largest change of the rendered force between two consecutive cycles (N).
+  ///
+  /// The rendered wrench s*f over the rendered cycles (ENABLED, the distribution ran): the
+  /// minimum, sum (mean = sum / rendered_cycles) and maximum of |F| (N), |M| (N*m) and the
+  /// grasp moment τρ (N*m, signed); all 0 when nothing was rendered. Fixed state, updated in
+  /// the cycle without allocation.
+  struct Range {
+    double min = 0.0, sum = 0.0, max = 0.0;
+    [[nodiscard]] double mean(std::uint64_t n) const noexcept {
+      return n > 0 ? sum / static_cast<double>(n) : 0.0;
+    }
+  };
   struct Extremes {
     double motor_min_n = 0.0, motor_max_n = 0.0;
     double all_min_n = 0.0, all_max_n = 0.0;
@@ -101,6 +112,9 @@ class HapticLoop final : public common::CyclicTask {
     double max_force_n = 0.0;
     double max_force_step_n = 0.0;
     double t_min_n = 0.0, t_max_n = 0.0;  // the geometry's bounds, for comparison
+    std::uint64_t enabled_cycles = 0;     // cycles that ended in ENABLED
+    std::uint64_t rendered_cycles = 0;    // ENABLED and the distribution ran
+    Range force_n, moment_nm, grasp_nm;   // over the rendered cycles
   };
   [[nodiscard]] const Extremes& extremes() const noexcept { return extremes_; }
 

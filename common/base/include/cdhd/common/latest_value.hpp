@@ -17,12 +17,14 @@ class LatestValue {
  public:
   LatestValue() = default;
 
-  /// Writer side (one thread). Real-time safe, wait-free.
-  void write(const T& value) noexcept {
+  /// Writer side (one thread). Real-time safe, wait-free. Returns true when it replaced a
+  /// value the reader had not read (that one is lost).
+  bool write(const T& value) noexcept {
     slots_[back_] = value;
     const std::uint8_t prev =
         middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = prev & kIndex;
+    return (prev & kFresh) != 0;
   }
 
   /// Reader side (one thread). Returns true and fills `out` if a value newer than the last

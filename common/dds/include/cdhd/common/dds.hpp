@@ -83,6 +83,7 @@
 // allocation-free (allocation trap tests in tests/dds/test_dds_loop_side.cpp).
 // More: docs/dds.md.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstddef>
@@ -245,6 +246,7 @@ struct WriterStats {
   std::uint64_t sent = 0;              // DataWriter::write succeeded
   std::uint64_t failed = 0;            // DataWriter::write returned an error
   std::uint64_t posted = 0;            // post() calls (loop side)
+  std::uint64_t superseded = 0;        // posted, but replaced or dropped before being sent
   std::uint64_t deadline_missed = 0;   // offered deadline missed events (total count)
   std::uint64_t liveliness_lost = 0;   // liveliness lost events (total count)
   std::uint64_t incompatible_qos = 0;  // readers rejected for incompatible QoS
@@ -259,6 +261,12 @@ struct WriterOptions {
   /// gain with the light stream profiles, and worse with the specified ones (the FIFO
   /// thread then waits on Fast DDS mutexes held by normal-priority threads): docs/dds.md.
   int publisher_priority = 0;
+  /// Hand-off from post() to the publisher thread: 0 keeps only the newest sample not yet
+  /// taken (a latest-value slot: a sample posted while the thread is still writing the
+  /// previous one replaces the waiting one); n > 0 queues up to n samples (lock-free SPSC),
+  /// so a publisher thread late by less than n periods sends every sample, in order. A full
+  /// queue drops the posted sample (counted as superseded).
+  std::size_t handoff_depth = 0;
   /// DDS threads: called on matched-count change, missed deadline, lost liveliness.
   std::function<void(std::int32_t matched)> on_matched;
   std::function<void()> on_deadline_missed;
@@ -277,7 +285,8 @@ class Writer {
       : participant_(participant),
         topic_name_(topic_name),
         options_(std::move(options)),
-        listener_(*this) {
+        listener_(*this),
+        queue_(std::max<std::size_t>(options_.handoff_depth, 1)) {
     auto& topic = participant_.template topic<Wire>(topic_name_);
     eprosima::fastdds::dds::DataWriterQos qos;
     if (participant_.publisher().get_datawriter_qos_from_profile(std::string(writer_profile),
@@ -321,12 +330,18 @@ class Writer {
   [[nodiscard]] bool write(const Sample& sample) { return publish(numbered(sample)); }
 
   /// Loop side: hands the sample to the publisher thread (needs publisher_thread). Sets
-  /// seq and stamp like write(). Only the newest sample not yet taken by the publisher
-  /// thread is kept. Real-time safe: wait-free, no heap, no lock (one futex wake syscall).
-  /// Returns the seq given to the sample.
+  /// seq and stamp like write(). WriterOptions::handoff_depth 0: only the newest sample not
+  /// yet taken by the publisher thread is kept; n: up to n are queued. Real-time safe:
+  /// wait-free, no heap, no lock (one futex wake syscall). Returns the seq given to the sample.
   std::uint64_t post(const Sample& sample) noexcept {
     const Sample s = numbered(sample);
-    handoff_.write(s);
+    if (options_.handoff_depth > 0) {
+      if (!queue_.push(s)) superseded_.fetch_add(1, std::memory_order_relaxed);
+    } else {
+      // Counted when it happens, not from the totals (posted - sent would also count the
+      // sample the publisher thread is writing right now).
+      if (handoff_.write(s)) superseded_.fetch_add(1, std::memory_order_relaxed);
+    }
     posted_.fetch_add(1, std::memory_order_relaxed);
     wake_.fetch_add(1, std::memory_order_release);
     detail::futex_wake(wake_);
@@ -344,6 +359,7 @@ class Writer {
     st.sent = sent_.load(std::memory_order_relaxed);
     st.failed = failed_.load(std::memory_order_relaxed);
     st.posted = posted_.load(std::memory_order_relaxed);
+    st.superseded = superseded_.load(std::memory_order_relaxed);
     st.deadline_missed = deadline_missed_.load(std::memory_order_relaxed);
     st.liveliness_lost = liveliness_lost_.load(std::memory_order_relaxed);
     st.incompatible_qos = incompatible_qos_.load(std::memory_order_relaxed);
@@ -413,7 +429,7 @@ class Writer {
     Sample s;
     while (true) {
       const std::uint32_t seen = wake_.load(std::memory_order_acquire);
-      if (handoff_.read(s)) {
+      if (options_.handoff_depth > 0 ? queue_.pop(s) : handoff_.read(s)) {
         (void)publish(s);
         continue;
       }
@@ -429,10 +445,11 @@ class Writer {
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   Wire wire_;  // preallocated wire sample, used by the publishing thread only
   std::atomic<std::uint64_t> next_seq_{0};
-  std::atomic<std::uint64_t> sent_{0}, failed_{0}, posted_{0};
+  std::atomic<std::uint64_t> sent_{0}, failed_{0}, posted_{0}, superseded_{0};
   std::atomic<std::uint64_t> deadline_missed_{0}, liveliness_lost_{0}, incompatible_qos_{0};
   std::atomic<std::int32_t> matched_{0};
-  LatestValue<Sample> handoff_;
+  LatestValue<Sample> handoff_;  // handoff_depth 0
+  SpscQueue<Sample> queue_;      // handoff_depth > 0 (one unused slot otherwise)
   std::atomic<std::uint32_t> wake_{0};
   std::atomic<bool> stop_{false};
   std::thread thread_;
