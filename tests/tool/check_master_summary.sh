@@ -65,7 +65,7 @@ v = json.load(open(sys.argv[1]))["verdict"]
 assert v["ok"] is False, v
 assert any("budgets.max_jitter_p99_us" in m for m in v["missed"]), v["missed"]
 PY
-"$master" --help | grep -q "4 a budget" || fail "--help does not document exit code 4"
+help=$("$master" --help); grep -q "4 a budget" <<<"$help" || fail "--help does not document exit code 4"
 
 # 3. Never enabled (loop only).
 timeout 60 "$master" --no-dds --duration 0.5 --priority 0 --summary-file "$tmp/off.json" \
@@ -109,6 +109,9 @@ for t in inp:
     assert "lost_on_wire" in t and "superseded_before_sending" not in t, t
 PY
 grep -q "source id 99 (not configured)" "$tmp/unk.log" || fail "no run-time unconfigured-source warning"
+kill -TERM "${pids[0]}" 2>/dev/null
+wait "${pids[0]}" 2>/dev/null
+pids=()
 
 # 6. Wrong units: an anchor in mm at the SI CLI; metres at the model tool (mm).
 timeout 30 "$echo_bin" --device "${device}u" --domain "$domain" --anchor 0,-40,-10 --duration 0.3 \
