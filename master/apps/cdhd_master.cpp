@@ -266,11 +266,15 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
       us(t.jitter.percentile(0.5)), us(t.jitter.percentile(0.99)), us(t.jitter.percentile(0.999)),
       us(t.jitter.max()), us(t.latency.percentile(0.99)), us(t.compute.percentile(0.5)),
       us(t.compute.max()));
+  // The loop's own reason for the end of a run is "duration elapsed" whatever ended it.
+  const std::string last_transition = loop.reason() == msg::StateReason::kDurationElapsed
+                                          ? "the run ended (" + end.ended_by + ")"
+                                          : std::string(msg::to_string(loop.reason()));
   spdlog::info(
       "summary: run ended: {}; final state {} (last transition: {}); poses {}, DPK failures "
       "{}, distribution failures {}, commands refused {}",
-      end.ended_by, msg::to_string(loop.state()), msg::to_string(loop.reason()), c.poses,
-      c.dpk_failures, c.distribution_failures, c.commands_refused);
+      end.ended_by, msg::to_string(loop.state()), last_transition, c.poses, c.dpk_failures,
+      c.distribution_failures, c.commands_refused);
   const nlohmann::json& r = js["rendered"];
   spdlog::info(
       "summary: rendered over {} cycles ({} enabled): |F| min {:.3f} mean {:.3f} max {:.3f} N, "
@@ -565,8 +569,11 @@ int main(int argc, char** argv) {
     if (dds && wait_sources > 0) {
       // Discovery first, before the loop runs; valid samples once it publishes poses.
       if (!dds->wait_for_matched_sources(wait_sources, wait_timeout)) {
-        spdlog::error("cdhd-master: {} force source(s) not matched within {} s", wait_sources,
-                      wait_timeout_s);
+        spdlog::error(
+            "cdhd-master: {} force source(s) not matched within {} s ({} writer(s) of "
+            "{}/servo_cf, {} reader(s) of {}/measured_cp matched); {}",
+            wait_sources, wait_timeout_s, dds->force_writers(), cfg.dds.device_name,
+            dds->pose_readers(), cfg.dds.device_name, nothing_matched_hint(ctx));
         return 3;
       }
     }
@@ -594,8 +601,9 @@ int main(int argc, char** argv) {
       if (!dds->wait_for_sources(wait_sources, left)) {
         spdlog::error(
             "cdhd-master: {} force source(s) did not deliver a valid sample within {} s "
-            "(delivering: {})",
-            wait_sources, wait_timeout_s, dds->delivering_sources());
+            "(delivering: {}; samples of unconfigured source ids: {}: the sources' --source-id "
+            "must be one of the config's sources)",
+            wait_sources, wait_timeout_s, dds->delivering_sources(), dds->unknown_sources());
         thread.request_stop();
         thread.join();
         return 3;

@@ -72,6 +72,22 @@ timeout 60 "$master" --no-dds --duration 0.5 --priority 0 --summary-file "$tmp/o
   >"$tmp/off.log" 2>&1 || fail "never-enabled run exited $?"
 grep -q "without ever being enabled" "$tmp/off.log" || fail "no never-enabled warning"
 
+# 3b. Ended by a signal: the summary says so, not "duration elapsed"; exit 0.
+"$master" --no-dds --priority 0 --enable --summary-file "$tmp/sig.json" >"$tmp/sig.log" 2>&1 &
+mpid=$!
+sleep 1.5
+kill -TERM "$mpid"
+wait "$mpid"
+rc=$?
+[ "$rc" = 0 ] || { cat "$tmp/sig.log"; fail "SIGTERM run exited $rc"; }
+/usr/bin/python3 - "$tmp/sig.json" <<'PY' || { cat "$tmp/sig.log"; fail "ended_by after SIGTERM"; }
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["ended_by"] == "SIGTERM", d["ended_by"]
+PY
+grep -q "run ended: SIGTERM; final state DISABLED (last transition: the run ended (SIGTERM))" \
+  "$tmp/sig.log" || { cat "$tmp/sig.log"; fail "the final-state line does not say SIGTERM"; }
+
 # 4. Nothing matched: DDS on its own domain and device name, no peer. The warning comes after
 #    3 s and names the device name and the domain; the summary says it again.
 timeout 60 "$master" --device-name "${device}n" --domain "$domain" --duration 4.5 --priority 0 \

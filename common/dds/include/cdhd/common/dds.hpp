@@ -57,7 +57,8 @@
 //   dds::Writer<cdhd::OperatingState> state_writer(participant, topics::topic_name(dev,
 //       topics::kOperatingState), topics::kOperatingState.writer_profile, wopt);
 //   //    OperatingState st; st.state = OperatingStateKind::kFault; st.set_reason("bus-off");
-//   //    state_writer.post(st);   // only the newest posted sample is guaranteed to be sent
+//   //    state_writer.post(st);   // only the newest posted sample is guaranteed to be sent,
+//    //    unless WriterOptions::handoff_depth queues them (the master: 16 poses, 16 states)
 //
 //   // 5. Command reader: every command matters, so queue them (queue_depth > 0).
 //   dds::ReaderOptions<cdhd::OperatingStateCommand> copt;
