@@ -45,15 +45,17 @@ dds:
 enable_on_start: false        # --enable
 
 # The run's verdict (docs/master.md): a missed budget is named in the summary and makes
-# cdhd-master exit with 4. Generous defaults (a loaded 2-core machine passes); tighten them
-# per deployment.
+# cdhd-master exit with 4; -1: not checked. Loop timing and deadline misses follow the
+# machine's load (a loaded CI machine starves a process for hundreds of ms), so they are set
+# per deployment, on the machine that runs it (e.g. an isolated real-time core: overrun
+# fraction 0.001, jitter p99 200 µs); the losses are checked, generously.
 budgets:
-  max_overruns: -1              # [-1, 1e12] cycles over their period (-1: not checked)
-  max_overrun_fraction: 0.2     # [0, 1] overruns / cycles
-  max_jitter_p99_us: 20000      # [0, 1e6] µs: period jitter p99
-  max_deadline_misses_per_s: -1 # [-1, 1e6] 1/s per stream (-1: not checked; load-dependent)
-  max_lost_fraction: 0.25       # [0, 1] per source: lost on the wire / (received + lost)
-  max_superseded_fraction: 0.25 # [0, 1] poses superseded before sending / posted
+  max_overruns: -1              # [-1, 1e12] cycles over their period
+  max_overrun_fraction: -1      # [-1, 1] overruns / cycles
+  max_jitter_p99_us: -1         # [-1, 1e6] µs: period jitter p99
+  max_deadline_misses_per_s: -1 # [-1, 1e6] 1/s per stream
+  max_lost_fraction: 0.25       # [-1, 1] per source: lost on the wire / (received + lost)
+  max_superseded_fraction: 0.25 # [-1, 1] poses superseded before sending / posted
 
 # Force sources on <dev>/servo_cf, keyed by id (at most 8). Limits after the gain; a sample
 # beyond the reject_* bounds (or non-finite) is rejected and counted. Fades are linear: no

@@ -112,20 +112,25 @@ void bind_budgets(common::YamlSchema& b, RunBudgets& r) {
             {.min = -1,
              .max = 1000000000000LL,
              .optional = true,
-             .doc = "cycles that overran their period, at most (-1: no count budget)"});
+             .doc = "cycles that overran their period, at most (-1: not checked)"});
   b.number("max_overrun_fraction", &r.max_overrun_fraction,
-           num(0, 1, "", "overrun cycles / cycles, at most"));
+           num(-1, 1, "", "overrun cycles / cycles, at most (-1: not checked)"));
   b.number("max_jitter_p99_us", &r.max_jitter_p99_us,
-           num(0, 1e6, "µs", "period jitter p99 (wake-up vs the ideal period start), at most"));
+           num(-1, 1e6, "µs",
+               "period jitter p99 (wake-up vs the ideal period start), at most (-1: not "
+               "checked)"));
   b.number("max_deadline_misses_per_s", &r.max_deadline_misses_per_s,
            num(-1, 1e6, "1/s",
                "missed 2 ms deadlines per second of run, per stream (servo_cf of each source, "
                "measured_cp offered; -1: not checked); a stream silent all run misses 500 per "
                "second"));
   b.number("max_lost_fraction", &r.max_lost_fraction,
-           num(0, 1, "", "per source: samples lost on the wire / (received + lost), at most"));
+           num(-1, 1, "",
+               "per source: samples lost on the wire / (received + lost), at most (-1: not "
+               "checked)"));
   b.number("max_superseded_fraction", &r.max_superseded_fraction,
-           num(0, 1, "", "poses superseded before sending / poses posted, at most"));
+           num(-1, 1, "",
+               "poses superseded before sending / poses posted, at most (-1: not checked)"));
 }
 
 common::YamlSchema master_schema(MasterConfig& c) {

@@ -91,8 +91,8 @@ TEST(MasterDdsTest, EchoAnswersEveryPoseForTenSeconds) {
   EXPECT_EQ(loop->counters().cycles, 10000u);
   EXPECT_EQ(loop->counters().poses, 10000u);
   // Poses superseded before sending (the hand-off to the publisher thread) leave gaps the echo
-  // sees; the loopback wire loses none on top. The hand-off queue holds 16 poses, so none
-  // is superseded unless the publisher thread was starved for 16 periods.
+  // sees; the loopback wire loses none on top. The hand-off queue holds 32 poses, so none
+  // is superseded unless the publisher thread was starved for 32 periods.
   const std::uint64_t superseded = io.poses_superseded();
   EXPECT_LE(es.poses_lost, superseded);
   EXPECT_LE(superseded - std::min(superseded, es.poses_lost), 3u) << "lost " << es.poses_lost;

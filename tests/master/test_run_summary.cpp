@@ -134,15 +134,29 @@ const BudgetCheck* find(const std::vector<BudgetCheck>& checks, const std::strin
   return nullptr;
 }
 
-TEST(RunVerdictTest, TheDefaultsPassANominalRunAndEveryCheckIsListed) {
+// Every budget set: the order and the values of the checks.
+RunBudgets all_set() {
+  RunBudgets b;
+  b.max_overrun_fraction = 0.01;
+  b.max_jitter_p99_us = 1000.0;
+  b.max_deadline_misses_per_s = 100.0;
+  return b;
+}
+
+TEST(RunVerdictTest, TheDefaultsCheckOnlyTheLossesAndPassANominalRun) {
   const std::vector<BudgetCheck> defaults = check_budgets(RunBudgets{}, nominal());
   for (const BudgetCheck& c : defaults) EXPECT_TRUE(c.ok) << c.why;
-  EXPECT_EQ(find(defaults, "budgets.max_overruns"), nullptr);  // -1: not checked
-  EXPECT_EQ(find(defaults, "budgets.max_deadline_misses_per_s"), nullptr);
-  RunBudgets b;
-  b.max_deadline_misses_per_s = 100.0;
-  const std::vector<BudgetCheck> checks = check_budgets(b, nominal());
+  // Load-dependent budgets are not checked unless set (-1).
+  for (const char* off : {"budgets.max_overruns", "budgets.max_overrun_fraction",
+                          "budgets.max_jitter_p99_us", "budgets.max_deadline_misses_per_s"}) {
+    EXPECT_EQ(find(defaults, off), nullptr) << off;
+  }
+  EXPECT_NE(find(defaults, "budgets.max_superseded_fraction"), nullptr);
+  EXPECT_NE(find(defaults, "budgets.max_lost_fraction", "'echo'"), nullptr);
+
+  const std::vector<BudgetCheck> checks = check_budgets(all_set(), nominal());
   for (const BudgetCheck& c : checks) EXPECT_TRUE(c.ok) << c.why;
+  EXPECT_EQ(find(checks, "budgets.max_overruns"), nullptr);  // still -1
   ASSERT_NE(find(checks, "budgets.max_overrun_fraction"), nullptr);
   EXPECT_DOUBLE_EQ(find(checks, "budgets.max_overrun_fraction")->value, 5.0 / 10000.0);
   ASSERT_NE(find(checks, "budgets.max_deadline_misses_per_s", "servo_cf[1]"), nullptr);
@@ -150,6 +164,10 @@ TEST(RunVerdictTest, TheDefaultsPassANominalRunAndEveryCheckIsListed) {
   ASSERT_NE(find(checks, "budgets.max_lost_fraction", "'echo'"), nullptr);
   EXPECT_DOUBLE_EQ(find(checks, "budgets.max_lost_fraction", "'echo'")->value, 10.0 / 10000.0);
   EXPECT_EQ(find(checks, "budgets.max_lost_fraction", "'mapper'"), nullptr);  // never sent
+  RunBudgets none = all_set();
+  none.max_overrun_fraction = none.max_jitter_p99_us = none.max_deadline_misses_per_s =
+      none.max_lost_fraction = none.max_superseded_fraction = -1.0;
+  EXPECT_TRUE(check_budgets(none, nominal()).empty());
 }
 
 TEST(RunVerdictTest, EachMissedBudgetIsNamedWithValueAndLimit) {
@@ -166,7 +184,7 @@ TEST(RunVerdictTest, EachMissedBudgetIsNamedWithValueAndLimit) {
       {"budgets.max_lost_fraction", [](RunBudgets& b) { b.max_lost_fraction = 1e-4; }},
   };
   for (const Case& c : cases) {
-    RunBudgets b;
+    RunBudgets b = all_set();
     c.tighten(b);
     int missed = 0;
     for (const BudgetCheck& k : check_budgets(b, nominal())) {
@@ -189,7 +207,7 @@ TEST(RunVerdictTest, EachMissedBudgetIsNamedWithValueAndLimit) {
   EXPECT_FALSE(k->ok);
   EXPECT_DOUBLE_EQ(k->value, 0.1);
   // A value equal to its limit is within it.
-  b = RunBudgets{};
+  b = all_set();
   b.max_jitter_p99_us = 300.0;
   EXPECT_TRUE(find(check_budgets(b, nominal()), "budgets.max_jitter_p99_us")->ok);
 }
@@ -204,7 +222,7 @@ TEST(RunVerdictTest, BudgetsSectionIsReadWithRanges) {
   EXPECT_EQ(c.budgets.max_jitter_p99_us, 0.0);
   EXPECT_EQ(c.budgets.max_lost_fraction, 0.5);
   for (const char* bad : {"budgets:\n  max_overrun_fraction: 1.5\n",
-                          "budgets:\n  max_jitter_p99_us: -1\n", "budgets:\n  max_overruns: -2\n",
+                          "budgets:\n  max_jitter_p99_us: -2\n", "budgets:\n  max_overruns: -2\n",
                           "budgets:\n  max_lost_fraction: .nan\n", "budgets:\n  jitter: 1\n"}) {
     try {
       (void)parse_master_config(bad);

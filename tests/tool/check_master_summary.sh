@@ -25,7 +25,11 @@ domain=$((100 + $$ % 100))
 device=summary$$
 
 # 1. A loop-only run, enabled: fields and invariants; exit 0; never-enabled warning absent.
-timeout 60 "$master" --no-dds --duration 1.5 --priority 0 --enable --summary-file "$tmp/ok.json" \
+#    Timing budgets no load can miss (every cycle may overrun; a p99 jitter of 1 s), so that
+#    the verdict lists them.
+printf 'budgets:\n  max_overrun_fraction: 1\n  max_jitter_p99_us: 1000000\n' >"$tmp/loose.yaml"
+timeout 60 "$master" --config "$tmp/loose.yaml" --no-dds --duration 1.5 --priority 0 --enable \
+  --summary-file "$tmp/ok.json" \
   >"$tmp/ok.log" 2>&1 || { cat "$tmp/ok.log"; fail "cdhd-master --no-dds --enable exited $?"; }
 /usr/bin/python3 - "$tmp/ok.json" <<'PY' || { cat "$tmp/ok.log"; fail "summary fields"; }
 import json, sys

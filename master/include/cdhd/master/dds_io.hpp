@@ -99,8 +99,11 @@ class DdsIo final : public LoopIo {
   /// Poses handed to the publisher thread but superseded before it sent them (any thread).
   [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
   /// Depth of the pose hand-off queue to the publisher thread: at 1 kHz, a publisher thread
-  /// late by up to this many periods still sends every pose.
-  static constexpr std::size_t kPoseHandoffDepth = 16;
+  /// late by up to this many periods still sends every pose. 32 ms: a normal-priority
+  /// publisher thread on a loaded 2-core machine is starved for more than 16 ms now and
+  /// then; and the oldest queued pose is still younger than a source's max_pose_age_s
+  /// (50 ms), so its answer is not rejected as stale.
+  static constexpr std::size_t kPoseHandoffDepth = 32;
   /// Matched readers of <dev>/measured_cp and writers of <dev>/servo_cf (any thread).
   [[nodiscard]] std::int32_t pose_readers() const noexcept { return pose_writer_.matched(); }
   [[nodiscard]] std::int32_t force_writers() const noexcept { return force_reader_.matched(); }

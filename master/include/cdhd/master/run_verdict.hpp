@@ -13,18 +13,18 @@ namespace cdhd::master {
 /// Exit code of cdhd-master when the run ended but missed a budget.
 inline constexpr int kExitBudgetMissed = 4;
 
-/// Limits of a run. The defaults are generous (a loaded 2-core machine without real-time
-/// priority, a source frozen for a third of the run, passes); tighten them per deployment.
+/// Limits of a run; -1 (any negative value): not checked. By default only the losses are
+/// checked, generously: loop timing and deadline misses follow the machine's load more than
+/// anything the master does (a loaded 2-core CI machine starves a process for hundreds of ms:
+/// a p99 jitter of 135 ms and 15 % overruns in a 1.5 s run without real-time priority), so
+/// they are budgets to set per deployment, on the machine that runs it.
 struct RunBudgets {
-  long long max_overruns = -1;         // cycles that overran their period (-1: no count budget)
-  double max_overrun_fraction = 0.2;   // overruns / cycles
-  double max_jitter_p99_us = 20000.0;  // period jitter p99 (µs)
-  // Per stream (-1: not checked). Deadline misses depend on the machine's load more than on
-  // anything the master does (40 % of the 2 ms windows missed on a 2-core VM loaded by
-  // builds, with the echo answering every pose): a budget to set per deployment.
-  double max_deadline_misses_per_s = -1.0;
-  double max_lost_fraction = 0.25;        // per source: lost on the wire / (received + lost)
-  double max_superseded_fraction = 0.25;  // poses superseded before sending / poses posted
+  long long max_overruns = -1;             // cycles that overran their period
+  double max_overrun_fraction = -1.0;      // overruns / cycles
+  double max_jitter_p99_us = -1.0;         // period jitter p99 (µs)
+  double max_deadline_misses_per_s = -1.0;  // per stream; a stream silent all run: 500 / s
+  double max_lost_fraction = 0.25;         // per source: lost on the wire / (received + lost)
+  double max_superseded_fraction = 0.25;   // poses superseded before sending / poses posted
 };
 
 /// One stream's deadline misses over the run (servo_cf of a source, measured_cp offered).

@@ -58,7 +58,7 @@
 //       topics::kOperatingState), topics::kOperatingState.writer_profile, wopt);
 //   //    OperatingState st; st.state = OperatingStateKind::kFault; st.set_reason("bus-off");
 //   //    state_writer.post(st);   // only the newest posted sample is guaranteed to be sent,
-//    //    unless WriterOptions::handoff_depth queues them (the master: 16 poses, 16 states)
+//    //    unless WriterOptions::handoff_depth queues them (the master queues poses and states)
 //
 //   // 5. Command reader: every command matters, so queue them (queue_depth > 0).
 //   dds::ReaderOptions<cdhd::OperatingStateCommand> copt;
