@@ -128,9 +128,9 @@ void bind_budgets(common::YamlSchema& b, RunBudgets& r) {
            num(-1, 1, "",
                "per source: samples lost on the wire / (received + lost), at most (-1: not "
                "checked)"));
-  b.number("max_superseded_fraction", &r.max_superseded_fraction,
-           num(-1, 1, "",
-               "poses superseded before sending / poses posted, at most (-1: not checked)"));
+  b.number(
+      "max_superseded_fraction", &r.max_superseded_fraction,
+      num(-1, 1, "", "poses superseded before sending / poses posted, at most (-1: not checked)"));
 }
 
 common::YamlSchema master_schema(MasterConfig& c) {

@@ -41,18 +41,18 @@ std::vector<BudgetCheck> check_budgets(const RunBudgets& b, const RunFigures& f)
   }
   if (b.max_overrun_fraction >= 0.0) {
     out.push_back(check("max_overrun_fraction", "overrun fraction",
-                        fraction(static_cast<double>(f.overruns), cycles),
-                        b.max_overrun_fraction, ""));
+                        fraction(static_cast<double>(f.overruns), cycles), b.max_overrun_fraction,
+                        ""));
   }
   if (b.max_jitter_p99_us >= 0.0) {
     out.push_back(check("max_jitter_p99_us", "period jitter p99", f.jitter_p99_us,
                         b.max_jitter_p99_us, " us"));
   }
   if (b.max_superseded_fraction >= 0.0 && f.poses_posted > 0) {
-    out.push_back(check("max_superseded_fraction", "poses superseded before sending",
-                        fraction(static_cast<double>(f.poses_superseded),
-                                 static_cast<double>(f.poses_posted)),
-                        b.max_superseded_fraction, ""));
+    out.push_back(check(
+        "max_superseded_fraction", "poses superseded before sending",
+        fraction(static_cast<double>(f.poses_superseded), static_cast<double>(f.poses_posted)),
+        b.max_superseded_fraction, ""));
   }
   if (b.max_deadline_misses_per_s >= 0.0) {
     for (const StreamFigure& s : f.streams) {
@@ -67,8 +67,8 @@ std::vector<BudgetCheck> check_budgets(const RunBudgets& b, const RunFigures& f)
       const double total = static_cast<double>(s.received + s.lost_on_wire);
       if (total == 0.0) continue;  // a configured source that never sent: nothing to lose
       out.push_back(check("max_lost_fraction", "source '" + s.name + "' lost on the wire",
-                          fraction(static_cast<double>(s.lost_on_wire), total),
-                          b.max_lost_fraction, ""));
+                          fraction(static_cast<double>(s.lost_on_wire), total), b.max_lost_fraction,
+                          ""));
     }
   }
   return out;

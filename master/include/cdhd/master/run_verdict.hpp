@@ -19,12 +19,12 @@ inline constexpr int kExitBudgetMissed = 4;
 /// a p99 jitter of 135 ms and 15 % overruns in a 1.5 s run without real-time priority), so
 /// they are budgets to set per deployment, on the machine that runs it.
 struct RunBudgets {
-  long long max_overruns = -1;             // cycles that overran their period
-  double max_overrun_fraction = -1.0;      // overruns / cycles
-  double max_jitter_p99_us = -1.0;         // period jitter p99 (µs)
+  long long max_overruns = -1;              // cycles that overran their period
+  double max_overrun_fraction = -1.0;       // overruns / cycles
+  double max_jitter_p99_us = -1.0;          // period jitter p99 (µs)
   double max_deadline_misses_per_s = -1.0;  // per stream; a stream silent all run: 500 / s
-  double max_lost_fraction = 0.25;         // per source: lost on the wire / (received + lost)
-  double max_superseded_fraction = 0.25;   // poses superseded before sending / poses posted
+  double max_lost_fraction = 0.25;          // per source: lost on the wire / (received + lost)
+  double max_superseded_fraction = 0.25;    // poses superseded before sending / poses posted
 };
 
 /// One stream's deadline misses over the run (servo_cf of a source, measured_cp offered).
