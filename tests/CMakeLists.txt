@@ -75,6 +75,10 @@ if(TARGET cdhd-master AND TARGET cdhd-drive-sim)
   add_test(NAME cdhd_can_master_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_can_master_loss.sh
            $<TARGET_FILE:cdhd-drive-sim> $<TARGET_FILE:cdhd-master> ${CDHD_SOURCE_DIR}/deploy/configs/can_master.yaml)
   set_tests_properties(cdhd_can_master_loss PROPERTIES TIMEOUT 120)
+  # SIGUSR1 switches the master's CAN bus log on and off (candump -l lines, then none).
+  add_test(NAME cdhd_can_bus_log_switch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_can_bus_log_switch.sh
+           $<TARGET_FILE:cdhd-drive-sim> $<TARGET_FILE:cdhd-master> ${CDHD_SOURCE_DIR}/deploy/configs/can_master.yaml)
+  set_tests_properties(cdhd_can_bus_log_switch PROPERTIES TIMEOUT 90)
 endif()
 
 # The layering and the install tree.

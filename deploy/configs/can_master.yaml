@@ -43,3 +43,4 @@ device:
       max_spread_mm: 0.05
       max_residual_mm: 0.05
     bus_log: ""               # a candump -l file ("" : none)
+    bus_log_enabled: true     # its initial switch; SIGUSR1 to cdhd-master toggles it

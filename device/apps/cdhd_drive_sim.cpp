@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "cdhd/common/clock.hpp"
+#include "cdhd/common/realtime.hpp"
 #include "cdhd/common/signals.hpp"
 #include "cdhd/device/can_bus.hpp"
 #include "cdhd/device/can_device.hpp"
@@ -117,6 +118,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> faults;
   bool exit_after_reaction = false;
   std::string motion = "hold";
+  cdhd::common::RealtimeOptions realtime{
+      .priority = 0, .lock_memory = false, .spin_us = 0, .cpu = -1, .isolate_cpu = false};
   app.add_option("--listen", listen, "HOST:PORT of the UDP bus (the master: can:udp://HOST:PORT)")
       ->capture_default_str();
   app.add_option("--config", config_path,
@@ -142,6 +145,15 @@ int main(int argc, char** argv) {
   app.add_option("--fault-schedule", schedule_file,
                  "a file of --fault specs, one per line (#: comment)")
       ->check(CLI::ExistingFile);
+  app.add_option("--priority", realtime.priority,
+                 "SCHED_FIFO priority of the drives' thread (0: normal scheduling); on a loaded "
+                 "machine the drives answer SYNC in time only when real-time like the master")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
+  app.add_option("--cpu", realtime.cpu, "pin the drives' thread to this CPU (-1: not pinned)")
+      ->check(CLI::Range(-1, 1023))
+      ->capture_default_str();
+  app.add_flag("--lock-memory", realtime.lock_memory, "mlockall the process (no page faults)");
   app.add_flag("--exit-after-reaction", exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
   CLI11_PARSE(app, argc, argv);
@@ -187,6 +199,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "cdhd-drive-sim: 8 CiA 402 drives (nodes %d..%d) on udp %s (port %u)\n",
                  cfg.cables[0].node_id, cfg.cables[7].node_id, listen.c_str(), bus->local_port());
 
+    const cdhd::common::RealtimeReport rt = cdhd::common::apply_realtime(realtime);
+    if (const std::string why = cdhd::common::describe_refusals(realtime, rt); !why.empty()) {
+      std::fprintf(stderr, "cdhd-drive-sim: %s\n", why.c_str());
+    } else if (realtime.priority > 0 || realtime.cpu >= 0) {
+      std::fprintf(stderr, "cdhd-drive-sim: SCHED_FIFO %d, CPU %d\n", realtime.priority,
+                   realtime.cpu);
+    }
     const std::int64_t start = cdhd::common::monotonic_ns();
     std::int64_t next_status = start;
     std::size_t next_fault = 0;

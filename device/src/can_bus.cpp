@@ -52,6 +52,15 @@ int poll_fd(int fd, std::int64_t timeout_ns) noexcept {
   return ::poll(&p, 1, ms < 0 ? 0 : ms);
 }
 
+/// ppoll until data or deadline_ns (CLOCK_MONOTONIC), to the nanosecond.
+void poll_fd_until(int fd, std::int64_t deadline_ns) noexcept {
+  const std::int64_t left = deadline_ns - common::monotonic_ns();
+  if (left <= 0) return;
+  pollfd p{fd, POLLIN, 0};
+  const timespec ts = common::to_timespec(left);
+  (void)::ppoll(&p, 1, &ts, nullptr);
+}
+
 std::string errno_text() {
   return std::strerror(errno);
 }
@@ -182,6 +191,10 @@ class UdpCanBus final : public CanBus {
     if (rx_pos_ < rx_n_) return;
     (void)poll_fd(fd_, timeout_ns);
   }
+  void wait_until(std::int64_t deadline_ns) noexcept override {
+    if (rx_pos_ < rx_n_) return;
+    poll_fd_until(fd_, deadline_ns);
+  }
   [[nodiscard]] std::uint16_t local_port() const noexcept override {
     sockaddr_in a{};
     socklen_t len = sizeof(a);
@@ -302,6 +315,7 @@ class SocketCanBus final : public CanBus {
   }
 
   void wait(std::int64_t timeout_ns) noexcept override { (void)poll_fd(fd_, timeout_ns); }
+  void wait_until(std::int64_t deadline_ns) noexcept override { poll_fd_until(fd_, deadline_ns); }
 
  private:
   int fd_ = -1;

@@ -332,6 +332,14 @@ void CanDevice::set_bus_log_enabled(bool on) noexcept {
   if (log_) log_->set_enabled(on);
 }
 
+bool CanDevice::bus_log_enabled() const noexcept {
+  return log_ && log_->enabled();
+}
+
+std::uint64_t CanDevice::bus_log_written() const noexcept {
+  return log_ ? log_->written() : 0;
+}
+
 std::uint32_t CanDevice::faults() const noexcept {
   return latched_ | (frame_lost_now_ ? kFaultEncoderFrameLost : kFaultNone);
 }
@@ -409,7 +417,8 @@ void CanDevice::dispatch(const CanFrame& f, std::int64_t now_ns) noexcept {
         const double periods =
             static_cast<double>(now_ns - n.prev_ns) / static_cast<double>(spec_.read_period_ns);
         if (step > config_.encoder_jump_mm * std::max(1.0, periods)) {
-          latch(kFaultDrive, j, 0, "encoder jump", "position step above encoder_jump_mm", now_ns);
+          latch(kFaultEncoderJump, j, 0, "encoder jump", "position step above encoder_jump_mm",
+                now_ns);
         }
       }
       n.prev_position = t.position;
@@ -1062,13 +1071,23 @@ DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     ++counters_.heartbeats_sent;
     next_heartbeat_ns_ = now_ns + to_ns(config_.master_heartbeat_s);
   }
-  bus_->flush();
-  ++counters_.syncs;
   const std::int64_t wall0 = common::monotonic_ns();
   last_sync_wall_ns_ = wall0;
+  bus_->flush();
+  ++counters_.syncs;
   const std::int64_t window = to_ns(config_.sync_window_s);
+  const std::int64_t spin = to_ns(config_.sync_spin_s);
   drain(now_ns);
-  while (!all_fresh() && common::monotonic_ns() - wall0 < window) drain(now_ns);
+  // Busy-poll the first sync_spin_s, then block (ppoll, woken by the TPDO datagram) until the
+  // window ends: bounded either way.
+  for (;;) {
+    if (all_fresh()) break;
+    const std::int64_t waited = common::monotonic_ns() - wall0;
+    if (waited >= window) break;
+    if (waited >= spin) bus_->wait_until(wall0 + window);
+    drain(now_ns);
+  }
+  if (all_fresh()) last_tpdos_wall_ns_ = common::monotonic_ns();
 
   // Drive heartbeats.
   const std::int64_t hb_timeout = to_ns(config_.drive_heartbeat_timeout_s);
@@ -1167,6 +1186,9 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
            {.min = 1, .max = 1e6, .unit = "N/s", .optional = true, .doc = "reported in the spec"});
   s.number("sync_window_s", &c.sync_window_s,
            sec(0, 0.5, "read() waits at most this long after SYNC for the eight TPDOs"));
+  s.number(
+      "sync_spin_s", &c.sync_spin_s,
+      sec(0, 0.5, "of that window, busy-poll this long, then block until a datagram or the end"));
   s.integer("tpdo_missing_cycles", &c.tpdo_missing_cycles,
             {.min = 1,
              .max = 1000,

@@ -2,9 +2,12 @@
 // consumer, EMCY, fault reactions, injected faults; the plant of the simulated device.
 #include "cdhd/device/can_drive_sim.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <sstream>
+
+#include "cdhd/common/clock.hpp"
 
 namespace cdhd::device::can {
 
@@ -335,6 +338,7 @@ DriveSim::DriveSim(const Geometry& geometry, const DriveSimConfig& config, CanBu
     publish(*d);
   }
   plant_.configure();
+  (void)ipk(geometry_, plant_.scripted_pose(0.0), ipk_);
 }
 
 DriveSim::~DriveSim() {
@@ -436,6 +440,10 @@ void DriveSim::process(std::int64_t now_ns) noexcept {
   }
   tick(now_ns > now_ ? now_ns : now_);
   bus_.flush();
+  if (answered_sync_) {
+    answered_sync_ = false;
+    last_answer_ns_.store(common::monotonic_ns(), std::memory_order_release);
+  }
 }
 
 void DriveSim::handle(const CanFrame& f, std::int64_t now) noexcept {
@@ -573,8 +581,15 @@ void DriveSim::on_nmt(const CanFrame& f, std::int64_t now) noexcept {
 
 void DriveSim::on_sync(std::int64_t now) noexcept {
   syncs_.fetch_add(1);
-  (void)plant_.read(now, sample_);
-  const Vec8& q = plant_.true_lengths();
+  last_sync_rx_ns_.store(now, std::memory_order_relaxed);
+  answered_sync_ = true;
+  // The operator's hand at this SYNC and its IPK lengths (the plant's pose script; no statics:
+  // the drives only measure lengths).
+  if (plant_start_ns_ < 0) plant_start_ns_ = now;
+  const double t = 1e-9 * static_cast<double>(now - plant_start_ns_);
+  IpkResult r;
+  if (ipk(geometry_, plant_.scripted_pose(t), r) == Status::kOk) ipk_ = r;  // else the last ones
+  const Vec8& q = ipk_.q;
   const std::uint8_t drop = drop_tpdo_.load();
   const int delay = tpdo_delay_.load();
   for (Drive* d : drives_) {
@@ -714,6 +729,55 @@ std::string DriveSim::status_json() const {
   }
   o << "]}";
   return o.str();
+}
+
+void drive_sim_wait(const DriveSim& sim, CanBus& bus, std::int64_t period_ns, std::int64_t spin_ns,
+                    std::int64_t idle_ns) noexcept {
+  const std::int64_t sync = sim.last_sync_rx_ns();
+  if (spin_ns > 0 && sync > 0 && period_ns > 0) {
+    const std::int64_t now = common::monotonic_ns();
+    // The next SYNC is due one period after the last (the master's period), give or take its
+    // wake-up jitter: busy-poll around then; before, block until the window opens.
+    std::int64_t from = sync + period_ns - spin_ns;
+    if (now >= from + 2 * spin_ns) {  // the SYNC did not come: the window of the one after
+      from += ((now - from) / period_ns) * period_ns;
+      if (now >= from + 2 * spin_ns) from += period_ns;
+    }
+    if (now >= from) return;  // in the window: the caller polls again at once
+    bus.wait_until(std::min(from, now + idle_ns));
+    return;
+  }
+  bus.wait(idle_ns);
+}
+
+DriveSimThread::DriveSimThread(DriveSim& sim, CanBus& bus, const DriveSimThreadOptions& options)
+    : sim_(sim), bus_(bus), options_(options) {
+  thread_ = std::thread([this] {
+    report_ = common::apply_realtime(options_.realtime);
+    started_.store(true);
+    while (!stop_.load(std::memory_order_relaxed)) {
+      sim_.process(common::monotonic_ns());
+      drive_sim_wait(sim_, bus_, options_.period_ns, options_.spin_ns, options_.idle_wait_ns);
+    }
+  });
+  while (!started_.load()) std::this_thread::yield();
+}
+
+DriveSimThread::~DriveSimThread() {
+  stop();
+}
+
+void DriveSimThread::stop() noexcept {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+common::RealtimeReport DriveSimThread::report() const noexcept {
+  return report_;
+}
+
+std::string DriveSimThread::refusals() const {
+  return common::describe_refusals(options_.realtime, report_);
 }
 
 }  // namespace cdhd::device::can

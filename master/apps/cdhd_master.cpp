@@ -1,6 +1,7 @@
 // `cdhd-master`: the master-side haptic process. Loop thread at 1-4 kHz on a device backend
 // (the simulated device: `--device sim`), DDS edge on the configured participant profile,
 // spdlog outside the loop, clean shutdown on SIGINT / SIGTERM with a final summary.
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -8,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -280,10 +282,31 @@ void summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
   }
 }
 
+/// SIGUSR1: the CAN device's bus log on or off (the file stays open; docs/can.md).
+void toggle_bus_log(cdhd::device::Device& device) {
+  auto* can = dynamic_cast<cdhd::device::CanDevice*>(&device);
+  if (can == nullptr) {
+    spdlog::warn("SIGUSR1: the {} device has no bus log (only the can backend)",
+                 device.backend_name());
+    return;
+  }
+  if (can->bus_log_path().empty()) {
+    spdlog::warn("SIGUSR1: no CAN bus log file configured (device.can.bus_log)");
+    return;
+  }
+  const bool on = !can->bus_log_enabled();
+  can->set_bus_log_enabled(on);
+  spdlog::info("SIGUSR1: CAN bus log {} ({}, {} frames written so far)", on ? "on" : "off",
+               can->bus_log_path(), can->bus_log_written());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = common::block_termination_signals();
+  sigset_t signals = common::block_termination_signals();
+  // SIGUSR1 toggles the CAN bus log (docs/can.md); taken by main like the termination signals.
+  sigaddset(&signals, SIGUSR1);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   CLI::App app{"cdhd-master: the haptic process of the 7-DOF cable device"};
   common::add_version_flag(app, "cdhd-master");
@@ -479,6 +502,10 @@ int main(int argc, char** argv) {
           }
           foreign_logged = foreign;
         }
+      }
+      if (sig == SIGUSR1) {
+        toggle_bus_log(*device);
+        continue;
       }
       if (sig != 0) {
         spdlog::info("cdhd-master: {} received, shutting down",

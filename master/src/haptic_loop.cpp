@@ -96,10 +96,15 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     estimator_.reset();
     return false;
   }
-  // Every fault bit but the self-clearing frame loss (that one shows as an invalid reading).
+  // Every other fault bit but the self-clearing frame loss (that one shows as an invalid
+  // reading).
   constexpr std::uint32_t kDeviceFaults = device::kFaultDrive | device::kFaultBusOff |
                                           device::kFaultCommunication |
                                           device::kFaultCommandRejected | device::kFaultHoming;
+  if ((encoders_.faults & device::kFaultEncoderJump) != 0) {  // the backend's own jump check
+    ++counters_.encoder_faults;
+    supervisor_.fault(Reason::kEncoderJump, now_ns);
+  }
   if ((encoders_.faults & kDeviceFaults) != 0) {
     ++counters_.device_faults;
     supervisor_.fault(Reason::kDeviceFault, now_ns);

@@ -6,10 +6,12 @@
 // Each cycle (absolute-time sleeps at 1 kHz): read() = SYNC, wait for the eight TPDOs; compute =
 // a warm DPK of the lengths; write() = the eight RPDOs. Prints p50/p99/max of the cycle time and
 // of SYNC-to-last-RPDO, and the missed cycles (a TPDO not there within the sync window), for
-// both devices. cdhd-drive-sim's drives run on their own thread (poll() wake-ups). Then the
-// Google Benchmark of one CAN cycle (no sleeping).
+// both devices, and where the CAN cycle's time goes. The simulated drives run on their own
+// thread (DriveSimThread: blocking waits woken by each datagram), real-time like the loop with
+// --priority. Then the Google Benchmark of one CAN cycle (no sleeping).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <cstdlib>
@@ -30,33 +32,45 @@ namespace {
 
 using namespace cdhd;
 
+struct Options {
+  double seconds = 10.0;
+  int priority = 0;          // the loop's SCHED_FIFO priority (0: normal)
+  int cpu = -1;              // the loop's CPU (-1: not pinned)
+  int sim_priority = -1;     // the drive simulator thread's (-1: the loop's)
+  int sim_cpu = -1;          // the drive simulator thread's CPU (-1: not pinned)
+  double spin_us = -1.0;     // sync_spin_s of the device (-1: its default)
+  double sim_spin_us = 0.0;  // the drive simulator's busy-poll around each SYNC (0: none)
+};
+
 struct Drives {
   std::unique_ptr<device::can::CanBus> bus;
   std::unique_ptr<device::can::DriveSim> sim;
-  std::thread thread;
-  std::atomic<bool> stop{false};
-  Drives(const device::Geometry& g, const device::CanDeviceConfig& c) {
+  std::unique_ptr<device::can::DriveSimThread> thread;
+  Drives(const device::Geometry& g, const device::CanDeviceConfig& c, const Options& o) {
     bus = device::can::open_can_bus("udp-listen://127.0.0.1:0");
     device::can::DriveSimConfig s = device::drive_sim_config(c);
     s.plant.motion = device::SimMotion::kLissajous;
     s.plant.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
     s.plant.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
     sim = std::make_unique<device::can::DriveSim>(g, s, *bus);
-    thread = std::thread([this] {
-      while (!stop.load()) {
-        sim->process(common::monotonic_ns());
-        bus->wait(1'000'000);
-      }
-    });
-  }
-  ~Drives() {
-    stop.store(true);
-    thread.join();
+    device::can::DriveSimThreadOptions t;
+    t.realtime.priority = o.sim_priority >= 0 ? o.sim_priority : o.priority;
+    t.realtime.lock_memory = t.realtime.priority > 0;
+    t.realtime.cpu = o.sim_cpu;
+    t.spin_ns = static_cast<std::int64_t>(o.sim_spin_us * 1e3);
+    thread = std::make_unique<device::can::DriveSimThread>(*sim, *bus, t);
+    const std::string why = thread->refusals();
+    std::printf(
+        "drive simulator thread: busy-poll +-%.0f us around each SYNC, %s%s\n", o.sim_spin_us,
+        t.realtime.priority > 0 ? ("SCHED_FIFO " + std::to_string(t.realtime.priority)).c_str()
+                                : "SCHED_OTHER",
+        why.empty() ? "" : (" (" + why + ")").c_str());
   }
 };
 
-device::CanDeviceConfig can_config() {
+device::CanDeviceConfig can_config(const Options& o) {
   device::CanDeviceConfig c;
+  if (o.spin_us >= 0.0) c.sync_spin_s = 1e-6 * o.spin_us;
   for (int j = 0; j < 8; ++j) {
     c.cables[j].node_id = j + 1;
     c.cables[j].zero_offset_counts = 1000.0 * j;
@@ -75,11 +89,16 @@ device::CanDeviceConfig can_config() {
 struct Result {
   std::vector<double> cycle_us;
   std::vector<double> sync_to_rpdo_us;
+  // Where a CAN cycle's time goes (cycles with all eight TPDOs): SYNC send -> the simulator
+  // received it (sendto, loopback, wake-up), -> its TPDO datagram sent (decode, plant, encode),
+  // -> the master had all eight (loopback, receive), -> the last RPDO sent (DPK, RPDOs).
+  std::vector<double> up_us, sim_us, down_us, rest_us;
   std::size_t missed = 0;
   std::size_t cycles = 0;
 };
 
-Result run_loop(device::Device& dev, double seconds, device::CanDevice* can) {
+Result run_loop(device::Device& dev, double seconds, device::CanDevice* can,
+                const device::can::DriveSim* sim) {
   Result r;
   const device::Geometry& g = dev.geometry();
   device::EncoderSample s;
@@ -122,8 +141,17 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can) {
     const std::int64_t t1 = common::monotonic_ns();
     r.cycle_us.push_back(1e-3 * static_cast<double>(t1 - t0));
     if (can != nullptr) {
-      r.sync_to_rpdo_us.push_back(1e-3 *
-                                  static_cast<double>(can->last_rpdo_ns() - can->last_sync_ns()));
+      const std::int64_t sync = can->last_sync_ns();
+      r.sync_to_rpdo_us.push_back(1e-3 * static_cast<double>(can->last_rpdo_ns() - sync));
+      const std::int64_t rx = sim != nullptr ? sim->last_sync_rx_ns() : 0;
+      const std::int64_t answer = sim != nullptr ? sim->last_answer_ns() : 0;
+      const std::int64_t tpdos = can->last_tpdos_ns();
+      if (rx >= sync && answer >= rx && tpdos >= answer) {
+        r.up_us.push_back(1e-3 * static_cast<double>(rx - sync));
+        r.sim_us.push_back(1e-3 * static_cast<double>(answer - rx));
+        r.down_us.push_back(1e-3 * static_cast<double>(tpdos - answer));
+        r.rest_us.push_back(1e-3 * static_cast<double>(can->last_rpdo_ns() - tpdos));
+      }
     }
     ++r.cycles;
     next += period;
@@ -148,12 +176,21 @@ void print(const char* name, const Result& r) {
     std::printf(" | SYNC->last RPDO p50 %.1f us, p99 %.1f us, max %.1f us", l.p50, l.p99, l.max);
   }
   std::printf("\n");
+  const auto part = [](const char* what, const std::vector<double>& v) {
+    if (v.empty()) return;
+    const common::SampleSummary x = common::summarise_samples(v);
+    std::printf("  %-44s p50 %6.1f us, p99 %6.1f us, max %7.1f us\n", what, x.p50, x.p99, x.max);
+  };
+  part("SYNC sent -> simulator received it", r.up_us);
+  part("simulator: SYNC -> TPDO datagram sent", r.sim_us);
+  part("TPDO datagram sent -> master had all 8", r.down_us);
+  part("all TPDOs -> last RPDO sent (DPK, RPDOs)", r.rest_us);
 }
 
 void BM_CanCycleUdp(benchmark::State& state) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
-  device::CanDeviceConfig c = can_config();
-  Drives drives(g, c);
+  device::CanDeviceConfig c = can_config(Options{});
+  Drives drives(g, c, Options{});
   c.bus = "udp://127.0.0.1:" + std::to_string(drives.bus->local_port());
   device::CanDevice dev(g, c);
   dev.configure();
@@ -172,33 +209,64 @@ BENCHMARK(BM_CanCycleUdp)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
-  double seconds = 10.0;
-  int priority = 0;
+  Options o;
   std::vector<char*> rest;
   for (int i = 0; i < argc; ++i) {
+    const auto next = [&] { return i + 1 < argc ? argv[++i] : argv[i]; };
     if (std::strcmp(argv[i], "--seconds") == 0 && i + 1 < argc) {
-      seconds = std::atof(argv[++i]);
+      o.seconds = std::atof(next());
     } else if (std::strcmp(argv[i], "--priority") == 0 && i + 1 < argc) {
-      priority = std::atoi(argv[++i]);
+      o.priority = std::atoi(next());
+    } else if (std::strcmp(argv[i], "--cpu") == 0 && i + 1 < argc) {
+      o.cpu = std::atoi(next());
+    } else if (std::strcmp(argv[i], "--sim-priority") == 0 && i + 1 < argc) {
+      o.sim_priority = std::atoi(next());
+    } else if (std::strcmp(argv[i], "--sim-cpu") == 0 && i + 1 < argc) {
+      o.sim_cpu = std::atoi(next());
+    } else if (std::strcmp(argv[i], "--spin-us") == 0 && i + 1 < argc) {
+      o.spin_us = std::atof(next());
+    } else if (std::strcmp(argv[i], "--sim-spin-us") == 0 && i + 1 < argc) {
+      o.sim_spin_us = std::atof(next());
     } else if (std::strcmp(argv[i], "--help") == 0) {
-      std::printf("cdhd_bench_can_cycle [--seconds S (10)] [--priority P (0)] [benchmark flags]\n");
+      std::printf(
+          "cdhd_bench_can_cycle [--seconds S (10)] [--priority P (0: SCHED_OTHER)] [--cpu N]\n"
+          "                     [--sim-priority P (the loop's)] [--sim-cpu N] [--spin-us U]\n"
+          "                     [--sim-spin-us U (0)]\n"
+          "                     [benchmark flags]\n"
+          "The 1 kHz CAN cycle over UDP loopback against the drive simulator's thread, then the\n"
+          "same loop on SimDevice; --priority/--cpu: the loop thread's SCHED_FIFO priority and\n"
+          "CPU, --sim-priority/--sim-cpu: the drive simulator thread's; --spin-us: busy-poll\n"
+          "this long for the TPDOs, then block until the window ends (default: the device's);\n"
+          "--sim-spin-us: the simulator busy-polls this long before and after each due SYNC.\n");
       return 0;
     } else {
       rest.push_back(argv[i]);
     }
   }
-  if (priority > 0 && common::set_fifo_priority(priority) != 0) {
-    std::printf("SCHED_FIFO %d refused: normal scheduling\n", priority);
-  }
+  common::RealtimeOptions rt;
+  rt.priority = o.priority;
+  rt.lock_memory = o.priority > 0;
+  rt.cpu = o.cpu;
+  const common::RealtimeReport rep = common::apply_realtime(rt);
+  const std::string why = common::describe_refusals(rt, rep);
+  std::printf("loop thread: %s%s%s\n",
+              o.priority > 0 ? ("SCHED_FIFO " + std::to_string(o.priority)).c_str() : "SCHED_OTHER",
+              o.cpu >= 0 ? (", CPU " + std::to_string(o.cpu)).c_str() : "",
+              why.empty() ? "" : (" (" + why + ")").c_str());
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) == 3)
+    std::printf("load average %.2f %.2f %.2f\n", load[0], load[1], load[2]);
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
   {
-    device::CanDeviceConfig c = can_config();
-    Drives drives(g, c);
+    device::CanDeviceConfig c = can_config(o);
+    Drives drives(g, c, o);
+    std::printf("sync window %.0f us, busy-polled for the first %.0f us, then ppoll\n",
+                1e6 * c.sync_window_s, 1e6 * std::min(c.sync_spin_s, c.sync_window_s));
     c.bus = "udp://127.0.0.1:" + std::to_string(drives.bus->local_port());
     device::CanDevice dev(g, c);
     dev.configure();
-    std::printf("1 kHz for %.0f s each (loopback UDP, drives on their own thread):\n", seconds);
-    const Result can = run_loop(dev, seconds, &dev);
+    std::printf("1 kHz for %.0f s each (loopback UDP, drives on their own thread):\n", o.seconds);
+    const Result can = run_loop(dev, o.seconds, &dev, drives.sim.get());
     print("CanDevice (UDP)", can);
   }
   {
@@ -208,9 +276,11 @@ int main(int argc, char** argv) {
     sc.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
     device::SimDevice sim(g, sc);
     sim.configure();
-    const Result r = run_loop(sim, seconds, nullptr);
+    const Result r = run_loop(sim, o.seconds, nullptr, nullptr);
     print("SimDevice", r);
   }
+  if (getloadavg(load, 3) == 3)
+    std::printf("load average %.2f %.2f %.2f\n", load[0], load[1], load[2]);
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());
   benchmark::RunSpecifiedBenchmarks();

@@ -177,7 +177,7 @@ TEST_F(CanFaults, ALostDriveHeartbeatIsACommunicationFault) {
   (void)ticks_until([] { return false; }, 60);
 }
 
-TEST_F(CanFaults, AnEncoderJumpAboveTheThresholdIsADriveFault) {
+TEST_F(CanFaults, AnEncoderJumpAboveTheThresholdHasItsOwnFaultBit) {
   make();
   activate();
   const CanCableConfig& k = rig_->config().cables[4];
@@ -188,11 +188,15 @@ TEST_F(CanFaults, AnEncoderJumpAboveTheThresholdIsADriveFault) {
   EXPECT_EQ(tick(), DeviceResult::kOk);
   sim().add_encoder_jump(
       4, static_cast<std::int32_t>(2.0 * rig_->config().encoder_jump_mm * k.counts_per_mm()));
-  const int n = ticks_until([&] { return (dev().faults() & kFaultDrive) != 0; }, 10);
+  const int n = ticks_until([&] { return (dev().faults() & kFaultEncoderJump) != 0; }, 10);
   EXPECT_LE(n, 2);
+  EXPECT_EQ(dev().faults() & kFaultDrive, 0u);  // not a drive fault: the drive is fine
+  EXPECT_EQ(dev().fault_info().bit, kFaultEncoderJump);
   EXPECT_EQ(dev().fault_info().cable, 4);
   EXPECT_STREQ(dev().fault_info().what, "encoder jump");
-  EXPECT_TRUE(sample_.valid);  // the path works: the loop decides
+  EXPECT_NE(dev().fault_text().find("encoder jump"), std::string::npos) << dev().fault_text();
+  EXPECT_TRUE(sample_.valid);    // the path works: the loop decides
+  EXPECT_TRUE(dev().enabled());  // the drives keep power until the supervisor removes it
 }
 
 TEST_F(CanFaults, BusOffInvalidatesReadingsAndAClearFailsUntilTheBusIsBack) {

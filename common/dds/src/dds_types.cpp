@@ -16,6 +16,13 @@ static_assert(msg::kActiveCables == 8 && msg::kAllCables == 18 && msg::kMaxForce
                   msg::kReasonLength == 127 && msg::kMaxContacts == 16,
               "idl/device.idl and idl/haptic.idl use literal bounds: keep them equal to the "
               "constants of idl/common.idl");
+static_assert(msg::kDeviceFaultEncoderFrameLost == ::cdhd::DEVICE_FAULT_ENCODER_FRAME_LOST &&
+              msg::kDeviceFaultDrive == ::cdhd::DEVICE_FAULT_DRIVE &&
+              msg::kDeviceFaultBusOff == ::cdhd::DEVICE_FAULT_BUS_OFF &&
+              msg::kDeviceFaultCommunication == ::cdhd::DEVICE_FAULT_COMMUNICATION &&
+              msg::kDeviceFaultCommandRejected == ::cdhd::DEVICE_FAULT_COMMAND_REJECTED &&
+              msg::kDeviceFaultHoming == ::cdhd::DEVICE_FAULT_HOMING &&
+              msg::kDeviceFaultEncoderJump == ::cdhd::DEVICE_FAULT_ENCODER_JUMP);
 static_assert(msg::kButtonClutch == ::cdhd::BUTTON_CLUTCH &&
               msg::kButtonPresence == ::cdhd::BUTTON_PRESENCE &&
               msg::kButtonUser1 == ::cdhd::BUTTON_USER_1 &&

@@ -90,6 +90,11 @@ class CanBus {
   virtual bool receive(CanFrame& f) noexcept = 0;
   /// Waits up to timeout_ns for received data (configure time and simulator threads only).
   virtual void wait(std::int64_t timeout_ns) noexcept = 0;
+  /// Blocks until data arrives or CLOCK_MONOTONIC reaches deadline_ns, whichever is first, to
+  /// the nanosecond (ppoll); returns at once when data is buffered or the deadline passed.
+  /// Real-time safe (no allocation, no lock): the loop's bounded wait for the TPDOs. The
+  /// in-process bus returns at once (its peer answers synchronously).
+  virtual void wait_until(std::int64_t deadline_ns) noexcept { (void)deadline_ns; }
   /// The local UDP port (0 for other backends): a listener on port 0 reports its own.
   [[nodiscard]] virtual std::uint16_t local_port() const noexcept { return 0; }
 

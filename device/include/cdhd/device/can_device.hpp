@@ -17,7 +17,8 @@
 //
 // Faults (device_interface.hpp bits), each with a reason (fault_info()):
 //   TPDO missing for tpdo_missing_cycles SYNCs   kFaultEncoderFrameLost (self-clearing)
-//   EMCY, a drive in Fault, an encoder jump      kFaultDrive
+//   EMCY, a drive in Fault                       kFaultDrive
+//   an encoder jump above encoder_jump_mm        kFaultEncoderJump
 //   an error frame reporting bus-off             kFaultBusOff
 //   drive heartbeat lost, SDO timeout or abort   kFaultCommunication
 //   during a transition
@@ -63,6 +64,7 @@ struct CanDeviceConfig {
   double period_s = 0.001;
   double max_tension_rate_n_s = 5000.0;
   double sync_window_s = 0.0004;  // read() waits at most this long for the eight TPDOs
+  double sync_spin_s = 0.0004;    // ... busy-polling this long of it, then blocking (ppoll)
   int tpdo_missing_cycles = 3;    // SYNCs without a TPDO before the reading is lost
   double sdo_timeout_s = 0.05;
   double boot_timeout_s = 2.0;  // configure: boot-up / operational answers
@@ -178,9 +180,19 @@ class CanDevice final : public Device {
   [[nodiscard]] canopen::cia402::State drive_state(int cable) const noexcept;
   /// The bus log's switch (no-op without a bus_log file). Any thread.
   void set_bus_log_enabled(bool on) noexcept;
-  /// SYNC time of the last read() and when the last RPDO of the last write() was sent.
+  /// Whether frames are being logged now (false without a bus_log file). Any thread.
+  [[nodiscard]] bool bus_log_enabled() const noexcept;
+  /// The bus log file ("" : none configured).
+  [[nodiscard]] const std::string& bus_log_path() const noexcept { return config_.bus_log; }
+  /// Frames written to the bus log so far (0 without one). Any thread.
+  [[nodiscard]] std::uint64_t bus_log_written() const noexcept;
+  /// When the last read() started sending its SYNC and when the last RPDO of the last write() was
+  /// sent.
   [[nodiscard]] std::int64_t last_sync_ns() const noexcept { return last_sync_wall_ns_; }
   [[nodiscard]] std::int64_t last_rpdo_ns() const noexcept { return last_rpdo_wall_ns_; }
+  /// When read() had the eight TPDOs of its SYNC (CLOCK_MONOTONIC; kept from an earlier cycle
+  /// when one was missing).
+  [[nodiscard]] std::int64_t last_tpdos_ns() const noexcept { return last_tpdos_wall_ns_; }
   /// The tension the last accepted write() asked (N).
   [[nodiscard]] const Vec8& commanded_tension() const noexcept { return commanded_; }
 
@@ -228,6 +240,7 @@ class CanDevice final : public Device {
   std::int64_t next_heartbeat_ns_ = 0;
   std::int64_t last_sync_wall_ns_ = 0;
   std::int64_t last_rpdo_wall_ns_ = 0;
+  std::int64_t last_tpdos_wall_ns_ = 0;
   // Homing
   int homing_n_ = 0;
   std::array<double, 8> homing_sum_{};

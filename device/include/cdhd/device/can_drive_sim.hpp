@@ -15,7 +15,9 @@
 #include <atomic>
 #include <cstdint>
 #include <string>
+#include <thread>
 
+#include "cdhd/common/realtime.hpp"
 #include "cdhd/device/can_bus.hpp"
 #include "cdhd/device/canopen.hpp"
 #include "cdhd/device/sim_device.hpp"
@@ -96,6 +98,10 @@ class DriveSim {
   [[nodiscard]] std::uint64_t syncs() const noexcept { return syncs_.load(); }
   [[nodiscard]] std::uint64_t rpdos() const noexcept { return rpdos_.load(); }
   [[nodiscard]] std::uint64_t bad_frames() const noexcept { return bad_frames_.load(); }
+  /// Profiling (CLOCK_MONOTONIC): the receive stamp of the last SYNC and when the flush that
+  /// sent its TPDOs returned (0: none yet).
+  [[nodiscard]] std::int64_t last_sync_rx_ns() const noexcept { return last_sync_rx_ns_.load(); }
+  [[nodiscard]] std::int64_t last_answer_ns() const noexcept { return last_answer_ns_.load(); }
   [[nodiscard]] const SimDevice& plant() const noexcept { return plant_; }
   /// The true cable length of a cable at the last SYNC (mm).
   [[nodiscard]] double true_length(int cable) const noexcept;
@@ -117,8 +123,9 @@ class DriveSim {
   Geometry geometry_;
   DriveSimConfig config_;
   CanBus& bus_;
-  SimDevice plant_;
-  EncoderSample sample_;
+  SimDevice plant_;  // its pose script (the operator's hand)
+  IpkResult ipk_;
+  std::int64_t plant_start_ns_ = -1;
   std::int64_t now_ = 0;
   bool started_ = false;
   std::int64_t last_tick_ = 0;
@@ -142,11 +149,59 @@ class DriveSim {
   std::atomic<std::uint64_t> syncs_{0};
   std::atomic<std::uint64_t> rpdos_{0};
   std::atomic<std::uint64_t> bad_frames_{0};
+  std::atomic<std::int64_t> last_sync_rx_ns_{0};
+  std::atomic<std::int64_t> last_answer_ns_{0};
+  bool answered_sync_ = false;
 
  public:
   ~DriveSim();
   DriveSim(const DriveSim&) = delete;
   DriveSim& operator=(const DriveSim&) = delete;
+};
+
+/// Real-time settings of the simulator's thread (cdhd-drive-sim --priority/--cpu, the bench):
+/// the drives answer a SYNC within the master's sync window only when their thread is woken
+/// at once, so on a loaded machine it runs SCHED_FIFO like the master's loop.
+struct DriveSimThreadOptions {
+  common::RealtimeOptions realtime{
+      .priority = 0, .lock_memory = false, .spin_us = 0, .cpu = -1, .isolate_cpu = false};
+  std::int64_t idle_wait_ns = 1'000'000;  // blocking wait for frames between ticks
+  std::int64_t period_ns = 1'000'000;     // the master's SYNC period
+  /// Busy-poll from this long before the next SYNC is due until as long after it (0: block
+  /// only). A blocked thread takes tens of µs to wake on a datagram here; a drive answers at
+  /// once. Costs 2 spin_ns of CPU per period.
+  std::int64_t spin_ns = 0;
+};
+
+/// One wait of a drive simulator's loop: blocks (woken by a datagram) at most idle_ns, except
+/// in the window of spin_ns around the next SYNC (last SYNC + period_ns), where it returns at
+/// once so that the caller busy-polls. Real-time safe.
+void drive_sim_wait(const DriveSim& sim, CanBus& bus, std::int64_t period_ns, std::int64_t spin_ns,
+                    std::int64_t idle_ns) noexcept;
+
+/// Runs a DriveSim on its own thread: process(), then a blocking wait for the next datagram
+/// (woken by its arrival; at most idle_wait_ns for the time-driven work).
+class DriveSimThread {
+ public:
+  DriveSimThread(DriveSim& sim, CanBus& bus, const DriveSimThreadOptions& options = {});
+  ~DriveSimThread();
+  DriveSimThread(const DriveSimThread&) = delete;
+  DriveSimThread& operator=(const DriveSimThread&) = delete;
+  /// What the thread's real-time set-up achieved (valid once started() is true).
+  [[nodiscard]] common::RealtimeReport report() const noexcept;
+  [[nodiscard]] bool started() const noexcept { return started_.load(); }
+  /// "" when every real-time setting was granted, else what was refused.
+  [[nodiscard]] std::string refusals() const;
+  void stop() noexcept;
+
+ private:
+  DriveSim& sim_;
+  CanBus& bus_;
+  DriveSimThreadOptions options_;
+  common::RealtimeReport report_{};
+  std::atomic<bool> started_{false};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
 };
 
 }  // namespace cdhd::device::can

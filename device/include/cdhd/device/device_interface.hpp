@@ -36,13 +36,15 @@
 //   kFaultCommunication      yes       drives stopped answering          request_clear_faults
 //   kFaultCommandRejected    yes       write() refused a command         request_clear_faults
 //   kFaultHoming             yes       a homing run failed or timed out  request_clear_faults
+//   kFaultEncoderJump        yes       an encoder stepped implausibly    request_clear_faults
 //
 // A clear fails (kFailed, kFaultsRemain) when the cause of a latched bit is still present
 // (the drive still reports its fault, the bus is still off); the bits then stay set.
 //
 // read() is valid whenever the encoder path works, also while not enabled (the loop needs a
 // pose before it enables) and in faults that keep the path (kFaultDrive,
-// kFaultCommandRejected, kFaultHoming): then `valid` is true and the result tells the state.
+// kFaultCommandRejected, kFaultHoming, kFaultEncoderJump): then `valid` is true and the result
+// tells the state.
 //   result   valid  when
 //   kOk      true   no fault bit; enabled or not
 //   kFault   true   a latched fault that keeps the encoder path
@@ -59,14 +61,18 @@
 namespace cdhd::device {
 
 /// Fault bits a backend reports (bitwise OR). Latching: see the table at the top.
+/// (The values are the message vocabulary's common::msg::kDeviceFault*, idl DEVICE_FAULT_*.)
 enum DeviceFault : std::uint32_t {
   kFaultNone = 0,
-  kFaultEncoderFrameLost = 1u << 0,  // an encoder frame did not arrive in time
-  kFaultDrive = 1u << 1,             // a drive reports a fault (CiA 402 fault state)
-  kFaultBusOff = 1u << 2,            // the CAN controller went bus-off
-  kFaultCommunication = 1u << 3,     // the backend cannot talk to the drives at all
-  kFaultCommandRejected = 1u << 4,   // a tension command was outside [t_min, t_max] or non-finite
-  kFaultHoming = 1u << 5,            // a homing run failed or timed out
+  kFaultEncoderFrameLost = common::msg::kDeviceFaultEncoderFrameLost,  // an encoder frame was late
+  kFaultDrive = common::msg::kDeviceFaultDrive,    // a drive reports a fault (CiA 402 fault)
+  kFaultBusOff = common::msg::kDeviceFaultBusOff,  // the CAN controller went bus-off
+  kFaultCommunication = common::msg::kDeviceFaultCommunication,  // cannot talk to the drives at all
+  kFaultCommandRejected =
+      common::msg::kDeviceFaultCommandRejected,    // a tension outside [t_min, t_max]
+  kFaultHoming = common::msg::kDeviceFaultHoming,  // a homing run failed or timed out
+  kFaultEncoderJump =
+      common::msg::kDeviceFaultEncoderJump,  // a position stepped above the threshold
 };
 /// Bits that clear by themselves (not latched).
 inline constexpr std::uint32_t kFaultsSelfClearing = kFaultEncoderFrameLost;
@@ -137,6 +143,7 @@ inline const char* fault_name(std::uint32_t faults) noexcept {
   if (faults & kFaultCommunication) return "no communication";
   if (faults & kFaultCommandRejected) return "command rejected";
   if (faults & kFaultHoming) return "homing failed";
+  if (faults & kFaultEncoderJump) return "encoder jump";
   return faults == 0 ? "none" : "unknown";
 }
 

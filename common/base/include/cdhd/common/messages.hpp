@@ -34,6 +34,16 @@ inline constexpr std::uint32_t kButtonPresence = 1u << 1;  // operator's hand on
 inline constexpr std::uint32_t kButtonUser1 = 1u << 2;
 inline constexpr std::uint32_t kButtonUser2 = 1u << 3;
 
+/// Bits of DeviceStatus::device_faults and OperatingState::device_faults: the device backend's
+/// fault bits (device::DeviceFault, device_interface.hpp, has the same values).
+inline constexpr std::uint32_t kDeviceFaultEncoderFrameLost = 1u << 0;  // a reading was late
+inline constexpr std::uint32_t kDeviceFaultDrive = 1u << 1;             // a drive reports a fault
+inline constexpr std::uint32_t kDeviceFaultBusOff = 1u << 2;            // the CAN bus went off
+inline constexpr std::uint32_t kDeviceFaultCommunication = 1u << 3;     // the drives do not answer
+inline constexpr std::uint32_t kDeviceFaultCommandRejected = 1u << 4;   // a command refused
+inline constexpr std::uint32_t kDeviceFaultHoming = 1u << 5;            // a homing run failed
+inline constexpr std::uint32_t kDeviceFaultEncoderJump = 1u << 6;       // an encoder jumped
+
 /// <dev>/measured_cp.
 struct PoseGrasp {
   SampleHeader header;

@@ -1,0 +1,336 @@
+// Faults end to end on the CAN device: the haptic loop (HapticLoop + SafetySupervisor) drives
+// the `can` backend, whose eight CiA 402 drives are the drive simulator on a synchronous
+// in-process bus (one simulated time line: the loop's cycle times are the frames' stamps, so
+// nothing here depends on the machine's load). Each fault is switched on in the simulated
+// drives while the loop is ENABLED; the loop must go to FAULT with the fault's reason within
+// its bound, command t_min while it holds, and disable the drives (their CiA 402 state, their
+// target torque) once the configured hold time is over, not before.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <string>
+
+#include "alloc_trap.hpp"
+#include "cdhd/device/can_device.hpp"
+#include "cdhd/device/can_drive_sim.hpp"
+#include "loop_fixture.hpp"
+
+namespace cdhd::master::test {
+namespace {
+
+using device::CanDevice;
+using device::CanDeviceConfig;
+using device::can::DriveSim;
+using State402 = device::canopen::cia402::State;
+
+constexpr std::int64_t kPeriodNs = 1'000'000;
+constexpr double kLoopHoldS = 0.1;   // loop.fault_hold_s: FAULT holds t_min this long
+constexpr int kHoldCycles = 100;     // ... in 1 kHz cycles
+constexpr double kDriveHoldS = 0.2;  // the drives' own hold after a lost master heartbeat
+
+// Configure time runs on this clock (1 µs per call), ending well before the loop's first cycle.
+std::atomic<std::int64_t> g_clock{0};
+std::int64_t configure_clock() {
+  return g_clock.fetch_add(1000);
+}
+
+CanDeviceConfig can_config() {
+  CanDeviceConfig c;
+  for (int j = 0; j < 8; ++j) {
+    c.cables[j].node_id = j + 1;
+    c.cables[j].zero_offset_counts = 1000.0 * (j + 1) - 37.0;
+    c.cables[j].max_torque_mnm = 2000.0;
+  }
+  c.sync_window_s = 0.0;  // the in-process drives answer inside the SYNC's send
+  c.tpdo_missing_cycles = 3;
+  c.sdo_timeout_s = 0.05;
+  c.drive_heartbeat_s = 0.05;
+  c.drive_heartbeat_timeout_s = 0.25;
+  c.drive_consumer_timeout_s = 0.1;
+  c.fault_hold_s = kDriveHoldS;
+  c.encoder_jump_mm = 5.0;
+  c.activate_timeout_s = 0.2;
+  c.deactivate_timeout_s = 0.05;
+  c.homing_required = false;
+  return c;
+}
+
+class CanLoopFaults : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    g_clock.store(500'000'000);
+    config_ = can_config();
+    device::can::DriveSimConfig s = device::drive_sim_config(config_);
+    s.plant.motion = device::SimMotion::kLissajous;  // the operator's hand moves a little
+    s.plant.amplitude << 3, 3, 3, 0.01, 0.01, 0.01, 0.01;
+    s.plant.frequency_hz.setConstant(0.5);
+    device::can::InProcessPair pair = device::can::make_in_process_pair(8192);
+    sim_bus_ = std::move(pair.b);
+    sim_ = std::make_unique<DriveSim>(geometry_, s, *sim_bus_);
+    sim_bus_->set_on_delivery([this] { sim_->process(0); });
+    device_ = std::make_unique<CanDevice>(geometry_, config_,
+                                          CanDevice::Options{std::move(pair.a), &configure_clock});
+    device_->configure();
+    ASSERT_LT(g_clock.load(), now_) << "configure ran past the loop's start";
+    LoopConfig lc;
+    lc.fault_hold_s = kLoopHoldS;
+    lc.sources.push_back(test_source());
+    io_ = std::make_unique<LocalIo>();
+    loop_ = std::make_unique<HapticLoop>(lc, *device_, *io_);
+  }
+
+  /// The loop starts (powering the drives to pretension) and is enabled.
+  void power_and_enable() {
+    loop_->activate(now_);
+    for (int i = 0; i < 300 && !device_->enabled(); ++i) step();
+    ASSERT_TRUE(device_->enabled()) << device_->fault_text();
+    for (int j = 0; j < 8; ++j) ASSERT_EQ(sim_->status(j).state, State402::kOperationEnabled);
+    run(20);  // a valid pose
+    msg::OperatingStateCommand c;
+    c.command = msg::OperatingCommandKind::kEnable;
+    ASSERT_TRUE(loop_->commands().push(c));
+    step();
+    ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled);
+    run(50);
+    ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled) << device_->fault_text();
+  }
+
+  void step() {
+    now_ += kPeriodNs;
+    (void)loop_->step(now_);
+  }
+  void run(int n) {
+    for (int i = 0; i < n; ++i) step();
+  }
+  /// Steps until FAULT; the cycles it took (-1: not within max_cycles).
+  int cycles_to_fault(int max_cycles) {
+    for (int i = 1; i <= max_cycles; ++i) {
+      step();
+      if (loop_->state() == msg::OperatingStateKind::kFault) return i;
+    }
+    return -1;
+  }
+  /// The published operating state agrees with the loop: FAULT, `why`, the device's bits.
+  void expect_published_fault(msg::StateReason why, std::uint32_t bit) {
+    EXPECT_EQ(loop_->reason(), why) << msg::to_string(loop_->reason());
+    msg::OperatingState s;
+    ASSERT_TRUE(io_->state.read(s));
+    EXPECT_EQ(s.state, msg::OperatingStateKind::kFault);
+    EXPECT_EQ(s.reason_code, why);
+    EXPECT_EQ(std::string(s.reason_view()), msg::to_string(why));
+    if (bit != 0) {
+      EXPECT_NE(s.device_faults & bit, 0u) << "published bits " << s.device_faults;
+      EXPECT_NE(device_->faults() & bit, 0u) << device_->fault_text();
+    }
+  }
+  /// The loop commands t_min on every cable.
+  void expect_t_min_commanded() {
+    for (int j = 0; j < 8; ++j) EXPECT_DOUBLE_EQ(loop_->motor_tensions()[j], geometry_.t_min());
+  }
+  /// The drive's RPDO target (per mille of the rated 1000 mN m) as a tension (N).
+  double drive_tension(int j) const {
+    return config_.cables[j].tension_n(static_cast<double>(sim_->status(j).target_torque));
+  }
+  /// One per mille of torque is 1/16 N here: the drives apply t_min to that resolution.
+  void expect_drives_hold_t_min(const char* when) {
+    for (int j = 0; j < 8; ++j) {
+      EXPECT_EQ(sim_->status(j).state, State402::kOperationEnabled) << when << ", cable " << j + 1;
+      EXPECT_NEAR(drive_tension(j), geometry_.t_min(), 1.0 / 16.0) << when << ", cable " << j + 1;
+    }
+  }
+  bool drives_disabled() const {
+    for (int j = 0; j < 8; ++j) {
+      const device::can::DriveStatus s = sim_->status(j);
+      if (s.state == State402::kOperationEnabled || s.state == State402::kQuickStopActive ||
+          s.target_torque != 0) {
+        return false;
+      }
+    }
+    return true;
+  }
+  /// In FAULT since `since` cycles: the drives stay as they are until the hold time is over
+  /// (the `powered_mask` drives keep power), then are disabled within the deactivation time.
+  void expect_disabled_after_hold(int since, std::uint8_t powered_mask) {
+    for (int i = since; i < kHoldCycles - 1; ++i) {
+      step();
+      expect_t_min_commanded();
+      ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+    }
+    for (int j = 0; j < 8; ++j) {
+      if ((powered_mask & (1u << j)) != 0) {
+        EXPECT_EQ(sim_->status(j).state, State402::kOperationEnabled)
+            << "cable " << j + 1 << " lost power before the hold time";
+      }
+    }
+    int n = 0;
+    while (!drives_disabled() && n < 60) {
+      step();
+      ++n;
+    }
+    EXPECT_TRUE(drives_disabled())
+        << "the drives are not disabled " << n << " cycles after the hold";
+    EXPECT_LE(n, 2 + static_cast<int>(config_.deactivate_timeout_s * 1000.0));
+    for (int j = 0; j < 8; ++j) EXPECT_EQ(sim_->status(j).target_torque, 0) << "cable " << j + 1;
+    EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);  // until a clear
+  }
+
+  device::Geometry geometry_ = default_geometry();
+  CanDeviceConfig config_;
+  std::unique_ptr<device::can::InProcessBus> sim_bus_;
+  std::unique_ptr<DriveSim> sim_;
+  std::unique_ptr<CanDevice> device_;
+  std::unique_ptr<LocalIo> io_;
+  std::unique_ptr<HapticLoop> loop_;
+  std::int64_t now_ = 1'000'000'000;
+};
+
+TEST_F(CanLoopFaults, DriveFaultWithEmcy) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  sim_->inject_drive_fault(3, device::canopen::kEmcyOverCurrent, false);
+  const int n = cycles_to_fault(5);
+  ASSERT_GE(n, 1);
+  EXPECT_LE(n, 1);  // the EMCY arrives with the next SYNC's answers
+  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultDrive);
+  EXPECT_EQ(device_->fault_info().cable, 3);
+  EXPECT_EQ(device_->fault_info().code, device::canopen::kEmcyOverCurrent);
+  EXPECT_NE(device_->fault_text().find("EMCY 0x2310"), std::string::npos) << device_->fault_text();
+  expect_t_min_commanded();
+  // The faulted drive removed its power; the other seven keep theirs until the hold is over.
+  EXPECT_EQ(sim_->status(3).state, State402::kFault);
+  expect_disabled_after_hold(0, 0xFF & ~(1u << 3));
+}
+
+TEST_F(CanLoopFaults, TpdoMissingForThreeCycles) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  sim_->set_drop_tpdo(1u << 5);
+  const int n = cycles_to_fault(10);
+  ASSERT_GE(n, 1);
+  EXPECT_EQ(n, config_.tpdo_missing_cycles);  // not before the 3rd SYNC without it, not after
+  expect_published_fault(msg::StateReason::kEncoderInvalid, device::kFaultEncoderFrameLost);
+  expect_t_min_commanded();
+  // Writes still reach the drives: they apply t_min while the loop holds.
+  run(3);
+  expect_drives_hold_t_min("holding after lost TPDOs");
+  expect_disabled_after_hold(3, 0xFF);
+}
+
+TEST_F(CanLoopFaults, DriveHeartbeatLoss) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  sim_->set_heartbeat_stopped(0xFF);
+  // The drives' last heartbeat was at most one period ago: lost after the timeout, at most one
+  // heartbeat period later.
+  const int bound =
+      static_cast<int>((config_.drive_heartbeat_timeout_s + config_.drive_heartbeat_s) * 1000.0) +
+      2;
+  const int n = cycles_to_fault(bound + 50);
+  ASSERT_GE(n, 1);
+  EXPECT_GT(n, static_cast<int>(config_.drive_heartbeat_timeout_s * 1000.0) -
+                   static_cast<int>(config_.drive_heartbeat_s * 1000.0));
+  EXPECT_LE(n, bound);
+  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultCommunication);
+  EXPECT_STREQ(device_->fault_info().what, "drive heartbeat lost");
+  expect_t_min_commanded();
+  expect_disabled_after_hold(0, 0xFF);
+}
+
+TEST_F(CanLoopFaults, EncoderJumpHasItsOwnReason) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  const double jump_mm = 2.0 * config_.encoder_jump_mm;
+  sim_->add_encoder_jump(6, static_cast<std::int32_t>(jump_mm * config_.cables[6].counts_per_mm()));
+  const int n = cycles_to_fault(5);
+  ASSERT_GE(n, 1);
+  EXPECT_LE(n, 1);
+  expect_published_fault(msg::StateReason::kEncoderJump, device::kFaultEncoderJump);
+  EXPECT_EQ(device_->faults() & device::kFaultDrive, 0u);  // not reported as a drive fault
+  EXPECT_EQ(device_->fault_info().cable, 6);
+  expect_t_min_commanded();
+  run(3);
+  expect_drives_hold_t_min("holding after an encoder jump");
+  expect_disabled_after_hold(3, 0xFF);
+}
+
+TEST_F(CanLoopFaults, EncoderStepBelowTheThresholdIsNoFault) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  // The counter-test of the jump: half the threshold passes (the hand moving fast).
+  sim_->add_encoder_jump(6, static_cast<std::int32_t>(0.5 * config_.encoder_jump_mm *
+                                                      config_.cables[6].counts_per_mm()));
+  run(20);
+  EXPECT_EQ(device_->faults() & device::kFaultEncoderJump, 0u);
+  EXPECT_NE(loop_->reason(), msg::StateReason::kEncoderJump);
+}
+
+TEST_F(CanLoopFaults, BusOffThenTheDrivesReactOnTheirOwn) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  sim_->set_bus_off(true);
+  const int n = cycles_to_fault(5);
+  ASSERT_GE(n, 1);
+  EXPECT_LE(n, 1);
+  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultBusOff);
+  expect_t_min_commanded();
+  // Nothing reaches the drives any more, not even the master's heartbeat: each drive's own
+  // reaction (quick stop, hold t_min for the drives' hold time, power off) ends with them
+  // disabled, within the consumer timeout plus the hold time.
+  const int bound = static_cast<int>((config_.drive_consumer_timeout_s + kDriveHoldS) * 1000.0) + 5;
+  int k = 0;
+  bool held = false;
+  while (!drives_disabled() && k < bound + 100) {
+    step();
+    ++k;
+    expect_t_min_commanded();
+    const device::can::DriveStatus s = sim_->status(0);
+    if (s.state == State402::kQuickStopActive) {
+      held = true;
+      for (int j = 0; j < 8; ++j) {
+        EXPECT_NEAR(drive_tension(j), geometry_.t_min(), 1.0 / 16.0) << "hold, cable " << j + 1;
+      }
+    }
+  }
+  EXPECT_TRUE(drives_disabled());
+  EXPECT_TRUE(held) << "the drives did not hold t_min before powering off";
+  EXPECT_GE(k, static_cast<int>((config_.drive_consumer_timeout_s + kDriveHoldS) * 1000.0) - 5);
+  EXPECT_LE(k, bound);
+  for (int j = 0; j < 8; ++j) {
+    EXPECT_TRUE(sim_->status(j).heartbeat_lost) << "cable " << j + 1;
+    EXPECT_EQ(sim_->status(j).state, State402::kFault) << "cable " << j + 1;
+  }
+  EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+}
+
+TEST_F(CanLoopFaults, SdoTimeoutWhilePoweringUp) {
+  // The loop's start powers the drives: CST mode over SDO first, which gets no answer.
+  sim_->set_sdo_silent(true);
+  loop_->activate(now_);
+  const int timeout = static_cast<int>(config_.sdo_timeout_s * 1000.0);
+  const int n = cycles_to_fault(timeout + 50);
+  ASSERT_GE(n, 1);
+  EXPECT_GE(n, timeout - 1);
+  EXPECT_LE(n, timeout + 2);  // the timeout plus one cycle
+  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultCommunication);
+  EXPECT_STREQ(device_->fault_info().what, "SDO timeout");
+  EXPECT_NE(device_->fault_text().find("SDO timeout"), std::string::npos) << device_->fault_text();
+  expect_t_min_commanded();
+  EXPECT_FALSE(device_->enabled());
+  run(kHoldCycles + 10);
+  EXPECT_TRUE(drives_disabled());  // never powered: the activation was abandoned
+  EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+}
+
+TEST_F(CanLoopFaults, LoopCyclesOnTheCanDeviceWithoutAllocating) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  std::size_t allocations = 0;
+  {
+    cdhd::test::AllocationTrap trap;
+    for (int i = 0; i < 200; ++i) step();
+    sim_->inject_drive_fault(2, device::canopen::kEmcyOverCurrent, false);  // FAULT, hold, off
+    for (int i = 0; i < kHoldCycles + 20; ++i) step();
+    allocations = trap.count();
+  }
+  EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+  EXPECT_TRUE(drives_disabled());
+  EXPECT_EQ(allocations, 0u);
+}
+
+}  // namespace
+}  // namespace cdhd::master::test
