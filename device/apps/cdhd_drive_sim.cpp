@@ -154,6 +154,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
   app.add_flag("--lock-memory", realtime.lock_memory, "mlockall the process (no page faults)");
+  double spin_us = 0.0;
+  app.add_option("--spin-us", spin_us,
+                 "busy-poll this long before and after each due SYNC (the master's period_s "
+                 "after the last) instead of waking on the datagram (0: block only)")
+      ->check(CLI::Range(0.0, 500.0))
+      ->capture_default_str();
   app.add_flag("--exit-after-reaction", exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
   CLI11_PARSE(app, argc, argv);
@@ -238,7 +244,8 @@ int main(int argc, char** argv) {
       if (duration_s > 0 && t >= duration_s) break;
       if (exit_after_reaction && reacted()) break;
       if (cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(0)) != 0) break;
-      bus->wait(200'000);
+      cdhd::device::can::drive_sim_wait(sim, *bus, static_cast<std::int64_t>(cfg.period_s * 1e9),
+                                        static_cast<std::int64_t>(spin_us * 1e3), 200'000);
     }
     const std::string summary =
         "{\"summary\":" + sim.status_json() + ",\"reacted\":" + (reacted() ? "true" : "false") +

@@ -1,7 +1,8 @@
 // The 1 kHz CAN cycle over CAN-over-UDP on loopback against the simulated drives, beside the
 // same cycle on SimDevice in the same run:
 //
-//   cdhd_bench_can_cycle [--seconds S] [--priority P] [benchmark flags]
+//   cdhd_bench_can_cycle [--seconds S] [--priority P] [--cpu N] [--sim-priority P]
+//                        [--sim-cpu N] [--spin-us U] [--sim-spin-us U] [benchmark flags]
 //
 // Each cycle (absolute-time sleeps at 1 kHz): read() = SYNC, wait for the eight TPDOs; compute =
 // a warm DPK of the lengths; write() = the eight RPDOs. Prints p50/p99/max of the cycle time and
@@ -10,6 +11,7 @@
 // thread (DriveSimThread: blocking waits woken by each datagram), real-time like the loop with
 // --priority. Then the Google Benchmark of one CAN cycle (no sleeping).
 #include <benchmark/benchmark.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -34,12 +36,23 @@ using namespace cdhd;
 
 struct Options {
   double seconds = 10.0;
-  int priority = 0;          // the loop's SCHED_FIFO priority (0: normal)
-  int cpu = -1;              // the loop's CPU (-1: not pinned)
-  int sim_priority = -1;     // the drive simulator thread's (-1: the loop's)
-  int sim_cpu = -1;          // the drive simulator thread's CPU (-1: not pinned)
-  double spin_us = -1.0;     // sync_spin_s of the device (-1: its default)
-  double sim_spin_us = 0.0;  // the drive simulator's busy-poll around each SYNC (0: none)
+  int priority = 0;  // the loop's SCHED_FIFO priority (0: normal)
+  // -2: automatic. With --priority > 0 on two or more CPUs the loop runs on the last CPU and
+  // the drive simulator on CPU 0, busy-polling 150 us around each due SYNC; else no pinning
+  // and no busy-poll.
+  int cpu = -2;               // the loop's CPU (-1: not pinned)
+  int sim_priority = -1;      // the drive simulator thread's (-1: the loop's)
+  int sim_cpu = -2;           // the drive simulator thread's CPU (-1: not pinned)
+  double spin_us = -1.0;      // sync_spin_s of the device (-1: its default)
+  double sim_spin_us = -2.0;  // the drive simulator's busy-poll around each SYNC (0: none)
+
+  void resolve() {
+    const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    const bool rt = priority > 0 && cpus >= 2;
+    if (cpu == -2) cpu = rt ? static_cast<int>(cpus - 1) : -1;
+    if (sim_cpu == -2) sim_cpu = rt ? 0 : -1;
+    if (sim_spin_us < -1.0) sim_spin_us = rt ? 150.0 : 0.0;
+  }
 };
 
 struct Drives {
@@ -60,11 +73,12 @@ struct Drives {
     t.spin_ns = static_cast<std::int64_t>(o.sim_spin_us * 1e3);
     thread = std::make_unique<device::can::DriveSimThread>(*sim, *bus, t);
     const std::string why = thread->refusals();
-    std::printf(
-        "drive simulator thread: busy-poll +-%.0f us around each SYNC, %s%s\n", o.sim_spin_us,
-        t.realtime.priority > 0 ? ("SCHED_FIFO " + std::to_string(t.realtime.priority)).c_str()
-                                : "SCHED_OTHER",
-        why.empty() ? "" : (" (" + why + ")").c_str());
+    std::printf("drive simulator thread: busy-poll +-%.0f us around each SYNC, CPU %d, %s%s\n",
+                o.sim_spin_us, o.sim_cpu,
+                t.realtime.priority > 0
+                    ? ("SCHED_FIFO " + std::to_string(t.realtime.priority)).c_str()
+                    : "SCHED_OTHER",
+                why.empty() ? "" : (" (" + why + ")").c_str());
   }
 };
 
@@ -189,8 +203,10 @@ void print(const char* name, const Result& r) {
 
 void BM_CanCycleUdp(benchmark::State& state) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
-  device::CanDeviceConfig c = can_config(Options{});
-  Drives drives(g, c, Options{});
+  Options o;
+  o.resolve();  // normal scheduling: not pinned, no busy-poll
+  device::CanDeviceConfig c = can_config(o);
+  Drives drives(g, c, o);
   c.bus = "udp://127.0.0.1:" + std::to_string(drives.bus->local_port());
   device::CanDevice dev(g, c);
   dev.configure();
@@ -231,18 +247,20 @@ int main(int argc, char** argv) {
       std::printf(
           "cdhd_bench_can_cycle [--seconds S (10)] [--priority P (0: SCHED_OTHER)] [--cpu N]\n"
           "                     [--sim-priority P (the loop's)] [--sim-cpu N] [--spin-us U]\n"
-          "                     [--sim-spin-us U (0)]\n"
-          "                     [benchmark flags]\n"
+          "                     [--sim-spin-us U] [benchmark flags]\n"
           "The 1 kHz CAN cycle over UDP loopback against the drive simulator's thread, then the\n"
           "same loop on SimDevice; --priority/--cpu: the loop thread's SCHED_FIFO priority and\n"
           "CPU, --sim-priority/--sim-cpu: the drive simulator thread's; --spin-us: busy-poll\n"
           "this long for the TPDOs, then block until the window ends (default: the device's);\n"
-          "--sim-spin-us: the simulator busy-polls this long before and after each due SYNC.\n");
+          "--sim-spin-us: the simulator busy-polls this long before and after each due SYNC.\n"
+          "Defaults with --priority > 0 on 2+ CPUs: --cpu LAST --sim-cpu 0 --sim-spin-us 150\n"
+          "(else not pinned, no busy-poll); -1 / 0 turn them off.\n");
       return 0;
     } else {
       rest.push_back(argv[i]);
     }
   }
+  o.resolve();
   common::RealtimeOptions rt;
   rt.priority = o.priority;
   rt.lock_memory = o.priority > 0;

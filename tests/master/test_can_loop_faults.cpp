@@ -251,14 +251,25 @@ TEST_F(CanLoopFaults, EncoderJumpHasItsOwnReason) {
   expect_disabled_after_hold(3, 0xFF);
 }
 
-TEST_F(CanLoopFaults, EncoderStepBelowTheThresholdIsNoFault) {
+TEST_F(CanLoopFaults, EncoderStepsBelowTheDeviceThreshold) {
   ASSERT_NO_FATAL_FAILURE(power_and_enable());
-  // The counter-test of the jump: half the threshold passes (the hand moving fast).
-  sim_->add_encoder_jump(6, static_cast<std::int32_t>(0.5 * config_.encoder_jump_mm *
-                                                      config_.cables[6].counts_per_mm()));
+  const auto counts = [&](double mm) {
+    return static_cast<std::int32_t>(mm * config_.cables[6].counts_per_mm());
+  };
+  // 1 mm in one cycle: below the loop estimator's cable speed bound (2000 mm/s: 2 mm per
+  // cycle) and the device's 5 mm: no fault.
+  sim_->add_encoder_jump(6, counts(1.0));
   run(20);
-  EXPECT_EQ(device_->faults() & device::kFaultEncoderJump, 0u);
-  EXPECT_NE(loop_->reason(), msg::StateReason::kEncoderJump);
+  EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled) << msg::to_string(loop_->reason());
+  EXPECT_EQ(device_->faults(), 0u) << device_->fault_text();
+  // 3.5 mm: the device passes it (below encoder_jump_mm), the estimator's bound does not: the
+  // same reason, without the device's bit.
+  sim_->add_encoder_jump(6, counts(3.5));
+  const int n = cycles_to_fault(5);
+  ASSERT_GE(n, 1);
+  EXPECT_LE(n, 1);
+  EXPECT_EQ(loop_->reason(), msg::StateReason::kEncoderJump);
+  EXPECT_EQ(device_->faults() & device::kFaultEncoderJump, 0u) << device_->fault_text();
 }
 
 TEST_F(CanLoopFaults, BusOffThenTheDrivesReactOnTheirOwn) {

@@ -39,7 +39,8 @@ grep -q "bus_log_enabled: false" "$work/master.yaml" || fail "could not set bus_
 port=$((20000 + (RANDOM % 20000)))
 "$sim" --config "$work/master.yaml" --listen 127.0.0.1:$port --duration 60 --status-period 0.05 \
   >"$work/sim.out" 2>"$work/sim.err" &
-pids+=($!)
+sim_pid=$!
+pids+=("$sim_pid")
 sleep 0.3
 "$master" --no-dds --config "$work/master.yaml" --device can:udp://127.0.0.1:$port --duration 60 \
   >"$work/master.out" 2>&1 &
@@ -97,4 +98,6 @@ for _ in $(seq 1 200); do [ "$(lines)" -gt "$((n2 + 100))" ] && break; sleep 0.0
 [ "$(grep -c "CAN bus log on" "$work/master.out")" -eq 2 ] || fail "the second switch-on was not logged"
 kill -TERM "$master_pid"
 wait "$master_pid" || fail "cdhd-master did not end cleanly"
+kill -TERM "$sim_pid" 2>/dev/null || true
+wait "$sim_pid" 2>/dev/null || true
 echo "ok: off ($n1 = $n2 lines for 1 s), on again ($(lines) lines)"
