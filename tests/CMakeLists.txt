@@ -113,6 +113,19 @@ if(TARGET cdhd-launch AND TARGET cdhd-master)
                                     ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   set_tests_properties(cdhd_system PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE
                                               ${CDHD_DDS_TEST_PROPERTIES})
+  # Whole-system faults (docs/system.md "Faults"): kill -9 each remote node in contact and
+  # restart it; SIGSTOP every node, the master too, for 0.1 / 1 / 5 s; packet loss 1 / 10 /
+  # 30 % (CDHD_LONG_TESTS=1: also 50 %); stale shared memory after a SIGKILL.
+  add_test(NAME cdhd_system_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_faults.sh
+                                         ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR} kill)
+  add_test(NAME cdhd_system_freeze COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_faults.sh
+                                           ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR} freeze)
+  add_test(NAME cdhd_system_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_loss.sh
+                                         ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  add_test(NAME cdhd_system_shm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_shm.sh
+                                        ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_system_kill cdhd_system_freeze cdhd_system_loss cdhd_system_shm
+                       PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
 

@@ -57,6 +57,9 @@ device:
       - {at_s: 13.5, offset: [5, 0, -10, 0, 0, 0, 0]}    # touch again
       - {at_s: 18.0, offset: [5, -10, -10, 0, 0, 0, 0]}  # slow slide; a source stops and returns
       - {at_s: 19.0, offset: [5, -10, 0, 0, 0, 0, 0]}    # lift off
+    # Longer runs (fault plans, the soak) repeat the session every 21 s: the hand goes back
+    # to the centre from 19 to 21 s (minimum jerk), then the script starts again.
+    script_repeat_s: 21.0
 
 dds:
   device_name: cdhd           # topic prefix: cdhd/measured_cp, cdhd/servo_cf, ... ([A-Za-z0-9_/.-], 1 to 64)

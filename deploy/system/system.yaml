@@ -21,14 +21,16 @@ duration_s: 20.5        # the session (master.yaml's script) from the master's f
 stop_timeout_s: 10
 startup_timeout_s: 30   # until the master's first status
 
-# A source that stops and comes back: SIGTERM at at_s (in contact: the second press), started
-# again down_s later. Its streams are not charged from the stop until grace_s after the
-# master has it back at full weight.
-restart:
-  node: env
-  at_s: 15.0
-  down_s: 1.0
-  grace_s: 1.0
+# Planned faults (docs/system.md, "Faults"): action term (SIGTERM) or kill (SIGKILL), the
+# node started again down_s later (restart: false leaves it down), or stop (SIGSTOP, SIGCONT
+# down_s later; the master too). Here a source that stops and comes back: SIGTERM at 15 s (in
+# contact: the second press), started again 1 s later. The node's streams (every stream for
+# the master or a node without a source) are not charged from the fault until grace_s after
+# the system is back at full weight. deploy/system/faults_*.yaml are further plans
+# (cdhd-launch --plan FILE); the older key `restart: {node, at_s, down_s, grace_s}` is one
+# term fault.
+faults:
+  - {node: env, action: term, at_s: 15.0, down_s: 1.0, grace_s: 1.0}
 
 # Start order: as listed, the master last; stop order: the master first, then the others in
 # reverse. Every node but the master switches off with enabled: false (or --disable NAME).
@@ -117,8 +119,12 @@ budgets:
   max_force_step_n: 3.0         # rendered force change between two cycles, whole run (contact
                                 # onset at speed through late answers; a source returning at
                                 # full force would step by all of its force)
-  outage_step_fraction: 0.5     # restart: largest change per status period (10 ms) over the
-                                # outage / the source's force before its stop (fade: ~0.2)
+  outage_step_fraction: 0.5     # faults: largest change per status period (10 ms) over the
+                                # fault / the source's force before it (fade: ~0.2) ...
+  fault_step_floor_n: 2.5       # ... + this: the other sources' own changes meanwhile (the
+                                # environment's stick-slip on the tray in the slow slide: up
+                                # to 2.2 N per 10 ms by itself); a resumption at full force of
+                                # a small source is caught by the fade-in check instead
   tension_tolerance_n: 1.0e-6   # every cable in [t_min - tol, t_max + tol]
   min_rate_fraction: 0.3        # each source's answers used in at least this share of cycles
 

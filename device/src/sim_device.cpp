@@ -69,6 +69,12 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
   if (config_.motion == SimMotion::kScript && config_.script.size() < 2) {
     throw ConfigError("sim.script", "motion: script needs at least 2 waypoints");
   }
+  if (!(config_.script_repeat_s >= 0.0) || !std::isfinite(config_.script_repeat_s) ||
+      (config_.script_repeat_s > 0.0 && !config_.script.empty() &&
+       !(config_.script_repeat_s > config_.script.back().at_s))) {
+    throw ConfigError("sim.script_repeat_s",
+                      "must be 0 (no repeat) or later than the last waypoint's at_s");
+  }
   if (config_.motion != SimMotion::kScript && !config_.script.empty()) {
     throw ConfigError("sim.script", "only for motion: script");
   }
@@ -123,6 +129,20 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
       }
     }
   }
+  if (config_.motion == SimMotion::kScript && config_.script_repeat_s > 0.0) {
+    constexpr int kPerSegment = 8;
+    const Vec7 a = config_.script.back().offset, b = config_.script.front().offset;
+    for (int k = 1; k <= kPerSegment; ++k) {
+      IpkResult kin;
+      const double u = static_cast<double>(k) / kPerSegment;
+      const Status s = ipk(geometry_, Vec7(centre_ + a + u * (b - a)), kin);
+      if (s != Status::kOk) {
+        throw ConfigError("sim.script_repeat_s",
+                          std::string("the way back to the first waypoint has no valid IPK (") +
+                              to_string(s) + ")");
+      }
+    }
+  }
   const int samples = config_.motion == SimMotion::kLissajous ? 64 : 1;
   for (int k = 0; k < samples && config_.motion != SimMotion::kScript; ++k) {
     const Vec7 p = scripted_pose(static_cast<double>(k) * 0.173);
@@ -162,6 +182,13 @@ Vec7 SimDevice::scripted_pose(double t) const noexcept {
   if (config_.motion == SimMotion::kHold) return centre_;
   if (config_.motion == SimMotion::kScript) {
     const std::vector<SimWaypoint>& w = config_.script;
+    const double period = config_.script_repeat_s;
+    if (period > 0.0 && t >= period) t = std::fmod(t, period);
+    if (period > 0.0 && t >= w.back().at_s) {  // back to the first waypoint
+      const double tau = (t - w.back().at_s) / (period - w.back().at_s);
+      const double s = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+      return centre_ + w.back().offset + s * (w.front().offset - w.back().offset);
+    }
     if (!(t > w.front().at_s)) return centre_ + w.front().offset;
     if (t >= w.back().at_s) return centre_ + w.back().offset;
     // The segment [w[i-1], w[i]) holding t: the first waypoint later than t (no allocation).
@@ -184,6 +211,9 @@ Vec7 SimDevice::scripted_pose(double t) const noexcept {
 std::uint32_t SimDevice::scripted_buttons(double t) const noexcept {
   if (config_.motion != SimMotion::kScript || buttons_set_) return config_.buttons;
   const std::vector<SimWaypoint>& w = config_.script;
+  if (config_.script_repeat_s > 0.0 && t >= config_.script_repeat_s) {
+    t = std::fmod(t, config_.script_repeat_s);
+  }
   if (t < w.front().at_s) return config_.buttons;
   const auto next = std::upper_bound(w.begin(), w.end(), t,
                                      [](double v, const SimWaypoint& p) { return v < p.at_s; });

@@ -189,6 +189,14 @@ common::YamlSchema sim_schema(Bound& b, const std::string& where) {
           .optional = true,
           .doc = "motion: script: the operator session's waypoints",
           .present = &b.script_given});
+  s.number("script_repeat_s", &b.c.script_repeat_s,
+           {.min = 0,
+            .max = 86400,
+            .unit = "s",
+            .optional = true,
+            .doc = "motion: script: 0 holds the last waypoint after the script's end; a period "
+                   "after the last waypoint repeats the session (the hand returns to the "
+                   "first waypoint by minimum jerk between the last waypoint and the period)"});
   return s;
 }
 

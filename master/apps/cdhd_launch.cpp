@@ -93,6 +93,22 @@ struct Budgets {
   double max_force_step_n = 1.0;        // largest rendered force change between two cycles
   double tension_tolerance_n = 1e-6;    // cables in [t_min - tol, t_max + tol]
   double min_rate_fraction = 0.5;       // each source delivered at least this share of poses
+  /// Faults: the largest rendered force change per status period may be
+  /// outage_step_fraction of the force before the fault plus this floor (the other sources'
+  /// own changes while the hand moves).
+  double fault_step_floor_n = 0.5;
+};
+
+/// One planned fault (faults: in the system file): a node stopped (term: SIGTERM; kill:
+/// SIGKILL) and started again down_s later (restart), or frozen (stop: SIGSTOP, SIGCONT
+/// down_s later).
+struct FaultSpec {
+  std::string node;
+  std::string action = "term";  // term | kill | stop
+  double at_s = 0;
+  double down_s = 1;
+  bool restart = true;  // term / kill: start it again after down_s
+  double grace_s = 1;   // the fault's window ends this long after the system is back
 };
 
 struct SystemSpec {
@@ -105,16 +121,23 @@ struct SystemSpec {
   double duration_s = 20;
   double stop_timeout_s = 10;
   double startup_timeout_s = 30;
-  std::string restart_node;  // "" : none
-  double restart_at_s = 0, restart_down_s = 1;
-  double outage_grace_s = 2;  // after the source returned, its fade-in and first misses
+  /// Test only: every node drops this share of its outgoing DDS data messages (Fast DDS's
+  /// test UDPv4 transport, --test-drop-percent); 0: off.
+  int test_drop_percent = 0;
+  std::vector<FaultSpec> faults;  // in at_s order
   std::vector<NodeSpec> nodes;
   std::vector<Envelope> envelopes;
   Budgets budgets;
   bool check_shm = true;
 };
 
-SystemSpec load_system(const std::string& path) {
+std::string fmt_s(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+SystemSpec load_system(const std::string& path, const std::string& plan_path) {
   SystemSpec s;
   common::YamlSchema y("");
   const std::string name_re = "[A-Za-z0-9_/.-]{1,64}";
@@ -131,6 +154,12 @@ SystemSpec load_system(const std::string& path) {
             [&](common::YamlSchema& d) {
               d.text("profile", &s.profile, {.optional = true, .doc = "participant profile"});
               d.integer("domain", &s.domain, {.min = 0, .max = 232, .optional = true});
+              d.integer("test_drop_percent", &s.test_drop_percent,
+                        {.min = 0,
+                         .max = 100,
+                         .optional = true,
+                         .doc = "test only: every node drops this share of its DDS data "
+                                "messages (--test-drop-percent)"});
             },
             {.optional = true});
   y.number("duration_s", &s.duration_s,
@@ -139,21 +168,46 @@ SystemSpec load_system(const std::string& path) {
            {.min = 0.5, .max = 120, .unit = "s", .optional = true, .doc = "SIGTERM, then SIGKILL"});
   y.number("startup_timeout_s", &s.startup_timeout_s,
            {.min = 1, .max = 600, .unit = "s", .optional = true, .doc = "until the first status"});
+  // restart: (one SIGTERM fault, the older spelling) and faults: (a list).
+  FaultSpec legacy;
+  bool have_legacy = false;
   y.section(
       "restart",
       [&](common::YamlSchema& r) {
-        r.text("node", &s.restart_node, {.non_empty = false, .doc = "a source node; \"\": none"});
-        r.number("at_s", &s.restart_at_s, {.min = 0, .max = 86400, .unit = "s"});
-        r.number("down_s", &s.restart_down_s,
+        r.text("node", &legacy.node, {.non_empty = false, .doc = "a node; \"\": none"});
+        r.number("at_s", &legacy.at_s, {.min = 0, .max = 86400, .unit = "s"});
+        r.number("down_s", &legacy.down_s,
                  {.min = 0, .max = 600, .unit = "s", .optional = true, .doc = "stopped this long"});
-        r.number("grace_s", &s.outage_grace_s,
+        r.number("grace_s", &legacy.grace_s,
                  {.min = 0,
                   .max = 600,
                   .unit = "s",
                   .optional = true,
                   .doc = "the outage's budget window ends this long after the source returned"});
       },
-      {.optional = true, .doc = "a source that stops and comes back"});
+      {.optional = true,
+       .doc = "one node stopped (SIGTERM) and started again: the same as one faults: entry",
+       .present = &have_legacy});
+  y.list("faults", &s.faults,
+         [](common::YamlSchema& f, FaultSpec& e) {
+           f.text("node", &e.node, {.doc = "a node of the list"});
+           f.choice<std::string>("action", &e.action,
+                                 {{"term", "term"}, {"kill", "kill"}, {"stop", "stop"}},
+                                 {.optional = true,
+                                  .doc = "term: SIGTERM, kill: SIGKILL (then started again), "
+                                         "stop: SIGSTOP, SIGCONT after down_s"});
+           f.number("at_s", &e.at_s, {.min = 0, .max = 86400, .unit = "s"});
+           f.number("down_s", &e.down_s, {.min = 0, .max = 600, .unit = "s", .optional = true});
+           f.boolean("restart", &e.restart,
+                     {.optional = true, .doc = "term / kill: start it again after down_s"});
+           f.number("grace_s", &e.grace_s,
+                    {.min = 0,
+                     .max = 600,
+                     .unit = "s",
+                     .optional = true,
+                     .doc = "its budget window ends this long after the system is back"});
+         },
+         {.max_size = 64, .optional = true, .doc = "planned faults, session time"});
   y.list("nodes", &s.nodes,
          [&](common::YamlSchema& n, NodeSpec& e) {
            n.text("name", &e.name, {.pattern = "[A-Za-z0-9_-]{1,32}"});
@@ -196,29 +250,72 @@ SystemSpec load_system(const std::string& path) {
            n.number("max", &e.max_n, {.min = 0, .max = 100, .unit = "N or N·m"});
          },
          {.optional = true, .doc = "force ranges during contact, script time"});
-  y.section("budgets",
-            [&](common::YamlSchema& b) {
-              Budgets& g = s.budgets;
-              b.number("deadline_miss_fraction", &g.deadline_miss_fraction,
-                       {.min = 0, .max = 1, .optional = true});
-              b.number("lost_fraction", &g.lost_fraction, {.min = 0, .max = 1, .optional = true});
-              b.number("rtt_p99_us", &g.rtt_p99_us,
-                       {.min = 1, .max = 1e7, .unit = "us", .optional = true});
-              b.number("composed_rtt_p99_us", &g.composed_rtt_p99_us,
-                       {.min = 1, .max = 1e7, .unit = "us", .optional = true});
-              b.number("outage_step_fraction", &g.outage_step_fraction,
-                       {.min = 0, .max = 10, .optional = true});
-              b.number("max_force_step_n", &g.max_force_step_n,
-                       {.min = 0, .max = 100, .unit = "N", .optional = true});
-              b.number("tension_tolerance_n", &g.tension_tolerance_n,
-                       {.min = 0, .max = 10, .unit = "N", .optional = true});
-              b.number("min_rate_fraction", &g.min_rate_fraction,
-                       {.min = 0, .max = 1, .optional = true});
-            },
-            {.optional = true});
+  const auto bind_budgets = [&](common::YamlSchema& b) {
+    Budgets& g = s.budgets;
+    b.number("deadline_miss_fraction", &g.deadline_miss_fraction,
+             {.min = 0, .max = 1, .optional = true});
+    b.number("lost_fraction", &g.lost_fraction, {.min = 0, .max = 1, .optional = true});
+    b.number("rtt_p99_us", &g.rtt_p99_us, {.min = 1, .max = 1e7, .unit = "us", .optional = true});
+    b.number("composed_rtt_p99_us", &g.composed_rtt_p99_us,
+             {.min = 1, .max = 1e7, .unit = "us", .optional = true});
+    b.number("outage_step_fraction", &g.outage_step_fraction,
+             {.min = 0, .max = 10, .optional = true});
+    b.number("max_force_step_n", &g.max_force_step_n,
+             {.min = 0, .max = 100, .unit = "N", .optional = true});
+    b.number("tension_tolerance_n", &g.tension_tolerance_n,
+             {.min = 0, .max = 10, .unit = "N", .optional = true});
+    b.number("min_rate_fraction", &g.min_rate_fraction, {.min = 0, .max = 1, .optional = true});
+    b.number("fault_step_floor_n", &g.fault_step_floor_n,
+             {.min = 0, .max = 100, .unit = "N", .optional = true});
+  };
+  y.section("budgets", bind_budgets, {.optional = true});
   y.boolean("check_shm", &s.check_shm,
             {.optional = true, .doc = "no Fast DDS shared-memory segment left after the run"});
   y.read(YAML::LoadFile(path), path);
+  if (!plan_path.empty()) {
+    // A fault plan (--plan): replaces the system file's faults (and restart), and whichever
+    // of duration_s, envelopes, budgets, dds.test_drop_percent, check_shm it gives.
+    std::vector<FaultSpec> plan_faults;
+    bool plan_has_faults = false;
+    common::YamlSchema p("");
+    p.number("duration_s", &s.duration_s, {.min = 1, .max = 86400, .unit = "s", .optional = true});
+    p.list("faults", &plan_faults,
+           [](common::YamlSchema& f, FaultSpec& e) {
+             f.text("node", &e.node);
+             f.choice<std::string>("action", &e.action,
+                                   {{"term", "term"}, {"kill", "kill"}, {"stop", "stop"}},
+                                   {.optional = true});
+             f.number("at_s", &e.at_s, {.min = 0, .max = 86400, .unit = "s"});
+             f.number("down_s", &e.down_s, {.min = 0, .max = 600, .unit = "s", .optional = true});
+             f.boolean("restart", &e.restart, {.optional = true});
+             f.number("grace_s", &e.grace_s, {.min = 0, .max = 600, .unit = "s", .optional = true});
+           },
+           {.max_size = 64, .optional = true, .present = &plan_has_faults});
+    p.list("envelopes", &s.envelopes,
+           [](common::YamlSchema& n, Envelope& e) {
+             n.text("node", &e.node);
+             n.choice<std::string>("quantity", &e.quantity,
+                                   {{"force", "force"}, {"grasp", "grasp"}}, {.optional = true});
+             n.number("from_s", &e.from_s, {.min = 0, .max = 86400, .unit = "s"});
+             n.number("to_s", &e.to_s, {.min = 0, .max = 86400, .unit = "s"});
+             n.number("min", &e.min_n, {.min = 0, .max = 100, .unit = "N or N·m"});
+             n.number("max", &e.max_n, {.min = 0, .max = 100, .unit = "N or N·m"});
+           },
+           {.optional = true});
+    p.section("budgets", bind_budgets, {.optional = true});
+    p.section("dds",
+              [&](common::YamlSchema& d) {
+                d.integer("test_drop_percent", &s.test_drop_percent,
+                          {.min = 0, .max = 100, .optional = true});
+              },
+              {.optional = true});
+    p.boolean("check_shm", &s.check_shm, {.optional = true});
+    p.read(YAML::LoadFile(plan_path), plan_path);
+    if (plan_has_faults) {
+      have_legacy = false;
+      s.faults = plan_faults;
+    }
+  }
 
   std::set<std::string> names;
   int masters = 0;
@@ -232,11 +329,27 @@ SystemSpec load_system(const std::string& path) {
     }
   }
   if (masters != 1) throw common::ConfigError("nodes", "exactly one node of kind: master");
-  if (!s.restart_node.empty()) {
+  if (have_legacy && !legacy.node.empty()) {
+    if (!s.faults.empty())
+      throw common::ConfigError("restart", "use faults: or restart:, not both");
+    s.faults.push_back(legacy);
+  }
+  std::stable_sort(s.faults.begin(), s.faults.end(),
+                   [](const FaultSpec& a, const FaultSpec& b) { return a.at_s < b.at_s; });
+  for (std::size_t i = 0; i < s.faults.size(); ++i) {
+    const FaultSpec& f = s.faults[i];
+    const std::string at =
+        have_legacy ? std::string("restart") : "faults[" + std::to_string(i) + "]";
     const auto it = std::find_if(s.nodes.begin(), s.nodes.end(),
-                                 [&](const NodeSpec& n) { return n.name == s.restart_node; });
-    if (it == s.nodes.end() || it->kind == "master") {
-      throw common::ConfigError("restart.node", "not a node of the list other than the master");
+                                 [&](const NodeSpec& n) { return n.name == f.node; });
+    if (it == s.nodes.end()) throw common::ConfigError(at + ".node", "not a node of the list");
+    if (it->kind == "master" && f.action != "stop") {
+      throw common::ConfigError(at + ".action", "the master can only be frozen (stop)");
+    }
+    if (i > 0 && f.at_s < s.faults[i - 1].at_s + s.faults[i - 1].down_s) {
+      throw common::ConfigError(at + ".at_s", "overlaps the fault before (at " +
+                                                  fmt_s(s.faults[i - 1].at_s) + " s for " +
+                                                  fmt_s(s.faults[i - 1].down_s) + " s)");
     }
   }
   for (std::size_t i = 0; i < s.envelopes.size(); ++i) {
@@ -250,12 +363,6 @@ SystemSpec load_system(const std::string& path) {
 
 // ---------------------------------------------------------------------------------------
 // Processes
-
-std::string fmt_s(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
 
 std::vector<std::string> split(const std::string& text) {
   std::istringstream in(text);
@@ -322,6 +429,8 @@ struct Node {
   std::vector<std::string> summaries;         // one file per run
   std::vector<int> exit_codes;                // one per finished run
   std::vector<std::string> unexpected_exits;  // runs that ended on their own
+  std::vector<int> killed_codes;              // runs ended by a planned SIGKILL
+  std::set<std::size_t> killed_summaries;     // their summary files (never written)
   std::string log_dir;
   bool fifo = true;  // false: --no-fifo, or SCHED_FIFO refused
 
@@ -372,6 +481,14 @@ struct Node {
     }
     exit_code = rc;
     exit_codes.push_back(*rc);
+  }
+
+  /// A planned SIGKILL (a fault): reaped, its status kept apart from the clean stops.
+  void kill() {
+    if (!child.running()) return;
+    planned_stop = true;
+    killed_codes.push_back(child.kill_and_wait());
+    if (spec.summary && !summaries.empty()) killed_summaries.insert(summaries.size() - 1);
   }
 
   /// Non-blocking: true when the child ended without being told to.
@@ -427,6 +544,15 @@ std::vector<std::string> stale_segments(const std::set<std::string>& before) {
   return out;
 }
 
+/// Resident set size of a process (VmRSS of /proc/<pid>/status) in kB; 0 when unknown.
+std::uint64_t rss_kb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::strtoull(line.c_str() + 6, nullptr, 10);
+  }
+  return 0;
+}
+
 // ---------------------------------------------------------------------------------------
 // Status monitor (DDS threads write, the main thread reads under a mutex)
 
@@ -439,7 +565,9 @@ struct Monitor {
   bool have_status = false;
   Clock::time_point first_status{};
   msg::DeviceStatus last{};
-  std::map<std::uint32_t, SourceTick> tick;  // by source id, since the last line
+  Clock::time_point last_at{};                         // when `last` arrived
+  std::map<std::string, Clock::time_point> node_seen;  // last NodeStatus arrival by prefix
+  std::map<std::uint32_t, SourceTick> tick;            // by source id, since the last line
   double tick_tension_min = 1e300, tick_tension_max = -1e300, tick_force_max = 0;
   std::uint64_t statuses = 0;
   // Whole run, from the status samples (the master's summary has every cycle).
@@ -450,8 +578,10 @@ struct Monitor {
   struct ForceSample {
     double t;
     std::string who;
-    double f;      // |F| N
-    double grasp;  // |τρ| N·m
+    double f;                 // |F| N
+    double grasp;             // |τρ| N·m
+    std::uint32_t state = 0;  // a node's NodeState (the master: its OperatingStateKind)
+    std::uint32_t flags = 0;  // a node's NODE_FLAG_* bits
   };
   std::vector<ForceSample> forces;
   /// The rendered force of every status sample: (session time s, status seq, F).
@@ -459,6 +589,11 @@ struct Monitor {
     double t;
     std::uint64_t seq;
     std::array<double, 3> f;
+    std::uint32_t sources = 0;  // the per-source state of this status
+    std::array<std::uint32_t, msg::kMaxForceSources> id{};
+    std::array<float, msg::kMaxForceSources> weight{};
+    std::array<msg::SourceMode, msg::kMaxForceSources> mode{};
+    double tension_min = 0, tension_max = 0;  // this status' cables (ENABLED only; else 0)
   };
   std::vector<StatusForce> status_forces;
 
@@ -520,6 +655,11 @@ int main(int argc, char** argv) {
   app.add_option("--system", system_path, "system YAML (deploy/system/system.yaml)")
       ->check(CLI::ExistingFile)
       ->capture_default_str();
+  std::string plan_path;
+  app.add_option("--plan", plan_path,
+                 "a fault plan YAML (deploy/system/faults_*.yaml): its faults replace the "
+                 "system file's; duration_s, envelopes, budgets, dds.test_drop_percent too")
+      ->check(CLI::ExistingFile);
   app.add_option("--report-dir", report_dir, "node logs, summaries and the report go here")
       ->capture_default_str();
   app.add_option("--duration", duration, "run this long [s] (system: duration_s)")
@@ -528,7 +668,13 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 232));
   app.add_option("--profile", profile, "participant profile (system: dds.profile)");
   app.add_option("--disable", disable, "do not start this node (repeatable)");
-  app.add_flag("--no-restart", no_restart, "do not stop and restart the restart.node");
+  app.add_flag("--no-faults,--no-restart", no_restart,
+               "no planned fault (the system file's faults: / restart:)");
+  std::optional<int> drop_percent;
+  app.add_option("--test-drop-percent", drop_percent,
+                 "test only: every node drops this share of its DDS data messages "
+                 "(system: dds.test_drop_percent)")
+      ->check(CLI::Range(0, 100));
   app.add_flag("--quiet", quiet, "no per-second line");
   app.add_flag("--no-fifo", no_fifo, "start every node with normal scheduling (no fifo_priority)");
   app.footer(
@@ -543,13 +689,18 @@ int main(int argc, char** argv) {
   std::vector<std::unique_ptr<Node>> nodes;
   try {
     if (system_path.empty()) throw common::ConfigError("--system", "no system YAML found");
-    sys = load_system(system_path);
+    sys = load_system(system_path, plan_path);
     if (duration) sys.duration_s = *duration;
     if (domain) sys.domain = *domain;
     if (profile) sys.profile = *profile;
-    if (no_restart) sys.restart_node.clear();
-    if (!sys.restart_node.empty() && !(sys.restart_at_s < sys.duration_s)) {
-      throw common::ConfigError("restart.at_s", "must be before the duration");
+    if (drop_percent) sys.test_drop_percent = *drop_percent;
+    if (no_restart) sys.faults.clear();
+    for (std::size_t i = 0; i < sys.faults.size(); ++i) {
+      if (!(sys.faults[i].at_s + sys.faults[i].down_s < sys.duration_s)) {
+        throw common::ConfigError(
+            "faults[" + std::to_string(i) + "].at_s",
+            "the fault must end before the duration (" + fmt_s(sys.duration_s) + " s)");
+      }
     }
     fs::create_directories(report_dir);
     report_dir = fs::canonical(report_dir).string();
@@ -588,17 +739,27 @@ int main(int argc, char** argv) {
       for (const std::string& a : split(expand(spec.args, vars, at + ".args"))) {
         n->argv.push_back(a);
       }
+      if (sys.test_drop_percent > 0) {
+        n->argv.push_back("--test-drop-percent");
+        n->argv.push_back(std::to_string(sys.test_drop_percent));
+      }
       nodes.push_back(std::move(n));
     }
     if (std::none_of(nodes.begin(), nodes.end(),
                      [](const auto& n) { return n->spec.kind == "master"; })) {
       throw common::ConfigError("nodes", "the master is switched off");
     }
-    if (!sys.restart_node.empty() && std::none_of(nodes.begin(), nodes.end(), [&](const auto& n) {
-          return n->spec.name == sys.restart_node;
-        })) {
-      spdlog::warn("cdhd-launch: restart.node '{}' is switched off: no restart", sys.restart_node);
-      sys.restart_node.clear();
+    std::erase_if(sys.faults, [&](const FaultSpec& f) {
+      const bool off = std::none_of(nodes.begin(), nodes.end(),
+                                    [&](const auto& n) { return n->spec.name == f.node; });
+      if (off) spdlog::warn("cdhd-launch: fault of '{}': the node is switched off", f.node);
+      return off;
+    });
+    if (sys.test_drop_percent > 0) {
+      spdlog::warn(
+          "cdhd-launch: TEST ONLY: every node drops {} % of its DDS data messages "
+          "(dds.test_drop_percent)",
+          sys.test_drop_percent);
     }
   } catch (const common::ConfigError& e) {
     std::cerr << "cdhd-launch: config error: " << e.what() << "\n";
@@ -634,6 +795,7 @@ int main(int argc, char** argv) {
       if (!mon.have_status || start < mon.first_status) mon.first_status = start;
       mon.have_status = true;
       mon.last = s;
+      mon.last_at = now;
       ++mon.statuses;
       for (std::uint32_t i = 0; i < s.source_count && i < s.sources.size(); ++i) {
         const msg::SourceState& src = s.sources[i];
@@ -654,8 +816,27 @@ int main(int argc, char** argv) {
       const double f = force_norm(s.wrench);
       mon.tick_force_max = std::max(mon.tick_force_max, f);
       mon.forces.push_back({mon.raw(now), "master", f, std::abs(s.wrench[6])});
-      mon.status_forces.push_back(
-          {mon.raw(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}});
+      Monitor::StatusForce sf{mon.raw(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}};
+      sf.sources = std::min<std::uint32_t>(s.source_count, msg::kMaxForceSources);
+      for (std::uint32_t i = 0; i < sf.sources; ++i) {
+        sf.id[i] = s.sources[i].source_id;
+        sf.weight[i] = static_cast<float>(s.sources[i].weight);
+        sf.mode[i] = s.sources[i].mode;
+      }
+      if (s.state == msg::OperatingStateKind::kEnabled) {
+        double lo = 1e300, hi = -1e300;
+        for (std::size_t j = 0; j < s.tensions.size(); ++j) {
+          const double t = s.tensions[j];
+          if (j >= msg::kActiveCables && t == 0.0) continue;
+          lo = std::min(lo, t);
+          hi = std::max(hi, t);
+        }
+        if (lo <= hi) {
+          sf.tension_min = lo;
+          sf.tension_max = hi;
+        }
+      }
+      mon.status_forces.push_back(sf);
     };
     status_reader = std::make_unique<common::Reader<cdhd::DeviceStatus>>(
         *participant, topics::topic_name(sys.device, topics::kStatus),
@@ -668,9 +849,11 @@ int main(int argc, char** argv) {
         const auto now = Clock::now();
         std::lock_guard<std::mutex> lock(mon.m);
         mon.nodes[prefix] = s;
+        mon.node_seen[prefix] = now;
         ++mon.node_samples[prefix];
         if (mon.have_status) {
-          mon.forces.push_back({mon.raw(now), prefix, norm3(s.force), std::abs(s.grasp_moment)});
+          mon.forces.push_back({mon.raw(now), prefix, norm3(s.force), std::abs(s.grasp_moment),
+                                static_cast<std::uint32_t>(s.state), s.flags});
         }
       };
       node_readers.push_back(std::make_unique<common::Reader<cdhd::NodeStatus>>(
@@ -717,23 +900,40 @@ int main(int argc, char** argv) {
     if (!n->spec.status.empty()) node_of_prefix[n->spec.status] = n->spec.name;
     if (n->spec.kind == "source") name_of_source[n->spec.source_id] = n->spec.name;
   }
-  // The planned outage: from the stop until grace_s after the source delivers at full weight.
-  enum class Outage { kBefore, kDown, kStarted, kReturned, kDone } outage = Outage::kBefore;
-  Clock::time_point outage_start{}, outage_returned{}, restart_at{};
-  Node* restart = nullptr;
-  std::uint32_t restart_source = 0;
-  for (auto& n : nodes) {
-    if (n->spec.name == sys.restart_node) {
-      restart = n.get();
-      restart_source = n->spec.kind == "source" ? n->spec.source_id : 0;
-    }
-  }
-  double outage_s = 0.0;
-  bool source_returned = restart == nullptr;
-  const auto excused = [&](const std::string& node_name) {
-    return restart != nullptr && node_name == restart->spec.name && outage != Outage::kBefore &&
-           outage != Outage::kDone;
+  // The planned faults. Each one's window (its streams are not charged) runs from the fault
+  // until grace_s after the system is back: the faulted source (every source for the master
+  // or a node without a source) at full weight again, the node's status back in its state
+  // from before, no peer reporting a lost master or peer it did not report before.
+  struct FaultRun {
+    FaultSpec spec;
+    Node* node = nullptr;
+    std::uint32_t source = 0;  // its servo_cf id, 0: not a source
+    enum class Phase { kPending, kDown, kResumed, kBack, kDone } phase = Phase::kPending;
+    Clock::time_point start{}, resume{}, back{};
+    std::set<std::uint32_t> full_before;                     // sources at full weight at the fault
+    std::uint32_t state_before = 0;                          // the node's NodeState at the fault
+    std::map<std::string, std::uint32_t> lost_flags_before;  // by prefix
+    bool affects_all = false;  // master or a node without a source: every stream excused
   };
+  std::vector<FaultRun> fault_runs;
+  for (const FaultSpec& f : sys.faults) {
+    FaultRun r;
+    r.spec = f;
+    for (auto& n : nodes) {
+      if (n->spec.name == f.node) r.node = n.get();
+    }
+    r.source = r.node->spec.kind == "source" ? r.node->spec.source_id : 0;
+    r.affects_all = r.node->spec.kind != "source";
+    fault_runs.push_back(r);
+  }
+  const auto excused = [&](const std::string& node_name) {
+    for (const FaultRun& r : fault_runs) {
+      if (r.phase == FaultRun::Phase::kPending || r.phase == FaultRun::Phase::kDone) continue;
+      if (r.affects_all || r.node->spec.name == node_name) return true;
+    }
+    return false;
+  };
+  constexpr std::uint32_t kLostFlags = msg::kNodeMasterLost | msg::kNodePeerLost;
 
   bool started = false;
   Clock::time_point next_line{}, end{};
@@ -790,47 +990,86 @@ int main(int argc, char** argv) {
       }
     }
     if (!master->child.running()) break;
-    // The restart.
-    if (restart != nullptr && started) {
-      if (outage == Outage::kBefore && since(now) >= sys.restart_at_s) {
-        spdlog::info("cdhd-launch: stopping {} (a source that stops and comes back)",
-                     restart->spec.name);
-        outage_start = now;
-        restart->stop(stop_timeout);
-        restart_at =
-            Clock::now() + std::chrono::milliseconds(std::llround(sys.restart_down_s * 1e3));
-        outage = Outage::kDown;
-      } else if (outage == Outage::kDown && now >= restart_at) {
-        try {
-          restart->start();
-        } catch (const std::exception& e) {
-          failures.push_back("restart of " + restart->spec.name + ": " + e.what());
-        }
-        outage = Outage::kStarted;
-      } else if (outage == Outage::kStarted) {
-        bool back = restart_source == 0;
+    // The planned faults.
+    for (FaultRun& r : fault_runs) {
+      if (!started) break;
+      using Phase = FaultRun::Phase;
+      if (r.phase == Phase::kPending && since(now) >= r.spec.at_s) {
         {
           std::lock_guard<std::mutex> lock(mon.m);
           for (std::uint32_t i = 0; i < mon.last.source_count; ++i) {
             const msg::SourceState& s = mon.last.sources[i];
-            if (s.source_id == restart_source && s.weight >= 1.0 &&
-                s.mode == msg::SourceMode::kActive) {
-              back = true;
+            if (s.weight >= 1.0 && s.mode == msg::SourceMode::kActive) {
+              r.full_before.insert(s.source_id);
+            }
+          }
+          if (const auto it = mon.nodes.find(r.node->spec.status); it != mon.nodes.end()) {
+            r.state_before = static_cast<std::uint32_t>(it->second.state);
+          }
+          for (const auto& [prefix, ns] : mon.nodes)
+            r.lost_flags_before[prefix] = ns.flags & kLostFlags;
+        }
+        spdlog::info("cdhd-launch: fault: {} {} for {} s{}", r.spec.action, r.node->spec.name,
+                     r.spec.down_s,
+                     r.spec.action != "stop" && !r.spec.restart ? " (no restart)" : "");
+        r.start = Clock::now();
+        if (r.spec.action == "stop") {
+          r.node->child.signal(SIGSTOP);
+        } else if (r.spec.action == "kill") {
+          r.node->kill();
+        } else {
+          r.node->stop(stop_timeout);
+        }
+        r.phase = Phase::kDown;
+      } else if (r.phase == Phase::kDown &&
+                 now >= r.start + std::chrono::milliseconds(std::llround(r.spec.down_s * 1e3))) {
+        if (r.spec.action == "stop") {
+          r.node->child.signal(SIGCONT);
+        } else if (r.spec.restart) {
+          try {
+            r.node->start();
+          } catch (const std::exception& e) {
+            failures.push_back("restart of " + r.node->spec.name + ": " + e.what());
+          }
+        }
+        r.resume = Clock::now();
+        r.phase = (r.spec.action == "stop" || r.spec.restart) ? Phase::kResumed : Phase::kDone;
+      } else if (r.phase == Phase::kResumed) {
+        bool back = true;
+        {
+          std::lock_guard<std::mutex> lock(mon.m);
+          if (mon.last_at <= r.resume) back = false;
+          for (std::uint32_t i = 0; back && i < mon.last.source_count; ++i) {
+            const msg::SourceState& s = mon.last.sources[i];
+            const bool wanted =
+                r.source != 0 ? s.source_id == r.source : r.full_before.count(s.source_id) != 0;
+            if (wanted && !(s.weight >= 1.0 && s.mode == msg::SourceMode::kActive)) back = false;
+          }
+          const std::string& st = r.node->spec.status;
+          if (back && !st.empty()) {
+            const auto it = mon.nodes.find(st);
+            back = it != mon.nodes.end() && mon.node_seen[st] > r.resume &&
+                   static_cast<std::uint32_t>(it->second.state) == r.state_before;
+          }
+          for (const auto& [prefix, ns] : mon.nodes) {
+            if (!back) break;
+            const std::uint32_t before =
+                r.lost_flags_before.count(prefix) ? r.lost_flags_before[prefix] : 0u;
+            if (mon.node_seen[prefix] <= r.resume || (ns.flags & kLostFlags & ~before) != 0) {
+              back = false;
             }
           }
         }
         if (back) {
-          outage_returned = now;
-          outage_s = std::chrono::duration<double>(now - outage_start).count();
-          source_returned = true;
-          spdlog::info("cdhd-launch: {} back at full weight {:.2f} s after its stop",
-                       restart->spec.name, outage_s);
-          outage = Outage::kReturned;
+          r.back = now;
+          r.phase = Phase::kBack;
+          spdlog::info("cdhd-launch: {} {}: the system is back {:.2f} s after the resume",
+                       r.spec.action, r.node->spec.name,
+                       std::chrono::duration<double>(now - r.resume).count());
         }
-      } else if (outage == Outage::kReturned &&
-                 now >= outage_returned +
-                            std::chrono::milliseconds(std::llround(sys.outage_grace_s * 1e3))) {
-        outage = Outage::kDone;
+      } else if (r.phase == Phase::kBack &&
+                 now >= r.back + std::chrono::milliseconds(std::llround(r.spec.grace_s * 1e3))) {
+        r.phase = Phase::kDone;
       }
     }
     if (!started || now < next_line) continue;
@@ -933,6 +1172,9 @@ int main(int argc, char** argv) {
     jl["force_max_n"] = mon.tick_force_max;
     jl["tension_min_n"] = mon.tick_tension_min < 1e299 ? mon.tick_tension_min : 0.0;
     jl["tension_max_n"] = mon.tick_tension_max > -1e299 ? mon.tick_tension_max : 0.0;
+    for (const auto& n : nodes) {
+      if (n->child.running()) jl["rss_kb"][n->spec.name] = rss_kb(n->child.pid());
+    }
     mon.tick_tension_min = 1e300;
     mon.tick_tension_max = -1e300;
     mon.tick_force_max = 0.0;
@@ -951,6 +1193,9 @@ int main(int argc, char** argv) {
       state_before_stop = std::string(msg::to_string(mon.last.state));
       reason_before_stop = std::string(msg::to_string(mon.last.reason));
     }
+  }
+  for (FaultRun& r : fault_runs) {
+    if (r.phase == FaultRun::Phase::kDown && r.spec.action == "stop") r.node->child.signal(SIGCONT);
   }
   master->stop(stop_timeout);
   for (auto it = nodes.rbegin(); it != nodes.rend(); ++it) (*it)->stop(stop_timeout);
@@ -985,8 +1230,14 @@ int main(int argc, char** argv) {
                {"runs", n->runs},
                {"exit_codes", n->exit_codes},
                {"unexpected_exits", n->unexpected_exits},
+               {"killed_exit_codes", n->killed_codes},
                {"summaries", json::array()}};
-    for (const std::string& f : n->summaries) {
+    for (std::size_t i = 0; i < n->summaries.size(); ++i) {
+      const std::string& f = n->summaries[i];
+      if (n->killed_summaries.count(i) != 0) {  // a killed run writes none
+        jn["summaries"].push_back({{"killed", true}, {"file", f}});
+        continue;
+      }
       std::ifstream in(f);
       json s;
       if (in) {
@@ -1001,17 +1252,23 @@ int main(int argc, char** argv) {
       jn["summaries"].push_back(s);
     }
     if (n.get() == master && !jn["summaries"].empty()) master_summary = jn["summaries"].back();
+    const std::size_t killed_runs = n->killed_summaries.size();
     const bool clean =
         std::all_of(n->exit_codes.begin(), n->exit_codes.end(), [](int c) { return c == 0; }) &&
         n->unexpected_exits.empty();
     std::string codes;
     for (int c : n->exit_codes) codes += (codes.empty() ? "" : ",") + std::to_string(c);
     check(n->spec.name + " ran and stopped cleanly", clean,
-          "exit code(s) " + codes + (n->unexpected_exits.empty() ? "" : ", ended on its own"));
+          "exit code(s) " + codes + (n->unexpected_exits.empty() ? "" : ", ended on its own") +
+              (n->killed_codes.empty()
+                   ? ""
+                   : ", " + std::to_string(n->killed_codes.size()) + " run(s) killed as planned"));
     bool summaries_ok = true;
     for (const json& s : jn["summaries"]) summaries_ok = summaries_ok && !s.contains("error");
     check(n->spec.name + " wrote its summary", summaries_ok,
-          std::to_string(n->summaries.size()) + " file(s)");
+          std::to_string(n->summaries.size() - killed_runs) + " file(s)" +
+              (killed_runs > 0 ? " (" + std::to_string(killed_runs) + " killed run(s) wrote none)"
+                               : ""));
     jnodes[n->spec.name] = jn;
   }
   report["nodes"] = jnodes;
@@ -1130,8 +1387,44 @@ int main(int argc, char** argv) {
           "[" + fmt2(lo) + ", " + fmt2(hi) + "] N in [" + fmt2(tmin) + ", " + fmt2(tmax) + "] N, " +
               std::to_string(x.value("distributed_cycles", 0)) + " distributed cycles");
     const double step = x.value("max_force_step_n", 1e9);
-    check("no force step (largest change between two cycles)", step <= sys.budgets.max_force_step_n,
-          fmt2(step) + " N (budget " + fmt2(sys.budgets.max_force_step_n) + " N)");
+    // Freezes of the master drop its force to the pretension (its stall: see the faults):
+    // then the whole run's largest change between two cycles is that drop, and the check
+    // takes the status samples outside those freezes instead.
+    std::vector<std::pair<double, double>> master_windows;
+    for (const FaultRun& r : fault_runs) {
+      if (r.node != master || r.phase == FaultRun::Phase::kPending) continue;
+      const double a = std::chrono::duration<double>(r.start - t0).count() - 0.05;
+      const double b = r.resume != Clock::time_point{}
+                           ? std::chrono::duration<double>(r.resume - t0).count() + 0.1
+                           : elapsed;
+      master_windows.emplace_back(a, b);
+    }
+    if (master_windows.empty()) {
+      check("no force step (largest change between two cycles)",
+            step <= sys.budgets.max_force_step_n,
+            fmt2(step) + " N (budget " + fmt2(sys.budgets.max_force_step_n) + " N)");
+    } else {
+      double outside = 0.0;
+      for (std::size_t i = 1; i < mon.status_forces.size(); ++i) {
+        const Monitor::StatusForce& a = mon.status_forces[i - 1];
+        const Monitor::StatusForce& b = mon.status_forces[i];
+        const double ta = mon.session(a.t), tb = mon.session(b.t);
+        if (b.seq <= a.seq ||
+            std::any_of(master_windows.begin(), master_windows.end(),
+                        [&](const auto& w) { return tb >= w.first && ta <= w.second; })) {
+          continue;
+        }
+        outside = std::max(outside, std::sqrt((b.f[0] - a.f[0]) * (b.f[0] - a.f[0]) +
+                                              (b.f[1] - a.f[1]) * (b.f[1] - a.f[1]) +
+                                              (b.f[2] - a.f[2]) * (b.f[2] - a.f[2])) /
+                                        static_cast<double>(b.seq - a.seq));
+      }
+      check("no force step outside the master's freezes (per status period)",
+            outside <= sys.budgets.max_force_step_n,
+            fmt2(outside) + " N (budget " + fmt2(sys.budgets.max_force_step_n) +
+                " N); whole run between two cycles " + fmt2(step) +
+                " N (the freezes' drops to pretension)");
+    }
     report["tensions"] = x;
   } else {
     check("master summary has the tension extremes", false, "no master summary");
@@ -1141,39 +1434,154 @@ int main(int argc, char** argv) {
   }
   check("master ENABLED until the stop", state_before_stop == "ENABLED",
         "last status " + state_before_stop + " (" + reason_before_stop + ")");
-  check("master saw no stall and no second master",
-        master_summary.value("stalls", 1) == 0 && master_summary.value("foreign_masters", 1) == 0,
-        "stalls " + std::to_string(master_summary.value("stalls", -1)) + ", foreign masters " +
+  // A frozen master (a stop fault of it) stalls its loop once per freeze longer than its
+  // stall period: those stalls are planned; any other is not.
+  const int planned_stalls =
+      static_cast<int>(std::count_if(fault_runs.begin(), fault_runs.end(), [&](const FaultRun& r) {
+        return r.node == master && r.phase != FaultRun::Phase::kPending;
+      }));
+  check("master saw no unplanned stall and no second master",
+        master_summary.value("stalls", 1000) <= planned_stalls &&
+            master_summary.value("foreign_masters", 1) == 0,
+        "stalls " + std::to_string(master_summary.value("stalls", -1)) + " (" +
+            std::to_string(planned_stalls) + " planned freezes), foreign masters " +
             std::to_string(master_summary.value("foreign_masters", -1)));
-  if (!sys.restart_node.empty()) {
-    check("the restarted source came back", source_returned && outage != Outage::kBefore,
-          source_returned ? "back at full weight " + fmt2(outage_s) + " s after its stop"
-                          : "not back at full weight by the end");
-    // No force step when it stops and returns: over the outage (from just before the stop to
-    // grace_s after it is back), the largest change of the rendered force between two status
-    // samples (per status period, 10 ms at 100 Hz), against the force the source commanded
-    // just before its stop: a fade moves a fraction of it per period, a step all of it.
-    const double stop_t = std::chrono::duration<double>(outage_start - t0).count();
-    const double end_t =
-        source_returned
-            ? std::chrono::duration<double>(outage_returned - t0).count() + sys.outage_grace_s
-            : elapsed;
-    double before = 0.0;
+  // The planned faults: detection, pick-up, fade-in, the largest rendered force change per
+  // status period, the cables, from the status samples.
+  json jfaults = json::array();
+  const double t_lo =
+      master_summary.contains("extremes") ? master_summary["extremes"].value("t_min_n", 0.0) : 0.0;
+  const double t_hi =
+      master_summary.contains("extremes") ? master_summary["extremes"].value("t_max_n", 0.0) : 0.0;
+  for (std::size_t k = 0; k < fault_runs.size(); ++k) {
+    const FaultRun& r = fault_runs[k];
+    const std::string what = r.spec.action + " " + r.node->spec.name + " at " + fmt2(r.spec.at_s) +
+                             " s for " + fmt2(r.spec.down_s) + " s";
+    json jf = {{"node", r.node->spec.name}, {"action", r.spec.action},
+               {"at_s", r.spec.at_s},       {"down_s", r.spec.down_s},
+               {"restart", r.spec.restart}, {"kind", r.node->spec.kind},
+               {"source_id", r.source}};
+    if (r.phase == FaultRun::Phase::kPending) {
+      jf["happened"] = false;
+      jfaults.push_back(jf);
+      check("fault " + what + ": happened", false, "the run ended before it");
+      continue;
+    }
+    jf["happened"] = true;
+    const auto sess = [&](Clock::time_point t) {
+      return std::chrono::duration<double>(t - t0).count();
+    };
+    const double ts = sess(r.start);
+    const double tr = r.phase >= FaultRun::Phase::kResumed || r.phase == FaultRun::Phase::kDone
+                          ? sess(r.resume)
+                          : elapsed;
+    const bool is_back = r.back != Clock::time_point{};
+    const double tb = is_back ? sess(r.back) : elapsed;
+    const double t_end = std::min(elapsed, tb + r.spec.grace_s);
+    jf["start_s"] = ts;
+    jf["resume_s"] = tr;
+    jf["back"] = is_back;
+    // Detection: a source: the master's state of it leaves full weight; the master: a peer
+    // reports it lost; another node: a peer reports its peer lost (or holds).
+    double detect = -1.0;
+    std::string detected_by;
+    if (r.source != 0) {
+      for (const Monitor::StatusForce& f : mon.status_forces) {
+        const double t = mon.session(f.t);
+        if (t < ts) continue;
+        for (std::uint32_t i = 0; i < f.sources; ++i) {
+          if (f.id[i] == r.source &&
+              (f.weight[i] < 1.0F || f.mode[i] != msg::SourceMode::kActive)) {
+            detect = t - ts;
+            detected_by = "master";
+          }
+        }
+        if (detect >= 0.0) break;
+      }
+    } else {
+      json peers = json::object();
+      const std::uint32_t flag = r.node == master ? msg::kNodeMasterLost : msg::kNodePeerLost;
+      for (const Monitor::ForceSample& f : mon.forces) {
+        const double t = mon.session(f.t);
+        if (f.who == "master" || f.who == r.node->spec.status || t < ts || t > tb) continue;
+        const std::uint32_t before =
+            r.lost_flags_before.count(f.who) ? r.lost_flags_before.at(f.who) : 0u;
+        if ((f.flags & flag & ~before) != 0 && !peers.contains(f.who)) {
+          peers[f.who] = t - ts;
+          if (detect < 0.0 || t - ts < detect) {
+            detect = t - ts;
+            detected_by = f.who;
+          }
+        }
+      }
+      jf["peer_detection_s"] = peers;
+    }
+    jf["detection_s"] = detect;
+    jf["detected_by"] = detected_by;
+    jf["pickup_s"] = is_back ? tb - tr : -1.0;
+    // Fade-in after the resume: first status with a weight above 0 to full weight, per source.
+    json fades = json::object();
+    double fade_min = -1.0;
+    if (r.phase != FaultRun::Phase::kPending && (r.spec.action == "stop" || r.spec.restart)) {
+      std::set<std::uint32_t> ids =
+          r.source != 0 ? std::set<std::uint32_t>{r.source} : r.full_before;
+      for (const std::uint32_t id : ids) {
+        double first = -1.0, full = -1.0;
+        bool dipped = false;
+        for (const Monitor::StatusForce& f : mon.status_forces) {
+          const double t = mon.session(f.t);
+          if (t < ts || t > tb + 0.05) continue;
+          for (std::uint32_t i = 0; i < f.sources; ++i) {
+            if (f.id[i] != id) continue;
+            if (f.weight[i] < 1.0F) dipped = true;
+            if (t >= tr && f.weight[i] > 0.0F && f.weight[i] < 1.0F && first < 0.0) first = t;
+            if (t >= tr && dipped && f.weight[i] >= 1.0F && full < 0.0) full = t;
+          }
+        }
+        const std::string name = name_of_source.count(id) ? name_of_source[id] : std::to_string(id);
+        if (first >= 0.0 && full >= first) {
+          fades[name] = full - first;
+          fade_min = fade_min < 0.0 ? full - first : std::min(fade_min, full - first);
+        } else {
+          fades[name] = dipped ? -1.0 : 0.0;  // 0: never left full weight
+        }
+      }
+    }
+    jf["fade_in_s"] = fades;
+    jf["fade_in_min_s"] = fade_min;
+    // Force: the rendered force before the fault (mean over 0.3 s), the source's own force
+    // (its NodeStatus) if it has one, the largest change per status period over the window.
+    double before = 0.0, own = -1.0;
     std::size_t nb = 0;
-    for (const Monitor::ForceSample& f : mon.forces) {
+    for (const Monitor::StatusForce& f : mon.status_forces) {
       const double t = mon.session(f.t);
-      if (f.who == restart->spec.status && t >= stop_t - 0.3 && t < stop_t) {
-        before += f.f;
+      if (t >= ts - 0.3 && t < ts) {
+        before += std::sqrt(f.f[0] * f.f[0] + f.f[1] * f.f[1] + f.f[2] * f.f[2]);
         ++nb;
       }
     }
     before = nb > 0 ? before / static_cast<double>(nb) : 0.0;
-    double worst = 0.0, worst_at = 0.0;
-    for (std::size_t k = 1; k < mon.status_forces.size(); ++k) {
-      const Monitor::StatusForce& a = mon.status_forces[k - 1];
-      const Monitor::StatusForce& b = mon.status_forces[k];
-      if (mon.session(b.t) < stop_t - 0.1 || mon.session(a.t) > end_t || b.seq <= a.seq) {
-        continue;
+    if (r.source != 0 && !r.node->spec.status.empty()) {
+      double sum = 0.0;
+      std::size_t n = 0;
+      for (const Monitor::ForceSample& f : mon.forces) {
+        const double t = mon.session(f.t);
+        if (f.who == r.node->spec.status && t >= ts - 0.3 && t < ts) {
+          sum += f.f;
+          ++n;
+        }
+      }
+      if (n > 0) own = sum / static_cast<double>(n);
+    }
+    double worst = 0.0, worst_at = 0.0, lo = 1e300, hi = -1e300, rise = 0.0, rise_at = 0.0;
+    for (std::size_t i = 1; i < mon.status_forces.size(); ++i) {
+      const Monitor::StatusForce& a = mon.status_forces[i - 1];
+      const Monitor::StatusForce& b = mon.status_forces[i];
+      const double tb_s = mon.session(b.t);
+      if (tb_s < ts - 0.1 || mon.session(a.t) > t_end || b.seq <= a.seq) continue;
+      if (b.tension_max > 0.0) {
+        lo = std::min(lo, b.tension_min);
+        hi = std::max(hi, b.tension_max);
       }
       const double d =
           std::sqrt((b.f[0] - a.f[0]) * (b.f[0] - a.f[0]) + (b.f[1] - a.f[1]) * (b.f[1] - a.f[1]) +
@@ -1181,26 +1589,97 @@ int main(int argc, char** argv) {
           static_cast<double>(b.seq - a.seq);
       if (d > worst) {
         worst = d;
-        worst_at = mon.session(b.t);
+        worst_at = tb_s;
+      }
+      const double up = (std::sqrt(b.f[0] * b.f[0] + b.f[1] * b.f[1] + b.f[2] * b.f[2]) -
+                         std::sqrt(a.f[0] * a.f[0] + a.f[1] * a.f[1] + a.f[2] * a.f[2])) /
+                        static_cast<double>(b.seq - a.seq);
+      if (up > rise) {
+        rise = up;
+        rise_at = tb_s;
       }
     }
-    check("no force step when " + sys.restart_node + " stops and returns",
-          outage != Outage::kBefore && before >= 0.5 &&
-              worst <= sys.budgets.outage_step_fraction * before,
-          "largest change " + fmt2(worst) + " N per status period (at " + fmt2(worst_at) +
-              " s) against its " + fmt2(before) + " N before the stop (budget " +
-              fmt2(sys.budgets.outage_step_fraction) + " of it" +
-              (before < 0.5 ? "; it was not in contact at its stop: no test" : "") + ")");
-    report["restart_force"] = {{"source_force_before_stop_n", before},
-                               {"largest_status_step_n", worst},
-                               {"at_s", worst_at},
-                               {"window_s", {stop_t - 0.1, end_t}}};
-    report["restart"] = {{"node", sys.restart_node},
-                         {"at_s", sys.restart_at_s},
-                         {"down_s", sys.restart_down_s},
-                         {"back_after_s", outage_s},
-                         {"returned", source_returned}};
+    const double ref = own >= 0.0 ? own : before;
+    const double step_budget =
+        sys.budgets.outage_step_fraction * ref + sys.budgets.fault_step_floor_n;
+    jf["rendered_force_before_n"] = before;
+    jf["source_force_before_n"] = own;
+    jf["largest_status_step_n"] = worst;
+    jf["largest_status_step_at_s"] = worst_at;
+    jf["largest_status_rise_n"] = rise;
+    jf["largest_status_rise_at_s"] = rise_at;
+    jf["step_budget_n"] = step_budget;
+    jf["window_s"] = {ts - 0.1, t_end};
+    jf["tension_range_n"] = {lo < 1e299 ? lo : 0.0, hi > -1e299 ? hi : 0.0};
+    jfaults.push_back(jf);
+    if (r.spec.down_s >= 0.1 || r.spec.action != "stop") {
+      check("fault " + what + ": detected", detect >= 0.0,
+            detect >= 0.0 ? fmt2(detect) + " s after it (" + detected_by + ")" : "not detected");
+    }
+    if (r.spec.action == "stop" || r.spec.restart) {
+      check("fault " + what + ": picked up again", is_back,
+            is_back ? "back " + fmt2(tb - tr) + " s after the " +
+                          (r.spec.action == "stop" ? "SIGCONT" : "restart") +
+                          (fade_min >= 0.0 ? ", fade-in " + fmt2(fade_min) + " s" : "")
+                    : "not back by the end");
+    }
+    if (r.node == master) {
+      // The master's own freeze: its loop stalled, so it drops to the pretension (its pose
+      // is re-estimated from a cold start, the sources' commands are as old as the freeze)
+      // and fades every source in again: the drop is the safe state, like a fault's; what
+      // must not happen is a rise at once (a stale source at full force).
+      check("fault " + what + ": no resumption at full force (through a fade)", rise <= step_budget,
+            "largest rise " + fmt2(rise) + " N per status period at " + fmt2(rise_at) +
+                " s (budget " + fmt2(sys.budgets.outage_step_fraction) + " x " + fmt2(ref) +
+                " N + " + fmt2(sys.budgets.fault_step_floor_n) + " N); the stall's drop to " +
+                "pretension " + fmt2(worst) + " N");
+    } else {
+      check("fault " + what + ": no force step (through a fade)", worst <= step_budget,
+            "largest change " + fmt2(worst) + " N per status period at " + fmt2(worst_at) +
+                " s (budget " + fmt2(sys.budgets.outage_step_fraction) + " x " + fmt2(ref) +
+                " N + " + fmt2(sys.budgets.fault_step_floor_n) + " N)");
+    }
+    if (lo < 1e299) {
+      const double tol = sys.budgets.tension_tolerance_n;
+      check("fault " + what + ": every cable in [t_min, t_max]",
+            lo >= t_lo - tol && hi <= t_hi + tol,
+            "[" + fmt2(lo) + ", " + fmt2(hi) + "] N over its window's status samples");
+    }
   }
+  report["faults"] = jfaults;
+
+  // Per topic: received and lost (sequence gaps), from the last statuses.
+  json jtopics = json::array();
+  {
+    std::lock_guard<std::mutex> lock(mon.m);
+    for (std::uint32_t i = 0; i < mon.last.source_count; ++i) {
+      const msg::SourceState& s = mon.last.sources[i];
+      const std::string name = name_of_source.count(s.source_id)
+                                   ? name_of_source[s.source_id]
+                                   : "id" + std::to_string(s.source_id);
+      jtopics.push_back(
+          {{"topic",
+            topics::topic_name(sys.device, topics::kServoCf) + " (" + name + " -> master)"},
+           {"received", s.received},
+           {"lost", s.lost},
+           {"superseded", s.superseded},
+           {"lost_fraction", s.received + s.lost > 0 ? static_cast<double>(s.lost) /
+                                                           static_cast<double>(s.received + s.lost)
+                                                     : 0.0}});
+    }
+    for (const auto& [prefix, ns] : mon.nodes) {
+      const std::string name = node_of_prefix.count(prefix) ? node_of_prefix[prefix] : prefix;
+      jtopics.push_back({{"topic", name + " inputs (its last run)"},
+                         {"received", ns.received},
+                         {"lost", ns.lost},
+                         {"lost_fraction", ns.received + ns.lost > 0
+                                               ? static_cast<double>(ns.lost) /
+                                                     static_cast<double>(ns.received + ns.lost)
+                                               : 0.0}});
+    }
+  }
+  report["topics"] = jtopics;
+  report["test_drop_percent"] = sys.test_drop_percent;
   // Force envelopes during contact.
   json jenv = json::array();
   for (const Envelope& e : sys.envelopes) {
@@ -1240,11 +1719,20 @@ int main(int argc, char** argv) {
   // Shared memory.
   const std::vector<std::string> left = stale_segments(shm_before);
   report["shm_segments_left"] = left;
+  const bool killed = std::any_of(fault_runs.begin(), fault_runs.end(), [](const FaultRun& r) {
+    return r.spec.action == "kill" && r.phase != FaultRun::Phase::kPending;
+  });
+  report["shm_left_by_kill"] = killed && !left.empty();
   if (sys.check_shm) {
     std::string names;
     for (const std::string& n : left) names += " " + n;
-    check("no Fast DDS shared-memory segment left in /dev/shm", left.empty(),
-          std::to_string(left.size()) + " new segment(s) no process maps" + names);
+    // A process killed with SIGKILL cannot remove its segments: they are left (harmless to
+    // the restart, which makes new ones; `fastdds shm clean` removes them). Any other left
+    // segment is a failure.
+    check(
+        "no Fast DDS shared-memory segment left in /dev/shm", left.empty() || killed,
+        std::to_string(left.size()) + " new segment(s) no process maps" + names +
+            (killed && !left.empty() ? " (left by the SIGKILLed process; fastdds shm clean)" : ""));
   }
   if (interrupted) check("ran to the end", false, "interrupted");
 
@@ -1299,6 +1787,39 @@ int main(int argc, char** argv) {
                   static_cast<unsigned long long>(s["deadline_missed"].get<std::uint64_t>()),
                   s["deadline_miss_fraction"].get<double>(),
                   static_cast<unsigned long long>(s["lost"].get<std::uint64_t>()));
+    txt << b;
+  }
+  if (!jfaults.empty()) {
+    txt << "\nfaults (session s; detection from the fault, pick-up from the restart / SIGCONT "
+           "to full weight):\n";
+    for (const json& f : jfaults) {
+      if (!f.value("happened", false)) continue;
+      char b[320];
+      std::snprintf(b, sizeof b,
+                    "  %-5s %-7s at %6.2f s for %5.2f s: detected %6.3f s, picked up %6.3f s, "
+                    "fade-in %5.3f s, largest step %5.2f N/period (budget %5.2f), cables "
+                    "%.2f..%.2f N\n",
+                    f["action"].get<std::string>().c_str(), f["node"].get<std::string>().c_str(),
+                    f["start_s"].get<double>(), f["down_s"].get<double>(),
+                    f["detection_s"].get<double>(), f["pickup_s"].get<double>(),
+                    f["fade_in_min_s"].get<double>(), f["largest_status_step_n"].get<double>(),
+                    f["step_budget_n"].get<double>(), f["tension_range_n"][0].get<double>(),
+                    f["tension_range_n"][1].get<double>());
+      txt << b;
+    }
+  }
+  txt << "\ntopics (received, lost by sequence gaps" +
+             (sys.test_drop_percent > 0
+                  ? ", TEST drop " + std::to_string(sys.test_drop_percent) + " % of data messages"
+                  : std::string()) +
+             "):\n";
+  for (const json& t : jtopics) {
+    char b[256];
+    std::snprintf(b, sizeof b, "  %-44s received %8llu  lost %7llu (%.4f)\n",
+                  t["topic"].get<std::string>().c_str(),
+                  static_cast<unsigned long long>(t["received"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(t["lost"].get<std::uint64_t>()),
+                  t["lost_fraction"].get<double>());
     txt << b;
   }
   txt << "\nchecks:\n";

@@ -55,11 +55,11 @@ for name, n in r["nodes"].items():
     need(n["runs"] >= 1 and n["exit_codes"] and all(c == 0 for c in n["exit_codes"]),
          "%s stopped cleanly (%s)" % (name, n["exit_codes"]))
     need(all("error" not in s for s in n["summaries"]), "%s summary read" % name)
-# The restarted source: two runs, back at full weight.
-rs = r.get("restart")
-need(rs is not None and rs["returned"], "the restarted source came back")
-if rs:
-    need(r["nodes"][rs["node"]]["runs"] == 2, "%s ran twice" % rs["node"])
+# The restarted source (system.yaml's one term fault): two runs, back at full weight.
+fs = r.get("faults", [])
+need(len(fs) == 1 and fs[0]["action"] == "term" and fs[0]["back"], "the restarted source came back")
+if fs:
+    need(r["nodes"][fs[0]["node"]]["runs"] == 2, "%s ran twice" % fs[0]["node"])
 # Streams: within budget, and they carried samples.
 need(len(r["streams"]) >= 2, "streams accounted (%d)" % len(r["streams"]))
 for s in r["streams"]:

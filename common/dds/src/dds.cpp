@@ -1,6 +1,8 @@
 // DDS layer: profiles, participant, futex hand-off helpers.
 #include "cdhd/common/dds.hpp"
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <fastrtps/attributes/ParticipantAttributes.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <linux/futex.h>
@@ -158,6 +160,29 @@ Participant::Participant(const ParticipantOptions& options) {
       }
       if (!replaced) props.emplace_back(name, value);
     }
+  }
+  if (options.test_drop_percent < 0 || options.test_drop_percent > 100) {
+    throw DdsError("test_drop_percent " + std::to_string(options.test_drop_percent) +
+                   ": out of range [0, 100]");
+  }
+  if (options.test_drop_percent > 0) {
+    // The test transport with the settings of the profile's UDP transport; nothing else.
+    namespace rtps = eprosima::fastdds::rtps;
+    auto t = std::make_shared<rtps::test_UDPv4TransportDescriptor>();
+    for (const auto& d : qos.transport().user_transports) {
+      if (const auto* udp = dynamic_cast<const rtps::UDPv4TransportDescriptor*>(d.get())) {
+        // Its interfaces, buffers, TTL and initial-peer range (loopback discovery).
+        static_cast<rtps::SocketTransportDescriptor&>(*t) = *udp;
+      }
+    }
+    t->dropDataMessagesPercentage = static_cast<std::uint8_t>(options.test_drop_percent);
+    qos.transport().use_builtin_transports = false;
+    qos.transport().user_transports.clear();
+    qos.transport().user_transports.push_back(t);
+    spdlog::warn(
+        "TEST ONLY ({}): the DDS participant drops {} % of its outgoing data messages (Fast "
+        "DDS test UDPv4 transport, --test-drop-percent); never use this outside tests",
+        qos.name().to_string(), options.test_drop_percent);
   }
   for (const auto& p : qos.properties().properties()) {
     if (p.name() == "dds.sec.auth.plugin") secure_ = true;

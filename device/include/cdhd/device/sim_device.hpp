@@ -55,8 +55,11 @@ struct SimDeviceConfig {
   Vec7 centre = Vec7::Zero();        // pose [mm, rad] when not taken from the geometry
   Vec7 amplitude = Vec7::Zero();     // mm and rad
   Vec7 frequency_hz = Vec7::Zero();
-  Vec7 phase = Vec7::Zero();                // rad
-  std::vector<SimWaypoint> script;          // kScript: at least 2, at_s strictly increasing
+  Vec7 phase = Vec7::Zero();        // rad
+  std::vector<SimWaypoint> script;  // kScript: at least 2, at_s strictly increasing
+  /// kScript: 0 holds the last waypoint after its time; > the last at_s repeats the session
+  /// with this period (last -> first waypoint by minimum jerk until the period ends).
+  double script_repeat_s = 0.0;
   std::uint32_t buttons = kButtonPresence;  // common::msg::kButton* bits the operator holds
   WrenchDefinition wrench = WrenchDefinition::kWholeHand;
 

@@ -147,6 +147,11 @@ struct ParticipantOptions {
   /// participant gets the dds.sec.* properties of PKI-DH authentication, Access-Permissions
   /// and AES-GCM-GMAC over those files (added to the profile's properties; docs/security.md).
   std::string security_dir;
+  /// TEST ONLY (fault tests): > 0 replaces the profile's transports by Fast DDS's test UDPv4
+  /// transport dropping this percentage of the outgoing DATA messages (every Nth: it is
+  /// deterministic), on the profile's interfaces (loopback for the loopback profiles); the
+  /// built-in transports stay off (shared memory would bypass it). [0, 100].
+  int test_drop_percent = 0;
 };
 
 /// The dds.sec.* participant properties (name, value) of DDS Security over the files of a

@@ -16,7 +16,8 @@ struct DdsCli {
   std::string profiles_file = default_profiles_file();
   std::string profile = "cdhd.participant";
   std::optional<std::uint32_t> domain;
-  std::string security_dir;  // empty: no DDS Security (unless the profile has dds.sec.*)
+  std::string security_dir;   // empty: no DDS Security (unless the profile has dds.sec.*)
+  int test_drop_percent = 0;  // TEST ONLY: drop this share of the outgoing data messages
 };
 
 inline void add_dds_options(CLI::App& app, DdsCli& cli) {
@@ -33,6 +34,11 @@ inline void add_dds_options(CLI::App& app, DdsCli& cli) {
                  "DDS Security: this node's directory made by deploy/security/make_security.sh "
                  "(PKI-DH, Access-Permissions, AES-GCM-GMAC; docs/security.md)")
       ->check(CLI::ExistingDirectory);
+  app.add_option("--test-drop-percent", cli.test_drop_percent,
+                 "TEST ONLY: drop this percentage of the outgoing DDS data messages (Fast DDS "
+                 "test UDPv4 transport, every Nth; packet-loss tests, docs/system.md)")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
 }
 
 inline ParticipantOptions participant_options(const DdsCli& cli, std::string name) {
@@ -42,6 +48,7 @@ inline ParticipantOptions participant_options(const DdsCli& cli, std::string nam
   o.domain_id = cli.domain;
   o.name = std::move(name);
   o.security_dir = cli.security_dir;
+  o.test_drop_percent = cli.test_drop_percent;
   return o;
 }
 

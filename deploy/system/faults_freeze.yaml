@@ -1,0 +1,24 @@
+# Fault plan (cdhd-launch --plan deploy/system/faults_freeze.yaml,
+# tests/tool/check_system_faults.sh): every node, the master included, frozen (SIGSTOP) for
+# 0.1 s, 1 s and 5 s (SIGCONT after down_s), one at a time. No crash anywhere (every node
+# exits 0 at the end), and no resumption at full force: the master fades a source in again
+# after it was silent beyond hold_s, and after its own stall (a gap of more than
+# loop.stall_periods) it fades every source out and in again. The session repeats every 21 s.
+duration_s: 72
+envelopes: []
+faults:
+  - {node: env,    action: stop, at_s: 5.0,  down_s: 1.0}   # pressing the tray (first press)
+  - {node: env,    action: stop, at_s: 8.0,  down_s: 0.1}
+  - {node: env,    action: stop, at_s: 9.0,  down_s: 5.0}   # beyond the 2 s lease: rediscovered
+  - {node: mapper, action: stop, at_s: 16.0, down_s: 0.1}   # second press
+  - {node: mapper, action: stop, at_s: 17.5, down_s: 5.0}
+  - {node: mapper, action: stop, at_s: 26.0, down_s: 1.0}   # the repeated first press
+  - {node: echo,   action: stop, at_s: 29.0, down_s: 0.1}
+  - {node: echo,   action: stop, at_s: 30.0, down_s: 5.0}
+  - {node: echo,   action: stop, at_s: 37.0, down_s: 1.0}   # second press
+  - {node: robot,  action: stop, at_s: 39.5, down_s: 0.1}
+  - {node: robot,  action: stop, at_s: 40.5, down_s: 1.0}
+  - {node: master, action: stop, at_s: 47.0, down_s: 0.1}   # third first press: in contact
+  - {node: robot,  action: stop, at_s: 49.0, down_s: 5.0}
+  - {node: master, action: stop, at_s: 56.0, down_s: 5.0}   # third second press
+  - {node: master, action: stop, at_s: 68.0, down_s: 1.0}   # fourth first press
