@@ -20,5 +20,5 @@ faults:
   - {node: robot,  action: stop, at_s: 40.5, down_s: 1.0}
   - {node: master, action: stop, at_s: 47.0, down_s: 0.1}   # third first press: in contact
   - {node: robot,  action: stop, at_s: 49.0, down_s: 5.0}
-  - {node: master, action: stop, at_s: 56.0, down_s: 5.0}   # third second press
+  - {node: master, action: stop, at_s: 57.0, down_s: 5.0}   # third second press
   - {node: master, action: stop, at_s: 68.0, down_s: 1.0}   # fourth first press

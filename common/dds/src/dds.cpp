@@ -1,9 +1,11 @@
 // DDS layer: profiles, participant, futex hand-off helpers.
 #include "cdhd/common/dds.hpp"
 
+#include <fastdds/rtps/common/Locator.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <fastrtps/attributes/ParticipantAttributes.h>
+#include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <linux/futex.h>
 #include <pthread.h>
@@ -12,6 +14,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -175,7 +178,24 @@ Participant::Participant(const ParticipantOptions& options) {
         static_cast<rtps::SocketTransportDescriptor&>(*t) = *udp;
       }
     }
-    t->dropDataMessagesPercentage = static_cast<std::uint8_t>(options.test_drop_percent);
+    // Only user DATA (the topics' samples) are dropped, every (100 / N)th exactly: Fast DDS
+    // 2.9's own percentage also drops the built-in discovery DATA, which left a participant
+    // undiscovered for a whole run now and then. The filter sees the message at a DATA
+    // submessage (its header read or not, depending on the version): the writer's entity
+    // kind tells a built-in writer (0xC?) from a user one.
+    const auto percent = static_cast<std::uint64_t>(options.test_drop_percent);
+    auto counter = std::make_shared<std::atomic<std::uint64_t>>(0);
+    t->dropDataMessagesPercentage = 0;
+    t->drop_data_messages_filter_ = [percent,
+                                     counter](eprosima::fastrtps::rtps::CDRMessage_t& msg) {
+      constexpr std::uint8_t kData = 0x15;
+      std::uint32_t body = msg.pos;
+      if (body < msg.length && msg.buffer[body] == kData) body += 4;  // at the header
+      const std::uint32_t kind_at = body + 8 + 3;  // extraFlags, octetsToInlineQos, readerId
+      if (kind_at >= msg.length || (msg.buffer[kind_at] & 0xC0) == 0xC0) return false;
+      const std::uint64_t n = counter->fetch_add(1, std::memory_order_relaxed);
+      return (n + 1) * percent / 100 > n * percent / 100;
+    };
     qos.transport().use_builtin_transports = false;
     qos.transport().user_transports.clear();
     qos.transport().user_transports.push_back(t);
@@ -205,6 +225,18 @@ Participant::Participant(const ParticipantOptions& options) {
     throw DdsError("DDS domain id " + std::to_string(domain) + ": out of range [0, 232]");
   }
   domain_id_ = domain;
+  if (options.test_drop_percent > 0) {
+    // The test transport expands the initial peer 127.0.0.1 over the default 4 participant
+    // ids only (not the profile's maxInitialPeersRange): two participants with ids >= 4 never
+    // discovered each other. List the metatraffic unicast ports of ids 0..63 explicitly.
+    auto& peers = qos.wire_protocol().builtin.initialPeersList;
+    for (std::uint32_t id = 0; id < 64; ++id) {
+      eprosima::fastrtps::rtps::Locator_t l;
+      eprosima::fastrtps::rtps::IPLocator::setIPv4(l, 127, 0, 0, 1);
+      l.port = 7400 + 250 * domain + 10 + 2 * id;  // PB + DG domain + d1 + PG id
+      peers.push_back(l);
+    }
+  }
   participant_ =
       factory->create_participant(domain, qos, listener_.get(), fdds::StatusMask::none());
   if (participant_ == nullptr) {
