@@ -4,9 +4,11 @@
 # started again (deploy/system/faults_shm.yaml). Asserted:
 #  - the restart is not blocked: the environment is back at full weight (it communicates
 #    again) and cdhd-launch's checks pass (exit 0);
-#  - the killed process' segments: left in /dev/shm (a SIGKILLed process cannot remove
-#    them), mapped by no process (harmless: the restarted node made its own), and removed by
-#    `fastdds shm clean`.
+#  - run twice on the same domain: the second starts with the first one's segments still in
+#    /dev/shm and is not blocked either;
+#  - what is left after a run is mapped by no process (harmless). Fast DDS 2.9.1 leaves its
+#    port segments (fastrtps_port<N>) also after clean exits, and `fastdds shm clean` does
+#    not count them as zombies: the test removes its own.
 #
 #   check_system_shm.sh BUILD_DIR SOURCE_DIR
 set -u
@@ -17,18 +19,20 @@ WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 domain=$((40 + $$ % 30))
 fail=0
+for run in 1 2; do
+# Run 2 starts on the same domain with run 1's segments still in /dev/shm.
 "$launch" --system "$SRC/deploy/system/system.yaml" --plan "$SRC/deploy/system/faults_shm.yaml" \
-  --profile cdhd.participant.loopback.shm --report-dir "$WORK/shm" --domain "$domain" --quiet \
-  >"$WORK/shm.out" 2>&1
+  --profile cdhd.participant.loopback.shm --report-dir "$WORK/shm$run" --domain "$domain" --quiet \
+  >"$WORK/shm$run.out" 2>&1
 rc=$?
-sed -n '/^faults/,/^topics/p' "$WORK/shm/report.txt" 2>/dev/null
-grep "FAIL\]" "$WORK/shm/report.txt" 2>/dev/null
-python3 - "$WORK/shm/report.json" "$rc" <<'PY' || fail=1
+sed -n '/^faults/,/^topics/p' "$WORK/shm$run/report.txt" 2>/dev/null
+grep "FAIL\]" "$WORK/shm$run/report.txt" 2>/dev/null
+python3 - "$WORK/shm$run/report.json" "$rc" "$run" <<'PY' || fail=1
 import json, os, sys
-r = json.load(open(sys.argv[1])); rc = int(sys.argv[2])
+r = json.load(open(sys.argv[1])); rc = int(sys.argv[2]); run = sys.argv[3]
 bad = []
 def need(c, w):
-    print(("ok   " if c else "FAIL ") + w)
+    print(("ok   " if c else "FAIL ") + "run %s: " % run + w)
     if not c: bad.append(w)
 need(rc == 0, "cdhd-launch exit 0 on the shared-memory profile (exit %d)" % rc)
 need(r["system"]["profile"].endswith(".shm"), "profile %s" % r["system"]["profile"])
@@ -37,23 +41,24 @@ need(f["action"] == "kill" and f["back"], "the killed environment is back at ful
      "%.2f s after its restart (not blocked)" % f["pickup_s"])
 need(r["nodes"]["env"]["runs"] == 2 and r["nodes"]["env"]["exit_codes"] == [0],
      "env: two runs, the second stopped cleanly (%s)" % r["nodes"]["env"]["exit_codes"])
+for name, n in r["nodes"].items():
+    need(n["exit_codes"] and all(c == 0 for c in n["exit_codes"]), "%s exited 0 (%s)" %
+         (name, n["exit_codes"]))
 left = r["shm_segments_left"]
-print("     segments left by the killed process: %s" % (", ".join(left) or "none"))
+print("     segments left after the run, mapped by no process: %s" % (", ".join(left) or "none"))
 open(sys.argv[1] + ".left", "w").write("\n".join(left))
 sys.exit(1 if bad else 0)
 PY
-# The left segments are mapped by no process; `fastdds shm clean` removes them.
-if [ -s "$WORK/shm/report.json.left" ]; then
-  mapped=0
+done
+# What is left is mapped by no process (harmless: run 2 and the restarted node were not
+# blocked by it). Fast DDS 2.9.1 leaves its port segments (fastrtps_port<N> and their
+# sem.*_mutex) after clean exits too, and `fastdds shm clean` does not count them as
+# zombies; remove this test's own (new since its start, unmapped) ones.
+for run in 1 2; do
+  [ -s "$WORK/shm$run/report.json.left" ] || continue
   while read -r s; do
-    grep -qs "/dev/shm/$s" /proc/[0-9]*/maps && mapped=1
-  done <"$WORK/shm/report.json.left"
-  if [ $mapped -eq 0 ]; then echo "ok   the left segments are mapped by no process"; else echo "FAIL a left segment is mapped"; fail=1; fi
-  fastdds shm clean >/dev/null 2>&1
-  still=0
-  while read -r s; do [ -e "/dev/shm/$s" ] && still=1; done <"$WORK/shm/report.json.left"
-  if [ $still -eq 0 ]; then echo "ok   fastdds shm clean removed them"; else echo "FAIL fastdds shm clean left some"; fail=1; fi
-else
-  echo "ok   no segment left behind"
-fi
+    if grep -qs "/dev/shm/$s" /proc/[0-9]*/maps; then echo "FAIL $s is mapped"; fail=1; fi
+    rm -f "/dev/shm/$s" "/dev/shm/sem.${s}_mutex"
+  done <"$WORK/shm$run/report.json.left"
+done
 exit $fail
