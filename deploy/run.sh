@@ -4,7 +4,7 @@
 # cdhd-virtual-env and the cdhd-echo test spring, as separate processes started by
 # cdhd-launch from deploy/system/system.yaml. One line per second, then the report (also
 # build/system/report.json and report.txt); exits 0 only when every stream met its budget.
-# Arguments go to cdhd-launch (--duration S, --disable NODE, --no-restart, --help).
+# Arguments go to cdhd-launch (--duration S, --disable NODE, --no-faults, --plan FILE, --help).
 # The master with the echo alone, as before: deploy/master/sim_session.sh build 10 1000.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,8 +1,10 @@
 // `cdhd-launch`: runs the whole system described by a YAML (deploy/system/system.yaml): the
 // master on the simulated device and the remote nodes (mapper, robot simulator, virtual
-// environment, echo) as separate processes on one DDS domain; stops and restarts one source
-// mid-run; prints one line per second from the master's <dev>/status and the nodes'
-// <node>/status; stops every process with SIGTERM (also on Ctrl-C); gathers every node's
+// environment, echo) as separate processes on one DDS domain; runs a plan of faults (a node
+// stopped with SIGTERM or SIGKILL and started again, or frozen with SIGSTOP / SIGCONT, the
+// master too) and measures each one's detection, pick-up and force steps; prints one line per
+// second from the master's <dev>/status and the nodes' <node>/status; stops every process with
+// SIGTERM (also on Ctrl-C); gathers every node's
 // --summary-file into one report (JSON + text) and exits 0 only when every stream met its
 // budget (docs/system.md).
 //
@@ -89,7 +91,7 @@ struct Budgets {
   double lost_fraction = 0.05;          // lost samples / received, per stream
   double rtt_p99_us = 20000;            // per source, the master's round trip p99
   double composed_rtt_p99_us = 100000;  // a composed path's p99 (the sum of its hops' p99s)
-  double outage_step_fraction = 0.5;    // restart: largest 10 ms force change / the source's force
+  double outage_step_fraction = 0.5;    // faults: largest 10 ms force change / the force before
   double max_force_step_n = 1.0;        // largest rendered force change between two cycles
   double tension_tolerance_n = 1e-6;    // cables in [t_min - tol, t_max + tol]
   double min_rate_fraction = 0.5;       // each source delivered at least this share of poses
@@ -680,7 +682,7 @@ int main(int argc, char** argv) {
   app.footer(
       "\nThe system YAML names the nodes (executable, args with ${device} ${robot} ${env} "
       "${mapper} ${profile} ${domain} ${system_dir} ${deploy_dir} placeholders, cpus, kind, "
-      "source_id, status prefix), the restart, force envelopes and the budgets "
+      "source_id, status prefix), the faults, force envelopes and the budgets "
       "(docs/system.md). Exit: 0 every budget met, 1 a budget missed or a node failed, 2 a "
       "config error, 130 interrupted.");
   CLI11_PARSE(app, argc, argv);
@@ -1726,13 +1728,13 @@ int main(int argc, char** argv) {
   if (sys.check_shm) {
     std::string names;
     for (const std::string& n : left) names += " " + n;
-    // A process killed with SIGKILL cannot remove its segments: they are left (harmless to
-    // the restart, which makes new ones; `fastdds shm clean` removes them). Any other left
-    // segment is a failure.
-    check(
-        "no Fast DDS shared-memory segment left in /dev/shm", left.empty() || killed,
-        std::to_string(left.size()) + " new segment(s) no process maps" + names +
-            (killed && !left.empty() ? " (left by the SIGKILLed process; fastdds shm clean)" : ""));
+    // A process killed with SIGKILL cannot remove its segments: they are left, mapped by no
+    // process (harmless to the restart; tests/tool/check_system_shm.sh). Without a kill a
+    // left segment is a failure.
+    check("no Fast DDS shared-memory segment left in /dev/shm", left.empty() || killed,
+          std::to_string(left.size()) + " new segment(s) no process maps" + names +
+              (killed && !left.empty() ? " (after a planned SIGKILL: harmless, see docs/system.md)"
+                                       : ""));
   }
   if (interrupted) check("ran to the end", false, "interrupted");
 

@@ -236,5 +236,50 @@ TEST(SimScriptTest, ConstructorRefusesBadScripts) {
   }
 }
 
+TEST(SimScriptTest, ARepeatedSessionReturnsToTheFirstWaypointAndStartsAgain) {
+  const Geometry g = default_geometry();
+  SimDeviceConfig cfg = session();
+  cfg.script_repeat_s = 8.0;  // the last waypoint at 6 s: back to the first from 6 to 8 s
+  cfg.script.back().offset = offset(5, -5, -5, 0, 0, 0, -3);  // somewhere else than the first
+  SimDevice dev(g, cfg);
+  const Vec7 first = cfg.script.front().offset, last = cfg.script.back().offset;
+  const Vec7 centre = centre_pose(g);
+  // The return: minimum jerk from the last waypoint to the first over [6, 8] s, its
+  // closed-form mid-point halfway, zero velocity at both ends (finite differences).
+  EXPECT_LT((dev.scripted_pose(6.0) - (centre + last)).norm(), 1e-9);
+  EXPECT_LT((dev.scripted_pose(7.0) - (centre + 0.5 * (first + last))).norm(), 1e-9);
+  const double h = 1e-5;
+  EXPECT_LT((dev.scripted_pose(8.0 - h) - dev.scripted_pose(8.0 - 2 * h)).norm() / h, 1e-3);
+  // Then every waypoint again, one period later, with its buttons.
+  for (int k = 1; k <= 3; ++k) {
+    for (const SimWaypoint& w : cfg.script) {
+      const double t = w.at_s + k * cfg.script_repeat_s;
+      EXPECT_LT((dev.scripted_pose(t) - dev.scripted_pose(w.at_s)).norm(), 1e-9) << "t " << t;
+      EXPECT_EQ(dev.scripted_buttons(t), w.buttons) << "t " << t;
+    }
+  }
+  // Continuous across the wrap (no jump at 8 s).
+  EXPECT_LT((dev.scripted_pose(8.0 + h) - dev.scripted_pose(8.0 - h)).norm(), 1e-6);
+  // 0 (the default) holds the last waypoint; a period not after the last waypoint is refused.
+  cfg.script_repeat_s = 0.0;
+  EXPECT_LT((SimDevice(g, cfg).scripted_pose(100.0) - (centre + last)).norm(), 1e-12);
+  cfg.script_repeat_s = 5.0;
+  try {
+    SimDevice bad(g, cfg);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "sim.script_repeat_s");
+  }
+  EXPECT_DOUBLE_EQ(parse("motion: script\nscript_repeat_s: 21\nscript:\n"
+                         "  - {at_s: 0, offset: [0, 0, 0, 0, 0, 0, 0]}\n"
+                         "  - {at_s: 1, offset: [0, 0, -5, 0, 0, 0, 0]}\n")
+                       .script_repeat_s,
+                   21.0);
+  EXPECT_EQ(error_field("motion: script\nscript_repeat_s: -1\nscript:\n"
+                        "  - {at_s: 0, offset: [0, 0, 0, 0, 0, 0, 0]}\n"
+                        "  - {at_s: 1, offset: [0, 0, -5, 0, 0, 0, 0]}\n"),
+            "device.sim.script_repeat_s");
+}
+
 }  // namespace
 }  // namespace cdhd::device
