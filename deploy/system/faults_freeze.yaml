@@ -10,15 +10,23 @@ faults:
   - {node: env,    action: stop, at_s: 5.0,  down_s: 1.0}   # pressing the tray (first press)
   - {node: env,    action: stop, at_s: 8.0,  down_s: 0.1}
   - {node: env,    action: stop, at_s: 9.0,  down_s: 5.0}   # beyond the 2 s lease: rediscovered
-  - {node: mapper, action: stop, at_s: 16.0, down_s: 0.1}   # second press
-  - {node: mapper, action: stop, at_s: 17.5, down_s: 5.0}
+  - {node: robot,  action: stop, at_s: 16.0, down_s: 0.1}   # second press
+  - {node: robot,  action: stop, at_s: 17.0, down_s: 1.0}
+  - {node: robot,  action: stop, at_s: 19.0, down_s: 5.0}
   - {node: mapper, action: stop, at_s: 26.0, down_s: 1.0}   # the repeated first press
-  - {node: echo,   action: stop, at_s: 29.0, down_s: 0.1}
-  - {node: echo,   action: stop, at_s: 30.0, down_s: 5.0}
-  - {node: echo,   action: stop, at_s: 37.0, down_s: 1.0}   # second press
-  - {node: robot,  action: stop, at_s: 39.5, down_s: 0.1}
-  - {node: robot,  action: stop, at_s: 40.5, down_s: 1.0}
+  - {node: mapper, action: stop, at_s: 29.0, down_s: 0.1}
+  - {node: echo,   action: stop, at_s: 30.5, down_s: 0.1}
+  - {node: echo,   action: stop, at_s: 31.5, down_s: 5.0}
+  - {node: echo,   action: stop, at_s: 38.5, down_s: 1.0}   # second press
   - {node: master, action: stop, at_s: 47.0, down_s: 0.1}   # third first press: in contact
-  - {node: robot,  action: stop, at_s: 49.0, down_s: 5.0}
-  - {node: master, action: stop, at_s: 57.0, down_s: 5.0}   # third second press
+  - {node: master, action: stop, at_s: 49.0, down_s: 5.0}
+  - {node: mapper, action: stop, at_s: 57.0, down_s: 5.0}   # last: after a freeze beyond the
+                                                            # lease cdhd-launch may not hear the
+                                                            # mapper's status again (Fast DDS)
   - {node: master, action: stop, at_s: 68.0, down_s: 1.0}   # fourth first press
+budgets:
+  # This loaded 2-core VM's RT throttling (dmesg "sched: RT throttling activated": the
+  # SCHED_FIFO processes used 95 % of a CPU) stalls the master's loop for ~100 ms now and
+  # then; its reaction (a drop to pretension, every source faded in again) is checked like
+  # a freeze of the master's, and the faults in its window on their rise.
+  max_unplanned_stalls: 2

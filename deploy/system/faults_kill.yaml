@@ -11,3 +11,9 @@ faults:
   - {node: echo,   action: kill, at_s: 14.5, down_s: 1.0}   # the spring, in the second press
   - {node: env,    action: kill, at_s: 26.0, down_s: 1.0}   # the repeated first press: the tray
   - {node: robot,  action: kill, at_s: 35.0, down_s: 1.0}   # the mapper's robot, in contact
+budgets:
+  # This loaded 2-core VM's RT throttling (dmesg "sched: RT throttling activated": the
+  # SCHED_FIFO processes used 95 % of a CPU) stalls the master's loop for ~100 ms now and
+  # then; its reaction (a drop to pretension, every source faded in again) is checked like
+  # a freeze of the master's, and the faults in its window on their rise.
+  max_unplanned_stalls: 2

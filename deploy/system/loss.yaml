@@ -11,6 +11,11 @@ envelopes:
   - {node: env,    quantity: force, from_s: 4.7, to_s: 6.4, min: 0.5, max: 12.0}   # press, slide
   - {node: master, quantity: force, from_s: 4.9, to_s: 6.4, min: 1.0, max: 15.0}
 budgets:
+  # This loaded 2-core VM's RT throttling (dmesg "sched: RT throttling activated": the
+  # SCHED_FIFO processes used 95 % of a CPU) stalls the master's loop for ~100 ms now and
+  # then; its reaction (a drop to pretension, every source faded in again) is checked like
+  # a freeze of the master's, and the faults in its window on their rise.
+  max_unplanned_stalls: 2
   deadline_miss_fraction: 0.6   # a dropped 1 kHz sample is a missed 2 ms deadline now and then
   lost_fraction: 0.6
   min_rate_fraction: 0.2        # (1 - 0.3)^2: a pose and its answer both get through

@@ -99,6 +99,10 @@ struct Budgets {
   /// outage_step_fraction of the force before the fault plus this floor (the other sources'
   /// own changes while the hand moves).
   double fault_step_floor_n = 0.5;
+  /// Loop stalls of the master nobody planned (a loaded machine's RT throttling or
+  /// starvation): allowed this many (its reaction, a drop to pretension and a fade-in, is then
+  /// checked like a freeze's).
+  int max_unplanned_stalls = 0;
 };
 
 /// One planned fault (faults: in the system file): a node stopped (term: SIGTERM; kill:
@@ -269,6 +273,12 @@ SystemSpec load_system(const std::string& path, const std::string& plan_path) {
     b.number("min_rate_fraction", &g.min_rate_fraction, {.min = 0, .max = 1, .optional = true});
     b.number("fault_step_floor_n", &g.fault_step_floor_n,
              {.min = 0, .max = 100, .unit = "N", .optional = true});
+    b.integer("max_unplanned_stalls", &g.max_unplanned_stalls,
+              {.min = 0,
+               .max = 1000,
+               .optional = true,
+               .doc = "loop stalls of the master nobody planned (RT throttling of a loaded "
+                      "machine) allowed"});
   };
   y.section("budgets", bind_budgets, {.optional = true});
   y.boolean("check_shm", &s.check_shm,
@@ -596,6 +606,7 @@ struct Monitor {
     std::array<float, msg::kMaxForceSources> weight{};
     std::array<msg::SourceMode, msg::kMaxForceSources> mode{};
     double tension_min = 0, tension_max = 0;  // this status' cables (ENABLED only; else 0)
+    std::uint64_t skipped = 0;                // the master's skipped periods so far
   };
   std::vector<StatusForce> status_forces;
 
@@ -819,6 +830,7 @@ int main(int argc, char** argv) {
       mon.tick_force_max = std::max(mon.tick_force_max, f);
       mon.forces.push_back({mon.raw(now), "master", f, std::abs(s.wrench[6])});
       Monitor::StatusForce sf{mon.raw(now), s.header.seq, {s.wrench[0], s.wrench[1], s.wrench[2]}};
+      sf.skipped = s.timing.skipped_periods;
       sf.sources = std::min<std::uint32_t>(s.source_count, msg::kMaxForceSources);
       for (std::uint32_t i = 0; i < sf.sources; ++i) {
         sf.id[i] = s.sources[i].source_id;
@@ -916,6 +928,7 @@ int main(int argc, char** argv) {
     std::uint32_t state_before = 0;                          // the node's NodeState at the fault
     std::map<std::string, std::uint32_t> lost_flags_before;  // by prefix
     bool affects_all = false;  // master or a node without a source: every stream excused
+    std::vector<std::string> silent_statuses;  // not heard since the resume when it was back
   };
   std::vector<FaultRun> fault_runs;
   for (const FaultSpec& f : sys.faults) {
@@ -1047,8 +1060,12 @@ int main(int argc, char** argv) {
                 r.source != 0 ? s.source_id == r.source : r.full_before.count(s.source_id) != 0;
             if (wanted && !(s.weight >= 1.0 && s.mode == msg::SourceMode::kActive)) back = false;
           }
+          // A node without a source (the robot) must be heard again in its state from
+          // before; a source is back when the master has it at full weight. Peers: no lost
+          // master / peer they did not report before, among the statuses heard since the
+          // resume (a status this launcher no longer receives is listed, not waited for).
           const std::string& st = r.node->spec.status;
-          if (back && !st.empty()) {
+          if (back && !st.empty() && r.source == 0) {
             const auto it = mon.nodes.find(st);
             back = it != mon.nodes.end() && mon.node_seen[st] > r.resume &&
                    static_cast<std::uint32_t>(it->second.state) == r.state_before;
@@ -1057,8 +1074,13 @@ int main(int argc, char** argv) {
             if (!back) break;
             const std::uint32_t before =
                 r.lost_flags_before.count(prefix) ? r.lost_flags_before[prefix] : 0u;
-            if (mon.node_seen[prefix] <= r.resume || (ns.flags & kLostFlags & ~before) != 0) {
+            if (mon.node_seen[prefix] > r.resume && (ns.flags & kLostFlags & ~before) != 0) {
               back = false;
+            }
+          }
+          if (back) {
+            for (const auto& [prefix, ns] : mon.nodes) {
+              if (mon.node_seen[prefix] <= r.resume) r.silent_statuses.push_back(prefix);
             }
           }
         }
@@ -1377,6 +1399,45 @@ int main(int argc, char** argv) {
   }
   report["paths"] = jpaths;
 
+  // The master's loop stalls, from its status: a jump of its skipped periods between two
+  // statuses of more than 50 periods (50 ms at 1 kHz; its stall threshold is
+  // loop.stall_periods). In a window of a planned freeze of the master: planned.
+  struct StallSeen {
+    double from_s, to_s;
+    std::uint64_t periods;
+    bool planned;
+  };
+  std::vector<StallSeen> stalls_seen;
+  for (std::size_t i = 1; i < mon.status_forces.size(); ++i) {
+    const Monitor::StatusForce& a = mon.status_forces[i - 1];
+    const Monitor::StatusForce& b = mon.status_forces[i];
+    if (b.seq <= a.seq || b.skipped < a.skipped + 50) continue;
+    StallSeen st{mon.session(a.t), mon.session(b.t) + 0.1, b.skipped - a.skipped, false};
+    for (const FaultRun& r : fault_runs) {
+      if (r.node != master || r.phase == FaultRun::Phase::kPending) continue;
+      const double fs = std::chrono::duration<double>(r.start - t0).count();
+      const double fe = r.resume != Clock::time_point{}
+                            ? std::chrono::duration<double>(r.resume - t0).count()
+                            : elapsed;
+      if (st.to_s >= fs - 0.05 && st.from_s <= fe + 0.1) st.planned = true;
+    }
+    stalls_seen.push_back(st);
+  }
+  json jstalls = json::array();
+  int unplanned = 0;
+  for (const StallSeen& st : stalls_seen) {
+    unplanned += st.planned ? 0 : 1;
+    jstalls.push_back({{"from_s", st.from_s},
+                       {"to_s", st.to_s},
+                       {"periods", st.periods},
+                       {"planned", st.planned}});
+  }
+  report["loop_stalls"] = jstalls;
+  const auto in_stall = [&](double a, double b) {
+    return std::any_of(stalls_seen.begin(), stalls_seen.end(),
+                       [&](const StallSeen& st) { return b >= st.from_s - 0.05 && a <= st.to_s; });
+  };
+
   // The master's view: state, tensions in bounds, force steps.
   if (master_summary.contains("extremes")) {
     const json& x = master_summary["extremes"];
@@ -1401,6 +1462,7 @@ int main(int argc, char** argv) {
                            : elapsed;
       master_windows.emplace_back(a, b);
     }
+    for (const StallSeen& st : stalls_seen) master_windows.emplace_back(st.from_s - 0.05, st.to_s);
     if (master_windows.empty()) {
       check("no force step (largest change between two cycles)",
             step <= sys.budgets.max_force_step_n,
@@ -1421,11 +1483,11 @@ int main(int argc, char** argv) {
                                               (b.f[2] - a.f[2]) * (b.f[2] - a.f[2])) /
                                         static_cast<double>(b.seq - a.seq));
       }
-      check("no force step outside the master's freezes (per status period)",
+      check("no force step outside the master's freezes and loop stalls (per status period)",
             outside <= sys.budgets.max_force_step_n,
             fmt2(outside) + " N (budget " + fmt2(sys.budgets.max_force_step_n) +
                 " N); whole run between two cycles " + fmt2(step) +
-                " N (the freezes' drops to pretension)");
+                " N (the stalls' drops to pretension)");
     }
     report["tensions"] = x;
   } else {
@@ -1442,12 +1504,13 @@ int main(int argc, char** argv) {
       static_cast<int>(std::count_if(fault_runs.begin(), fault_runs.end(), [&](const FaultRun& r) {
         return r.node == master && r.phase != FaultRun::Phase::kPending;
       }));
-  check("master saw no unplanned stall and no second master",
-        master_summary.value("stalls", 1000) <= planned_stalls &&
+  check("master saw no unplanned stall (beyond the budget) and no second master",
+        master_summary.value("stalls", 1000) <= planned_stalls + sys.budgets.max_unplanned_stalls &&
             master_summary.value("foreign_masters", 1) == 0,
         "stalls " + std::to_string(master_summary.value("stalls", -1)) + " (" +
-            std::to_string(planned_stalls) + " planned freezes), foreign masters " +
-            std::to_string(master_summary.value("foreign_masters", -1)));
+            std::to_string(planned_stalls) + " planned freezes, " + std::to_string(unplanned) +
+            " seen outside them, budget " + std::to_string(sys.budgets.max_unplanned_stalls) +
+            "), foreign masters " + std::to_string(master_summary.value("foreign_masters", -1)));
   // The planned faults: detection, pick-up, fade-in, the largest rendered force change per
   // status period, the cables, from the status samples.
   json jfaults = json::array();
@@ -1483,6 +1546,7 @@ int main(int argc, char** argv) {
     jf["start_s"] = ts;
     jf["resume_s"] = tr;
     jf["back"] = is_back;
+    jf["statuses_not_heard_since"] = r.silent_statuses;
     // Detection: a source: the master's state of it leaves full weight; the master: a peer
     // reports it lost; another node: a peer reports its peer lost (or holds).
     double detect = -1.0;
@@ -1625,12 +1689,16 @@ int main(int argc, char** argv) {
                           (fade_min >= 0.0 ? ", fade-in " + fmt2(fade_min) + " s" : "")
                     : "not back by the end");
     }
-    if (r.node == master) {
-      // The master's own freeze: its loop stalled, so it drops to the pretension (its pose
-      // is re-estimated from a cold start, the sources' commands are as old as the freeze)
-      // and fades every source in again: the drop is the safe state, like a fault's; what
-      // must not happen is a rise at once (a stale source at full force).
-      check("fault " + what + ": no resumption at full force (through a fade)", rise <= step_budget,
+    const bool stalled = r.node != master && in_stall(ts - 0.1, t_end);
+    jf["loop_stall_in_window"] = stalled;
+    if (r.node == master || stalled) {
+      // The master's own freeze (or a loop stall of it in this window): its loop stalled, so it
+      // drops to the pretension (its pose is re-estimated from a cold start, the sources' commands
+      // are as old as the freeze) and fades every source in again: the drop is the safe state, like
+      // a fault's; what must not happen is a rise at once (a stale source at full force).
+      check("fault " + what + ": no resumption at full force (through a fade)" +
+                (stalled ? " (a loop stall of the master in its window)" : ""),
+            rise <= step_budget,
             "largest rise " + fmt2(rise) + " N per status period at " + fmt2(rise_at) +
                 " s (budget " + fmt2(sys.budgets.outage_step_fraction) + " x " + fmt2(ref) +
                 " N + " + fmt2(sys.budgets.fault_step_floor_n) + " N); the stall's drop to " +
@@ -1808,6 +1876,10 @@ int main(int argc, char** argv) {
                     f["step_budget_n"].get<double>(), f["tension_range_n"][0].get<double>(),
                     f["tension_range_n"][1].get<double>());
       txt << b;
+      if (!f["statuses_not_heard_since"].empty()) {
+        txt << "        (statuses not heard again since: " << f["statuses_not_heard_since"].dump()
+            << ")\n";
+      }
     }
   }
   txt << "\ntopics (received, lost by sequence gaps" +

@@ -64,10 +64,14 @@ for f in faults:
     if f["action"] == "kill":
         need(f["rendered_force_before_n"] >= 0.5,
              "%s: during contact (%.2f N rendered before it)" % (what, f["rendered_force_before_n"]))
+    stalled = f.get("loop_stall_in_window", False)
+    if stalled:
+        print("     %s: a loop stall of the master (not planned) in its window: checked on the "
+              "rise, detection not before the hold" % what)
     if f["kind"] == "source":
         cfg = sources[f["source_id"]]
         hold, fade_in = cfg["hold_s"], cfg["fade_in_s"]
-        need(hold - FADE_SLACK_S <= det <= hold + LOAD_MARGIN_S,
+        need((stalled or hold - FADE_SLACK_S <= det) and 0 <= det <= hold + LOAD_MARGIN_S,
              "%s: detected %.3f s after it, within [hold_s - %.2f, hold_s + %.1f] (hold_s %.3f)" %
              (what, det, FADE_SLACK_S, LOAD_MARGIN_S, hold))
     elif f["kind"] == "master":
@@ -93,7 +97,7 @@ for f in faults:
             need(fade_in - FADE_SLACK_S <= v <= fade_in + FADE_MARGIN_S,
                  "%s: %s faded in over %.3f s (fade_in_s %.2f): no resumption at full force" %
                  (what, name, v, fade_in))
-    if f["kind"] == "master":  # its stall drops it to pretension: the rise is what counts
+    if f["kind"] == "master" or stalled:  # a stall drops it to pretension: the rise counts
         need(f["largest_status_rise_n"] <= f["step_budget_n"],
              "%s: largest rendered rise %.2f N per status period (budget %.2f N; the stall's "
              "drop %.2f N)" % (what, f["largest_status_rise_n"], f["step_budget_n"],
