@@ -1592,7 +1592,7 @@ int main(int argc, char** argv) {
       std::set<std::uint32_t> ids =
           r.source != 0 ? std::set<std::uint32_t>{r.source} : r.full_before;
       for (const std::uint32_t id : ids) {
-        double first = -1.0, full = -1.0;
+        double first = -1.0, full = -1.0, w_first = 0.0;
         bool dipped = false;
         for (const Monitor::StatusForce& f : mon.status_forces) {
           const double t = mon.session(f.t);
@@ -1600,14 +1600,21 @@ int main(int argc, char** argv) {
           for (std::uint32_t i = 0; i < f.sources; ++i) {
             if (f.id[i] != id) continue;
             if (f.weight[i] < 1.0F) dipped = true;
-            if (t >= tr && f.weight[i] > 0.0F && f.weight[i] < 1.0F && first < 0.0) first = t;
+            if (t >= tr && f.weight[i] > 0.0F && f.weight[i] < 1.0F && first < 0.0) {
+              first = t;
+              w_first = f.weight[i];
+            }
             if (t >= tr && dipped && f.weight[i] >= 1.0F && full < 0.0) full = t;
           }
         }
         const std::string name = name_of_source.count(id) ? name_of_source[id] : std::to_string(id);
-        if (first >= 0.0 && full >= first) {
-          fades[name] = full - first;
-          fade_min = fade_min < 0.0 ? full - first : std::min(fade_min, full - first);
+        // The weight rises linearly: from the first status seen with it above 0 (the
+        // launcher may hear the master again only after the fade began, after a freeze
+        // beyond the lease), the whole fade is (t_full - t_first) / (1 - w_first).
+        if (first >= 0.0 && full >= first && w_first <= 0.8) {
+          const double fade = (full - first) / (1.0 - w_first);
+          fades[name] = fade;
+          fade_min = fade_min < 0.0 ? fade : std::min(fade_min, fade);
         } else {
           fades[name] = dipped ? -1.0 : 0.0;  // 0: never left full weight
         }
