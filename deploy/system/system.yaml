@@ -121,7 +121,7 @@ budgets:
                                 # full force would step by all of its force)
   outage_step_fraction: 0.5     # faults: largest change per status period (10 ms) over the
                                 # fault / the source's force before it (fade: ~0.2) ...
-  fault_step_floor_n: 2.5       # ... + this: the other sources' own changes meanwhile (the
+  fault_step_floor_n: 3.0       # ... + this: the other sources' own changes meanwhile (the
                                 # environment's stick-slip on the tray in the slow slide: up
                                 # to 2.2 N per 10 ms by itself); a resumption at full force of
                                 # a small source is caught by the fade-in check instead
