@@ -1684,6 +1684,7 @@ int main(int argc, char** argv) {
     jf["step_budget_n"] = step_budget;
     jf["window_s"] = {ts - 0.1, t_end};
     jf["tension_range_n"] = {lo < 1e299 ? lo : 0.0, hi > -1e299 ? hi : 0.0};
+    jf["loop_stall_in_window"] = r.node != master && in_stall(ts - 0.1, t_end);
     jfaults.push_back(jf);
     if (r.spec.down_s >= 0.1 || r.spec.action != "stop") {
       check("fault " + what + ": detected", detect >= 0.0,
@@ -1697,7 +1698,6 @@ int main(int argc, char** argv) {
                     : "not back by the end");
     }
     const bool stalled = r.node != master && in_stall(ts - 0.1, t_end);
-    jf["loop_stall_in_window"] = stalled;
     if (r.node == master || stalled) {
       // The master's own freeze (or a loop stall of it in this window): its loop stalled, so it
       // drops to the pretension (its pose is re-estimated from a cold start, the sources' commands

@@ -16,6 +16,10 @@
 #  - the largest rendered force change per status period within the plan's step budget, and
 #    every cable in [t_min, t_max] over each fault's window (cdhd-launch's checks).
 #
+# The remote nodes run with normal scheduling (--no-fifo; the master's loop keeps its own
+# SCHED_FIFO 80): with every process SCHED_FIFO on this 2-core VM the kernel's RT throttling
+# (95 % of a CPU) stalled the master's loop for ~100 ms now and then (docs/system.md).
+#
 #   check_system_faults.sh BUILD_DIR SOURCE_DIR [kill|freeze|all]
 set -u
 BUILD=$1
@@ -30,7 +34,7 @@ fail=0
 run_plan() { # run_plan NAME PLAN
   local name=$1 plan=$2
   "$launch" --system "$SRC/deploy/system/system.yaml" --plan "$plan" --report-dir "$WORK/$name" \
-    --domain "$domain" --quiet >"$WORK/$name.out" 2>&1
+    --domain "$domain" --quiet --no-fifo >"$WORK/$name.out" 2>&1
   local rc=$?
   sed -n '/^faults/,/^checks/p' "$WORK/$name/report.txt" 2>/dev/null
   grep "FAIL\]" "$WORK/$name/report.txt" 2>/dev/null

@@ -22,7 +22,7 @@ fail=0
 for run in 1 2; do
 # Run 2 starts on the same domain with run 1's segments still in /dev/shm.
 "$launch" --system "$SRC/deploy/system/system.yaml" --plan "$SRC/deploy/system/faults_shm.yaml" \
-  --profile cdhd.participant.loopback.shm --report-dir "$WORK/shm$run" --domain "$domain" --quiet \
+  --profile cdhd.participant.loopback.shm --report-dir "$WORK/shm$run" --domain "$domain" --quiet --no-fifo \
   >"$WORK/shm$run.out" 2>&1
 rc=$?
 sed -n '/^faults/,/^topics/p' "$WORK/shm$run/report.txt" 2>/dev/null
