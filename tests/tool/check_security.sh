@@ -154,8 +154,8 @@ wait "$ECHO_PID" 2>/dev/null
 wait_exit "$MASTER_PID" 30
 echo_s=$(grep "summary: source 'echo'" "$WORK/master.log" || true)
 env_s=$(grep "summary: source 'environment'" "$WORK/master.log" || true)
-unknown=$(field "$(grep "samples of unknown source ids" "$WORK/master.log")" \
-  '.*samples of unknown source ids: \([0-9]*\).*')
+unknown=$(field "$(grep "samples of unconfigured source ids" "$WORK/master.log")" \
+  '.*samples of unconfigured source ids: \([0-9]*\).*')
 check "secure echo accepted" test "$(field "$echo_s" '.*accepted \([0-9]*\),.*')" -gt 0 2>/dev/null
 check "secure round trip measured" test "$(field "$echo_s" '.*round trip n=\([0-9]*\).*')" -gt 0 2>/dev/null
 check "source 2 (the intruders' id): nothing accepted" \
