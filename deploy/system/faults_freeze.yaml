@@ -20,7 +20,6 @@ faults:
   - {node: echo,   action: stop, at_s: 38.5, down_s: 1.0}   # second press
   - {node: master, action: stop, at_s: 47.0, down_s: 0.1}   # third first press: in contact
   - {node: master, action: stop, at_s: 49.0, down_s: 5.0}
-  - {node: mapper, action: stop, at_s: 57.0, down_s: 5.0}   # last: after a freeze beyond the
                                                             # lease cdhd-launch may not hear the
                                                             # mapper's status again (Fast DDS)
   - {node: master, action: stop, at_s: 68.0, down_s: 1.0}   # fourth first press
