@@ -20,6 +20,7 @@
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/common/version.hpp"
 #include "cdhd/device/can_bus.hpp"
 #include "cdhd/device/can_device.hpp"
 #include "cdhd/device/can_drive_sim.hpp"
@@ -107,6 +108,7 @@ int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
   CLI::App app{
       "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)"};
+  cdhd::common::add_version_flag(app, "cdhd-drive-sim");
   std::string listen = "127.0.0.1:47000";
   std::string config_path;
   std::string geometry = "default.yaml";
@@ -248,7 +250,8 @@ int main(int argc, char** argv) {
                                         static_cast<std::int64_t>(spin_us * 1e3), 200'000);
     }
     const std::string summary =
-        "{\"summary\":" + sim.status_json() + ",\"reacted\":" + (reacted() ? "true" : "false") +
+        "{\"version\":\"" + std::string(cdhd::common::version()) +
+        "\",\"summary\":" + sim.status_json() + ",\"reacted\":" + (reacted() ? "true" : "false") +
         ",\"rx_bad_datagrams\":" + std::to_string(bus->counters().rx_bad_datagrams) +
         ",\"rx_frames\":" + std::to_string(bus->counters().rx_frames) + "}";
     std::printf("%s\n", summary.c_str());

@@ -48,7 +48,9 @@
 #include "cdhd/common/process.hpp"
 #include "cdhd/common/sample_stats.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/common/summary_file.hpp"
 #include "cdhd/common/topics.hpp"
+#include "cdhd/common/version.hpp"
 #include "cdhd/common/yaml_binding.hpp"
 
 namespace {
@@ -652,6 +654,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-launch: the whole cdhd system (master, mapper, robot simulator, virtual "
       "environment, echo) from one YAML, with a per-second line and a final report"};
+  cdhd::common::add_version_flag(app, "cdhd-launch");
   std::string system_path;
   std::string report_dir = "cdhd_system";
   std::optional<double> duration;
@@ -1909,8 +1912,9 @@ int main(int argc, char** argv) {
   }
   txt << "\nresult: " << (all_ok ? "every budget met" : "BUDGET MISSED") << "\n";
   {
-    std::ofstream out(report_dir + "/report.json");
-    out << report.dump(2) << "\n";
+    if (!common::write_summary_file(report_dir + "/report.json", report)) {
+      std::fprintf(stderr, "cdhd-launch: cannot write %s/report.json\n", report_dir.c_str());
+    }
     std::ofstream t(report_dir + "/report.txt");
     t << txt.str();
   }

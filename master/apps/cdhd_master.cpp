@@ -26,6 +26,7 @@
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/common/summary_file.hpp"
 #include "cdhd/common/version.hpp"
 #include "cdhd/device/can_device.hpp"
 #include "cdhd/device/sim_device.hpp"
@@ -424,9 +425,9 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
   for (const auto& w : warnings) spdlog::warn("summary: {}", w.get<std::string>());
   js["warnings"] = warnings;
   if (!json_path.empty()) {
-    std::ofstream out(json_path);
-    out << js.dump(2) << "\n";
-    if (!out) spdlog::error("cannot write the summary to {}", json_path);
+    if (!common::write_summary_file(json_path, js)) {
+      spdlog::error("cannot write the summary to {}", json_path);
+    }
   }
   return ok;
 }

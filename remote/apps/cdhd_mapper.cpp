@@ -8,6 +8,8 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/summary_file.hpp>
+#include <cdhd/common/version.hpp>
 #include <cdhd/remote/mapper_node.hpp>
 #include <chrono>
 #include <cmath>
@@ -113,9 +115,9 @@ void summarise(const remote::MapperNode& node, const common::LoopThread& thread,
       us(node.answer_latency().percentile(0.5)), us(node.answer_latency().percentile(0.99)),
       us(node.robot_sample_age().percentile(0.5)), us(node.robot_sample_age().percentile(0.99)));
   if (!path.empty()) {
-    std::ofstream out(path);
-    out << js.dump(2) << "\n";
-    if (!out) spdlog::error("cdhd-mapper: cannot write the summary to {}", path);
+    if (!common::write_summary_file(path, js)) {
+      spdlog::error("cdhd-mapper: cannot write the summary to {}", path);
+    }
   }
 }
 
@@ -127,6 +129,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-mapper: maps the master's pose onto the slave robot's servo_cp and the robot's "
       "measured wrench back onto the master's servo_cf"};
+  cdhd::common::add_version_flag(app, "cdhd-mapper");
   common::DdsCli dds;
   common::add_dds_options(app, dds);
   std::string config_path;

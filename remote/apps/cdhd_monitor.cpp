@@ -16,6 +16,7 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/deploy_paths.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/version.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/device/workspace_model.hpp>
 #include <cdhd/remote/monitor_node.hpp>
@@ -97,6 +98,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-monitor: a live view of the running system (3D device, tensions, forces, round "
       "trips, operating state) in a web browser; docs/monitor.md"};
+  cdhd::common::add_version_flag(app, "cdhd-monitor");
   cdhd::common::DdsCli dds;
   cdhd::common::add_dds_options(app, dds);
   cdhd::remote::MonitorConfig config;

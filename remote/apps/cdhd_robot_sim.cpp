@@ -9,6 +9,8 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/summary_file.hpp>
+#include <cdhd/common/version.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
 #include <chrono>
 #include <cmath>
@@ -81,9 +83,9 @@ void summarise(const remote::RobotNode& node, const common::LoopThread& thread, 
       s.commands, r.lost, s.rejected, s.foreign, s.command_losses, s.contact_cycles, s.grasp_cycles,
       us(node.command_age().percentile(0.5)), us(node.command_age().percentile(0.99)));
   if (!path.empty()) {
-    std::ofstream out(path);
-    out << js.dump(2) << "\n";
-    if (!out) spdlog::error("cdhd-robot-sim: cannot write the summary to {}", path);
+    if (!common::write_summary_file(path, js)) {
+      spdlog::error("cdhd-robot-sim: cannot write the summary to {}", path);
+    }
   }
 }
 
@@ -95,6 +97,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-robot-sim: simulated surgical robot (tool, jaw, tissue contact, graspable object) "
       "following <robot>/servo_cp"};
+  cdhd::common::add_version_flag(app, "cdhd-robot-sim");
   common::DdsCli dds;
   common::add_dds_options(app, dds);
   std::string config_path;

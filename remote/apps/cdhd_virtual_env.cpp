@@ -8,6 +8,8 @@
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/summary_file.hpp>
+#include <cdhd/common/version.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/remote/virtual_env.hpp>
 #include <chrono>
@@ -69,6 +71,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-virtual-env: virtual-environment renderer (proxy contacts of the handle and both "
       "fingertips against a scene; servo_cf, contacts and status)"};
+  cdhd::common::add_version_flag(app, "cdhd-virtual-env");
   cdhd::common::DdsCli dds;
   cdhd::common::add_dds_options(app, dds);
   cdhd::remote::VirtualEnvConfig config;
@@ -184,9 +187,9 @@ int main(int argc, char** argv) {
         s.foreign_poses, s.commands, s.contact_onsets, s.contact_cycles, s.grasp_cycles,
         s.max_force, s.max_grasp_moment, s.silences, s.overruns);
     if (!summary_file.empty()) {
-      std::ofstream out(summary_file);
-      out << summary_json(s, node, seconds, sig != 0 ? "signal" : "duration").dump(2) << "\n";
-      if (!out) throw std::runtime_error("cannot write the summary file '" + summary_file + "'");
+      if (!cdhd::common::write_summary_file(
+              summary_file, summary_json(s, node, seconds, sig != 0 ? "signal" : "duration")))
+        throw std::runtime_error("cannot write the summary file '" + summary_file + "'");
     }
   } catch (const std::exception& e) {
     std::cerr << "cdhd-virtual-env: error: " << e.what() << "\n";

@@ -26,6 +26,7 @@
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/common/sample_stats.hpp"
+#include "cdhd/common/version.hpp"
 #include "cdhd/device/can_device.hpp"
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/sim_device.hpp"
@@ -225,6 +226,7 @@ BENCHMARK(BM_CanCycleUdp)->Unit(benchmark::kMicrosecond);
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (cdhd::common::print_version_if_asked(argc, argv, "cdhd_bench_can_cycle")) return 0;
   Options o;
   std::vector<char*> rest;
   for (int i = 0; i < argc; ++i) {

@@ -4,6 +4,7 @@
 //   build/tests/cdhd_bench_mapper_robot --benchmark_repetitions=5
 #include <benchmark/benchmark.h>
 
+#include <cdhd/common/version.hpp>
 #include <cdhd/remote/mapper.hpp>
 #include <cdhd/remote/robot_sim.hpp>
 #include <cmath>
@@ -58,4 +59,11 @@ BENCHMARK(BM_SimRobotUpdateInContact);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  if (cdhd::common::print_version_if_asked(argc, argv, "cdhd_bench_mapper_robot")) return 0;
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -15,6 +15,7 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/messages.hpp>
 #include <cdhd/common/topics.hpp>
+#include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdio>
 #include <memory>
@@ -42,6 +43,7 @@ const char* verdict(const Endpoint& e) {
 
 int main(int argc, char** argv) {
   CLI::App app{"cdhd-dds-probe: try to write servo_cf, read measured_cp and send state_command"};
+  cdhd::common::add_version_flag(app, "cdhd-dds-probe");
   common::DdsCli dds;
   std::string device = std::string(topics::kDefaultDevice);
   std::uint32_t source_id = 2;

@@ -50,7 +50,12 @@ cd "$prefix"
 unset CDHD_DEPLOY_DIR CDHD_DDS_PROFILES
 out=$("$prefix/bin/cdhd" model --pose 0,-40,-10,0,0,0,27.5)
 grep -q '"status": "ok"' <<<"$out" || fail "installed cdhd model: $out"
-[ "$("$prefix/bin/cdhd-master" --version)" = "cdhd-master $version" ] || fail "cdhd-master --version"
+# Every installed binary answers --version with its name and the project's version.
+for b in "$prefix"/bin/*; do
+  [ -x "$b" ] && [ -f "$b" ] || continue
+  case "$b" in *.py | *.sh) continue ;; esac
+  v=$("$b" --version 2>&1) && [ "$v" = "$(basename "$b") $version" ] || fail "$(basename "$b") --version: $v"
+done
 "$prefix/bin/cdhd-master" --no-dds --duration 0.2 --priority 0 >"$prefix/master.log" 2>&1 ||
   fail "installed cdhd-master"
 grep -q "summary:" "$prefix/master.log" || fail "no summary"
