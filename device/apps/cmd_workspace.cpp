@@ -18,6 +18,7 @@
 
 #include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/deploy_paths.hpp"
+#include "cdhd/common/version.hpp"
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/workspace_model.hpp"
 #include "commands.hpp"
@@ -418,6 +419,7 @@ void run_report(const CommonArgs& ca, const std::string& out_dir, bool pictures)
   if (!trans.centre_inside) centre_outside(j, centre_outside_volume(c.centre, "translational"));
   if (!b.centre_inside) centre_outside(j, centre_outside_full(c.centre, c.criterion));
   const bool inside = useful.centre_inside && trans.centre_inside && b.centre_inside;
+  j["version"] = std::string(cdhd::common::version());
   finish(j, inside ? kExitOk : kExitNotOk, base + "summary.json");
   if (pictures) {
     plot(base + "summary.json",

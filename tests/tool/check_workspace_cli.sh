@@ -69,6 +69,8 @@ assert {"frame_min_mm", "frame_max_mm", "anchors_mm", "centre_mm", "handle_lengt
 '
 done
 keys "$tmp/report/summary.json"
+version=$(sed -n 's/^project(cdhd VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
+check "$tmp/report/summary.json" "assert d['version'] == '$version', d.get('version')"
 expect_exit 2 workspace volume -c "$configs/table1.yaml" -n 4 -t 2
 grep -q "warning: the centre" "$tmp/err" || { echo "volume: no warning" >&2; exit 1; }
 check "$tmp/out.json" 'assert d["status"] == "centre-outside" and d["volume"]["volume_mm3"] == 0'
