@@ -758,18 +758,9 @@ void CanDevice::validate_offsets_file() {
 // --- Lifecycle ---
 
 DeviceResult CanDevice::request_activate(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
-  }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
-  if ((faults() & (kFaultsBlockingCommand | kFaultHoming)) != 0) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kFault, now_ns);
-    return DeviceResult::kFault;
-  }
-  if (config_.homing_required && !homed_) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kNotHomed, now_ns);
-    return DeviceResult::kNotHomed;
+  if (const DeviceResult r = tracker_.admit(Transition::kActivate, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
   tracker_.start(Transition::kActivate, now_ns, spec_.activate_timeout_ns);
   polls_ = 0;
@@ -790,11 +781,10 @@ DeviceResult CanDevice::request_activate(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kDeactivate, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
+  if (const DeviceResult r = tracker_.admit(Transition::kDeactivate, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
-  if (tracker_.pending().in_progress()) tracker_.fail(TransitionReason::kAborted, now_ns);
   for (Node* n : nodes_) n->sdo.reset();
   enabled_ = false;  // no command reaches the motors from now on
   last_now_ = now_ns;
@@ -810,18 +800,9 @@ DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult CanDevice::request_home(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
-  }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
-  if (enabled_) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kEnabled, now_ns);
-    return DeviceResult::kRejected;
-  }
-  if ((faults() & kFaultsBlockingCommand) != 0) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kFault, now_ns);
-    return DeviceResult::kFault;
+  if (const DeviceResult r = tracker_.admit(Transition::kHome, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
   homed_ = false;
   homing_n_ = 0;
@@ -833,11 +814,10 @@ DeviceResult CanDevice::request_home(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult CanDevice::request_clear_faults(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kClearFaults, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
+  if (const DeviceResult r = tracker_.admit(Transition::kClearFaults, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
   tracker_.start(Transition::kClearFaults, now_ns, spec_.clear_faults_timeout_ns);
   step_ = Step::kClearReset;
   polls_ = 0;

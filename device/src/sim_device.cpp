@@ -240,18 +240,9 @@ void SimDevice::set_stalled(Transition kind, bool stalled) noexcept {
 // --- Lifecycle ---
 
 DeviceResult SimDevice::request_activate(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
-  }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
-  if ((faults() & (kFaultsBlockingCommand | kFaultHoming)) != 0) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kFault, now_ns);
-    return DeviceResult::kFault;
-  }
-  if (config_.homing_required && !homed_) {
-    tracker_.refuse(Transition::kActivate, TransitionReason::kNotHomed, now_ns);
-    return DeviceResult::kNotHomed;
+  if (const DeviceResult r = tracker_.admit(Transition::kActivate, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
   tracker_.start(Transition::kActivate, now_ns, spec_.activate_timeout_ns);
   polls_ = 0;
@@ -260,11 +251,10 @@ DeviceResult SimDevice::request_activate(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult SimDevice::request_deactivate(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kDeactivate, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
+  if (const DeviceResult r = tracker_.admit(Transition::kDeactivate, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
-  if (tracker_.pending().in_progress()) tracker_.fail(TransitionReason::kAborted, now_ns);
   enabled_ = false;  // the simulated drives drop power at once; the transition confirms it
   rendered_.setZero();
   tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
@@ -273,18 +263,9 @@ DeviceResult SimDevice::request_deactivate(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult SimDevice::request_home(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
-  }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
-  if (enabled_) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kEnabled, now_ns);
-    return DeviceResult::kRejected;
-  }
-  if ((faults() & kFaultsBlockingCommand) != 0) {
-    tracker_.refuse(Transition::kHome, TransitionReason::kFault, now_ns);
-    return DeviceResult::kFault;
+  if (const DeviceResult r = tracker_.admit(Transition::kHome, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
   homed_ = false;  // a new run drops the old reference until it completes
   tracker_.start(Transition::kHome, now_ns, spec_.homing_timeout_ns);
@@ -293,11 +274,10 @@ DeviceResult SimDevice::request_home(std::int64_t now_ns) noexcept {
 }
 
 DeviceResult SimDevice::request_clear_faults(std::int64_t now_ns) noexcept {
-  if (!configured_) {
-    tracker_.refuse(Transition::kClearFaults, TransitionReason::kNotConfigured, now_ns);
-    return DeviceResult::kNotConfigured;
+  if (const DeviceResult r = tracker_.admit(Transition::kClearFaults, facts(), now_ns);
+      r != DeviceResult::kOk) {
+    return r;
   }
-  if (tracker_.pending().in_progress()) return DeviceResult::kBusy;
   tracker_.start(Transition::kClearFaults, now_ns, spec_.clear_faults_timeout_ns);
   polls_ = 0;
   return DeviceResult::kOk;

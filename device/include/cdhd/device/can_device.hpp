@@ -226,6 +226,10 @@ class CanDevice final : public Device {
   bool homed_ = false;
   std::string homing_status_;
   TransitionTracker tracker_;
+  /// What admit() needs of this backend at a request.
+  [[nodiscard]] TransitionTracker::Facts facts() const noexcept {
+    return {configured_, enabled_, homed_, config_.homing_required, faults()};
+  }
   Step step_{};
   int polls_ = 0;
   std::uint32_t latched_ = kFaultNone;

@@ -384,6 +384,50 @@ class TransitionTracker {
     p_.reason = why;
     p_.finished_ns = now_ns;
   }
+  /// What a backend is at a request, for `admit`.
+  struct Facts {
+    bool configured = false;
+    bool enabled = false;
+    bool homed = false;
+    bool homing_required = false;
+    std::uint32_t faults = 0;  // Device::faults()
+  };
+  /// The Device contract's preconditions of a request, one set for every backend: kOk when
+  /// transition `t` may start (the backend then calls `start`); otherwise the result to return,
+  /// the request refused here with its reason (kBusy leaves the running transition alone).
+  /// A deactivation is never refused once configured: it aborts a running transition.
+  [[nodiscard]] DeviceResult admit(Transition t, const Facts& f, std::int64_t now_ns) noexcept {
+    if (!f.configured) {
+      refuse(t, TransitionReason::kNotConfigured, now_ns);
+      return DeviceResult::kNotConfigured;
+    }
+    if (t == Transition::kDeactivate) {
+      if (p_.in_progress()) fail(TransitionReason::kAborted, now_ns);
+      return DeviceResult::kOk;
+    }
+    if (p_.in_progress()) return DeviceResult::kBusy;
+    if (t == Transition::kActivate) {
+      if ((f.faults & (kFaultsBlockingCommand | kFaultHoming)) != 0) {
+        refuse(t, TransitionReason::kFault, now_ns);
+        return DeviceResult::kFault;
+      }
+      if (f.homing_required && !f.homed) {
+        refuse(t, TransitionReason::kNotHomed, now_ns);
+        return DeviceResult::kNotHomed;
+      }
+    }
+    if (t == Transition::kHome) {
+      if (f.enabled) {
+        refuse(t, TransitionReason::kEnabled, now_ns);
+        return DeviceResult::kRejected;
+      }
+      if ((f.faults & kFaultsBlockingCommand) != 0) {
+        refuse(t, TransitionReason::kFault, now_ns);
+        return DeviceResult::kFault;
+      }
+    }
+    return DeviceResult::kOk;
+  }
   /// True (and the transition failed with kTimeout) when it runs past its deadline.
   [[nodiscard]] bool expired(std::int64_t now_ns) noexcept {
     if (!p_.in_progress() || now_ns <= p_.deadline_ns) return false;

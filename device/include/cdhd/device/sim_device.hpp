@@ -181,6 +181,10 @@ class SimDevice final : public Device {
   bool enabled_ = false;
   bool homed_ = false;
   TransitionTracker tracker_;
+  /// What admit() needs of this backend at a request.
+  [[nodiscard]] TransitionTracker::Facts facts() const noexcept {
+    return {configured_, enabled_, homed_, config_.homing_required, faults()};
+  }
   int polls_ = 0;
   std::uint32_t stalled_ = 0;  // bit (1 << Transition)
   bool frames_lost_ = false;
