@@ -48,6 +48,7 @@
 #include "cdhd/common/process.hpp"
 #include "cdhd/common/sample_stats.hpp"
 #include "cdhd/common/signals.hpp"
+#include "cdhd/common/stall_witness.hpp"
 #include "cdhd/common/summary_file.hpp"
 #include "cdhd/common/topics.hpp"
 #include "cdhd/common/version.hpp"
@@ -105,6 +106,10 @@ struct Budgets {
   /// starvation): allowed this many (its reaction, a drop to pretension and a fade-in, is then
   /// checked like a freeze's).
   int max_unplanned_stalls = 0;
+  /// Loop stalls of the master that the launcher's stall witness saw too (the machine
+  /// stalled: a virtual CPU descheduled by its host): allowed this many (-1: any number;
+  /// they are reported, and their drops to pretension checked like a freeze's).
+  int max_machine_stalls = -1;
 };
 
 /// One planned fault (faults: in the system file): a node stopped (term: SIGTERM; kill:
@@ -281,6 +286,12 @@ SystemSpec load_system(const std::string& path, const std::string& plan_path) {
                .optional = true,
                .doc = "loop stalls of the master nobody planned (RT throttling of a loaded "
                       "machine) allowed"});
+    b.integer("max_machine_stalls", &g.max_machine_stalls,
+              {.min = -1,
+               .max = 100000,
+               .optional = true,
+               .doc = "loop stalls of the master the stall witness saw too (the machine "
+                      "stalled) allowed; -1: any number"});
   };
   y.section("budgets", bind_budgets, {.optional = true});
   y.boolean("check_shm", &s.check_shm,
@@ -882,6 +893,15 @@ int main(int argc, char** argv) {
     return 1;
   }
 
+  // A witness of machine stalls (a thread per CPU, SCHED_FIFO 1): a loop stall of the
+  // master it saw too is the machine's, not the stack's.
+  common::StallWitness witness;
+  if (!witness.fifo() || !witness.pinned())
+    spdlog::warn(
+        "cdhd-launch: the stall witness runs {}: the master's stalls are not told apart "
+        "from the machine's",
+        witness.fifo() ? "unpinned" : "without SCHED_FIFO");
+
   // Start order: the file's, the master last (the remote nodes discover it while it starts).
   Node* master = nullptr;
   for (auto& n : nodes) {
@@ -1404,11 +1424,27 @@ int main(int argc, char** argv) {
 
   // The master's loop stalls, from its status: a jump of its skipped periods between two
   // statuses of more than 50 periods (50 ms at 1 kHz; its stall threshold is
-  // loop.stall_periods). In a window of a planned freeze of the master: planned.
+  // loop.stall_periods). In a window of a planned freeze of the master: planned. Else, when
+  // the stall witness was stalled in the same window for at least half the stall: the
+  // machine's.
+  witness.stop();
+  struct WitnessGap {
+    double from_s, to_s;
+    int cpu;
+  };
+  std::vector<WitnessGap> witness_gaps;
+  for (const common::StallWitness::Gap& g : witness.gaps()) {
+    const auto at = [&](std::int64_t ns) {
+      return mon.session(mon.raw(Clock::time_point(std::chrono::nanoseconds(ns))));
+    };
+    witness_gaps.push_back({at(g.from_ns), at(g.to_ns), g.cpu});
+  }
+  const double master_rate = master_summary.value("rate_hz", 1000.0);
   struct StallSeen {
     double from_s, to_s;
     std::uint64_t periods;
     bool planned;
+    bool machine = false;
   };
   std::vector<StallSeen> stalls_seen;
   for (std::size_t i = 1; i < mon.status_forces.size(); ++i) {
@@ -1424,18 +1460,33 @@ int main(int argc, char** argv) {
                             : elapsed;
       if (st.to_s >= fs - 0.05 && st.from_s <= fe + 0.1) st.planned = true;
     }
+    const double stall_s = static_cast<double>(st.periods) / master_rate;
+    st.machine =
+        !st.planned && witness.fifo() &&
+        std::any_of(witness_gaps.begin(), witness_gaps.end(), [&](const WitnessGap& g) {
+          return g.to_s >= st.from_s && g.from_s <= st.to_s && g.to_s - g.from_s >= 0.5 * stall_s;
+        });
     stalls_seen.push_back(st);
   }
   json jstalls = json::array();
-  int unplanned = 0;
+  int unplanned = 0, machine_stalls = 0;
   for (const StallSeen& st : stalls_seen) {
-    unplanned += st.planned ? 0 : 1;
+    unplanned += st.planned || st.machine ? 0 : 1;
+    machine_stalls += st.machine ? 1 : 0;
     jstalls.push_back({{"from_s", st.from_s},
                        {"to_s", st.to_s},
                        {"periods", st.periods},
-                       {"planned", st.planned}});
+                       {"planned", st.planned},
+                       {"machine", st.machine}});
   }
   report["loop_stalls"] = jstalls;
+  json jgaps = json::array();
+  for (const WitnessGap& g : witness_gaps)
+    jgaps.push_back({{"from_s", g.from_s}, {"to_s", g.to_s}, {"cpu", g.cpu}});
+  report["machine_stalls"] = {{"witness_fifo", witness.fifo()},
+                              {"witness_pinned", witness.pinned()},
+                              {"gaps", jgaps},
+                              {"gaps_not_kept", witness.dropped()}};
   const auto in_stall = [&](double a, double b) {
     return std::any_of(stalls_seen.begin(), stalls_seen.end(),
                        [&](const StallSeen& st) { return b >= st.from_s - 0.05 && a <= st.to_s; });
@@ -1507,13 +1558,25 @@ int main(int argc, char** argv) {
       static_cast<int>(std::count_if(fault_runs.begin(), fault_runs.end(), [&](const FaultRun& r) {
         return r.node == master && r.phase != FaultRun::Phase::kPending;
       }));
-  check("master saw no unplanned stall (beyond the budget) and no second master",
-        master_summary.value("stalls", 1000) <= planned_stalls + sys.budgets.max_unplanned_stalls &&
+  check("master saw no unplanned stall of its own (beyond the budget) and no second master",
+        master_summary.value("stalls", 1000) <=
+                planned_stalls + machine_stalls + sys.budgets.max_unplanned_stalls &&
             master_summary.value("foreign_masters", 1) == 0,
         "stalls " + std::to_string(master_summary.value("stalls", -1)) + " (" +
-            std::to_string(planned_stalls) + " planned freezes, " + std::to_string(unplanned) +
-            " seen outside them, budget " + std::to_string(sys.budgets.max_unplanned_stalls) +
-            "), foreign masters " + std::to_string(master_summary.value("foreign_masters", -1)));
+            std::to_string(planned_stalls) + " planned freezes, " + std::to_string(machine_stalls) +
+            " the machine's, " + std::to_string(unplanned) + " of its own, budget " +
+            std::to_string(sys.budgets.max_unplanned_stalls) + "), foreign masters " +
+            std::to_string(master_summary.value("foreign_masters", -1)));
+  if (sys.budgets.max_machine_stalls >= 0 || machine_stalls > 0 || !witness_gaps.empty()) {
+    check(
+        "machine stalls within budget (the stall witness stalled too)",
+        sys.budgets.max_machine_stalls < 0 || machine_stalls <= sys.budgets.max_machine_stalls,
+        std::to_string(machine_stalls) + " of the master's stalls, " +
+            std::to_string(witness_gaps.size()) + " witness gap(s) over 20 ms in all (budget " +
+            (sys.budgets.max_machine_stalls < 0 ? std::string("none")
+                                                : std::to_string(sys.budgets.max_machine_stalls)) +
+            ")");
+  }
   // The planned faults: detection, pick-up, fade-in, the largest rendered force change per
   // status period, the cables, from the status samples.
   json jfaults = json::array();
