@@ -9,7 +9,10 @@
 // of SYNC-to-last-RPDO, and the missed cycles (a TPDO not there within the sync window), for
 // both devices, and where the CAN cycle's time goes. The simulated drives run on their own
 // thread (DriveSimThread: blocking waits woken by each datagram), real-time like the loop with
-// --priority. Then the Google Benchmark of one CAN cycle (no sleeping).
+// --priority. A stall witness (common/stall_witness.hpp: a SCHED_FIFO 99 thread per CPU
+// waking every 1 ms, --witness-priority) records every wake-up more than 1.5 ms late: a missed
+// cycle inside such a gap is the machine's stall (a virtual CPU descheduled), not the cycle's.
+// Then the Google Benchmark of one CAN cycle (no sleeping).
 #include <benchmark/benchmark.h>
 #include <unistd.h>
 
@@ -26,6 +29,7 @@
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/common/sample_stats.hpp"
+#include "cdhd/common/stall_witness.hpp"
 #include "cdhd/common/version.hpp"
 #include "cdhd/device/can_device.hpp"
 #include "cdhd/device/model.hpp"
@@ -46,6 +50,7 @@ struct Options {
   int sim_cpu = -2;           // the drive simulator thread's CPU (-1: not pinned)
   double spin_us = -1.0;      // sync_spin_s of the device (-1: its default)
   double sim_spin_us = -2.0;  // the drive simulator's busy-poll around each SYNC (0: none)
+  int witness_priority = -1;  // the stall witness's SCHED_FIFO priority (0: none; -1: 99 with rt)
 
   void resolve() {
     const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
@@ -53,6 +58,7 @@ struct Options {
     if (cpu == -2) cpu = rt ? static_cast<int>(cpus - 1) : -1;
     if (sim_cpu == -2) sim_cpu = rt ? 0 : -1;
     if (sim_spin_us < -1.0) sim_spin_us = rt ? 150.0 : 0.0;
+    if (witness_priority < 0) witness_priority = priority > 0 ? 99 : 0;
   }
 };
 
@@ -110,6 +116,7 @@ struct Result {
   std::vector<double> up_us, sim_us, down_us, rest_us;
   std::size_t missed = 0;
   std::size_t cycles = 0;
+  std::vector<std::int64_t> missed_at;  // monotonic_ns() of each missed cycle's start
 };
 
 Result run_loop(device::Device& dev, double seconds, device::CanDevice* can,
@@ -135,6 +142,7 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can,
   const auto n = static_cast<std::size_t>(seconds * 1000.0);
   r.cycle_us.reserve(n);
   r.sync_to_rpdo_us.reserve(n);
+  r.missed_at.reserve(n);
   next = common::monotonic_ns() + period;
   for (std::size_t k = 0; k < n; ++k) {
     const timespec ts = common::to_timespec(next);
@@ -143,6 +151,7 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can,
     const device::DeviceResult rr = dev.read(t0, s);
     if (rr != device::DeviceResult::kOk || !s.valid) {
       ++r.missed;
+      r.missed_at.push_back(t0);
       if (r.missed == 1 && can != nullptr) {
         std::printf("first missed cycle %zu: faults 0x%x %s\n", k, can->faults(),
                     can->fault_text().c_str());
@@ -182,7 +191,7 @@ Result run_loop(device::Device& dev, double seconds, device::CanDevice* can,
   return r;
 }
 
-void print(const char* name, const Result& r) {
+void print(const char* name, const Result& r, const common::StallWitness* witness) {
   const common::SampleSummary c = common::summarise_samples(r.cycle_us);
   std::printf("%-22s cycles %zu, missed %zu | cycle time p50 %.1f us, p99 %.1f us, max %.1f us",
               name, r.cycles, r.missed, c.p50, c.p99, c.max);
@@ -200,6 +209,31 @@ void print(const char* name, const Result& r) {
   part("simulator: SYNC -> TPDO datagram sent", r.sim_us);
   part("TPDO datagram sent -> master had all 8", r.down_us);
   part("all TPDOs -> last RPDO sent (DPK, RPDOs)", r.rest_us);
+  if (witness != nullptr && r.missed > 0) {
+    // A missed cycle is the machine's when a witness thread was stalled around it (from the
+    // SYNC window before it to just after it).
+    const std::vector<common::StallWitness::Gap> gaps = witness->gaps();
+    std::size_t in_gap = 0;
+    for (const std::int64_t t : r.missed_at) {
+      in_gap += std::any_of(gaps.begin(), gaps.end(), [&](const common::StallWitness::Gap& g) {
+        return g.to_ns >= t - 1'500'000 && g.from_ns <= t + 500'000;
+      });
+    }
+    std::printf("  missed cycles inside a machine stall (the witness stalled too): %zu of %zu\n",
+                in_gap, r.missed);
+  }
+}
+
+/// The stall witness's gaps so far, in one line.
+void print_witness(const common::StallWitness& w, std::size_t already) {
+  const std::vector<common::StallWitness::Gap> gaps = w.gaps();
+  double largest = 0.0;
+  for (std::size_t i = already; i < gaps.size(); ++i)
+    largest = std::max(largest, 1e-3 * static_cast<double>(gaps[i].to_ns - gaps[i].from_ns));
+  std::printf(
+      "  stall witness (%s, %d CPUs): %zu wake-up(s) more than 1.5 ms late, largest %.0f us\n",
+      w.fifo() ? "SCHED_FIFO" : "not SCHED_FIFO: starved by load, not a witness", w.threads(),
+      gaps.size() - already, largest);
 }
 
 void BM_CanCycleUdp(benchmark::State& state) {
@@ -245,18 +279,21 @@ int main(int argc, char** argv) {
       o.spin_us = std::atof(next());
     } else if (std::strcmp(argv[i], "--sim-spin-us") == 0 && i + 1 < argc) {
       o.sim_spin_us = std::atof(next());
+    } else if (std::strcmp(argv[i], "--witness-priority") == 0 && i + 1 < argc) {
+      o.witness_priority = std::atoi(next());
     } else if (std::strcmp(argv[i], "--help") == 0) {
       std::printf(
           "cdhd_bench_can_cycle [--seconds S (10)] [--priority P (0: SCHED_OTHER)] [--cpu N]\n"
           "                     [--sim-priority P (the loop's)] [--sim-cpu N] [--spin-us U]\n"
-          "                     [--sim-spin-us U] [benchmark flags]\n"
+          "                     [--sim-spin-us U] [--witness-priority P] [benchmark flags]\n"
           "The 1 kHz CAN cycle over UDP loopback against the drive simulator's thread, then the\n"
           "same loop on SimDevice; --priority/--cpu: the loop thread's SCHED_FIFO priority and\n"
           "CPU, --sim-priority/--sim-cpu: the drive simulator thread's; --spin-us: busy-poll\n"
           "this long for the TPDOs, then block until the window ends (default: the device's);\n"
           "--sim-spin-us: the simulator busy-polls this long before and after each due SYNC.\n"
           "Defaults with --priority > 0 on 2+ CPUs: --cpu LAST --sim-cpu 0 --sim-spin-us 150\n"
-          "(else not pinned, no busy-poll); -1 / 0 turn them off.\n");
+          "(else not pinned, no busy-poll); -1 / 0 turn them off. --witness-priority: the stall\n"
+          "witness's SCHED_FIFO priority (default 99 with --priority > 0, else 0: none).\n");
       return 0;
     } else {
       rest.push_back(argv[i]);
@@ -277,6 +314,14 @@ int main(int argc, char** argv) {
   if (getloadavg(load, 3) == 3)
     std::printf("load average %.2f %.2f %.2f\n", load[0], load[1], load[2]);
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
+  std::unique_ptr<common::StallWitness> witness;
+  if (o.witness_priority > 0) {
+    common::StallWitness::Options wo;
+    wo.threshold_ns = 1'500'000;
+    wo.priority = o.witness_priority;
+    witness = std::make_unique<common::StallWitness>(wo);
+  }
+  std::size_t gaps_before = 0;
   {
     device::CanDeviceConfig c = can_config(o);
     Drives drives(g, c, o);
@@ -287,7 +332,11 @@ int main(int argc, char** argv) {
     dev.configure();
     std::printf("1 kHz for %.0f s each (loopback UDP, drives on their own thread):\n", o.seconds);
     const Result can = run_loop(dev, o.seconds, &dev, drives.sim.get());
-    print("CanDevice (UDP)", can);
+    print("CanDevice (UDP)", can, witness.get());
+    if (witness) {
+      print_witness(*witness, 0);
+      gaps_before = witness->gaps().size();
+    }
   }
   {
     device::SimDeviceConfig sc;
@@ -297,7 +346,11 @@ int main(int argc, char** argv) {
     device::SimDevice sim(g, sc);
     sim.configure();
     const Result r = run_loop(sim, o.seconds, nullptr, nullptr);
-    print("SimDevice", r);
+    print("SimDevice", r, witness.get());
+    if (witness) {
+      print_witness(*witness, gaps_before);
+      witness->stop();
+    }
   }
   if (getloadavg(load, 3) == 3)
     std::printf("load average %.2f %.2f %.2f\n", load[0], load[1], load[2]);
