@@ -173,6 +173,7 @@ struct CanDevice::Node {
   std::int64_t prev_ns = 0;
   bool have_prev = false;
   State state = State::kNotReadyToSwitchOn;
+  bool faulted = false;  // an EMCY or a Fault statusword since the last clear: not held
   NmtState nmt = NmtState::kUnknown;
   bool hb_seen = false;
   bool booted = false;
@@ -372,6 +373,27 @@ std::int16_t CanDevice::torque_per_mille(int cable, double tension) const noexce
   return static_cast<std::int16_t>(std::lround(c));
 }
 
+void CanDevice::send_tension(int cable, double tension) noexcept {
+  send_rpdo(cable, torque_per_mille(cable, tension), cia402::kCwEnableOperation);
+}
+
+void CanDevice::hold_t_min() noexcept {
+  // The drives whose statusword of this cycle's SYNC says operation enabled and which reported
+  // no fault: a drive in Fault (or with an EMCY whose statusword is still on its way) has no
+  // power, one in its own quick stop reaction must not be enabled again (an "enable operation"
+  // would take it out of the quick stop), and one that did not answer this SYNC (bus-off, lost
+  // TPDO) is in a state we do not know.
+  std::uint8_t mask = 0;
+  for (int j = 0; j < 8; ++j) {
+    const Node& n = *nodes_[j];
+    if (!n.fresh || n.faulted || n.state != State::kOperationEnabled) continue;
+    send_tension(j, spec_.t_min);  // the scaling and limits of every command
+    mask = static_cast<std::uint8_t>(mask | (1u << j));
+  }
+  held_mask_ = mask;
+  if (mask != 0) ++counters_.hold_cycles;
+}
+
 void CanDevice::send_rpdo(int cable, std::int16_t torque, std::uint16_t cw) noexcept {
   Node& n = *nodes_[cable];
   canopen::Rpdo1 r{torque, cw};
@@ -430,6 +452,7 @@ void CanDevice::dispatch(const CanFrame& f, std::int64_t now_ns) noexcept {
       n.fresh = true;
       n.state = cia402::decode(t.statusword);
       if (configured_ && (n.state == State::kFault || n.state == State::kFaultReactionActive)) {
+        n.faulted = true;
         latch(kFaultDrive, j, 0, "drive in fault state", "CiA 402 statusword", now_ns);
       }
       if (enabled_ && n.state != State::kOperationEnabled) enabled_ = false;  // power is gone
@@ -443,6 +466,7 @@ void CanDevice::dispatch(const CanFrame& f, std::int64_t now_ns) noexcept {
       }
       ++counters_.emcys;
       if (e.code != canopen::kEmcyNoError) {
+        n.faulted = true;
         latch(kFaultDrive, j, e.code, "EMCY", canopen::emcy_code_name(e.code), now_ns);
       }
       return;
@@ -527,6 +551,8 @@ void CanDevice::configure() {
   }
   configured_ = false;
   enabled_ = false;
+  powered_ = false;
+  held_mask_ = 0;
   latched_ = kFaultNone;
   fault_info_ = CanFaultInfo{};
   bus_off_present_ = false;
@@ -699,7 +725,10 @@ void CanDevice::configure() {
   tracker_.reset();
   step_ = Step::kNone;
   frame_lost_now_ = false;
-  for (Node* n : nodes_) n->missed = 0;
+  for (Node* n : nodes_) {
+    n->missed = 0;
+    n->faulted = false;
+  }
   configured_ = true;
 }
 
@@ -787,6 +816,8 @@ DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
   }
   for (Node* n : nodes_) n->sdo.reset();
   enabled_ = false;  // no command reaches the motors from now on
+  powered_ = false;  // and no fault hold either
+  held_mask_ = 0;
   last_now_ = now_ns;
   const std::uint16_t cw =
       (latched_ & kFaultsBlockingCommand) != 0 ? cia402::kCwQuickStop : cia402::kCwShutdown;
@@ -830,6 +861,7 @@ void CanDevice::abandon(std::int64_t now_ns) noexcept {
   for (Node* n : nodes_) n->sdo.reset();
   if (kind == Transition::kActivate) {
     enabled_ = false;
+    powered_ = false;
     for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cia402::kCwShutdown);
   }
   if (kind == Transition::kHome) {
@@ -854,6 +886,8 @@ const Pending& CanDevice::poll(std::int64_t now_ns) noexcept {
       advance(now_ns);
     }
   }
+  held_mask_ = 0;
+  if (holding()) hold_t_min();
   bus_->flush();
   return tracker_.pending();
 }
@@ -906,6 +940,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       }
       if (all) {
         enabled_ = true;
+        powered_ = true;
         for (int j = 0; j < 8; ++j) commanded_[j] = spec_.t_min;
         step_ = Step::kNone;
         tracker_.finish(now_ns);
@@ -1020,7 +1055,10 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       }
       latched_ = kFaultNone;
       fault_info_ = CanFaultInfo{};
-      for (Node* n : nodes_) n->have_prev = false;
+      for (Node* n : nodes_) {
+        n->have_prev = false;
+        n->faulted = false;
+      }
       tracker_.finish(now_ns);
       return;
     }
@@ -1123,12 +1161,11 @@ DeviceResult CanDevice::write(const MotorCommand& cmd) noexcept {
     return DeviceResult::kRejected;
   }
   if (!configured_) return DeviceResult::kNotConfigured;
-  // A drive fault removes power (enabled() false): the result names the fault.
+  // A drive fault removes power (enabled() false): the result names the fault. The device holds
+  // the drives it can reach at t_min itself (poll()); the caller's command is not applied.
   if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;
   if (!enabled_) return DeviceResult::kNotEnabled;
-  for (int j = 0; j < 8; ++j) {
-    send_rpdo(j, torque_per_mille(j, cmd.tension[j]), cia402::kCwEnableOperation);
-  }
+  for (int j = 0; j < 8; ++j) send_tension(j, cmd.tension[j]);
   bus_->flush();
   last_rpdo_wall_ns_ = common::monotonic_ns();
   commanded_ = cmd.tension;

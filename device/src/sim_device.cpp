@@ -285,6 +285,11 @@ DeviceResult SimDevice::request_clear_faults(std::int64_t now_ns) noexcept {
 
 const Pending& SimDevice::poll(std::int64_t now_ns) noexcept {
   advance(now_ns);
+  if (holding()) {
+    // The fault hold: the simulated drives are all reachable; t_min whatever the loop sends.
+    applied_.setConstant(spec_.t_min);
+    rendered_ = statics_valid_ ? Vec7(a_p_.transpose() * applied_) : Vec7::Zero();
+  }
   return tracker_.pending();
 }
 
@@ -397,7 +402,7 @@ DeviceResult SimDevice::write(const MotorCommand& cmd) noexcept {
   }
   if (!configured_) return DeviceResult::kNotConfigured;
   if (!enabled_) return DeviceResult::kNotEnabled;
-  if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;
+  if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;  // poll() holds t_min
   ++accepted_;
   applied_ = cmd.tension;
   rendered_ = statics_valid_ ? Vec7(a_p_.transpose() * applied_) : Vec7::Zero();

@@ -46,6 +46,9 @@ class Harness {
   virtual void set_stalled(Transition kind, bool stalled) = 0;
   /// The tensions the motors apply now (N), as the hardware double sees them.
   virtual Vec8 applied_tension() = 0;
+  /// The motors (bit 0 = cable 1) whose power the hardware double itself removes when
+  /// inject_faults(bits) raises these bits (a faulted drive): the device cannot command them.
+  virtual std::uint8_t unpowered_by(std::uint32_t bits) = 0;
 };
 
 using HarnessFactory = std::unique_ptr<Harness> (*)(const HarnessOptions&);
@@ -116,6 +119,19 @@ class DeviceConformance : public ::testing::TestWithParam<ConformanceBackend> {
     return c;
   }
   double t_mid() const { return 0.5 * (dev_->spec().t_min + dev_->spec().t_max); }
+
+  /// The fault hold: every motor the fault left powered applies t_min, the others nothing.
+  void expect_fault_hold(std::uint32_t bits, const char* when) {
+    const std::uint8_t off = harness_->unpowered_by(bits);
+    const Vec8 t = harness_->applied_tension();
+    for (int j = 0; j < 8; ++j) {
+      if ((off & (1u << j)) != 0) {
+        EXPECT_EQ(t[j], 0.0) << when << ", cable " << j + 1 << " (unpowered by the fault)";
+      } else {
+        EXPECT_EQ(t[j], dev_->spec().t_min) << when << ", cable " << j + 1;
+      }
+    }
+  }
 
   std::unique_ptr<Harness> harness_;
   Device* dev_ = nullptr;
@@ -300,10 +316,10 @@ TEST_P(DeviceConformance, ClearFaultsAfterAnInjectedDriveFault) {
   EXPECT_TRUE(sample_.valid);
   EXPECT_TRUE(sample_.q.allFinite());
   EXPECT_NE(sample_.faults & kFaultDrive, 0u);
-  // Commands do not reach the motors; activation is refused.
-  const Vec8 before = harness_->applied_tension();
+  // Commands do not reach the motors, which the device holds at t_min; activation is refused.
+  expect_fault_hold(kFaultDrive, "drive fault");
   EXPECT_EQ(dev().write(command(t_mid() + 1.0)), DeviceResult::kFault);
-  EXPECT_EQ(harness_->applied_tension(), before);
+  expect_fault_hold(kFaultDrive, "drive fault, a command refused");
   // The bit is latched: it stays without a clear.
   for (int i = 0; i < 10; ++i) (void)tick();
   EXPECT_NE(dev().faults() & kFaultDrive, 0u);
@@ -325,6 +341,60 @@ TEST_P(DeviceConformance, ClearFaultsAfterAnInjectedDriveFault) {
   EXPECT_EQ(dev().write(command(t_mid())), DeviceResult::kOk);
 }
 
+// The fault hold (device_interface.hpp): in a blocking fault the device holds every motor it
+// can reach at t_min, whatever the loop sends, until it is deactivated; never in a fault while
+// the drives are off.
+TEST_P(DeviceConformance, BlockingFaultsHoldTMinUntilDeactivated) {
+  bool fresh = true;  // SetUp built the first device
+  for (std::uint32_t bit : {kFaultDrive, kFaultBusOff}) {
+    SCOPED_TRACE(fault_name(bit));
+    if (!fresh) build({});
+    fresh = false;
+    ASSERT_NO_FATAL_FAILURE(activate());
+    const MotorCommand high = command(t_mid());
+    ASSERT_EQ(dev().write(high), DeviceResult::kOk);
+    ASSERT_EQ(harness_->applied_tension(), high.tension);  // the loop's command, not t_min
+    harness_->inject_faults(bit);
+    (void)tick();
+    expect_fault_hold(bit, "the first cycle");
+    // The loop's commands are refused and do not end the hold: it stays at t_min.
+    for (int i = 0; i < 20; ++i) {
+      EXPECT_EQ(dev().write(command(t_mid() + 0.5 * i)), DeviceResult::kFault);
+      (void)tick();
+    }
+    expect_fault_hold(bit, "20 cycles on");
+    EXPECT_NE(dev().faults() & bit, 0u);
+    // Deactivated: power is removed, the hold is over.
+    ASSERT_EQ(dev().request_deactivate(now_), DeviceResult::kOk);
+    ASSERT_TRUE(run_transition().done());
+    EXPECT_FALSE(dev().enabled());
+    const Vec8 off = harness_->applied_tension();
+    for (int i = 0; i < 10; ++i) (void)tick();
+    EXPECT_EQ(harness_->applied_tension(), off);
+    EXPECT_FALSE(dev().enabled());
+  }
+}
+
+TEST_P(DeviceConformance, AFaultWhileTheDrivesAreOffPowersNothing) {
+  const Vec8 before = harness_->applied_tension();
+  harness_->inject_faults(kFaultDrive);
+  for (int i = 0; i < 10; ++i) (void)tick();
+  EXPECT_FALSE(dev().enabled());
+  EXPECT_EQ(harness_->applied_tension(), before);
+  // Nor after a deactivation.
+  ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
+  ASSERT_TRUE(run_transition().done());
+  activate();
+  ASSERT_EQ(dev().write(command(t_mid())), DeviceResult::kOk);
+  ASSERT_EQ(dev().request_deactivate(now_), DeviceResult::kOk);
+  ASSERT_TRUE(run_transition().done());
+  const Vec8 off = harness_->applied_tension();
+  harness_->inject_faults(kFaultBusOff);
+  for (int i = 0; i < 10; ++i) (void)tick();
+  EXPECT_FALSE(dev().enabled());
+  EXPECT_EQ(harness_->applied_tension(), off);
+}
+
 TEST_P(DeviceConformance, ClearFailsWhileTheCauseRemains) {
   harness_->set_persistent_faults(kFaultDrive);
   ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
@@ -341,11 +411,15 @@ TEST_P(DeviceConformance, ClearFailsWhileTheCauseRemains) {
 
 TEST_P(DeviceConformance, BusOffInvalidatesReadings) {
   activate();
+  ASSERT_EQ(dev().write(command(t_mid())), DeviceResult::kOk);
   harness_->inject_faults(kFaultBusOff);
   EXPECT_EQ(tick(), DeviceResult::kFault);
   EXPECT_FALSE(sample_.valid);
   EXPECT_NE(sample_.faults & kFaultBusOff, 0u);
   EXPECT_EQ(dev().write(command(t_mid())), DeviceResult::kFault);
+  // The bus came back (the double's bus-off is a pulse): the device holds t_min.
+  (void)tick();
+  expect_fault_hold(kFaultBusOff, "after a bus-off");
   ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
   ASSERT_TRUE(run_transition().done());
   EXPECT_EQ(tick(), DeviceResult::kOk);

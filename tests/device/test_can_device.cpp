@@ -152,6 +152,16 @@ TEST_F(CanFaults, AnEmcyLatchesADriveFaultNamingTheCodeAndTheCable) {
   EXPECT_EQ(dev().drive_state(3), State::kFault);
   EXPECT_EQ(dev().write(command(10.0)), DeviceResult::kFault);
   EXPECT_EQ(sim().status(3).target_torque, 0);
+  // The fault hold: the other seven drives at t_min (0.5 N on a 16 mm drum: 8 per mille), the
+  // faulted one not commanded.
+  (void)tick();
+  EXPECT_TRUE(dev().holding());
+  EXPECT_EQ(dev().held_mask(), 0xFF & ~(1u << 3));
+  for (int j = 0; j < 8; ++j) {
+    if (j != 3) {
+      EXPECT_EQ(sim().status(j).target_torque, 8) << "cable " << j + 1;
+    }
+  }
   // A fault reset brings it back.
   ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
   (void)ticks_until([&] { return !dev().pending().in_progress(); }, 100);
@@ -172,6 +182,12 @@ TEST_F(CanFaults, ALostDriveHeartbeatIsACommunicationFault) {
   EXPECT_EQ(dev().fault_info().cable, 5);
   EXPECT_STREQ(dev().fault_info().what, "drive heartbeat lost");
   EXPECT_EQ(dev().write(command(10.0)), DeviceResult::kFault);
+  // The fault hold: every drive answering SYNC in operation enabled at t_min (8 per mille),
+  // drive 6 too: only its heartbeat producer stopped.
+  (void)tick();
+  EXPECT_TRUE(dev().holding());
+  EXPECT_EQ(dev().held_mask(), 0xFF);
+  for (int j = 0; j < 8; ++j) EXPECT_EQ(sim().status(j).target_torque, 8) << "cable " << j + 1;
   // The cause is still there: a clear keeps the bit.
   sim().set_heartbeat_stopped(0);
   (void)ticks_until([] { return false; }, 60);

@@ -209,6 +209,8 @@ class CanHarness final : public conformance::Harness {
     }
   }
   Vec8 applied_tension() override { return rig_.applied_tension(); }
+  // inject_faults(kFaultDrive) faults drive 1 (cable 1): it removes its own power.
+  std::uint8_t unpowered_by(std::uint32_t bits) override { return (bits & kFaultDrive) ? 1 : 0; }
 
  private:
   CanRig rig_;

@@ -17,6 +17,8 @@ class SimHarness final : public Harness {
   void set_frames_lost(bool lost) override { device_.set_frames_lost(lost); }
   void set_stalled(Transition kind, bool stalled) override { device_.set_stalled(kind, stalled); }
   Vec8 applied_tension() override { return device_.applied_tension(); }
+  // The simulator has no per-drive power: every motor stays reachable.
+  std::uint8_t unpowered_by(std::uint32_t) override { return 0; }
 
  private:
   static SimDeviceConfig config(const HarnessOptions& options) {

@@ -2,11 +2,17 @@
 // the `can` backend, whose eight CiA 402 drives are the drive simulator on a synchronous
 // in-process bus (one simulated time line: the loop's cycle times are the frames' stamps, so
 // nothing here depends on the machine's load). Each fault is switched on in the simulated
-// drives while the loop is ENABLED; the loop must go to FAULT with the fault's reason within
-// its bound, command t_min while it holds, and disable the drives (their CiA 402 state, their
-// target torque) once the configured hold time is over, not before.
+// drives while the loop is ENABLED and renders a force (the drives' torques away from t_min);
+// the loop must go to FAULT with the fault's reason within its bound and command t_min; every
+// drive the device can still reach must apply t_min while the loop holds (read from the
+// simulated drives: the torque each commands and its actual torque, not from the device's
+// book-keeping), also in the faults in which the device refuses the loop's writes (it holds
+// t_min itself); and the drives must be disabled (their CiA 402 state, their target torque)
+// once the configured hold time is over, not before.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <memory>
@@ -26,9 +32,12 @@ using device::can::DriveSim;
 using State402 = device::canopen::cia402::State;
 
 constexpr std::int64_t kPeriodNs = 1'000'000;
-constexpr double kLoopHoldS = 0.1;   // loop.fault_hold_s: FAULT holds t_min this long
-constexpr int kHoldCycles = 100;     // ... in 1 kHz cycles
-constexpr double kDriveHoldS = 0.2;  // the drives' own hold after a lost master heartbeat
+constexpr double kLoopHoldS = 0.1;       // loop.fault_hold_s: FAULT holds t_min this long
+constexpr int kHoldCycles = 100;         // ... in 1 kHz cycles
+constexpr double kDriveHoldS = 0.2;      // the drives' own hold after a lost master heartbeat
+constexpr int kTorqueSettleCycles = 20;  // 10 time constants of the drives' torque response
+// The force the operator feels before each fault (N): the drives' torques are then not t_min.
+constexpr std::array<double, 7> kWrench{3.0, -2.0, 2.5, 0.0, 0.0, 0.0, 0.0};
 
 // Configure time runs on this clock (1 µs per call), ending well before the loop's first cycle.
 std::atomic<std::int64_t> g_clock{0};
@@ -95,10 +104,24 @@ class CanLoopFaults : public ::testing::Test {
     ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled);
     run(50);
     ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled) << device_->fault_text();
+    // A force source renders kWrench (faded in over its 0.2 s).
+    rendering_ = true;
+    run(300);
+    ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled) << device_->fault_text();
+    // The precondition of every hold check below: some drive's torque is far from t_min.
+    double away = 0.0;
+    for (int j = 0; j < 8; ++j) {
+      away = std::max(away, std::abs(drive_tension(j) - geometry_.t_min()));
+    }
+    ASSERT_GT(away, 0.5) << "the force did not move the drives' torques away from t_min";
+    for (int j = 0; j < 8; ++j) before_fault_[j] = sim_->status(j).target_torque;
   }
 
   void step() {
     now_ += kPeriodNs;
+    if (rendering_) {
+      io_->send_force(0, force_command(kWrench, ++force_seq_, loop_->pose_seq()), now_);
+    }
     (void)loop_->step(now_);
   }
   void run(int n) {
@@ -129,15 +152,26 @@ class CanLoopFaults : public ::testing::Test {
   void expect_t_min_commanded() {
     for (int j = 0; j < 8; ++j) EXPECT_DOUBLE_EQ(loop_->motor_tensions()[j], geometry_.t_min());
   }
-  /// The drive's RPDO target (per mille of the rated 1000 mN m) as a tension (N).
+  /// The torque a drive commands now (per mille of the rated 1000 mN m; 0 without power) as a
+  /// tension (N).
   double drive_tension(int j) const {
     return config_.cables[j].tension_n(static_cast<double>(sim_->status(j).target_torque));
   }
-  /// One per mille of torque is 1/16 N here: the drives apply t_min to that resolution.
-  void expect_drives_hold_t_min(const char* when) {
+  /// The drive's actual torque (its first-order response) as a tension (N).
+  double drive_actual_tension(int j) const {
+    return config_.cables[j].tension_n(static_cast<double>(sim_->status(j).actual_torque));
+  }
+  /// One per mille of torque is 1/16 N here: the drives apply t_min to that resolution. With
+  /// `settled` the actual torque too (the response had kTorqueSettleCycles).
+  void expect_drives_hold_t_min(const char* when, std::uint8_t mask = 0xFF, bool settled = false) {
     for (int j = 0; j < 8; ++j) {
+      if ((mask & (1u << j)) == 0) continue;
       EXPECT_EQ(sim_->status(j).state, State402::kOperationEnabled) << when << ", cable " << j + 1;
       EXPECT_NEAR(drive_tension(j), geometry_.t_min(), 1.0 / 16.0) << when << ", cable " << j + 1;
+      if (settled) {
+        EXPECT_NEAR(drive_actual_tension(j), geometry_.t_min(), 1.0 / 16.0)
+            << when << " (actual torque), cable " << j + 1;
+      }
     }
   }
   bool drives_disabled() const {
@@ -150,13 +184,17 @@ class CanLoopFaults : public ::testing::Test {
     }
     return true;
   }
-  /// In FAULT since `since` cycles: the drives stay as they are until the hold time is over
-  /// (the `powered_mask` drives keep power), then are disabled within the deactivation time.
-  void expect_disabled_after_hold(int since, std::uint8_t powered_mask) {
+  /// In FAULT since `since` cycles: until the hold time is over the `powered_mask` drives keep
+  /// power and apply t_min (their actual torque too once settled, kTorqueSettleCycles after
+  /// `settle_from`), then every drive is disabled within the deactivation time.
+  void expect_disabled_after_hold(int since, std::uint8_t powered_mask, int settle_from = 0) {
     for (int i = since; i < kHoldCycles - 1; ++i) {
       step();
       expect_t_min_commanded();
       ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+      ASSERT_NO_FATAL_FAILURE(expect_drives_hold_t_min("while the loop holds", powered_mask,
+                                                       i + 1 - settle_from >= kTorqueSettleCycles));
+      if (HasFailure()) return;  // one report, not a hundred
     }
     for (int j = 0; j < 8; ++j) {
       if ((powered_mask & (1u << j)) != 0) {
@@ -184,6 +222,9 @@ class CanLoopFaults : public ::testing::Test {
   std::unique_ptr<LocalIo> io_;
   std::unique_ptr<HapticLoop> loop_;
   std::int64_t now_ = 1'000'000'000;
+  bool rendering_ = false;
+  std::uint64_t force_seq_ = 0;
+  std::array<std::int16_t, 8> before_fault_{};  // the drives' torques while rendering (per mille)
 };
 
 TEST_F(CanLoopFaults, DriveFaultWithEmcy) {
@@ -197,9 +238,13 @@ TEST_F(CanLoopFaults, DriveFaultWithEmcy) {
   EXPECT_EQ(device_->fault_info().code, device::canopen::kEmcyOverCurrent);
   EXPECT_NE(device_->fault_text().find("EMCY 0x2310"), std::string::npos) << device_->fault_text();
   expect_t_min_commanded();
-  // The faulted drive removed its power; the other seven keep theirs until the hold is over.
+  // The faulted drive removed its power; the device refuses the loop's writes and holds the
+  // other seven at t_min itself, from the FAULT cycle on, until the hold is over.
   EXPECT_EQ(sim_->status(3).state, State402::kFault);
-  expect_disabled_after_hold(0, 0xFF & ~(1u << 3));
+  EXPECT_EQ(sim_->status(3).target_torque, 0);
+  const std::uint8_t healthy = 0xFF & ~(1u << 3);
+  expect_drives_hold_t_min("the FAULT cycle", healthy);
+  expect_disabled_after_hold(0, healthy);
 }
 
 TEST_F(CanLoopFaults, TpdoMissingForThreeCycles) {
@@ -218,7 +263,7 @@ TEST_F(CanLoopFaults, TpdoMissingForThreeCycles) {
 
 TEST_F(CanLoopFaults, DriveHeartbeatLoss) {
   ASSERT_NO_FATAL_FAILURE(power_and_enable());
-  sim_->set_heartbeat_stopped(0xFF);
+  sim_->set_heartbeat_stopped(1u << 2);  // drive 3's heartbeat producer stops
   // The drives' last heartbeat was at most one period ago: lost after the timeout, at most one
   // heartbeat period later.
   const int bound =
@@ -231,7 +276,12 @@ TEST_F(CanLoopFaults, DriveHeartbeatLoss) {
   EXPECT_LE(n, bound);
   expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultCommunication);
   EXPECT_STREQ(device_->fault_info().what, "drive heartbeat lost");
+  EXPECT_EQ(device_->fault_info().cable, 2);
   expect_t_min_commanded();
+  // The loop's writes are refused; the device holds every drive that answers SYNC in operation
+  // enabled at t_min: the seven healthy ones and drive 3, which still listens (only its
+  // heartbeat stopped).
+  expect_drives_hold_t_min("the FAULT cycle");
   expect_disabled_after_hold(0, 0xFF);
 }
 
@@ -307,6 +357,41 @@ TEST_F(CanLoopFaults, BusOffThenTheDrivesReactOnTheirOwn) {
     EXPECT_EQ(sim_->status(j).state, State402::kFault) << "cable " << j + 1;
   }
   EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);
+}
+
+TEST_F(CanLoopFaults, BusOffRecoveredWhileTheLoopHolds) {
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  sim_->set_bus_off(true);
+  const int n = cycles_to_fault(5);
+  ASSERT_GE(n, 1);
+  EXPECT_LE(n, 1);
+  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultBusOff);
+  // While the bus is off nothing reaches the drives: they keep the torque they had.
+  constexpr int kOffCycles = 20;  // well inside the drives' 100 ms heartbeat consumer
+  for (int i = 0; i < kOffCycles; ++i) {
+    step();
+    for (int j = 0; j < 8; ++j) {
+      ASSERT_EQ(sim_->status(j).target_torque, before_fault_[j]) << "bus off, cable " << j + 1;
+    }
+  }
+  // The controller restarts: the device's hold reaches every drive within two cycles (the
+  // restart, then a SYNC whose TPDOs tell each drive's state).
+  sim_->set_bus_off(false);
+  int k = 0;
+  bool all_held = false;
+  while (!all_held && k < 5) {
+    step();
+    ++k;
+    all_held = true;
+    for (int j = 0; j < 8; ++j) {
+      all_held = all_held && std::abs(drive_tension(j) - geometry_.t_min()) <= 1.0 / 16.0;
+    }
+  }
+  EXPECT_TRUE(all_held) << "the drives do not hold t_min " << k << " cycles after the restart";
+  EXPECT_LE(k, 2);
+  EXPECT_NE(device_->faults() & device::kFaultBusOff, 0u);  // latched until a clear
+  for (int j = 0; j < 8; ++j) EXPECT_FALSE(sim_->status(j).heartbeat_lost) << "cable " << j + 1;
+  expect_disabled_after_hold(kOffCycles + k, 0xFF, kOffCycles + k);
 }
 
 TEST_F(CanLoopFaults, SdoTimeoutWhilePoweringUp) {

@@ -22,6 +22,16 @@
 //   an error frame reporting bus-off             kFaultBusOff
 //   drive heartbeat lost, SDO timeout or abort   kFaultCommunication
 //   during a transition
+//
+// Fault hold (the Device contract's, device_interface.hpp): while a kFaultsBlockingCommand bit
+// is latched and the drives are powered by an activation, every poll() sends t_min (through
+// torque_per_mille, as any command; the drive limits it to 0x6072) with "enable operation" to
+// each drive whose TPDO of this cycle's SYNC reports operation enabled. Not to a drive in Fault
+// (no power), in quick stop (its own reaction to a lost master heartbeat: "enable operation"
+// would end it) or without a TPDO this cycle (its state is unknown: a lost TPDO, a bus that is
+// off). While the bus is off nothing reaches the drives; the hold reaches them from the first
+// cycle after the bus restarted, or their own heartbeat-consumer reaction (quick stop holding
+// t_min, then power off) takes over.
 
 #include <array>
 #include <cstdint>
@@ -135,6 +145,7 @@ struct CanDeviceCounters {
   std::uint64_t unknown_frames = 0;  // unknown COB-ID
   std::uint64_t bad_frames = 0;      // known COB-ID, wrong DLC
   std::uint64_t heartbeats_sent = 0;
+  std::uint64_t hold_cycles = 0;  // polls that sent the fault hold (t_min) to a drive
 };
 
 class CanDevice final : public Device {
@@ -195,6 +206,12 @@ class CanDevice final : public Device {
   [[nodiscard]] std::int64_t last_tpdos_ns() const noexcept { return last_tpdos_wall_ns_; }
   /// The tension the last accepted write() asked (N).
   [[nodiscard]] const Vec8& commanded_tension() const noexcept { return commanded_; }
+  /// The device holds the drives at t_min itself (a blocking fault while powered).
+  [[nodiscard]] bool holding() const noexcept {
+    return powered_ && (latched_ & kFaultsBlockingCommand) != 0;
+  }
+  /// The drives (bit 0 = cable 1) the last poll() sent the t_min hold to (0: none).
+  [[nodiscard]] std::uint8_t held_mask() const noexcept { return held_mask_; }
 
  private:
   struct Node;
@@ -204,6 +221,9 @@ class CanDevice final : public Device {
   void latch(std::uint32_t bit, int cable, std::uint32_t code, const char* what, const char* detail,
              std::int64_t now_ns) noexcept;
   void send_rpdo(int cable, std::int16_t torque, std::uint16_t cw) noexcept;
+  /// One cable's tension (N) as a target torque with "enable operation": write() and the hold.
+  void send_tension(int cable, double tension) noexcept;
+  void hold_t_min() noexcept;
   void advance(std::int64_t now_ns) noexcept;
   void abandon(std::int64_t now_ns) noexcept;
   bool all_fresh() const noexcept;
@@ -223,6 +243,8 @@ class CanDevice final : public Device {
   std::int16_t cob_kind_[2048];  // -1 unknown; else (kind << 8) | cable
   bool configured_ = false;
   bool enabled_ = false;
+  bool powered_ = false;  // an activation completed, no deactivation since: the hold applies
+  std::uint8_t held_mask_ = 0;
   bool homed_ = false;
   std::string homing_status_;
   TransitionTracker tracker_;

@@ -22,12 +22,25 @@
 // another request while one runs is refused with kBusy (the pending result is unchanged),
 // except `request_deactivate`, which is always accepted and aborts the running transition.
 //
-// Fault-bit policy: the backend REPORTS fault bits (`faults()`, `EncoderSample::faults`) and
-// refuses unchecked commands; it takes no safety decision. Going to FAULT, holding t_min and
-// powering off after the hold time belong to the loop's safety supervisor. In particular a
-// backend never powers the drives off by itself because of a fault bit; `enabled()` only
-// goes false on its own when the hardware removes power (a CiA 402 drive in its Fault
-// state), and then reports that truthfully.
+// Fault-bit policy: the backend REPORTS fault bits (`faults()`, `EncoderSample::faults`),
+// refuses unchecked commands and, in a blocking fault, holds the motors at t_min (the fault
+// hold below); it takes no other safety decision. Going to FAULT, the hold time and powering
+// off after it belong to the loop's safety supervisor. In particular a backend never powers
+// the drives off by itself because of a fault bit; `enabled()` only goes false on its own
+// when the hardware removes power (a CiA 402 drive in its Fault state), and then reports that
+// truthfully.
+//
+// Fault hold: while a kFaultsBlockingCommand bit is set and the drives are powered by a
+// completed activation (no request_deactivate since), the backend itself holds every motor it
+// can still reach at spec().t_min, from the first poll() that sees the bit and in every poll()
+// after it, ignoring the loop's commands: write() returns kFault and applies nothing, so the
+// tensions are t_min in every fault, also where the loop's own t_min cannot be sent. The hold
+// goes through the same tension -> motor scaling and limits as any command. It ends with
+// request_deactivate (the supervisor's power-off after its hold time) or a fault clear. A
+// motor the backend cannot reach is not commanded (a drive in Fault has no power; while a bus
+// is off nothing crosses it: the hold reaches the drives once it is back); the hold never
+// powers a motor that is off and never enables a drive that left operation by itself. In the
+// faults that do not block commands the loop's writes are applied (the loop sends t_min).
 //
 //   bit                      latched?  set when                          cleared by
 //   kFaultEncoderFrameLost   no        a reading did not arrive in time  the next reading in time
@@ -79,7 +92,8 @@ inline constexpr std::uint32_t kFaultsSelfClearing = kFaultEncoderFrameLost;
 /// Bits with which read() lengths are invalid.
 inline constexpr std::uint32_t kFaultsInvalidatingReading =
     kFaultEncoderFrameLost | kFaultBusOff | kFaultCommunication;
-/// Bits with which a write() cannot reach the motors (returns kFault, nothing applied).
+/// Bits with which write() refuses the loop's commands (returns kFault, the command is not
+/// applied) and the backend holds the motors at t_min itself (the fault hold, above).
 inline constexpr std::uint32_t kFaultsBlockingCommand =
     kFaultDrive | kFaultBusOff | kFaultCommunication;
 
@@ -312,8 +326,9 @@ class Device {
   /// unless they were and stayed so (re-activate). Failed (kFaultsRemain): a cause remains.
   [[nodiscard]] virtual DeviceResult request_clear_faults(std::int64_t now_ns) noexcept = 0;
 
-  /// Advances the running transition, applies its timeout and returns pending(). Call once
-  /// per cycle (cheap when nothing runs).
+  /// Advances the running transition, applies its timeout, sends the fault hold (t_min in a
+  /// blocking fault while powered) and returns pending(). Call once per cycle (cheap when
+  /// nothing runs).
   [[nodiscard]] virtual const Pending& poll(std::int64_t now_ns) noexcept = 0;
   /// The result of the last request, as of the last poll (or request).
   [[nodiscard]] virtual const Pending& pending() const noexcept = 0;
@@ -334,8 +349,8 @@ class Device {
   /// [spec().t_min, spec().t_max] is refused first, whatever the state (kRejected,
   /// kFaultCommandRejected latched, nothing applied), so nothing unchecked reaches a motor
   /// even if a caller is wrong. Then: kNotConfigured, kNotEnabled (not enabled, also while
-  /// activating: nothing applied), kFault (a kFaultsBlockingCommand bit: nothing applied),
-  /// kOk (the motors apply it).
+  /// activating: nothing applied), kFault (a kFaultsBlockingCommand bit: the command is not
+  /// applied; the motors hold t_min, see the fault hold), kOk (the motors apply it).
   [[nodiscard]] virtual DeviceResult write(const MotorCommand& cmd) noexcept = 0;
 
   /// Active DeviceFault bits (latched ones and the self-clearing ones of the last reading).

@@ -4,7 +4,9 @@
 // The eight cable lengths come from the IPK of the true pose with seeded Gaussian noise and encoder
 // quantisation; the wrench the motors actually render is computed from the commanded tensions
 // through the statics of the true pose (f = A_p^T t_a, A_p^T = A11 - A12 A22^-1 A21), so tests
-// compare rendered with commanded. Faults can be injected for safety tests.
+// compare rendered with commanded. Faults can be injected for safety tests. In a blocking fault
+// while enabled every poll() holds all eight motors at t_min (the Device contract's fault hold:
+// the simulated drives are all reachable) until a deactivation or a fault clear.
 
 #include <cstdint>
 #include <memory>
@@ -135,8 +137,13 @@ class SimDevice final : public Device {
   [[nodiscard]] const Vec8& true_lengths() const noexcept { return true_q_; }
   /// The wrench the last accepted command renders at the true pose (N, N*mm).
   [[nodiscard]] const Vec7& rendered_wrench() const noexcept { return rendered_; }
-  /// The tensions the motors apply (last accepted command; t_min after activation).
+  /// The tensions the motors apply (last accepted command; t_min after activation and in the
+  /// fault hold).
   [[nodiscard]] const Vec8& applied_tension() const noexcept { return applied_; }
+  /// The device holds the motors at t_min itself (a blocking fault while enabled).
+  [[nodiscard]] bool holding() const noexcept {
+    return enabled_ && (faults() & kFaultsBlockingCommand) != 0;
+  }
   /// Commands accepted / refused so far.
   [[nodiscard]] std::uint64_t commands_accepted() const noexcept { return accepted_; }
   [[nodiscard]] std::uint64_t commands_rejected() const noexcept { return rejected_; }
