@@ -555,12 +555,16 @@
     const nrows = (f.nodes || []).map((n) => {
       if (!n.seen) return `<tr><td>${esc(n.name)}</td><td colspan="5" class="muted">not seen</td></tr>`;
       return `<tr><td class="${n.fresh ? '' : 'stale'}">${esc(n.name)}${n.fresh ? '' : ' (silent)'}</td>` +
-          `<td>${esc(n.kind)}</td><td>${esc(n.state)}</td><td>${esc(n.flags.join(' '))}</td>` +
+          `<td>${esc(n.kind)}</td><td>${esc(n.state)}</td><td>${esc(n.flag_names.join(' '))}</td>` +
           `<td>${fmt(n.round_trip_p50_us, 0)} / ${fmt(n.round_trip_p99_us, 0)}</td>` +
           `<td class="reason">${esc(n.reason)}</td></tr>`;
     });
     $('nodes').tBodies[0].innerHTML = nrows.join('');
-    (f.nodes || []).forEach((n) => { ds['node' + n.name.replace(/[^A-Za-z0-9]/g, '') + 'State'] = n.seen ? n.state : ''; });
+    (f.nodes || []).forEach((n) => {
+      const key = 'node' + n.name.replace(/[^A-Za-z0-9]/g, '');
+      ds[key + 'State'] = n.seen ? n.state : '';
+      ds[key + 'Flags'] = n.seen ? n.flag_names.join(' ') : '';
+    });
     $('contacts').textContent = (f.contacts || []).map((e) =>
         `${e.env}/contacts: ${e.seen ? (e.fresh ? e.contacts.length + ' contacts' : 'silent') : 'not seen'}`).join(', ');
     ds.contacts = (f.contacts || []).reduce((n, e) => n + (e.fresh ? e.contacts.length : 0), 0);

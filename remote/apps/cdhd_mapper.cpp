@@ -7,15 +7,9 @@
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
-#include <cdhd/common/signals.hpp>
-#include <cdhd/common/summary_file.hpp>
 #include <cdhd/common/version.hpp>
 #include <cdhd/remote/mapper_node.hpp>
-#include <chrono>
-#include <cmath>
-#include <exception>
-#include <fstream>
-#include <iostream>
+#include <cdhd/remote/node_app.hpp>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -26,17 +20,8 @@ namespace common = cdhd::common;
 namespace msg = cdhd::common::msg;
 namespace remote = cdhd::remote;
 
-double us(std::int64_t ns) {
-  return 1e-3 * static_cast<double>(ns);
-}
-
-template <typename Histogram>
-nlohmann::json percentiles_us(const Histogram& h) {
-  return {{"p50", us(h.percentile(0.5))},
-          {"p99", us(h.percentile(0.99))},
-          {"max", us(h.max())},
-          {"count", h.count()}};
-}
+using remote::ns_to_us;
+using remote::percentiles_us;
 
 nlohmann::json reader_json(const common::ReaderStats& r) {
   return {{"received", r.received},
@@ -49,8 +34,9 @@ nlohmann::json writer_json(const common::WriterStats& w) {
   return {{"posted", w.posted}, {"sent", w.sent}, {"failed", w.failed}, {"matched", w.matched}};
 }
 
-void summarise(const remote::MapperNode& node, const common::LoopThread& thread, double elapsed_s,
-               const std::string& path) {
+/// Logs the final lines; returns the summary (--summary-file).
+nlohmann::json summarise(const remote::MapperNode& node, const common::LoopThread& thread,
+                         double elapsed_s) {
   const common::LoopThreadStats& t = thread.stats();
   const remote::MapperNodeStats s = node.stats();
   const remote::MapperCounters& c = node.mapper().counters();
@@ -111,20 +97,19 @@ void summarise(const remote::MapperNode& node, const common::LoopThread& thread,
   spdlog::info(
       "cdhd-mapper: master pose age p50 {:.1f} us p99 {:.1f} us; pose -> answer p50 {:.1f} us "
       "p99 {:.1f} us; robot sample age p50 {:.1f} us p99 {:.1f} us",
-      us(node.master_pose_age().percentile(0.5)), us(node.master_pose_age().percentile(0.99)),
-      us(node.answer_latency().percentile(0.5)), us(node.answer_latency().percentile(0.99)),
-      us(node.robot_sample_age().percentile(0.5)), us(node.robot_sample_age().percentile(0.99)));
-  if (!path.empty()) {
-    if (!common::write_summary_file(path, js)) {
-      spdlog::error("cdhd-mapper: cannot write the summary to {}", path);
-    }
-  }
+      ns_to_us(node.master_pose_age().percentile(0.5)),
+      ns_to_us(node.master_pose_age().percentile(0.99)),
+      ns_to_us(node.answer_latency().percentile(0.5)),
+      ns_to_us(node.answer_latency().percentile(0.99)),
+      ns_to_us(node.robot_sample_age().percentile(0.5)),
+      ns_to_us(node.robot_sample_age().percentile(0.99)));
+  return js;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = common::block_termination_signals();
+  remote::NodeApp node_app("cdhd-mapper");
 
   CLI::App app{
       "cdhd-mapper: maps the master's pose onto the slave robot's servo_cp and the robot's "
@@ -136,8 +121,6 @@ int main(int argc, char** argv) {
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
   bool light_qos = false;
-  double duration_s = 0.0;
-  std::string summary_file;
   app.add_option("--config", config_path,
                  "mapper YAML (shipped defaults: deploy/remote/mapper.yaml; without it the "
                  "built-in defaults)")
@@ -150,14 +133,12 @@ int main(int argc, char** argv) {
   app.add_flag("--light-qos", light_qos,
                "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
                "every peer must use them)");
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(common::finite_in(0.0, 1e9));
-  app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
+  node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  return node_app.run([&] {
     remote::MapperNodeConfig cfg = config_path.empty()
                                        ? remote::MapperNodeConfig{}
                                        : remote::MapperNodeConfig::load(config_path);
@@ -176,17 +157,9 @@ int main(int argc, char** argv) {
         "(source {}) at {} Hz on domain {} ({}{})",
         cfg.name, cfg.device, cfg.robot, cfg.robot, cfg.device, cfg.source_id, cfg.rate_hz,
         participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
-    const auto start = std::chrono::steady_clock::now();
-    thread.start();
-    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime());
-        !refused.empty()) {
-      spdlog::warn("cdhd-mapper: loop thread: {}", refused);
-    }
-    int sig = 0;
     msg::NodeState last_state = msg::NodeState::kStarting;
     std::uint32_t last_flags = ~0u;
-    while (sig == 0) {
-      sig = common::wait_termination_signal(signals, std::chrono::milliseconds(100));
+    node_app.run_loop(thread, cfg.realtime, [&] {
       const remote::MapperNodeStats s = node.stats();
       if (s.state != last_state || s.flags != last_flags) {
         spdlog::info("cdhd-mapper: state {} (flags {:#x}), engaged {}, master poses {}",
@@ -194,20 +167,8 @@ int main(int argc, char** argv) {
         last_state = s.state;
         last_flags = s.flags;
       }
-      if (duration_s > 0.0 &&
-          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
-        break;
-      }
-    }
-    thread.request_stop();
-    thread.join();
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    spdlog::info("cdhd-mapper: {}", sig != 0 ? "signal received" : "duration reached");
-    summarise(node, thread, elapsed, summary_file);
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-mapper: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+    });
+    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    return 0;
+  });
 }

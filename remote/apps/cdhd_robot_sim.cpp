@@ -8,15 +8,9 @@
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
-#include <cdhd/common/signals.hpp>
-#include <cdhd/common/summary_file.hpp>
 #include <cdhd/common/version.hpp>
+#include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
-#include <chrono>
-#include <cmath>
-#include <exception>
-#include <fstream>
-#include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -27,20 +21,12 @@ namespace common = cdhd::common;
 namespace msg = cdhd::common::msg;
 namespace remote = cdhd::remote;
 
-double us(std::int64_t ns) {
-  return 1e-3 * static_cast<double>(ns);
-}
+using remote::ns_to_us;
+using remote::percentiles_us;
 
-template <typename Histogram>
-nlohmann::json percentiles_us(const Histogram& h) {
-  return {{"p50", us(h.percentile(0.5))},
-          {"p99", us(h.percentile(0.99))},
-          {"max", us(h.max())},
-          {"count", h.count()}};
-}
-
-void summarise(const remote::RobotNode& node, const common::LoopThread& thread, double elapsed_s,
-               const std::string& path) {
+/// Logs the final lines; returns the summary (--summary-file).
+nlohmann::json summarise(const remote::RobotNode& node, const common::LoopThread& thread,
+                         double elapsed_s) {
   const common::LoopThreadStats& t = thread.stats();
   const remote::RobotNodeStats s = node.stats();
   const common::ReaderStats r = node.command_reader_stats();
@@ -81,18 +67,14 @@ void summarise(const remote::RobotNode& node, const common::LoopThread& thread, 
       "cdhd-robot-sim: servo_cp applied {}, lost {}, rejected {}, foreign {}, silences {}; "
       "contact cycles {}, grasp cycles {}; servo_cp age p50 {:.1f} us p99 {:.1f} us",
       s.commands, r.lost, s.rejected, s.foreign, s.command_losses, s.contact_cycles, s.grasp_cycles,
-      us(node.command_age().percentile(0.5)), us(node.command_age().percentile(0.99)));
-  if (!path.empty()) {
-    if (!common::write_summary_file(path, js)) {
-      spdlog::error("cdhd-robot-sim: cannot write the summary to {}", path);
-    }
-  }
+      ns_to_us(node.command_age().percentile(0.5)), ns_to_us(node.command_age().percentile(0.99)));
+  return js;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = common::block_termination_signals();
+  remote::NodeApp node_app("cdhd-robot-sim");
 
   CLI::App app{
       "cdhd-robot-sim: simulated surgical robot (tool, jaw, tissue contact, graspable object) "
@@ -103,8 +85,6 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::optional<std::string> robot;
   bool light_qos = false;
-  double duration_s = 0.0;
-  std::string summary_file;
   app.add_option("--config", config_path,
                  "robot YAML (shipped defaults: deploy/remote/robot_sim.yaml; without it the "
                  "built-in defaults)")
@@ -114,13 +94,11 @@ int main(int argc, char** argv) {
   app.add_flag("--light-qos", light_qos,
                "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
                "every peer must use them)");
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(common::finite_in(0.0, 1e9));
-  app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
+  node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
 
-  try {
+  return node_app.run([&] {
     remote::RobotNodeConfig cfg = config_path.empty() ? remote::RobotNodeConfig{}
                                                       : remote::RobotNodeConfig::load(config_path);
     if (robot) cfg.robot = *robot;
@@ -136,36 +114,16 @@ int main(int argc, char** argv) {
         cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, participant.domain_id(), dds.profile,
         cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
         cfg.sim.grasp_object.enabled ? "on" : "off");
-    const auto start = std::chrono::steady_clock::now();
-    thread.start();
-    if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime());
-        !refused.empty()) {
-      spdlog::warn("cdhd-robot-sim: loop thread: {}", refused);
-    }
-    int sig = 0;
     msg::NodeState last_state = msg::NodeState::kStarting;
-    while (sig == 0) {
-      sig = common::wait_termination_signal(signals, std::chrono::milliseconds(100));
+    node_app.run_loop(thread, cfg.realtime, [&] {
       const remote::RobotNodeStats s = node.stats();
       if (s.state != last_state) {
         spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
                      s.commands);
         last_state = s.state;
       }
-      if (duration_s > 0.0 &&
-          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
-        break;
-      }
-    }
-    thread.request_stop();
-    thread.join();
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    spdlog::info("cdhd-robot-sim: {}", sig != 0 ? "signal received" : "duration reached");
-    summarise(node, thread, elapsed, summary_file);
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-robot-sim: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+    });
+    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    return 0;
+  });
 }

@@ -7,15 +7,12 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
-#include <cdhd/common/signals.hpp>
-#include <cdhd/common/summary_file.hpp>
 #include <cdhd/common/version.hpp>
 #include <cdhd/device/geometry.hpp>
+#include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/virtual_env.hpp>
 #include <chrono>
-#include <exception>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -66,7 +63,7 @@ nlohmann::json summary_json(const cdhd::remote::VirtualEnvStats& s,
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = cdhd::common::block_termination_signals();
+  cdhd::remote::NodeApp node_app("cdhd-virtual-env");
 
   CLI::App app{
       "cdhd-virtual-env: virtual-environment renderer (proxy contacts of the handle and both "
@@ -77,8 +74,6 @@ int main(int argc, char** argv) {
   cdhd::remote::VirtualEnvConfig config;
   std::string scene_path;
   std::string geometry = "default.yaml";
-  std::string summary_file;
-  double duration_s = 0.0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
   bool print_keys = false;
   app.add_option("--scene", scene_path,
@@ -119,9 +114,7 @@ int main(int argc, char** argv) {
   app.add_option("--cpu", config.realtime.cpu, "pin the loop thread to this CPU (-1: no pinning)")
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(kNonNegative);
-  app.add_option("--summary-file", summary_file, "write the final summary as JSON here");
+  node_app.add_run_options(app, kNonNegative);
   app.add_flag("--scene-keys", print_keys, "print the scene file keys (Markdown) and exit");
   CLI11_PARSE(app, argc, argv);
   config.hold =
@@ -132,7 +125,7 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  try {
+  return node_app.run([&] {
     config.validate();
     if (scene_path.empty()) scene_path = cdhd::remote::default_scene_path();
     cdhd::remote::Scene scene = cdhd::remote::load_scene(scene_path);
@@ -143,20 +136,15 @@ int main(int argc, char** argv) {
         cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name));
     cdhd::remote::VirtualEnvNode node(participant, config, std::move(scene), g);
     node.start();
-    const std::string rt = cdhd::common::describe_refusals(config.realtime, node.loop().realtime());
-    if (!rt.empty()) spdlog::warn("cdhd-virtual-env: {}", rt);
+    node_app.warn_refusals(config.realtime, node.loop().realtime(), "");
     spdlog::info(
         "cdhd-virtual-env: '{}' rendering {}/measured_cp -> {}/servo_cf (source {}), "
         "{}/contacts, {}/status at {} Hz on domain {} ({})",
         config.name, config.device, config.device, config.source_id, config.name, config.name,
         config.rate_hz, participant.domain_id(), dds.profile);
 
-    const auto start = std::chrono::steady_clock::now();
     auto state = cdhd::common::msg::NodeState::kStarting;
-    int sig = 0;
-    while (true) {
-      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(100));
-      if (sig != 0) break;
+    node_app.wait([&] {
       const cdhd::remote::VirtualEnvStats s = node.stats();
       if (s.state != state) {
         if (s.state == cdhd::common::msg::NodeState::kHolding) {
@@ -170,30 +158,19 @@ int main(int argc, char** argv) {
         }
         state = s.state;
       }
-      if (duration_s > 0.0 &&
-          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
-        break;
-      }
-    }
+    });
     node.stop();
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    node_app.stop_clock();
     const cdhd::remote::VirtualEnvStats s = node.stats();
     spdlog::info(
         "cdhd-virtual-env: {}; {} cycles, {} poses rendered ({} rejected, {} foreign), {} "
         "commands, {} contacts ({} cycles in contact, {} grasping), max force {:.2f} N, max "
         "grasp moment {:.3f} N*m, {} master silences, {} overruns",
-        sig != 0 ? "signal received" : "duration reached", s.cycles, s.poses, s.rejected,
-        s.foreign_poses, s.commands, s.contact_onsets, s.contact_cycles, s.grasp_cycles,
-        s.max_force, s.max_grasp_moment, s.silences, s.overruns);
-    if (!summary_file.empty()) {
-      if (!cdhd::common::write_summary_file(
-              summary_file, summary_json(s, node, seconds, sig != 0 ? "signal" : "duration")))
-        throw std::runtime_error("cannot write the summary file '" + summary_file + "'");
-    }
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-virtual-env: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+        node_app.ending_text(), s.cycles, s.poses, s.rejected, s.foreign_poses, s.commands,
+        s.contact_onsets, s.contact_cycles, s.grasp_cycles, s.max_force, s.max_grasp_moment,
+        s.silences, s.overruns);
+    node_app.write_summary(summary_json(s, node, node_app.elapsed_s(), node_app.ending()),
+                           cdhd::remote::NodeApp::OnWriteError::kFail);
+    return 0;
+  });
 }

@@ -481,27 +481,15 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (std::size_t n = 0; n < nodes_.size(); ++n) {
       const NodeTrack& t = nodes_[n];
-      json j = {{"name", config_.nodes[n]}, {"seen", t.last.has_value()}, {"total", t.samples}};
+      // The NodeStatus as every tool prints it (msg_json), with the monitor's own keys.
+      json j = t.last ? json(common::msg_json::to_json(*t.last)) : json::object();
+      j["name"] = config_.nodes[n];
+      j["seen"] = t.last.has_value();
+      j["total"] = t.samples;
       if (t.last) {
-        const msg::NodeStatus& s = *t.last;
         const double age = ns_to_s(now_ns - t.rx_ns);
         j["age_s"] = age;
         j["fresh"] = age <= config_.node_stale_s;
-        j["node_id"] = s.node_id;
-        j["kind"] = msg::to_string(s.kind);
-        j["state"] = msg::to_string(s.state);
-        j["flags"] = node_flag_names(s.flags);
-        j["cycles"] = s.cycles;
-        j["overruns"] = s.overruns;
-        j["received"] = s.received;
-        j["lost"] = s.lost;
-        j["rejected"] = s.rejected;
-        j["deadline_missed"] = s.deadline_missed;
-        j["round_trip_p50_us"] = s.round_trip_p50_us;
-        j["round_trip_p99_us"] = s.round_trip_p99_us;
-        j["force"] = array_json(s.force);
-        j["grasp_moment"] = s.grasp_moment;
-        j["reason"] = std::string(s.reason_view());
       } else {
         j["fresh"] = false;
       }
@@ -602,20 +590,6 @@ json workspace_mesh_json(const device::VolumeResult& r) {
   j["rays_with_gap"] = r.rays_with_gap;
   j["rays_at_limit"] = r.rays_at_limit;
   return j;
-}
-
-std::vector<std::string> node_flag_names(std::uint32_t flags) {
-  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
-      {msg::kNodeFollowing, "following"}, {msg::kNodeClutched, "clutched"},
-      {msg::kNodeAligning, "aligning"},   {msg::kNodeInContact, "in_contact"},
-      {msg::kNodeGrasping, "grasping"},   {msg::kNodeMasterLost, "master_lost"},
-      {msg::kNodePeerLost, "peer_lost"},
-  };
-  std::vector<std::string> out;
-  for (const auto& [bit, name] : kNames) {
-    if ((flags & bit) != 0) out.emplace_back(name);
-  }
-  return out;
 }
 
 bool parse_command(const std::string& name, msg::OperatingCommandKind& out) noexcept {

@@ -108,7 +108,8 @@ TEST(MonitorNode, EveryTopicReachesTheFrameAndCommandsGoOut) {
   }
   EXPECT_EQ(frame["contacts"][0]["contacts"].size(), 1u);
   EXPECT_EQ(frame["nodes"][0]["state"], "ACTIVE");
-  EXPECT_EQ(frame["nodes"][0]["flags"], json::array({"following"}));
+  EXPECT_EQ(frame["nodes"][0]["flags"], msg::kNodeFollowing);
+  EXPECT_EQ(frame["nodes"][0]["flag_names"], json::array({"following"}));
   EXPECT_GE(node.pose_writers(), 1);
 
   ASSERT_GE(node.command_readers(), 1);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cdhd/common/msg_json.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/device/model.hpp>
 #include <cdhd/remote/monitor_state.hpp>
@@ -328,6 +329,9 @@ TEST(MonitorState, CommandsContactsAndNodes) {
   ns.kind = msg::NodeKind::kMapper;
   ns.state = msg::NodeState::kHolding;
   ns.flags = msg::kNodeClutched | msg::kNodeMasterLost;
+  ns.lost = 3;
+  ns.force = {0.5, -1.0, 2.0};
+  ns.grasp_moment = 0.25;
   ns.set_reason("master lost");
   s.add_node_status(1, ns, kStart);
   const json j = round_trip(s.frame(kStart + kMs));
@@ -344,8 +348,24 @@ TEST(MonitorState, CommandsContactsAndNodes) {
   EXPECT_EQ(n["name"], "psm1");
   EXPECT_EQ(n["kind"], "mapper");
   EXPECT_EQ(n["state"], "HOLDING");
-  EXPECT_EQ(n["flags"], json::array({"clutched", "master_lost"}));
+  EXPECT_EQ(n["flags"], msg::kNodeClutched | msg::kNodeMasterLost);
+  EXPECT_EQ(n["flag_names"], json::array({"clutched", "master_lost"}));
   EXPECT_EQ(n["reason"], "master lost");
+  EXPECT_EQ(n["lost"], 3);
+  EXPECT_EQ(n["force_n"], json::array({0.5, -1.0, 2.0}));
+  EXPECT_EQ(n["grasp_moment_nm"], 0.25);
+  // One NodeStatus JSON: every key `cdhd topic echo` prints (msg_json) with the same value,
+  // and no unit-less duplicate of it.
+  const json as_echoed = json(common::msg_json::to_json(ns));
+  for (const auto& [key, value] : as_echoed.items()) {
+    EXPECT_EQ(n[key], value) << key;
+  }
+  EXPECT_FALSE(n.contains("force"));
+  EXPECT_FALSE(n.contains("grasp_moment"));
+  // Every bit by name, in bit order; a bit without a name is not dropped.
+  EXPECT_EQ(json(common::msg_json::node_flag_names(msg::kNodePeerLost | msg::kNodeFollowing |
+                                                   (1u << 10))),
+            json::array({"following", "peer_lost", "bit10"}));
   EXPECT_TRUE(round_trip(s.frame(kStart + 2 * kMs))["commands_new"].empty());
   EXPECT_EQ(s.hello(kStart)["commands"].size(), 1u);
   // A contact set claiming more than kMaxContacts is rejected.

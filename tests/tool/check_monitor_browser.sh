@@ -6,6 +6,7 @@
 #   - live data: frames arrive, the pose and the tensions change, the 3D points are valid;
 #   - a command without the token is refused (HTTP 403, also from the page's buttons), one
 #     with the token goes through (pause -> PAUSED -> resume -> ENABLED);
+#   - a cdhd-robot-sim's NodeStatus renders as a row of the nodes table (WAITING);
 #   - the echo killed with SIGKILL shows as fading_out / lost;
 #   - the monitor killed: the page says the stream is lost; restarted: it reconnects.
 # Screenshots are kept in ARTEFACT_DIR (monitor.png, monitor_lost.png).
@@ -29,6 +30,7 @@ DOMAIN = os.environ.get('CDHD_MONITOR_DOMAIN', '79')
 TIMEOUT = float(os.environ.get('CDHD_MONITOR_TIMEOUT_S', '40'))
 PROFILE = 'cdhd.participant.loopback.udp'  # UDP only: a SIGKILL leaves no SHM behind
 DEVICE = f'mon{os.getpid()}'
+ROBOT = f'rob{os.getpid()}'  # a node of the nodes table (no servo_cp: it waits)
 TOKEN = 'browser-test-token'
 WORK = tempfile.mkdtemp(prefix='cdhd_monitor_browser_')
 T0 = time.time()
@@ -58,7 +60,7 @@ def start(name, args):
 def start_monitor():
     start('monitor', [f'{BUILD}/remote/cdhd-monitor', '--profile', PROFILE, '--domain', DOMAIN,
                       '--device', DEVICE, '--port', str(PORT), '--token', TOKEN,
-                      '--workspace', '6', '--duration', '120'])
+                      '--workspace', '6', '--node', ROBOT, '--duration', '120'])
 
 
 def stop(name, sig=signal.SIGTERM):
@@ -214,6 +216,8 @@ try:
                      '--device-name', DEVICE, '--stream-qos', 'light'])
     start('echo', [f'{BUILD}/remote/cdhd-echo', '--profile', PROFILE, '--domain', DOMAIN,
                    '--device', DEVICE, '--stiffness', '50', '--max-force', '5', '--light-qos'])
+    start('robot', [f'{BUILD}/remote/cdhd-robot-sim', '--profile', PROFILE, '--domain', DOMAIN,
+                    '--robot', ROBOT, '--light-qos', '--duration', '120'])
     start_monitor()
 
     def live():
@@ -256,6 +260,14 @@ try:
         fail('the page has no valid device points')
     if b.get('source1Mode') != 'active':
         fail(f"source 1 not active on the page: {b.get('source1Mode')}")
+    # The robot's NodeStatus (msg_json keys) as a row of the nodes table: the page sets the
+    # node's data attributes after rendering the table, so a key it cannot read fails here.
+    eventually(f'the node {ROBOT} WAITING on the page',
+               lambda: browser.status().get(f'node{ROBOT}State') == 'WAITING')
+    row = browser.eval("document.getElementById('nodes').tBodies[0].textContent") or ''
+    if ROBOT not in row or 'WAITING' not in row:
+        fail(f'the nodes table does not show {ROBOT} WAITING: {row!r}')
+    log(f'node {ROBOT}: WAITING in the nodes table, flags {browser.status().get(f"node{ROBOT}Flags")!r}')
     eventually('the workspace surface loaded',
                lambda: browser.status().get('workspace') in ('ready', 'shown'))
     time.sleep(1.0)
@@ -309,7 +321,7 @@ try:
 finally:
     if browser:
         browser.close()
-    for name in ('echo', 'monitor', 'master'):
+    for name in ('echo', 'robot', 'monitor', 'master'):
         stop(name)
     shutil.rmtree(WORK, ignore_errors=True)
 PY

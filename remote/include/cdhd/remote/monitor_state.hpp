@@ -170,9 +170,6 @@ class MonitorState {
 /// the boundary points (m) and the outward triangles, or "empty" when the centre is outside.
 nlohmann::json workspace_mesh_json(const device::VolumeResult& r);
 
-/// Names of the NodeStatus::flags bits set in `flags` ("following", "clutched", ...).
-std::vector<std::string> node_flag_names(std::uint32_t flags);
-
 /// Parses a command name of the page ("enable", "disable", "pause", "resume", "clear_fault",
 /// "home"); false when unknown.
 bool parse_command(const std::string& name, common::msg::OperatingCommandKind& out) noexcept;

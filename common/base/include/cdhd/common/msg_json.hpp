@@ -6,8 +6,10 @@
 #include <array>
 #include <cdhd/common/messages.hpp>
 #include <cstddef>
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 
 namespace cdhd::common::msg_json {
 
@@ -189,6 +191,30 @@ inline Json to_json(const msg::OperatingStateCommand& c) {
   return j;
 }
 
+/// Names of the NodeStatus::flags bits set in `flags` ("following", "clutched", ...), in bit
+/// order; a bit without a name as "bit<N>".
+inline Json node_flag_names(std::uint32_t flags) {
+  static constexpr std::pair<std::uint32_t, const char*> kNames[] = {
+      {msg::kNodeFollowing, "following"}, {msg::kNodeClutched, "clutched"},
+      {msg::kNodeAligning, "aligning"},   {msg::kNodeInContact, "in_contact"},
+      {msg::kNodeGrasping, "grasping"},   {msg::kNodeMasterLost, "master_lost"},
+      {msg::kNodePeerLost, "peer_lost"},
+  };
+  Json names = Json::array();
+  for (std::uint32_t bit = 0; bit < 32; ++bit) {
+    const std::uint32_t mask = std::uint32_t{1} << bit;
+    if ((flags & mask) == 0) continue;
+    const char* name = nullptr;
+    for (const auto& [b, n] : kNames) {
+      if (b == mask) name = n;
+    }
+    names.push_back(name != nullptr ? std::string(name) : "bit" + std::to_string(bit));
+  }
+  return names;
+}
+
+/// NodeStatus: `flags` the raw bits, `flag_names` the same bits by name. The monitor's
+/// stream serves this object for each node (docs/monitor.md).
 inline Json to_json(const msg::NodeStatus& s) {
   Json j;
   header(j, s.header);
@@ -196,6 +222,7 @@ inline Json to_json(const msg::NodeStatus& s) {
   j["kind"] = msg::to_string(s.kind);
   j["state"] = msg::to_string(s.state);
   j["flags"] = s.flags;
+  j["flag_names"] = node_flag_names(s.flags);
   j["cycles"] = s.cycles;
   j["overruns"] = s.overruns;
   j["received"] = s.received;

@@ -1,0 +1,162 @@
+#pragma once
+// The skeleton the remote nodes' mains share (cdhd-mapper, cdhd-robot-sim, cdhd-virtual-env):
+// the termination signals blocked before any thread exists, --duration and --summary-file,
+// the loop thread started and its refused real-time settings named, the run until SIGINT /
+// SIGTERM or the duration, the summary file (common/summary_file.hpp) and the error exit.
+// Each main keeps its own options, its own state-change lines and its own summary keys.
+// Header-only over CLI11 (the includer links CLI11 and nlohmann_json).
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/loop_thread.hpp>
+#include <cdhd/common/realtime.hpp>
+#include <cdhd/common/signals.hpp>
+#include <cdhd/common/summary_file.hpp>
+#include <chrono>
+#include <cstdint>
+#include <exception>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <utility>
+
+namespace cdhd::remote {
+
+/// A duration of a histogram (ns) in µs.
+inline double ns_to_us(std::int64_t ns) {
+  return 1e-3 * static_cast<double>(ns);
+}
+
+/// A latency histogram (ns) as the nodes' summaries carry it: {p50, p99, max} in µs, count.
+template <typename Histogram>
+nlohmann::json percentiles_us(const Histogram& h) {
+  return {{"p50", ns_to_us(h.percentile(0.5))},
+          {"p99", ns_to_us(h.percentile(0.99))},
+          {"max", ns_to_us(h.max())},
+          {"count", h.count()}};
+}
+
+class NodeApp {
+ public:
+  /// What a summary file that cannot be written does: an error line and exit 0 (kLog), or
+  /// an exception, hence "<name>: error: ..." and exit 1 (kFail).
+  enum class OnWriteError { kLog, kFail };
+
+  /// Blocks SIGINT / SIGTERM for every thread created afterwards: construct it first in
+  /// main, before any thread (DDS participant, loop thread) exists.
+  explicit NodeApp(std::string name)
+      : name_(std::move(name)), signals_(common::block_termination_signals()) {}
+
+  [[nodiscard]] const std::string& name() const noexcept { return name_; }
+  [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
+  [[nodiscard]] const std::string& summary_file() const noexcept { return summary_file_; }
+
+  /// --duration (s; 0: until a signal) and --summary-file.
+  void add_run_options(CLI::App& app,
+                       const CLI::Validator& duration_check = common::finite_in(0.0, 1e9)) {
+    app.add_option("--duration", duration_s_, "stop after this many seconds (0: until a signal)")
+        ->check(duration_check);
+    app.add_option("--summary-file", summary_file_, "write the final summary as JSON here");
+  }
+
+  /// Warns "<name>: <what><refusals>" when the loop thread did not get the real-time
+  /// settings it asked for.
+  void warn_refusals(const common::RealtimeOptions& asked, const common::RealtimeReport& got,
+                     std::string_view what) const {
+    if (const std::string refused = common::describe_refusals(asked, got); !refused.empty()) {
+      spdlog::warn("{}: {}{}", name_, what, refused);
+    }
+  }
+
+  /// Runs until SIGINT / SIGTERM or --duration, in 100 ms steps, calling `step()` after each
+  /// (the node's state-change lines). The clock starts here unless start_clock() started it.
+  template <typename Step>
+  void wait(Step&& step) {
+    if (!started_) start_clock();
+    while (signal_ == 0) {
+      signal_ = common::wait_termination_signal(signals_, std::chrono::milliseconds(100));
+      step();
+      if (duration_s_ > 0.0 &&
+          std::chrono::steady_clock::now() - start_ >= std::chrono::duration<double>(duration_s_)) {
+        break;
+      }
+    }
+    stop_clock();
+  }
+
+  /// The loop thread's whole life: the clock started, `thread` started, its refusals named
+  /// ("<name>: loop thread: ..."), wait(step), the thread stopped and joined, then
+  /// "<name>: signal received" or "<name>: duration reached".
+  template <typename Step>
+  void run_loop(common::LoopThread& thread, const common::RealtimeOptions& asked, Step&& step) {
+    start_clock();
+    thread.start();
+    warn_refusals(asked, thread.realtime(), "loop thread: ");
+    wait(std::forward<Step>(step));
+    thread.request_stop();
+    thread.join();
+    stop_clock();
+    spdlog::info("{}: {}", name_, ending_text());
+  }
+
+  void start_clock() noexcept {
+    start_ = std::chrono::steady_clock::now();
+    started_ = true;
+  }
+
+  /// Ends the run's time (wait() does; call it again after stopping the node to count that).
+  void stop_clock() noexcept {
+    elapsed_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+  /// Seconds from the clock's start to the last stop_clock().
+  [[nodiscard]] double elapsed_s() const noexcept { return elapsed_s_; }
+  /// The signal that ended the run, 0 when the duration did.
+  [[nodiscard]] int signal() const noexcept { return signal_; }
+  /// "signal received" or "duration reached".
+  [[nodiscard]] const char* ending_text() const noexcept {
+    return signal_ != 0 ? "signal received" : "duration reached";
+  }
+  /// "signal" or "duration" (the summaries' `ending`).
+  [[nodiscard]] const char* ending() const noexcept { return signal_ != 0 ? "signal" : "duration"; }
+
+  /// Writes `summary` to --summary-file when one was given (the version added). A file that
+  /// cannot be written: kLog logs "<name>: cannot write the summary to <path>" and returns
+  /// false; kFail throws.
+  template <class JsonT>
+  bool write_summary(const JsonT& summary, OnWriteError on_error = OnWriteError::kLog) const {
+    if (summary_file_.empty() || common::write_summary_file(summary_file_, summary)) return true;
+    if (on_error == OnWriteError::kFail) {
+      throw std::runtime_error("cannot write the summary file '" + summary_file_ + "'");
+    }
+    spdlog::error("{}: cannot write the summary to {}", name_, summary_file_);
+    return false;
+  }
+
+  /// main's body after the parse: its exit code; an exception is "<name>: error: <what>" on
+  /// stderr and exit code 1.
+  template <typename Body>
+  int run(Body&& body) const {
+    try {
+      return std::forward<Body>(body)();
+    } catch (const std::exception& e) {
+      std::cerr << name_ << ": error: " << e.what() << "\n";
+      return 1;
+    }
+  }
+
+ private:
+  std::string name_;
+  sigset_t signals_;
+  double duration_s_ = 0.0;
+  std::string summary_file_;
+  std::chrono::steady_clock::time_point start_{};
+  bool started_ = false;
+  int signal_ = 0;
+  double elapsed_s_ = 0.0;
+};
+
+}  // namespace cdhd::remote
