@@ -5,9 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
-#include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
-#include <cdhd/common/version.hpp>
 #include <cdhd/remote/mapper_node.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <nlohmann/json.hpp>
@@ -114,34 +112,26 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-mapper: maps the master's pose onto the slave robot's servo_cp and the robot's "
       "measured wrench back onto the master's servo_cf"};
-  cdhd::common::add_version_flag(app, "cdhd-mapper");
   common::DdsCli dds;
-  common::add_dds_options(app, dds);
+  node_app.add_standard_options(app, dds);
   std::string config_path;
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
   bool light_qos = false;
-  app.add_option("--config", config_path,
-                 "mapper YAML (shipped defaults: deploy/remote/mapper.yaml; without it the "
-                 "built-in defaults)")
-      ->check(CLI::ExistingFile);
+  remote::NodeApp::add_config_option(app, config_path, "mapper", "mapper.yaml");
   app.add_option("--device", device, "master device name (overrides the config's device)");
   app.add_option("--robot", robot, "robot name (overrides the config's robot)");
   app.add_option("--name", name, "node name, <name>/status (overrides the config's name)");
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
       ->check(CLI::Range(1u, 4294967295u));
-  app.add_flag("--light-qos", light_qos,
-               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
-               "every peer must use them)");
+  remote::NodeApp::add_light_qos_flag(app, light_qos);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
 
   return node_app.run([&] {
-    remote::MapperNodeConfig cfg = config_path.empty()
-                                       ? remote::MapperNodeConfig{}
-                                       : remote::MapperNodeConfig::load(config_path);
+    auto cfg = remote::NodeApp::load_config<remote::MapperNodeConfig>(config_path);
     if (device) cfg.device = *device;
     if (robot) cfg.robot = *robot;
     if (name) cfg.name = *name;

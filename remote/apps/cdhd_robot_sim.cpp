@@ -6,9 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
-#include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
-#include <cdhd/common/version.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
 #include <nlohmann/json.hpp>
@@ -79,28 +77,21 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-robot-sim: simulated surgical robot (tool, jaw, tissue contact, graspable object) "
       "following <robot>/servo_cp"};
-  cdhd::common::add_version_flag(app, "cdhd-robot-sim");
   common::DdsCli dds;
-  common::add_dds_options(app, dds);
+  node_app.add_standard_options(app, dds);
   std::string config_path;
   std::optional<std::string> robot;
   bool light_qos = false;
-  app.add_option("--config", config_path,
-                 "robot YAML (shipped defaults: deploy/remote/robot_sim.yaml; without it the "
-                 "built-in defaults)")
-      ->check(CLI::ExistingFile);
+  remote::NodeApp::add_config_option(app, config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
-  app.add_flag("--light-qos", light_qos,
-               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
-               "every peer must use them)");
+  remote::NodeApp::add_light_qos_flag(app, light_qos);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
 
   return node_app.run([&] {
-    remote::RobotNodeConfig cfg = config_path.empty() ? remote::RobotNodeConfig{}
-                                                      : remote::RobotNodeConfig::load(config_path);
+    auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
     if (light_qos) cfg.light_qos = true;
     cfg.validate();

@@ -6,8 +6,6 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
-#include <cdhd/common/dds_cli.hpp>
-#include <cdhd/common/version.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/virtual_env.hpp>
@@ -68,9 +66,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "cdhd-virtual-env: virtual-environment renderer (proxy contacts of the handle and both "
       "fingertips against a scene; servo_cf, contacts and status)"};
-  cdhd::common::add_version_flag(app, "cdhd-virtual-env");
   cdhd::common::DdsCli dds;
-  cdhd::common::add_dds_options(app, dds);
+  node_app.add_standard_options(app, dds);
   cdhd::remote::VirtualEnvConfig config;
   std::string scene_path;
   std::string geometry = "default.yaml";

@@ -9,10 +9,12 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/realtime.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/common/summary_file.hpp>
+#include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdint>
 #include <exception>
@@ -53,6 +55,34 @@ class NodeApp {
   [[nodiscard]] const std::string& name() const noexcept { return name_; }
   [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
   [[nodiscard]] const std::string& summary_file() const noexcept { return summary_file_; }
+
+  /// --version and the shared DDS options (--profiles-file, --profile, --domain, ...).
+  void add_standard_options(CLI::App& app, common::DdsCli& dds) const {
+    common::add_version_flag(app, name_);
+    common::add_dds_options(app, dds);
+  }
+
+  /// --config FILE: "<what> YAML (shipped defaults: deploy/remote/<shipped>; ...)".
+  static void add_config_option(CLI::App& app, std::string& path, std::string_view what,
+                                std::string_view shipped) {
+    app.add_option("--config", path,
+                   std::string(what) + " YAML (shipped defaults: deploy/remote/" +
+                       std::string(shipped) + "; without it the built-in defaults)")
+        ->check(CLI::ExistingFile);
+  }
+
+  /// --light-qos: the cdhd.stream.light profiles on every 1 kHz stream.
+  static void add_light_qos_flag(CLI::App& app, bool& light_qos) {
+    app.add_flag("--light-qos", light_qos,
+                 "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
+                 "every peer must use them)");
+  }
+
+  /// The node's config from `path` (Config::load), or the built-in defaults without one.
+  template <class Config>
+  static Config load_config(const std::string& path) {
+    return path.empty() ? Config{} : Config::load(path);
+  }
 
   /// --duration (s; 0: until a signal) and --summary-file.
   void add_run_options(CLI::App& app,
