@@ -18,7 +18,8 @@
   Data-sharing (Fast DDS's zero-copy delivery on one host) is OFF in every topic profile: it
   is shared memory too, with the same boost interprocess mutexes, and it aborted a process
   with a frozen peer even on the UDP-only participants (docs/dds.md, "Transports").
-  Every participant profile has the same discovery timing (docs/dds.md, "Discovery timing").
+  Every participant profile has the same discovery timing (docs/dds.md, "Discovery timing"):
+  participant lease 10 s, announcements every 100 ms.
   Topic classes (writer and reader pairs; offered deadline/lease <= requested):
     cdhd.stream.*    1 kHz streams: best effort, keep last 1, deadline 2 ms,
                      liveliness MANUAL_BY_TOPIC lease 100 ms (each write asserts it)
@@ -64,8 +65,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>
@@ -88,8 +91,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>
@@ -112,8 +117,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>
@@ -139,8 +146,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>
@@ -169,8 +178,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>
@@ -194,8 +205,10 @@
         <builtin>
           <discovery_config>
             <!-- See "Discovery timing" in docs/dds.md: a restarted peer is matched within
-                 ~100 ms, a killed one is dropped after the lease. -->
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+                 ~100 ms, a killed one is dropped after the lease. The lease outlasts a 5 s
+                 freeze (SIGSTOP, debugger, swap): Fast DDS 2.9.1 does not always re-match a
+                 peer that was dropped for lease expiry while it kept us (docs/dds.md). -->
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>

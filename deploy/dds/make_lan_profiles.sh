@@ -48,7 +48,7 @@ if [ -n "$server" ]; then
     { echo "make_lan_profiles.sh: --server A.B.C.D:PORT" >&2; exit 2; }
 fi
 
-timing='            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+timing='            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>

@@ -335,7 +335,7 @@ XML
   discovery=$(cat <<XML
         <builtin>
           <discovery_config>
-            <leaseDuration><sec>2</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseDuration><sec>10</sec><nanosec>0</nanosec></leaseDuration>
             <leaseAnnouncement><sec>0</sec><nanosec>100000000</nanosec></leaseAnnouncement>
             <initialAnnouncements>
               <count>10</count>

@@ -4,12 +4,14 @@
 # exits 0 at the end), and no resumption at full force: the master fades a source in again
 # after it was silent beyond hold_s, and after its own stall (a gap of more than
 # loop.stall_periods) it fades every source out and in again. The session repeats every 21 s.
+# The 5 s freezes stay within the participants' 10 s lease (deploy/dds/cdhd_profiles.xml): no
+# peer drops the frozen participant, so nothing has to be re-discovered (docs/system.md).
 duration_s: 72
 envelopes: []
 faults:
   - {node: env,    action: stop, at_s: 5.0,  down_s: 1.0}   # pressing the tray (first press)
   - {node: env,    action: stop, at_s: 8.0,  down_s: 0.1}
-  - {node: env,    action: stop, at_s: 9.0,  down_s: 5.0}   # beyond the 2 s lease: rediscovered
+  - {node: env,    action: stop, at_s: 9.0,  down_s: 5.0}
   - {node: robot,  action: stop, at_s: 16.0, down_s: 0.1}   # second press
   - {node: robot,  action: stop, at_s: 17.0, down_s: 1.0}
   - {node: robot,  action: stop, at_s: 19.0, down_s: 5.0}
@@ -20,8 +22,7 @@ faults:
   - {node: echo,   action: stop, at_s: 38.5, down_s: 1.0}   # second press
   - {node: master, action: stop, at_s: 47.0, down_s: 0.1}   # third first press: in contact
   - {node: master, action: stop, at_s: 49.0, down_s: 5.0}
-                                                            # lease cdhd-launch may not hear the
-                                                            # mapper's status again (Fast DDS)
+  - {node: mapper, action: stop, at_s: 57.0, down_s: 5.0}   # 3 s after the master's 5 s
   - {node: master, action: stop, at_s: 68.0, down_s: 1.0}   # fourth first press
 budgets:
   # This loaded 2-core VM's RT throttling (dmesg "sched: RT throttling activated": the

@@ -57,9 +57,12 @@ TEST(DdsTransportProfiles, EveryParticipantRediscoversARestartedPeerFast) {
     const auto& d = p.native().get_qos().wire_protocol().builtin.discovery_config;
     // A restarted peer waits for our next announcement (docs/dds.md): at most 100 ms.
     EXPECT_LE(ns(d.leaseDuration_announcementperiod), 100000000) << profile;
-    // A frozen peer (1.5 s) is kept; a killed one is forgotten within 2 s.
-    EXPECT_GT(ns(d.leaseDuration), 1500000000) << profile;
-    EXPECT_LE(ns(d.leaseDuration), 2000000000) << profile;
+    // A peer frozen for 5 s (the fault plans' longest SIGSTOP) is kept, never dropped for
+    // lease expiry: Fast DDS 2.9.1 does not always re-match a peer it dropped while that
+    // peer kept it (docs/dds.md, "A freeze beyond the lease"); a killed one is forgotten
+    // within 10 s.
+    EXPECT_GT(ns(d.leaseDuration), 7000000000) << profile;
+    EXPECT_LE(ns(d.leaseDuration), 10000000000) << profile;
     EXPECT_GE(d.initial_announcements.count, 10u) << profile;
     EXPECT_LE(ns(d.initial_announcements.period), 20000000) << profile;
   }

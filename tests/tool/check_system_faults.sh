@@ -20,10 +20,8 @@
 # SCHED_FIFO 80): with every process SCHED_FIFO on this 2-core VM the kernel's RT throttling
 # (95 % of a CPU) stalled the master's loop for ~100 ms now and then (docs/system.md).
 #
-#   mapper5 deploy/system/faults_freeze_mapper.yaml: the mapper frozen for 5 s (opt-in: the
-#          argument, or CDHD_LONG_TESTS=1 with `all`; a known defect, see that plan).
-#
-#   check_system_faults.sh BUILD_DIR SOURCE_DIR [kill|freeze|mapper5|all]
+#   check_system_faults.sh BUILD_DIR SOURCE_DIR [kill|freeze|all]
+# (tests/tool/loop_system_faults.sh runs one plan N times and counts the failures.)
 set -u
 BUILD=$1
 SRC=$2
@@ -47,7 +45,4 @@ run_plan() { # run_plan NAME PLAN
 
 [ "$WHICH" = kill ] || [ "$WHICH" = all ] && run_plan kill "$SRC/deploy/system/faults_kill.yaml"
 [ "$WHICH" = freeze ] || [ "$WHICH" = all ] && run_plan freeze "$SRC/deploy/system/faults_freeze.yaml"
-if [ "$WHICH" = mapper5 ] || { [ "$WHICH" = all ] && [ "${CDHD_LONG_TESTS:-0}" = 1 ]; }; then
-  run_plan mapper5 "$SRC/deploy/system/faults_freeze_mapper.yaml"
-fi
 exit $fail
