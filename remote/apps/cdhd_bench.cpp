@@ -155,7 +155,8 @@ struct Settings {
   double duration_s = 10.0;
   double warmup_s = 1.0;
   double drain_s = 0.5;
-  bool post = true;     // the bench's pacing thread posts to a publisher thread (as the master)
+  bool post = true;  // the bench's pacing thread posts to a publisher thread (as the master)
+  std::size_t handoff_depth = topics::kPoseHandoffDepth;  // post mode: as the master's
   bool light = true;    // cdhd.stream.light profiles (as deploy/system/system.yaml)
   std::string bin_dir;  // the nodes' executables
 };
@@ -173,6 +174,10 @@ struct PathRun {
   std::vector<std::atomic<std::uint64_t>> stamp;  // pose stamps (written before post)
   std::vector<std::atomic<std::int64_t>> rtt_ns;  // first end-to-end answer (-1: none)
   std::vector<std::atomic<std::int64_t>> hop_ns;  // mapper: first answer by pose_seq
+  // Stages of the first answer naming the pose (pose_seq): when the bench's publishing thread
+  // called DataWriter::write, and the far end's stamp on that answer (its writer's post or
+  // write). One host, one clock (CLOCK_REALTIME, as the stamps).
+  std::vector<std::atomic<std::uint64_t>> write_ns, answer_stamp;
   std::atomic<std::uint64_t> answers{0}, unmatched{0}, foreign{0}, posted_seq{0};
   common::WriterStats writer;
   common::ReaderStats reader;
@@ -180,7 +185,14 @@ struct PathRun {
   std::string error;
 
   PathRun(std::string n, std::size_t w, std::size_t t)
-      : name(std::move(n)), warmup(w), total(t), stamp(t + 2), rtt_ns(t + 2), hop_ns(t + 2) {
+      : name(std::move(n)),
+        warmup(w),
+        total(t),
+        stamp(t + 2),
+        rtt_ns(t + 2),
+        hop_ns(t + 2),
+        write_ns(t + 2),
+        answer_stamp(t + 2) {
     for (auto& r : rtt_ns) r.store(-1, std::memory_order_relaxed);
     for (auto& r : hop_ns) r.store(-1, std::memory_order_relaxed);
   }
@@ -279,6 +291,12 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
     common::Participant participant(common::participant_options(s.dds, "cdhd-bench"));
     common::WriterOptions wopt;
     wopt.publisher_thread = s.post;
+    wopt.handoff_depth = s.post ? s.handoff_depth : 0;
+    wopt.on_write = [&run](std::uint64_t seq) {
+      if (seq < run.write_ns.size()) {
+        run.write_ns[seq].store(common::wire_clock_ns(), std::memory_order_relaxed);
+      }
+    };
     common::Writer<cdhd::PoseGrasp> writer(
         participant, topics::topic_name(dev, topics::kMeasuredCp),
         s.light ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile, wopt);
@@ -289,7 +307,7 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
       const std::uint64_t posted = run.posted_seq.load(std::memory_order_acquire);
       auto first = [](std::atomic<std::int64_t>& slot, std::int64_t v) {
         std::int64_t none = -1;
-        (void)slot.compare_exchange_strong(none, v, std::memory_order_relaxed);
+        return slot.compare_exchange_strong(none, v, std::memory_order_relaxed);
       };
       // The pose this answer names (pose_seq, pose_stamp_ns): must be one of ours.
       const bool ours = f.pose_seq >= 1 && f.pose_seq <= posted &&
@@ -299,11 +317,10 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
         return;
       }
       const auto hop = static_cast<std::int64_t>(now - f.pose_stamp_ns);
-      if (!mapper) {
-        first(run.rtt_ns[f.pose_seq], hop);
-        return;
+      if (first(mapper ? run.hop_ns[f.pose_seq] : run.rtt_ns[f.pose_seq], hop)) {
+        run.answer_stamp[f.pose_seq].store(f.header.stamp_ns, std::memory_order_relaxed);
       }
-      first(run.hop_ns[f.pose_seq], hop);
+      if (!mapper) return;
       if (f.origin_stamp_ns == 0) return;  // the robot state behind it answers no known pose
       const std::uint64_t seq = run.seq_of_stamp(f.origin_stamp_ns);
       if (seq == 0) {
@@ -484,6 +501,22 @@ Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) 
   }
   close_window();
 
+  // Stages of the first answer naming each measured pose (the echo and env paths' whole
+  // latency; the mapper's first hop).
+  std::vector<double> st_handoff, st_out, st_back;
+  const bool mapper = run.name == "mapper";
+  for (std::size_t seq = run.warmup + 1; seq <= run.total; ++seq) {
+    const std::int64_t first = (mapper ? run.hop_ns : run.rtt_ns)[seq].load();
+    const auto stamp = static_cast<double>(run.stamp[seq].load());
+    const auto written = static_cast<double>(run.write_ns[seq].load());
+    const auto answered = static_cast<double>(run.answer_stamp[seq].load());
+    if (first < 0 || written == 0 || answered == 0) continue;
+    const double received_at = stamp + static_cast<double>(first);
+    st_handoff.push_back((written - stamp) / 1e3);
+    st_out.push_back((answered - written) / 1e3);
+    st_back.push_back((received_at - answered) / 1e3);
+  }
+
   const std::size_t sent = run.total - run.warmup;
   const std::size_t received = all.size();
   const common::SampleSummary lat = common::summarise_samples(std::move(all));
@@ -511,6 +544,20 @@ Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) 
          {"reader_seq_gaps", run.reader.lost},
          {"reader_deadline_missed", run.reader.deadline_missed},
          {"latency_us", summary_json(lat)},
+         {"stages_us",
+          Json{{"of", mapper ? "first hop (the mapper's answer naming the pose)"
+                             : "the whole latency (the answer naming the pose)"},
+               {"handoff", summary_json(common::summarise_samples(std::move(st_handoff)))},
+               {"out_and_far_end", summary_json(common::summarise_samples(std::move(st_out)))},
+               {"back", summary_json(common::summarise_samples(std::move(st_back)))},
+               {"note",
+                "handoff: pose stamped -> the bench's publishing thread calls "
+                "DataWriter::write (the post -> publisher thread wake-up; ~0 in write mode); "
+                "out_and_far_end: -> the far end stamps its answer (DDS hop out, the far "
+                "end's receive path and, for env and mapper, its wait for a loop cycle); "
+                "back: -> the bench receives it (the far end's hand-off to its publisher "
+                "thread, the DDS hop back, the bench's receive path)"}}},
+         {"floor_round_trips", mapper ? 2 : 1},
          {"per_second_weighted_us",
           Json{{"p50", weight > 0 ? w50 / weight : 0.0}, {"p99", weight > 0 ? w99 / weight : 0.0}}},
          {"csv", run.name + ".csv"},
@@ -590,6 +637,12 @@ int main(int argc, char** argv) {
                  "does); write: it calls DataWriter::write itself")
       ->check(CLI::IsMember({"write", "post"}))
       ->capture_default_str();
+  app.add_option("--handoff-depth", s.handoff_depth,
+                 "post mode: the hand-off queue to the publisher thread (default the master's "
+                 "measured_cp depth; 0: a newest-value slot, a pose posted while the previous "
+                 "one is still waiting replaces it)")
+      ->check(CLI::Range(0, 4096))
+      ->capture_default_str();
   app.add_option("--stream-qos", stream_qos,
                  "light: cdhd.stream.light profiles, as deploy/system/system.yaml (deadline in "
                  "the reader layer); spec: cdhd.stream profiles (DDS deadline, manual liveliness)")
@@ -660,6 +713,7 @@ int main(int argc, char** argv) {
                               {"domain", s.dds.domain.value_or(0)},
                               {"stream_qos", stream_qos},
                               {"mode", mode},
+                              {"handoff_depth", s.post ? s.handoff_depth : 0},
                               {"scheduling", sched},
                               {"pose_bytes", pose_bytes},
                               {"force_bytes", force_bytes},
@@ -703,6 +757,14 @@ int main(int argc, char** argv) {
               j["dropped_before_sending"]["count"].get<std::uint64_t>()),
           l["p50"].get<double>(), l["p99"].get<double>(), l["p99_9"].get<double>(),
           l["max"].get<double>());
+      const auto& st = j["stages_us"];
+      std::printf(
+          "%-7s %s p50 / p99: hand-off %.1f / %.1f  out + far end %.1f / %.1f  back %.1f / %.1f "
+          "us\n",
+          "", p == "mapper" ? "first-hop stages" : "stages", st["handoff"]["p50"].get<double>(),
+          st["handoff"]["p99"].get<double>(), st["out_and_far_end"]["p50"].get<double>(),
+          st["out_and_far_end"]["p99"].get<double>(), st["back"]["p50"].get<double>(),
+          st["back"]["p99"].get<double>());
       std::fflush(stdout);
       if (j["received"].get<std::size_t>() == 0) all_received = false;
       jpaths.push_back(std::move(j));
@@ -736,19 +798,27 @@ int main(int argc, char** argv) {
                     f.p50, f.p99, f.intervals);
         for (auto& j : jpaths) {
           if (j.contains("error")) continue;
-          // Like for like: per-second percentiles on both sides (ddsperf only gives those).
-          const double r50 = j["per_second_weighted_us"]["p50"].get<double>() / f.p50;
-          const double r99 = j["per_second_weighted_us"]["p99"].get<double>() / f.p99;
+          // Like for like: per-second percentiles on both sides (ddsperf only gives those),
+          // and the floor of as many ddsperf round trips as the path has (echo, env: 1 =
+          // 2 DDS hops; mapper: 2 = its 4 hops). The goals are on the path's floor.
+          const double p50 = j["per_second_weighted_us"]["p50"].get<double>();
+          const double p99 = j["per_second_weighted_us"]["p99"].get<double>();
+          const double trips = j["floor_round_trips"].get<double>();
+          const double r50 = p50 / (trips * f.p50), r99 = p99 / (trips * f.p99);
           const bool m50 = r50 <= kGoalP50Ratio, m99 = r99 <= kGoalP99Ratio;
           goals_met = goals_met && m50 && m99;
-          j["ratio_to_ddsperf"] = Json{{"p50", r50}, {"p99", r99}};
+          j["ratio_to_ddsperf"] = Json{{"p50", p50 / f.p50}, {"p99", p99 / f.p99}};
+          j["path_floor_us"] = Json{{"p50", trips * f.p50}, {"p99", trips * f.p99}};
+          j["ratio_to_path_floor"] = Json{{"p50", r50}, {"p99", r99}};
           j["goals"] = Json{{"p50_ratio", Json{{"max", kGoalP50Ratio}, {"met", m50}}},
-                            {"p99_ratio", Json{{"max", kGoalP99Ratio}, {"met", m99}}}};
+                            {"p99_ratio", Json{{"max", kGoalP99Ratio}, {"met", m99}}},
+                            {"against", "ratio_to_path_floor"}};
           std::printf(
-              "%-7s / ddsperf: p50 %.2fx (goal <= %.1fx: %s)  p99 %.2fx (goal <= %.1fx: "
-              "%s)\n",
-              j["name"].get<std::string>().c_str(), r50, kGoalP50Ratio, m50 ? "met" : "MISSED", r99,
-              kGoalP99Ratio, m99 ? "met" : "MISSED");
+              "%-7s / %.0f ddsperf round trip%s: p50 %.2fx (goal <= %.1fx: %s)  p99 %.2fx (goal "
+              "<= %.1fx: %s)  [/ 1 round trip: p50 %.2fx p99 %.2fx]\n",
+              j["name"].get<std::string>().c_str(), trips, trips > 1 ? "s" : "", r50, kGoalP50Ratio,
+              m50 ? "met" : "MISSED", r99, kGoalP99Ratio, m99 ? "met" : "MISSED", p50 / f.p50,
+              p99 / f.p99);
         }
       }
     }

@@ -47,6 +47,10 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
            {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<name>/status rate"});
   s.boolean("light_qos", &c.light_qos,
             {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
+  s.boolean("wake_on_pose", &c.wake_on_pose,
+            {.optional = true,
+             .doc = "a new master pose starts a cycle at once (answered without waiting for "
+                    "the next tick; cycles between rate_hz and 2 x rate_hz); false: fixed rate"});
   s.section("realtime",
             [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "loop thread real-time settings"});
@@ -97,9 +101,15 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
   status_writer_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
       participant, topics::topic_name(config_.name, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
+  common::ReaderOptions<cdhd::PoseGrasp> master_options = p.reader_options<cdhd::PoseGrasp>();
+  // A new master pose (stored for the loop) wakes the cycle: the robot is commanded and the
+  // pose answered at once, not at the next tick (loop_thread.hpp).
+  if (config_.wake_on_pose) {
+    master_options.on_sample = [this](const msg::PoseGrasp&, std::size_t) { wake_.notify(); };
+  }
   master_reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
       participant, topics::topic_name(config_.device, topics::kMeasuredCp), p.reader,
-      p.reader_options<cdhd::PoseGrasp>());
+      std::move(master_options));
   robot_pose_reader_ = std::make_unique<common::Reader<cdhd::RobotPose>>(
       participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.reader,
       p.reader_options<cdhd::RobotPose>());

@@ -177,7 +177,7 @@ VirtualEnvTask::VirtualEnvTask(const VirtualEnvConfig& config, const Scene& scen
                                common::Reader<cdhd::PoseGrasp>& poses,
                                common::Writer<cdhd::ForceCommand>& forces,
                                common::Writer<cdhd::ContactSet>& contacts,
-                               common::Writer<cdhd::NodeStatus>& status)
+                               common::Writer<cdhd::NodeStatus>& status, common::LoopWake* wake)
     : config_(config),
       device_id_(config.device_id != 0 ? config.device_id : msg::device_id_for(config.device)),
       hold_ns_(config.hold.count()),
@@ -188,6 +188,7 @@ VirtualEnvTask::VirtualEnvTask(const VirtualEnvConfig& config, const Scene& scen
       forces_(forces),
       contacts_(contacts),
       status_(status),
+      wake_(wake),
       renderer_(scene, geometry) {
   command_.source_id = config.source_id;
   contact_set_.source_id = config.source_id;
@@ -365,6 +366,11 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
   wopt.publisher_thread = true;
   common::ReaderOptions<cdhd::PoseGrasp> ropt;
   if (config_.light_qos) ropt.deadline = topics::kStreamDeadline;
+  // A new pose (stored for the loop) wakes the loop's cycle: it is answered at once, not at
+  // the next tick (the cycle still runs on the loop thread; loop_thread.hpp).
+  if (config_.wake_on_pose) {
+    ropt.on_sample = [this](const msg::PoseGrasp&, std::size_t) { wake_.notify(); };
+  }
   poses_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
       participant, topics::topic_name(config_.device, topics::kMeasuredCp), stream_reader,
       std::move(ropt));
@@ -378,7 +384,7 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
       participant, topics::topic_name(config_.name, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
   task_ = std::make_unique<VirtualEnvTask>(config_, scene_, geometry, *poses_, *forces_, *contacts_,
-                                           *status_);
+                                           *status_, config_.wake_on_pose ? &wake_ : nullptr);
   loop_ = std::make_unique<common::LoopThread>(*task_, config_.rate_hz, config_.realtime);
 }
 

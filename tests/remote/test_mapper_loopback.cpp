@@ -195,6 +195,10 @@ TEST(MapperRobotLoopback, RobotFollowsTheScaledPoseAndTheForceComesBack) {
   mapper_loop.request_stop();
   mapper_loop.join();
   EXPECT_GE(mapper_node.stats().robot_losses, 1u);
+  // wake_on_pose (the default): the master's poses started cycles (LoopWake), and the loop
+  // still ran no more than twice its rate.
+  EXPECT_GT(mapper_loop.stats().woken, 0u);
+  EXPECT_LE(mapper_loop.stats().woken, mapper_node.stats().cycles);
 }
 
 // The cycles of both nodes, with samples flowing, allocate nothing.

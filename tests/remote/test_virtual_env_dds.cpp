@@ -145,6 +145,10 @@ TEST(VirtualEnvDds, AnswersPosesWithContactForcesAndFadesWhenTheMasterIsLost) {
       10s));
   EXPECT_EQ(node.stats().silences, 1u);
   node.stop();
+  // wake_on_pose (the default): poses started cycles at once (LoopWake); while the master
+  // was silent the loop went on ticking (it noticed the silence and faded).
+  EXPECT_GT(node.loop().stats().woken, 0u);
+  EXPECT_LT(node.loop().stats().woken, node.loop().stats().cycles);
 }
 
 std::string exe() {

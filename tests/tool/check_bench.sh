@@ -41,6 +41,7 @@ refuse --rate --rate nan
 refuse --duration --duration 0
 refuse --paths --paths echo,bogus
 refuse --mode --mode fast
+refuse --handoff-depth --handoff-depth 100000
 
 # The run: each path ~3 s at 1 kHz; a domain of its own for our participants and ddsperf.
 dom=$((100 + $$ % 60))
@@ -80,6 +81,8 @@ check(s["tool"] == "cdhd-bench", "tool")
 for key in ("version", "machine", "load", "settings", "paths", "ddsperf", "goals"):
     check(key in s, "summary has " + key)
 check(s["settings"]["rate_hz"] == 1000, "settings.rate_hz")
+check(s["settings"]["mode"] == "post" and s["settings"]["handoff_depth"] == 32,
+      "post mode hands off like the master (depth 32): %s" % s["settings"])
 check([p["name"] for p in s["paths"]] == ["echo", "env", "mapper"], "the three paths in order")
 order = ["min", "p50", "p90", "p99", "p99_9", "max"]
 for p in s["paths"]:
@@ -115,13 +118,33 @@ for p in s["paths"]:
     check(len(samples) == rec, "%s: one sample row per received pose" % n)
     seqs = [int(r["seq"]) for r in samples]
     check(seqs == sorted(set(seqs)), "%s: each pose received once" % n)
+    answered = p["first_hop_latency_us"]["count"] if n == "mapper" else rec
     if n == "mapper":
         hop = p["first_hop_latency_us"]
         check(hop["count"] > 0, "mapper: its answers name our poses")
+    # The stages of the first answer naming each pose: one set per answered pose that the
+    # bench's writer and the far end both stamped; each stage's percentiles ordered.
+    st = p["stages_us"]
+    for k in ("handoff", "out_and_far_end", "back"):
+        c = st[k]["count"]
+        check(0 < c <= answered, "%s: %s stage count %d in (0, %d]" % (n, k, c, answered))
+        v = [st[k][q] for q in order]
+        check(all(finite(x) for x in v) and v == sorted(v), "%s: %s stage ordered %s" % (n, k, v))
+    check(st["handoff"]["count"] == st["back"]["count"], "%s: stage counts agree" % n)
+    check(p["floor_round_trips"] == (2 if n == "mapper" else 1), "%s: floor round trips" % n)
     if s["goals"]["evaluated"]:
         r = p["ratio_to_ddsperf"]
         check(finite(r["p50"]) and r["p50"] > 0 and finite(r["p99"]) and r["p99"] > 0,
               "%s: ratios finite and > 0" % n)
+        # The path's floor is floor_round_trips ddsperf round trips; the goals are on it.
+        rp, k = p["ratio_to_path_floor"], p["floor_round_trips"]
+        for q in ("p50", "p99"):
+            check(abs(rp[q] * k - r[q]) <= 1e-9 * max(1.0, r[q]),
+                  "%s: ratio to the path floor x %d = ratio to ddsperf (%s)" % (n, k, q))
+            check(abs(p["path_floor_us"][q] - k * s["ddsperf"]["round_trip_us"][q]) <= 1e-6,
+                  "%s: path floor = %d ddsperf round trips (%s)" % (n, k, q))
+        check(p["goals"]["p50_ratio"]["met"] == (rp["p50"] <= 1.5), "%s: p50 goal on the path floor" % n)
+        check(p["goals"]["p99_ratio"]["met"] == (rp["p99"] <= 2.0), "%s: p99 goal on the path floor" % n)
         check(isinstance(p["goals"]["p50_ratio"]["met"], bool), "%s: goal met/missed" % n)
 f = s["ddsperf"]
 check(f["ok"], "ddsperf floor measured: %s" % f.get("error"))

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "cdhd/common/dds.hpp"
+#include "cdhd/common/topics.hpp"
 #include "cdhd/master/haptic_loop.hpp"
 #include "cdhd/master/loop_types.hpp"
 
@@ -98,12 +99,9 @@ class DdsIo final : public LoopIo {
   [[nodiscard]] std::uint32_t device_id() const noexcept { return device_id_; }
   /// Poses handed to the publisher thread but superseded before it sent them (any thread).
   [[nodiscard]] std::uint64_t poses_superseded() const noexcept;
-  /// Depth of the pose hand-off queue to the publisher thread: at 1 kHz, a publisher thread
-  /// late by up to this many periods still sends every pose. 32 ms: a normal-priority
-  /// publisher thread on a loaded 2-core machine is starved for more than 16 ms now and
-  /// then; and the oldest queued pose is still younger than a source's max_pose_age_s
-  /// (50 ms), so its answer is not rejected as stale.
-  static constexpr std::size_t kPoseHandoffDepth = 32;
+  /// Depth of the pose hand-off queue to the publisher thread (why 32: topics.hpp; the same
+  /// constant as cdhd-bench's, so that the bench hands off like the master).
+  static constexpr std::size_t kPoseHandoffDepth = common::topics::kPoseHandoffDepth;
   /// Matched readers of <dev>/measured_cp and writers of <dev>/servo_cf (any thread).
   [[nodiscard]] std::int32_t pose_readers() const noexcept { return pose_writer_.matched(); }
   [[nodiscard]] std::int32_t force_writers() const noexcept { return force_reader_.matched(); }

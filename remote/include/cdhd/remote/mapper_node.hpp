@@ -43,6 +43,9 @@ struct MapperNodeConfig {
   double rate_hz = 1000.0;
   double status_rate_hz = 50.0;
   bool light_qos = false;  // cdhd.stream.light profiles on every 1 kHz stream
+  /// A new master pose starts a cycle at once (common::LoopWake, loop_thread.hpp); false:
+  /// fixed-rate cycles.
+  bool wake_on_pose = true;
   common::RealtimeOptions realtime{.priority = 0, .lock_memory = false, .spin_us = 0};
   MapperConfig mapping;
 
@@ -87,6 +90,8 @@ class MapperNode final : public common::CyclicTask {
   void activate(std::int64_t now_ns) noexcept override;
   void cycle(std::int64_t now_ns, const common::msg::LoopTiming& timing) noexcept override;
   void deactivate(std::int64_t now_ns) noexcept override;
+  /// The master pose wake-up (MapperNodeConfig::wake_on_pose), or nullptr.
+  common::LoopWake* wake() noexcept override { return config_.wake_on_pose ? &wake_ : nullptr; }
 
   /// Configure time: waits until the master pose and the robot streams are matched.
   bool wait_for_peers(std::chrono::milliseconds timeout) const;
@@ -114,6 +119,7 @@ class MapperNode final : public common::CyclicTask {
   MapperNodeConfig config_;
   std::uint32_t device_id_ = 0, robot_id_ = 0, node_id_ = 0;
   Mapper mapper_;
+  common::LoopWake wake_;  // notified by master_reader_ (declared before it)
   std::unique_ptr<common::Reader<cdhd::PoseGrasp>> master_reader_;
   std::unique_ptr<common::Reader<cdhd::RobotPose>> robot_pose_reader_;
   std::unique_ptr<common::Reader<cdhd::RobotWrench>> robot_wrench_reader_;

@@ -108,12 +108,16 @@ class HandRenderer {
 };
 
 struct VirtualEnvConfig {
-  std::string device = "cdhd";   // topic prefix of the device
-  std::uint32_t device_id = 0;   // render only poses of this device id (0: device_id_for(device))
-  std::string name = "env";      // environment name: <name>/contacts, <name>/status
-  std::uint32_t source_id = 3;   // key of our servo_cf instance
-  bool light_qos = false;        // cdhd.stream.light profiles (peers must use them too)
-  double rate_hz = 1000.0;       // loop rate, [100, 4000]
+  std::string device = "cdhd";  // topic prefix of the device
+  std::uint32_t device_id = 0;  // render only poses of this device id (0: device_id_for(device))
+  std::string name = "env";     // environment name: <name>/contacts, <name>/status
+  std::uint32_t source_id = 3;  // key of our servo_cf instance
+  bool light_qos = false;       // cdhd.stream.light profiles (peers must use them too)
+  double rate_hz = 1000.0;      // loop rate, [100, 4000]
+  /// A new pose starts a cycle at once (LoopWake, loop_thread.hpp): answered without waiting
+  /// for the next tick; cycles then follow the poses, between rate_hz (no pose: ticks) and
+  /// 2 x rate_hz (poses faster than the loop). false: fixed-rate cycles.
+  bool wake_on_pose = true;
   double status_rate_hz = 50.0;  // <env>/status, (0, rate_hz]
   /// measured_cp silent for longer than this: master lost, fade the force out (> 0).
   std::chrono::nanoseconds hold = std::chrono::milliseconds(50);
@@ -153,10 +157,12 @@ class VirtualEnvTask final : public common::CyclicTask {
                  const device::Geometry& geometry, common::Reader<cdhd::PoseGrasp>& poses,
                  common::Writer<cdhd::ForceCommand>& forces,
                  common::Writer<cdhd::ContactSet>& contacts,
-                 common::Writer<cdhd::NodeStatus>& status);
+                 common::Writer<cdhd::NodeStatus>& status, common::LoopWake* wake = nullptr);
   void activate(std::int64_t now_ns) noexcept override;
   void cycle(std::int64_t now_ns, const common::msg::LoopTiming& timing) noexcept override;
   void deactivate(std::int64_t now_ns) noexcept override;
+  /// The node's pose wake-up (VirtualEnvConfig::wake_on_pose), or nullptr: fixed-rate cycles.
+  common::LoopWake* wake() noexcept override { return wake_; }
 
   [[nodiscard]] VirtualEnvStats stats() const noexcept;
   [[nodiscard]] const HandRenderer& renderer() const noexcept { return renderer_; }
@@ -175,6 +181,7 @@ class VirtualEnvTask final : public common::CyclicTask {
   common::Writer<cdhd::ForceCommand>& forces_;
   common::Writer<cdhd::ContactSet>& contacts_;
   common::Writer<cdhd::NodeStatus>& status_;
+  common::LoopWake* wake_ = nullptr;
   HandRenderer renderer_;
 
   // Loop thread only.
@@ -226,6 +233,7 @@ class VirtualEnvNode {
  private:
   VirtualEnvConfig config_;
   Scene scene_;
+  common::LoopWake wake_;  // notified by the pose reader (before it exists: declared first)
   std::unique_ptr<common::Reader<cdhd::PoseGrasp>> poses_;
   std::unique_ptr<common::Writer<cdhd::ForceCommand>> forces_;
   std::unique_ptr<common::Writer<cdhd::ContactSet>> contacts_;

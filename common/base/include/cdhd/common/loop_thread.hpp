@@ -7,12 +7,20 @@
 //
 // Create every DDS participant BEFORE `start`, from a normal thread: Fast DDS threads inherit
 // the attributes of their creator, and only this thread must run at real-time priority.
+//
+// Woken cycles: a task whose wake() returns a LoopWake (loop_wake.hpp) has a cycle started
+// when that LoopWake is notified (new input stored for the loop) instead of waiting for the
+// next tick: at once, but not sooner than half a period after a previous woken cycle (a
+// faster input cannot run the loop at more than twice its rate), and at the latest one
+// period after the previous cycle (a silent input still gets its cycles: hold watchdogs,
+// fades). The cycle still runs on this thread; only the sleep ends earlier.
 
 #include <atomic>
 #include <cstdint>
 #include <thread>
 
 #include "cdhd/common/histogram.hpp"
+#include "cdhd/common/loop_wake.hpp"
 #include "cdhd/common/messages.hpp"
 #include "cdhd/common/realtime.hpp"
 
@@ -28,6 +36,9 @@ class CyclicTask {
   virtual void cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexcept = 0;
   /// Once, after the last cycle.
   virtual void deactivate(std::int64_t now_ns) noexcept = 0;
+  /// A LoopWake whose notify() starts a cycle early (see above), or nullptr (the default:
+  /// cycles at the fixed rate). Asked once, when the thread starts.
+  virtual LoopWake* wake() noexcept { return nullptr; }
 };
 
 /// Timing of the loop thread. 1 µs bins up to 10 ms (+ overflow).
@@ -38,6 +49,7 @@ struct LoopThreadStats {
   std::uint64_t cycles = 0;
   std::uint64_t overruns = 0;  // a cycle ended after the next deadline
   std::uint64_t skipped_periods = 0;
+  std::uint64_t woken = 0;  // cycles started by a LoopWake notify (not at a tick)
 };
 
 class LoopThread {
@@ -51,8 +63,12 @@ class LoopThread {
 
   /// Starts the thread and waits until its real-time set-up is done.
   void start();
-  /// Asks the loop to stop after the current cycle (async-signal-safe).
-  void request_stop() noexcept { stop_.store(true, std::memory_order_relaxed); }
+  /// Asks the loop to stop after the current cycle (async-signal-safe; a woken loop's wait
+  /// ends at once).
+  void request_stop() noexcept {
+    stop_.store(true, std::memory_order_seq_cst);
+    if (LoopWake* w = wake_source_.load(std::memory_order_acquire)) w->notify();
+  }
   /// Waits for the thread (after the task deactivated).
   void join();
   [[nodiscard]] bool finished() const noexcept { return finished_.load(std::memory_order_acquire); }
@@ -75,6 +91,7 @@ class LoopThread {
   std::uint64_t max_cycles_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<LoopWake*> wake_source_{nullptr};  // the task's, while the loop runs
   std::atomic<bool> ready_{false};
   std::atomic<bool> finished_{false};
   std::atomic<std::uint64_t> cycles_{0};

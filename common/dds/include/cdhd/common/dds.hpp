@@ -277,6 +277,9 @@ struct WriterOptions {
   std::function<void(std::int32_t matched)> on_matched;
   std::function<void()> on_deadline_missed;
   std::function<void()> on_liveliness_lost;
+  /// Tools (cdhd-bench's hand-off stage): called on the thread that publishes (the publisher
+  /// thread, or write()'s caller) just before DataWriter::write, with the sample's seq.
+  std::function<void(std::uint64_t seq)> on_write;
 };
 
 template <typename Wire>
@@ -425,6 +428,7 @@ class Writer {
   }
 
   bool publish(const Sample& s) {
+    if (options_.on_write) options_.on_write(s.header.seq);
     Traits::to_wire(s, wire_);
     const bool ok = writer_->write(&wire_);
     (ok ? sent_ : failed_).fetch_add(1, std::memory_order_relaxed);

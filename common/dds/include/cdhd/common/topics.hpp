@@ -4,6 +4,7 @@
 // environment or the robot ("cdhd" by default for the device).
 
 #include <chrono>
+#include <cstddef>
 #include <string>
 #include <string_view>
 
@@ -57,6 +58,13 @@ inline constexpr std::string_view kLightStreamWriterProfile = "cdhd.stream.light
 inline constexpr std::string_view kLightStreamReaderProfile = "cdhd.stream.light.reader";
 /// Deadline of the 1 kHz streams (the cdhd.stream profiles carry it as DDS QoS).
 inline constexpr std::chrono::nanoseconds kStreamDeadline{2000000};
+/// Depth of the measured_cp hand-off to the publisher thread (WriterOptions::handoff_depth)
+/// of every pose writer, the master's (DdsIo::kPoseHandoffDepth) and cdhd-bench's: at 1 kHz,
+/// a publisher thread late by up to this many periods still sends every pose. 32 ms: a
+/// normal-priority publisher thread on a loaded 2-core machine is starved for more than
+/// 16 ms now and then; and the oldest queued pose is still younger than a source's
+/// max_pose_age_s (50 ms), so its answer is not rejected as stale.
+inline constexpr std::size_t kPoseHandoffDepth = 32;
 
 /// "<prefix>/<suffix>", e.g. topic_name("cdhd", kMeasuredCp) == "cdhd/measured_cp".
 inline std::string topic_name(std::string_view prefix, const TopicSpec& spec) {
