@@ -805,7 +805,9 @@ int main(int argc, char** argv) {
           const double p99 = j["per_second_weighted_us"]["p99"].get<double>();
           const double trips = j["floor_round_trips"].get<double>();
           const double r50 = p50 / (trips * f.p50), r99 = p99 / (trips * f.p99);
-          const bool m50 = r50 <= kGoalP50Ratio, m99 = r99 <= kGoalP99Ratio;
+          // A path that received nothing meets no goal.
+          const bool any = j["received"].get<std::size_t>() > 0;
+          const bool m50 = any && r50 <= kGoalP50Ratio, m99 = any && r99 <= kGoalP99Ratio;
           goals_met = goals_met && m50 && m99;
           j["ratio_to_ddsperf"] = Json{{"p50", p50 / f.p50}, {"p99", p99 / f.p99}};
           j["path_floor_us"] = Json{{"p50", trips * f.p50}, {"p99", trips * f.p99}};

@@ -143,8 +143,8 @@ for p in s["paths"]:
                   "%s: ratio to the path floor x %d = ratio to ddsperf (%s)" % (n, k, q))
             check(abs(p["path_floor_us"][q] - k * s["ddsperf"]["round_trip_us"][q]) <= 1e-6,
                   "%s: path floor = %d ddsperf round trips (%s)" % (n, k, q))
-        check(p["goals"]["p50_ratio"]["met"] == (rp["p50"] <= 1.5), "%s: p50 goal on the path floor" % n)
-        check(p["goals"]["p99_ratio"]["met"] == (rp["p99"] <= 2.0), "%s: p99 goal on the path floor" % n)
+        check(p["goals"]["p50_ratio"]["met"] == (rec > 0 and rp["p50"] <= 1.5), "%s: p50 goal on the path floor" % n)
+        check(p["goals"]["p99_ratio"]["met"] == (rec > 0 and rp["p99"] <= 2.0), "%s: p99 goal on the path floor" % n)
         check(isinstance(p["goals"]["p50_ratio"]["met"], bool), "%s: goal met/missed" % n)
 f = s["ddsperf"]
 check(f["ok"], "ddsperf floor measured: %s" % f.get("error"))
