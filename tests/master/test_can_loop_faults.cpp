@@ -148,6 +148,15 @@ class CanLoopFaults : public ::testing::Test {
       EXPECT_NE(device_->faults() & bit, 0u) << device_->fault_text();
     }
   }
+  /// Powered and enabled, then the bus goes off: FAULT in the next cycle, published.
+  void bus_off_to_fault() {
+    ASSERT_NO_FATAL_FAILURE(power_and_enable());
+    sim_->set_bus_off(true);
+    const int n = cycles_to_fault(5);
+    ASSERT_GE(n, 1);
+    EXPECT_LE(n, 1);
+    expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultBusOff);
+  }
   /// The loop commands t_min on every cable.
   void expect_t_min_commanded() {
     for (int j = 0; j < 8; ++j) EXPECT_DOUBLE_EQ(loop_->motor_tensions()[j], geometry_.t_min());
@@ -323,12 +332,7 @@ TEST_F(CanLoopFaults, EncoderStepsBelowTheDeviceThreshold) {
 }
 
 TEST_F(CanLoopFaults, BusOffThenTheDrivesReactOnTheirOwn) {
-  ASSERT_NO_FATAL_FAILURE(power_and_enable());
-  sim_->set_bus_off(true);
-  const int n = cycles_to_fault(5);
-  ASSERT_GE(n, 1);
-  EXPECT_LE(n, 1);
-  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultBusOff);
+  ASSERT_NO_FATAL_FAILURE(bus_off_to_fault());
   expect_t_min_commanded();
   // Nothing reaches the drives any more, not even the master's heartbeat: each drive's own
   // reaction (quick stop, hold t_min for the drives' hold time, power off) ends with them
@@ -360,12 +364,7 @@ TEST_F(CanLoopFaults, BusOffThenTheDrivesReactOnTheirOwn) {
 }
 
 TEST_F(CanLoopFaults, BusOffRecoveredWhileTheLoopHolds) {
-  ASSERT_NO_FATAL_FAILURE(power_and_enable());
-  sim_->set_bus_off(true);
-  const int n = cycles_to_fault(5);
-  ASSERT_GE(n, 1);
-  EXPECT_LE(n, 1);
-  expect_published_fault(msg::StateReason::kDeviceFault, device::kFaultBusOff);
+  ASSERT_NO_FATAL_FAILURE(bus_off_to_fault());
   // While the bus is off nothing reaches the drives: they keep the torque they had.
   constexpr int kOffCycles = 20;  // well inside the drives' 100 ms heartbeat consumer
   for (int i = 0; i < kOffCycles; ++i) {
