@@ -1,4 +1,4 @@
-// DDS layer: profiles, participant, futex hand-off helpers.
+// DDS layer: profiles, participant, publisher-thread helpers.
 #include "cdhd/common/dds.hpp"
 
 #include <fastdds/rtps/common/Locator.h>
@@ -7,11 +7,9 @@
 #include <fastrtps/attributes/ParticipantAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
-#include <linux/futex.h>
 #include <pthread.h>
 #include <sched.h>
 #include <spdlog/spdlog.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -297,20 +295,6 @@ fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type)
 }
 
 namespace detail {
-
-void futex_wake(std::atomic<std::uint32_t>& word) noexcept {
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_PRIVATE, 1, nullptr,
-          nullptr, 0);
-}
-
-void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
-                std::chrono::nanoseconds timeout) noexcept {
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(timeout.count() / 1000000000);
-  ts.tv_nsec = static_cast<long>(timeout.count() % 1000000000);
-  syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_PRIVATE, expected, &ts,
-          nullptr, 0);
-}
 
 void raise_publisher_priority(int priority, const std::string& what) {
   const int rc = set_fifo_priority(priority);

@@ -115,6 +115,7 @@
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/dds_types.hpp"
+#include "cdhd/common/futex.hpp"
 #include "cdhd/common/latest_value.hpp"
 #include "cdhd/common/spsc_queue.hpp"
 
@@ -228,10 +229,6 @@ class Participant {
 };
 
 namespace detail {
-// Futex wait / wake on a 32-bit atomic (Linux). wake: one syscall, no lock, no heap.
-void futex_wake(std::atomic<std::uint32_t>& word) noexcept;
-void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected,
-                std::chrono::nanoseconds timeout) noexcept;
 // SCHED_FIFO `priority` for the calling (publisher) thread; a warning naming `what` if refused.
 void raise_publisher_priority(int priority, const std::string& what);
 bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_least,
@@ -324,7 +321,7 @@ class Writer {
     if (thread_.joinable()) {
       stop_.store(true, std::memory_order_release);
       wake_.fetch_add(1, std::memory_order_release);
-      detail::futex_wake(wake_);
+      futex_wake(wake_);
       thread_.join();
     }
     writer_->set_listener(nullptr);
@@ -353,7 +350,7 @@ class Writer {
     }
     posted_.fetch_add(1, std::memory_order_relaxed);
     wake_.fetch_add(1, std::memory_order_release);
-    detail::futex_wake(wake_);
+    futex_wake(wake_);
     return s.header.seq;
   }
 
@@ -444,7 +441,7 @@ class Writer {
         continue;
       }
       if (stop_.load(std::memory_order_acquire)) break;
-      detail::futex_wait(wake_, seen, std::chrono::milliseconds(100));
+      futex_wait(wake_, seen, std::chrono::milliseconds(100));
     }
   }
 
@@ -568,7 +565,7 @@ class Reader {
     if (monitor_.joinable()) {
       stop_monitor_.store(true, std::memory_order_release);
       monitor_wake_.fetch_add(1, std::memory_order_release);
-      detail::futex_wake(monitor_wake_);
+      futex_wake(monitor_wake_);
       monitor_.join();
     }
     reader_->set_listener(nullptr);
@@ -753,8 +750,8 @@ class Reader {
     std::array<std::uint64_t, kSlots> seen{};  // last_receive_ns seen per slot
     std::array<std::uint64_t, kSlots> due{};   // next deadline per slot
     while (!stop_monitor_.load(std::memory_order_acquire)) {
-      detail::futex_wait(monitor_wake_, monitor_wake_.load(std::memory_order_acquire),
-                         options_.deadline / 2);
+      futex_wait(monitor_wake_, monitor_wake_.load(std::memory_order_acquire),
+                 options_.deadline / 2);
       const std::uint64_t now = receive_clock_ns();
       for (std::size_t i = 0; i < kSlots; ++i) {
         Slot& slot = slots_[i];
