@@ -85,11 +85,13 @@ TEST(DdsEvents, MatchedCountsFollowReadersComingAndGoing) {
     Reader<cdhd::DeviceStatus> r2(b, name, topics::kStatus.reader_profile);
     ASSERT_TRUE(writer.wait_for_matched(2, 5s));
     EXPECT_TRUE(r1.wait_for_matched(1, 5s));
-    EXPECT_EQ(r2.matched(), 1);
-    EXPECT_EQ(last_matched.load(), 2);
+    // Each side's count is stored before its callback runs, and each side hears the match on
+    // its own: wait for both rather than read them at once.
+    EXPECT_TRUE(r2.wait_for_matched(1, 5s));
+    EXPECT_TRUE(eventually([&] { return last_matched.load() == 2; })) << last_matched.load();
   }
   EXPECT_TRUE(eventually([&] { return writer.matched() == 0; }));
-  EXPECT_EQ(last_matched.load(), 0);
+  EXPECT_TRUE(eventually([&] { return last_matched.load() == 0; })) << last_matched.load();
 }
 
 TEST(DdsEvents, LivelinessIsLostWhenTheWriterStopsAndRegainedWhenItResumes) {
