@@ -658,8 +658,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor (no ratios)");
   app.add_flag("--png", png, "also write bench.png (deploy/tools/plot_bench.py, matplotlib)");
-  app.add_flag("--require-goals", require_goals,
-               "exit 3 when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x ddsperf's)");
+  app.add_flag(
+      "--require-goals", require_goals,
+      "exit 3 when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the path's ddsperf floor)");
   app.add_option("--fifo", g_fifo_priority,
                  "run this process and every started one SCHED_FIFO at this priority (0: normal)")
       ->check(CLI::Range(0, 99));
