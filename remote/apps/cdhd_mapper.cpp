@@ -48,6 +48,8 @@ nlohmann::json summarise(const remote::MapperNode& node, const common::LoopThrea
       {"elapsed_s", elapsed_s},
       {"cycles", t.cycles},
       {"overruns", t.overruns},
+      {"cycles_woken", t.woken},
+      {"cycles_on_receipt", t.here},
       {"jitter_us", percentiles_us(t.jitter)},
       {"compute_us", percentiles_us(t.compute)},
       {"state", msg::to_string(o.state)},
@@ -85,8 +87,10 @@ nlohmann::json summarise(const remote::MapperNode& node, const common::LoopThrea
   const common::ReaderStats rw = node.robot_wrench_reader_stats();
   js["lost"] = m.lost + rp.lost + rw.lost;
   js["deadline_missed"] = m.deadline_missed + rp.deadline_missed + rw.deadline_missed;
-  spdlog::info("cdhd-mapper: {} cycles in {:.2f} s, {} overruns; final state {} ({})", t.cycles,
-               elapsed_s, t.overruns, msg::to_string(o.state), o.reason);
+  spdlog::info(
+      "cdhd-mapper: {} cycles in {:.2f} s ({} woken, {} on receipt), {} overruns; final state {} "
+      "({})",
+      t.cycles, elapsed_s, t.woken, t.here, t.overruns, msg::to_string(o.state), o.reason);
   spdlog::info(
       "cdhd-mapper: master poses {}, answers {}, robot samples {}/{}, servo_cp {}; engaged {}, "
       "clutches {}, alignments {}, master losses {}, robot losses {}, rejected {}, foreign {}",

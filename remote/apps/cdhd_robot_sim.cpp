@@ -37,6 +37,8 @@ nlohmann::json summarise(const remote::RobotNode& node, const common::LoopThread
       {"elapsed_s", elapsed_s},
       {"cycles", t.cycles},
       {"overruns", t.overruns},
+      {"cycles_woken", t.woken},
+      {"cycles_on_receipt", t.here},
       {"jitter_us", percentiles_us(t.jitter)},
       {"compute_us", percentiles_us(t.compute)},
       {"state", msg::to_string(s.state)},
@@ -59,8 +61,11 @@ nlohmann::json summarise(const remote::RobotNode& node, const common::LoopThread
       {"final_jaw_rad", m.jaw},
       {"final_force_n", m.force},
   };
-  spdlog::info("cdhd-robot-sim: {} cycles in {:.2f} s, {} overruns; final state {} ({})", t.cycles,
-               elapsed_s, t.overruns, msg::to_string(s.state), node.reason());
+  spdlog::info(
+      "cdhd-robot-sim: {} cycles in {:.2f} s ({} woken, {} on receipt), {} overruns; final state "
+      "{} "
+      "({})",
+      t.cycles, elapsed_s, t.woken, t.here, t.overruns, msg::to_string(s.state), node.reason());
   spdlog::info(
       "cdhd-robot-sim: servo_cp applied {}, lost {}, rejected {}, foreign {}, silences {}; "
       "contact cycles {}, grasp cycles {}; servo_cp age p50 {:.1f} us p99 {:.1f} us",

@@ -43,6 +43,8 @@ nlohmann::json summary_json(const cdhd::remote::VirtualEnvStats& s,
       {"state", std::string(cdhd::common::msg::to_string(s.state))},
       {"cycles", s.cycles},
       {"overruns", s.overruns},
+      {"cycles_woken", node.loop().stats().woken},
+      {"cycles_on_receipt", node.loop().stats().here},
       {"poses", s.poses},
       {"rejected", s.rejected},
       {"foreign_poses", s.foreign_poses},
@@ -91,6 +93,10 @@ int main(int argc, char** argv) {
   app.add_option("--rate", config.rate_hz, "loop rate [Hz]")
       ->check(CLI::Range(100.0, 4000.0))
       ->capture_default_str();
+  bool answer_on_loop = false;
+  app.add_flag("--answer-on-loop", answer_on_loop,
+               "answer every pose from the loop thread (woken by the pose) instead of on the DDS "
+               "thread that received it");
   app.add_option("--status-rate", config.status_rate_hz, "<name>/status rate [Hz]")
       ->check(kPositive)
       ->capture_default_str();
@@ -114,6 +120,7 @@ int main(int argc, char** argv) {
   node_app.add_run_options(app, kNonNegative);
   app.add_flag("--scene-keys", print_keys, "print the scene file keys (Markdown) and exit");
   CLI11_PARSE(app, argc, argv);
+  config.answer_on_receipt = !answer_on_loop;
   config.hold =
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
 
@@ -162,10 +169,10 @@ int main(int argc, char** argv) {
     spdlog::info(
         "cdhd-virtual-env: {}; {} cycles, {} poses rendered ({} rejected, {} foreign), {} "
         "commands, {} contacts ({} cycles in contact, {} grasping), max force {:.2f} N, max "
-        "grasp moment {:.3f} N*m, {} master silences, {} overruns",
+        "grasp moment {:.3f} N*m, {} master silences, {} overruns; cycles woken {}, on receipt {}",
         node_app.ending_text(), s.cycles, s.poses, s.rejected, s.foreign_poses, s.commands,
         s.contact_onsets, s.contact_cycles, s.grasp_cycles, s.max_force, s.max_grasp_moment,
-        s.silences, s.overruns);
+        s.silences, s.overruns, node.loop().stats().woken, node.loop().stats().here);
     node_app.write_summary(summary_json(s, node, node_app.elapsed_s(), node_app.ending()),
                            cdhd::remote::NodeApp::OnWriteError::kFail);
     return 0;

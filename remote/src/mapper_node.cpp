@@ -29,6 +29,7 @@ void MapperNodeConfig::validate() const {
   if (status_rate_hz > rate_hz) {
     throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
   }
+  common::require_in_range(robot_answer_wait_s, 0.0, 0.001, "robot_answer_wait_s");
   mapping.validate();
 }
 
@@ -50,7 +51,20 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
   s.boolean("wake_on_pose", &c.wake_on_pose,
             {.optional = true,
              .doc = "a new master pose starts a cycle at once (answered without waiting for "
-                    "the next tick; cycles between rate_hz and 2 x rate_hz); false: fixed rate"});
+                    "the next tick; cycles follow the inputs, at most 4 x rate_hz), and so does a "
+                    "robot state an answer waits for; false: fixed rate"});
+  s.boolean("answer_on_receipt", &c.answer_on_receipt,
+            {.optional = true,
+             .doc = "the DDS thread that receives a master pose or robot wrench runs the cycle "
+                    "and writes servo_cp / servo_cf at once (no thread hand-off); false: "
+                    "every cycle on the loop thread"});
+  s.number("robot_answer_wait_s", &c.robot_answer_wait_s,
+           {.min = 0,
+            .max = 0.001,
+            .unit = "s",
+            .optional = true,
+            .doc = "a pose's servo_cf waits for the robot state answering it, at most this "
+                   "long (or to the next pose); 0: answered at once with the newest force"});
   s.section("realtime",
             [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "loop thread real-time settings"});
@@ -89,8 +103,9 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
       robot_id_(config_.robot_id != 0 ? config_.robot_id : msg::device_id_for(config_.robot)),
       node_id_(msg::device_id_for(config_.name)),
       mapper_((config_.validate(), config_.mapping), config_.device, config_.robot) {
-  status_every_ = static_cast<std::uint64_t>(
-      std::max(1.0, std::round(config_.rate_hz / config_.status_rate_hz)));
+  period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz));
+  status_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / config_.status_rate_hz));
+  answer_wait_ns_ = static_cast<std::int64_t>(std::llround(config_.robot_answer_wait_s * 1e9));
   const detail::StreamProfiles p(config_.light_qos);
   common::WriterOptions wopt;
   wopt.publisher_thread = true;
@@ -102,10 +117,20 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
       participant, topics::topic_name(config_.name, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
   common::ReaderOptions<cdhd::PoseGrasp> master_options = p.reader_options<cdhd::PoseGrasp>();
-  // A new master pose (stored for the loop) wakes the cycle: the robot is commanded and the
-  // pose answered at once, not at the next tick (loop_thread.hpp).
-  if (config_.wake_on_pose) {
-    master_options.on_sample = [this](const msg::PoseGrasp&, std::size_t) { wake_.notify(); };
+  common::ReaderOptions<cdhd::RobotWrench> wrench_options = p.reader_options<cdhd::RobotWrench>();
+  // A new master pose (stored for the loop) is handled at once, not at the next tick: the
+  // robot commanded and the pose answered on this DDS thread (answer_on_receipt), else (or
+  // while a cycle runs) by waking the loop's cycle (loop_thread.hpp). So is a robot wrench
+  // that a pose's answer waits for (robot_answer_wait_s).
+  auto on_input = [this] {
+    if (config_.answer_on_receipt && run_cycle_here()) return;
+    if (config_.wake_on_pose) wake_.notify();
+  };
+  if (config_.wake_on_pose || config_.answer_on_receipt) {
+    master_options.on_sample = [on_input](const msg::PoseGrasp&, std::size_t) { on_input(); };
+    if (answer_wait_ns_ > 0) {
+      wrench_options.on_sample = [on_input](const msg::RobotWrench&, std::size_t) { on_input(); };
+    }
   }
   master_reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
       participant, topics::topic_name(config_.device, topics::kMeasuredCp), p.reader,
@@ -115,7 +140,7 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
       p.reader_options<cdhd::RobotPose>());
   robot_wrench_reader_ = std::make_unique<common::Reader<cdhd::RobotWrench>>(
       participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.reader,
-      p.reader_options<cdhd::RobotWrench>());
+      std::move(wrench_options));
   status_.node_id = node_id_;
   status_.kind = msg::NodeKind::kMapper;
   servo_cp_.robot_id = robot_id_;
@@ -150,6 +175,7 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
     return static_cast<std::int64_t>(wire_now) - static_cast<std::int64_t>(stamp);
   };
 
+  bool new_pose = false;
   if (master_reader_->read(pose_)) {
     if (pose_.device_id != device_id_) {
       foreign_.fetch_add(1, std::memory_order_relaxed);
@@ -157,7 +183,12 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
                                              master_reader_->slot_status(0).last_receive_ns))) {
       master_poses_.fetch_add(1, std::memory_order_relaxed);
       pose_age_.add(age(pose_.header.stamp_ns));
+      // A pose still waiting for its robot state is answered now, with the newest force.
+      if (answer_pending_) answer();
+      new_pose = true;
       answer_pending_ = true;
+      pending_since_ns_ = now_ns;
+      pending_servo_seq_ = 0;
       pending_answer_seq_ = pose_.header.seq;
       pending_answer_stamp_ = pose_.header.stamp_ns;
       master_stamp_ns_ = pose_.header.stamp_ns;
@@ -186,30 +217,31 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
 
   mapper_.step(now_ns, out_);
 
-  if (out_.command_robot) {
+  // The robot is commanded with each new master pose, and at the loop rate while the poses
+  // pause; not again in a cycle run for a robot state (that would double both rates).
+  if (out_.command_robot && (new_pose || now_ns - last_servo_ns_ >= period_ns_ / 2)) {
+    last_servo_ns_ = now_ns;
     servo_cp_.header = {};
     servo_cp_.position = out_.position;
     servo_cp_.orientation = out_.orientation;
     servo_cp_.jaw = out_.jaw;
-    const std::uint64_t seq = servo_cp_writer_->post(servo_cp_);
+    std::uint64_t seq = 0;
+    if (cycle_runs_here()) {
+      (void)servo_cp_writer_->write_here(servo_cp_);  // on the receiving DDS thread
+      seq = servo_cp_writer_->last_seq();
+    } else {
+      seq = servo_cp_writer_->post(servo_cp_);
+    }
     origin_[seq % kOriginRing] = {seq, master_stamp_ns_};
+    if (new_pose) pending_servo_seq_ = seq;
     commands_.fetch_add(1, std::memory_order_relaxed);
   }
-  if (answer_pending_) {  // one answer per new master pose, echoing it
-    answer_cmd_.header = {};
-    answer_cmd_.pose_seq = pending_answer_seq_;
-    answer_cmd_.pose_stamp_ns = pending_answer_stamp_;
-    const OriginEntry& o = origin_[robot_command_seq_ % kOriginRing];
-    answer_cmd_.origin_stamp_ns =
-        (robot_command_seq_ != 0 && o.servo_seq == robot_command_seq_) ? o.pose_stamp_ns : 0;
-    answer_cmd_.force = out_.force;
-    answer_cmd_.torque = out_.torque;
-    answer_cmd_.grasp_moment = out_.grasp_moment;
-    servo_cf_writer_->post(answer_cmd_);
-    answer_.add(static_cast<std::int64_t>(common::wire_clock_ns()) -
-                static_cast<std::int64_t>(pending_answer_stamp_));
-    answers_.fetch_add(1, std::memory_order_relaxed);
-    answer_pending_ = false;
+  // One answer per new master pose, echoing it: once the robot state answering its servo_cp
+  // is here (its force then answers this pose), at once when no servo_cp went out for it,
+  // else after robot_answer_wait_s.
+  if (answer_pending_ && (pending_servo_seq_ == 0 || robot_command_seq_ >= pending_servo_seq_ ||
+                          now_ns - pending_since_ns_ >= answer_wait_ns_)) {
+    answer();
   }
 
   if (out_.state == msg::NodeState::kHolding)
@@ -225,7 +257,31 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
   master_losses_.store(c.master_losses, std::memory_order_relaxed);
   robot_losses_.store(c.robot_losses, std::memory_order_relaxed);
 
-  if (c.steps % status_every_ == 1 || status_every_ == 1) post_status(now_ns, timing);
+  if (now_ns - last_status_ns_ >= status_period_ns_) {
+    last_status_ns_ = now_ns;
+    post_status(now_ns, timing);
+  }
+}
+
+void MapperNode::answer() noexcept {
+  answer_cmd_.header = {};
+  answer_cmd_.pose_seq = pending_answer_seq_;
+  answer_cmd_.pose_stamp_ns = pending_answer_stamp_;
+  const OriginEntry& o = origin_[robot_command_seq_ % kOriginRing];
+  answer_cmd_.origin_stamp_ns =
+      (robot_command_seq_ != 0 && o.servo_seq == robot_command_seq_) ? o.pose_stamp_ns : 0;
+  answer_cmd_.force = out_.force;
+  answer_cmd_.torque = out_.torque;
+  answer_cmd_.grasp_moment = out_.grasp_moment;
+  if (cycle_runs_here()) {
+    (void)servo_cf_writer_->write_here(answer_cmd_);  // on the receiving DDS thread
+  } else {
+    servo_cf_writer_->post(answer_cmd_);
+  }
+  answer_.add(static_cast<std::int64_t>(common::wire_clock_ns()) -
+              static_cast<std::int64_t>(pending_answer_stamp_));
+  answers_.fetch_add(1, std::memory_order_relaxed);
+  answer_pending_ = false;
 }
 
 void MapperNode::post_status(std::int64_t, const msg::LoopTiming& timing) noexcept {

@@ -55,6 +55,11 @@ void bind_node(common::YamlSchema& s, RobotNodeConfig& c) {
             .unit = "s",
             .optional = true,
             .doc = "servo_cp silent longer: the tool holds where it is"});
+  s.boolean("step_on_command", &c.step_on_command,
+            {.optional = true,
+             .doc = "a new servo_cp is applied at once (one step on the DDS thread that "
+                    "received it, the state answering it written at once); false: at the next "
+                    "tick"});
   s.boolean("light_qos", &c.light_qos,
             {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
   s.section("realtime",
@@ -135,9 +140,15 @@ RobotNode::RobotNode(common::Participant& participant, RobotNodeConfig config,
   status_writer_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
       participant, topics::topic_name(config_.robot, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
+  common::ReaderOptions<cdhd::RobotPose> command_options = p.reader_options<cdhd::RobotPose>();
+  if (config_.step_on_command) {  // else (or while a cycle runs) it waits for the next tick
+    command_options.on_sample = [this](const msg::RobotPose&, std::size_t) {
+      (void)run_cycle_here();
+    };
+  }
   command_reader_ = std::make_unique<common::Reader<cdhd::RobotPose>>(
       participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.reader,
-      p.reader_options<cdhd::RobotPose>());
+      std::move(command_options));
   pose_out_.robot_id = robot_id_;
   wrench_out_.robot_id = robot_id_;
   status_.node_id = robot_id_;
@@ -199,14 +210,23 @@ void RobotNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexce
   pose_out_.jaw = meas_.jaw;
   pose_out_.command_seq = applied_seq_;  // the servo_cp this state answers (end-to-end timing)
   pose_out_.command_stamp_ns = applied_stamp_ns_;
-  pose_writer_->post(pose_out_);
+  const bool here = cycle_runs_here();  // on the receiving DDS thread: written at once
+  if (here) {
+    (void)pose_writer_->write_here(pose_out_);
+  } else {
+    pose_writer_->post(pose_out_);
+  }
   wrench_out_.header = {};
   wrench_out_.force = meas_.force;
   wrench_out_.torque = meas_.torque;
   wrench_out_.jaw_effort = meas_.jaw_effort;
   wrench_out_.command_seq = applied_seq_;
   wrench_out_.command_stamp_ns = applied_stamp_ns_;
-  wrench_writer_->post(wrench_out_);
+  if (here) {
+    (void)wrench_writer_->write_here(wrench_out_);
+  } else {
+    wrench_writer_->post(wrench_out_);
+  }
   published_.fetch_add(1, std::memory_order_relaxed);
 
   std::uint32_t flags = 0;

@@ -181,9 +181,7 @@ VirtualEnvTask::VirtualEnvTask(const VirtualEnvConfig& config, const Scene& scen
     : config_(config),
       device_id_(config.device_id != 0 ? config.device_id : msg::device_id_for(config.device)),
       hold_ns_(config.hold.count()),
-      status_every_(std::max<std::uint64_t>(
-          1, static_cast<std::uint64_t>(std::llround(config.rate_hz / config.status_rate_hz)))),
-      fade_step_(1.0 / (config.fade_s * config.rate_hz)),
+      status_period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.status_rate_hz))),
       poses_(poses),
       forces_(forces),
       contacts_(contacts),
@@ -251,9 +249,16 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
     contact_set_.count = 0;
   }
 
+  // The fade runs on time, not on cycles (cycles follow the poses).
+  const double dt =
+      last_cycle_ns_ == 0
+          ? 1.0 / config_.rate_hz
+          : std::clamp(1e-9 * static_cast<double>(now_ns - last_cycle_ns_), 0.0, 0.05);
+  last_cycle_ns_ = now_ns;
+  const double fade_step = dt / config_.fade_s;
   const double target = have_pose_ && !lost_ ? 1.0 : 0.0;
-  weight_ = target > weight_ ? std::min(target, weight_ + fade_step_)
-                             : std::max(target, weight_ - fade_step_);
+  weight_ = target > weight_ ? std::min(target, weight_ + fade_step)
+                             : std::max(target, weight_ - fade_step);
 
   if (fresh || (lost_ && !zero_sent_)) {
     command_.header.stamp_ns = 0;  // stamped by the writer
@@ -265,7 +270,11 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
       command_.torque[static_cast<std::size_t>(i)] = w[3 + i];
     }
     command_.grasp_moment = w[6];
-    (void)forces_.post(command_);
+    if (cycle_runs_here()) {
+      (void)forces_.write_here(command_);  // on the receiving DDS thread: no hand-off
+    } else {
+      (void)forces_.post(command_);
+    }
     commands_.fetch_add(1, std::memory_order_relaxed);
     atomic_max(max_force_, w.head<3>().norm());
     atomic_max(max_grasp_, std::abs(w[6]));
@@ -293,7 +302,10 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
   flags_.store(flags, std::memory_order_relaxed);
   node_status_.state = state;
   node_status_.flags = flags;
-  if (cycle_count_ % status_every_ == 1 || status_every_ == 1) post_status(now_ns, timing);
+  if (last_status_ns_ == 0 || now_ns - last_status_ns_ >= status_period_ns_) {
+    last_status_ns_ = now_ns;
+    post_status(now_ns, timing);
+  }
 }
 
 void VirtualEnvTask::post_status(std::int64_t, const msg::LoopTiming& timing) noexcept {
@@ -366,10 +378,15 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
   wopt.publisher_thread = true;
   common::ReaderOptions<cdhd::PoseGrasp> ropt;
   if (config_.light_qos) ropt.deadline = topics::kStreamDeadline;
-  // A new pose (stored for the loop) wakes the loop's cycle: it is answered at once, not at
-  // the next tick (the cycle still runs on the loop thread; loop_thread.hpp).
-  if (config_.wake_on_pose) {
-    ropt.on_sample = [this](const msg::PoseGrasp&, std::size_t) { wake_.notify(); };
+  // A new pose (stored for the loop) is answered at once: on this DDS thread
+  // (answer_on_receipt), else, or while a cycle runs, by waking the loop's cycle instead of
+  // waiting for the next tick (loop_thread.hpp).
+  if (config_.wake_on_pose || config_.answer_on_receipt) {
+    ropt.on_sample = [this](const msg::PoseGrasp&, std::size_t) {
+      VirtualEnvTask* task = answering_task_.load(std::memory_order_acquire);
+      if (task != nullptr && task->run_cycle_here()) return;
+      if (config_.wake_on_pose) wake_.notify();
+    };
   }
   poses_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
       participant, topics::topic_name(config_.device, topics::kMeasuredCp), stream_reader,
@@ -386,13 +403,14 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
   task_ = std::make_unique<VirtualEnvTask>(config_, scene_, geometry, *poses_, *forces_, *contacts_,
                                            *status_, config_.wake_on_pose ? &wake_ : nullptr);
   loop_ = std::make_unique<common::LoopThread>(*task_, config_.rate_hz, config_.realtime);
+  if (config_.answer_on_receipt) answering_task_.store(task_.get(), std::memory_order_release);
 }
 
 VirtualEnvNode::~VirtualEnvNode() {
   stop();
+  poses_.reset();  // first: its callback runs the task's cycles (no callback after this)
   loop_.reset();
   task_.reset();
-  poses_.reset();
   status_.reset();
   contacts_.reset();
   forces_.reset();

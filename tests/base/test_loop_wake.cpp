@@ -1,6 +1,6 @@
 // LoopThread cycles woken by a LoopWake (loop_wake.hpp): a notify starts a cycle long before
 // the next tick, the cycle sees what was stored before the notify, the loop never runs more
-// than twice its rate however often it is notified, ticks go on without notifies, and
+// than four times its rate however often it is notified, ticks go on without notifies, and
 // neither the loop thread (waiting, woken, cycling) nor notify() allocates.
 #include <gtest/gtest.h>
 
@@ -80,9 +80,10 @@ TEST(LoopWake, NotifyStartsACycleThatSeesTheStoredInput) {
   EXPECT_EQ(task.allocations.load(), 0) << "the loop thread allocated while waiting or woken";
 }
 
-// Notified as fast as possible for 0.5 s at 20 Hz: at most 2 x 20 Hz x 0.5 s cycles (+ the
-// first and a margin of 2), never fewer than the woken ones; every notify allocation-free.
-TEST(LoopWake, NotifiesCannotRunTheLoopAboveTwiceItsRate) {
+// Notified as fast as possible for 0.5 s at 20 Hz: at most 4 x 20 Hz x 0.5 s cycles (+ a
+// burst of 5, the first and a margin of 2), never fewer than the woken ones; every notify
+// allocation-free.
+TEST(LoopWake, NotifiesCannotRunTheLoopAboveFourTimesItsRate) {
   WakeTask task(true);
   common::LoopThread loop(task, 20.0, plain());
   loop.start();
@@ -102,7 +103,7 @@ TEST(LoopWake, NotifiesCannotRunTheLoopAboveTwiceItsRate) {
   loop.join();
   EXPECT_EQ(notifier_allocations, 0u);
   EXPECT_GT(notifies, 100u);
-  EXPECT_LE(loop.stats().cycles, 2u * 20u / 2u + 4u);  // 0.5 s at <= 40 Hz, + stop latency
+  EXPECT_LE(loop.stats().cycles, 4u * 20u / 2u + 5u + 3u);  // 0.5 s at <= 80 Hz, + burst
   EXPECT_GE(loop.stats().cycles, loop.stats().woken);
   EXPECT_GE(loop.stats().woken, 1u);
   EXPECT_EQ(task.allocations.load(), 0);

@@ -159,7 +159,7 @@ TEST(MapperRobotLoopback, RobotFollowsTheScaledPoseAndTheForceComesBack) {
   EXPECT_LE(f.origin_stamp_ns, f.pose_stamp_ns);
   ASSERT_TRUE(robot_pose.read(rp) || rp.header.seq > 0);
   EXPECT_GT(rp.command_seq, 0u);
-  EXPECT_LE(rp.command_seq, mapper_node.servo_cp_writer_stats().posted);
+  EXPECT_LE(rp.command_seq, mapper_node.stats().commands);  // posted or written on receipt
   EXPECT_GT(rp.command_stamp_ns, 0u);
   EXPECT_LE(rp.command_stamp_ns, rp.header.stamp_ns) << "applied before it was measured";
   EXPECT_NEAR(f.force[0], 0.0, 0.05);
@@ -195,10 +195,65 @@ TEST(MapperRobotLoopback, RobotFollowsTheScaledPoseAndTheForceComesBack) {
   mapper_loop.request_stop();
   mapper_loop.join();
   EXPECT_GE(mapper_node.stats().robot_losses, 1u);
-  // wake_on_pose (the default): the master's poses started cycles (LoopWake), and the loop
-  // still ran no more than twice its rate.
-  EXPECT_GT(mapper_loop.stats().woken, 0u);
-  EXPECT_LE(mapper_loop.stats().woken, mapper_node.stats().cycles);
+  // answer_on_receipt and wake_on_pose (the defaults): the master's poses and the robot's
+  // wrenches started cycles at once, on the receiving DDS thread or by waking the loop.
+  const common::LoopThreadStats& t = mapper_loop.stats();
+  EXPECT_GT(t.here + t.woken, 0u);
+  EXPECT_LE(t.here + t.woken, mapper_node.stats().cycles);
+}
+
+// robot_answer_wait_s: by default a pose's servo_cf waits for the robot state answering the
+// servo_cp sent for that pose, so some answers carry their own pose as origin
+// (origin_stamp_ns == pose_stamp_ns); with 0 the answer goes out in the pose's own cycle,
+// before the robot can have answered it, so none can. No origin is ever newer than the pose.
+TEST(MapperRobotLoopback, AnswersWaitForTheRobotStateOfTheirPose) {
+  for (const double wait_s : {0.001, 0.0}) {
+    const std::string dev = unique_prefix();
+    const std::string robot = unique_prefix();
+    common::Participant pm(loopback_options(dev + "-master"));
+    common::Participant pmap(loopback_options(dev + "-mapper"));
+    common::Participant prob(loopback_options(dev + "-robot"));
+    const remote::RobotNodeConfig rc = robot_config(robot);
+    remote::RobotNode robot_node(prob, rc, remote::make_robot_backend(rc));
+    remote::MapperNodeConfig mc = mapper_config(dev, robot, unique_prefix());
+    mc.robot_answer_wait_s = wait_s;
+    remote::MapperNode mapper_node(pmap, mc);
+    FakeMaster master(pm, dev);
+    std::atomic<std::uint64_t> answers{0}, own_origin{0}, newer_origin{0};
+    common::ReaderOptions<cdhd::ForceCommand> fopt;
+    fopt.on_sample = [&](const msg::ForceCommand& f, std::size_t) {
+      if (f.origin_stamp_ns == 0) return;  // the robot chain not yet known
+      answers.fetch_add(1);
+      if (f.origin_stamp_ns == f.pose_stamp_ns) own_origin.fetch_add(1);
+      if (f.origin_stamp_ns > f.pose_stamp_ns) newer_origin.fetch_add(1);
+    };
+    common::Reader<cdhd::ForceCommand> forces(pm, topics::topic_name(dev, topics::kServoCf),
+                                              topics::kServoCf.reader_profile, std::move(fopt));
+    common::LoopThread robot_loop(robot_node, rc.rate_hz, rc.realtime);
+    common::LoopThread mapper_loop(mapper_node, 1000.0, plain_thread());
+    robot_loop.start();
+    mapper_loop.start();
+    ASSERT_TRUE(mapper_node.wait_for_peers(10s)) << "discovery";
+    ASSERT_TRUE(robot_node.wait_for_peers(10s));
+    ASSERT_TRUE(master.writer.wait_for_matched(1, 10s));
+    ASSERT_TRUE(forces.wait_for_matched(1, 10s));
+    master.start();
+    if (wait_s > 0.0) {
+      EXPECT_TRUE(eventually([&] { return own_origin.load() >= 1; }, 20s))
+          << answers.load() << " answers, none waited for its own robot state";
+    } else {
+      EXPECT_TRUE(eventually([&] { return answers.load() >= 200; }, 20s));
+      EXPECT_EQ(own_origin.load(), 0u) << "an answer in the pose's own cycle named the pose";
+    }
+    master.stop();
+    mapper_loop.request_stop();
+    mapper_loop.join();
+    robot_loop.request_stop();
+    robot_loop.join();
+    EXPECT_EQ(newer_origin.load(), 0u);
+    EXPECT_GE(mapper_loop.stats().here, 1u) << "answer_on_receipt (the default) ran no cycle";
+    EXPECT_GE(robot_loop.stats().here, 1u) << "step_on_command (the default) ran no cycle";
+  }
 }
 
 // The cycles of both nodes, with samples flowing, allocate nothing.

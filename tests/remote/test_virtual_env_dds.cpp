@@ -145,10 +145,12 @@ TEST(VirtualEnvDds, AnswersPosesWithContactForcesAndFadesWhenTheMasterIsLost) {
       10s));
   EXPECT_EQ(node.stats().silences, 1u);
   node.stop();
-  // wake_on_pose (the default): poses started cycles at once (LoopWake); while the master
-  // was silent the loop went on ticking (it noticed the silence and faded).
-  EXPECT_GT(node.loop().stats().woken, 0u);
-  EXPECT_LT(node.loop().stats().woken, node.loop().stats().cycles);
+  // answer_on_receipt and wake_on_pose (the defaults): poses started cycles at once (on the
+  // receiving DDS thread, or by waking the loop); while the master was silent the loop went
+  // on ticking (it noticed the silence and faded).
+  const common::LoopThreadStats& t = node.loop().stats();
+  EXPECT_GT(t.here + t.woken, 0u);
+  EXPECT_LT(t.here + t.woken, t.cycles);
 }
 
 std::string exe() {

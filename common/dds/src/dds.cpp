@@ -40,6 +40,21 @@ std::string default_profiles_file() {
   return deploy_file("dds/cdhd_profiles.xml");
 }
 
+namespace {
+// Participants of one process talk through their transports, never by Fast DDS's
+// intraprocess delivery (its default, and settable in an XML's <library_settings>): that
+// runs the reader's listener on the writing thread with the writer's mutex held, and the
+// remote nodes' callbacks run a cycle that writes (CyclicTask::run_cycle_here): two such
+// nodes in one process (tests, an SDK user's composition) would then call into each other's
+// listeners recursively and deadlock. Set again after every XML load.
+void no_intraprocess_delivery() {
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings();
+  settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
+}
+}  // namespace
+
 void load_dds_profiles(const std::string& path) {
   static std::mutex mutex;
   static std::set<std::string> loaded;
@@ -53,6 +68,7 @@ void load_dds_profiles(const std::string& path) {
   // participant profile defined there (deploy/security's secure_profiles.xml) was not found.
   static const bool defaults_loaded = [] {
     (void)fdds::DomainParticipantFactory::get_instance()->load_profiles();
+    no_intraprocess_delivery();
     return true;
   }();
   (void)defaults_loaded;
@@ -65,6 +81,7 @@ void load_dds_profiles(const std::string& path) {
     throw DdsError("DDS profiles file '" + path + "': Fast DDS could not parse it");
   }
   loaded.insert(key);
+  no_intraprocess_delivery();
 }
 
 std::vector<std::pair<std::string, std::string>> security_properties(const std::string& dir) {

@@ -43,9 +43,19 @@ struct MapperNodeConfig {
   double rate_hz = 1000.0;
   double status_rate_hz = 50.0;
   bool light_qos = false;  // cdhd.stream.light profiles on every 1 kHz stream
-  /// A new master pose starts a cycle at once (common::LoopWake, loop_thread.hpp); false:
-  /// fixed-rate cycles.
+  /// A new master pose (and a robot state that a pose's answer waits for) starts a cycle at
+  /// once (common::LoopWake, loop_thread.hpp); false: fixed-rate cycles.
   bool wake_on_pose = true;
+  /// The DDS thread that receives a new master pose or robot wrench runs the cycle itself
+  /// (CyclicTask::run_cycle_here) and writes servo_cp / servo_cf at once: no thread hand-off
+  /// on the way through the node; the loop thread runs the cycles while the inputs pause.
+  bool answer_on_receipt = true;
+  /// A master pose is answered (servo_cf) when the robot state answering the servo_cp sent
+  /// for it arrives, so that the force answers this pose; at the latest this long after the
+  /// pose (or at the next pose), then with the newest force. 0: at once, with the force of
+  /// the newest robot state (which answers an older pose). [0, 1 ms]: with poses every
+  /// period, answers stay less than period + wait apart (the 2 ms servo_cf deadline).
+  double robot_answer_wait_s = 0.001;
   common::RealtimeOptions realtime{.priority = 0, .lock_memory = false, .spin_us = 0};
   MapperConfig mapping;
 
@@ -136,8 +146,15 @@ class MapperNode final : public common::CyclicTask {
   common::msg::NodeStatus status_{};
   MapperOutput out_{};
   LatencyHistogram pose_age_, answer_, robot_age_;
-  std::uint64_t status_every_ = 20;
+  std::int64_t period_ns_ = 1000000, status_period_ns_ = 20000000;
+  std::int64_t last_servo_ns_ = 0, last_status_ns_ = 0;
+  // servo_cf for the pending master pose, with the newest force.
+  void answer() noexcept;
+
   std::uint64_t pending_answer_seq_ = 0, pending_answer_stamp_ = 0;
+  std::uint64_t pending_servo_seq_ = 0;  // servo_cp sent for the pending pose (0: none)
+  std::int64_t pending_since_ns_ = 0;
+  std::int64_t answer_wait_ns_ = 0;
   bool answer_pending_ = false;
   // servo_cp seq -> stamp of the newest master pose when that servo_cp was posted, so that
   // an answer can say which pose the robot state behind its force answers

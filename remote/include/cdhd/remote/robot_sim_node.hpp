@@ -37,6 +37,11 @@ struct RobotNodeConfig {
   double status_rate_hz = 50.0;
   double command_hold_s = 0.05;  // servo_cp silent longer: hold the tool
   bool light_qos = false;
+  /// A new servo_cp is applied at once: the DDS thread that receives it runs the cycle
+  /// (CyclicTask::run_cycle_here: one simulation step to now) and writes the state answering
+  /// it; the loop ticks at rate_hz while the commands pause. false: the command waits for the
+  /// next tick (up to a period), as a robot with its own servo period.
+  bool step_on_command = true;
   common::RealtimeOptions realtime{.priority = 0, .lock_memory = false, .spin_us = 0};
   SimRobotConfig sim = SimRobotConfig::with_default_scene();
 

@@ -115,9 +115,15 @@ struct VirtualEnvConfig {
   bool light_qos = false;       // cdhd.stream.light profiles (peers must use them too)
   double rate_hz = 1000.0;      // loop rate, [100, 4000]
   /// A new pose starts a cycle at once (LoopWake, loop_thread.hpp): answered without waiting
-  /// for the next tick; cycles then follow the poses, between rate_hz (no pose: ticks) and
-  /// 2 x rate_hz (poses faster than the loop). false: fixed-rate cycles.
+  /// for the next tick; cycles then follow the poses (no pose: ticks at rate_hz; poses faster
+  /// than the loop: at most 4 x rate_hz). false: fixed-rate cycles.
   bool wake_on_pose = true;
+  /// A new pose is answered on the DDS thread that received it: that thread runs the cycle
+  /// (common::LoopThread::run_cycle_here) and writes the force at once, so the answer
+  /// crosses no thread hand-off; the loop thread runs the cycles only while poses pause
+  /// (hold, fade) or while a cycle of its own is running (then wake_on_pose). false: every
+  /// cycle on the loop thread.
+  bool answer_on_receipt = true;
   double status_rate_hz = 50.0;  // <env>/status, (0, rate_hz]
   /// measured_cp silent for longer than this: master lost, fade the force out (> 0).
   std::chrono::nanoseconds hold = std::chrono::milliseconds(50);
@@ -175,8 +181,7 @@ class VirtualEnvTask final : public common::CyclicTask {
   const VirtualEnvConfig& config_;
   std::uint32_t device_id_ = 0;
   std::int64_t hold_ns_ = 0;
-  std::uint64_t status_every_ = 20;
-  double fade_step_ = 0.02;
+  std::int64_t status_period_ns_ = 20000000;
   common::Reader<cdhd::PoseGrasp>& poses_;
   common::Writer<cdhd::ForceCommand>& forces_;
   common::Writer<cdhd::ContactSet>& contacts_;
@@ -191,6 +196,7 @@ class VirtualEnvTask final : public common::CyclicTask {
   common::msg::NodeStatus node_status_{};
   Wrench wrench_ = Wrench::Zero();  // last rendered (before fade)
   std::int64_t last_pose_ns_ = 0;
+  std::int64_t last_cycle_ns_ = 0, last_status_ns_ = 0;
   bool have_pose_ = false;
   bool lost_ = false;
   bool zero_sent_ = true;  // while lost: the faded-out zero command went out
@@ -234,6 +240,7 @@ class VirtualEnvNode {
   VirtualEnvConfig config_;
   Scene scene_;
   common::LoopWake wake_;  // notified by the pose reader (before it exists: declared first)
+  std::atomic<VirtualEnvTask*> answering_task_{nullptr};  // answer_on_receipt, once made
   std::unique_ptr<common::Reader<cdhd::PoseGrasp>> poses_;
   std::unique_ptr<common::Writer<cdhd::ForceCommand>> forces_;
   std::unique_ptr<common::Writer<cdhd::ContactSet>> contacts_;

@@ -333,7 +333,16 @@ class Writer {
   /// Publishes from the calling thread (use one thread per writer, and not together with
   /// post()). Sets header.seq to the next number; header.stamp_ns = now if it is 0.
   /// NOT real-time safe: Fast DDS takes internal mutexes (and may allocate).
-  [[nodiscard]] bool write(const Sample& sample) { return publish(numbered(sample)); }
+  [[nodiscard]] bool write(const Sample& sample) { return publish(numbered(sample), wire_); }
+
+  /// A cycle run on a DDS thread (CyclicTask::cycle_runs_here, LoopThread::run_cycle_here):
+  /// publishes from the calling thread like write(), on a writer that the loop also post()s
+  /// to (its own wire sample; the caller and the loop never number samples at once: the
+  /// loop's gate). A sample still queued for the publisher thread may go out after it.
+  /// NOT real-time safe in the loop's sense (Fast DDS mutexes): never from the loop thread.
+  [[nodiscard]] bool write_here(const Sample& sample) {
+    return publish(numbered(sample), wire_here_);
+  }
 
   /// Loop side: hands the sample to the publisher thread (needs publisher_thread). Sets
   /// seq and stamp like write(). WriterOptions::handoff_depth 0: only the newest sample not
@@ -424,10 +433,10 @@ class Writer {
     return s;
   }
 
-  bool publish(const Sample& s) {
+  bool publish(const Sample& s, Wire& wire) {
     if (options_.on_write) options_.on_write(s.header.seq);
-    Traits::to_wire(s, wire_);
-    const bool ok = writer_->write(&wire_);
+    Traits::to_wire(s, wire);
+    const bool ok = writer_->write(&wire);
     (ok ? sent_ : failed_).fetch_add(1, std::memory_order_relaxed);
     return ok;
   }
@@ -437,7 +446,7 @@ class Writer {
     while (true) {
       const std::uint32_t seen = wake_.load(std::memory_order_acquire);
       if (options_.handoff_depth > 0 ? queue_.pop(s) : handoff_.read(s)) {
-        (void)publish(s);
+        (void)publish(s, wire_);
         continue;
       }
       if (stop_.load(std::memory_order_acquire)) break;
@@ -450,7 +459,8 @@ class Writer {
   WriterOptions options_;
   Listener listener_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
-  Wire wire_;  // preallocated wire sample, used by the publishing thread only
+  Wire wire_;       // preallocated wire sample of the publisher thread (or write()'s caller)
+  Wire wire_here_;  // write_here()'s
   std::atomic<std::uint64_t> next_seq_{0};
   std::atomic<std::uint64_t> sent_{0}, failed_{0}, posted_{0}, superseded_{0};
   std::atomic<std::uint64_t> deadline_missed_{0}, liveliness_lost_{0}, incompatible_qos_{0};
