@@ -9,7 +9,7 @@ cdhd_add_module(cdhd_remote DEPS cdhd_dds cdhd_device assimp::assimp)
 # mapper; cdhd-robot-sim: the simulated surgical robot (docs/remote.md); cdhd-virtual-env:
 # the virtual-environment renderer (docs/virtual_env.md).
 add_executable(cdhd-echo apps/cdhd_echo.cpp)
-target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11)
+target_link_libraries(cdhd-echo PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
 foreach(node mapper robot_sim virtual_env)
   string(REPLACE "_" "-" exe "cdhd-${node}")
   add_executable(${exe} apps/cdhd_${node}.cpp)

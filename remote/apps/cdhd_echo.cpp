@@ -5,13 +5,11 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
-#include <cdhd/common/signals.hpp>
-#include <cdhd/common/version.hpp>
 #include <cdhd/remote/echo_node.hpp>
+#include <cdhd/remote/node_app.hpp>
 #include <cmath>
-#include <cstdio>
-#include <exception>
-#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 
 namespace {
@@ -55,17 +53,15 @@ void log_event(const cdhd::remote::EchoEvent& e, const std::string& device) {
 constexpr double kPlausibleAnchorM = 2.0;
 
 int main(int argc, char** argv) {
-  const sigset_t signals = cdhd::common::block_termination_signals();
+  cdhd::remote::NodeApp node_app("cdhd-echo");
 
   CLI::App app{
       "cdhd-echo: test spring force source (not a topic echo: for printing a topic use `cdhd "
       "topic echo`). Answers every <device>/measured_cp pose with a <device>/servo_cf force "
       "command (spring-damper to an anchor, echoing the pose seq), the master's test peer"};
-  cdhd::common::add_version_flag(app, "cdhd-echo");
   cdhd::common::DdsCli dds;
-  cdhd::common::add_dds_options(app, dds);
+  node_app.add_standard_options(app, dds);
   cdhd::remote::EchoConfig config;
-  double duration_s = 0.0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
   app.add_option("--device-id", config.device_id,
@@ -96,8 +92,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--light-qos", config.light_qos,
                "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(kNonNegative);
+  node_app.add_run_options(app, kNonNegative);
   app.add_option("--hold", hold_s,
                  "measured_cp silent for longer than this [s]: master lost, stop commanding")
       ->check(kPositive)
@@ -112,31 +107,45 @@ int main(int argc, char** argv) {
   config.hold =
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
 
-  try {
+  return node_app.run([&] {
     config.validate();
-    cdhd::common::Participant participant(
-        cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id)));
-    cdhd::remote::EchoNode node(participant, config,
-                                [device = config.device](const auto& e) { log_event(e, device); });
+    // One participant's life: re-created as a whole after a freeze beyond the lease.
+    struct Session {
+      cdhd::common::Participant participant;
+      cdhd::remote::EchoNode node;
+      Session(const cdhd::common::ParticipantOptions& o, const cdhd::remote::EchoConfig& c)
+          : participant(o),
+            node(participant, c, [device = c.device](const auto& e) { log_event(e, device); }) {}
+      void start() {}  // the node answers from its reader's callback
+      void stop() {}
+    };
+    const cdhd::common::ParticipantOptions popt =
+        cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id));
+    const auto make = [&] { return std::make_unique<Session>(popt, config); };
+    std::unique_ptr<Session> session = make();
     spdlog::info("cdhd-echo: source {} answering {}/measured_cp on domain {} ({})",
-                 config.source_id, config.device, participant.domain_id(), dds.profile);
-    const auto start = std::chrono::steady_clock::now();
-    int sig = 0;
-    while (sig == 0) {
-      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(200));
-      if (duration_s > 0.0 &&
-          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
-        break;
-      }
-    }
-    const cdhd::remote::EchoStats s = node.stats();
+                 config.source_id, config.device, session->participant.domain_id(), dds.profile);
+    node_app.run_rejoining(session, make, [] {});
+    const cdhd::remote::EchoStats s = session->node.stats();
     spdlog::info(
-        "cdhd-echo: {}; poses {}, answered {}, failed {}, poses lost {}, master silences {}",
-        sig != 0 ? "signal received" : "duration reached", s.poses, s.answered, s.failed,
-        s.poses_lost, s.silences);
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-echo: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+        "cdhd-echo: {}; poses {}, answered {}, failed {}, poses lost {}, master silences {}, "
+        "re-joins {}",
+        node_app.ending_text(), s.poses, s.answered, s.failed, s.poses_lost, s.silences,
+        node_app.rejoins());
+    node_app.write_summary(
+        nlohmann::json{{"node", "cdhd-echo"},
+                       {"device", config.device},
+                       {"source_id", config.source_id},
+                       {"duration_s", node_app.elapsed_s()},
+                       {"ending", node_app.ending()},
+                       {"poses", s.poses},
+                       {"answered", s.answered},
+                       {"failed", s.failed},
+                       {"poses_lost", s.poses_lost},
+                       {"silences", s.silences},
+                       {"foreign_poses", s.foreign_poses},
+                       {"rejoins", node_app.rejoins()}},
+        cdhd::remote::NodeApp::OnWriteError::kFail);
+    return 0;
+  });
 }

@@ -8,6 +8,7 @@
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/mapper_node.hpp>
 #include <cdhd/remote/node_app.hpp>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -139,18 +140,35 @@ int main(int argc, char** argv) {
     if (light_qos) cfg.light_qos = true;
     cfg.validate();
 
-    common::Participant participant(common::participant_options(dds, "cdhd-mapper-" + cfg.name));
-    remote::MapperNode node(participant, cfg);
-    common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
+    // One participant's life: re-created as a whole after a freeze beyond the lease.
+    struct Session {
+      common::Participant participant;
+      remote::MapperNode node;
+      common::LoopThread thread;
+      Session(const common::ParticipantOptions& o, const remote::MapperNodeConfig& c)
+          : participant(o), node(participant, c), thread(node, c.rate_hz, c.realtime) {}
+      void start() { thread.start(); }
+      void stop() {
+        thread.request_stop();
+        thread.join();
+      }
+    };
+    const common::ParticipantOptions popt =
+        common::participant_options(dds, "cdhd-mapper-" + cfg.name);
+    const auto make = [&] { return std::make_unique<Session>(popt, cfg); };
+    std::unique_ptr<Session> session = make();
     spdlog::info(
         "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "
         "(source {}) at {} Hz on domain {} ({}{})",
         cfg.name, cfg.device, cfg.robot, cfg.robot, cfg.device, cfg.source_id, cfg.rate_hz,
-        participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
+        session->participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
     msg::NodeState last_state = msg::NodeState::kStarting;
     std::uint32_t last_flags = ~0u;
-    node_app.run_loop(thread, cfg.realtime, [&] {
-      const remote::MapperNodeStats s = node.stats();
+    node_app.start_clock();
+    session->start();
+    node_app.warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
+    node_app.run_rejoining(session, make, [&] {
+      const remote::MapperNodeStats s = session->node.stats();
       if (s.state != last_state || s.flags != last_flags) {
         spdlog::info("cdhd-mapper: state {} (flags {:#x}), engaged {}, master poses {}",
                      msg::to_string(s.state), s.flags, s.engagements, s.master_poses);
@@ -158,7 +176,9 @@ int main(int argc, char** argv) {
         last_flags = s.flags;
       }
     });
-    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
+    summary["rejoins"] = node_app.rejoins();
+    node_app.write_summary(summary);
     return 0;
   });
 }

@@ -9,6 +9,7 @@
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -96,25 +97,47 @@ int main(int argc, char** argv) {
     if (light_qos) cfg.light_qos = true;
     cfg.validate();
 
-    common::Participant participant(common::participant_options(dds, "cdhd-robot-" + cfg.robot));
-    remote::RobotNode node(participant, cfg, remote::make_robot_backend(cfg));
-    common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
+    // One participant's life: re-created as a whole after a freeze beyond the lease (the
+    // simulated robot starts again from its initial pose, as after a restart).
+    struct Session {
+      common::Participant participant;
+      remote::RobotNode node;
+      common::LoopThread thread;
+      Session(const common::ParticipantOptions& o, const remote::RobotNodeConfig& c)
+          : participant(o),
+            node(participant, c, remote::make_robot_backend(c)),
+            thread(node, c.rate_hz, c.realtime) {}
+      void start() { thread.start(); }
+      void stop() {
+        thread.request_stop();
+        thread.join();
+      }
+    };
+    const common::ParticipantOptions popt =
+        common::participant_options(dds, "cdhd-robot-" + cfg.robot);
+    const auto make = [&] { return std::make_unique<Session>(popt, cfg); };
+    std::unique_ptr<Session> session = make();
     spdlog::info(
         "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
         "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
-        cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, participant.domain_id(), dds.profile,
-        cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
+        cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, session->participant.domain_id(),
+        dds.profile, cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
         cfg.sim.grasp_object.enabled ? "on" : "off");
     msg::NodeState last_state = msg::NodeState::kStarting;
-    node_app.run_loop(thread, cfg.realtime, [&] {
-      const remote::RobotNodeStats s = node.stats();
+    node_app.start_clock();
+    session->start();
+    node_app.warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
+    node_app.run_rejoining(session, make, [&] {
+      const remote::RobotNodeStats s = session->node.stats();
       if (s.state != last_state) {
         spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
                      s.commands);
         last_state = s.state;
       }
     });
-    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
+    summary["rejoins"] = node_app.rejoins();
+    node_app.write_summary(summary);
     return 0;
   });
 }

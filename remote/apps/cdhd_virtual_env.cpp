@@ -12,6 +12,7 @@
 #include <chrono>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -129,20 +130,32 @@ int main(int argc, char** argv) {
     const cdhd::device::Geometry g = cdhd::device::load_geometry(resolve_geometry(geometry));
     spdlog::info("cdhd-virtual-env: scene {}: {} objects, {} triangles; device {} ({})", scene_path,
                  scene.objects.size(), scene.triangle_count(), geometry, g.spec().name);
-    cdhd::common::Participant participant(
-        cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name));
-    cdhd::remote::VirtualEnvNode node(participant, config, std::move(scene), g);
-    node.start();
-    node_app.warn_refusals(config.realtime, node.loop().realtime(), "");
+    // One participant's life: re-created as a whole after a freeze beyond the lease.
+    struct Session {
+      cdhd::common::Participant participant;
+      cdhd::remote::VirtualEnvNode node;
+      Session(const cdhd::common::ParticipantOptions& o, const cdhd::remote::VirtualEnvConfig& c,
+              cdhd::remote::Scene s, const cdhd::device::Geometry& geometry)
+          : participant(o), node(participant, c, std::move(s), geometry) {}
+      void start() { node.start(); }
+      void stop() { node.stop(); }
+    };
+    const cdhd::common::ParticipantOptions popt =
+        cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name);
+    const auto make = [&] { return std::make_unique<Session>(popt, config, scene, g); };
+    std::unique_ptr<Session> session = make();
+    node_app.start_clock();
+    session->start();
+    node_app.warn_refusals(config.realtime, session->node.loop().realtime(), "");
     spdlog::info(
         "cdhd-virtual-env: '{}' rendering {}/measured_cp -> {}/servo_cf (source {}), "
         "{}/contacts, {}/status at {} Hz on domain {} ({})",
         config.name, config.device, config.device, config.source_id, config.name, config.name,
-        config.rate_hz, participant.domain_id(), dds.profile);
+        config.rate_hz, session->participant.domain_id(), dds.profile);
 
     auto state = cdhd::common::msg::NodeState::kStarting;
-    node_app.wait([&] {
-      const cdhd::remote::VirtualEnvStats s = node.stats();
+    node_app.run_rejoining(session, make, [&] {
+      const cdhd::remote::VirtualEnvStats s = session->node.stats();
       if (s.state != state) {
         if (s.state == cdhd::common::msg::NodeState::kHolding) {
           spdlog::warn(
@@ -156,8 +169,7 @@ int main(int argc, char** argv) {
         state = s.state;
       }
     });
-    node.stop();
-    node_app.stop_clock();
+    const cdhd::remote::VirtualEnvNode& node = session->node;
     const cdhd::remote::VirtualEnvStats s = node.stats();
     spdlog::info(
         "cdhd-virtual-env: {}; {} cycles, {} poses rendered ({} rejected, {} foreign), {} "
@@ -166,8 +178,9 @@ int main(int argc, char** argv) {
         node_app.ending_text(), s.cycles, s.poses, s.rejected, s.foreign_poses, s.commands,
         s.contact_onsets, s.contact_cycles, s.grasp_cycles, s.max_force, s.max_grasp_moment,
         s.silences, s.overruns);
-    node_app.write_summary(summary_json(s, node, node_app.elapsed_s(), node_app.ending()),
-                           cdhd::remote::NodeApp::OnWriteError::kFail);
+    nlohmann::json summary = summary_json(s, node, node_app.elapsed_s(), node_app.ending());
+    summary["rejoins"] = node_app.rejoins();
+    node_app.write_summary(summary, cdhd::remote::NodeApp::OnWriteError::kFail);
     return 0;
   });
 }

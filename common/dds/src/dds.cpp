@@ -261,6 +261,13 @@ Participant::Participant(const ParticipantOptions& options) {
   }
 }
 
+std::chrono::nanoseconds Participant::lease() const {
+  const eprosima::fastrtps::Duration_t& d =
+      participant_->get_qos().wire_protocol().builtin.discovery_config.leaseDuration;
+  if (d == eprosima::fastrtps::c_TimeInfinite) return std::chrono::nanoseconds::max();
+  return std::chrono::seconds(d.seconds) + std::chrono::nanoseconds(d.nanosec);
+}
+
 Participant::~Participant() {
   participant_->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);

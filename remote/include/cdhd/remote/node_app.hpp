@@ -4,12 +4,16 @@
 // the loop thread started and its refused real-time settings named, the run until SIGINT /
 // SIGTERM or the duration, the summary file (common/summary_file.hpp) and the error exit.
 // Each main keeps its own options, its own state-change lines and its own summary keys.
+// run_rejoining: the node re-joins the DDS domain as a new participant after a freeze near or
+// beyond its participant lease (common/freeze_watch.hpp; docs/dds.md, "A freeze beyond the
+// lease"), cdhd-echo included.
 // Header-only over CLI11 (the includer links CLI11 and nlohmann_json).
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/freeze_watch.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/realtime.hpp>
 #include <cdhd/common/signals.hpp>
@@ -19,6 +23,7 @@
 #include <cstdint>
 #include <exception>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -132,6 +137,48 @@ class NodeApp {
     spdlog::info("{}: {}", name_, ending_text());
   }
 
+  /// The node's run with re-joins: like wait(step), but the main thread also watches its own
+  /// process for freezes (common::FreezeWatch, armed from the participant's lease). A freeze
+  /// near or beyond the lease (peers have dropped this participant, and Fast DDS 2.9.1 may
+  /// never re-match it: docs/dds.md) re-creates the whole DDS side: `session->stop()`, the
+  /// session destroyed (its readers, writers and participant), `session = make()`, then
+  /// `session->start()`; one warning line, counted in rejoins(). The new participant is a new
+  /// GUID, matched by the peers at once as after a restart, and the new node starts as a
+  /// restarted one does (holding until poses arrive, then fading in).
+  /// Session: a member `participant` (common::Participant), start() and stop(); `session` is
+  /// made and started by the caller (its start-up lines and refusals are the first one's);
+  /// stopped (not destroyed) at the end, for the summary. The clock starts here unless
+  /// start_clock() started it; the ending line ("<name>: signal received") is logged.
+  template <class Session, typename Make, typename Step>
+  void run_rejoining(std::unique_ptr<Session>& session, Make&& make, Step&& step) {
+    const std::chrono::nanoseconds lease = session->participant.lease();
+    watch_.arm(common::FreezeWatch::threshold_for_lease(lease));
+    wait([&] {
+      if (const std::chrono::nanoseconds gap = watch_.check(); gap.count() > 0) {
+        const std::int64_t t0 = common::monotonic_ns();
+        session->stop();
+        session.reset();
+        session = make();
+        session->start();
+        ++rejoins_;
+        spdlog::warn(
+            "{}: frozen for {:.1f} s, {} the participant lease {:.1f} s: re-joined the domain as "
+            "a new participant ({:.0f} ms; re-join {})",
+            name_, std::chrono::duration<double>(gap).count(), gap >= lease ? "beyond" : "close to",
+            std::chrono::duration<double>(lease).count(),
+            1e-6 * static_cast<double>(common::monotonic_ns() - t0), rejoins_);
+        watch_.restart();
+      }
+      step();
+    });
+    session->stop();
+    stop_clock();
+    spdlog::info("{}: {}", name_, ending_text());
+  }
+
+  /// Times run_rejoining() re-created the node's participant after a freeze.
+  [[nodiscard]] std::uint64_t rejoins() const noexcept { return rejoins_; }
+
   void start_clock() noexcept {
     start_ = std::chrono::steady_clock::now();
     started_ = true;
@@ -187,6 +234,8 @@ class NodeApp {
   bool started_ = false;
   int signal_ = 0;
   double elapsed_s_ = 0.0;
+  common::FreezeWatch watch_;
+  std::uint64_t rejoins_ = 0;
 };
 
 }  // namespace cdhd::remote

@@ -211,6 +211,9 @@ class Participant {
   [[nodiscard]] eprosima::fastdds::dds::Publisher& publisher() noexcept { return *publisher_; }
   [[nodiscard]] eprosima::fastdds::dds::Subscriber& subscriber() noexcept { return *subscriber_; }
   [[nodiscard]] std::uint32_t domain_id() const noexcept { return domain_id_; }
+  /// The participant lease (leaseDuration of its discovery QoS, as the profile set it): the
+  /// peers drop this participant after that long without hearing from it. max(): infinite.
+  [[nodiscard]] std::chrono::nanoseconds lease() const;
   /// DDS Security on (ParticipantOptions::security_dir or dds.sec.* in the profile).
   [[nodiscard]] bool secure() const noexcept { return secure_; }
   /// Authentication events (DDS threads count them; each rejected remote participant is

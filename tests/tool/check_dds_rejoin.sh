@@ -1,0 +1,144 @@
+#!/bin/bash
+# A force source frozen beyond the participant lease comes back on its own: cdhd-master
+# (simulated device) and cdhd-echo run on a profiles file whose participant lease is
+# LEASE_S (2 s; a copy of the shipped XML made for the test, to keep it short); the echo is
+# stopped with SIGSTOP for FREEZE_S (lease + 2 s), so that the master drops its participant,
+# then continued. Fast DDS 2.9.1 alone re-learns the echo's endpoints only through one
+# initial ACKNACK that a heartbeat of the echo's SEDP writer can pre-empt (docs/dds.md, "A
+# freeze beyond the lease"): without the re-join the master stayed deaf to the source in
+# about half of the trials. The echo must see its own freeze, re-join the domain as a new
+# participant, and the master must pick the source up again ("active: fading in") within
+# RECOVER_S; the master's summary must show the new writer (writer_restarts >= 1) and the
+# echo's summary one re-join.
+#
+#   check_dds_rejoin.sh BUILD_DIR SOURCE_DIR [PROFILE]
+#
+# Environment: CDHD_REJOIN_LEASE_S (2), CDHD_REJOIN_FREEZE_S (lease + 2),
+# CDHD_REJOIN_RECOVER_S (5), CDHD_REJOIN_DOMAIN (57), CDHD_REJOIN_REQUIRE (1; 0: only report
+# whether the master picked the source up again, for counting trials of an older build).
+set -u
+BUILD=$1
+SRC=$2
+profile=${3:-cdhd.participant.loopback}
+. "$(dirname "$0")/dds_session_lib.sh"
+lease=${CDHD_REJOIN_LEASE_S:-2}
+freeze=${CDHD_REJOIN_FREEZE_S:-$((lease + 2))}
+recover=${CDHD_REJOIN_RECOVER_S:-5}
+domain=${CDHD_REJOIN_DOMAIN:-57}
+require=${CDHD_REJOIN_REQUIRE:-1}
+early=${CDHD_REJOIN_EARLY:-0}
+WORK=$(mktemp -d)
+master_pid= echo_pid= other_pid=
+cleanup() {
+  for p in $echo_pid $master_pid $other_pid; do
+    kill -CONT "$p" 2>/dev/null
+    kill -KILL "$p" 2>/dev/null
+    wait "$p" 2>/dev/null
+  done
+  if [ -n "${CDHD_REJOIN_KEEP:-}" ]; then echo "kept $WORK"; else rm -rf "$WORK"; fi
+}
+trap cleanup EXIT
+fail() {
+  echo "FAIL: $*"
+  echo "--- master log (tail)"; tail -8 "$WORK/master.log"
+  echo "--- echo log (tail)"; tail -8 "$WORK/echo.log"
+  exit 1
+}
+
+# The shipped profiles with the participant lease shortened (every participant profile).
+xml=$WORK/profiles.xml
+sed "s|<leaseDuration><sec>[0-9]*</sec><nanosec>0</nanosec></leaseDuration>|<leaseDuration><sec>$lease</sec><nanosec>0</nanosec></leaseDuration>|" \
+  "$SRC/deploy/dds/cdhd_profiles.xml" >"$xml"
+n=$(grep -c "<leaseDuration><sec>$lease</sec>" "$xml")
+[ "$n" -gt 0 ] || fail "no participant lease found to shorten in deploy/dds/cdhd_profiles.xml"
+
+device=rejoin$$
+start=$(now_s)
+start_master "$WORK/master.log" "$profile" "$domain" "$device" 60 --profiles-file "$xml" \
+  --summary-file "$WORK/master.json"
+master_pid=$MASTER_PID
+echo_args=()
+[ "$require" = 1 ] && echo_args=(--summary-file "$WORK/echo.json")
+start_echo "$WORK/echo.log" "$profile" "$domain" "$device" --profiles-file "$xml" \
+  --duration 60 "${echo_args[@]}"
+echo_pid=$ECHO_PID
+if [ "$early" != 0 ]; then
+  # Frozen in its start-up, its endpoints just created: their SEDP announcements in flight.
+  wait_line "$WORK/echo.log" "answering" 10 >/dev/null || fail "the echo did not start"
+else
+  wait_line "$WORK/master.log" "force source .* active: fading in" 10 >/dev/null ||
+    fail "the master never picked the echo up at the start"
+  sleep 0.5
+fi
+
+if [ "$early" = 2 ]; then
+  # The master stalls too while the echo's endpoints are announced (their SEDP changes stay
+  # unacknowledged), and runs on while the echo stays frozen.
+  kill -STOP "$master_pid"
+  kill -STOP "$echo_pid"
+  sleep 0.5
+  kill -CONT "$master_pid"
+else
+  kill -STOP "$echo_pid"
+fi
+if [ "$early" = 3 ]; then
+  # Another participant joins while the echo is frozen (an engineer starting a tool to see
+  # what is going on): on SIGCONT the echo's SEDP writers owe it their history and heartbeat
+  # every reader, the master included, which can pre-empt the master's initial ACKNACK.
+  sleep 1
+  "$(echo_bin)" --profile "$profile" --domain "$domain" --device "other$$" --profiles-file "$xml" \
+    --duration 30 >"$WORK/other.log" 2>&1 &
+  other_pid=$!
+  sleep "$(echo "$freeze - 1" | bc)"
+else
+  sleep "$freeze"
+fi
+continued=$(now_s)
+kill -CONT "$echo_pid"
+# The master's first "active" line stamped after the SIGCONT.
+picked=
+deadline=$(echo "$continued + $recover" | bc)
+while [ -z "$picked" ]; do
+  while read -r line; do
+    t=$(line_time "$line")
+    if [ "$(echo "$t >= $continued" | bc)" = 1 ]; then
+      picked=$(echo "$t - $continued" | bc)
+      break
+    fi
+  done < <(grep -E -- "force source .* active: fading in" "$WORK/master.log")
+  [ -n "$picked" ] || [ "$(echo "$(now_s) > $deadline" | bc)" = 0 ] || break
+  [ -n "$picked" ] || sleep 0.05
+done
+if [ -n "$picked" ]; then
+  printf 'picked up again %.2f s after SIGCONT (frozen %s s, lease %s s)\n' "$picked" "$freeze" "$lease"
+else
+  echo "not picked up again within $recover s after SIGCONT (frozen $freeze s, lease $lease s)"
+  [ "$require" = 1 ] || exit 1
+  fail "the master did not pick the frozen source up again within $recover s"
+fi
+[ "$require" = 1 ] || exit 0
+rejoin=$(grep -m1 "re-joined the domain as a new participant" "$WORK/echo.log") ||
+  fail "the echo did not log its re-join"
+echo "echo: ${rejoin#*] }"
+
+kill -TERM "$echo_pid"
+wait_exit "$echo_pid" 10
+[ "$EXIT_RC" = 0 ] || fail "cdhd-echo exited with $EXIT_RC"
+echo_pid=
+kill -TERM "$master_pid"
+wait_exit "$master_pid" 10
+[ "$EXIT_RC" = 0 ] || fail "cdhd-master exited with $EXIT_RC"
+master_pid=
+python3 - "$WORK/master.json" "$WORK/echo.json" <<'EOF' || fail "summaries"
+import json, sys
+master = json.load(open(sys.argv[1]))
+echo = json.load(open(sys.argv[2]))
+src = master["sources"][0]
+assert src["writer_restarts"] >= 1, f"master: the echo's new writer never delivered: {src}"
+assert src["accepted"] > 0, src
+assert echo["rejoins"] == 1, f"echo: rejoins {echo['rejoins']}, expected 1"
+assert echo["answered"] > 0, echo
+print(f"master: source '{src['name']}' accepted {src['accepted']}, writer restarts "
+      f"{src['writer_restarts']}; echo: rejoins {echo['rejoins']}, answered {echo['answered']}")
+EOF
+printf 'ok: total %.1f s\n' "$(echo "$(now_s) - $start" | bc)"
