@@ -24,6 +24,7 @@
 #include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
+#include "cdhd/common/freeze_watch.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
 #include "cdhd/common/summary_file.hpp"
@@ -642,8 +643,24 @@ int main(int argc, char** argv) {
     std::uint64_t unknown_logged = 0;
     auto unknown_logged_at = std::chrono::steady_clock::now() - std::chrono::seconds(1);
     int foreign_logged = 0;
+    // This process's own freeze (SIGSTOP, a debugger, a starved VM) near or beyond the lease:
+    // the peers dropped this master. The remote nodes re-join as new participants after such
+    // a freeze (remote/node_app.hpp); the master does not (its loop owns the device and the
+    // DDS side it posts to: docs/dds.md, "A freeze beyond the lease"), so it says so.
+    common::FreezeWatch freeze_watch(
+        participant ? common::FreezeWatch::threshold_for_lease(participant->lease())
+                    : std::chrono::nanoseconds::max());
     while (!thread.finished()) {
+      freeze_watch.mark();  // the wait only: the work below may block in DDS calls
       sig = common::wait_termination_signal(signals, std::chrono::milliseconds(50));
+      if (const std::chrono::nanoseconds gap = freeze_watch.check(); gap.count() > 0) {
+        spdlog::warn(
+            "cdhd-master: frozen for {:.1f} s, near or beyond the participant lease {:.1f} s: "
+            "the peers dropped this master and Fast DDS 2.9.1 may not re-match it (docs/dds.md, "
+            "\"A freeze beyond the lease\"); restart cdhd-master if a source does not come back",
+            std::chrono::duration<double>(gap).count(),
+            std::chrono::duration<double>(participant->lease()).count());
+      }
       drain_events(*loop);
       if (dds) {
         const auto now = std::chrono::steady_clock::now();

@@ -132,20 +132,19 @@ int main(int argc, char** argv) {
         "re-joins {}",
         node_app.ending_text(), s.poses, s.answered, s.failed, s.poses_lost, s.silences,
         node_app.rejoins());
-    node_app.write_summary(
-        nlohmann::json{{"node", "cdhd-echo"},
-                       {"device", config.device},
-                       {"source_id", config.source_id},
-                       {"duration_s", node_app.elapsed_s()},
-                       {"ending", node_app.ending()},
-                       {"poses", s.poses},
-                       {"answered", s.answered},
-                       {"failed", s.failed},
-                       {"poses_lost", s.poses_lost},
-                       {"silences", s.silences},
-                       {"foreign_poses", s.foreign_poses},
-                       {"rejoins", node_app.rejoins()}},
-        cdhd::remote::NodeApp::OnWriteError::kFail);
+    node_app.write_summary(nlohmann::json{{"node", "cdhd-echo"},
+                                          {"device", config.device},
+                                          {"source_id", config.source_id},
+                                          {"duration_s", node_app.elapsed_s()},
+                                          {"ending", node_app.ending()},
+                                          {"poses", s.poses},
+                                          {"answered", s.answered},
+                                          {"failed", s.failed},
+                                          {"poses_lost", s.poses_lost},
+                                          {"silences", s.silences},
+                                          {"foreign_poses", s.foreign_poses},
+                                          {"rejoins", node_app.rejoins()}},
+                           cdhd::remote::NodeApp::OnWriteError::kFail);
     return 0;
   });
 }

@@ -85,14 +85,16 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
 }
 
 EchoNode::~EchoNode() {
-  ready_.store(false, std::memory_order_release);
-  reader_.reset();  // no more answers once the reader is gone
+  ready_.store(false, std::memory_order_release);  // no more answers
+  // The watchdog first: a silence it reports reads stats() from the reader and the writer
+  // (it dereferenced the reset reader when a node was destroyed right after a freeze).
   {
     const std::lock_guard<std::mutex> lock(stop_mutex_);
     stop_ = true;
   }
   stop_cv_.notify_all();
   if (watchdog_.joinable()) watchdog_.join();
+  reader_.reset();
   writer_.reset();
 }
 

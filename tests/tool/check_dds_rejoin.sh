@@ -26,11 +26,12 @@ freeze=${CDHD_REJOIN_FREEZE_S:-$((lease + 2))}
 recover=${CDHD_REJOIN_RECOVER_S:-5}
 domain=${CDHD_REJOIN_DOMAIN:-57}
 require=${CDHD_REJOIN_REQUIRE:-1}
-early=${CDHD_REJOIN_EARLY:-0}
+peers=${CDHD_REJOIN_PEERS:-3}
+lead=${CDHD_REJOIN_LEAD_S:-0.5}
 WORK=$(mktemp -d)
-master_pid= echo_pid= other_pid=
+master_pid= echo_pid=
 cleanup() {
-  for p in $echo_pid $master_pid $other_pid; do
+  for p in $echo_pid $master_pid ${peer_pids[@]+"${peer_pids[@]}"}; do
     kill -CONT "$p" 2>/dev/null
     kill -KILL "$p" 2>/dev/null
     wait "$p" 2>/dev/null
@@ -40,6 +41,9 @@ cleanup() {
 trap cleanup EXIT
 fail() {
   echo "FAIL: $*"
+  if [ -n "${CDHD_REJOIN_GDB:-}" ] && [ -n "$echo_pid" ]; then
+    gdb -p "$echo_pid" -batch -ex "thread apply all bt" >"$WORK/echo.gdb" 2>&1
+  fi
   echo "--- master log (tail)"; tail -8 "$WORK/master.log"
   echo "--- echo log (tail)"; tail -8 "$WORK/echo.log"
   exit 1
@@ -62,37 +66,22 @@ echo_args=()
 start_echo "$WORK/echo.log" "$profile" "$domain" "$device" --profiles-file "$xml" \
   --duration 60 "${echo_args[@]}"
 echo_pid=$ECHO_PID
-if [ "$early" != 0 ]; then
-  # Frozen in its start-up, its endpoints just created: their SEDP announcements in flight.
-  wait_line "$WORK/echo.log" "answering" 10 >/dev/null || fail "the echo did not start"
-else
-  wait_line "$WORK/master.log" "force source .* active: fading in" 10 >/dev/null ||
-    fail "the master never picked the echo up at the start"
-  sleep 0.5
-fi
+wait_line "$WORK/master.log" "force source .* active: fading in" 10 >/dev/null ||
+  fail "the master never picked the echo up at the start"
+# Other participants on the domain (cdhd-echo on other devices: any peer will do), each of
+# which re-discovers the echo after the freeze: the echo re-sending its endpoints to one of
+# them makes its SEDP writers heartbeat every reader, and that heartbeat can reach the master
+# before the master's initial ACKNACK (docs/dds.md): the race needs more than one peer.
+peer_pids=()
+for i in $(seq 1 "$peers"); do
+  "$(echo_bin)" --profile "$profile" --domain "$domain" --device "peer${i}_$$" \
+    --profiles-file "$xml" --duration 60 >"$WORK/peer$i.log" 2>&1 &
+  peer_pids+=($!)
+done
+sleep "$lead"
 
-if [ "$early" = 2 ]; then
-  # The master stalls too while the echo's endpoints are announced (their SEDP changes stay
-  # unacknowledged), and runs on while the echo stays frozen.
-  kill -STOP "$master_pid"
-  kill -STOP "$echo_pid"
-  sleep 0.5
-  kill -CONT "$master_pid"
-else
-  kill -STOP "$echo_pid"
-fi
-if [ "$early" = 3 ]; then
-  # Another participant joins while the echo is frozen (an engineer starting a tool to see
-  # what is going on): on SIGCONT the echo's SEDP writers owe it their history and heartbeat
-  # every reader, the master included, which can pre-empt the master's initial ACKNACK.
-  sleep 1
-  "$(echo_bin)" --profile "$profile" --domain "$domain" --device "other$$" --profiles-file "$xml" \
-    --duration 30 >"$WORK/other.log" 2>&1 &
-  other_pid=$!
-  sleep "$(echo "$freeze - 1" | bc)"
-else
-  sleep "$freeze"
-fi
+kill -STOP "$echo_pid"
+sleep "$freeze"
 continued=$(now_s)
 kill -CONT "$echo_pid"
 # The master's first "active" line stamped after the SIGCONT.

@@ -112,6 +112,7 @@ class NodeApp {
   void wait(Step&& step) {
     if (!started_) start_clock();
     while (signal_ == 0) {
+      watch_.mark();  // run_rejoining's freeze watch measures the wait only
       signal_ = common::wait_termination_signal(signals_, std::chrono::milliseconds(100));
       step();
       if (duration_s_ > 0.0 &&
@@ -167,7 +168,6 @@ class NodeApp {
             name_, std::chrono::duration<double>(gap).count(), gap >= lease ? "beyond" : "close to",
             std::chrono::duration<double>(lease).count(),
             1e-6 * static_cast<double>(common::monotonic_ns() - t0), rejoins_);
-        watch_.restart();
       }
       step();
     });

@@ -1,7 +1,7 @@
 #pragma once
-// A process's own freeze, seen from inside: a thread that wakes every ~100 ms (a node's main
-// thread) calls check() after each wake; a gap in CLOCK_MONOTONIC since the previous call
-// longer than the threshold means the whole process did not run (SIGSTOP, a debugger
+// A process's own freeze, seen from inside: a thread that waits ~100 ms at a time (a node's
+// main thread) calls mark() before and check() after each wait; a gap in CLOCK_MONOTONIC since the
+// previous call longer than the threshold means the whole process did not run (SIGSTOP, a debugger
 // breakpoint, a starved VM): CLOCK_MONOTONIC keeps running while the process is stopped.
 //
 // Why it matters (docs/dds.md, "A freeze beyond the lease"): peers drop a participant they
@@ -54,8 +54,13 @@ class FreezeWatch {
     return threshold_ != std::chrono::nanoseconds::max();
   }
 
-  /// The gap since the previous check() when it exceeds the threshold (a freeze), else 0.
-  /// The first check after arm() / restart() only starts the watch.
+  /// Marks the start of a wait: the next check() measures from here. A thread that also does
+  /// other work (which may block it in a lock or a DDS call) marks before each wait and checks
+  /// after it, so that only the wait, where it spends nearly all its time, is measured.
+  void mark(std::int64_t now_ns = monotonic_ns()) noexcept { last_ns_ = now_ns; }
+
+  /// The gap since the previous check() or mark() when it exceeds the threshold (a freeze),
+  /// else 0. The first check after arm() / restart() only starts the watch.
   std::chrono::nanoseconds check(std::int64_t now_ns = monotonic_ns()) noexcept {
     const std::int64_t last = last_ns_;
     last_ns_ = now_ns;
