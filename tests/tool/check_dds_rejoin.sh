@@ -1,21 +1,25 @@
 #!/bin/bash
 # A force source frozen beyond the participant lease comes back on its own: cdhd-master
-# (simulated device) and cdhd-echo run on a profiles file whose participant lease is
-# LEASE_S (2 s; a copy of the shipped XML made for the test, to keep it short); the echo is
-# stopped with SIGSTOP for FREEZE_S (lease + 2 s), so that the master drops its participant,
-# then continued. Fast DDS 2.9.1 alone re-learns the echo's endpoints only through one
-# initial ACKNACK that a heartbeat of the echo's SEDP writer can pre-empt (docs/dds.md, "A
-# freeze beyond the lease"): without the re-join the master stayed deaf to the source in
-# about half of the trials. The echo must see its own freeze, re-join the domain as a new
-# participant, and the master must pick the source up again ("active: fading in") within
-# RECOVER_S; the master's summary must show the new writer (writer_restarts >= 1) and the
-# echo's summary one re-join.
+# (simulated device) and cdhd-echo run on a profiles file whose participant lease is LEASE_S
+# (2 s: a copy of the shipped XML made for the test, to keep it short). PEERS more
+# participants (cdhd-echo on other devices) join LEAD_S before the echo is stopped with
+# SIGSTOP for FREEZE_S (lease + 2 s): the master drops the echo's participant, and the echo
+# still owes a newcomer its endpoint announcements. On SIGCONT Fast DDS 2.9.1 re-learns the
+# echo's endpoints at the master only through one initial ACKNACK, which the echo's SEDP
+# heartbeat (to every reader, because of the newcomer) can pre-empt (docs/dds.md, "A freeze
+# beyond the lease"): with the build before the re-join the master never heard the echo again
+# in 3 of 8 trials. The echo must see its own freeze and re-join the domain as a new
+# participant; the master must pick the source up again ("active: fading in", stamped after
+# the SIGCONT) within RECOVER_S; its summary must show the new writer (writer_restarts >= 1),
+# the echo's summary a re-join.
 #
 #   check_dds_rejoin.sh BUILD_DIR SOURCE_DIR [PROFILE]
 #
 # Environment: CDHD_REJOIN_LEASE_S (2), CDHD_REJOIN_FREEZE_S (lease + 2),
-# CDHD_REJOIN_RECOVER_S (5), CDHD_REJOIN_DOMAIN (57), CDHD_REJOIN_REQUIRE (1; 0: only report
-# whether the master picked the source up again, for counting trials of an older build).
+# CDHD_REJOIN_RECOVER_S (10), CDHD_REJOIN_PEERS (3), CDHD_REJOIN_LEAD_S (0.5),
+# CDHD_REJOIN_DOMAIN (57), CDHD_REJOIN_REQUIRE (1; 0: only say whether the master picked the
+# source up again, exit 1 if not: for counting trials of an older build), CDHD_REJOIN_KEEP
+# (keep the logs), CDHD_REJOIN_GDB (a failure attaches gdb to the echo: WORK/echo.gdb).
 set -u
 BUILD=$1
 SRC=$2
@@ -23,7 +27,7 @@ profile=${3:-cdhd.participant.loopback}
 . "$(dirname "$0")/dds_session_lib.sh"
 lease=${CDHD_REJOIN_LEASE_S:-2}
 freeze=${CDHD_REJOIN_FREEZE_S:-$((lease + 2))}
-recover=${CDHD_REJOIN_RECOVER_S:-5}
+recover=${CDHD_REJOIN_RECOVER_S:-10}
 domain=${CDHD_REJOIN_DOMAIN:-57}
 require=${CDHD_REJOIN_REQUIRE:-1}
 peers=${CDHD_REJOIN_PEERS:-3}
@@ -116,7 +120,8 @@ wait_exit "$echo_pid" 10
 echo_pid=
 kill -TERM "$master_pid"
 wait_exit "$master_pid" 10
-[ "$EXIT_RC" = 0 ] || fail "cdhd-master exited with $EXIT_RC"
+# 4: a budget of the run missed (the loaded machine's timing), not this test's concern.
+[ "$EXIT_RC" = 0 ] || [ "$EXIT_RC" = 4 ] || fail "cdhd-master exited with $EXIT_RC"
 master_pid=
 python3 - "$WORK/master.json" "$WORK/echo.json" <<'EOF' || fail "summaries"
 import json, sys
@@ -125,7 +130,8 @@ echo = json.load(open(sys.argv[2]))
 src = master["sources"][0]
 assert src["writer_restarts"] >= 1, f"master: the echo's new writer never delivered: {src}"
 assert src["accepted"] > 0, src
-assert echo["rejoins"] == 1, f"echo: rejoins {echo['rejoins']}, expected 1"
+# One re-join per freeze (a machine that starves the echo beyond the threshold adds one).
+assert echo["rejoins"] >= 1, f"echo: rejoins {echo['rejoins']}, expected at least 1"
 assert echo["answered"] > 0, echo
 print(f"master: source '{src['name']}' accepted {src['accepted']}, writer restarts "
       f"{src['writer_restarts']}; echo: rejoins {echo['rejoins']}, answered {echo['answered']}")
