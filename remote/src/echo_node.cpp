@@ -85,14 +85,20 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
 }
 
 EchoNode::~EchoNode() {
+  // Callbacks first, then the watchdog, then the entities: answer() (on a Fast DDS thread)
+  // writes with writer_ and its events read stats(), and the watchdog's events read stats()
+  // too, which reads reader_ and writer_. Resetting reader_ first (as before) nulled it
+  // while both could still run: the watchdog's "silent" event during the DataReader's
+  // deletion (slow on a loaded machine: longer than the hold) crashed cdhd-echo at exit.
   ready_.store(false, std::memory_order_release);
-  reader_.reset();  // no more answers once the reader is gone
+  reader_->close();  // no answer() runs after this; a running one has returned
   {
     const std::lock_guard<std::mutex> lock(stop_mutex_);
     stop_ = true;
   }
   stop_cv_.notify_all();
   if (watchdog_.joinable()) watchdog_.join();
+  reader_.reset();
   writer_.reset();
 }
 

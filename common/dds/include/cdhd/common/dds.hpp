@@ -73,9 +73,14 @@
 // Destroy writers and readers before their Participant.
 //
 // Threads: callbacks (ReaderOptions::on_sample etc.) run on Fast DDS threads, never on the
-// loop. Every Writer and Reader attaches its own listener (Fast DDS 2.9.1 crashes on a
-// missed deadline when only a parent entity has one); Participant, Publisher and Subscriber
-// get none.
+// loop. Destruction: a callback may be running on a Fast DDS thread while its owner shuts
+// down, and DataReader::set_listener(nullptr) does not wait for it. Reader::close() ends the
+// reader's callbacks (it waits for a running one; none starts afterwards) and the
+// destructors do the same before deleting the entity. An owner whose callbacks or threads
+// use other members (EchoNode: the answer uses the writer, the watchdog reads both) closes
+// the reader first, then joins its threads, then destroys the entities (docs/dds.md). Every Writer
+// and Reader attaches its own listener (Fast DDS 2.9.1 crashes on a missed deadline when only a
+// parent entity has one); Participant, Publisher and Subscriber get none.
 //
 // Allocations: Writer::write() calls DataWriter::write, which takes Fast DDS mutexes and
 // makes one heap allocation per call on this Fast DDS 2.9.1 build (best effort, keep last 1,
@@ -235,6 +240,52 @@ bool wait_until_count(const std::atomic<std::int32_t>& count, std::int32_t at_le
                       std::chrono::milliseconds timeout);
 std::string describe(const char* what, const std::string& topic, std::string_view profile);
 void warn_incompatible_qos(const char* side, const std::string& topic, std::uint32_t policy_id);
+/// Admission of one entity's listener callbacks, so that its owner can wait for them at
+/// destruction: Fast DDS's set_listener(nullptr) only stops callbacks that have not yet
+/// fetched the listener, one that has is still running (or about to run) on a Fast DDS
+/// thread. Every callback holds a Pass for its body; close() refuses new passes and waits
+/// for the ones given out to be returned.
+class CallbackGate {
+ public:
+  class Pass {
+   public:
+    explicit Pass(CallbackGate& gate) noexcept : gate_(gate), open_(gate.enter()) {}
+    ~Pass() {
+      if (open_) gate_.in_flight_.fetch_sub(1, std::memory_order_release);
+    }
+    Pass(const Pass&) = delete;
+    Pass& operator=(const Pass&) = delete;
+    /// False after close(): the callback must return at once.
+    explicit operator bool() const noexcept { return open_; }
+
+   private:
+    CallbackGate& gate_;
+    bool open_;
+  };
+
+  /// Configure time: no callback body starts after it; waits for the running ones. Never
+  /// from a callback of the same gate (it would wait for itself). Idempotent.
+  void close() noexcept {
+    closed_.store(true, std::memory_order_seq_cst);
+    while (in_flight_.load(std::memory_order_seq_cst) != 0) {
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+    }
+  }
+  [[nodiscard]] bool closed() const noexcept { return closed_.load(std::memory_order_acquire); }
+
+ private:
+  // Counted in before the check (both seq_cst): close() either sees the count or the
+  // callback sees closed_.
+  bool enter() noexcept {
+    in_flight_.fetch_add(1, std::memory_order_seq_cst);
+    if (!closed_.load(std::memory_order_seq_cst)) return true;
+    in_flight_.fetch_sub(1, std::memory_order_release);
+    return false;
+  }
+  std::atomic<bool> closed_{false};
+  std::atomic<std::int32_t> in_flight_{0};
+};
+
 // Keyed topics: any number of instances (Fast DDS: a limit <= 0 is unlimited).
 inline void unlimited_instances(eprosima::fastdds::dds::ResourceLimitsQosPolicy& limits) noexcept {
   limits.max_instances = 0;
@@ -324,7 +375,9 @@ class Writer {
       futex_wake(wake_);
       thread_.join();
     }
+    // No listener callback (on_matched, ...) may still be running when the members go.
     writer_->set_listener(nullptr);
+    gate_.close();
     participant_.publisher().delete_datawriter(writer_);
   }
   Writer(const Writer&) = delete;
@@ -391,23 +444,31 @@ class Writer {
     void on_publication_matched(
         eprosima::fastdds::dds::DataWriter*,
         const eprosima::fastdds::dds::PublicationMatchedStatus& s) override {
+      const detail::CallbackGate::Pass pass(w_.gate_);
+      if (!pass) return;
       w_.matched_.store(s.current_count, std::memory_order_relaxed);
       if (w_.options_.on_matched) w_.options_.on_matched(s.current_count);
     }
     void on_offered_deadline_missed(
         eprosima::fastdds::dds::DataWriter*,
         const eprosima::fastdds::dds::OfferedDeadlineMissedStatus& s) override {
+      const detail::CallbackGate::Pass pass(w_.gate_);
+      if (!pass) return;
       w_.deadline_missed_.store(s.total_count, std::memory_order_relaxed);
       if (w_.options_.on_deadline_missed) w_.options_.on_deadline_missed();
     }
     void on_liveliness_lost(eprosima::fastdds::dds::DataWriter*,
                             const eprosima::fastdds::dds::LivelinessLostStatus& s) override {
+      const detail::CallbackGate::Pass pass(w_.gate_);
+      if (!pass) return;
       w_.liveliness_lost_.store(s.total_count, std::memory_order_relaxed);
       if (w_.options_.on_liveliness_lost) w_.options_.on_liveliness_lost();
     }
     void on_offered_incompatible_qos(
         eprosima::fastdds::dds::DataWriter*,
         const eprosima::fastdds::dds::OfferedIncompatibleQosStatus& s) override {
+      const detail::CallbackGate::Pass pass(w_.gate_);
+      if (!pass) return;
       w_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
       detail::warn_incompatible_qos("writer", w_.topic_name_, s.last_policy_id);
     }
@@ -448,6 +509,7 @@ class Writer {
   Participant& participant_;
   std::string topic_name_;
   WriterOptions options_;
+  detail::CallbackGate gate_;  // the listener's callbacks
   Listener listener_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   Wire wire_;  // preallocated wire sample, used by the publishing thread only
@@ -562,6 +624,19 @@ class Reader {
   }
 
   ~Reader() {
+    close();
+    participant_.subscriber().delete_datareader(reader_);
+  }
+
+  /// Configure time: ends this reader's callbacks. When it returns, no listener callback
+  /// and no ReaderOptions callback (on_sample, on_deadline_missed, on_liveliness, ...) is
+  /// running or will run: the deadline monitor thread is joined, the listener detached, and
+  /// a callback already running on a Fast DDS thread has returned (it waits for it). No
+  /// sample is taken afterwards; read(), slot_status() and stats() keep the last values.
+  /// Call it before destroying or stopping what the callbacks use (the destructor calls it;
+  /// EchoNode calls it first, then joins its watchdog, then destroys its entities).
+  /// Idempotent; never from one of this reader's callbacks (it would wait for itself).
+  void close() noexcept {
     if (monitor_.joinable()) {
       stop_monitor_.store(true, std::memory_order_release);
       monitor_wake_.fetch_add(1, std::memory_order_release);
@@ -569,9 +644,10 @@ class Reader {
       monitor_.join();
     }
     reader_->set_listener(nullptr);
-    { std::lock_guard<std::mutex> barrier(mutex_); }  // let a running callback finish
-    participant_.subscriber().delete_datareader(reader_);
+    gate_.close();
   }
+  /// close() was called.
+  [[nodiscard]] bool closed() const noexcept { return gate_.closed(); }
   Reader(const Reader&) = delete;
   Reader& operator=(const Reader&) = delete;
 
@@ -670,11 +746,15 @@ class Reader {
    public:
     explicit Listener(Reader& r) : r_(r) {}
     void on_data_available(eprosima::fastdds::dds::DataReader* reader) override {
+      const detail::CallbackGate::Pass pass(r_.gate_);
+      if (!pass) return;
       r_.take_all(*reader);
     }
     void on_subscription_matched(
         eprosima::fastdds::dds::DataReader*,
         const eprosima::fastdds::dds::SubscriptionMatchedStatus& s) override {
+      const detail::CallbackGate::Pass pass(r_.gate_);
+      if (!pass) return;
       std::lock_guard<std::mutex> lock(r_.mutex_);
       r_.matched_.store(s.current_count, std::memory_order_relaxed);
       if (s.current_count_change < 0) r_.mark_writer(s.last_publication_handle, false, false);
@@ -683,6 +763,8 @@ class Reader {
     void on_requested_deadline_missed(
         eprosima::fastdds::dds::DataReader*,
         const eprosima::fastdds::dds::RequestedDeadlineMissedStatus& s) override {
+      const detail::CallbackGate::Pass pass(r_.gate_);
+      if (!pass) return;
       std::lock_guard<std::mutex> lock(r_.mutex_);
       for (std::size_t i = 0; i < kSlots; ++i) {
         Slot& slot = r_.slots_[i];
@@ -695,6 +777,8 @@ class Reader {
     }
     void on_liveliness_changed(eprosima::fastdds::dds::DataReader*,
                                const eprosima::fastdds::dds::LivelinessChangedStatus& s) override {
+      const detail::CallbackGate::Pass pass(r_.gate_);
+      if (!pass) return;
       std::lock_guard<std::mutex> lock(r_.mutex_);
       r_.alive_writers_.store(s.alive_count, std::memory_order_relaxed);
       if (s.not_alive_count_change > 0) {
@@ -708,6 +792,8 @@ class Reader {
     void on_requested_incompatible_qos(
         eprosima::fastdds::dds::DataReader*,
         const eprosima::fastdds::dds::RequestedIncompatibleQosStatus& s) override {
+      const detail::CallbackGate::Pass pass(r_.gate_);
+      if (!pass) return;
       r_.incompatible_qos_.store(s.total_count, std::memory_order_relaxed);
       detail::warn_incompatible_qos("reader", r_.topic_name_, s.last_policy_id);
     }
@@ -875,6 +961,7 @@ class Reader {
   Participant& participant_;
   std::string topic_name_;
   Options options_;
+  detail::CallbackGate gate_;  // the listener's callbacks
   Listener listener_;
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
   std::mutex mutex_;  // DDS threads only (listener calls may come from several threads)
