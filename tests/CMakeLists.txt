@@ -90,7 +90,10 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
   add_test(NAME cdhd_dds_frozen_peer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_dds_freeze.sh ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   add_test(NAME cdhd_dds_restarted_source COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_dds_restart.sh ${CMAKE_BINARY_DIR} cdhd.participant.loopback cdhd.participant)
   add_test(NAME cdhd_echo_master_loss COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_echo_master_loss.sh ${CMAKE_BINARY_DIR})
+  # cdhd-echo started and stopped 9 times (duration, SIGTERM, SIGINT, master frozen): exit 0.
+  add_test(NAME cdhd_echo_shutdown COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_echo_shutdown.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(cdhd_dds_frozen_peer cdhd_dds_restarted_source cdhd_echo_master_loss
+                       cdhd_echo_shutdown
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 # cdhd-bench over each path (echo, env, mapper -> robot) with the ddsperf floor: the summary

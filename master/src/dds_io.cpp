@@ -66,14 +66,18 @@ class DdsIo::MasterWatch final : public dds::DataReaderListener {
     }
   }
   ~MasterWatch() override {
+    // set_listener(nullptr) does not wait for a callback that already has the listener: the
+    // gate does (common/dds.hpp CallbackGate), so none runs on the members that go next.
     reader_->set_listener(nullptr);
-    { std::lock_guard<std::mutex> barrier(mutex_); }  // let a running callback finish
+    gate_.close();
     participant_.subscriber().delete_datareader(reader_);
   }
   MasterWatch(const MasterWatch&) = delete;
   MasterWatch& operator=(const MasterWatch&) = delete;
 
   void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& s) override {
+    const common::detail::CallbackGate::Pass pass(gate_);
+    if (!pass) return;
     const eprosima::fastrtps::rtps::GUID_t writer =
         eprosima::fastrtps::rtps::iHandle2GUID(s.last_publication_handle);
     if (writer.guidPrefix == own_) return;  // our own status writer
@@ -102,6 +106,7 @@ class DdsIo::MasterWatch final : public dds::DataReaderListener {
   std::atomic<int>& current_;
   std::atomic<int>& seen_;
   dds::DataReader* reader_ = nullptr;
+  common::detail::CallbackGate gate_;  // on_subscription_matched
   std::mutex mutex_;
   std::vector<eprosima::fastrtps::rtps::GUID_t> writers_;              // under mutex_
   std::vector<eprosima::fastrtps::rtps::GuidPrefix_t> seen_prefixes_;  // under mutex_
