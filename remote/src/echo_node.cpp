@@ -85,9 +85,13 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
 }
 
 EchoNode::~EchoNode() {
-  ready_.store(false, std::memory_order_release);  // no more answers
-  // The watchdog first: a silence it reports reads stats() from the reader and the writer
-  // (it dereferenced the reset reader when a node was destroyed right after a freeze).
+  // Callbacks first, then the watchdog, then the entities: answer() (on a Fast DDS thread)
+  // writes with writer_ and its events read stats(), and the watchdog's events read stats()
+  // too, which reads reader_ and writer_. Resetting reader_ first (as before) nulled it
+  // while both could still run: the watchdog's "silent" event during the DataReader's
+  // deletion (slow on a loaded machine: longer than the hold) crashed cdhd-echo at exit.
+  ready_.store(false, std::memory_order_release);
+  reader_->close();  // no answer() runs after this; a running one has returned
   {
     const std::lock_guard<std::mutex> lock(stop_mutex_);
     stop_ = true;
