@@ -18,6 +18,7 @@ loop:
 
 realtime:
   priority: 80                # [0, 99]: SCHED_FIFO priority of the loop thread (0: normal scheduling)
+  dds_priority: 40            # [0, 98], below priority: SCHED_FIFO of every DDS thread (Fast DDS's, the publisher threads; 0: normal)
   lock_memory: true           # mlockall; a warning when not permitted
   cpu: 1                      # [-1, 1023]: pin the loop thread to this CPU (-1: no pinning)
   isolate_cpu: true           # and keep every other thread of the process (DDS) off it

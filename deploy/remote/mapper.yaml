@@ -12,6 +12,7 @@ light_qos: false              # cdhd.stream.light profiles on the 1 kHz streams 
 
 realtime:
   priority: 0                 # [0, 99]: SCHED_FIFO priority of the loop thread (0: normal)
+  dds_priority: 0             # [0, 98], below priority when that is > 0: SCHED_FIFO of every DDS thread (0: normal)
   lock_memory: false          # mlockall
   cpu: -1                     # [-1, 1023]: pin the loop thread (-1: no pinning)
   spin_us: 0                  # [0, 500] µs: spin before each period (0: sleep only)

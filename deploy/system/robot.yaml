@@ -13,6 +13,7 @@ light_qos: false              # cdhd.stream.light profiles (every peer too)
 
 realtime:
   priority: 0                 # [0, 99]
+  dds_priority: 0             # [0, 98], below priority when that is > 0 (0: normal)
   lock_memory: false
   cpu: -1                     # [-1, 1023]
   spin_us: 0                  # [0, 500] µs

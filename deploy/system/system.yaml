@@ -35,9 +35,12 @@ faults:
 # Start order: as listed, the master last; stop order: the master first, then the others in
 # reverse. Every node but the master switches off with enabled: false (or --disable NAME).
 # cpus: taskset -c list (the master pins its own loop thread to CPU 1 and keeps its other
-# threads off it, master.yaml). fifo_priority: the whole process runs SCHED_FIFO (every
-# thread, Fast DDS's too), so that normal work on the machine (a build) cannot starve the
-# streams; cdhd-launch --no-fifo, or a refusal, falls back to normal scheduling.
+# threads off it, master.yaml; its DDS threads run SCHED_FIFO 40 there: realtime.dds_priority).
+# fifo_priority: the whole process runs SCHED_FIFO (every thread, Fast DDS's too), so that
+# normal work on the machine (a build) cannot starve the streams; cdhd-launch --no-fifo, or a
+# refusal, falls back to the node's own settings: normal scheduling for the remote nodes
+# (mapper.yaml and robot.yaml ask for no SCHED_FIFO, loop or DDS; the environment and the
+# echo get no --rt-priority / --dds-priority here), the master's loop 80 and DDS 40.
 # kind: master | source (a servo_cf source_id of master.yaml) | node; status: the prefix of
 # its NodeStatus (<prefix>/status), read for the per-second line and the budgets.
 nodes:
@@ -90,7 +93,7 @@ nodes:
   - name: master
     kind: master
     executable: cdhd-master
-    fifo_priority: 20   # every thread (DDS too) above normal work; its loop raises itself to 80
+    fifo_priority: 20   # every thread above normal work; its DDS side 40 and its loop 80 (master.yaml)
     args: >-
       --config ${system_dir}/master.yaml --device-name ${device} --enable
       --profile ${profile} --domain ${domain} --stream-qos light

@@ -703,7 +703,10 @@ int main(int argc, char** argv) {
                  "(system: dds.test_drop_percent)")
       ->check(CLI::Range(0, 100));
   app.add_flag("--quiet", quiet, "no per-second line");
-  app.add_flag("--no-fifo", no_fifo, "start every node with normal scheduling (no fifo_priority)");
+  app.add_flag("--no-fifo", no_fifo,
+               "start every node without its fifo_priority: the remote nodes with normal "
+               "scheduling (their shipped configs ask for no SCHED_FIFO: loop and DDS 0); the "
+               "master keeps its own realtime settings (loop 80, DDS threads 40)");
   app.footer(
       "\nThe system YAML names the nodes (executable, args with ${device} ${robot} ${env} "
       "${mapper} ${profile} ${domain} ${system_dir} ${deploy_dir} placeholders, cpus, kind, "

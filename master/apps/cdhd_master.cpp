@@ -204,6 +204,7 @@ struct DdsContext {
   int domain = 0;
   std::string profile;
   std::string stream_qos;
+  common::FifoReport dds_scheduling;  // realtime.dds_priority: what the DDS side got
 };
 
 std::string nothing_matched_hint(const DdsContext& c) {
@@ -258,6 +259,12 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                          {"t_min", x.t_min_n},
                          {"t_max", x.t_max_n}}},
                        {"rendered", rendered_json(loop)},
+                       {"dds_scheduling",
+                        {{"priority", ctx.dds_scheduling.priority},
+                         {"fifo", ctx.dds_scheduling.granted},
+                         {"error", ctx.dds_scheduling.error != 0
+                                       ? std::string(std::strerror(ctx.dds_scheduling.error))
+                                       : std::string()}}},
                        {"sources", nlohmann::json::array()},
                        {"topics", nlohmann::json::array()}};
 
@@ -471,6 +478,7 @@ int main(int argc, char** argv) {
   std::string summary_file;
   std::string log_level = "info";
   std::optional<int> priority;
+  std::optional<int> dds_priority;
   bool enable = false;
   bool no_dds = false;
   int wait_sources = 0;
@@ -505,6 +513,10 @@ int main(int argc, char** argv) {
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
   app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")
       ->check(CLI::Range(0, 99));
+  app.add_option("--dds-priority", dds_priority,
+                 "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
+                 "below the loop's; 0: normal scheduling (config: realtime.dds_priority)")
+      ->check(CLI::Range(0, 98));
   app.add_option("--wait-sources", wait_sources,
                  "before enabling, wait until this many force sources delivered a valid sample")
       ->check(CLI::Range(0, kMaxSources));
@@ -539,6 +551,7 @@ int main(int argc, char** argv) {
     if (!stream_qos.empty()) cfg.dds.stream_qos = stream_qos;
     if (!geometry.empty()) cfg.geometry = geometry;
     if (priority) cfg.realtime.priority = *priority;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.enable_on_start = cfg.enable_on_start || enable;
     validate(cfg);  // the relations again, after the command-line overrides
 
@@ -558,7 +571,11 @@ int main(int argc, char** argv) {
                      cfg.realtime.cpu);
       }
     }
-    // DDS first, from this normal-priority thread: Fast DDS threads inherit its scheduling.
+    // DDS first, before the loop thread: Fast DDS's threads and the publisher threads inherit
+    // this thread's scheduling, SCHED_FIFO realtime.dds_priority for the creation (below the
+    // loop's priority: the loop preempts them, and no normal-priority Fast DDS thread holds a
+    // mutex a real-time one waits for).
+    common::FifoReport dds_scheduling;
     std::unique_ptr<cdhd::common::Participant> participant;
     std::unique_ptr<DdsIo> dds;
     std::unique_ptr<LocalIo> local;
@@ -574,10 +591,18 @@ int main(int argc, char** argv) {
       if (app.count("--profile") == 0 && !cfg.dds.participant_profile.empty()) {
         dds_cli.profile = cfg.dds.participant_profile;
       }
+      common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
       participant = std::make_unique<common::Participant>(
           common::participant_options(dds_cli, "cdhd-master"));
       dds = std::make_unique<DdsIo>(*participant, cfg.dds.device_name, cfg.loop,
                                     effective_device_id(cfg.dds), cfg.dds.stream_qos == "light");
+      dds_scheduling = dds_fifo.release();
+      if (dds_scheduling.priority > 0 && !dds_scheduling.granted) {
+        spdlog::warn("cdhd-master: {} (grant CAP_SYS_NICE or an rtprio limit)",
+                     common::describe_dds_scheduling(dds_scheduling));
+      } else {
+        spdlog::info("cdhd-master: {}", common::describe_dds_scheduling(dds_scheduling));
+      }
       io = dds.get();
       spdlog::info("cdhd-master: DDS domain {}, profile {}, topics {}/*, device id {}",
                    participant->domain_id(), dds_cli.profile, cfg.dds.device_name,
@@ -588,6 +613,7 @@ int main(int argc, char** argv) {
     ctx.domain = participant ? static_cast<int>(participant->domain_id()) : 0;
     ctx.profile = dds_cli.profile;
     ctx.stream_qos = cfg.dds.stream_qos;
+    ctx.dds_scheduling = dds_scheduling;
     const auto wait_timeout = std::chrono::milliseconds(std::llround(wait_timeout_s * 1000.0));
     const auto wait_start = std::chrono::steady_clock::now();
     if (dds && wait_sources > 0) {

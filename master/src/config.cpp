@@ -237,6 +237,7 @@ void validate(const MasterConfig& c) {
                      fmt(kMinHoldPeriods) + " loop periods");
   }
   validate(l);
+  common::validate_realtime_options(c.realtime);
 }
 
 std::uint32_t effective_device_id(const DdsConfig& config) noexcept {

@@ -30,6 +30,7 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/deploy_paths.hpp>
 #include <cdhd/common/process.hpp>
+#include <cdhd/common/realtime.hpp>
 #include <cdhd/common/sample_stats.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/common/topics.hpp>
@@ -157,8 +158,9 @@ struct Settings {
   double drain_s = 0.5;
   bool post = true;  // the bench's pacing thread posts to a publisher thread (as the master)
   std::size_t handoff_depth = topics::kPoseHandoffDepth;  // post mode: as the master's
-  bool light = true;    // cdhd.stream.light profiles (as deploy/system/system.yaml)
-  std::string bin_dir;  // the nodes' executables
+  bool light = true;     // cdhd.stream.light profiles (as deploy/system/system.yaml)
+  std::string bin_dir;   // the nodes' executables
+  int dds_priority = 0;  // > 0: every process's DDS side SCHED_FIFO (realtime.dds_priority)
 };
 
 const char* path_description(const std::string& p) {
@@ -227,6 +229,10 @@ std::vector<std::string> dds_args(const Settings& s) {
     a.push_back(std::to_string(*s.dds.domain));
   }
   if (s.light) a.push_back("--light-qos");
+  if (s.dds_priority > 0) {
+    a.push_back("--dds-priority");
+    a.push_back(std::to_string(s.dds_priority));
+  }
   return a;
 }
 
@@ -288,6 +294,9 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
   std::vector<Far> far = start_far_end(s, run.name, dev, dir);
   const bool mapper = run.name == "mapper";
   try {
+    // --dds-priority: the participant, the writer (its publisher thread) and the reader under
+    // SCHED_FIFO, as a node's realtime.dds_priority; the pacing thread keeps its scheduling.
+    common::ScopedFifo dds_fifo(s.dds_priority);
     common::Participant participant(common::participant_options(s.dds, "cdhd-bench"));
     common::WriterOptions wopt;
     wopt.publisher_thread = s.post;
@@ -333,6 +342,9 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
     common::Reader<cdhd::ForceCommand> reader(
         participant, topics::topic_name(dev, topics::kServoCf),
         s.light ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile, ropt);
+    if (const common::FifoReport r = dds_fifo.release(); r.priority > 0 && !r.granted) {
+      throw std::runtime_error("--dds-priority: " + common::describe_dds_scheduling(r));
+    }
     if (!writer.wait_for_matched(1, std::chrono::seconds(20)) ||
         !reader.wait_for_matched(1, std::chrono::seconds(20))) {
       throw std::runtime_error(run.name + ": the far end did not match within 20 s (logs in " +
@@ -664,6 +676,11 @@ int main(int argc, char** argv) {
   app.add_option("--fifo", g_fifo_priority,
                  "run this process and every started one SCHED_FIFO at this priority (0: normal)")
       ->check(CLI::Range(0, 99));
+  app.add_option("--dds-priority", s.dds_priority,
+                 "only the DDS side of this process and of every started one SCHED_FIFO at this "
+                 "priority (their realtime.dds_priority; the loops and the pacing thread keep "
+                 "their scheduling; 0: normal)")
+      ->check(CLI::Range(0, 98));
   CLI11_PARSE(app, argc, argv);
   s.post = mode == "post";
   s.light = stream_qos == "light";
@@ -702,8 +719,9 @@ int main(int argc, char** argv) {
     report["time_utc"] = utc_now();
     report["machine"] = machine();
     report["load"] = Json{{"loadavg_before", loadavg()}};
-    const auto sched = g_fifo_priority > 0 ? "SCHED_FIFO " + std::to_string(g_fifo_priority)
-                                           : std::string("normal (SCHED_OTHER)");
+    auto sched = g_fifo_priority > 0 ? "SCHED_FIFO " + std::to_string(g_fifo_priority)
+                                     : std::string("normal (SCHED_OTHER)");
+    if (s.dds_priority > 0) sched += ", DDS threads SCHED_FIFO " + std::to_string(s.dds_priority);
     report["settings"] = Json{{"rate_hz", s.rate_hz},
                               {"duration_s", s.duration_s},
                               {"warmup_s", s.warmup_s},

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/realtime.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/common/version.hpp>
 #include <cdhd/remote/echo_node.hpp>
@@ -66,6 +67,7 @@ int main(int argc, char** argv) {
   cdhd::common::add_dds_options(app, dds);
   cdhd::remote::EchoConfig config;
   double duration_s = 0.0;
+  int dds_priority = 0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
   app.add_option("--device-id", config.device_id,
@@ -102,6 +104,11 @@ int main(int argc, char** argv) {
                  "measured_cp silent for longer than this [s]: master lost, stop commanding")
       ->check(kPositive)
       ->capture_default_str();
+  app.add_option("--dds-priority", dds_priority,
+                 "SCHED_FIFO priority of every DDS thread (the echo answers on Fast DDS's "
+                 "receive thread; 0: normal scheduling)")
+      ->check(CLI::Range(0, 98))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   // SI on the command line: an anchor beyond 2 m of a desktop device's origin was given in mm.
   if (const std::string w =
@@ -114,10 +121,18 @@ int main(int argc, char** argv) {
 
   try {
     config.validate();
+    // Fast DDS's threads (the answers run on its receive thread) inherit SCHED_FIFO.
+    cdhd::common::ScopedFifo dds_fifo(dds_priority);
     cdhd::common::Participant participant(
         cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id)));
     cdhd::remote::EchoNode node(participant, config,
                                 [device = config.device](const auto& e) { log_event(e, device); });
+    const cdhd::common::FifoReport dds_scheduling = dds_fifo.release();
+    if (dds_scheduling.priority > 0 && !dds_scheduling.granted) {
+      spdlog::warn("cdhd-echo: {}", cdhd::common::describe_dds_scheduling(dds_scheduling));
+    } else if (dds_scheduling.priority > 0) {
+      spdlog::info("cdhd-echo: {}", cdhd::common::describe_dds_scheduling(dds_scheduling));
+    }
     spdlog::info("cdhd-echo: source {} answering {}/measured_cp on domain {} ({})",
                  config.source_id, config.device, participant.domain_id(), dds.profile);
     const auto start = std::chrono::steady_clock::now();

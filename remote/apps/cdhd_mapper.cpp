@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/mapper_node.hpp>
 #include <cdhd/remote/node_app.hpp>
@@ -117,6 +118,7 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
+  std::optional<int> dds_priority;
   bool light_qos = false;
   remote::NodeApp::add_config_option(app, config_path, "mapper", "mapper.yaml");
   app.add_option("--device", device, "master device name (overrides the config's device)");
@@ -125,6 +127,7 @@ int main(int argc, char** argv) {
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
       ->check(CLI::Range(1u, 4294967295u));
   remote::NodeApp::add_light_qos_flag(app, light_qos);
+  remote::NodeApp::add_dds_priority_option(app, dds_priority);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
@@ -137,10 +140,16 @@ int main(int argc, char** argv) {
     if (name) cfg.name = *name;
     if (source_id) cfg.source_id = *source_id;
     if (light_qos) cfg.light_qos = true;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
+    common::validate_realtime_options(cfg.realtime);
 
+    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority; the loop thread after.
+    common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
     common::Participant participant(common::participant_options(dds, "cdhd-mapper-" + cfg.name));
     remote::MapperNode node(participant, cfg);
+    const common::FifoReport dds_scheduling = dds_fifo.release();
+    node_app.log_dds_scheduling(dds_scheduling);
     common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
     spdlog::info(
         "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "
@@ -158,7 +167,9 @@ int main(int argc, char** argv) {
         last_flags = s.flags;
       }
     });
-    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    nlohmann::json summary = summarise(node, thread, node_app.elapsed_s());
+    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
+    node_app.write_summary(summary);
     return 0;
   });
 }

@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
@@ -81,11 +82,13 @@ int main(int argc, char** argv) {
   node_app.add_standard_options(app, dds);
   std::string config_path;
   std::optional<std::string> robot;
+  std::optional<int> dds_priority;
   bool light_qos = false;
   remote::NodeApp::add_config_option(app, config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
   remote::NodeApp::add_light_qos_flag(app, light_qos);
+  remote::NodeApp::add_dds_priority_option(app, dds_priority);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
@@ -94,10 +97,16 @@ int main(int argc, char** argv) {
     auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
     if (light_qos) cfg.light_qos = true;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
+    common::validate_realtime_options(cfg.realtime);
 
+    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority; the loop thread after.
+    common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
     common::Participant participant(common::participant_options(dds, "cdhd-robot-" + cfg.robot));
     remote::RobotNode node(participant, cfg, remote::make_robot_backend(cfg));
+    const common::FifoReport dds_scheduling = dds_fifo.release();
+    node_app.log_dds_scheduling(dds_scheduling);
     common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
     spdlog::info(
         "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
@@ -114,7 +123,9 @@ int main(int argc, char** argv) {
         last_state = s.state;
       }
     });
-    node_app.write_summary(summarise(node, thread, node_app.elapsed_s()));
+    nlohmann::json summary = summarise(node, thread, node_app.elapsed_s());
+    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
+    node_app.write_summary(summary);
     return 0;
   });
 }

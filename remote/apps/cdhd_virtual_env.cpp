@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_error.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/virtual_env.hpp>
@@ -111,6 +112,11 @@ int main(int argc, char** argv) {
   app.add_option("--cpu", config.realtime.cpu, "pin the loop thread to this CPU (-1: no pinning)")
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
+  app.add_option("--dds-priority", config.realtime.dds_priority,
+                 "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
+                 "below --rt-priority when that is > 0; 0: normal scheduling")
+      ->check(CLI::Range(0, 98))
+      ->capture_default_str();
   node_app.add_run_options(app, kNonNegative);
   app.add_flag("--scene-keys", print_keys, "print the scene file keys (Markdown) and exit");
   CLI11_PARSE(app, argc, argv);
@@ -124,14 +130,25 @@ int main(int argc, char** argv) {
 
   return node_app.run([&] {
     config.validate();
+    if (config.realtime.priority > 0 && config.realtime.dds_priority >= config.realtime.priority) {
+      throw cdhd::common::ConfigError("--dds-priority",
+                                      "must be below --rt-priority (" +
+                                          std::to_string(config.realtime.priority) + "), not " +
+                                          std::to_string(config.realtime.dds_priority) +
+                                          ": the loop thread must preempt the DDS threads");
+    }
     if (scene_path.empty()) scene_path = cdhd::remote::default_scene_path();
     cdhd::remote::Scene scene = cdhd::remote::load_scene(scene_path);
     const cdhd::device::Geometry g = cdhd::device::load_geometry(resolve_geometry(geometry));
     spdlog::info("cdhd-virtual-env: scene {}: {} objects, {} triangles; device {} ({})", scene_path,
                  scene.objects.size(), scene.triangle_count(), geometry, g.spec().name);
+    // The DDS side's threads inherit SCHED_FIFO --dds-priority; the loop thread (start) after.
+    cdhd::common::ScopedFifo dds_fifo(config.realtime.dds_priority);
     cdhd::common::Participant participant(
         cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name));
     cdhd::remote::VirtualEnvNode node(participant, config, std::move(scene), g);
+    const cdhd::common::FifoReport dds_scheduling = dds_fifo.release();
+    node_app.log_dds_scheduling(dds_scheduling);
     node.start();
     node_app.warn_refusals(config.realtime, node.loop().realtime(), "");
     spdlog::info(
@@ -166,8 +183,9 @@ int main(int argc, char** argv) {
         node_app.ending_text(), s.cycles, s.poses, s.rejected, s.foreign_poses, s.commands,
         s.contact_onsets, s.contact_cycles, s.grasp_cycles, s.max_force, s.max_grasp_moment,
         s.silences, s.overruns);
-    node_app.write_summary(summary_json(s, node, node_app.elapsed_s(), node_app.ending()),
-                           cdhd::remote::NodeApp::OnWriteError::kFail);
+    nlohmann::json summary = summary_json(s, node, node_app.elapsed_s(), node_app.ending());
+    summary["dds_scheduling"] = cdhd::remote::NodeApp::dds_scheduling_json(dds_scheduling);
+    node_app.write_summary(summary, cdhd::remote::NodeApp::OnWriteError::kFail);
     return 0;
   });
 }

@@ -52,6 +52,9 @@ TEST(MasterConfigTest, ShippedConfigLoadsAndBuildsTheSimulatedDevice) {
   EXPECT_EQ(c.loop.sources[2].name, "environment");
   EXPECT_EQ(c.loop.sources[2].id, 3u);
   EXPECT_EQ(c.device_backend, "sim");
+  // The DDS side SCHED_FIFO below the loop (realtime.dds_priority, docs/master.md).
+  EXPECT_GT(c.realtime.dds_priority, 0);
+  EXPECT_LT(c.realtime.dds_priority, c.realtime.priority);
   ASSERT_EQ(c.backend_sections.count("sim"), 1u);
   const device::SimDeviceConfig sim = device::parse_sim_config(c.backend_sections.at("sim"));
   EXPECT_EQ(sim.motion, device::SimMotion::kLissajous);
@@ -171,6 +174,20 @@ TEST(MasterConfigTest, EveryNumberIsCheckedAgainstItsRangeAndUnit) {
   EXPECT_EQ(e.field, "realtime.cpu");
   e = error_of("realtime: {spin_us: 501}");
   EXPECT_EQ(e.reason, "must be in [0, 500] µs, not 501");
+  // realtime.dds_priority: in [0, 98] and below the loop's priority when that is > 0.
+  e = error_of("realtime: {priority: 50, dds_priority: 50}");
+  EXPECT_EQ(e.field, "realtime.dds_priority");
+  EXPECT_TRUE(has(e.reason, "must be below realtime.priority (50), not 50")) << e.reason;
+  e = error_of("realtime: {priority: 50, dds_priority: 70}");
+  EXPECT_EQ(e.field, "realtime.dds_priority");
+  e = error_of("realtime: {dds_priority: 99}");
+  EXPECT_EQ(e.field, "realtime.dds_priority");
+  e = error_of("realtime: {dds_priority: -1}");
+  EXPECT_EQ(e.field, "realtime.dds_priority");
+  EXPECT_EQ(error_of("realtime: {priority: 50, dds_priority: 49}").field, "<accepted>");
+  EXPECT_EQ(error_of("realtime: {priority: 0, dds_priority: 40}").field, "<accepted>");
+  EXPECT_EQ(parse_master_config("realtime: {priority: 0, dds_priority: 40}").realtime.dds_priority,
+            40);
   e = error_of("dds: {device_name: ''}");
   EXPECT_EQ(e.field, "dds.device_name");
   e = error_of("dds: {stream_qos: heavy}");

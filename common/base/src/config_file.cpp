@@ -22,6 +22,12 @@ void bind_realtime_options(YamlSchema& r, RealtimeOptions& o) {
              .max = 99,
              .optional = true,
              .doc = "SCHED_FIFO priority of the loop thread (0: normal scheduling)"});
+  r.integer("dds_priority", &o.dds_priority,
+            {.min = 0,
+             .max = 98,
+             .optional = true,
+             .doc = "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher "
+                    "threads; 0: normal scheduling); below priority when that is > 0"});
   r.boolean("lock_memory", &o.lock_memory, {.optional = true, .doc = "mlockall"});
   r.integer("cpu", &o.cpu,
             {.min = -1,
@@ -36,6 +42,16 @@ void bind_realtime_options(YamlSchema& r, RealtimeOptions& o) {
              .doc = "sleep until this long before each period, then spin (0: sleep only)"});
   r.boolean("isolate_cpu", &o.isolate_cpu,
             {.optional = true, .doc = "keep every other thread of the process off that CPU"});
+}
+
+void validate_realtime_options(const RealtimeOptions& o, const std::string& section) {
+  if (o.priority > 0 && o.dds_priority >= o.priority) {
+    throw ConfigError(section + ".dds_priority",
+                      "must be below " + section + ".priority (" + std::to_string(o.priority) +
+                          "), not " + std::to_string(o.dds_priority) +
+                          ": the loop thread must preempt the DDS threads (0: DDS at normal "
+                          "scheduling)");
+  }
 }
 
 }  // namespace cdhd::common

@@ -4,9 +4,13 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
 
 namespace cdhd::common {
 
@@ -79,6 +83,62 @@ std::string describe_refusals(const RealtimeOptions& o, const RealtimeReport& r)
         ")");
   }
   return out;
+}
+
+ScopedFifo::ScopedFifo(int priority) noexcept {
+  report_.priority = priority;
+  if (priority <= 0) return;
+  sched_param old{};
+  if (const int rc = pthread_getschedparam(pthread_self(), &old_policy_, &old); rc != 0) {
+    report_.error = rc;
+    return;
+  }
+  old_priority_ = old.sched_priority;
+  report_.error = set_fifo_priority(priority);
+  report_.granted = report_.error == 0;
+  active_ = report_.granted;
+}
+
+FifoReport ScopedFifo::release() noexcept {
+  if (active_) {
+    active_ = false;
+    sched_param old{};
+    old.sched_priority = old_priority_;
+    (void)pthread_setschedparam(pthread_self(), old_policy_, &old);  // lowering: permitted
+  }
+  return report_;
+}
+
+std::string describe_dds_scheduling(const FifoReport& r) {
+  if (r.priority <= 0) return "DDS threads: normal scheduling (dds_priority 0)";
+  if (r.granted) return "DDS threads SCHED_FIFO " + std::to_string(r.priority);
+  return "DDS threads: SCHED_FIFO " + std::to_string(r.priority) + " not permitted (" +
+         std::strerror(r.error) + "): normal scheduling";
+}
+
+ThreadScheduling thread_scheduling(int tid) noexcept {
+  ThreadScheduling t;
+  t.tid = tid;
+  t.policy = sched_getscheduler(tid);
+  sched_param p{};
+  if (t.policy >= 0 && sched_getparam(tid, &p) == 0) t.priority = p.sched_priority;
+  return t;
+}
+
+std::vector<ThreadScheduling> process_threads() {
+  std::vector<ThreadScheduling> out;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/task", ec)) {
+    const int tid = std::atoi(e.path().filename().c_str());
+    if (tid <= 0) continue;
+    const ThreadScheduling t = thread_scheduling(tid);
+    if (t.policy >= 0) out.push_back(t);
+  }
+  return out;
+}
+
+int current_tid() noexcept {
+  return static_cast<int>(::syscall(SYS_gettid));
 }
 
 }  // namespace cdhd::common

@@ -17,9 +17,11 @@
 #include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -76,6 +78,32 @@ class NodeApp {
     app.add_flag("--light-qos", light_qos,
                  "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
                  "every peer must use them)");
+  }
+
+  /// --dds-priority N: SCHED_FIFO of the node's DDS threads (overrides realtime.dds_priority).
+  static void add_dds_priority_option(CLI::App& app, std::optional<int>& dds_priority) {
+    app.add_option("--dds-priority", dds_priority,
+                   "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
+                   "below the loop's when that is SCHED_FIFO; 0: normal scheduling (config: "
+                   "realtime.dds_priority)")
+        ->check(CLI::Range(0, 98));
+  }
+
+  /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal).
+  void log_dds_scheduling(const common::FifoReport& r) const {
+    if (r.priority > 0 && !r.granted) {
+      spdlog::warn("{}: {} (grant CAP_SYS_NICE or an rtprio limit)", name_,
+                   common::describe_dds_scheduling(r));
+    } else {
+      spdlog::info("{}: {}", name_, common::describe_dds_scheduling(r));
+    }
+  }
+
+  /// The summaries' `dds_scheduling`: {priority, fifo, error}.
+  static nlohmann::json dds_scheduling_json(const common::FifoReport& r) {
+    return {{"priority", r.priority},
+            {"fifo", r.granted},
+            {"error", r.error != 0 ? std::string(std::strerror(r.error)) : std::string()}};
   }
 
   /// The node's config from `path` (Config::load), or the built-in defaults without one.

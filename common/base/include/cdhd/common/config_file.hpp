@@ -12,8 +12,14 @@ namespace cdhd::common {
 /// The whole text of a config file; ConfigError(path, "cannot open the <what> file").
 std::string read_config_file(const std::string& path, const std::string& what);
 
-/// Binds the keys of a `realtime:` section (priority, lock_memory, cpu, spin_us,
-/// isolate_cpu) to `options`, every key optional with its range.
+/// Binds the keys of a `realtime:` section (priority, dds_priority, lock_memory, cpu,
+/// spin_us, isolate_cpu) to `options`, every key optional with its range.
 void bind_realtime_options(YamlSchema& section, RealtimeOptions& options);
+
+/// The relation the single-key ranges cannot state: dds_priority below priority when the
+/// loop is SCHED_FIFO (priority > 0), so that the loop thread preempts the DDS threads.
+/// ConfigError("<section>.dds_priority", why) otherwise.
+void validate_realtime_options(const RealtimeOptions& options,
+                               const std::string& section = "realtime");
 
 }  // namespace cdhd::common

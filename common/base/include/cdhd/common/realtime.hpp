@@ -1,9 +1,11 @@
 #pragma once
 // Real-time set-up of a thread: memory locking, CPU pinning, SCHED_FIFO. Every node's loop
-// thread and the DDS publisher threads use these (one place that sets SCHED_FIFO).
+// thread, its DDS side (ScopedFifo: Fast DDS's threads and the DDS layer's publisher threads
+// inherit it) and the DDS publisher threads use these (one place that sets SCHED_FIFO).
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace cdhd::common {
 
@@ -14,6 +16,12 @@ struct RealtimeOptions {
   int spin_us = 100;        // sleep to this long before each period, then spin (0: sleep only)
   int cpu = -1;             // pin the loop thread to this CPU (-1: no pinning)
   bool isolate_cpu = true;  // keep every other thread of the process off that CPU
+  /// SCHED_FIFO priority of the node's whole DDS side (0..98, 0: the creating thread's
+  /// scheduling, normally SCHED_OTHER): the participant, its writers and readers are created
+  /// under a ScopedFifo at this priority, so Fast DDS's threads (receive, event, ...) and the
+  /// writers' publisher threads run SCHED_FIFO here. Below `priority` when that is > 0
+  /// (validate_realtime_options, config_file.hpp): the loop thread preempts them.
+  int dds_priority = 0;
 };
 
 /// What the real-time set-up achieved (errno values where refused).
@@ -38,5 +46,60 @@ bool keep_off_cpu(int cpu) noexcept;
 RealtimeReport apply_realtime(const RealtimeOptions& options) noexcept;
 /// One line saying what `report` achieved against `options`, for the log ("" when all granted).
 std::string describe_refusals(const RealtimeOptions& options, const RealtimeReport& report);
+
+/// What a ScopedFifo got: priority asked (0: nothing asked), granted, the errno if refused.
+struct FifoReport {
+  int priority = 0;
+  bool granted = false;
+  int error = 0;
+};
+
+/// The calling thread SCHED_FIFO `priority` from construction until release() (or the
+/// destructor), then its previous policy and priority again (SCHED_OTHER, or the SCHED_FIFO
+/// a launcher started the process with). Every thread created meanwhile inherits SCHED_FIFO
+/// `priority` (pthread's default PTHREAD_INHERIT_SCHED, which std::thread and Fast DDS use).
+/// Fast DDS 2.9 has no thread settings: this is how a node gives its whole DDS side one
+/// real-time priority (RealtimeOptions::dds_priority): create the Participant and every
+/// Writer / Reader inside the scope (their threads: receive, event, data-sharing listener,
+/// the layer's publisher threads), and the loop thread after it. Threads Fast DDS creates
+/// later get the scheduling of the thread creating them (its log thread, on the first log
+/// entry). A refusal (no CAP_SYS_NICE, RLIMIT_RTPRIO) changes nothing and is reported, not
+/// fatal. priority 0 does nothing. Configure time only; not copyable.
+class ScopedFifo {
+ public:
+  explicit ScopedFifo(int priority) noexcept;
+  ~ScopedFifo() { release(); }
+  ScopedFifo(const ScopedFifo&) = delete;
+  ScopedFifo& operator=(const ScopedFifo&) = delete;
+
+  /// Restores the thread's previous scheduling (once; later calls do nothing) and returns
+  /// what the scope got.
+  FifoReport release() noexcept;
+  [[nodiscard]] const FifoReport& report() const noexcept { return report_; }
+
+ private:
+  FifoReport report_;
+  bool active_ = false;
+  int old_policy_ = 0;
+  int old_priority_ = 0;
+};
+
+/// The log line of a node's DDS scheduling: "DDS threads SCHED_FIFO 40",
+/// "DDS threads: SCHED_FIFO 40 not permitted (Operation not permitted): normal scheduling",
+/// or "DDS threads: normal scheduling (dds_priority 0)".
+std::string describe_dds_scheduling(const FifoReport& report);
+
+/// Scheduling policy and priority of thread `tid` of this process (Linux tid, from
+/// /proc/self/task); policy -1 if the thread is gone. For tests and diagnostics.
+struct ThreadScheduling {
+  int tid = 0;
+  int policy = -1;
+  int priority = 0;
+};
+ThreadScheduling thread_scheduling(int tid) noexcept;
+/// Every thread of this process (/proc/self/task) with its scheduling.
+std::vector<ThreadScheduling> process_threads();
+/// Linux tid of the calling thread.
+int current_tid() noexcept;
 
 }  // namespace cdhd::common

@@ -12,10 +12,12 @@
 //   namespace topics = cdhd::common::topics;
 //   using namespace cdhd::common::msg;   // plain sample types: PoseGrasp, ForceCommand, ...
 //
-//   // 1. Participant (configure time, from a normal-priority thread: Fast DDS threads
-//   //    inherit the creating thread's scheduling). The profiles file is loaded once per
-//   //    process; profile: cdhd.participant (UDPv4 + SHM), cdhd.participant.udp,
-//   //    cdhd.participant.loopback, cdhd.participant.loopback.udp.
+//   // 1. Participant (configure time; Fast DDS threads inherit the creating thread's
+//   //    scheduling: create it, and every writer and reader, before the loop thread, inside
+//   //    a common::ScopedFifo(realtime.dds_priority) (realtime.hpp) to run the whole DDS
+//   //    side SCHED_FIFO below the loop, or from a normal thread for SCHED_OTHER). The
+//   //    profiles file is loaded once per process; profile: cdhd.participant (UDPv4 + SHM),
+//   //    cdhd.participant.udp, cdhd.participant.loopback, cdhd.participant.loopback.udp.
 //   dds::ParticipantOptions popt;
 //   popt.profile = "cdhd.participant";           // --profile
 //   popt.domain_id = 0;                          // optional, overrides the profile
@@ -259,10 +261,12 @@ struct WriterStats {
 struct WriterOptions {
   /// Start a publisher thread fed by post(): the loop side never calls into Fast DDS.
   bool publisher_thread = false;
-  /// SCHED_FIFO priority of the publisher thread (0: inherit the creator's scheduling). If
-  /// not permitted: a warning, normal priority. Measured on the loaded 2-core VM: no clear
-  /// gain with the light stream profiles, and worse with the specified ones (the FIFO
-  /// thread then waits on Fast DDS mutexes held by normal-priority threads): docs/dds.md.
+  /// SCHED_FIFO priority of the publisher thread alone (0: inherit the creator's scheduling,
+  /// which is how the nodes give it their realtime.dds_priority together with every Fast DDS
+  /// thread: ScopedFifo). If not permitted: a warning, normal priority. Measured on the
+  /// loaded 2-core VM: no clear gain with the light stream profiles, and worse with the
+  /// specified ones (the FIFO thread then waits on Fast DDS mutexes held by normal-priority
+  /// threads): docs/dds.md. No node uses it.
   int publisher_priority = 0;
   /// Hand-off from post() to the publisher thread: 0 keeps only the newest sample not yet
   /// taken (a latest-value slot: a sample posted while the thread is still writing the
