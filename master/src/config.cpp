@@ -139,7 +139,7 @@ common::YamlSchema master_schema(MasterConfig& c) {
             {.optional = true, .doc = "the haptic loop"});
   s.section("realtime",
             [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
-            {.optional = true, .doc = "scheduling of the loop thread"});
+            {.optional = true, .doc = "scheduling of the loop thread and the DDS threads"});
   s.section("device",
             [&](common::YamlSchema& d) {
               d.text("backend", &c.device_backend,

@@ -149,7 +149,7 @@ int main(int argc, char** argv) {
     common::Participant participant(common::participant_options(dds, "cdhd-mapper-" + cfg.name));
     remote::MapperNode node(participant, cfg);
     const common::FifoReport dds_scheduling = dds_fifo.release();
-    node_app.log_dds_scheduling(dds_scheduling);
+    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
     common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
     spdlog::info(
         "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "

@@ -106,7 +106,7 @@ int main(int argc, char** argv) {
     common::Participant participant(common::participant_options(dds, "cdhd-robot-" + cfg.robot));
     remote::RobotNode node(participant, cfg, remote::make_robot_backend(cfg));
     const common::FifoReport dds_scheduling = dds_fifo.release();
-    node_app.log_dds_scheduling(dds_scheduling);
+    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
     common::LoopThread thread(node, cfg.rate_hz, cfg.realtime);
     spdlog::info(
         "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "

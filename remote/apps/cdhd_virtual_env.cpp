@@ -148,7 +148,7 @@ int main(int argc, char** argv) {
         cdhd::common::participant_options(dds, "cdhd-virtual-env-" + config.name));
     cdhd::remote::VirtualEnvNode node(participant, config, std::move(scene), g);
     const cdhd::common::FifoReport dds_scheduling = dds_fifo.release();
-    node_app.log_dds_scheduling(dds_scheduling);
+    node_app.log_dds_scheduling(dds_scheduling, config.realtime.priority);
     node.start();
     node_app.warn_refusals(config.realtime, node.loop().realtime(), "");
     spdlog::info(

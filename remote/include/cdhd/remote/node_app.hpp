@@ -89,11 +89,17 @@ class NodeApp {
         ->check(CLI::Range(0, 98));
   }
 
-  /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal).
-  void log_dds_scheduling(const common::FifoReport& r) const {
+  /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal); a
+  /// warning too when granted above a loop thread at normal scheduling (`loop_priority` 0).
+  void log_dds_scheduling(const common::FifoReport& r, int loop_priority) const {
     if (r.priority > 0 && !r.granted) {
       spdlog::warn("{}: {} (grant CAP_SYS_NICE or an rtprio limit)", name_,
                    common::describe_dds_scheduling(r));
+    } else if (r.granted && loop_priority <= 0) {
+      spdlog::warn(
+          "{}: {} above the loop thread's normal scheduling: on a loaded machine the loop "
+          "may starve behind them (give the loop a priority above, docs/system.md)",
+          name_, common::describe_dds_scheduling(r));
     } else {
       spdlog::info("{}: {}", name_, common::describe_dds_scheduling(r));
     }
