@@ -16,8 +16,8 @@
 #  - the largest rendered force change per status period within the plan's step budget, and
 #    every cable in [t_min, t_max] over each fault's window (cdhd-launch's checks).
 #
-# The remote nodes run with normal scheduling (--no-fifo; the master's loop keeps its own
-# SCHED_FIFO 80): with every process SCHED_FIFO on this 2-core VM the kernel's RT throttling
+# The remote nodes run with normal scheduling (--no-fifo; the master keeps its own loop
+# SCHED_FIFO 80 and DDS threads 40, deploy/system/master.yaml): with every process SCHED_FIFO on this 2-core VM the kernel's RT throttling
 # (95 % of a CPU) stalled the master's loop for ~100 ms now and then (docs/system.md).
 #
 #   check_system_faults.sh BUILD_DIR SOURCE_DIR [kill|freeze|all]
