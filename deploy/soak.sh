@@ -5,8 +5,9 @@
 #
 #   bash deploy/soak.sh [MINUTES] [REPORT_DIR] [--all-fifo] [cdhd-launch options...]
 # The remote nodes run with normal scheduling (cdhd-launch --no-fifo; the master keeps its
-# loop's SCHED_FIFO 80 and its DDS threads' 40, master.yaml): with every process SCHED_FIFO on a machine without isolated CPUs the
-# kernel's RT throttling stalls the master's loop (docs/system.md). --all-fifo starts every
+# loop's SCHED_FIFO 80 and its DDS threads' 40, master.yaml): with every process SCHED_FIFO
+# on a machine without isolated CPUs the kernel's RT throttling stalls the master's loop
+# (docs/system.md). --all-fifo starts every
 # node with its fifo_priority (for a machine with isolated CPUs or sched_rt_runtime_us = -1).
 # Exit 0: the launcher's budgets met and the soak stable (RSS, rates, p99 not trending).
 set -u
