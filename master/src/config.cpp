@@ -139,7 +139,7 @@ common::YamlSchema master_schema(MasterConfig& c) {
             {.optional = true, .doc = "the haptic loop"});
   s.section("realtime",
             [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
-            {.optional = true, .doc = "scheduling of the loop thread"});
+            {.optional = true, .doc = "scheduling of the loop thread and the DDS threads"});
   s.section("device",
             [&](common::YamlSchema& d) {
               d.text("backend", &c.device_backend,
@@ -237,6 +237,7 @@ void validate(const MasterConfig& c) {
                      fmt(kMinHoldPeriods) + " loop periods");
   }
   validate(l);
+  common::validate_realtime_options(c.realtime);
 }
 
 std::uint32_t effective_device_id(const DdsConfig& config) noexcept {

@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/realtime.hpp>
 #include <cdhd/remote/echo_node.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cmath>
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
   cdhd::common::DdsCli dds;
   node_app.add_standard_options(app, dds);
   cdhd::remote::EchoConfig config;
+  int dds_priority = 0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
   app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
   app.add_option("--device-id", config.device_id,
@@ -97,6 +99,11 @@ int main(int argc, char** argv) {
                  "measured_cp silent for longer than this [s]: master lost, stop commanding")
       ->check(kPositive)
       ->capture_default_str();
+  app.add_option("--dds-priority", dds_priority,
+                 "SCHED_FIFO priority of every DDS thread (the echo answers on Fast DDS's "
+                 "receive thread; 0: normal scheduling)")
+      ->check(CLI::Range(0, 98))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   // SI on the command line: an anchor beyond 2 m of a desktop device's origin was given in mm.
   if (const std::string w =
@@ -121,8 +128,21 @@ int main(int argc, char** argv) {
     };
     const cdhd::common::ParticipantOptions popt =
         cdhd::common::participant_options(dds, "cdhd-echo-" + std::to_string(config.source_id));
-    const auto make = [&] { return std::make_unique<Session>(popt, config); };
+    // Fast DDS's threads (the answers run on its receive thread) inherit SCHED_FIFO
+    // --dds-priority (each session's: a re-join's too).
+    cdhd::common::FifoReport dds_scheduling{};
+    const auto make = [&] {
+      cdhd::common::ScopedFifo dds_fifo(dds_priority);
+      auto s = std::make_unique<Session>(popt, config);
+      dds_scheduling = dds_fifo.release();
+      return s;
+    };
     std::unique_ptr<Session> session = make();
+    if (dds_scheduling.priority > 0 && !dds_scheduling.granted) {
+      spdlog::warn("cdhd-echo: {}", cdhd::common::describe_dds_scheduling(dds_scheduling));
+    } else if (dds_scheduling.priority > 0) {
+      spdlog::info("cdhd-echo: {}", cdhd::common::describe_dds_scheduling(dds_scheduling));
+    }
     spdlog::info("cdhd-echo: source {} answering {}/measured_cp on domain {} ({})",
                  config.source_id, config.device, session->participant.domain_id(), dds.profile);
     node_app.run_rejoining(session, make, [] {});
@@ -132,19 +152,22 @@ int main(int argc, char** argv) {
         "re-joins {}",
         node_app.ending_text(), s.poses, s.answered, s.failed, s.poses_lost, s.silences,
         node_app.rejoins());
-    node_app.write_summary(nlohmann::json{{"node", "cdhd-echo"},
-                                          {"device", config.device},
-                                          {"source_id", config.source_id},
-                                          {"duration_s", node_app.elapsed_s()},
-                                          {"ending", node_app.ending()},
-                                          {"poses", s.poses},
-                                          {"answered", s.answered},
-                                          {"failed", s.failed},
-                                          {"poses_lost", s.poses_lost},
-                                          {"silences", s.silences},
-                                          {"foreign_poses", s.foreign_poses},
-                                          {"rejoins", node_app.rejoins()}},
-                           cdhd::remote::NodeApp::OnWriteError::kFail);
+    node_app.write_summary(
+        nlohmann::json{
+            {"node", "cdhd-echo"},
+            {"device", config.device},
+            {"source_id", config.source_id},
+            {"duration_s", node_app.elapsed_s()},
+            {"ending", node_app.ending()},
+            {"poses", s.poses},
+            {"answered", s.answered},
+            {"failed", s.failed},
+            {"poses_lost", s.poses_lost},
+            {"silences", s.silences},
+            {"foreign_poses", s.foreign_poses},
+            {"rejoins", node_app.rejoins()},
+            {"dds_scheduling", cdhd::remote::NodeApp::dds_scheduling_json(dds_scheduling)}},
+        cdhd::remote::NodeApp::OnWriteError::kFail);
     return 0;
   });
 }

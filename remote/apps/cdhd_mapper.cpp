@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/mapper_node.hpp>
 #include <cdhd/remote/node_app.hpp>
@@ -122,6 +123,7 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
+  std::optional<int> dds_priority;
   bool light_qos = false;
   remote::NodeApp::add_config_option(app, config_path, "mapper", "mapper.yaml");
   app.add_option("--device", device, "master device name (overrides the config's device)");
@@ -130,6 +132,7 @@ int main(int argc, char** argv) {
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
       ->check(CLI::Range(1u, 4294967295u));
   remote::NodeApp::add_light_qos_flag(app, light_qos);
+  remote::NodeApp::add_dds_priority_option(app, dds_priority);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
@@ -142,7 +145,9 @@ int main(int argc, char** argv) {
     if (name) cfg.name = *name;
     if (source_id) cfg.source_id = *source_id;
     if (light_qos) cfg.light_qos = true;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
+    common::validate_realtime_options(cfg.realtime);
 
     // One participant's life: re-created as a whole after a freeze beyond the lease.
     struct Session {
@@ -159,8 +164,17 @@ int main(int argc, char** argv) {
     };
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-mapper-" + cfg.name);
-    const auto make = [&] { return std::make_unique<Session>(popt, cfg); };
+    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
+    // re-join's too); the loop thread (start) after.
+    common::FifoReport dds_scheduling{};
+    const auto make = [&] {
+      common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
+      auto s = std::make_unique<Session>(popt, cfg);
+      dds_scheduling = dds_fifo.release();
+      return s;
+    };
     std::unique_ptr<Session> session = make();
+    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
     spdlog::info(
         "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "
         "(source {}) at {} Hz on domain {} ({}{})",
@@ -182,6 +196,7 @@ int main(int argc, char** argv) {
     });
     nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
     summary["rejoins"] = node_app.rejoins();
+    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
     node_app.write_summary(summary);
     return 0;
   });

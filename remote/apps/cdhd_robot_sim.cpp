@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/remote/node_app.hpp>
 #include <cdhd/remote/robot_sim_node.hpp>
@@ -87,11 +88,13 @@ int main(int argc, char** argv) {
   node_app.add_standard_options(app, dds);
   std::string config_path;
   std::optional<std::string> robot;
+  std::optional<int> dds_priority;
   bool light_qos = false;
   remote::NodeApp::add_config_option(app, config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
   remote::NodeApp::add_light_qos_flag(app, light_qos);
+  remote::NodeApp::add_dds_priority_option(app, dds_priority);
   node_app.add_run_options(app);
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   CLI11_PARSE(app, argc, argv);
@@ -100,7 +103,9 @@ int main(int argc, char** argv) {
     auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
     if (light_qos) cfg.light_qos = true;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
+    common::validate_realtime_options(cfg.realtime);
 
     // One participant's life: re-created as a whole after a freeze beyond the lease (the
     // simulated robot starts again from its initial pose, as after a restart).
@@ -120,8 +125,17 @@ int main(int argc, char** argv) {
     };
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-robot-" + cfg.robot);
-    const auto make = [&] { return std::make_unique<Session>(popt, cfg); };
+    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
+    // re-join's too); the loop thread (start) after.
+    common::FifoReport dds_scheduling{};
+    const auto make = [&] {
+      common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
+      auto s = std::make_unique<Session>(popt, cfg);
+      dds_scheduling = dds_fifo.release();
+      return s;
+    };
     std::unique_ptr<Session> session = make();
+    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
     spdlog::info(
         "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
         "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
@@ -142,6 +156,7 @@ int main(int argc, char** argv) {
     });
     nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
     summary["rejoins"] = node_app.rejoins();
+    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
     node_app.write_summary(summary);
     return 0;
   });

@@ -21,10 +21,12 @@
 #include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <exception>
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -83,6 +85,38 @@ class NodeApp {
                  "every peer must use them)");
   }
 
+  /// --dds-priority N: SCHED_FIFO of the node's DDS threads (overrides realtime.dds_priority).
+  static void add_dds_priority_option(CLI::App& app, std::optional<int>& dds_priority) {
+    app.add_option("--dds-priority", dds_priority,
+                   "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
+                   "below the loop's when that is SCHED_FIFO; 0: normal scheduling (config: "
+                   "realtime.dds_priority)")
+        ->check(CLI::Range(0, 98));
+  }
+
+  /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal); a
+  /// warning too when granted above a loop thread at normal scheduling (`loop_priority` 0).
+  void log_dds_scheduling(const common::FifoReport& r, int loop_priority) const {
+    if (r.priority > 0 && !r.granted) {
+      spdlog::warn("{}: {} (grant CAP_SYS_NICE or an rtprio limit)", name_,
+                   common::describe_dds_scheduling(r));
+    } else if (r.granted && loop_priority <= 0) {
+      spdlog::warn(
+          "{}: {} above the loop thread's normal scheduling: on a loaded machine the loop "
+          "may starve behind them (give the loop a priority above, docs/system.md)",
+          name_, common::describe_dds_scheduling(r));
+    } else {
+      spdlog::info("{}: {}", name_, common::describe_dds_scheduling(r));
+    }
+  }
+
+  /// The summaries' `dds_scheduling`: {priority, fifo, error}.
+  static nlohmann::json dds_scheduling_json(const common::FifoReport& r) {
+    return {{"priority", r.priority},
+            {"fifo", r.granted},
+            {"error", r.error != 0 ? std::string(std::strerror(r.error)) : std::string()}};
+  }
+
   /// The node's config from `path` (Config::load), or the built-in defaults without one.
   template <class Config>
   static Config load_config(const std::string& path) {
@@ -121,21 +155,6 @@ class NodeApp {
       }
     }
     stop_clock();
-  }
-
-  /// The loop thread's whole life: the clock started, `thread` started, its refusals named
-  /// ("<name>: loop thread: ..."), wait(step), the thread stopped and joined, then
-  /// "<name>: signal received" or "<name>: duration reached".
-  template <typename Step>
-  void run_loop(common::LoopThread& thread, const common::RealtimeOptions& asked, Step&& step) {
-    start_clock();
-    thread.start();
-    warn_refusals(asked, thread.realtime(), "loop thread: ");
-    wait(std::forward<Step>(step));
-    thread.request_stop();
-    thread.join();
-    stop_clock();
-    spdlog::info("{}: {}", name_, ending_text());
   }
 
   /// The node's run with re-joins: like wait(step), but the main thread also watches its own
