@@ -10,6 +10,14 @@
 
 namespace cdhd::common {
 
+namespace {
+void sleep_until_ns(std::int64_t t_ns) noexcept {
+  const timespec ts = to_timespec(t_ns);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+}  // namespace
+
 LoopThread::LoopThread(CyclicTask& task, double rate_hz, const RealtimeOptions& rt,
                        std::uint64_t max_cycles)
     : task_(task),
@@ -25,7 +33,9 @@ LoopThread::~LoopThread() {
   join();
   // No run_cycle_here reaches this object after it is gone.
   task_.loop_.store(nullptr, std::memory_order_seq_cst);
-  while (task_.here_callers_.load(std::memory_order_seq_cst) != 0) std::this_thread::yield();
+  while (task_.here_callers_.load(std::memory_order_seq_cst) != 0) {
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
 }
 
 bool CyclicTask::run_cycle_here() noexcept {
@@ -57,8 +67,7 @@ void LoopThread::run() noexcept {
   tat_ns_ = start;
   snap_.rate_hz = 1e9 / static_cast<double>(period_ns_);
   task_.activate(start);
-  while (!enter_gate()) {
-  }
+  while (!enter_gate()) sleep_until_ns(monotonic_ns() + 100'000);  // a caller checking
   accepting_ = true;  // run_cycle_here may run cycles from now on
   leave_gate();
   ready_.store(true, std::memory_order_release);
@@ -88,9 +97,7 @@ void LoopThread::run() noexcept {
     } else {
       // Sleep to the period start (or spin_us before it, then spin: a VM's timer wake-up is
       // late by tens of µs, a spin is not).
-      const timespec ts = to_timespec(due - spin_ns_);
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-      }
+      sleep_until_ns(due - spin_ns_);
     }
     // A cycle run here while this thread slept: its tick is later now (wait again).
     if (!woken && due_ns_.load(std::memory_order_relaxed) != due) continue;
@@ -98,7 +105,13 @@ void LoopThread::run() noexcept {
     if (!woken) {
       while (wake < due) wake = monotonic_ns();
     }
-    if (!enter_gate()) continue;  // a cycle runs on another thread: it takes this one's place
+    if (!enter_gate()) {
+      // A cycle runs on another thread: it takes this one's place and moves the tick when it
+      // ends. Sleep a quarter period, never spin (that thread may be one of lower priority
+      // on this CPU).
+      sleep_until_ns(wake + period_ns_ / 4);
+      continue;
+    }
     // Re-checked inside the gate: a cycle run here since may have made this one early.
     if (woken ? wake < earliest_ns_.load(std::memory_order_relaxed)
               : due_ns_.load(std::memory_order_relaxed) != due) {
@@ -119,7 +132,7 @@ void LoopThread::run() noexcept {
     leave_gate();
   }
   wake_source_.store(nullptr, std::memory_order_release);
-  while (!enter_gate()) std::this_thread::yield();  // a cycle running here ends first
+  while (!enter_gate()) sleep_until_ns(monotonic_ns() + 100'000);  // a cycle here ends first
   accepting_ = false;
   leave_gate();
   task_.deactivate(monotonic_ns());
