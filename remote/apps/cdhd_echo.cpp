@@ -132,10 +132,8 @@ int main(int argc, char** argv) {
     // --dds-priority (each session's: a re-join's too).
     cdhd::common::FifoReport dds_scheduling{};
     const auto make = [&] {
-      cdhd::common::ScopedFifo dds_fifo(dds_priority);
-      auto s = std::make_unique<Session>(popt, config);
-      dds_scheduling = dds_fifo.release();
-      return s;
+      return cdhd::remote::NodeApp::make_with_dds_priority<Session>(dds_priority, dds_scheduling,
+                                                                    popt, config);
     };
     std::unique_ptr<Session> session = make();
     if (dds_scheduling.priority > 0 && !dds_scheduling.granted) {

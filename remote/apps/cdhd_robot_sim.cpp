@@ -129,10 +129,8 @@ int main(int argc, char** argv) {
     // re-join's too); the loop thread (start) after.
     common::FifoReport dds_scheduling{};
     const auto make = [&] {
-      common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
-      auto s = std::make_unique<Session>(popt, cfg);
-      dds_scheduling = dds_fifo.release();
-      return s;
+      return remote::NodeApp::make_with_dds_priority<Session>(cfg.realtime.dds_priority,
+                                                              dds_scheduling, popt, cfg);
     };
     std::unique_ptr<Session> session = make();
     node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);

@@ -166,10 +166,8 @@ int main(int argc, char** argv) {
     // re-join's too); the loop thread (start) after.
     cdhd::common::FifoReport dds_scheduling{};
     const auto make = [&] {
-      cdhd::common::ScopedFifo dds_fifo(config.realtime.dds_priority);
-      auto s = std::make_unique<Session>(popt, config, scene, g);
-      dds_scheduling = dds_fifo.release();
-      return s;
+      return cdhd::remote::NodeApp::make_with_dds_priority<Session>(
+          config.realtime.dds_priority, dds_scheduling, popt, config, scene, g);
     };
     std::unique_ptr<Session> session = make();
     node_app.log_dds_scheduling(dds_scheduling, config.realtime.priority);

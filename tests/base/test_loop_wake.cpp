@@ -2,6 +2,11 @@
 // the next tick, the cycle sees what was stored before the notify, the loop never runs more
 // than four times its rate however often it is notified, ticks go on without notifies, and
 // neither the loop thread (waiting, woken, cycling) nor notify() allocates.
+// Cycles run on the caller's thread (CyclicTask::run_cycle_here): the cycle runs at once on
+// the calling thread and says so (cycle_runs_here), two cycles never run at once whoever
+// starts them, a flood of calls is held to the rate limit (four per period on average,
+// bursts of five), ticks come back when the calls stop, nothing runs outside
+// activate..deactivate or without a LoopThread, and the call allocates nothing.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -9,8 +14,10 @@
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/loop_wake.hpp>
 #include <chrono>
+#include <functional>
 #include <optional>
 #include <thread>
+#include <vector>
 
 #include "alloc_trap.hpp"
 
@@ -123,6 +130,123 @@ TEST(LoopWake, TicksGoOnWithoutNotifiesAndPlainTasksAreNeverWoken) {
     EXPECT_EQ(loop.stats().woken, 0u) << "woken " << woken;
     EXPECT_EQ(task.allocations.load(), 0);
   }
+}
+
+// Records where and how each cycle ran; `busy_ns` of spinning inside each cycle widens the
+// window in which a second cycle could overlap it.
+class HereTask final : public common::CyclicTask {
+ public:
+  explicit HereTask(std::int64_t busy_ns = 0) : busy_ns_(busy_ns) {}
+  void activate(std::int64_t) noexcept override {}
+  void cycle(std::int64_t, const common::msg::LoopTiming&) noexcept override {
+    const int now_inside = inside.fetch_add(1, std::memory_order_relaxed) + 1;
+    int seen = max_inside.load(std::memory_order_relaxed);
+    while (now_inside > seen && !max_inside.compare_exchange_weak(seen, now_inside)) {
+    }
+    if (cycle_runs_here()) {
+      here_cycles.fetch_add(1, std::memory_order_relaxed);
+      if (std::this_thread::get_id() == loop_thread_id) here_on_loop_thread.store(true);
+      last_here_thread = std::this_thread::get_id();
+    } else {
+      loop_cycles.fetch_add(1, std::memory_order_relaxed);
+      loop_thread_id = std::this_thread::get_id();
+    }
+    const std::int64_t end = common::monotonic_ns() + busy_ns_;
+    while (common::monotonic_ns() < end) {
+    }
+    inside.fetch_sub(1, std::memory_order_relaxed);
+  }
+  void deactivate(std::int64_t) noexcept override {}
+  // Only so that request_stop ends the loop's wait at once (never notified).
+  common::LoopWake* wake() noexcept override { return &stop_wake; }
+
+  common::LoopWake stop_wake;
+  std::atomic<int> inside{0}, max_inside{0};
+  std::atomic<std::uint64_t> here_cycles{0}, loop_cycles{0};
+  std::atomic<bool> here_on_loop_thread{false};
+  std::thread::id loop_thread_id{}, last_here_thread{};  // written inside cycles (the gate)
+
+ private:
+  std::int64_t busy_ns_;
+};
+
+// Period 20 s: the first tick is far away, so every cycle seen is one run here.
+TEST(LoopRunHere, RunsAtOnceOnTheCallerAndOnlyWhileTheLoopRuns) {
+  HereTask task;
+  EXPECT_FALSE(task.run_cycle_here()) << "no LoopThread runs the task";
+  {
+    common::LoopThread loop(task, 0.05, plain());
+    EXPECT_FALSE(task.run_cycle_here()) << "the loop has not started";
+    loop.start();
+    std::size_t allocations = 0;
+    bool ran = false;
+    {
+      const cdhd::test::AllocationTrap trap;
+      ran = task.run_cycle_here();
+      allocations = trap.count();
+    }
+    EXPECT_TRUE(ran);
+    EXPECT_EQ(allocations, 0u);
+    EXPECT_EQ(task.here_cycles.load(), 1u);
+    EXPECT_EQ(task.loop_cycles.load(), 0u);
+    EXPECT_EQ(loop.cycles(), 1u);
+    EXPECT_EQ(task.last_here_thread, std::this_thread::get_id()) << "ran on the caller";
+    loop.request_stop();
+    loop.join();
+    EXPECT_FALSE(task.run_cycle_here()) << "the loop has stopped";
+    EXPECT_EQ(loop.stats().here, 1u);
+    EXPECT_EQ(loop.stats().cycles, 1u);
+  }
+  EXPECT_FALSE(task.run_cycle_here()) << "the LoopThread is gone";
+}
+
+// 1 kHz loop, cycles of 200 µs, two threads calling as fast as they can for 0.3 s: never
+// two cycles at once, the calls held to <= 4 per period (+ a burst of 5) over the whole
+// time the loop ran, and the loop's own cycles never said to run here.
+TEST(LoopRunHere, CyclesNeverOverlapAndAFloodIsRateLimited) {
+  HereTask task(200'000);
+  const auto t0 = std::chrono::steady_clock::now();
+  common::LoopThread loop(task, 1000.0, plain());
+  loop.start();
+  std::atomic<bool> go{true};
+  std::atomic<std::uint64_t> accepted{0};
+  std::vector<std::thread> callers;
+  for (int i = 0; i < 2; ++i) {
+    callers.emplace_back([&] {
+      while (go.load()) {
+        if (task.run_cycle_here()) accepted.fetch_add(1);
+      }
+    });
+  }
+  std::this_thread::sleep_for(300ms);
+  go.store(false);
+  for (auto& c : callers) c.join();
+  loop.request_stop();
+  loop.join();
+  const double elapsed_periods =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() * 1000.0;
+  EXPECT_EQ(task.max_inside.load(), 1) << "two cycles ran at once";
+  EXPECT_GT(accepted.load(), 0u);
+  EXPECT_EQ(loop.stats().here, accepted.load());
+  EXPECT_EQ(task.here_cycles.load(), accepted.load());
+  EXPECT_LE(static_cast<double>(accepted.load()), 4.0 * elapsed_periods + 5.0);
+  EXPECT_FALSE(task.here_on_loop_thread.load());
+  EXPECT_EQ(loop.stats().cycles, task.here_cycles.load() + task.loop_cycles.load());
+}
+
+// 100 Hz: while cycles run here the loop's ticks stay away; once the calls stop, the ticks
+// come back on the loop thread (hold watchdogs and fades still get their cycles).
+TEST(LoopRunHere, TicksComeBackWhenTheCallsStop) {
+  HereTask task;
+  common::LoopThread loop(task, 100.0, plain());
+  loop.start();
+  ASSERT_TRUE(eventually([&] { return task.run_cycle_here(); }, 10s));
+  const std::uint64_t loop_before = task.loop_cycles.load();
+  EXPECT_TRUE(eventually([&] { return task.loop_cycles.load() >= loop_before + 5; }, 10s));
+  loop.request_stop();
+  loop.join();
+  EXPECT_GE(loop.stats().here, 1u);
+  EXPECT_FALSE(task.here_on_loop_thread.load());
 }
 
 }  // namespace

@@ -110,6 +110,19 @@ class NodeApp {
     }
   }
 
+  /// A session (participant, node, loop thread object) made while the calling thread is
+  /// SCHED_FIFO `dds_priority` (common::ScopedFifo), so that every Fast DDS and publisher
+  /// thread it creates inherits it; what was granted goes to `report`.
+  template <typename Session, typename... Args>
+  static std::unique_ptr<Session> make_with_dds_priority(int dds_priority,
+                                                         common::FifoReport& report,
+                                                         const Args&... args) {
+    common::ScopedFifo fifo(dds_priority);
+    auto session = std::make_unique<Session>(args...);
+    report = fifo.release();
+    return session;
+  }
+
   /// The summaries' `dds_scheduling`: {priority, fifo, error}.
   static nlohmann::json dds_scheduling_json(const common::FifoReport& r) {
     return {{"priority", r.priority},
