@@ -24,18 +24,11 @@ LoopThread::LoopThread(CyclicTask& task, double rate_hz, const RealtimeOptions& 
       period_ns_(static_cast<std::int64_t>(std::llround(1e9 / rate_hz))),
       spin_ns_(std::clamp<std::int64_t>(std::int64_t{rt.spin_us} * 1000, 0, period_ns_ / 2)),
       rt_(rt),
-      max_cycles_(max_cycles) {
-  task_.loop_.store(this, std::memory_order_seq_cst);
-}
+      max_cycles_(max_cycles) {}
 
 LoopThread::~LoopThread() {
   request_stop();
   join();
-  // No run_cycle_here reaches this object after it is gone.
-  task_.loop_.store(nullptr, std::memory_order_seq_cst);
-  while (task_.here_callers_.load(std::memory_order_seq_cst) != 0) {
-    std::this_thread::sleep_for(std::chrono::microseconds(100));
-  }
 }
 
 bool CyclicTask::run_cycle_here() noexcept {
@@ -70,6 +63,7 @@ void LoopThread::run() noexcept {
   while (!enter_gate()) sleep_until_ns(monotonic_ns() + 100'000);  // a caller checking
   accepting_ = true;  // run_cycle_here may run cycles from now on
   leave_gate();
+  task_.loop_.store(this, std::memory_order_seq_cst);
   ready_.store(true, std::memory_order_release);
 
   std::int64_t previous_wake = 0;
@@ -135,6 +129,12 @@ void LoopThread::run() noexcept {
   while (!enter_gate()) sleep_until_ns(monotonic_ns() + 100'000);  // a cycle here ends first
   accepting_ = false;
   leave_gate();
+  // No run_cycle_here reaches this object from here on (the task may be destroyed before
+  // it: neither the destructor nor join touch the task).
+  task_.loop_.store(nullptr, std::memory_order_seq_cst);
+  while (task_.here_callers_.load(std::memory_order_seq_cst) != 0) {
+    sleep_until_ns(monotonic_ns() + 100'000);
+  }
   task_.deactivate(monotonic_ns());
   finished_.store(true, std::memory_order_release);
 }

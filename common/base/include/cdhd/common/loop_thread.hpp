@@ -68,7 +68,7 @@ class CyclicTask {
 
  private:
   friend class LoopThread;
-  std::atomic<LoopThread*> loop_{nullptr};  // set while a LoopThread exists for this task
+  std::atomic<LoopThread*> loop_{nullptr};  // set while a LoopThread runs this task
   std::atomic<int> here_callers_{0};        // run_cycle_here calls in progress
   bool runs_here_ = false;
 };
