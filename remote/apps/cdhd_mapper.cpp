@@ -149,19 +149,7 @@ int main(int argc, char** argv) {
     cfg.validate();
     common::validate_realtime_options(cfg.realtime);
 
-    // One participant's life: re-created as a whole after a freeze beyond the lease.
-    struct Session {
-      common::Participant participant;
-      remote::MapperNode node;
-      common::LoopThread thread;
-      Session(const common::ParticipantOptions& o, const remote::MapperNodeConfig& c)
-          : participant(o), node(participant, c), thread(node, c.rate_hz, c.realtime) {}
-      void start() { thread.start(); }
-      void stop() {
-        thread.request_stop();
-        thread.join();
-      }
-    };
+    using Session = remote::LoopSession<remote::MapperNode>;
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-mapper-" + cfg.name);
     // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a

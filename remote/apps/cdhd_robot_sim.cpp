@@ -107,30 +107,17 @@ int main(int argc, char** argv) {
     cfg.validate();
     common::validate_realtime_options(cfg.realtime);
 
-    // One participant's life: re-created as a whole after a freeze beyond the lease (the
-    // simulated robot starts again from its initial pose, as after a restart).
-    struct Session {
-      common::Participant participant;
-      remote::RobotNode node;
-      common::LoopThread thread;
-      Session(const common::ParticipantOptions& o, const remote::RobotNodeConfig& c)
-          : participant(o),
-            node(participant, c, remote::make_robot_backend(c)),
-            thread(node, c.rate_hz, c.realtime) {}
-      void start() { thread.start(); }
-      void stop() {
-        thread.request_stop();
-        thread.join();
-      }
-    };
+    // The simulated robot starts again from its initial pose after a re-join, as after a
+    // restart (a new backend per session).
+    using Session = remote::LoopSession<remote::RobotNode>;
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-robot-" + cfg.robot);
     // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
     // re-join's too); the loop thread (start) after.
     common::FifoReport dds_scheduling{};
     const auto make = [&] {
-      return remote::NodeApp::make_with_dds_priority<Session>(cfg.realtime.dds_priority,
-                                                              dds_scheduling, popt, cfg);
+      return remote::NodeApp::make_with_dds_priority<Session>(
+          cfg.realtime.dds_priority, dds_scheduling, popt, cfg, remote::make_robot_backend(cfg));
     };
     std::unique_ptr<Session> session = make();
     node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);

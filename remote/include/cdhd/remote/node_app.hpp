@@ -48,6 +48,26 @@ nlohmann::json percentiles_us(const Histogram& h) {
           {"count", h.count()}};
 }
 
+/// One participant's life for a node that is its own CyclicTask run by a LoopThread (the
+/// mapper, the robot simulator): re-created as a whole after a freeze beyond the lease
+/// (NodeApp::run_rejoining). `extra` goes to the node's constructor after the config.
+template <typename Node>
+struct LoopSession {
+  common::Participant participant;
+  Node node;
+  common::LoopThread thread;
+  template <typename Config, typename... Extra>
+  LoopSession(const common::ParticipantOptions& o, const Config& c, Extra&&... extra)
+      : participant(o),
+        node(participant, c, std::forward<Extra>(extra)...),
+        thread(node, c.rate_hz, c.realtime) {}
+  void start() { thread.start(); }
+  void stop() {
+    thread.request_stop();
+    thread.join();
+  }
+};
+
 class NodeApp {
  public:
   /// What a summary file that cannot be written does: an error line and exit 0 (kLog), or
@@ -116,9 +136,9 @@ class NodeApp {
   template <typename Session, typename... Args>
   static std::unique_ptr<Session> make_with_dds_priority(int dds_priority,
                                                          common::FifoReport& report,
-                                                         const Args&... args) {
+                                                         Args&&... args) {
     common::ScopedFifo fifo(dds_priority);
-    auto session = std::make_unique<Session>(args...);
+    auto session = std::make_unique<Session>(std::forward<Args>(args)...);
     report = fifo.release();
     return session;
   }
