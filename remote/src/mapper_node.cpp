@@ -225,13 +225,7 @@ void MapperNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexc
     servo_cp_.position = out_.position;
     servo_cp_.orientation = out_.orientation;
     servo_cp_.jaw = out_.jaw;
-    std::uint64_t seq = 0;
-    if (cycle_runs_here()) {
-      (void)servo_cp_writer_->write_here(servo_cp_);  // on the receiving DDS thread
-      seq = servo_cp_writer_->last_seq();
-    } else {
-      seq = servo_cp_writer_->post(servo_cp_);
-    }
+    const std::uint64_t seq = servo_cp_writer_->post_or_write_here(servo_cp_, cycle_runs_here());
     origin_[seq % kOriginRing] = {seq, master_stamp_ns_};
     if (new_pose) pending_servo_seq_ = seq;
     commands_.fetch_add(1, std::memory_order_relaxed);
@@ -273,11 +267,7 @@ void MapperNode::answer() noexcept {
   answer_cmd_.force = out_.force;
   answer_cmd_.torque = out_.torque;
   answer_cmd_.grasp_moment = out_.grasp_moment;
-  if (cycle_runs_here()) {
-    (void)servo_cf_writer_->write_here(answer_cmd_);  // on the receiving DDS thread
-  } else {
-    servo_cf_writer_->post(answer_cmd_);
-  }
+  (void)servo_cf_writer_->post_or_write_here(answer_cmd_, cycle_runs_here());
   answer_.add(static_cast<std::int64_t>(common::wire_clock_ns()) -
               static_cast<std::int64_t>(pending_answer_stamp_));
   answers_.fetch_add(1, std::memory_order_relaxed);

@@ -210,23 +210,15 @@ void RobotNode::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) noexce
   pose_out_.jaw = meas_.jaw;
   pose_out_.command_seq = applied_seq_;  // the servo_cp this state answers (end-to-end timing)
   pose_out_.command_stamp_ns = applied_stamp_ns_;
-  const bool here = cycle_runs_here();  // on the receiving DDS thread: written at once
-  if (here) {
-    (void)pose_writer_->write_here(pose_out_);
-  } else {
-    pose_writer_->post(pose_out_);
-  }
+  // On the receiving DDS thread (step_on_command) the state is written at once.
+  (void)pose_writer_->post_or_write_here(pose_out_, cycle_runs_here());
   wrench_out_.header = {};
   wrench_out_.force = meas_.force;
   wrench_out_.torque = meas_.torque;
   wrench_out_.jaw_effort = meas_.jaw_effort;
   wrench_out_.command_seq = applied_seq_;
   wrench_out_.command_stamp_ns = applied_stamp_ns_;
-  if (here) {
-    (void)wrench_writer_->write_here(wrench_out_);
-  } else {
-    wrench_writer_->post(wrench_out_);
-  }
+  (void)wrench_writer_->post_or_write_here(wrench_out_, cycle_runs_here());
   published_.fetch_add(1, std::memory_order_relaxed);
 
   std::uint32_t flags = 0;

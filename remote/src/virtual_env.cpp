@@ -270,11 +270,8 @@ void VirtualEnvTask::cycle(std::int64_t now_ns, const msg::LoopTiming& timing) n
       command_.torque[static_cast<std::size_t>(i)] = w[3 + i];
     }
     command_.grasp_moment = w[6];
-    if (cycle_runs_here()) {
-      (void)forces_.write_here(command_);  // on the receiving DDS thread: no hand-off
-    } else {
-      (void)forces_.post(command_);
-    }
+    // On the receiving DDS thread (answer_on_receipt) written at once: no hand-off.
+    (void)forces_.post_or_write_here(command_, cycle_runs_here());
     commands_.fetch_add(1, std::memory_order_relaxed);
     atomic_max(max_force_, w.head<3>().norm());
     atomic_max(max_grasp_, std::abs(w[6]));

@@ -62,7 +62,7 @@ class CyclicTask {
 
  protected:
   /// True while cycle() runs on another thread than the loop's (run_cycle_here): that thread
-  /// may call into Fast DDS, so the answer can be written at once (Writer::write_here)
+  /// may call into Fast DDS, so the answer can be written at once (Writer::post_or_write_here)
   /// instead of posted to a publisher thread.
   [[nodiscard]] bool cycle_runs_here() const noexcept { return runs_here_; }
 

@@ -395,13 +395,17 @@ class Writer {
   /// NOT real-time safe: Fast DDS takes internal mutexes (and may allocate).
   [[nodiscard]] bool write(const Sample& sample) { return publish(numbered(sample), wire_); }
 
-  /// A cycle run on a DDS thread (CyclicTask::cycle_runs_here, LoopThread::run_cycle_here):
-  /// publishes from the calling thread like write(), on a writer that the loop also post()s
-  /// to (its own wire sample; the caller and the loop never number samples at once: the
-  /// loop's gate). A sample still queued for the publisher thread may go out after it.
-  /// NOT real-time safe in the loop's sense (Fast DDS mutexes): never from the loop thread.
-  [[nodiscard]] bool write_here(const Sample& sample) {
-    return publish(numbered(sample), wire_here_);
+  /// A cycle's output (CyclicTask::cycle_runs_here() as `here`): post() on the loop thread;
+  /// in a cycle run on a DDS thread (LoopThread::run_cycle_here) published from the calling
+  /// thread at once, like write(), on the writer the loop also post()s to (its own wire
+  /// sample; the caller and the loop never number samples at once: the loop's gate; a sample
+  /// still queued for the publisher thread may go out after it). `here` is NOT real-time
+  /// safe in the loop's sense (Fast DDS mutexes). Returns the seq given to the sample.
+  std::uint64_t post_or_write_here(const Sample& sample, bool here) {
+    if (!here) return post(sample);
+    const Sample s = numbered(sample);
+    (void)publish(s, wire_here_);
+    return s.header.seq;
   }
 
   /// Loop side: hands the sample to the publisher thread (needs publisher_thread). Sets
@@ -529,7 +533,7 @@ class Writer {
   Listener listener_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
   Wire wire_;       // preallocated wire sample of the publisher thread (or write()'s caller)
-  Wire wire_here_;  // write_here()'s
+  Wire wire_here_;  // post_or_write_here()'s, on a DDS thread
   std::atomic<std::uint64_t> next_seq_{0};
   std::atomic<std::uint64_t> sent_{0}, failed_{0}, posted_{0}, superseded_{0};
   std::atomic<std::uint64_t> deadline_missed_{0}, liveliness_lost_{0}, incompatible_qos_{0};
