@@ -16,6 +16,6 @@ endif()
 
 # `cdhd-drive-sim`: eight simulated CiA 402 drives on the CAN-over-UDP bus (docs/can.md).
 add_executable(cdhd-drive-sim apps/cdhd_drive_sim.cpp)
-target_link_libraries(cdhd-drive-sim PRIVATE cdhd_device CLI11::CLI11)
+target_link_libraries(cdhd-drive-sim PRIVATE cdhd_device CLI11::CLI11 nlohmann_json::nlohmann_json)
 
 install(TARGETS cdhd cdhd-drive-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

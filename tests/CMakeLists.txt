@@ -103,6 +103,13 @@ if(TARGET cdhd-bench)
   add_test(NAME cdhd_bench COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_bench.sh $<TARGET_FILE:cdhd-bench>)
   set_tests_properties(cdhd_bench PROPERTIES TIMEOUT 150 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+# The one start-up layer from outside: exit codes, "did you mean", unknown config keys, --help,
+# --version, --device-name / --domain / --profile / CDHD_DOMAIN on every node (docs/config.md).
+if(TARGET cdhd-topic AND TARGET cdhd-master AND TARGET cdhd-echo AND TARGET cdhd-bench)
+  add_test(NAME cdhd_startup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_startup.sh
+                                     ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  set_tests_properties(cdhd_startup PROPERTIES TIMEOUT 300 ${CDHD_DDS_TEST_PROPERTIES})
+endif()
 # The topic tools and the state console against a real master and echo (docs/tools.md).
 if(TARGET cdhd-topic AND TARGET cdhd-master AND TARGET cdhd-echo)
   add_test(NAME cdhd_topic_tools COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_topic_tools.sh ${CMAKE_BINARY_DIR})

@@ -19,7 +19,7 @@ summary=${CDHD_SUMMARY:-cdhd_master_summary.json}
 device=sim$$
 qos=${CDHD_STREAM_QOS:-light}
 case "$qos" in
-  light) echo_qos=--light-qos ;;
+  light) echo_qos="--stream-qos light" ;;
   spec) echo_qos= ;;
   *) echo "CDHD_STREAM_QOS must be light or spec" >&2; exit 2 ;;
 esac
@@ -31,7 +31,7 @@ if [ "$n" -ge 2 ] && command -v taskset >/dev/null 2>&1; then
   pin="taskset -c $(seq 0 $((n - 1)) | grep -vx 1 | paste -sd, -)"
 fi
 
-$pin "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
+$pin "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device-name "$device" \
   --stiffness 50 --max-force 5 $echo_qos &
 echo_pid=$!
 trap 'kill -TERM $echo_pid 2>/dev/null || true' EXIT INT TERM

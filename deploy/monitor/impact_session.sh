@@ -27,12 +27,12 @@ command -v chromium >/dev/null 2>&1 || variants="none monitor"
 run() {  # run VARIANT ROUND
   device=imp$$_$2_$1
   pids=
-  $pin "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device "$device" \
-    --stiffness 50 --max-force 5 --light-qos >"$out/$device.echo.log" 2>&1 &
+  $pin "$build/remote/cdhd-echo" --profile "$profile" --domain "$domain" --device-name "$device" \
+    --stiffness 50 --max-force 5 --stream-qos light >"$out/$device.echo.log" 2>&1 &
   pids="$pids $!"
   if [ "$1" != none ]; then
     port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-    $pin "$build/remote/cdhd-monitor" --profile "$profile" --domain "$domain" --device "$device" \
+    $pin "$build/remote/cdhd-monitor" --profile "$profile" --domain "$domain" --device-name "$device" \
       --port "$port" --token impact-session-token >"$out/$device.monitor.log" 2>&1 &
     pids="$pids $!"
     if [ "$1" = page ]; then

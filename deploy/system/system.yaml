@@ -40,7 +40,7 @@ faults:
 # normal work on the machine (a build) cannot starve the streams; cdhd-launch --no-fifo, or a
 # refusal, falls back to the node's own settings: normal scheduling for the remote nodes
 # (mapper.yaml and robot.yaml ask for no SCHED_FIFO, loop or DDS; the environment and the
-# echo get no --rt-priority / --dds-priority here), the master's loop 80 and DDS 40.
+# echo get no --priority / --dds-priority here), the master's loop 80 and DDS 40.
 # kind: master | source (a servo_cf source_id of master.yaml) | node; status: the prefix of
 # its NodeStatus (<prefix>/status), read for the per-second line and the budgets.
 nodes:
@@ -51,7 +51,7 @@ nodes:
     fifo_priority: 20
     args: >-
       --config ${system_dir}/robot.yaml --robot ${robot}
-      --profile ${profile} --domain ${domain} --light-qos
+      --profile ${profile} --domain ${domain} --stream-qos light
 
   - name: mapper
     kind: source
@@ -65,8 +65,8 @@ nodes:
     executable: cdhd-mapper
     fifo_priority: 20
     args: >-
-      --config ${system_dir}/mapper.yaml --device ${device} --robot ${robot} --name ${mapper}
-      --source-id 2 --profile ${profile} --domain ${domain} --light-qos
+      --config ${system_dir}/mapper.yaml --device-name ${device} --robot ${robot} --name ${mapper}
+      --source-id 2 --profile ${profile} --domain ${domain} --stream-qos light
 
   - name: env
     kind: source
@@ -76,8 +76,8 @@ nodes:
     executable: cdhd-virtual-env
     fifo_priority: 20
     args: >-
-      --scene ${system_dir}/scene.yaml --device ${device} --name ${env} --source-id 3
-      --profile ${profile} --domain ${domain} --light-qos
+      --scene ${system_dir}/scene.yaml --device-name ${device} --name ${env} --source-id 3
+      --profile ${profile} --domain ${domain} --stream-qos light
 
   - name: echo          # the test spring (optional): its round trip beside the others'
     kind: source
@@ -87,8 +87,8 @@ nodes:
     summary_file: false   # the echo writes no summary: the master's covers its path
     fifo_priority: 20
     args: >-
-      --device ${device} --source-id 1 --anchor 0 -0.040 -0.010 --stiffness 10 --max-force 1
-      --profile ${profile} --domain ${domain} --light-qos
+      --device-name ${device} --source-id 1 --anchor 0 -0.040 -0.010 --stiffness 10 --max-force 1
+      --profile ${profile} --domain ${domain} --stream-qos light
 
   - name: master
     kind: master

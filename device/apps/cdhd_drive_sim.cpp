@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "cdhd/common/app.hpp"
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/common/signals.hpp"
@@ -27,6 +28,7 @@
 
 namespace {
 
+using cdhd::common::ConfigError;
 using cdhd::device::can::DriveSim;
 
 /// "AT:KIND[:ARG[:ARG2]]": a fault switched at AT seconds after start.
@@ -42,16 +44,15 @@ FaultEvent parse_fault(const std::string& spec) {
   std::stringstream ss(spec);
   std::string p;
   while (std::getline(ss, p, ':')) parts.push_back(p);
-  if (parts.size() < 2) throw std::runtime_error("fault '" + spec + "': expected AT:KIND[:ARGS]");
+  if (parts.size() < 2) throw ConfigError("--fault", "'" + spec + "': expected AT:KIND[:ARGS]");
   FaultEvent e;
   e.text = spec;
   try {
     e.at_s = std::stod(parts[0]);
   } catch (...) {
-    throw std::runtime_error("fault '" + spec + "': AT must be a number of seconds");
+    throw ConfigError("--fault", "'" + spec + "': AT must be a number of seconds");
   }
-  if (!(e.at_s >= 0.0 && e.at_s < 1e6))
-    throw std::runtime_error("fault '" + spec + "': AT out of range");
+  if (!(e.at_s >= 0.0 && e.at_s < 1e6)) throw ConfigError("--fault", "'" + spec + "': AT out of range");
   e.kind = parts[1];
   e.args.assign(parts.begin() + 2, parts.end());
   static const char* kinds[] = {"drop_tpdo",    "delay_tpdo",  "bus_off",        "bus_restart",
@@ -59,7 +60,7 @@ FaultEvent parse_fault(const std::string& spec) {
                                 "sdo_silent",   "clear"};
   bool ok = false;
   for (const char* k : kinds) ok = ok || e.kind == k;
-  if (!ok) throw std::runtime_error("fault '" + spec + "': unknown kind '" + e.kind + "'");
+  if (!ok) throw ConfigError("--fault", "'" + spec + "': unknown kind '" + e.kind + "'");
   return e;
 }
 
@@ -68,8 +69,7 @@ long arg(const FaultEvent& e, std::size_t i, long def) {
   try {
     return std::stol(e.args[i], nullptr, 0);
   } catch (...) {
-    throw std::runtime_error("fault '" + e.text + "': argument '" + e.args[i] +
-                             "' is not a number");
+    throw ConfigError("--fault", "'" + e.text + "': argument '" + e.args[i] + "' is not a number");
   }
 }
 
@@ -102,19 +102,36 @@ void apply(DriveSim& sim, const FaultEvent& e) {
   }
 }
 
+/// The top-level keys of the master's config (master/src/config.cpp, master_schema): the drive
+/// simulator reads device.can and device.geometry of that file; the master checks the others.
+/// Any other top-level key is a ConfigError naming it (with the nearest valid key).
+void check_top_level_keys(const YAML::Node& root, const std::string& path) {
+  static const std::vector<std::string> kKeys = {
+      "loop", "realtime", "device", "dds", "sources", "budgets", "enable_on_start"};
+  if (!root.IsMap()) throw ConfigError(path, "not a YAML mapping (the master's config)");
+  for (const auto& kv : root) {
+    const std::string key = kv.first.as<std::string>();
+    if (std::find(kKeys.begin(), kKeys.end(), key) != kKeys.end()) continue;
+    const std::string near = cdhd::common::nearest_name(key, kKeys);
+    throw ConfigError(key, "unknown key in " + path +
+                               (near.empty() ? "" : " (did you mean '" + near + "'?)") +
+                               "; the master's config has: loop, realtime, device, dds, sources, "
+                               "budgets, enable_on_start");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
-  CLI::App app{
-      "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)"};
-  cdhd::common::add_version_flag(app, "cdhd-drive-sim");
+  cdhd::common::App start(
+      "cdhd-drive-sim",
+      "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)");
+  CLI::App& app = start.cli();
   std::string listen = "127.0.0.1:47000";
   std::string config_path;
   std::string geometry = "default.yaml";
-  double duration_s = 0.0;
   double status_period_s = 0.5;
-  std::string summary_file;
   std::string log_file;
   std::string schedule_file;
   std::vector<std::string> faults;
@@ -133,12 +150,11 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion, "the operator's hand: hold (docking pose) or lissajous")
       ->check(CLI::IsMember({"hold", "lissajous"}))
       ->capture_default_str();
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
-      ->check(CLI::Range(0.0, 1e6));
+  start.add_duration();
   app.add_option("--status-period", status_period_s, "seconds between JSON status lines (0: none)")
       ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
-  app.add_option("--summary-file", summary_file, "also write the final JSON summary here");
+  start.add_summary_file("also write the final JSON summary here");
   app.add_option("--log", log_file, "candump -l bus log of every frame the drives see and send");
   app.add_option("--fault", faults,
                  "AT:KIND[:ARGS] (repeatable): drop_tpdo[:MASK], delay_tpdo[:SYNCS], bus_off, "
@@ -164,9 +180,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--exit-after-reaction", exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  const double duration_s = start.duration_s();
 
-  try {
+  return start.run([&] {
     std::vector<FaultEvent> schedule;
     for (const std::string& f : faults) schedule.push_back(parse_fault(f));
     if (!schedule_file.empty()) {
@@ -179,7 +196,13 @@ int main(int argc, char** argv) {
     }
     YAML::Node section;
     if (!config_path.empty()) {
-      const YAML::Node root = YAML::LoadFile(config_path);
+      YAML::Node root;
+      try {
+        root = YAML::LoadFile(config_path);
+      } catch (const YAML::Exception& e) {
+        throw ConfigError(config_path, std::string("not valid YAML: ") + e.what());
+      }
+      check_top_level_keys(root, config_path);
       if (root["device"] && root["device"]["can"]) section = root["device"]["can"];
       if (root["device"] && root["device"]["geometry"] && geometry == "default.yaml") {
         geometry = root["device"]["geometry"].as<std::string>();
@@ -256,10 +279,7 @@ int main(int argc, char** argv) {
         ",\"rx_frames\":" + std::to_string(bus->counters().rx_frames) + "}";
     std::printf("%s\n", summary.c_str());
     std::fflush(stdout);
-    if (!summary_file.empty()) std::ofstream(summary_file, std::ios::trunc) << summary << "\n";
+    start.write_summary(nlohmann::json::parse(summary), cdhd::common::App::OnWriteError::kFail);
     return 0;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "cdhd-drive-sim: %s\n", e.what());
-    return 2;
-  }
+  });
 }

@@ -4,7 +4,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include <cdhd/common/version.hpp>
+#include <cdhd/common/app.hpp>
 #include <cerrno>
 #include <cstring>
 #include <exception>
@@ -50,9 +50,11 @@ int main(int argc, char** argv) {
   if (argc > 1 && (std::string_view(argv[1]) == "topic" || std::string_view(argv[1]) == "state")) {
     return exec_topic_tool(argc, argv);
   }
-  CLI::App app{"cdhd: model, workspace and design tools for the 7-DOF cable haptic device"};
-  try {
-    cdhd::common::add_version_flag(app, "cdhd");
+  cdhd::common::App start("cdhd",
+                          "cdhd: model, workspace and design tools for the 7-DOF cable haptic device");
+  CLI::App& app = start.cli();
+  // A config error of a subcommand (it runs during the parse) is exit 2, any other error 1.
+  return start.run([&] {
     app.require_subcommand(1);
     // The defaults name shipped configs: a missing deploy directory throws here already.
     cdhd::tool::add_model_command(app);
@@ -60,14 +62,9 @@ int main(int argc, char** argv) {
     // Listed for --help; run by cdhd-topic (above).
     app.add_subcommand("topic", "list | echo | hz | info TOPIC: the DDS topics (runs cdhd-topic)");
     app.add_subcommand("state",
-                       "enable | disable | pause | resume | home | clear-fault --device NAME: "
+                       "enable | disable | pause | resume | home | clear-fault --device-name NAME: "
                        "command a master (runs cdhd-topic)");
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 1;
-  }
-  return cdhd::tool::exit_code();
+    if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+    return cdhd::tool::exit_code();
+  });
 }

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "cdhd/common/cli_checks.hpp"
+#include "cdhd/common/config_error.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/version.hpp"
 #include "cdhd/device/design.hpp"
@@ -348,6 +349,9 @@ template <typename F>
 void guarded(F&& f) {
   try {
     f();
+  } catch (const common::ConfigError& e) {
+    std::cerr << "cdhd: config error: " << e.what() << "\n";
+    set_exit_code(kExitConfig);
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << "\n";
     set_exit_code(kExitError);

@@ -13,11 +13,14 @@ namespace cdhd::tool {
 
 using Json = nlohmann::ordered_json;
 
-/// Exit codes of the `cdhd` subcommands.
+/// Exit codes of the `cdhd` subcommands, in the one table of every executable (common/app.hpp):
+/// a config error is 2 (common::App::run, guarded()), a result that is not ok is a runtime
+/// answer (1), as a non-finite number in a result is.
 inline constexpr int kExitOk = 0;
-inline constexpr int kExitError = 1;      // bad input, I/O error
-inline constexpr int kExitNotOk = 2;      // a result that is not ok (status, centre outside)
-inline constexpr int kExitNonFinite = 3;  // a non-finite number in a result
+inline constexpr int kExitError = 1;      // an I/O or runtime error
+inline constexpr int kExitConfig = 2;     // a config error (the field named)
+inline constexpr int kExitNotOk = 1;      // a result that is not ok (status, centre outside)
+inline constexpr int kExitNonFinite = 1;  // a non-finite number in a result
 
 /// A vector (Eigen or std) as a JSON array, each entry times `scale`.
 template <typename V>

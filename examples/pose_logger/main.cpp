@@ -6,7 +6,6 @@
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/topics.hpp>
-#include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,24 +17,26 @@ namespace topics = cdhd::common::topics;
 int main(int argc, char** argv) {
   // The SDK's profiles unless $CDHD_DDS_PROFILES names others (or --profiles-file does).
   ::setenv("CDHD_DDS_PROFILES", CDHD_SDK_PROFILES_FILE, 0);
-  CLI::App app{"pose_logger: prints the device pose as JSON lines (cdhd SDK example)"};
-  cc::add_version_flag(app, "pose_logger");
+  // The SDK's start-up layer: --version, --log-level, the exit codes in --help, "did you
+  // mean", CDHD_DOMAIN / CDHD_PROFILE (docs/config.md, "Command line").
+  cc::App start("pose_logger", "pose_logger: prints the device pose as JSON lines (cdhd SDK example)");
+  CLI::App& app = start.cli();
   cc::DdsCli dds;
-  cc::add_dds_options(app, dds);
+  cc::add_dds_options(start, dds);
   std::string device = "cdhd";
   double duration_s = 5.0;
   unsigned every = 100;
-  bool light = false;
-  app.add_option("--device", device, "device name (topic prefix)")->capture_default_str();
-  app.add_option("--duration", duration_s, "run this long [s]")->capture_default_str();
+  std::string stream_qos = "spec";
+  cc::add_device_name(start, device)->capture_default_str();
+  cc::App::add_duration_to(app, duration_s, "run this long [s]")->capture_default_str();
   app.add_option("--every", every, "print every n-th pose")->check(CLI::PositiveNumber);
-  app.add_flag("--light-qos", light,
-               "cdhd.stream.light profiles (the master's --stream-qos light)");
-  CLI11_PARSE(app, argc, argv);
+  cc::add_stream_qos(start, stream_qos)->capture_default_str();
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  const cc::StreamQos qos = cc::stream_qos(cc::is_light_stream_qos(stream_qos), topics::kMeasuredCp);
 
   cc::Participant participant(cc::participant_options(dds, "pose_logger"));
   std::atomic<std::uint64_t> count{0};
-  cc::ReaderOptions<cdhd::PoseGrasp> options;
+  cc::ReaderOptions<cdhd::PoseGrasp> options = qos.reader_options<cdhd::PoseGrasp>();
   options.on_sample = [&](const cc::msg::PoseGrasp& p, std::size_t) {
     if (count.fetch_add(1) % every != 0) return;
     std::printf(
@@ -48,9 +49,8 @@ int main(int argc, char** argv) {
         p.orientation[3], p.grasp, p.buttons);
     std::fflush(stdout);
   };
-  cc::Reader<cdhd::PoseGrasp> poses(
-      participant, topics::topic_name(device, topics::kMeasuredCp),
-      light ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile, options);
+  cc::Reader<cdhd::PoseGrasp> poses(participant, topics::topic_name(device, topics::kMeasuredCp),
+                                    qos.reader_profile, options);
   std::this_thread::sleep_for(std::chrono::duration<double>(duration_s));
   const cc::ReaderStats st = poses.stats();
   std::fprintf(stderr, "pose_logger: %s/measured_cp received %llu, lost %llu, writers %d\n",

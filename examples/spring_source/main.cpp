@@ -50,38 +50,38 @@ class Spring : public cc::CyclicTask {
 int main(int argc, char** argv) {
   // The SDK's profiles unless $CDHD_DDS_PROFILES names others (or --profiles-file does).
   ::setenv("CDHD_DDS_PROFILES", CDHD_SDK_PROFILES_FILE, 0);
-  CLI::App app{"spring_source: a virtual spring force source (cdhd SDK example)"};
-  cc::add_version_flag(app, "spring_source");
+  // The SDK's start-up layer (docs/config.md, "Command line").
+  cc::App start("spring_source", "spring_source: a virtual spring force source (cdhd SDK example)");
+  CLI::App& app = start.cli();
   cc::DdsCli dds;
-  cc::add_dds_options(app, dds);
+  cc::add_dds_options(start, dds);
   std::string device = "cdhd";
   std::uint32_t source_id = 1;
   cc::msg::Vec3 anchor{0.0, 0.0, 0.0};
   double stiffness = 50.0, duration_s = 5.0;
-  bool light = false;
-  app.add_option("--device", device, "device name (topic prefix)")->capture_default_str();
+  std::string stream_qos = "spec";
+  cc::add_device_name(start, device)->capture_default_str();
   app.add_option("--source-id", source_id, "servo_cf key (a source id of the master's config)");
   app.add_option("--anchor", anchor, "anchor x,y,z [m]")->delimiter(',');
   app.add_option("--stiffness", stiffness, "spring stiffness [N/m]")->capture_default_str();
-  app.add_option("--duration", duration_s, "run this long [s]")->capture_default_str();
-  app.add_flag("--light-qos", light,
-               "cdhd.stream.light profiles (the master's --stream-qos light)");
-  CLI11_PARSE(app, argc, argv);
+  cc::App::add_duration_to(app, duration_s, "run this long [s]")->capture_default_str();
+  cc::add_stream_qos(start, stream_qos)->capture_default_str();
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  const bool light = cc::is_light_stream_qos(stream_qos);
   // SI lengths: an anchor beyond 2 m was most likely given in millimetres.
   const std::string unit = cc::metres_look_like_millimetres("--anchor", anchor, 2.0);
   if (!unit.empty()) std::fprintf(stderr, "spring_source: warning: %s\n", unit.c_str());
 
   cc::Participant participant(cc::participant_options(dds, "spring_source"));  // before the loop
-  cc::ReaderOptions<cdhd::PoseGrasp> ropt;
-  if (light) ropt.deadline = topics::kStreamDeadline;
-  cc::Reader<cdhd::PoseGrasp> poses(
-      participant, topics::topic_name(device, topics::kMeasuredCp),
-      light ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile, ropt);
+  const cc::StreamQos pose_qos = cc::stream_qos(light, topics::kMeasuredCp);
+  cc::Reader<cdhd::PoseGrasp> poses(participant, topics::topic_name(device, topics::kMeasuredCp),
+                                    pose_qos.reader_profile,
+                                    pose_qos.reader_options<cdhd::PoseGrasp>());
   cc::WriterOptions wopt;
   wopt.publisher_thread = true;  // post() from the loop, DataWriter::write on this thread
   cc::Writer<cdhd::ForceCommand> forces(
       participant, topics::topic_name(device, topics::kServoCf),
-      light ? topics::kLightStreamWriterProfile : topics::kServoCf.writer_profile, wopt);
+      cc::stream_qos(light, topics::kServoCf).writer_profile, wopt);
 
   Spring spring(poses, forces, source_id, anchor, stiffness);
   cc::RealtimeOptions rt;

@@ -21,10 +21,12 @@ using cc::msg::OperatingStateKind;
 int main(int argc, char** argv) {
   // The SDK's profiles unless $CDHD_DDS_PROFILES names others (or --profiles-file does).
   ::setenv("CDHD_DDS_PROFILES", CDHD_SDK_PROFILES_FILE, 0);
-  CLI::App app{"state_client: command the master's operating state (cdhd SDK example)"};
-  cc::add_version_flag(app, "state_client");
+  // The SDK's start-up layer (docs/config.md, "Command line").
+  cc::App start("state_client",
+                "state_client: command the master's operating state (cdhd SDK example)");
+  CLI::App& app = start.cli();
   cc::DdsCli dds;
-  cc::add_dds_options(app, dds);
+  cc::add_dds_options(start, dds);
   std::string device = "cdhd";
   OperatingCommandKind command = OperatingCommandKind::kDisable;
   std::string command_name;
@@ -39,10 +41,10 @@ int main(int argc, char** argv) {
   app.add_option("command", command_name, "enable, disable, pause, resume, home, clear-fault")
       ->required()
       ->check(CLI::IsMember(names));
-  app.add_option("--device", device, "device name (topic prefix)")->capture_default_str();
+  cc::add_device_name(start, device)->capture_default_str();
   app.add_option("--timeout", timeout_s, "wait this long for the answer [s]")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
   command = names.at(command_name);
 
   cc::Participant participant(cc::participant_options(dds, "state_client"));
@@ -67,7 +69,7 @@ int main(int argc, char** argv) {
   if (!have_state || !have_status || !writer.wait_for_matched(1, wait)) {
     std::fprintf(stderr, "state_client: no master on %s (domain %u)\n", device.c_str(),
                  participant.domain_id());
-    return 1;
+    return cc::code(cc::Exit::kPeerTimeout);
   }
   const std::uint64_t refused_before = st.counters.commands_refused;
   const OperatingStateKind want =
@@ -90,10 +92,10 @@ int main(int argc, char** argv) {
       std::printf("%s: %s, state %s (%s)\n", std::string(cc::msg::to_string(command)).c_str(),
                   done ? "confirmed" : "refused", std::string(cc::msg::to_string(s.state)).c_str(),
                   std::string(s.reason_view()).c_str());
-      return done ? 0 : 2;
+      return done ? 0 : cc::code(cc::Exit::kRefused);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   std::printf("%s: no answer\n", std::string(cc::msg::to_string(command)).c_str());
-  return 3;
+  return cc::code(cc::Exit::kPeerTimeout);
 }

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "cdhd/common/app.hpp"
 #include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
@@ -210,8 +211,8 @@ struct DdsContext {
 
 std::string nothing_matched_hint(const DdsContext& c) {
   return fmt::format(
-      "check that the peers use device name '{}' (this master's --device-name; cdhd-echo "
-      "--device), domain {} (--domain) and a participant profile that can reach this one's "
+      "check that the peers use device name '{}' (--device-name, this master's and "
+      "theirs), domain {} (--domain) and a participant profile that can reach this one's "
       "('{}', stream QoS {}: a light peer needs --stream-qos light here); `cdhd topic info "
       "{}/measured_cp --domain {}` shows what is matched and why not",
       c.device_name, c.domain, c.profile, c.stream_qos, c.device_name, c.domain);
@@ -466,19 +467,17 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGUSR1);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
-  CLI::App app{"cdhd-master: the haptic process of the 7-DOF cable device"};
-  common::add_version_flag(app, "cdhd-master");
+  common::App start("cdhd-master", "cdhd-master: the haptic process of the 7-DOF cable device");
+  CLI::App& app = start.cli();
   std::string config_path = shipped_master_config();
   std::string device_backend;
   std::optional<double> rate;
-  double duration_s = 0.0;
   common::DdsCli dds_cli;
   std::string device_name;
   std::string stream_qos;
   std::string geometry;
-  std::string summary_file;
-  std::string log_level = "info";
   std::optional<int> priority;
+  std::optional<int> cpu;
   std::optional<int> dds_priority;
   bool enable = false;
   bool no_dds = false;
@@ -501,9 +500,9 @@ int main(int argc, char** argv) {
           "URI"));
   app.add_option("--rate", rate, "loop rate [Hz] (config: loop.rate_hz)")
       ->check(common::finite_in(100.0, 4000.0));
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until SIGINT/SIGTERM)")
-      ->check(common::finite_in(0.0, 365.0 * 86400.0));
-  common::add_dds_options(app, dds_cli);  // --profiles-file, --profile, --domain (config: dds.*)
+  start.add_duration();
+  // --profiles-file, --profile, --domain (config: dds.*; CDHD_PROFILE, CDHD_DOMAIN)
+  common::add_dds_options(start, dds_cli);
   app.add_option("--device-name", device_name, "topic prefix (config: dds.device_name)");
   app.add_option("--device-id", device_id,
                  "device id on every published sample (config: dds.device_id; default: "
@@ -512,12 +511,15 @@ int main(int argc, char** argv) {
   app.add_option("--geometry", geometry,
                  "device geometry YAML or shipped config name (config: device.geometry)");
   app.add_flag("--enable", enable, "enable force rendering on start (config: enable_on_start)");
-  app.add_option("--priority", priority, "SCHED_FIFO priority of the loop thread, 0: none")
-      ->check(CLI::Range(0, 99));
-  app.add_option("--dds-priority", dds_priority,
-                 "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
-                 "below the loop's; 0: normal scheduling (config: realtime.dds_priority)")
-      ->check(CLI::Range(0, 98));
+  CLI::Option* priority_option =
+      app.add_option("--priority", priority,
+                     "SCHED_FIFO priority of the loop thread, 0: none (config: realtime.priority)")
+          ->check(CLI::Range(0, 99));
+  start.add_deprecated("--rt-priority", "--priority", priority)->excludes(priority_option);
+  app.add_option("--cpu", cpu, "pin the loop thread to this CPU, -1: no pinning (config: "
+                               "realtime.cpu)")
+      ->check(CLI::Range(-1, 1023));
+  common::add_dds_priority(start, dds_priority);
   app.add_option("--wait-sources", wait_sources,
                  "before enabling, wait until this many force sources delivered a valid sample")
       ->check(CLI::Range(0, kMaxSources));
@@ -525,23 +527,19 @@ int main(int argc, char** argv) {
       ->check(common::finite_in(0.001, 3600.0))
       ->capture_default_str();
   app.add_flag("--no-dds", no_dds, "run the loop without DDS (loop timing only)");
-  app.add_option("--stream-qos", stream_qos,
-                 "1 kHz stream QoS: spec or light (config: dds.stream_qos)")
-      ->check(CLI::IsMember({"spec", "light"}));
-  app.add_option("--summary-file", summary_file, "also write the final summary as JSON here");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
-      ->capture_default_str();
+  common::add_stream_qos(start, stream_qos);  // config: dds.stream_qos
+  start.add_summary_file("also write the final summary as JSON here");
   app.footer(
-      "\nExit codes: 0 the run ended (duration, SIGINT or SIGTERM) and met every budget; 1 an "
-      "error; 2 a config error (a bad command line: 100 and above); 3 --wait-sources: the sources "
-      "did not match or "
-      "deliver within --wait-timeout; 4 a budget (config budgets:) was missed, each named in the "
-      "summary (docs/master.md).\n"
+      "\ncdhd-master's exit codes (the table below): 1 also when the run ended in FAULT, or "
+      "--enable / enable_on_start was given and the device never enabled; 3 --wait-sources: the "
+      "sources did not match or deliver within --wait-timeout; 4 a budget (config budgets:) was "
+      "missed, each named in the summary; 5 another master wrote this device's topics during "
+      "the run (docs/master.md).\n"
       "\nConfig keys (--config, deploy/master/master.yaml; docs/config.md):\n\n" +
       master_config_keys() + "\nThe sim backend's section:\n\n" + cdhd::device::sim_config_keys() +
       "\nThe can backend's section (docs/can.md):\n\n" + cdhd::device::can_config_keys());
-  CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  const double duration_s = start.duration_s();
 
   try {
     MasterConfig cfg = load_master_config(config_path);
@@ -552,6 +550,7 @@ int main(int argc, char** argv) {
     if (!stream_qos.empty()) cfg.dds.stream_qos = stream_qos;
     if (!geometry.empty()) cfg.geometry = geometry;
     if (priority) cfg.realtime.priority = *priority;
+    if (cpu) cfg.realtime.cpu = *cpu;
     if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.enable_on_start = cfg.enable_on_start || enable;
     validate(cfg);  // the relations again, after the command-line overrides
@@ -589,7 +588,7 @@ int main(int argc, char** argv) {
       if (app.count("--profiles-file") == 0 && !cfg.dds.profiles_file.empty()) {
         dds_cli.profiles_file = cfg.dds.profiles_file;
       }
-      if (app.count("--profile") == 0 && !cfg.dds.participant_profile.empty()) {
+      if (!dds_cli.profile_chosen && !cfg.dds.participant_profile.empty()) {
         dds_cli.profile = cfg.dds.participant_profile;
       }
       common::ScopedFifo dds_fifo(cfg.realtime.dds_priority);
@@ -625,7 +624,7 @@ int main(int argc, char** argv) {
             "{}/servo_cf, {} reader(s) of {}/measured_cp matched); {}",
             wait_sources, wait_timeout_s, dds->force_writers(), cfg.dds.device_name,
             dds->pose_readers(), cfg.dds.device_name, nothing_matched_hint(ctx));
-        return 3;
+        return common::code(common::Exit::kPeerTimeout);
       }
     }
 
@@ -637,9 +636,12 @@ int main(int argc, char** argv) {
     };
     const bool wait_delivery = dds && wait_sources > 0;
     if (cfg.enable_on_start && !wait_delivery) push_enable();
-    const auto max_cycles = static_cast<std::uint64_t>(std::llround(duration_s * cfg.loop.rate_hz));
-    common::LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime, max_cycles);
-    const auto start = std::chrono::steady_clock::now();
+    // --duration is wall time (the main thread stops the loop), not a count of cycles: a
+    // loaded machine skips periods, and the run must still end on time.
+    common::LoopThread thread(*loop, cfg.loop.rate_hz, cfg.realtime);
+    const auto started = std::chrono::steady_clock::now();
+    const auto run_for = std::chrono::duration<double>(duration_s);
+    bool duration_reached = false;
     thread.start();
     if (const std::string refused = common::describe_refusals(cfg.realtime, thread.realtime());
         !refused.empty()) {
@@ -657,7 +659,7 @@ int main(int argc, char** argv) {
             wait_sources, wait_timeout_s, dds->delivering_sources(), dds->unknown_sources());
         thread.request_stop();
         thread.join();
-        return 3;
+        return common::code(common::Exit::kPeerTimeout);
       }
       spdlog::info("cdhd-master: {} force source(s) delivering", wait_sources);
       if (cfg.enable_on_start) push_enable();
@@ -679,6 +681,10 @@ int main(int argc, char** argv) {
     while (!thread.finished()) {
       freeze_watch.mark();  // the wait only: the work below may block in DDS calls
       sig = common::wait_termination_signal(signals, std::chrono::milliseconds(50));
+      if (duration_s > 0.0 && std::chrono::steady_clock::now() - started >= run_for) {
+        duration_reached = true;
+        break;
+      }
       if (const std::chrono::nanoseconds gap = freeze_watch.check(); gap.count() > 0) {
         spdlog::warn(
             "cdhd-master: frozen for {:.1f} s, near or beyond the participant lease {:.1f} s: "
@@ -702,7 +708,7 @@ int main(int argc, char** argv) {
         const std::int32_t pose_readers = dds->pose_readers();
         const std::int32_t force_writers = dds->force_writers();
         end.ever_matched = end.ever_matched || pose_readers > 0 || force_writers > 0;
-        if (!match_hint_given && now - start >= kMatchHint) {
+        if (!match_hint_given && now - started >= kMatchHint) {
           match_hint_given = true;
           if (!end.ever_matched) {
             spdlog::warn(
@@ -744,24 +750,39 @@ int main(int argc, char** argv) {
     thread.request_stop();
     thread.join();
     const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    end.ended_by = sig == SIGINT    ? "SIGINT"
-                   : sig == SIGTERM ? "SIGTERM"
-                   : max_cycles > 0 ? "duration elapsed"
-                                    : "loop stopped";
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    end.ended_by = sig == SIGINT       ? "SIGINT"
+                   : sig == SIGTERM    ? "SIGTERM"
+                   : duration_reached ? "duration elapsed"
+                                       : "loop stopped";
     drain_events(*loop);
-    const bool budgets_met = summarise(*loop, thread, dds.get(), ctx, cfg.budgets, cfg.loop.rate_hz,
-                                       elapsed, end, summary_file);
+    RunOutcome outcome;
+    outcome.budgets_met = summarise(*loop, thread, dds.get(), ctx, cfg.budgets, cfg.loop.rate_hz,
+                                    elapsed, end, start.summary_file());
+    outcome.refused_by_peer = dds && dds->foreign_masters_seen() > 0;
+    outcome.ended_in_fault = loop->state() == msg::OperatingStateKind::kFault;
+    outcome.enable_asked = cfg.enable_on_start;
+    outcome.ever_enabled = loop->extremes().enabled_cycles > 0;
+    const int rc = run_exit_code(outcome);
+    if (outcome.refused_by_peer) {
+      spdlog::error("cdhd-master: exit {}: another master wrote {}/status during the run", rc,
+                    cfg.dds.device_name);
+    } else if (outcome.ended_in_fault) {
+      spdlog::error("cdhd-master: exit {}: the run ended in FAULT", rc);
+    } else if (outcome.enable_asked && !outcome.ever_enabled) {
+      spdlog::error("cdhd-master: exit {}: asked to enable (--enable, enable_on_start), never "
+                    "enabled",
+                    rc);
+    }
     loop.reset();
     dds.reset();
     participant.reset();
-    if (!budgets_met) return kExitBudgetMissed;
+    return rc;
   } catch (const common::ConfigError& e) {
     std::cerr << "cdhd-master: config error: " << e.what() << "\n";
-    return 2;
+    return common::code(common::Exit::kUsage);
   } catch (const std::exception& e) {
     std::cerr << "cdhd-master: error: " << e.what() << "\n";
-    return 1;
+    return common::code(common::Exit::kRuntime);
   }
-  return 0;
 }

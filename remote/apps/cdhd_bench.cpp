@@ -228,7 +228,10 @@ std::vector<std::string> dds_args(const Settings& s) {
     a.push_back("--domain");
     a.push_back(std::to_string(*s.dds.domain));
   }
-  if (s.light) a.push_back("--light-qos");
+  if (s.light) {
+    a.push_back("--stream-qos");
+    a.push_back("light");
+  }
   if (s.dds_priority > 0) {
     a.push_back("--dds-priority");
     a.push_back(std::to_string(s.dds_priority));
@@ -249,13 +252,13 @@ std::vector<Far> start_far_end(const Settings& s, const std::string& path, const
   };
   std::vector<Far> far;
   if (path == "echo") {
-    far.push_back({"cdhd-echo", spawn(with({s.bin_dir + "/cdhd-echo", "--device", dev,
+    far.push_back({"cdhd-echo", spawn(with({s.bin_dir + "/cdhd-echo", "--device-name", dev,
                                             "--source-id", "7", "--stiffness", "100"}),
                                       dir + "/cdhd-echo.log")});
   } else if (path == "env") {
     // The node's loop runs at the bench's rate: it answers the newest pose of each period.
     far.push_back(
-        {"cdhd-virtual-env", spawn(with({s.bin_dir + "/cdhd-virtual-env", "--device", dev, "--name",
+        {"cdhd-virtual-env", spawn(with({s.bin_dir + "/cdhd-virtual-env", "--device-name", dev, "--name",
                                          dev + "_ve", "--source-id", "3", "--rate", rate}),
                                    dir + "/cdhd-virtual-env.log")});
   } else {
@@ -273,7 +276,7 @@ std::vector<Far> start_far_end(const Settings& s, const std::string& path, const
                                                  dir + "/robot_sim.yaml", "--robot", robot}),
                                            dir + "/cdhd-robot-sim.log")});
     far.push_back({"cdhd-mapper", spawn(with({s.bin_dir + "/cdhd-mapper", "--config",
-                                              dir + "/mapper.yaml", "--device", dev, "--robot",
+                                              dir + "/mapper.yaml", "--device-name", dev, "--robot",
                                               robot, "--name", dev + "_node", "--source-id", "2"}),
                                         dir + "/cdhd-mapper.log")});
   }
@@ -607,15 +610,16 @@ std::vector<std::string> split(const std::string& s, char sep) {
 
 int main(int argc, char** argv) {
   (void)common::block_termination_signals();
-  CLI::App app{
+  common::App start(
+      "cdhd-bench",
       "cdhd-bench: latency and dropout of each haptic path (the bench plays the master on the "
       "wire and starts the far end itself), with Cyclone DDS ddsperf ping-pong in the same run "
-      "as the floor. Writes summary.json and per-second CSVs to --out (docs/dds.md)."};
-  common::add_version_flag(app, "cdhd-bench");
+      "as the floor. Writes summary.json and per-second CSVs to --out (docs/dds.md).");
+  CLI::App& app = start.cli();
   Settings s;
   s.dds.profile = "cdhd.participant.loopback";
   s.dds.domain = 78;
-  common::add_dds_options(app, s.dds);
+  common::add_dds_options(start, s.dds);
   std::string paths_arg = "echo,env,mapper";
   std::string out_dir = "cdhd-bench-out";
   std::string ddsperf = "ddsperf";
@@ -627,8 +631,8 @@ int main(int argc, char** argv) {
   app.add_option("--rate", s.rate_hz, "pose rate [Hz] (the env and mapper loops run at it)")
       ->check(common::finite_in(1000.0, 4000.0))
       ->capture_default_str();
-  app.add_option("--duration", s.duration_s, "measured seconds per path (after the warm-up)")
-      ->check(common::finite_in(1.0, 3600.0))
+  common::App::add_duration_to(app, s.duration_s,
+                               "measured seconds of wall time per path (after the warm-up)")
       ->capture_default_str();
   app.add_option("--warmup", s.warmup_s, "seconds of poses before the measured ones, per path")
       ->check(common::finite_in(0.2, 60.0))
@@ -638,7 +642,9 @@ int main(int argc, char** argv) {
                  "(pose -> cdhd-virtual-env), mapper (pose -> cdhd-mapper -> cdhd-robot-sim -> "
                  "cdhd-mapper)")
       ->capture_default_str();
-  app.add_option("--out", out_dir, "output directory (created)")->capture_default_str();
+  app.add_option("--out", out_dir, "output directory (created): summary.json, the CSVs, the logs")
+      ->capture_default_str();
+  start.add_summary_file("also write the summary (summary.json) here");
   app.add_option("--payload", payload,
                  "bytes of ddsperf's ping sample (0: the serialized size of our PoseGrasp, so "
                  "the floor carries what our pose carries); our samples are fixed by the IDL")
@@ -655,11 +661,7 @@ int main(int argc, char** argv) {
                  "one is still waiting replaces it)")
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
-  app.add_option("--stream-qos", stream_qos,
-                 "light: cdhd.stream.light profiles, as deploy/system/system.yaml (deadline in "
-                 "the reader layer); spec: cdhd.stream profiles (DDS deadline, manual liveliness)")
-      ->check(CLI::IsMember({"spec", "light"}))
-      ->capture_default_str();
+  common::add_stream_qos(start, stream_qos)->capture_default_str();
   app.add_option("--bin-dir", s.bin_dir,
                  "where cdhd-echo, cdhd-virtual-env, cdhd-mapper and "
                  "cdhd-robot-sim are")
@@ -672,16 +674,20 @@ int main(int argc, char** argv) {
   app.add_flag("--png", png, "also write bench.png (deploy/tools/plot_bench.py, matplotlib)");
   app.add_flag(
       "--require-goals", require_goals,
-      "exit 3 when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the path's ddsperf floor)");
-  app.add_option("--fifo", g_fifo_priority,
-                 "run this process and every started one SCHED_FIFO at this priority (0: normal)")
-      ->check(CLI::Range(0, 99));
-  app.add_option("--dds-priority", s.dds_priority,
-                 "only the DDS side of this process and of every started one SCHED_FIFO at this "
-                 "priority (their realtime.dds_priority; the loops and the pacing thread keep "
-                 "their scheduling; 0: normal)")
-      ->check(CLI::Range(0, 98));
-  CLI11_PARSE(app, argc, argv);
+      "exit 4 (a budget missed) when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the "
+      "path's ddsperf floor)");
+  CLI::Option* priority =
+      app.add_option("--priority", g_fifo_priority,
+                     "run this process and every started one SCHED_FIFO at this priority (0: "
+                     "normal)")
+          ->check(CLI::Range(0, 99));
+  start.add_deprecated("--fifo", "--priority", g_fifo_priority)->excludes(priority);
+  common::add_dds_priority(start, s.dds_priority)
+      ->description(
+          "only the DDS side of this process and of every started one SCHED_FIFO at this "
+          "priority (their realtime.dds_priority; the loops and the pacing thread keep their "
+          "scheduling; 0: normal)");
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
   s.post = mode == "post";
   s.light = stream_qos == "light";
   const std::vector<std::string> paths = split(paths_arg, ',');
@@ -699,7 +705,7 @@ int main(int argc, char** argv) {
     sched_param sp{};
     sp.sched_priority = g_fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "cdhd-bench: --fifo: SCHED_FIFO not permitted: " << std::strerror(errno) << "\n";
+      std::cerr << "cdhd-bench: --priority: SCHED_FIFO not permitted: " << std::strerror(errno) << "\n";
       return 1;
     }
   }
@@ -852,6 +858,7 @@ int main(int argc, char** argv) {
     report["load"]["loadavg_after"] = loadavg();
     write_text(out_dir + "/summary.json", report.dump(2) + "\n");
     std::printf("wrote %s/summary.json and per-path CSVs\n", out_dir.c_str());
+    start.write_summary(report, common::App::OnWriteError::kFail);
 
     if (png) {
       const std::string script = common::deploy_file("tools/plot_bench.py");
@@ -870,8 +877,8 @@ int main(int argc, char** argv) {
       std::cerr << "cdhd-bench: a path received no answer (logs in " << out_dir << "/<path>)\n";
       return 1;
     }
-    if (!no_ddsperf && !floor_json.value("ok", false)) return 2;
-    if (require_goals && !goals_met) return 3;
+    if (!no_ddsperf && !floor_json.value("ok", false)) return common::code(common::Exit::kRuntime);
+    if (require_goals && !goals_met) return common::code(common::Exit::kBudget);
   } catch (const std::exception& e) {
     std::cerr << "cdhd-bench: error: " << e.what() << "\n";
     return 1;

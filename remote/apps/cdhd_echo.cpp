@@ -54,18 +54,18 @@ void log_event(const cdhd::remote::EchoEvent& e, const std::string& device) {
 constexpr double kPlausibleAnchorM = 2.0;
 
 int main(int argc, char** argv) {
-  cdhd::remote::NodeApp node_app("cdhd-echo");
-
-  CLI::App app{
+  cdhd::remote::NodeApp node_app(
+      "cdhd-echo",
       "cdhd-echo: test spring force source (not a topic echo: for printing a topic use `cdhd "
       "topic echo`). Answers every <device>/measured_cp pose with a <device>/servo_cf force "
-      "command (spring-damper to an anchor, echoing the pose seq), the master's test peer"};
+      "command (spring-damper to an anchor, echoing the pose seq), the master's test peer");
+  CLI::App& app = node_app.cli();
   cdhd::common::DdsCli dds;
-  node_app.add_standard_options(app, dds);
+  node_app.add_standard_options(dds);
   cdhd::remote::EchoConfig config;
   int dds_priority = 0;
   double hold_s = std::chrono::duration<double>(config.hold).count();
-  app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  cdhd::common::add_device_name(node_app, config.device)->capture_default_str();
   app.add_option("--device-id", config.device_id,
                  "answer only poses of this device id (default: derived from --device, as the "
                  "master derives it)");
@@ -92,19 +92,16 @@ int main(int argc, char** argv) {
   app.add_option("--max-force", config.max_force, "force norm saturation [N]")
       ->check(kPositive)
       ->capture_default_str();
-  app.add_flag("--light-qos", config.light_qos,
-               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
-  node_app.add_run_options(app, kNonNegative);
+  std::string stream_qos = "spec";
+  cdhd::common::add_stream_qos(node_app, stream_qos)->capture_default_str();
+  node_app.add_run_options();
   app.add_option("--hold", hold_s,
                  "measured_cp silent for longer than this [s]: master lost, stop commanding")
       ->check(kPositive)
       ->capture_default_str();
-  app.add_option("--dds-priority", dds_priority,
-                 "SCHED_FIFO priority of every DDS thread (the echo answers on Fast DDS's "
-                 "receive thread; 0: normal scheduling)")
-      ->check(CLI::Range(0, 98))
-      ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  cdhd::common::add_dds_priority(node_app, dds_priority)->capture_default_str();
+  if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
+  config.light_qos = cdhd::common::is_light_stream_qos(stream_qos);
   // SI on the command line: an anchor beyond 2 m of a desktop device's origin was given in mm.
   if (const std::string w =
           cdhd::common::metres_look_like_millimetres("--anchor", config.anchor, kPlausibleAnchorM);

@@ -113,30 +113,32 @@ nlohmann::json summarise(const remote::MapperNode& node, const common::LoopThrea
 }  // namespace
 
 int main(int argc, char** argv) {
-  remote::NodeApp node_app("cdhd-mapper");
-
-  CLI::App app{
+  remote::NodeApp node_app(
+      "cdhd-mapper",
       "cdhd-mapper: maps the master's pose onto the slave robot's servo_cp and the robot's "
-      "measured wrench back onto the master's servo_cf"};
+      "measured wrench back onto the master's servo_cf");
+  CLI::App& app = node_app.cli();
   common::DdsCli dds;
-  node_app.add_standard_options(app, dds);
+  node_app.add_standard_options(dds);
   std::string config_path;
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
-  std::optional<int> dds_priority;
-  bool light_qos = false;
-  remote::NodeApp::add_config_option(app, config_path, "mapper", "mapper.yaml");
-  app.add_option("--device", device, "master device name (overrides the config's device)");
+  std::optional<int> dds_priority, priority, cpu;
+  std::string stream_qos;
+  node_app.add_config_option(config_path, "mapper", "mapper.yaml");
+  common::add_device_name(node_app, device, "master device name, topic prefix (overrides the "
+                                            "config's device)");
   app.add_option("--robot", robot, "robot name (overrides the config's robot)");
   app.add_option("--name", name, "node name, <name>/status (overrides the config's name)");
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
       ->check(CLI::Range(1u, 4294967295u));
-  remote::NodeApp::add_light_qos_flag(app, light_qos);
-  remote::NodeApp::add_dds_priority_option(app, dds_priority);
-  node_app.add_run_options(app);
+  common::add_stream_qos(node_app, stream_qos);
+  node_app.add_loop_options(priority, cpu);
+  common::add_dds_priority(node_app, dds_priority);
+  node_app.add_run_options();
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
 
   return node_app.run([&] {
     auto cfg = remote::NodeApp::load_config<remote::MapperNodeConfig>(config_path);
@@ -144,7 +146,9 @@ int main(int argc, char** argv) {
     if (robot) cfg.robot = *robot;
     if (name) cfg.name = *name;
     if (source_id) cfg.source_id = *source_id;
-    if (light_qos) cfg.light_qos = true;
+    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
+    if (priority) cfg.realtime.priority = *priority;
+    if (cpu) cfg.realtime.cpu = *cpu;
     if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
     common::validate_realtime_options(cfg.realtime);

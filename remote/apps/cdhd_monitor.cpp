@@ -22,6 +22,7 @@
 #include <cdhd/remote/monitor_node.hpp>
 #include <cdhd/remote/monitor_server.hpp>
 #include <cdhd/remote/monitor_state.hpp>
+#include <cdhd/remote/node_app.hpp>
 #include <chrono>
 #include <exception>
 #include <filesystem>
@@ -93,27 +94,24 @@ class WorkspaceMesh {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const sigset_t signals = cdhd::common::block_termination_signals();
-
-  CLI::App app{
+  cdhd::remote::NodeApp node_app(
+      "cdhd-monitor",
       "cdhd-monitor: a live view of the running system (3D device, tensions, forces, round "
-      "trips, operating state) in a web browser; docs/monitor.md"};
-  cdhd::common::add_version_flag(app, "cdhd-monitor");
+      "trips, operating state) in a web browser; docs/monitor.md");
+  CLI::App& app = node_app.cli();
   cdhd::common::DdsCli dds;
-  cdhd::common::add_dds_options(app, dds);
+  node_app.add_standard_options(dds);
   cdhd::remote::MonitorConfig config;
   cdhd::remote::MonitorServerConfig server_config;
   std::string geometry = "default.yaml";
   std::string assets;
   int workspace_n = 8;
-  double duration_s = 0.0;
-  std::string log_level = "info";
   int nice_level = 10;
   std::vector<std::string> envs, nodes;
   bool no_envs = false, no_nodes = false;
-  app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  cdhd::common::add_device_name(node_app, config.device)->capture_default_str();
   app.add_option("--device-id", config.device_id,
-                 "show only samples of this device id (default: derived from --device)");
+                 "show only samples of this device id (default: derived from --device-name)");
   app.add_option("--env", envs,
                  "virtual environment whose <env>/contacts to show (repeatable; default: env)");
   app.add_flag("--no-env", no_envs, "show no environment's contacts");
@@ -148,17 +146,13 @@ int main(int argc, char** argv) {
   app.add_option("--max-streams", server_config.max_streams, "open pages at most")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
-  app.add_option("--duration", duration_s, "stop after this many seconds (0: until a signal)")
-      ->check(cdhd::common::finite_in(0.0, 1e9));
+  node_app.add_run_options();
   app.add_option("--nice", nice_level,
                  "CPU niceness of the whole monitor (its DDS threads too): a viewer yields to "
                  "the nodes that close the loop")
       ->check(CLI::Range(0, 19))
       ->capture_default_str();
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
-      ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
   if (no_envs) {
     config.environments.clear();
   } else if (!envs.empty()) {
@@ -170,7 +164,7 @@ int main(int argc, char** argv) {
     config.nodes = nodes;
   }
 
-  try {
+  return node_app.run([&] {
     // Before any thread exists (Fast DDS's inherit it): every thread of the monitor yields
     // to the nodes that close the loop on this machine.
     if (nice_level > 0 && setpriority(PRIO_PROCESS, 0, nice_level) != 0) {
@@ -280,23 +274,20 @@ int main(int argc, char** argv) {
       }
     });
 
-    const auto start = std::chrono::steady_clock::now();
-    int sig = 0;
-    while (sig == 0) {
-      sig = cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(200));
-      if (duration_s > 0.0 &&
-          std::chrono::steady_clock::now() - start >= std::chrono::duration<double>(duration_s)) {
-        break;
-      }
-    }
+    node_app.wait([] {});
     stop.store(true);
     frames.join();
     server.stop();
-    spdlog::info("cdhd-monitor: {}; {} frames published",
-                 sig != 0 ? "signal received" : "duration reached", server.frames_published());
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-monitor: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+    spdlog::info("cdhd-monitor: {}; {} frames published", node_app.ending_text(),
+                 server.frames_published());
+    node_app.write_summary(nlohmann::json{{"node", "cdhd-monitor"},
+                                          {"device", config.device},
+                                          {"domain", participant.domain_id()},
+                                          {"profile", dds.profile},
+                                          {"duration_s", node_app.elapsed_s()},
+                                          {"ending", node_app.ending()},
+                                          {"frames", server.frames_published()}},
+                           cdhd::remote::NodeApp::OnWriteError::kFail);
+    return 0;
+  });
 }

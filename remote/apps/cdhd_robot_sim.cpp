@@ -79,30 +79,33 @@ nlohmann::json summarise(const remote::RobotNode& node, const common::LoopThread
 }  // namespace
 
 int main(int argc, char** argv) {
-  remote::NodeApp node_app("cdhd-robot-sim");
-
-  CLI::App app{
+  remote::NodeApp node_app(
+      "cdhd-robot-sim",
       "cdhd-robot-sim: simulated surgical robot (tool, jaw, tissue contact, graspable object) "
-      "following <robot>/servo_cp"};
+      "following <robot>/servo_cp");
+  CLI::App& app = node_app.cli();
   common::DdsCli dds;
-  node_app.add_standard_options(app, dds);
+  node_app.add_standard_options(dds);
   std::string config_path;
   std::optional<std::string> robot;
-  std::optional<int> dds_priority;
-  bool light_qos = false;
-  remote::NodeApp::add_config_option(app, config_path, "robot", "robot_sim.yaml");
+  std::optional<int> dds_priority, priority, cpu;
+  std::string stream_qos;
+  node_app.add_config_option(config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
-  remote::NodeApp::add_light_qos_flag(app, light_qos);
-  remote::NodeApp::add_dds_priority_option(app, dds_priority);
-  node_app.add_run_options(app);
+  common::add_stream_qos(node_app, stream_qos);
+  node_app.add_loop_options(priority, cpu);
+  common::add_dds_priority(node_app, dds_priority);
+  node_app.add_run_options();
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
 
   return node_app.run([&] {
     auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
-    if (light_qos) cfg.light_qos = true;
+    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
+    if (priority) cfg.realtime.priority = *priority;
+    if (cpu) cfg.realtime.cpu = *cpu;
     if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
     cfg.validate();
     common::validate_realtime_options(cfg.realtime);

@@ -19,8 +19,6 @@
 
 namespace {
 
-const CLI::Validator kNonNegative =
-    cdhd::common::finite_number("a finite number >= 0", [](double v) { return v >= 0.0; });
 const CLI::Validator kPositive =
     cdhd::common::finite_number("a finite number > 0", [](double v) { return v > 0.0; });
 
@@ -65,13 +63,13 @@ nlohmann::json summary_json(const cdhd::remote::VirtualEnvStats& s,
 }  // namespace
 
 int main(int argc, char** argv) {
-  cdhd::remote::NodeApp node_app("cdhd-virtual-env");
-
-  CLI::App app{
+  cdhd::remote::NodeApp node_app(
+      "cdhd-virtual-env",
       "cdhd-virtual-env: virtual-environment renderer (proxy contacts of the handle and both "
-      "fingertips against a scene; servo_cf, contacts and status)"};
+      "fingertips against a scene; servo_cf, contacts and status)");
+  CLI::App& app = node_app.cli();
   cdhd::common::DdsCli dds;
-  node_app.add_standard_options(app, dds);
+  node_app.add_standard_options(dds);
   cdhd::remote::VirtualEnvConfig config;
   std::string scene_path;
   std::string geometry = "default.yaml";
@@ -83,15 +81,15 @@ int main(int argc, char** argv) {
                  "device config (a path, or a config shipped in deploy/configs): places the "
                  "fingertips")
       ->capture_default_str();
-  app.add_option("--device", config.device, "device name (topic prefix)")->capture_default_str();
+  cdhd::common::add_device_name(node_app, config.device)->capture_default_str();
   app.add_option("--device-id", config.device_id,
-                 "render only poses of this device id (default: derived from --device)");
+                 "render only poses of this device id (default: derived from --device-name)");
   app.add_option("--name", config.name, "environment name: <name>/contacts, <name>/status")
       ->capture_default_str();
   app.add_option("--source-id", config.source_id, "force source id (servo_cf key)")
       ->capture_default_str();
-  app.add_flag("--light-qos", config.light_qos,
-               "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles)");
+  std::string stream_qos = "spec";
+  cdhd::common::add_stream_qos(node_app, stream_qos)->capture_default_str();
   app.add_option("--rate", config.rate_hz, "loop rate [Hz]")
       ->check(CLI::Range(100.0, 4000.0))
       ->capture_default_str();
@@ -112,21 +110,12 @@ int main(int argc, char** argv) {
   app.add_option("--max-force", config.max_force, "force norm limit [N]")
       ->check(kPositive)
       ->capture_default_str();
-  app.add_option("--rt-priority", config.realtime.priority,
-                 "SCHED_FIFO priority of the loop thread (0: normal scheduling)")
-      ->check(CLI::Range(0, 99))
-      ->capture_default_str();
-  app.add_option("--cpu", config.realtime.cpu, "pin the loop thread to this CPU (-1: no pinning)")
-      ->check(CLI::Range(-1, 1023))
-      ->capture_default_str();
-  app.add_option("--dds-priority", config.realtime.dds_priority,
-                 "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
-                 "below --rt-priority when that is > 0; 0: normal scheduling")
-      ->check(CLI::Range(0, 98))
-      ->capture_default_str();
-  node_app.add_run_options(app, kNonNegative);
+  node_app.add_loop_options(config.realtime.priority, config.realtime.cpu);
+  cdhd::common::add_dds_priority(node_app, config.realtime.dds_priority)->capture_default_str();
+  node_app.add_run_options();
   app.add_flag("--scene-keys", print_keys, "print the scene file keys (Markdown) and exit");
-  CLI11_PARSE(app, argc, argv);
+  if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
+  config.light_qos = cdhd::common::is_light_stream_qos(stream_qos);
   config.answer_on_receipt = !answer_on_loop;
   config.hold =
       std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(hold_s));
@@ -140,7 +129,7 @@ int main(int argc, char** argv) {
     config.validate();
     if (config.realtime.priority > 0 && config.realtime.dds_priority >= config.realtime.priority) {
       throw cdhd::common::ConfigError("--dds-priority",
-                                      "must be below --rt-priority (" +
+                                      "must be below --priority (" +
                                           std::to_string(config.realtime.priority) + "), not " +
                                           std::to_string(config.realtime.dds_priority) +
                                           ": the loop thread must preempt the DDS threads");

@@ -24,7 +24,7 @@ using namespace std::chrono_literals;
 pid_t spawn_echo(const std::string& device, std::uint32_t source_id) {
   const std::string exe = std::string(CDHD_BINARY_DIR) + "/remote/cdhd-echo";
   std::vector<std::string> args = {exe,
-                                   "--device",
+                                   "--device-name",
                                    device,
                                    "--source-id",
                                    std::to_string(source_id),

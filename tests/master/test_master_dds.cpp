@@ -211,7 +211,7 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   const std::string tmp = ::testing::TempDir();
   const std::string summary = tmp + "/cdhd_master_summary_" + std::to_string(getpid()) + ".json";
   common::ChildProcess echo =
-      spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain, "--device",
+      spawn({bin + "/remote/cdhd-echo", "--profile", kProfile, "--domain", domain, "--device-name",
              device, "--stiffness", "50", "--duration", "20"},
             tmp + "/cdhd_echo.log");
   common::ChildProcess master =

@@ -193,8 +193,10 @@ TEST(MasterProcessTest, TwoMastersOnOneDeviceSeeEachOther) {
   };
   common::ChildProcess a = spawn(summary_a, tmp + "/cdhd_master_a.log", {"--device-id", "77"});
   common::ChildProcess b = spawn(summary_b, tmp + "/cdhd_master_b.log", {});
-  EXPECT_EQ(a.wait_for(std::chrono::seconds(30)).value_or(-2), 0);
-  EXPECT_EQ(b.wait_for(std::chrono::seconds(30)).value_or(-2), 0);
+  // Each was refused by the other (common::Exit::kRefused): neither may exit 0 as if its run
+  // had been a good one.
+  EXPECT_EQ(a.wait_for(std::chrono::seconds(30)).value_or(-2), 5);
+  EXPECT_EQ(b.wait_for(std::chrono::seconds(30)).value_or(-2), 5);
 
   std::ifstream in_a(summary_a);
   std::ifstream in_b(summary_b);

@@ -170,8 +170,8 @@ TEST(VirtualEnvCli, HelpRunsNothing) {
   auto child = common::ChildProcess::spawn({exe(), "--help"}, o);
   const std::string out = child.read_output();
   EXPECT_EQ(child.wait(), 0);
-  for (const char* option : {"--scene", "--light-qos", "--device", "--name", "--source-id",
-                             "--duration", "--summary-file", "--profile", "--domain"}) {
+  for (const char* option : {"--scene", "--stream-qos", "--device-name", "--name", "--source-id",
+                             "--duration", "--summary-file", "--profile", "--domain", "Exit codes"}) {
     EXPECT_NE(out.find(option), std::string::npos) << option;
   }
 }
@@ -190,7 +190,7 @@ TEST(VirtualEnvCli, BadSceneFailsNamingTheField) {
       {exe(), "--scene", scene, "--profile", "cdhd.participant.loopback", "--duration", "1"}, o);
   const auto rc = child.wait_for(30s);
   ASSERT_TRUE(rc.has_value());
-  EXPECT_EQ(*rc, 1);
+  EXPECT_EQ(*rc, 2);  // a config error
   EXPECT_NE(read_text(log).find("objects[0].radius"), std::string::npos) << read_text(log);
 }
 
@@ -205,7 +205,7 @@ TEST(VirtualEnvCli, SigtermStopsCleanlyWithASummary) {
   o.log_file = log;
   auto child = common::ChildProcess::spawn(
       {exe(), "--profile", "cdhd.participant.loopback", "--domain", std::to_string(kTestDomain),
-       "--device", unique_prefix(), "--light-qos", "--summary-file", summary},
+       "--device-name", unique_prefix(), "--stream-qos", "light", "--summary-file", summary},
       o);
   // Running: it logs its start line (the shipped scene loaded, the loop started).
   ASSERT_TRUE(

@@ -78,7 +78,7 @@ wait_line "$WORK/master.log" "force source .* active: fading in" 10 >/dev/null |
 # before the master's initial ACKNACK (docs/dds.md): the race needs more than one peer.
 peer_pids=()
 for i in $(seq 1 "$peers"); do
-  "$(echo_bin)" --profile "$profile" --domain "$domain" --device "peer${i}_$$" \
+  "$(echo_bin)" --profile "$profile" --domain "$domain" --device-name "peer${i}_$$" \
     --profiles-file "$xml" --duration 60 >"$WORK/peer$i.log" 2>&1 &
   peer_pids+=($!)
 done

@@ -99,11 +99,11 @@ for _ in $(seq 200); do  # up to 20 s for the master to come up on a loaded mach
   grep -q "loop thread" "$prefix/master-dds.log" 2>/dev/null && break
   sleep 0.1
 done
-"$ex/pose_logger/pose_logger" "${common[@]}" --device "$dev" --duration 6 --every 500 \
+"$ex/pose_logger/pose_logger" "${common[@]}" --device-name "$dev" --duration 6 --every 500 \
   >"$prefix/pose_logger.log" 2>&1 &
 pids+=($!)
 logger=$!
-"$ex/spring_source/spring_source" "${common[@]}" --device "$dev" --duration 2 \
+"$ex/spring_source/spring_source" "${common[@]}" --device-name "$dev" --duration 2 \
   --anchor 0,-0.04,-0.01 --stiffness 50 >"$prefix/spring.log" 2>&1 || fail "spring_source"
 wait "$logger" || fail "pose_logger received no pose"
 grep -q '"position_m"' "$prefix/pose_logger.log" || fail "pose_logger printed no pose"
@@ -112,21 +112,25 @@ answered=$(sed -n 's/.*answered \([0-9]*\),.*/\1/p' "$prefix/spring.log")
 # A master driven into FAULT by an overloaded machine (the simulated drives time out) rightly
 # refuses disable: the client must then say so, with the state.
 rc=0
-"$ex/state_client/state_client" disable "${common[@]}" --device "$dev" --timeout 10 \
+"$ex/state_client/state_client" disable "${common[@]}" --device-name "$dev" --timeout 10 \
   >"$prefix/state.log" 2>&1 || rc=$?
 if [ "$rc" = 0 ]; then
   grep -q "disable: confirmed, state DISABLED" "$prefix/state.log" || fail "disable: $(cat "$prefix/state.log")"
 else
-  [ "$rc" = 2 ] && grep -q "disable: refused, state FAULT" "$prefix/state.log" ||
+  [ "$rc" = 5 ] && grep -q "disable: refused, state FAULT" "$prefix/state.log" ||
     fail "disable: exit $rc: $(cat "$prefix/state.log")"
   echo "note: the master was in FAULT ($(cat "$prefix/state.log")); disable refused as it must"
 fi
 rc=0
-"$ex/state_client/state_client" resume "${common[@]}" --device "$dev" --timeout 10 \
+"$ex/state_client/state_client" resume "${common[@]}" --device-name "$dev" --timeout 10 \
   >"$prefix/state.log" 2>&1 || rc=$?
-[ "$rc" = 2 ] || fail "resume while disabled: exit $rc, expected 2 (refused)"
+[ "$rc" = 5 ] || fail "resume while disabled: exit $rc, expected 5 (refused)"
 kill -INT "$master"
-wait "$master" || fail "cdhd-master exit"
+# A master that ended in FAULT (an overloaded machine) exits 1, and says so.
+rc=0
+wait "$master" || rc=$?
+[ "$rc" = 0 ] || { [ "$rc" = 1 ] && grep -q "the run ended in FAULT" "$prefix/master-dds.log"; } ||
+  fail "cdhd-master exit $rc"
 accepted=$(sed -n "s/.*source 'echo' (id 1): accepted \([0-9]*\),.*/\1/p" "$prefix/master-dds.log")
 [ "${accepted:-0}" -gt 0 ] || fail "the master accepted no spring force"
 echo "examples: spring answered $answered poses, master accepted $accepted; state client ok"

@@ -61,7 +61,7 @@ refuse_config "$robot" 'sim:\n  grasp_object:\n    width_m: 0.05\n    jaw_length
 refuse_config "$robot" 'backend: hardware\n' backend
 
 # Both nodes on loopback with the shipped configs and unique names, with the specified and
-# with the light stream QoS (--light-qos on both ends).
+# with the light stream QoS (--stream-qos light on both ends).
 session() {
 qos=("$@")
 p=t$$_${#qos[@]}
@@ -69,7 +69,7 @@ p=t$$_${#qos[@]}
   --summary-file "$tmp/robot.json" >"$tmp/robot.log" 2>&1 &
 rpid=$!
 pids+=("$rpid")
-"$mapper" "${dds[@]}" "${qos[@]}" --config "$src/deploy/remote/mapper.yaml" --device "${p}d" --robot "${p}r" \
+"$mapper" "${dds[@]}" "${qos[@]}" --config "$src/deploy/remote/mapper.yaml" --device-name "${p}d" --robot "${p}r" \
   --name "${p}m" --summary-file "$tmp/mapper.json" >"$tmp/mapper.log" 2>&1 &
 mpid=$!
 pids+=("$mpid")
@@ -114,5 +114,5 @@ PY
 fi
 }
 session
-session --light-qos
+session --stream-qos light
 exit $status

@@ -106,7 +106,7 @@ PY
 
 # 5. A source whose id is not configured (99): matched, answered, ignored, and said so. The
 #    nothing-matched warning must not appear (the echo matched).
-"$echo_bin" --device "$device" --domain "$domain" --source-id 99 --stiffness 50 --duration 30 \
+"$echo_bin" --device-name "$device" --domain "$domain" --source-id 99 --stiffness 50 --duration 30 \
   >"$tmp/echo.log" 2>&1 &
 pids+=($!)
 timeout 60 "$master" --device-name "$device" --domain "$domain" --duration 4 --priority 0 \
@@ -134,11 +134,11 @@ wait "${pids[0]}" 2>/dev/null
 pids=()
 
 # 6. Wrong units: an anchor in mm at the SI CLI; metres at the model tool (mm).
-timeout 30 "$echo_bin" --device "${device}u" --domain "$domain" --anchor 0,-40,-10 --duration 0.3 \
+timeout 30 "$echo_bin" --device-name "${device}u" --domain "$domain" --anchor 0,-40,-10 --duration 0.3 \
   >"$tmp/unit.log" 2>&1 || fail "cdhd-echo --anchor 0,-40,-10 exited $?"
 grep -q "warn.*--anchor 0,-40,-10 is in metres.*did you give millimetres" "$tmp/unit.log" ||
   { cat "$tmp/unit.log"; fail "no wrong-unit warning for --anchor in mm"; }
-timeout 30 "$echo_bin" --device "${device}u" --domain "$domain" --anchor 0,-0.04,-0.01 --duration 0.3 \
+timeout 30 "$echo_bin" --device-name "${device}u" --domain "$domain" --anchor 0,-0.04,-0.01 --duration 0.3 \
   >"$tmp/unit_ok.log" 2>&1 || fail "cdhd-echo --anchor 0,-0.04,-0.01 exited $?"
 ! grep -q "did you give" "$tmp/unit_ok.log" || fail "a plausible anchor in m was warned about"
 "$cdhd" model --pose 0,-0.04,-0.01,0,0,0,27.5 >/dev/null 2>"$tmp/model.err"

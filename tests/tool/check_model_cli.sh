@@ -30,11 +30,11 @@ assert d["converged"], d
 assert all(abs(a - b) < 1e-6 for a, b in zip(d["pose_mm_deg"], want)), d["pose_mm_deg"]
 '
 # Lengths no pose of this design has (one cable 10 mm longer): the least-squares fit is not
-# called ok, it says "inconsistent" with its residual and exits 2.
+# called ok, it says "inconsistent" with its residual and exits 1 (a runtime answer, not ok).
 bad=$(echo "$lengths" | "$py" -c 'import sys; q = [float(x) for x in sys.stdin.read().split(",")]; q[2] += 10; print(",".join(map(repr, q)))')
 rc=0
 out=$("$cdhd" model --lengths "$bad") || rc=$?
-[ "$rc" = 2 ] || { echo "inconsistent lengths: exit $rc, expected 2: $out" >&2; exit 1; }
+[ "$rc" = 1 ] || { echo "inconsistent lengths: exit $rc, expected 1: $out" >&2; exit 1; }
 echo "$out" | "$py" -c '
 import json, sys
 d = json.load(sys.stdin)["dpk"]

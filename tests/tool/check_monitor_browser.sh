@@ -215,9 +215,9 @@ try:
                      '--duration', '120', '--profile', PROFILE, '--domain', DOMAIN,
                      '--device-name', DEVICE, '--stream-qos', 'light'])
     start('echo', [f'{BUILD}/remote/cdhd-echo', '--profile', PROFILE, '--domain', DOMAIN,
-                   '--device', DEVICE, '--stiffness', '50', '--max-force', '5', '--light-qos'])
+                   '--device-name', DEVICE, '--stiffness', '50', '--max-force', '5', '--stream-qos', 'light'])
     start('robot', [f'{BUILD}/remote/cdhd-robot-sim', '--profile', PROFILE, '--domain', DOMAIN,
-                    '--robot', ROBOT, '--light-qos', '--duration', '120'])
+                    '--robot', ROBOT, '--stream-qos', 'light', '--duration', '120'])
     start_monitor()
 
     def live():

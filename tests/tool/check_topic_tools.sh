@@ -95,32 +95,32 @@ run topic info "nobody$$/measured_cp" --wait 1 "${dds[@]}"
 run topic echo "nobody$$/measured_cp" --wait 1 "${dds[@]}"
 [ "$RC" = 1 ] && grep -q "no writer" "$WORK/err.log" || fail "echo without writer: exit $RC"
 
-# state: disable is confirmed, resume while disabled refused (exit 2, the rule named),
+# state: disable is confirmed, resume while disabled refused (exit 5, the rule named),
 # enable confirmed again; a device with no master times out (exit 3).
 # An overloaded machine can drive the simulated master into FAULT (its drives time out):
 # then clear it first; if it cannot be cleared, every command but clear-fault is refused with
 # the fault named, which is checked instead.
-run state clear-fault --device "$dev" --timeout 10 "${dds[@]}"
-[ "$RC" = 0 ] || [ "$RC" = 2 ] || fail "state clear-fault: exit $RC: $OUT $(cat "$WORK/err.log")"
-run state disable --device "$dev" --timeout 10 "${dds[@]}"
-if [ "$RC" = 2 ] && grep -q '"state":"FAULT"' <<<"$OUT"; then
+run state clear-fault --device-name "$dev" --timeout 10 "${dds[@]}"
+[ "$RC" = 0 ] || [ "$RC" = 5 ] || fail "state clear-fault: exit $RC: $OUT $(cat "$WORK/err.log")"
+run state disable --device-name "$dev" --timeout 10 "${dds[@]}"
+if [ "$RC" = 5 ] && grep -q '"state":"FAULT"' <<<"$OUT"; then
   echo "note: the master stayed in FAULT on this machine: $OUT"
-  run state resume --device "$dev" --timeout 10 "${dds[@]}"
-  [ "$RC" = 2 ] && grep -q "clear-fault first" <<<"$OUT" || fail "resume in FAULT: exit $RC: $OUT"
+  run state resume --device-name "$dev" --timeout 10 "${dds[@]}"
+  [ "$RC" = 5 ] && grep -q "clear-fault first" <<<"$OUT" || fail "resume in FAULT: exit $RC: $OUT"
 else
   [ "$RC" = 0 ] && grep -q '"result":"confirmed"' <<<"$OUT" && grep -q '"state":"DISABLED"' <<<"$OUT" ||
     fail "state disable: exit $RC: $OUT $(cat "$WORK/err.log")"
-  run state resume --device "$dev" --timeout 10 "${dds[@]}"
-  [ "$RC" = 2 ] && grep -q '"result":"refused"' <<<"$OUT" && grep -q "resume needs PAUSED" <<<"$OUT" ||
+  run state resume --device-name "$dev" --timeout 10 "${dds[@]}"
+  [ "$RC" = 5 ] && grep -q '"result":"refused"' <<<"$OUT" && grep -q "resume needs PAUSED" <<<"$OUT" ||
     fail "state resume while disabled: exit $RC: $OUT"
-  run state enable --device "$dev" --timeout 10 "${dds[@]}"
+  run state enable --device-name "$dev" --timeout 10 "${dds[@]}"
   # Enable can be refused when the machine faults the master meanwhile; then FAULT is named.
   { [ "$RC" = 0 ] && grep -q '"state":"ENABLED"' <<<"$OUT"; } ||
-    { [ "$RC" = 2 ] && grep -q '"state":"FAULT"' <<<"$OUT"; } || fail "state enable: exit $RC: $OUT"
+    { [ "$RC" = 5 ] && grep -q '"state":"FAULT"' <<<"$OUT"; } || fail "state enable: exit $RC: $OUT"
 fi
-run state pause --device "nobody$$" --timeout 1 "${dds[@]}"
+run state pause --device-name "nobody$$" --timeout 1 "${dds[@]}"
 [ "$RC" = 3 ] && grep -q "no master" "$WORK/err.log" || fail "state without master: exit $RC"
-run state bogus --device "$dev"
+run state bogus --device-name "$dev"
 [ "$RC" != 0 ] || fail "an unknown state command was accepted"
 
 kill -TERM "$ECHO_PID" "$MASTER_PID"

@@ -95,7 +95,7 @@ run_variant() {  # run_variant NAME PROFILE [SECURITY_ROOT]
   local mpid=$!
   PIDS+=("$mpid")
   ip netns exec "$NB" env FASTRTPS_DEFAULT_PROFILES_FILE="$WORK/b.xml" "$echo_bin" \
-    --profile "$profile" --device "$device" --stiffness 50 --max-force 5 --light-qos \
+    --profile "$profile" --device-name "$device" --stiffness 50 --max-force 5 --stream-qos light \
     "${eargs[@]}" >"$WORK/$name.echo.log" 2>&1 &
   local epid=$!
   PIDS+=("$epid")

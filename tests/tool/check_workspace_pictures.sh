@@ -24,10 +24,10 @@ trap 'rm -rf "$tmp"' EXIT
 "$py" "$script" --summary "$tmp/best/summary.json" --mesh "translational=$tmp/best/translational.ply" \
   --mesh "useful=$tmp/best/useful.ply" --out "$tmp/best/workspace" --layout-json "$tmp/best/layout.json"
 
-# A centre outside, through the tool: exit 2 as without pictures, and the pictures still drawn.
+# A centre outside, through the tool: exit 1 as without pictures, and the pictures still drawn.
 rc=0
 "$cdhd" workspace volume -c "$configs/table1.yaml" -n 4 -t 2 --png "$tmp/t1" >"$tmp/t1.out" 2>"$tmp/t1.err" || rc=$?
-[ "$rc" -eq 2 ] || { echo "volume --png (centre outside): exit $rc, want 2" >&2; cat "$tmp/t1.err" >&2; exit 1; }
+[ "$rc" -eq 1 ] || { echo "volume --png (centre outside): exit $rc, want 1" >&2; cat "$tmp/t1.err" >&2; exit 1; }
 
 cat >"$tmp/check.py" <<'PY'
 import json, math, struct, sys

@@ -14,8 +14,8 @@ now_s() { date +%s.%N; }
 start_echo() {
   log=$1 profile=$2 domain=$3 device=$4
   shift 4
-  "$(echo_bin)" --profile "$profile" --domain "$domain" --device "$device" --stiffness 50 \
-    --max-force 5 --light-qos "$@" >"$log" 2>&1 &
+  "$(echo_bin)" --profile "$profile" --domain "$domain" --device-name "$device" --stiffness 50 \
+    --max-force 5 --stream-qos light "$@" >"$log" 2>&1 &
   ECHO_PID=$!
 }
 

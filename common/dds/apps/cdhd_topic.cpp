@@ -56,7 +56,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kExitOk = 0;
 constexpr int kExitError = 1;    // bad input, no writer, nothing received
-constexpr int kExitRefused = 2;  // state: the master refused the command
+constexpr int kExitRefused = 5;  // state: the master refused the command (common::Exit)
 constexpr int kExitTimeout = 3;  // state: no answer in time
 
 // ------------------------------------------------------------------------------------------
@@ -846,15 +846,16 @@ int main(int argc, char** argv) {
     }
   } join{signal_waiter};
 
-  CLI::App app{
+  cc::App start(
+      "cdhd-topic",
       "cdhd-topic: topic tools and the state console of a running cdhd stack (also run as "
       "`cdhd topic ...` and `cdhd state ...`). Samples print as JSON lines, SI units in the "
-      "keys"};
-  cc::add_version_flag(app, "cdhd-topic");
+      "keys");
+  CLI::App& app = start.cli();
   app.require_subcommand(1);
   Common c;
   auto add_common = [&](CLI::App* sub) {
-    cc::add_dds_options(*sub, c.dds);
+    cc::add_dds_options(start, c.dds, sub);
     sub->add_option("--wait", c.wait_s, "discovery wait [s]")
         ->check(cc::finite_in(0.0, 60.0))
         ->capture_default_str();
@@ -879,8 +880,7 @@ int main(int argc, char** argv) {
   echo->add_option("topic", name, "topic name, e.g. cdhd/measured_cp")->required();
   echo->add_option("--count", count, "stop after printing this many samples (0: no limit)");
   echo->add_option("--every", every, "print every n-th sample")->check(CLI::PositiveNumber);
-  echo->add_option("--duration", duration_s, "stop after this long [s] (0: until a signal)")
-      ->check(cc::finite_in(0.0, 1e6));
+  cc::App::add_duration_to(*echo, duration_s, "stop after this long [s] (default: until a signal)");
   echo->callback([&] { rc = cmd_echo(c, name, duration_s, count, every); });
 
   CLI::App* hz = topic->add_subcommand("hz", "rate, intervals and sequence gaps of TOPIC");
@@ -889,8 +889,7 @@ int main(int argc, char** argv) {
   hz->add_option("--window", window_s, "report every [s]")
       ->check(cc::finite_in(0.05, 3600.0))
       ->capture_default_str();
-  hz->add_option("--duration", duration_s, "stop after this long [s] (0: until a signal)")
-      ->check(cc::finite_in(0.0, 1e6));
+  cc::App::add_duration_to(*hz, duration_s, "stop after this long [s] (default: until a signal)");
   hz->callback([&] { rc = cmd_hz(c, name, duration_s, window_s); });
 
   std::string reader_profile;
@@ -919,27 +918,23 @@ int main(int argc, char** argv) {
   state->add_option("command", command_name, "enable, disable, pause, resume, home, clear-fault")
       ->required()
       ->check(CLI::IsMember(commands));
-  state->add_option("--device", device, "device name (the master's --device-name, topic prefix)")
+  cc::add_device_name(start, device, "device name (the master's --device-name, topic prefix)", state)
       ->capture_default_str();
   state->add_option("--timeout", timeout_s, "wait this long for the master, then its answer [s]")
       ->check(cc::finite_in(0.1, 600.0))
       ->capture_default_str();
-  cc::add_dds_options(*state, c.dds);
+  cc::add_dds_options(start, c.dds, state);
   state->callback([&] {
     command = commands.at(command_name);
     rc = cmd_state(c, command, device, timeout_s);
   });
   state->footer(
-      "Exit: 0 confirmed (JSON line), 2 refused (with the state and why), 3 no master or no "
-      "answer in time, 1 error.");
+      "state: 0 confirmed (JSON line), 5 refused by the master (with the state and why), 3 no "
+      "master or no answer in time, 1 error.");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-topic: error: " << e.what() << "\n";
-    return kExitError;
-  }
-  return rc;
+  // The commands run during the parse (callbacks): their errors are run()'s.
+  return start.run([&] {
+    if (const int parsed = start.parse(argc, argv); parsed >= 0) return parsed;
+    return rc;
+  });
 }

@@ -10,8 +10,30 @@
 
 namespace cdhd::master {
 
-/// Exit code of cdhd-master when the run ended but missed a budget.
+/// Exit code of cdhd-master when the run ended but missed a budget (common::Exit::kBudget).
 inline constexpr int kExitBudgetMissed = 4;
+
+/// How a run of cdhd-master ended, for its exit code (run_exit_code).
+struct RunOutcome {
+  bool budgets_met = true;
+  bool refused_by_peer = false;  // another master wrote this device's topics during the run
+  bool ended_in_fault = false;   // the final operating state was FAULT
+  bool enable_asked = false;     // --enable / enable_on_start
+  bool ever_enabled = false;     // at least one cycle ENABLED
+};
+
+/// The exit code of a run that ended (the common table, common/app.hpp): 5 when another
+/// master on the device was seen (this master was refused: it cannot have rendered safely);
+/// 1 when the run ended in FAULT, or enabling was asked and never happened (no force was
+/// rendered: a launcher or a script must not take that run for a good one); 4 when a budget
+/// was missed; 0 otherwise. The first that holds wins (the cause before its consequences).
+[[nodiscard]] constexpr int run_exit_code(const RunOutcome& o) noexcept {
+  if (o.refused_by_peer) return 5;
+  if (o.ended_in_fault) return 1;
+  if (o.enable_asked && !o.ever_enabled) return 1;
+  if (!o.budgets_met) return kExitBudgetMissed;
+  return 0;
+}
 
 /// Limits of a run; -1 (any negative value): not checked. By default only the losses are
 /// checked, generously: loop timing and deadline misses follow the machine's load more than

@@ -1,16 +1,18 @@
 #pragma once
-// The skeleton the remote nodes' mains share (cdhd-mapper, cdhd-robot-sim, cdhd-virtual-env):
-// the termination signals blocked before any thread exists, --duration and --summary-file,
-// the loop thread started and its refused real-time settings named, the run until SIGINT /
-// SIGTERM or the duration, the summary file (common/summary_file.hpp) and the error exit.
-// Each main keeps its own options, its own state-change lines and its own summary keys.
-// run_rejoining: the node re-joins the DDS domain as a new participant after a freeze near or
-// beyond its participant lease (common/freeze_watch.hpp; docs/dds.md, "A freeze beyond the
-// lease"), cdhd-echo included.
+// The remote nodes' start-up (cdhd-echo, cdhd-mapper, cdhd-robot-sim, cdhd-virtual-env) on
+// top of the one start-up layer common::App (common/app.hpp: the option vocabulary, the exit
+// codes, "did you mean", deprecated spellings, the summary writer): the DDS options with
+// CDHD_DOMAIN / CDHD_PROFILE, the termination signals blocked before any thread exists, the
+// loop thread's refused real-time settings named, the run until SIGINT / SIGTERM or
+// --duration. Each main keeps its own options, its own state-change lines and its own summary
+// keys. run_rejoining: the node re-joins the DDS domain as a new participant after a freeze
+// near or beyond its participant lease (common/freeze_watch.hpp; docs/dds.md, "A freeze
+// beyond the lease").
 // Header-only over CLI11 (the includer links CLI11 and nlohmann_json).
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <cdhd/common/app.hpp>
 #include <cdhd/common/cli_checks.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/freeze_watch.hpp>
@@ -68,65 +70,59 @@ struct LoopSession {
   }
 };
 
-class NodeApp {
+/// The remote nodes' start-up (common::App) with their run loop: the DDS options with the
+/// environment's defaults, the signals blocked before any thread exists, the run until a
+/// signal or --duration, the re-joins after a freeze.
+class NodeApp : public common::App {
  public:
-  /// What a summary file that cannot be written does: an error line and exit 0 (kLog), or
-  /// an exception, hence "<name>: error: ..." and exit 1 (kFail).
-  enum class OnWriteError { kLog, kFail };
-
   /// Blocks SIGINT / SIGTERM for every thread created afterwards: construct it first in
   /// main, before any thread (DDS participant, loop thread) exists.
-  explicit NodeApp(std::string name)
-      : name_(std::move(name)), signals_(common::block_termination_signals()) {}
+  NodeApp(std::string name, std::string description)
+      : common::App(std::move(name), std::move(description)),
+        signals_(common::block_termination_signals()) {}
 
-  [[nodiscard]] const std::string& name() const noexcept { return name_; }
-  [[nodiscard]] double duration_s() const noexcept { return duration_s_; }
-  [[nodiscard]] const std::string& summary_file() const noexcept { return summary_file_; }
-
-  /// --version and the shared DDS options (--profiles-file, --profile, --domain, ...).
-  void add_standard_options(CLI::App& app, common::DdsCli& dds) const {
-    common::add_version_flag(app, name_);
-    common::add_dds_options(app, dds);
-  }
+  /// The shared DDS options (--profiles-file, --profile, --domain, ...; CDHD_DOMAIN,
+  /// CDHD_PROFILE).
+  void add_standard_options(common::DdsCli& dds) { common::add_dds_options(*this, dds); }
 
   /// --config FILE: "<what> YAML (shipped defaults: deploy/remote/<shipped>; ...)".
-  static void add_config_option(CLI::App& app, std::string& path, std::string_view what,
-                                std::string_view shipped) {
-    app.add_option("--config", path,
-                   std::string(what) + " YAML (shipped defaults: deploy/remote/" +
-                       std::string(shipped) + "; without it the built-in defaults)")
+  void add_config_option(std::string& path, std::string_view what, std::string_view shipped) {
+    cli()
+        .add_option("--config", path,
+                    std::string(what) + " YAML (shipped defaults: deploy/remote/" +
+                        std::string(shipped) + "; without it the built-in defaults)")
         ->check(CLI::ExistingFile);
   }
 
-  /// --light-qos: the cdhd.stream.light profiles on every 1 kHz stream.
-  static void add_light_qos_flag(CLI::App& app, bool& light_qos) {
-    app.add_flag("--light-qos", light_qos,
-                 "1 kHz streams without DDS deadline/liveliness (cdhd.stream.light profiles; "
-                 "every peer must use them)");
-  }
-
-  /// --dds-priority N: SCHED_FIFO of the node's DDS threads (overrides realtime.dds_priority).
-  static void add_dds_priority_option(CLI::App& app, std::optional<int>& dds_priority) {
-    app.add_option("--dds-priority", dds_priority,
-                   "SCHED_FIFO priority of every DDS thread (Fast DDS's, the publisher threads), "
-                   "below the loop's when that is SCHED_FIFO; 0: normal scheduling (config: "
-                   "realtime.dds_priority)")
-        ->check(CLI::Range(0, 98));
+  /// --priority N (the loop thread's SCHED_FIFO, 0: normal scheduling) and --cpu C (-1: no
+  /// pinning), with the deprecated --rt-priority. T: int or std::optional<int>.
+  template <typename T>
+  void add_loop_options(T& priority, T& cpu) {
+    CLI::Option* p = cli()
+                         .add_option("--priority", priority,
+                                     "SCHED_FIFO priority of the loop thread, 0: normal "
+                                     "scheduling (config: realtime.priority)")
+                         ->check(CLI::Range(0, 99));
+    add_deprecated("--rt-priority", "--priority", priority)->excludes(p);
+    cli()
+        .add_option("--cpu", cpu, "pin the loop thread to this CPU, -1: no pinning (config: "
+                                  "realtime.cpu)")
+        ->check(CLI::Range(-1, 1023));
   }
 
   /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal); a
   /// warning too when granted above a loop thread at normal scheduling (`loop_priority` 0).
   void log_dds_scheduling(const common::FifoReport& r, int loop_priority) const {
     if (r.priority > 0 && !r.granted) {
-      spdlog::warn("{}: {} (grant CAP_SYS_NICE or an rtprio limit)", name_,
+      spdlog::warn("{}: {} (grant CAP_SYS_NICE or an rtprio limit)", name(),
                    common::describe_dds_scheduling(r));
     } else if (r.granted && loop_priority <= 0) {
       spdlog::warn(
           "{}: {} above the loop thread's normal scheduling: on a loaded machine the loop "
           "may starve behind them (give the loop a priority above, docs/system.md)",
-          name_, common::describe_dds_scheduling(r));
+          name(), common::describe_dds_scheduling(r));
     } else {
-      spdlog::info("{}: {}", name_, common::describe_dds_scheduling(r));
+      spdlog::info("{}: {}", name(), common::describe_dds_scheduling(r));
     }
   }
 
@@ -156,20 +152,12 @@ class NodeApp {
     return path.empty() ? Config{} : Config::load(path);
   }
 
-  /// --duration (s; 0: until a signal) and --summary-file.
-  void add_run_options(CLI::App& app,
-                       const CLI::Validator& duration_check = common::finite_in(0.0, 1e9)) {
-    app.add_option("--duration", duration_s_, "stop after this many seconds (0: until a signal)")
-        ->check(duration_check);
-    app.add_option("--summary-file", summary_file_, "write the final summary as JSON here");
-  }
-
   /// Warns "<name>: <what><refusals>" when the loop thread did not get the real-time
   /// settings it asked for.
   void warn_refusals(const common::RealtimeOptions& asked, const common::RealtimeReport& got,
                      std::string_view what) const {
     if (const std::string refused = common::describe_refusals(asked, got); !refused.empty()) {
-      spdlog::warn("{}: {}{}", name_, what, refused);
+      spdlog::warn("{}: {}{}", name(), what, refused);
     }
   }
 
@@ -178,12 +166,13 @@ class NodeApp {
   template <typename Step>
   void wait(Step&& step) {
     if (!started_) start_clock();
+    const double limit_s = duration_s();
     while (signal_ == 0) {
       watch_.mark();  // run_rejoining's freeze watch measures the wait only
       signal_ = common::wait_termination_signal(signals_, std::chrono::milliseconds(100));
       step();
-      if (duration_s_ > 0.0 &&
-          std::chrono::steady_clock::now() - start_ >= std::chrono::duration<double>(duration_s_)) {
+      if (limit_s > 0.0 &&
+          std::chrono::steady_clock::now() - start_ >= std::chrono::duration<double>(limit_s)) {
         break;
       }
     }
@@ -217,7 +206,7 @@ class NodeApp {
         spdlog::warn(
             "{}: frozen for {:.1f} s, {} the participant lease {:.1f} s: re-joined the domain as "
             "a new participant ({:.0f} ms; re-join {})",
-            name_, std::chrono::duration<double>(gap).count(), gap >= lease ? "beyond" : "close to",
+            name(), std::chrono::duration<double>(gap).count(), gap >= lease ? "beyond" : "close to",
             std::chrono::duration<double>(lease).count(),
             1e-6 * static_cast<double>(common::monotonic_ns() - t0), rejoins_);
       }
@@ -225,7 +214,7 @@ class NodeApp {
     });
     session->stop();
     stop_clock();
-    spdlog::info("{}: {}", name_, ending_text());
+    spdlog::info("{}: {}", name(), ending_text());
   }
 
   /// Times run_rejoining() re-created the node's participant after a freeze.
@@ -252,36 +241,8 @@ class NodeApp {
   /// "signal" or "duration" (the summaries' `ending`).
   [[nodiscard]] const char* ending() const noexcept { return signal_ != 0 ? "signal" : "duration"; }
 
-  /// Writes `summary` to --summary-file when one was given (the version added). A file that
-  /// cannot be written: kLog logs "<name>: cannot write the summary to <path>" and returns
-  /// false; kFail throws.
-  template <class JsonT>
-  bool write_summary(const JsonT& summary, OnWriteError on_error = OnWriteError::kLog) const {
-    if (summary_file_.empty() || common::write_summary_file(summary_file_, summary)) return true;
-    if (on_error == OnWriteError::kFail) {
-      throw std::runtime_error("cannot write the summary file '" + summary_file_ + "'");
-    }
-    spdlog::error("{}: cannot write the summary to {}", name_, summary_file_);
-    return false;
-  }
-
-  /// main's body after the parse: its exit code; an exception is "<name>: error: <what>" on
-  /// stderr and exit code 1.
-  template <typename Body>
-  int run(Body&& body) const {
-    try {
-      return std::forward<Body>(body)();
-    } catch (const std::exception& e) {
-      std::cerr << name_ << ": error: " << e.what() << "\n";
-      return 1;
-    }
-  }
-
  private:
-  std::string name_;
   sigset_t signals_;
-  double duration_s_ = 0.0;
-  std::string summary_file_;
   std::chrono::steady_clock::time_point start_{};
   bool started_ = false;
   int signal_ = 0;
