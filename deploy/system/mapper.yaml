@@ -11,7 +11,7 @@ name: mapper                  # node name: <name>/status
 source_id: 2                  # [1, 4294967295]: the mapper's servo_cf key (the master's source id)
 rate_hz: 1000                 # [100, 4000] Hz: loop rate
 status_rate_hz: 50            # [1, 200] Hz: <name>/status rate
-light_qos: false              # cdhd.stream.light profiles on the 1 kHz streams (every peer too)
+stream_qos: spec              # spec | light: cdhd.stream.light profiles on the 1 kHz streams (every peer too)
 
 realtime:
   priority: 0                 # [0, 99]: SCHED_FIFO priority of the loop thread (0: normal)

@@ -9,7 +9,7 @@ backend: sim                  # the simulator (a real robot's driver is another 
 rate_hz: 1000                 # [100, 4000] Hz: loop and publication rate
 status_rate_hz: 50            # [1, 200] Hz
 command_hold_s: 0.05          # [0.002, 1] s: servo_cp silent longer -> the tool holds where it is
-light_qos: false              # cdhd.stream.light profiles (every peer too)
+stream_qos: spec              # spec | light: cdhd.stream.light profiles (every peer too)
 
 realtime:
   priority: 0                 # [0, 99]

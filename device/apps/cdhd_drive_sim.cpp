@@ -52,7 +52,8 @@ FaultEvent parse_fault(const std::string& spec) {
   } catch (...) {
     throw ConfigError("--fault", "'" + spec + "': AT must be a number of seconds");
   }
-  if (!(e.at_s >= 0.0 && e.at_s < 1e6)) throw ConfigError("--fault", "'" + spec + "': AT out of range");
+  if (!(e.at_s >= 0.0 && e.at_s < 1e6))
+    throw ConfigError("--fault", "'" + spec + "': AT out of range");
   e.kind = parts[1];
   e.args.assign(parts.begin() + 2, parts.end());
   static const char* kinds[] = {"drop_tpdo",    "delay_tpdo",  "bus_off",        "bus_restart",
@@ -106,8 +107,8 @@ void apply(DriveSim& sim, const FaultEvent& e) {
 /// simulator reads device.can and device.geometry of that file; the master checks the others.
 /// Any other top-level key is a ConfigError naming it (with the nearest valid key).
 void check_top_level_keys(const YAML::Node& root, const std::string& path) {
-  static const std::vector<std::string> kKeys = {
-      "loop", "realtime", "device", "dds", "sources", "budgets", "enable_on_start"};
+  static const std::vector<std::string> kKeys = {"loop",    "realtime", "device",         "dds",
+                                                 "sources", "budgets",  "enable_on_start"};
   if (!root.IsMap()) throw ConfigError(path, "not a YAML mapping (the master's config)");
   for (const auto& kv : root) {
     const std::string key = kv.first.as<std::string>();
@@ -124,10 +125,10 @@ void check_top_level_keys(const YAML::Node& root, const std::string& path) {
 
 int main(int argc, char** argv) {
   const sigset_t signals = cdhd::common::block_termination_signals();
-  cdhd::common::App start(
+  cdhd::common::App startup(
       "cdhd-drive-sim",
       "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)");
-  CLI::App& app = start.cli();
+  CLI::App& app = startup.cli();
   std::string listen = "127.0.0.1:47000";
   std::string config_path;
   std::string geometry = "default.yaml";
@@ -150,11 +151,11 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion, "the operator's hand: hold (docking pose) or lissajous")
       ->check(CLI::IsMember({"hold", "lissajous"}))
       ->capture_default_str();
-  start.add_duration();
+  startup.add_duration();
   app.add_option("--status-period", status_period_s, "seconds between JSON status lines (0: none)")
       ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
-  start.add_summary_file("also write the final JSON summary here");
+  startup.add_summary_file("also write the final JSON summary here");
   app.add_option("--log", log_file, "candump -l bus log of every frame the drives see and send");
   app.add_option("--fault", faults,
                  "AT:KIND[:ARGS] (repeatable): drop_tpdo[:MASK], delay_tpdo[:SYNCS], bus_off, "
@@ -180,10 +181,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--exit-after-reaction", exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
-  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
-  const double duration_s = start.duration_s();
+  if (const int rc = startup.parse(argc, argv); rc >= 0) return rc;
+  const double duration_s = startup.duration_s();
 
-  return start.run([&] {
+  return startup.run([&] {
     std::vector<FaultEvent> schedule;
     for (const std::string& f : faults) schedule.push_back(parse_fault(f));
     if (!schedule_file.empty()) {
@@ -279,7 +280,7 @@ int main(int argc, char** argv) {
         ",\"rx_frames\":" + std::to_string(bus->counters().rx_frames) + "}";
     std::printf("%s\n", summary.c_str());
     std::fflush(stdout);
-    start.write_summary(nlohmann::json::parse(summary), cdhd::common::App::OnWriteError::kFail);
+    startup.write_summary(nlohmann::json::parse(summary), cdhd::common::App::OnWriteError::kFail);
     return 0;
   });
 }

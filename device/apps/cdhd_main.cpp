@@ -50,8 +50,8 @@ int main(int argc, char** argv) {
   if (argc > 1 && (std::string_view(argv[1]) == "topic" || std::string_view(argv[1]) == "state")) {
     return exec_topic_tool(argc, argv);
   }
-  cdhd::common::App start("cdhd",
-                          "cdhd: model, workspace and design tools for the 7-DOF cable haptic device");
+  cdhd::common::App start(
+      "cdhd", "cdhd: model, workspace and design tools for the 7-DOF cable haptic device");
   CLI::App& app = start.cli();
   // A config error of a subcommand (it runs during the parse) is exit 2, any other error 1.
   return start.run([&] {

@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
   ::setenv("CDHD_DDS_PROFILES", CDHD_SDK_PROFILES_FILE, 0);
   // The SDK's start-up layer: --version, --log-level, the exit codes in --help, "did you
   // mean", CDHD_DOMAIN / CDHD_PROFILE (docs/config.md, "Command line").
-  cc::App start("pose_logger", "pose_logger: prints the device pose as JSON lines (cdhd SDK example)");
+  cc::App start("pose_logger",
+                "pose_logger: prints the device pose as JSON lines (cdhd SDK example)");
   CLI::App& app = start.cli();
   cc::DdsCli dds;
   cc::add_dds_options(start, dds);
@@ -32,7 +33,8 @@ int main(int argc, char** argv) {
   app.add_option("--every", every, "print every n-th pose")->check(CLI::PositiveNumber);
   cc::add_stream_qos(start, stream_qos)->capture_default_str();
   if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
-  const cc::StreamQos qos = cc::stream_qos(cc::is_light_stream_qos(stream_qos), topics::kMeasuredCp);
+  const cc::StreamQos qos =
+      cc::stream_qos(cc::is_light_stream_qos(stream_qos), topics::kMeasuredCp);
 
   cc::Participant participant(cc::participant_options(dds, "pose_logger"));
   std::atomic<std::uint64_t> count{0};

@@ -79,9 +79,9 @@ int main(int argc, char** argv) {
                                     pose_qos.reader_options<cdhd::PoseGrasp>());
   cc::WriterOptions wopt;
   wopt.publisher_thread = true;  // post() from the loop, DataWriter::write on this thread
-  cc::Writer<cdhd::ForceCommand> forces(
-      participant, topics::topic_name(device, topics::kServoCf),
-      cc::stream_qos(light, topics::kServoCf).writer_profile, wopt);
+  cc::Writer<cdhd::ForceCommand> forces(participant, topics::topic_name(device, topics::kServoCf),
+                                        cc::stream_qos(light, topics::kServoCf).writer_profile,
+                                        wopt);
 
   Spring spring(poses, forces, source_id, anchor, stiffness);
   cc::RealtimeOptions rt;

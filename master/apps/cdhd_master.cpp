@@ -416,7 +416,7 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
   if (x.enabled_cycles == 0) {
     warnings.push_back(
         "the run ended without ever being enabled: no force was rendered (--enable, "
-        "enable_on_start, or `cdhd state enable --device NAME`)");
+        "enable_on_start, or `cdhd state enable --device-name NAME`)");
   }
   if (dds != nullptr && !dds->unknown_source_ids().empty()) {
     std::string ids;
@@ -516,8 +516,9 @@ int main(int argc, char** argv) {
                      "SCHED_FIFO priority of the loop thread, 0: none (config: realtime.priority)")
           ->check(CLI::Range(0, 99));
   start.add_deprecated("--rt-priority", "--priority", priority)->excludes(priority_option);
-  app.add_option("--cpu", cpu, "pin the loop thread to this CPU, -1: no pinning (config: "
-                               "realtime.cpu)")
+  app.add_option("--cpu", cpu,
+                 "pin the loop thread to this CPU, -1: no pinning (config: "
+                 "realtime.cpu)")
       ->check(CLI::Range(-1, 1023));
   common::add_dds_priority(start, dds_priority);
   app.add_option("--wait-sources", wait_sources,
@@ -751,10 +752,10 @@ int main(int argc, char** argv) {
     thread.join();
     const double elapsed =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    end.ended_by = sig == SIGINT       ? "SIGINT"
-                   : sig == SIGTERM    ? "SIGTERM"
+    end.ended_by = sig == SIGINT      ? "SIGINT"
+                   : sig == SIGTERM   ? "SIGTERM"
                    : duration_reached ? "duration elapsed"
-                                       : "loop stopped";
+                                      : "loop stopped";
     drain_events(*loop);
     RunOutcome outcome;
     outcome.budgets_met = summarise(*loop, thread, dds.get(), ctx, cfg.budgets, cfg.loop.rate_hz,
@@ -770,9 +771,10 @@ int main(int argc, char** argv) {
     } else if (outcome.ended_in_fault) {
       spdlog::error("cdhd-master: exit {}: the run ended in FAULT", rc);
     } else if (outcome.enable_asked && !outcome.ever_enabled) {
-      spdlog::error("cdhd-master: exit {}: asked to enable (--enable, enable_on_start), never "
-                    "enabled",
-                    rc);
+      spdlog::error(
+          "cdhd-master: exit {}: asked to enable (--enable, enable_on_start), never "
+          "enabled",
+          rc);
     }
     loop.reset();
     dds.reset();

@@ -257,10 +257,10 @@ std::vector<Far> start_far_end(const Settings& s, const std::string& path, const
                                       dir + "/cdhd-echo.log")});
   } else if (path == "env") {
     // The node's loop runs at the bench's rate: it answers the newest pose of each period.
-    far.push_back(
-        {"cdhd-virtual-env", spawn(with({s.bin_dir + "/cdhd-virtual-env", "--device-name", dev, "--name",
-                                         dev + "_ve", "--source-id", "3", "--rate", rate}),
-                                   dir + "/cdhd-virtual-env.log")});
+    far.push_back({"cdhd-virtual-env",
+                   spawn(with({s.bin_dir + "/cdhd-virtual-env", "--device-name", dev, "--name",
+                               dev + "_ve", "--source-id", "3", "--rate", rate}),
+                         dir + "/cdhd-virtual-env.log")});
   } else {
     // The shipped configs at the bench's rate; the mapper follows without the orientation
     // alignment (the bench's handle does not align with the tool).
@@ -311,8 +311,10 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
     };
     common::Writer<cdhd::PoseGrasp> writer(
         participant, topics::topic_name(dev, topics::kMeasuredCp),
-        s.light ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile, wopt);
-    common::ReaderOptions<cdhd::ForceCommand> ropt;
+        common::stream_qos(s.light, topics::kMeasuredCp).writer_profile, wopt);
+    const common::StreamQos force_qos = common::stream_qos(s.light, topics::kServoCf);
+    // Light: the deadline is enforced by the reader layer instead (common/stream_qos.hpp).
+    common::ReaderOptions<cdhd::ForceCommand> ropt = force_qos.reader_options<cdhd::ForceCommand>();
     ropt.on_sample = [&run, mapper](const msg::ForceCommand& f, std::size_t) {
       const std::uint64_t now = common::wire_clock_ns();
       run.answers.fetch_add(1, std::memory_order_relaxed);
@@ -341,10 +343,8 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
       }
       first(run.rtt_ns[seq], static_cast<std::int64_t>(now - f.origin_stamp_ns));
     };
-    if (s.light) ropt.deadline = topics::kStreamDeadline;  // enforced by the layer instead
     common::Reader<cdhd::ForceCommand> reader(
-        participant, topics::topic_name(dev, topics::kServoCf),
-        s.light ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile, ropt);
+        participant, topics::topic_name(dev, topics::kServoCf), force_qos.reader_profile, ropt);
     if (const common::FifoReport r = dds_fifo.release(); r.priority > 0 && !r.granted) {
       throw std::runtime_error("--dds-priority: " + common::describe_dds_scheduling(r));
     }
@@ -672,10 +672,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor (no ratios)");
   app.add_flag("--png", png, "also write bench.png (deploy/tools/plot_bench.py, matplotlib)");
-  app.add_flag(
-      "--require-goals", require_goals,
-      "exit 4 (a budget missed) when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the "
-      "path's ddsperf floor)");
+  app.add_flag("--require-goals", require_goals,
+               "exit 4 (a budget missed) when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the "
+               "path's ddsperf floor)");
   CLI::Option* priority =
       app.add_option("--priority", g_fifo_priority,
                      "run this process and every started one SCHED_FIFO at this priority (0: "
@@ -705,7 +704,8 @@ int main(int argc, char** argv) {
     sched_param sp{};
     sp.sched_priority = g_fifo_priority;
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "cdhd-bench: --priority: SCHED_FIFO not permitted: " << std::strerror(errno) << "\n";
+      std::cerr << "cdhd-bench: --priority: SCHED_FIFO not permitted: " << std::strerror(errno)
+                << "\n";
       return 1;
     }
   }

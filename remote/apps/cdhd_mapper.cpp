@@ -126,8 +126,9 @@ int main(int argc, char** argv) {
   std::optional<int> dds_priority, priority, cpu;
   std::string stream_qos;
   node_app.add_config_option(config_path, "mapper", "mapper.yaml");
-  common::add_device_name(node_app, device, "master device name, topic prefix (overrides the "
-                                            "config's device)");
+  common::add_device_name(node_app, device,
+                          "master device name, topic prefix (overrides the "
+                          "config's device)");
   app.add_option("--robot", robot, "robot name (overrides the config's robot)");
   app.add_option("--name", name, "node name, <name>/status (overrides the config's name)");
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")

@@ -2,6 +2,7 @@
 #include "cdhd/remote/echo_node.hpp"
 
 #include <algorithm>
+#include <cdhd/common/stream_qos.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -73,12 +74,13 @@ EchoNode::EchoNode(common::Participant& participant, EchoConfig config,
   device_id_ = config_.device_id != 0 ? config_.device_id : msg::device_id_for(config_.device);
   writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
       participant, topics::topic_name(config_.device, topics::kServoCf),
-      config_.light_qos ? topics::kLightStreamWriterProfile : topics::kServoCf.writer_profile);
-  common::ReaderOptions<cdhd::PoseGrasp> options;
+      common::stream_qos(config_.light_qos, topics::kServoCf).writer_profile);
+  // Light: the reader layer counts the pose stream's deadline (the profiles carry none).
+  const common::StreamQos pose_qos = common::stream_qos(config_.light_qos, topics::kMeasuredCp);
+  common::ReaderOptions<cdhd::PoseGrasp> options = pose_qos.reader_options<cdhd::PoseGrasp>();
   options.on_sample = [this](const msg::PoseGrasp& pose, std::size_t) { answer(pose); };
   reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
-      participant, topics::topic_name(config_.device, topics::kMeasuredCp),
-      config_.light_qos ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile,
+      participant, topics::topic_name(config_.device, topics::kMeasuredCp), pose_qos.reader_profile,
       std::move(options));
   watchdog_ = std::thread([this] { watch(); });
   ready_.store(true, std::memory_order_release);

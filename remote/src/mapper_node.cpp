@@ -46,8 +46,7 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
            {.min = 100, .max = 4000, .unit = "Hz", .optional = true, .doc = "loop rate"});
   s.number("status_rate_hz", &c.status_rate_hz,
            {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<name>/status rate"});
-  s.boolean("light_qos", &c.light_qos,
-            {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
+  detail::bind_stream_qos(s, &c.light_qos);
   s.boolean("wake_on_pose", &c.wake_on_pose,
             {.optional = true,
              .doc = "a new master pose starts a cycle at once (answered without waiting for "
@@ -79,6 +78,7 @@ MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::str
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
+  detail::check_deprecated_keys(text, origin);
   c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
@@ -106,13 +106,15 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
   period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz));
   status_period_ns_ = static_cast<std::int64_t>(std::llround(1e9 / config_.status_rate_hz));
   answer_wait_ns_ = static_cast<std::int64_t>(std::llround(config_.robot_answer_wait_s * 1e9));
-  const detail::StreamProfiles p(config_.light_qos);
+  // Every 1 kHz stream of this node has the same profiles (common/stream_qos.hpp).
+  const common::StreamQos p = common::stream_qos(config_.light_qos, topics::kRobotServoCp);
   common::WriterOptions wopt;
   wopt.publisher_thread = true;
   servo_cp_writer_ = std::make_unique<common::Writer<cdhd::RobotPose>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.writer, wopt);
+      participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.writer_profile,
+      wopt);
   servo_cf_writer_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
-      participant, topics::topic_name(config_.device, topics::kServoCf), p.writer, wopt);
+      participant, topics::topic_name(config_.device, topics::kServoCf), p.writer_profile, wopt);
   status_writer_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
       participant, topics::topic_name(config_.name, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
@@ -133,13 +135,13 @@ MapperNode::MapperNode(common::Participant& participant, MapperNodeConfig config
     }
   }
   master_reader_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
-      participant, topics::topic_name(config_.device, topics::kMeasuredCp), p.reader,
+      participant, topics::topic_name(config_.device, topics::kMeasuredCp), p.reader_profile,
       std::move(master_options));
   robot_pose_reader_ = std::make_unique<common::Reader<cdhd::RobotPose>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.reader,
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.reader_profile,
       p.reader_options<cdhd::RobotPose>());
   robot_wrench_reader_ = std::make_unique<common::Reader<cdhd::RobotWrench>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.reader,
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.reader_profile,
       std::move(wrench_options));
   status_.node_id = node_id_;
   status_.kind = msg::NodeKind::kMapper;

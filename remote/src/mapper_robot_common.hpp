@@ -1,10 +1,14 @@
 #pragma once
 // Configure-time helpers shared by the mapper and the robot nodes (private to cdhd_remote).
 
+#include <spdlog/spdlog.h>
+#include <yaml-cpp/yaml.h>
+
 #include <cdhd/common/config_error.hpp>
 #include <cdhd/common/config_file.hpp>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/realtime.hpp>
+#include <cdhd/common/stream_qos.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/common/yaml_binding.hpp>
 #include <cstdint>
@@ -21,6 +25,33 @@ inline void require_name(const std::string& value, const std::string& field) {
     throw common::ConfigError(
         field, "'" + value + "' is not a topic prefix (" + std::string(kNamePattern) + ")");
   }
+}
+
+/// `stream_qos: spec | light` (as the master's dds.stream_qos) and its deprecated spelling
+/// `light_qos: true | false` (kept for one version; check_deprecated_keys warns), into `light`.
+inline void bind_stream_qos(common::YamlSchema& s, bool* light) {
+  s.choice<bool>("stream_qos", light, {{"spec", false}, {"light", true}},
+                 {.optional = true,
+                  .doc = "1 kHz stream QoS: spec (cdhd.stream profiles) or light "
+                         "(cdhd.stream.light; every peer must use the same)"});
+  s.boolean("light_qos", light,
+            {.optional = true, .doc = "deprecated (removed in the next version): stream_qos"});
+}
+
+/// After the schema read `text`: one warning when it used the deprecated `light_qos`, a
+/// ConfigError when it gave both spellings (which one wins would be the file order's).
+inline void check_deprecated_keys(const std::string& text, const std::string& origin) {
+  const YAML::Node root = YAML::Load(text);
+  if (!root.IsMap() || !root["light_qos"]) return;
+  if (root["stream_qos"]) {
+    throw common::ConfigError("light_qos",
+                              "the deprecated spelling of stream_qos: give only "
+                              "stream_qos");
+  }
+  spdlog::warn(
+      "{}: light_qos is deprecated (removed in the next version): use stream_qos: "
+      "light | spec",
+      origin);
 }
 
 /// device / robot / name and their ids (the mapper's top-level keys).
@@ -43,24 +74,5 @@ inline void bind_names(common::YamlSchema& s, std::string& device, std::string& 
   s.text("name", &name,
          {.pattern = kNamePattern, .optional = true, .doc = "node name (<name>/status)"});
 }
-
-/// The 1 kHz stream profiles, specified or light (readers then count deadlines in software).
-struct StreamProfiles {
-  explicit StreamProfiles(bool light)
-      : light(light),
-        writer(light ? common::topics::kLightStreamWriterProfile
-                     : common::topics::kRobotServoCp.writer_profile),
-        reader(light ? common::topics::kLightStreamReaderProfile
-                     : common::topics::kRobotServoCp.reader_profile) {}
-  template <typename Wire>
-  common::ReaderOptions<Wire> reader_options() const {
-    common::ReaderOptions<Wire> o;
-    if (light) o.deadline = common::topics::kStreamDeadline;
-    return o;
-  }
-  bool light;
-  std::string_view writer;
-  std::string_view reader;
-};
 
 }  // namespace cdhd::remote::detail

@@ -60,8 +60,7 @@ void bind_node(common::YamlSchema& s, RobotNodeConfig& c) {
              .doc = "a new servo_cp is applied at once (one step on the DDS thread that "
                     "received it, the state answering it written at once); false: at the next "
                     "tick"});
-  s.boolean("light_qos", &c.light_qos,
-            {.optional = true, .doc = "cdhd.stream.light profiles (every peer must use them)"});
+  detail::bind_stream_qos(s, &c.light_qos);
   s.section("realtime",
             [&](common::YamlSchema& r) { common::bind_realtime_options(r, c.realtime); },
             {.optional = true, .doc = "loop thread real-time settings"});
@@ -76,6 +75,7 @@ RobotNodeConfig RobotNodeConfig::parse(const std::string& text, const std::strin
   common::YamlSchema s;
   bind_node(s, c);
   s.read_text(text, origin);
+  detail::check_deprecated_keys(text, origin);
   c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
   return c;
 }
@@ -130,13 +130,16 @@ RobotNode::RobotNode(common::Participant& participant, RobotNodeConfig config,
   reason_ = reason_waiting_;
   meas_ = backend_->initial();
 
-  const detail::StreamProfiles p(config_.light_qos);
+  // Every 1 kHz stream of this node has the same profiles (common/stream_qos.hpp).
+  const common::StreamQos p = common::stream_qos(config_.light_qos, topics::kRobotServoCp);
   common::WriterOptions wopt;
   wopt.publisher_thread = true;
   pose_writer_ = std::make_unique<common::Writer<cdhd::RobotPose>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.writer, wopt);
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCp), p.writer_profile,
+      wopt);
   wrench_writer_ = std::make_unique<common::Writer<cdhd::RobotWrench>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.writer, wopt);
+      participant, topics::topic_name(config_.robot, topics::kRobotMeasuredCf), p.writer_profile,
+      wopt);
   status_writer_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
       participant, topics::topic_name(config_.robot, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);
@@ -147,7 +150,7 @@ RobotNode::RobotNode(common::Participant& participant, RobotNodeConfig config,
     };
   }
   command_reader_ = std::make_unique<common::Reader<cdhd::RobotPose>>(
-      participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.reader,
+      participant, topics::topic_name(config_.robot, topics::kRobotServoCp), p.reader_profile,
       std::move(command_options));
   pose_out_.robot_id = robot_id_;
   wrench_out_.robot_id = robot_id_;

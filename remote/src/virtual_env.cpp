@@ -2,6 +2,7 @@
 #include "cdhd/remote/virtual_env.hpp"
 
 #include <algorithm>
+#include <cdhd/common/stream_qos.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <numbers>
@@ -367,14 +368,10 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
     : config_(std::move(config)), scene_(std::move(scene)) {
   config_.validate();
   scene_.validate();
-  const std::string_view stream_writer =
-      config_.light_qos ? topics::kLightStreamWriterProfile : topics::kServoCf.writer_profile;
-  const std::string_view stream_reader =
-      config_.light_qos ? topics::kLightStreamReaderProfile : topics::kMeasuredCp.reader_profile;
+  const common::StreamQos pose_qos = common::stream_qos(config_.light_qos, topics::kMeasuredCp);
   common::WriterOptions wopt;
   wopt.publisher_thread = true;
-  common::ReaderOptions<cdhd::PoseGrasp> ropt;
-  if (config_.light_qos) ropt.deadline = topics::kStreamDeadline;
+  common::ReaderOptions<cdhd::PoseGrasp> ropt = pose_qos.reader_options<cdhd::PoseGrasp>();
   // A new pose (stored for the loop) is answered at once: on this DDS thread
   // (answer_on_receipt), else, or while a cycle runs, by waking the loop's cycle instead of
   // waiting for the next tick (loop_thread.hpp).
@@ -386,14 +383,14 @@ VirtualEnvNode::VirtualEnvNode(common::Participant& participant, VirtualEnvConfi
     };
   }
   poses_ = std::make_unique<common::Reader<cdhd::PoseGrasp>>(
-      participant, topics::topic_name(config_.device, topics::kMeasuredCp), stream_reader,
+      participant, topics::topic_name(config_.device, topics::kMeasuredCp), pose_qos.reader_profile,
       std::move(ropt));
   forces_ = std::make_unique<common::Writer<cdhd::ForceCommand>>(
-      participant, topics::topic_name(config_.device, topics::kServoCf), stream_writer, wopt);
+      participant, topics::topic_name(config_.device, topics::kServoCf),
+      common::stream_qos(config_.light_qos, topics::kServoCf).writer_profile, wopt);
   contacts_ = std::make_unique<common::Writer<cdhd::ContactSet>>(
       participant, topics::topic_name(config_.name, topics::kContacts),
-      config_.light_qos ? topics::kLightStreamWriterProfile : topics::kContacts.writer_profile,
-      wopt);
+      common::stream_qos(config_.light_qos, topics::kContacts).writer_profile, wopt);
   status_ = std::make_unique<common::Writer<cdhd::NodeStatus>>(
       participant, topics::topic_name(config_.name, topics::kNodeStatus),
       topics::kNodeStatus.writer_profile, wopt);

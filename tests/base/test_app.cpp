@@ -22,8 +22,8 @@ TEST(EditDistance, CountsInsertionsDeletionsAndSubstitutions) {
   EXPECT_EQ(edit_distance("abc", ""), 3u);
   EXPECT_EQ(edit_distance("", "abc"), 3u);
   EXPECT_EQ(edit_distance("--duration", "--duration"), 0u);
-  EXPECT_EQ(edit_distance("--duratoin", "--duration"), 2u);  // a swap is two substitutions
-  EXPECT_EQ(edit_distance("--duraton", "--duration"), 1u);   // one deletion
+  EXPECT_EQ(edit_distance("--duratoin", "--duration"), 2u);   // a swap is two substitutions
+  EXPECT_EQ(edit_distance("--duraton", "--duration"), 1u);    // one deletion
   EXPECT_EQ(edit_distance("--durations", "--duration"), 1u);  // one insertion
   EXPECT_EQ(edit_distance("kitten", "sitting"), 3u);
   // Symmetric.

@@ -46,8 +46,7 @@ TEST(ProfileVariable, MustNameAProfileOfTheFile) {
   const std::string file = default_profiles_file();
   EXPECT_EQ(check_profile_variable("cdhd.participant.loopback", file), "cdhd.participant.loopback");
   for (const char* bad : {"", "cdhd.participant.lopback", "two words"}) {
-    EXPECT_EQ(config_error_field([&] { (void)check_profile_variable(bad, file); }),
-              "CDHD_PROFILE")
+    EXPECT_EQ(config_error_field([&] { (void)check_profile_variable(bad, file); }), "CDHD_PROFILE")
         << "'" << bad << "'";
   }
 }

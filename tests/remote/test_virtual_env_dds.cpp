@@ -170,8 +170,9 @@ TEST(VirtualEnvCli, HelpRunsNothing) {
   auto child = common::ChildProcess::spawn({exe(), "--help"}, o);
   const std::string out = child.read_output();
   EXPECT_EQ(child.wait(), 0);
-  for (const char* option : {"--scene", "--stream-qos", "--device-name", "--name", "--source-id",
-                             "--duration", "--summary-file", "--profile", "--domain", "Exit codes"}) {
+  for (const char* option :
+       {"--scene", "--stream-qos", "--device-name", "--name", "--source-id", "--duration",
+        "--summary-file", "--profile", "--domain", "Exit codes"}) {
     EXPECT_NE(out.find(option), std::string::npos) << option;
   }
 }

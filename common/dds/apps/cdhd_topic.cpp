@@ -918,7 +918,8 @@ int main(int argc, char** argv) {
   state->add_option("command", command_name, "enable, disable, pause, resume, home, clear-fault")
       ->required()
       ->check(CLI::IsMember(commands));
-  cc::add_device_name(start, device, "device name (the master's --device-name, topic prefix)", state)
+  cc::add_device_name(start, device, "device name (the master's --device-name, topic prefix)",
+                      state)
       ->capture_default_str();
   state->add_option("--timeout", timeout_s, "wait this long for the master, then its answer [s]")
       ->check(cc::finite_in(0.1, 600.0))

@@ -105,8 +105,9 @@ class NodeApp : public common::App {
                          ->check(CLI::Range(0, 99));
     add_deprecated("--rt-priority", "--priority", priority)->excludes(p);
     cli()
-        .add_option("--cpu", cpu, "pin the loop thread to this CPU, -1: no pinning (config: "
-                                  "realtime.cpu)")
+        .add_option("--cpu", cpu,
+                    "pin the loop thread to this CPU, -1: no pinning (config: "
+                    "realtime.cpu)")
         ->check(CLI::Range(-1, 1023));
   }
 
@@ -206,8 +207,8 @@ class NodeApp : public common::App {
         spdlog::warn(
             "{}: frozen for {:.1f} s, {} the participant lease {:.1f} s: re-joined the domain as "
             "a new participant ({:.0f} ms; re-join {})",
-            name(), std::chrono::duration<double>(gap).count(), gap >= lease ? "beyond" : "close to",
-            std::chrono::duration<double>(lease).count(),
+            name(), std::chrono::duration<double>(gap).count(),
+            gap >= lease ? "beyond" : "close to", std::chrono::duration<double>(lease).count(),
             1e-6 * static_cast<double>(common::monotonic_ns() - t0), rejoins_);
       }
       step();

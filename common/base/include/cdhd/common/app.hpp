@@ -165,8 +165,9 @@ class App {
   [[nodiscard]] const std::string& summary_file() const noexcept { return summary_file_; }
 
   /// --duration S: seconds of wall time in (0, 86400]; without it, until SIGINT / SIGTERM.
-  CLI::Option* add_duration(std::string_view what = "stop after this many seconds of wall time "
-                                                    "(default: until SIGINT/SIGTERM)") {
+  CLI::Option* add_duration(std::string_view what =
+                                "stop after this many seconds of wall time "
+                                "(default: until SIGINT/SIGTERM)") {
     return add_duration_to(cli_, duration_s_, what);
   }
   /// --duration on a subcommand (or with a variable of its own).
