@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <fstream>
 #include <mutex>
@@ -204,6 +205,29 @@ common::ChildProcess spawn(const std::vector<std::string>& args, const std::stri
   return common::ChildProcess::spawn(args, o);
 }
 
+// --duration is seconds of wall time: a master frozen for 1 s of a 2 s run (SIGSTOP, as a
+// starved machine does) still ends about 2 s after it started. Counting cycles, the skipped
+// periods of the freeze had to be run again after it: ~3 s.
+TEST(MasterProcessTest, DurationIsWallTimeAcrossAFreeze) {
+  const std::string tmp = ::testing::TempDir();
+  const std::string summary = tmp + "/cdhd_master_freeze_" + std::to_string(getpid()) + ".json";
+  common::ChildProcess master =
+      spawn({std::string(CDHD_BINARY_DIR) + "/master/cdhd-master", "--no-dds", "--priority", "0",
+             "--duration", "2", "--summary-file", summary},
+            tmp + "/cdhd_master_freeze.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  master.signal(SIGSTOP);
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  master.signal(SIGCONT);
+  EXPECT_EQ(master.wait_for(std::chrono::seconds(30)).value_or(-2), 0);
+  std::ifstream in(summary);
+  ASSERT_TRUE(in) << "no summary at " << summary;
+  const nlohmann::json js = nlohmann::json::parse(in);
+  EXPECT_EQ(js["ended_by"], "duration elapsed");
+  EXPECT_GE(js["elapsed_s"].get<double>(), 2.0);
+  EXPECT_LT(js["elapsed_s"].get<double>(), 2.8) << js.dump(2);
+}
+
 TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   const std::string bin = CDHD_BINARY_DIR;
   const std::string device = test_device("proc");
@@ -228,7 +252,9 @@ TEST(MasterProcessTest, MasterAndEchoExecutablesOverLoopback) {
   std::ifstream in(summary);
   ASSERT_TRUE(in) << "no summary at " << summary;
   const nlohmann::json js = nlohmann::json::parse(in);
-  EXPECT_EQ(js["cycles"].get<double>(), 3000.0);
+  // --duration is wall time (it used to count 3000 cycles, however long they took).
+  EXPECT_GE(js["elapsed_s"].get<double>(), 3.0);
+  EXPECT_LE(js["cycles"].get<double>(), 1000.0 * js["elapsed_s"].get<double>() + 1.0);
   ASSERT_FALSE(js["sources"].empty());
   const nlohmann::json& echo_source = js["sources"][0];  // the echo source, first in the config
   EXPECT_EQ(echo_source["id"], 1);
