@@ -1,13 +1,13 @@
 #pragma once
-// The remote nodes' start-up (cdhd-echo, cdhd-mapper, cdhd-robot-sim, cdhd-virtual-env) on
-// top of the one start-up layer common::App (common/app.hpp: the option vocabulary, the exit
-// codes, "did you mean", deprecated spellings, the summary writer): the DDS options with
-// CDHD_DOMAIN / CDHD_PROFILE, the termination signals blocked before any thread exists, the
-// loop thread's refused real-time settings named, the run until SIGINT / SIGTERM or
-// --duration. Each main keeps its own options, its own state-change lines and its own summary
-// keys. run_rejoining: the node re-joins the DDS domain as a new participant after a freeze
-// near or beyond its participant lease (common/freeze_watch.hpp; docs/dds.md, "A freeze
-// beyond the lease").
+// The remote nodes' start-up (cdhd-echo, cdhd-mapper, cdhd-robot-sim, cdhd-virtual-env,
+// cdhd-monitor) on top of the one start-up layer common::App (common/app.hpp: the option
+// vocabulary, the exit codes, "did you mean", deprecated spellings, the summary writer): the
+// DDS options with CDHD_DOMAIN / CDHD_PROFILE, the termination signals blocked before any
+// thread exists, the loop thread's refused real-time settings named, the run until SIGINT /
+// SIGTERM or --duration. Each main keeps its own options, its own state-change lines and its
+// own summary keys. run_rejoining: the node re-joins the DDS domain as a new participant after
+// a freeze near or beyond its participant lease (common/freeze_watch.hpp; docs/dds.md, "A
+// freeze beyond the lease").
 // Header-only over CLI11 (the includer links CLI11 and nlohmann_json).
 #include <spdlog/spdlog.h>
 
