@@ -5,7 +5,7 @@
 # --help ends with the exit-code table; --version; every node accepts --device-name, --domain
 # and --profile and honours CDHD_DOMAIN (seen by `cdhd-topic topic list --domain N`, or named
 # in its log); a bad CDHD_DOMAIN / CDHD_PROFILE is exit 2 naming the variable; a deprecated
-# spelling works and warns once.
+# spelling (--device, YAML light_qos) works and warns once.
 #
 #   check_startup.sh BUILD_DIR SOURCE_DIR
 set -u
@@ -103,6 +103,13 @@ for f in "$src/deploy/master/master.yaml" "$src/deploy/system/master.yaml" "$src
   expect 0 -- "$drive_sim" --config "$f" --duration 0.2 --status-period 0 \
     --listen "127.0.0.1:$((47100 + $$ % 500))"
 done
+
+# The deprecated YAML spelling light_qos still works and warns; both spellings: 2.
+printf 'robot: psm1\nlight_qos: true\n' >"$tmp/robot_light.yaml"
+expect 0 "light_qos is deprecated" "light QoS" -- "$robot" --config "$tmp/robot_light.yaml" \
+  "${loop[@]}" --domain "$dom" --duration 0.5
+printf 'robot: psm1\nlight_qos: true\nstream_qos: light\n' >"$tmp/robot_both.yaml"
+expect 2 "light_qos" -- "$robot" --config "$tmp/robot_both.yaml" "${loop[@]}" --duration 0.5
 
 # --- CDHD_DOMAIN / CDHD_PROFILE ------------------------------------------------------------
 expect 2 "CDHD_DOMAIN" -- env CDHD_DOMAIN=abc "$echo_bin" --duration 1
