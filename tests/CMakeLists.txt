@@ -75,6 +75,10 @@ if(TARGET cdhd-master AND TARGET cdhd-drive-sim)
   add_test(NAME cdhd_can_bus_log_switch COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_can_bus_log_switch.sh
            $<TARGET_FILE:cdhd-drive-sim> $<TARGET_FILE:cdhd-master> ${CDHD_SOURCE_DIR}/deploy/configs/can_master.yaml)
   set_tests_properties(cdhd_can_bus_log_switch PROPERTIES TIMEOUT 90)
+  # A 5 ms freeze of the drives is held (t_min, then fade in), an 80 ms one is a FAULT.
+  add_test(NAME cdhd_can_tpdo_gap COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_can_tpdo_gap.sh
+           $<TARGET_FILE:cdhd-drive-sim> $<TARGET_FILE:cdhd-master> ${CDHD_SOURCE_DIR}/deploy/configs/can_master.yaml)
+  set_tests_properties(cdhd_can_tpdo_gap PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
 
 # The layering and the install tree.

@@ -17,7 +17,7 @@ device:
     master_node_id: 100       # our heartbeat's node id
     period_s: 0.001           # SYNC every cycle
     sync_window_s: 0.0004     # wait at most 400 µs after SYNC for the eight TPDOs
-    tpdo_missing_cycles: 3    # a drive silent for 3 SYNCs: reading lost (FAULT in the loop)
+    tpdo_gap_window_s: 0.025  # TPDOs missing up to 25 ms: hold t_min, then fade in; longer: FAULT
     sdo_timeout_s: 0.05
     boot_timeout_s: 3.0
     master_heartbeat_s: 0.01  # we send a heartbeat every 10 ms ...

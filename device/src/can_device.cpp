@@ -19,6 +19,7 @@
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/yaml_binding.hpp"
+#include "cdhd/device/backend_rules.hpp"
 #include "cdhd/device/model.hpp"
 
 namespace cdhd::device {
@@ -168,7 +169,6 @@ struct CanDevice::Node {
   canopen::Tpdo1 tpdo;
   bool have_tpdo = false;
   bool fresh = false;
-  int missed = 0;
   std::int32_t prev_position = 0;
   std::int64_t prev_ns = 0;
   bool have_prev = false;
@@ -246,7 +246,8 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
     }
     if (!(c.efficiency > 0 && c.efficiency <= 1))
       throw ConfigError(f + ".efficiency", "must be in (0, 1]");
-    auto* n = new Node;
+    nodes_[j] = std::make_unique<Node>();
+    Node* n = nodes_[j].get();
     n->id = static_cast<std::uint8_t>(c.node_id);
     n->tpdo_cob =
         c.tpdo_cob != 0 ? static_cast<std::uint32_t>(c.tpdo_cob) : canopen::kCobTpdo1 + n->id;
@@ -254,7 +255,6 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
         c.rpdo_cob != 0 ? static_cast<std::uint32_t>(c.rpdo_cob) : canopen::kCobRpdo1 + n->id;
     n->cpm = c.counts_per_mm();
     n->sdo.set_node(n->id);
-    nodes_[j] = n;
     const std::pair<std::uint32_t, const char*> cobs[] = {
         {n->tpdo_cob, "tpdo_cob"},
         {n->rpdo_cob, "rpdo_cob"},
@@ -284,6 +284,16 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
     cob_kind_[canopen::kCobSdoTx + n.id] = static_cast<std::int16_t>((kKindSdo << 8) | j);
     cob_kind_[canopen::kCobHeartbeat + n.id] = static_cast<std::int16_t>((kKindHeartbeat << 8) | j);
   }
+  if (!(config_.tpdo_gap_window_s >= 0.0 && config_.tpdo_gap_window_s <= kMaxTpdoGapWindowS)) {
+    throw ConfigError(w + "tpdo_gap_window_s",
+                      "must be in [0, " + std::to_string(kMaxTpdoGapWindowS) + "] s");
+  }
+  if (!(config_.tpdo_gap_window_s < config_.drive_consumer_timeout_s)) {
+    throw ConfigError(w + "tpdo_gap_window_s",
+                      "must be below drive_consumer_timeout_s (" +
+                          std::to_string(config_.drive_consumer_timeout_s) +
+                          " s): the master names a dead bus before the drives react on their own");
+  }
   if (!(config_.homing_max_spread_mm > 0))
     throw ConfigError(w + "homing.max_spread_mm", "must be > 0");
 
@@ -301,7 +311,7 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
   spec_.t_max = geometry_.t_max();
   spec_.max_tension_rate_n_s = config_.max_tension_rate_n_s;
   double res = 0;
-  for (const Node* n : nodes_) res = std::max(res, 1.0 / n->cpm);
+  for (const auto& n : nodes_) res = std::max(res, 1.0 / n->cpm);
   spec_.encoder_resolution_mm = res;
   spec_.read_period_ns = to_ns(config_.period_s);
   spec_.write_period_ns = spec_.read_period_ns;
@@ -310,6 +320,7 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
   spec_.deactivate_timeout_ns = to_ns(config_.deactivate_timeout_s);
   spec_.homing_timeout_ns = to_ns(config_.homing_timeout_s);
   spec_.clear_faults_timeout_ns = to_ns(config_.clear_faults_timeout_s);
+  spec_.reading_gap_ns = to_ns(config_.tpdo_gap_window_s);
   for (int j = 0; j < 8; ++j) offsets_[j] = config_.cables[j].zero_offset_counts;
   if (!config_.offsets_file.empty()) {
     persister_ = std::make_unique<Persister>(config_.offsets_file, geometry_.spec().name);
@@ -322,7 +333,6 @@ CanDevice::~CanDevice() {
     for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cia402::kCwDisableVoltage);
     bus_->flush();
   }
-  for (Node* n : nodes_) delete n;
 }
 
 canopen::cia402::State CanDevice::drive_state(int cable) const noexcept {
@@ -505,7 +515,7 @@ void CanDevice::service() noexcept {
 }
 
 bool CanDevice::all_fresh() const noexcept {
-  for (const Node* n : nodes_)
+  for (const auto& n : nodes_)
     if (!n->fresh) return false;
   return true;
 }
@@ -526,7 +536,7 @@ bool CanDevice::pump_until(const std::function<bool()>& done, double timeout_s) 
     const std::int64_t now = clock_();
     last_now_ = now;
     drain(now);
-    for (Node* n : nodes_) n->sdo.poll(*bus_, now);
+    for (const auto& n : nodes_) n->sdo.poll(*bus_, now);
     bus_->flush();
     if (done()) return true;
     if (common::monotonic_ns() > wall_end) return false;
@@ -559,14 +569,14 @@ void CanDevice::configure() {
   const std::string where = "device.can";
   const auto node_list = [&](const std::function<bool(const Node&)>& bad) {
     std::string s;
-    for (const Node* n : nodes_)
+    for (const auto& n : nodes_)
       if (bad(*n)) s += (s.empty() ? "" : ", ") + std::to_string(n->id);
     return s;
   };
   const std::string bus_name = config_.bus.empty() ? std::string(bus_->kind()) : config_.bus;
 
   // NMT: reset communication of every drive, wait for the boot-up messages.
-  for (Node* n : nodes_) {
+  for (const auto& n : nodes_) {
     n->booted = false;
     n->hb_seen = false;
     n->have_tpdo = n->have_prev = false;
@@ -659,7 +669,7 @@ void CanDevice::configure() {
     bus_->flush();
     (void)pump_until(
         [&] {
-          for (const Node* n : nodes_)
+          for (const auto& n : nodes_)
             if (n->sdo.busy()) return false;
           return true;
         },
@@ -677,7 +687,7 @@ void CanDevice::configure() {
                                hex(st.sub, 2).substr(2) + " (" + st.what + ") failed: " + why);
     }
     if (st.index == od::kDeviceName) {
-      for (Node* n : nodes_)
+      for (const auto& n : nodes_)
         n->name.assign(reinterpret_cast<const char*>(n->sdo.data()), n->sdo.size());
     }
     if (st.index == od::kRatedTorque) {
@@ -691,7 +701,7 @@ void CanDevice::configure() {
       }
     }
   }
-  for (Node* n : nodes_) n->sdo.reset();
+  for (const auto& n : nodes_) n->sdo.reset();
 
   // NMT start; wait for the heartbeats to report operational and for a first TPDO from each.
   nmt = canopen::nmt_frame(canopen::NmtCommand::kStart, 0);
@@ -709,7 +719,7 @@ void CanDevice::configure() {
                              }) +
                              " did not report NMT operational in their heartbeat");
   }
-  for (Node* n : nodes_) n->fresh = false;
+  for (const auto& n : nodes_) n->fresh = false;
   CanFrame sync = canopen::sync_frame();
   sync.stamp_ns = clock_();
   (void)bus_->send(sync);
@@ -725,10 +735,8 @@ void CanDevice::configure() {
   tracker_.reset();
   step_ = Step::kNone;
   frame_lost_now_ = false;
-  for (Node* n : nodes_) {
-    n->missed = 0;
-    n->faulted = false;
-  }
+  gap_cycles_ = 0;
+  for (const auto& n : nodes_) n->faulted = false;
   configured_ = true;
 }
 
@@ -799,7 +807,7 @@ DeviceResult CanDevice::request_activate(std::int64_t now_ns) noexcept {
   }
   step_ = Step::kActMode;
   const std::int64_t t = to_ns(config_.sdo_timeout_s);
-  for (Node* n : nodes_) {
+  for (const auto& n : nodes_) {
     n->sdo.reset();
     (void)n->sdo.download_u32(*bus_, od::kModesOfOperation, 0,
                               static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque), 1, now_ns,
@@ -814,7 +822,7 @@ DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
       r != DeviceResult::kOk) {
     return r;
   }
-  for (Node* n : nodes_) n->sdo.reset();
+  for (const auto& n : nodes_) n->sdo.reset();
   enabled_ = false;  // no command reaches the motors from now on
   powered_ = false;  // and no fault hold either
   held_mask_ = 0;
@@ -824,7 +832,7 @@ DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
   for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cw);
   bus_->flush();
   tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
-  for (Node* n : nodes_) n->tpdo_mark = n->tpdo_count;
+  for (const auto& n : nodes_) n->tpdo_mark = n->tpdo_count;
   step_ = Step::kDeactPower;
   polls_ = 0;
   return DeviceResult::kOk;
@@ -858,7 +866,7 @@ DeviceResult CanDevice::request_clear_faults(std::int64_t now_ns) noexcept {
 void CanDevice::abandon(std::int64_t now_ns) noexcept {
   (void)now_ns;
   const Transition kind = tracker_.pending().kind;
-  for (Node* n : nodes_) n->sdo.reset();
+  for (const auto& n : nodes_) n->sdo.reset();
   if (kind == Transition::kActivate) {
     enabled_ = false;
     powered_ = false;
@@ -878,7 +886,7 @@ const Pending& CanDevice::poll(std::int64_t now_ns) noexcept {
   if (!configured_) return tracker_.pending();
   last_now_ = now_ns;
   drain(now_ns);
-  for (Node* n : nodes_) n->sdo.poll(*bus_, now_ns);
+  for (const auto& n : nodes_) n->sdo.poll(*bus_, now_ns);
   if (tracker_.pending().in_progress()) {
     if (tracker_.expired(now_ns)) {
       abandon(now_ns);
@@ -899,7 +907,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
     latch(kFaultCommunication, j, c.abort_code(),
           c.error() == SdoClient::Error::kTimeout ? "SDO timeout" : "SDO failed", c.error_text(),
           now_ns);
-    for (Node* n : nodes_) n->sdo.reset();
+    for (const auto& n : nodes_) n->sdo.reset();
     step_ = Step::kNone;
     tracker_.fail(TransitionReason::kDevice, now_ns);
   };
@@ -1027,7 +1035,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
         return;
       }
       const std::int64_t t = to_ns(config_.sdo_timeout_s);
-      for (Node* n : nodes_) {
+      for (const auto& n : nodes_) {
         n->sdo.reset();
         (void)n->sdo.upload(*bus_, od::kErrorRegister, 0, now_ns, t);
       }
@@ -1047,7 +1055,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
         if (c.state() == SdoClient::State::kDone && (c.value_u32() & 0xFF) != 0) remains = true;
       }
       if (busy) return;
-      for (Node* n : nodes_) n->sdo.reset();
+      for (const auto& n : nodes_) n->sdo.reset();
       step_ = Step::kNone;
       if (remains) {
         tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
@@ -1055,7 +1063,7 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
       }
       latched_ = kFaultNone;
       fault_info_ = CanFaultInfo{};
-      for (Node* n : nodes_) {
+      for (const auto& n : nodes_) {
         n->have_prev = false;
         n->faulted = false;
       }
@@ -1070,14 +1078,10 @@ void CanDevice::advance(std::int64_t now_ns) noexcept {
 DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
   out.stamp_ns = now_ns;
   out.buttons = kButtonPresence;  // no operator buttons on the drives' bus
-  if (!configured_) {
-    out.valid = false;
-    out.faults = faults();
-    return DeviceResult::kNotConfigured;
-  }
+  if (!configured_) return rules::read_result(false, homed_, faults(), out);
   last_now_ = now_ns;
   drain(now_ns);  // late frames of the last cycle, SDO answers, EMCY, heartbeats
-  for (Node* n : nodes_) n->fresh = false;
+  for (const auto& n : nodes_) n->fresh = false;
   CanFrame sync = canopen::sync_frame();
   sync.stamp_ns = now_ns;
   (void)bus_->send(sync);
@@ -1118,18 +1122,22 @@ DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
       }
     }
   }
+  // One TPDO missing makes the reading lost (the loop holds t_min and judges the gap).
   bool lost = false;
-  for (Node* n : nodes_) {
-    if (n->fresh) {
-      n->missed = 0;
-    } else {
-      ++n->missed;
+  for (const auto& n : nodes_) {
+    if (!n->fresh) {
       ++counters_.tpdos_missed;
       n->have_prev = false;  // the jump check compares TPDOs of consecutive SYNCs only
     }
-    if (n->missed >= config_.tpdo_missing_cycles || !n->have_tpdo) lost = true;
+    if (!n->fresh || !n->have_tpdo) lost = true;
   }
   frame_lost_now_ = lost;
+  if (lost) {
+    if (gap_cycles_++ == 0) ++counters_.tpdo_gaps;
+    counters_.tpdo_gap_max_cycles = std::max(counters_.tpdo_gap_max_cycles, gap_cycles_);
+  } else {
+    gap_cycles_ = 0;
+  }
   if (step_ == Step::kHomeCollect && all_fresh()) {
     for (int j = 0; j < 8; ++j) {
       const std::int32_t p = nodes_[j]->tpdo.position;
@@ -1141,30 +1149,17 @@ DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     ++homing_n_;
   }
   out.q = lengths(offsets_);
-  out.faults = faults();
-  if ((out.faults & kFaultsInvalidatingReading) != 0) {
-    out.valid = false;
-    return DeviceResult::kFault;
-  }
-  if (!homed_) {
-    out.valid = false;
-    return DeviceResult::kNotHomed;
-  }
-  out.valid = true;
-  return out.faults != kFaultNone ? DeviceResult::kFault : DeviceResult::kOk;
+  return rules::read_result(true, homed_, faults(), out);
 }
 
 DeviceResult CanDevice::write(const MotorCommand& cmd) noexcept {
-  if (!tensions_in_bounds(cmd.tension, spec_.t_min, spec_.t_max)) {
+  const DeviceResult r = rules::write_result(cmd, spec_, configured_, enabled_, faults());
+  if (r == DeviceResult::kRejected) {
     latch(kFaultCommandRejected, -1, 0, "command rejected", "a tension non-finite or out of bounds",
           last_now_);
-    return DeviceResult::kRejected;
   }
-  if (!configured_) return DeviceResult::kNotConfigured;
-  // A drive fault removes power (enabled() false): the result names the fault. The device holds
-  // the drives it can reach at t_min itself (poll()); the caller's command is not applied.
-  if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;
-  if (!enabled_) return DeviceResult::kNotEnabled;
+  // In a blocking fault the device holds the drives it can reach at t_min itself (poll()).
+  if (r != DeviceResult::kOk) return r;
   for (int j = 0; j < 8; ++j) send_tension(j, cmd.tension[j]);
   bus_->flush();
   last_rpdo_wall_ns_ = common::monotonic_ns();
@@ -1206,12 +1201,9 @@ common::YamlSchema can_schema(Bound& b, const std::string& where) {
   s.number(
       "sync_spin_s", &c.sync_spin_s,
       sec(0, 0.5, "of that window, busy-poll this long, then block until a datagram or the end"));
-  s.integer("tpdo_missing_cycles", &c.tpdo_missing_cycles,
-            {.min = 1,
-             .max = 1000,
-             .unit = "cycles",
-             .optional = true,
-             .doc = "SYNCs without a TPDO before the reading is lost"});
+  s.number("tpdo_gap_window_s", &c.tpdo_gap_window_s,
+           sec(0, kMaxTpdoGapWindowS,
+               "TPDOs missing this long: the loop holds t_min, then fades in; longer: FAULT"));
   s.number("sdo_timeout_s", &c.sdo_timeout_s, sec(1e-3, 10, "one SDO transfer"));
   s.number("boot_timeout_s", &c.boot_timeout_s, sec(1e-3, 60, "configure: boot-up, operational"));
   s.number("master_heartbeat_s", &c.master_heartbeat_s, sec(1e-3, 10, "our heartbeat period"));
@@ -1313,8 +1305,8 @@ CanDeviceConfig parse_can_config(const YAML::Node& n, const std::string& where) 
   if (b.cables.size() == 8) {
     for (int j = 0; j < 8; ++j) b.c.cables[j] = b.cables[j];
   }
-  b.c.fault_reaction = b.reaction == "power_off" ? can::DriveReaction::kPowerOff
-                                                 : can::DriveReaction::kQuickStopHold;
+  b.c.fault_reaction = b.reaction == "power_off" ? canopen::DriveReaction::kPowerOff
+                                                 : canopen::DriveReaction::kQuickStopHold;
   if (b.pose_given) {
     b.c.calibration_pose_from_geometry = false;
     for (int i = 0; i < 7; ++i)
@@ -1333,16 +1325,6 @@ std::unique_ptr<Device> make_can_device(const std::string& address, const YAML::
     const std::string f = e.field();
     throw ConfigError(f.rfind("can.", 0) == 0 ? where + "." + f.substr(4) : f, e.reason());
   }
-}
-
-can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c) {
-  can::DriveSimConfig d;
-  for (int j = 0; j < 8; ++j) {
-    d.node_ids[j] = static_cast<std::uint8_t>(c.cables[j].node_id);
-    d.counts_per_mm[j] = c.cables[j].counts_per_mm();
-    d.count_offset[j] = static_cast<std::int64_t>(std::llround(c.cables[j].zero_offset_counts));
-  }
-  return d;
 }
 
 }  // namespace cdhd::device

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "cdhd/common/clock.hpp"
@@ -653,6 +654,7 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
   }
 
   const std::uint8_t hb_stop = hb_stopped_.load();
+  const std::uint8_t quick_stop = quick_stop_req_.exchange(0);
   const double alpha = config_.torque_time_constant_s > 0.0
                            ? 1.0 - std::exp(-dt / config_.torque_time_constant_s)
                            : 1.0;
@@ -660,6 +662,11 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
     // Injected drive faults.
     const std::uint16_t code = fault_req_[d->index].exchange(0);
     if (code != 0) enter_fault(*d, code, now_ns);
+    if ((quick_stop & (1u << d->index)) != 0 && d->state == State::kOperationEnabled) {
+      d->state = State::kQuickStopActive;  // a local quick stop: stays until a controlword
+      d->in_hold = false;
+      d->hold_until = std::numeric_limits<std::int64_t>::max();
+    }
     // A persistent cause keeps a reset drive in fault.
     // Boot-up and heartbeat producer.
     if (!silent_ && !d->booted) {
@@ -781,3 +788,17 @@ std::string DriveSimThread::refusals() const {
 }
 
 }  // namespace cdhd::device::can
+
+namespace cdhd::device {
+
+can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c) {
+  can::DriveSimConfig d;
+  for (int j = 0; j < 8; ++j) {
+    d.node_ids[j] = static_cast<std::uint8_t>(c.cables[j].node_id);
+    d.counts_per_mm[j] = c.cables[j].counts_per_mm();
+    d.count_offset[j] = static_cast<std::int64_t>(std::llround(c.cables[j].zero_offset_counts));
+  }
+  return d;
+}
+
+}  // namespace cdhd::device

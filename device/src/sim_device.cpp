@@ -7,6 +7,8 @@
 #include <numbers>
 #include <string>
 
+#include "cdhd/device/backend_rules.hpp"
+
 namespace cdhd::device {
 
 namespace {
@@ -359,11 +361,7 @@ void SimDevice::run_scripted_faults(double t) noexcept {
 DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
   out.stamp_ns = now_ns;
   out.buttons = config_.buttons;
-  if (!configured_) {
-    out.valid = false;
-    out.faults = faults();
-    return DeviceResult::kNotConfigured;
-  }
+  if (!configured_) return rules::read_result(false, homed_, faults(), out);
   if (!started_) {
     started_ = true;
     start_ns_ = now_ns;
@@ -381,28 +379,16 @@ DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     out.q[j] = step * std::round(noisy / step);
   }
   frame_lost_now_ = frames_lost_ || t < frames_lost_until_s_ || !statics_valid_;
-  out.faults = faults();
-  if ((out.faults & kFaultsInvalidatingReading) != 0) {
-    out.valid = false;
-    return DeviceResult::kFault;
-  }
-  if (!homed_) {
-    out.valid = false;
-    return DeviceResult::kNotHomed;
-  }
-  out.valid = true;
-  return out.faults != kFaultNone ? DeviceResult::kFault : DeviceResult::kOk;
+  return rules::read_result(true, homed_, faults(), out);
 }
 
 DeviceResult SimDevice::write(const MotorCommand& cmd) noexcept {
-  if (!tensions_in_bounds(cmd.tension, spec_.t_min, spec_.t_max)) {
+  const DeviceResult r = rules::write_result(cmd, spec_, configured_, enabled_, faults());
+  if (r == DeviceResult::kRejected) {
     ++rejected_;
     faults_ |= kFaultCommandRejected;
-    return DeviceResult::kRejected;
   }
-  if (!configured_) return DeviceResult::kNotConfigured;
-  if (!enabled_) return DeviceResult::kNotEnabled;
-  if ((faults() & kFaultsBlockingCommand) != 0) return DeviceResult::kFault;  // poll() holds t_min
+  if (r != DeviceResult::kOk) return r;  // in a blocking fault poll() holds t_min
   ++accepted_;
   applied_ = cmd.tension;
   rendered_ = statics_valid_ ? Vec7(a_p_.transpose() * applied_) : Vec7::Zero();

@@ -127,6 +127,10 @@ void log_event(const LoopEvent& e, const HapticLoop& loop) {
     case LoopEventKind::kLoopStalled:
       spdlog::warn("loop stalled (process frozen or starved): force sources fade in again");
       break;
+    case LoopEventKind::kReadingGap:
+      spdlog::warn("device readings lost for {}{} cycles: held t_min, force sources fade in again",
+                   e.code == 255 ? ">= " : "", e.code);
+      break;
     case LoopEventKind::kDistributionFailed:
       spdlog::warn("tension distribution failed ({}): holding pretension",
                    cdhd::device::to_string(static_cast<cdhd::device::Status>(e.code)));

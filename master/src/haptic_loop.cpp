@@ -109,6 +109,7 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
     ++counters_.device_faults;
     supervisor_.fault(Reason::kDeviceFault, now_ns);
   }
+  if (hold_reading_gap(now_ns)) return false;
   const device::EstimateStatus e = estimator_.update(encoders_);
   counters_.dpk_cold = estimator_.counters().cold_starts;
   switch (e) {
@@ -130,6 +131,39 @@ bool HapticLoop::measure(std::int64_t now_ns) noexcept {
       return false;
   }
   return false;
+}
+
+bool HapticLoop::hold_reading_gap(std::int64_t now_ns) noexcept {
+  // Only lost frames (no other bit): the device says for how long that is not yet a fault.
+  if (!encoders_.valid && encoders_.faults == device::kFaultEncoderFrameLost) {
+    if (!in_reading_gap_) {
+      in_reading_gap_ = true;
+      reading_gap_first_ns_ = now_ns;
+      reading_gap_cycles_ = 0;
+      estimator_.reset();  // no pose: the tensions are t_min (step())
+    }
+    ++reading_gap_cycles_;
+    return now_ns - reading_gap_first_ns_ < device_.spec().reading_gap_ns;  // else FAULT
+  }
+  if (in_reading_gap_) {
+    in_reading_gap_ = false;
+    if (encoders_.valid && !supervisor_.in_fault()) {
+      ++reading_gaps_;
+      fade_in_again();
+      LoopEvent e;
+      e.stamp_ns = now_ns;
+      e.kind = LoopEventKind::kReadingGap;
+      e.state = supervisor_.state();
+      e.code = static_cast<std::uint8_t>(std::min<std::uint64_t>(reading_gap_cycles_, 255));
+      events_.emit(e);
+    }
+  }
+  return false;
+}
+
+void HapticLoop::fade_in_again() noexcept {
+  arbiter_.restart();
+  estimator_.reset();  // the handle moved meanwhile: a (bounded) cold start, not a far warm one
 }
 
 void HapticLoop::publish_pose() noexcept {
@@ -289,8 +323,7 @@ msg::OperatingStateKind HapticLoop::step(std::int64_t now_ns) noexcept {
   if (stepped_ && now_ns - last_step_ns_ > stall_ns_) {
     // The process was frozen or starved: no resumption at full force.
     ++counters_.stalls;
-    arbiter_.restart();
-    estimator_.reset();  // the handle moved meanwhile: a (bounded) cold start, not a far warm one
+    fade_in_again();
     LoopEvent e;
     e.stamp_ns = now_ns;
     e.kind = LoopEventKind::kLoopStalled;

@@ -32,6 +32,7 @@
 #include "cdhd/common/stall_witness.hpp"
 #include "cdhd/common/version.hpp"
 #include "cdhd/device/can_device.hpp"
+#include "cdhd/device/can_drive_sim.hpp"
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/sim_device.hpp"
 

@@ -447,6 +447,38 @@ TEST_P(DeviceConformance, LostFramesInvalidateReadingsAndRecoverByThemselves) {
   EXPECT_EQ(dev().faults(), kFaultNone);
 }
 
+// The guard rules' order (backend_rules.hpp), where two rules meet: every backend answers the
+// same. Kills: the fault and not-enabled checks of write() swapped in one backend (they had
+// drifted: one checked fault first, the other not-enabled first).
+TEST_P(DeviceConformance, AFaultedDeviceThatIsNotEnabledSaysFault) {
+  harness_->inject_faults(kFaultDrive);
+  ASSERT_FALSE(dev().enabled());
+  ASSERT_NE(dev().faults() & kFaultDrive, 0u);
+  const Vec8 before = harness_->applied_tension();
+  EXPECT_EQ(dev().write(command(t_mid())), DeviceResult::kFault);
+  EXPECT_EQ(harness_->applied_tension(), before);
+  // A tension out of bounds is refused before the state matters.
+  MotorCommand bad = command(t_mid());
+  bad.tension[0] = std::nan("");
+  EXPECT_EQ(dev().write(bad), DeviceResult::kRejected);
+  EXPECT_EQ(harness_->applied_tension(), before);
+}
+
+// Kills: read() checking homed before the invalidating faults (an un-homed device with lost
+// frames saying "not homed" hides that the encoder path is gone).
+TEST_P(DeviceConformance, LostFramesOnAnUnhomedDeviceSayFault) {
+  build({.homing_required = true});
+  ASSERT_FALSE(dev().homed());
+  harness_->set_frames_lost(true);
+  EXPECT_EQ(tick(), DeviceResult::kFault);
+  EXPECT_FALSE(sample_.valid);
+  EXPECT_NE(sample_.faults & kFaultEncoderFrameLost, 0u);
+  harness_->set_frames_lost(false);
+  DeviceResult r = DeviceResult::kFault;
+  for (int i = 0; i < 5 && r == DeviceResult::kFault; ++i) r = tick();
+  EXPECT_EQ(r, DeviceResult::kNotHomed);
+}
+
 TEST_P(DeviceConformance, StalledTransitionsTimeOut) {
   build({.homing_required = true});
   struct Case {

@@ -1,6 +1,7 @@
 // The CAN device against the simulated drives: every fault reaches its bit with its reason
 // within bounded cycles, the drives' own reaction to a lost master heartbeat, homing with the
 // persisted offsets file, the config's errors naming the field, the registry's `can` backend.
+#include <malloc.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cstdio>
@@ -20,9 +21,8 @@ class CanFaults : public ::testing::Test {
  protected:
   void make(const std::function<void(CanDeviceConfig&)>& tweak = {}, bool configure = true,
             bool moving = false) {
-    CanSetup s{false, false, moving};
+    CanSetup s{false, false, moving, tap_};
     CanDeviceConfig c = test_config(s);
-    c.tpdo_missing_cycles = 3;
     if (tweak) tweak(c);
     s.homing_required = c.homing_required;
     rig_ = std::make_unique<CanRig>(s, c);
@@ -62,6 +62,19 @@ class CanFaults : public ::testing::Test {
     return c;
   }
 
+  /// The RPDOs (target torque, controlword) the device sent to cable j since the last clear
+  /// of the tap, in order.
+  std::vector<canopen::Rpdo1> rpdos_to(int j) {
+    std::vector<canopen::Rpdo1> out;
+    const std::uint32_t cob = canopen::kCobRpdo1 + static_cast<std::uint32_t>(j + 1);
+    for (const can::CanFrame& f : rig_->sent()) {
+      canopen::Rpdo1 r;
+      if (!f.error() && f.cob() == cob && canopen::decode_rpdo1(f, r)) out.push_back(r);
+    }
+    return out;
+  }
+
+  bool tap_ = false;  // record the frames the device sends (rig_->sent())
   std::unique_ptr<CanRig> rig_;
   std::int64_t now_ = 1'000'000'000;
   EncoderSample sample_;
@@ -80,26 +93,117 @@ TEST_F(CanFaults, ReadingsAreTheCableLengthsOfThePlant) {
   EXPECT_EQ(dev().counters().tpdos_missed, 0u);
 }
 
-TEST_F(CanFaults, AMissingTpdoLosesTheReadingOnTheThirdCycleAndRecovers) {
+TEST_F(CanFaults, AMissingTpdoLosesTheReadingAtOnceAndRecovers) {
+  // Kills: a stale reading passed on as valid while a drive is silent (the loop would render
+  // from it); the gap not counted.
   make();
   activate();
+  EXPECT_EQ(dev().spec().reading_gap_ns, 25 * kMs);  // tpdo_gap_window_s: the loop's window
   sim().set_drop_tpdo(1u << 2);
-  EXPECT_EQ(tick(), DeviceResult::kOk);  // 1st, 2nd missing: the last reading stands
-  EXPECT_EQ(tick(), DeviceResult::kOk);
-  EXPECT_EQ(tick(), DeviceResult::kFault);  // 3rd: lost
-  EXPECT_FALSE(sample_.valid);
-  EXPECT_NE(sample_.faults & kFaultEncoderFrameLost, 0u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(tick(), DeviceResult::kFault) << "missing SYNC " << i + 1;
+    EXPECT_FALSE(sample_.valid);
+    EXPECT_EQ(sample_.faults, kFaultEncoderFrameLost);  // only that: the loop holds, no FAULT
+  }
+  EXPECT_TRUE(dev().enabled());
   sim().set_drop_tpdo(0);
   EXPECT_EQ(tick(), DeviceResult::kOk);
+  EXPECT_TRUE(sample_.valid);
   EXPECT_EQ(dev().faults(), kFaultNone);
   EXPECT_EQ(dev().counters().tpdos_missed, 3u);
+  EXPECT_EQ(dev().counters().tpdo_gaps, 1u);
+  EXPECT_EQ(dev().counters().tpdo_gap_max_cycles, 3u);
+  sim().set_drop_tpdo(0xFF);  // a second, shorter gap: one more, the longest stays
+  EXPECT_EQ(tick(), DeviceResult::kFault);
+  sim().set_drop_tpdo(0);
+  EXPECT_EQ(tick(), DeviceResult::kOk);
+  EXPECT_EQ(dev().counters().tpdo_gaps, 2u);
+  EXPECT_EQ(dev().counters().tpdo_gap_max_cycles, 3u);
+}
+
+TEST_F(CanFaults, GearAndEfficiencyScaleTheTorqueOnTheWire) {
+  // Kills: the efficiency on the wrong side of tension -> torque (tension r eta / n instead of
+  // tension r / (n eta)): every cable, t_min included, under-tensioned by eta^2 on a real drive,
+  // unseen while every test used gear 1 and efficiency 1; the gear ratio left out; one cable's
+  // scaling applied to another.
+  tap_ = true;
+  const auto gear = [](int j) { return 2.0 + 0.5 * j; };
+  const auto eta = [](int j) { return 0.9 - 0.05 * j; };
+  make([&](CanDeviceConfig& c) {
+    for (int j = 0; j < 8; ++j) {
+      c.cables[j].gear_ratio = gear(j);
+      c.cables[j].efficiency = eta(j);
+    }
+  });
+  // The motor torque that makes a drum of radius r pull tension t through a gearbox of ratio n
+  // and efficiency eta: t r / (n eta) (mN m), in per mille of the drives' rated 1000 mN m.
+  const auto per_mille = [&](int j, double t) {
+    return std::lround(t * 16.0 / (gear(j) * eta(j)) * 1000.0 / 1000.0);
+  };
+  activate();  // the activation's RPDOs carry t_min
+  const double t_min = dev().spec().t_min;
+  for (int j = 0; j < 8; ++j) {
+    const std::vector<canopen::Rpdo1> r = rpdos_to(j);
+    ASSERT_FALSE(r.empty()) << "cable " << j + 1;
+    EXPECT_EQ(r.back().target_torque, per_mille(j, t_min)) << "t_min, cable " << j + 1;
+  }
+  rig_->sent().clear();
+  const double t = t_min + 0.37 * (dev().spec().t_max - t_min);
+  ASSERT_EQ(dev().write(command(t)), DeviceResult::kOk);
+  for (int j = 0; j < 8; ++j) {
+    const std::vector<canopen::Rpdo1> r = rpdos_to(j);
+    ASSERT_EQ(r.size(), 1u) << "cable " << j + 1;
+    EXPECT_EQ(r[0].target_torque, per_mille(j, t)) << "cable " << j + 1;
+    EXPECT_EQ(r[0].controlword, canopen::cia402::kCwEnableOperation);
+    // And back: the tension of the drive's torque is the commanded one, to 1 per mille.
+    const CanCableConfig& c = rig_->config().cables[j];
+    EXPECT_NEAR(c.tension_n(static_cast<double>(r[0].target_torque)), t, c.tension_n(0.5) + 1e-12)
+        << "cable " << j + 1;
+    EXPECT_NEAR(c.tension_n(c.torque_mnm(t)), t, 1e-12);
+  }
+}
+
+TEST_F(CanFaults, TheFaultHoldNeverEnablesADriveInItsOwnQuickStop) {
+  // Kills: the fault hold sending its "enable operation" to a drive that is not in operation
+  // enabled: it would take a drive out of its own quick stop and power it again.
+  tap_ = true;
+  make();
+  activate();
+  ASSERT_EQ(dev().write(command(0.5 * (dev().spec().t_min + dev().spec().t_max))),
+            DeviceResult::kOk);
+  sim().quick_stop(1u << 2);  // drive 3 stops itself (a local quick stop, no EMCY)
+  (void)tick();
+  (void)tick();
+  ASSERT_EQ(sim().status(2).state, State::kQuickStopActive);
+  ASSERT_EQ(dev().drive_state(2), State::kQuickStopActive);
+  EXPECT_EQ(dev().faults(), kFaultNone);  // not a fault: no EMCY, no Fault statusword
+  sim().inject_drive_fault(0, canopen::kEmcyOverCurrent, false);  // a blocking fault elsewhere
+  rig_->sent().clear();
+  for (int i = 0; i < 50; ++i) (void)tick();
+  ASSERT_TRUE(dev().holding()) << dev().fault_text();
+  EXPECT_EQ(dev().held_mask(), 0xFF & ~(1u << 0) & ~(1u << 2));
+  for (const canopen::Rpdo1& r : rpdos_to(2)) {
+    EXPECT_NE(r.controlword, canopen::cia402::kCwEnableOperation) << "to the stopped drive 3";
+  }
+  for (int j : {1, 3, 4, 5, 6, 7}) {  // the healthy drives get the hold
+    const std::vector<canopen::Rpdo1> r = rpdos_to(j);
+    ASSERT_GE(r.size(), 50u) << "cable " << j + 1;
+    EXPECT_EQ(r.back().controlword, canopen::cia402::kCwEnableOperation);
+  }
+  EXPECT_EQ(sim().status(2).state, State::kQuickStopActive);  // still stopped
+  EXPECT_EQ(sim().status(2).target_torque, 0);
 }
 
 TEST_F(CanFaults, DelayedTpdosStillGiveReadings) {
   make();
   activate();
   sim().set_tpdo_delay(1);  // every answer one SYNC late
+  // The first SYNC's answer comes with the next one: a one-SYNC gap (the loop holds it) ...
+  EXPECT_EQ(tick(), DeviceResult::kFault);
+  EXPECT_EQ(sample_.faults, kFaultEncoderFrameLost);
+  // ... then every SYNC brings a reading (the one of the SYNC before).
   for (int i = 0; i < 10; ++i) EXPECT_EQ(tick(), DeviceResult::kOk) << i;
+  EXPECT_EQ(dev().counters().tpdo_gaps, 1u);
   sim().set_tpdo_delay(0);
   EXPECT_EQ(tick(), DeviceResult::kOk);
 }
@@ -416,6 +520,10 @@ TEST(CanConfig, ErrorsNameTheField) {
   EXPECT_EQ(err("sync_window_s: -1"), "device.can.sync_window_s");
   EXPECT_EQ(err("fault_reaction: explode"), "device.can.fault_reaction");
   EXPECT_EQ(err("homing: {samples: 0}"), "device.can.homing.samples");
+  EXPECT_EQ(err("tpdo_gap_window_s: 0.051"), "device.can.tpdo_gap_window_s");  // above 50 ms
+  EXPECT_EQ(err("tpdo_gap_window_s: -0.001"), "device.can.tpdo_gap_window_s");
+  EXPECT_EQ(err("tpdo_gap_window_s: 0.05"), "");
+  EXPECT_EQ(err("tpdo_gap_window_s: 0"), "");
   EXPECT_NE(err("no_such_key: 1"), "");
   std::string eight;
   for (int j = 0; j < 8; ++j)
@@ -432,6 +540,48 @@ TEST(CanConfig, ErrorsNameTheField) {
   } catch (const ConfigError& e) {
     EXPECT_EQ(e.field().rfind("device.can.cables[5]", 0), 0u) << e.field();
   }
+  // The window must end before the drives' own watchdog of the master: the master names a
+  // dead bus first.
+  try {
+    (void)make_can_device("udp://127.0.0.1:1",
+                          YAML::Load("tpdo_gap_window_s: 0.04\ndrive_consumer_timeout_s: 0.04"), g);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "device.can.tpdo_gap_window_s");
+    EXPECT_NE(e.reason().find("drive_consumer_timeout_s"), std::string::npos) << e.reason();
+  }
+  // Constructed from a config struct (no YAML), the same check.
+  CanDeviceConfig c = test_config(CanSetup{});
+  c.tpdo_gap_window_s = 0.06;
+  try {
+    CanDevice d(g, c);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.field(), "can.tpdo_gap_window_s");
+  }
+}
+
+TEST(CanConfig, ARefusedConfigFreesWhatTheConstructorBuilt) {
+  // Kills: the drive nodes held by raw pointers (new Node) and leaked when a check after them
+  // throws (1,488 bytes per refused config): 100 refusals would keep ~150 kB.
+  const Geometry g = testing::load("default.yaml");
+  CanDeviceConfig c = test_config(CanSetup{});
+  c.tpdo_gap_window_s = 0.06;  // refused after the eight nodes were built
+  const auto refuse = [&] {
+    try {
+      CanDevice d(g, c);
+    } catch (const ConfigError&) {
+      return true;
+    }
+    return false;
+  };
+  ASSERT_TRUE(refuse());  // warm-up: one-time allocations of the library
+  const std::size_t before = ::mallinfo2().uordblks;
+  int refused = 0;
+  for (int i = 0; i < 100; ++i) refused += refuse() ? 1 : 0;
+  const std::size_t after = ::mallinfo2().uordblks;
+  EXPECT_EQ(refused, 100);
+  EXPECT_LT(after, before + 8 * 1024) << "in use grew by " << (after - before) << " bytes";
 }
 
 TEST(CanBackend, RegisteredAsCanAndAClearErrorWithoutDrives) {

@@ -11,6 +11,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/device/can_device.hpp"
@@ -34,6 +35,28 @@ struct CanSetup {
   bool udp = false;
   bool homing_required = false;
   bool moving = true;  // the operator's hand moves (lissajous) or rests at the centre
+  bool tap = false;    // in-process: record every frame the device sends (CanRig::sent())
+};
+
+/// The device's end of the bus, recording every frame it sends: what the drives receive.
+class TapBus final : public can::CanBus {
+ public:
+  explicit TapBus(std::unique_ptr<can::CanBus> inner) : inner_(std::move(inner)) {
+    sent_.reserve(1 << 16);
+  }
+  [[nodiscard]] const char* kind() const noexcept override { return inner_->kind(); }
+  bool send(const can::CanFrame& f) noexcept override {
+    sent_.push_back(f);
+    return inner_->send(f);
+  }
+  void flush() noexcept override { inner_->flush(); }
+  bool receive(can::CanFrame& f) noexcept override { return inner_->receive(f); }
+  void wait(std::int64_t timeout_ns) noexcept override { inner_->wait(timeout_ns); }
+  std::vector<can::CanFrame>& sent() { return sent_; }
+
+ private:
+  std::unique_ptr<can::CanBus> inner_;
+  std::vector<can::CanFrame> sent_;
 };
 
 /// The device config of the tests: exact torque scaling (drum radius 16 mm, gear 1, rated
@@ -50,7 +73,6 @@ inline CanDeviceConfig test_config(const CanSetup& s) {
     c.cables[j].max_torque_mnm = 2000.0;
   }
   c.sync_window_s = s.udp ? 0.1 : 0.0;
-  c.tpdo_missing_cycles = 1;
   c.sdo_timeout_s = 0.2;
   c.boot_timeout_s = 5.0;
   c.master_heartbeat_s = 0.01;
@@ -91,8 +113,14 @@ class CanRig {
       static_cast<can::InProcessBus*>(sim_bus_.get())->set_on_delivery([this] {
         sim_->process(0);
       });
+      std::unique_ptr<can::CanBus> end = std::move(pair.a);
+      if (s.tap) {
+        auto tap = std::make_unique<TapBus>(std::move(end));
+        tap_ = tap.get();
+        end = std::move(tap);
+      }
       device_ = std::make_unique<CanDevice>(geometry_, config_,
-                                            CanDevice::Options{std::move(pair.a), &fake_clock});
+                                            CanDevice::Options{std::move(end), &fake_clock});
     } else {
       sim_bus_ = can::open_can_bus("udp-listen://127.0.0.1:0");
       sim_ = std::make_unique<can::DriveSim>(geometry_, simcfg, *sim_bus_);
@@ -118,6 +146,8 @@ class CanRig {
   can::DriveSim& sim() { return *sim_; }
   const CanDeviceConfig& config() const { return config_; }
   bool udp() const { return setup_.udp; }
+  /// The frames the device sent so far (CanSetup::tap, in-process only).
+  std::vector<can::CanFrame>& sent() { return tap_->sent(); }
 
   /// Lets the drives act on a switched fault (in-process: at once; over UDP: their thread).
   void kick() {
@@ -157,6 +187,7 @@ class CanRig {
   std::unique_ptr<can::CanBus> sim_bus_;
   std::unique_ptr<can::DriveSim> sim_;
   std::unique_ptr<CanDevice> device_;
+  TapBus* tap_ = nullptr;  // owned by device_
   std::thread thread_;
   std::atomic<bool> stop_{false};
 };

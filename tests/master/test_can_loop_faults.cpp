@@ -36,6 +36,8 @@ constexpr double kLoopHoldS = 0.1;       // loop.fault_hold_s: FAULT holds t_min
 constexpr int kHoldCycles = 100;         // ... in 1 kHz cycles
 constexpr double kDriveHoldS = 0.2;      // the drives' own hold after a lost master heartbeat
 constexpr int kTorqueSettleCycles = 20;  // 10 time constants of the drives' torque response
+constexpr double kGapWindowS = 0.03;  // device.can.tpdo_gap_window_s: TPDOs missing longer: FAULT
+constexpr int kGapWindowCycles = 30;
 // The force the operator feels before each fault (N): the drives' torques are then not t_min.
 constexpr std::array<double, 7> kWrench{3.0, -2.0, 2.5, 0.0, 0.0, 0.0, 0.0};
 
@@ -53,7 +55,7 @@ CanDeviceConfig can_config() {
     c.cables[j].max_torque_mnm = 2000.0;
   }
   c.sync_window_s = 0.0;  // the in-process drives answer inside the SYNC's send
-  c.tpdo_missing_cycles = 3;
+  c.tpdo_gap_window_s = kGapWindowS;
   c.sdo_timeout_s = 0.05;
   c.drive_heartbeat_s = 0.05;
   c.drive_heartbeat_timeout_s = 0.25;
@@ -69,8 +71,15 @@ CanDeviceConfig can_config() {
 class CanLoopFaults : public ::testing::Test {
  protected:
   void SetUp() override {
-    g_clock.store(500'000'000);
     config_ = can_config();
+    build();
+  }
+  /// (Re)builds the drives, the device and the loop from config_.
+  void build() {
+    loop_.reset();
+    device_.reset();
+    sim_.reset();
+    g_clock.store(500'000'000);
     device::can::DriveSimConfig s = device::drive_sim_config(config_);
     s.plant.motion = device::SimMotion::kLissajous;  // the operator's hand moves a little
     s.plant.amplitude << 3, 3, 3, 0.01, 0.01, 0.01, 0.01;
@@ -223,6 +232,33 @@ class CanLoopFaults : public ::testing::Test {
     EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);  // until a clear
   }
 
+  /// Steps `cycles` cycles while every drive's TPDO is dropped (a stalled drive simulator):
+  /// each cycle the loop commands t_min and every drive applies it. Returns the cycle (1-based)
+  /// that went to FAULT, or -1.
+  int run_without_tpdos(int cycles) {
+    sim_->set_drop_tpdo(0xFF);
+    int fault_at = -1;
+    for (int i = 1; i <= cycles; ++i) {
+      step();
+      if (fault_at < 0 && loop_->state() == msg::OperatingStateKind::kFault) fault_at = i;
+      expect_t_min_commanded();
+      expect_drives_hold_t_min("TPDOs missing");
+      if (HasFailure()) break;
+    }
+    sim_->set_drop_tpdo(0);
+    return fault_at;
+  }
+  int drain_count(LoopEventKind kind, int* code = nullptr) {
+    LoopEvent e;
+    int n = 0;
+    while (loop_->events().pop(e)) {
+      if (e.kind != kind) continue;
+      ++n;
+      if (code != nullptr) *code = e.code;
+    }
+    return n;
+  }
+
   device::Geometry geometry_ = default_geometry();
   CanDeviceConfig config_;
   std::unique_ptr<device::can::InProcessBus> sim_bus_;
@@ -256,17 +292,74 @@ TEST_F(CanLoopFaults, DriveFaultWithEmcy) {
   expect_disabled_after_hold(0, healthy);
 }
 
-TEST_F(CanLoopFaults, TpdoMissingForThreeCycles) {
+// A TPDO gap within tpdo_gap_window_s (30 ms here): t_min from the first missed frame, no
+// FAULT, then the rendering fades in again as after a loop stall. Kills: the reading kept
+// valid on stale TPDOs (no t_min during the gap); the fade after the gap left out (a step from
+// t_min to the full rendering); a FAULT on a short gap (the old 3-frame rule).
+class CanLoopTpdoGap : public CanLoopFaults, public ::testing::WithParamInterface<int> {};
+
+TEST_P(CanLoopTpdoGap, HoldsTminThenFadesInWithoutAStep) {
+  const int gap_ms = GetParam();
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  const auto force = [&] { return loop_->commanded_wrench().head<3>().norm(); };
+  const double rendered = force();
+  ASSERT_GT(rendered, 3.0);  // |kWrench|, faded in
+  (void)drain_count(LoopEventKind::kReadingGap);
+  EXPECT_EQ(run_without_tpdos(gap_ms), -1) << msg::to_string(loop_->reason());
+  ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled);
+  EXPECT_EQ(force(), 0.0);  // nothing rendered during the gap
+  EXPECT_GE(device_->counters().tpdo_gap_max_cycles, static_cast<std::uint64_t>(gap_ms));
+  // Frames are back: the force fades in from zero over the sources' fade (0.2 s), no step
+  // (the tensions go from t_min to the pretension distribution first, as after any hold).
+  double largest_step = 0.0;
+  double prev = force();
+  for (int i = 0; i < 400; ++i) {
+    step();
+    ASSERT_EQ(loop_->state(), msg::OperatingStateKind::kEnabled) << msg::to_string(loop_->reason());
+    largest_step = std::max(largest_step, std::abs(force() - prev));
+    prev = force();
+  }
+  EXPECT_LT(largest_step, 0.05 * rendered) << "a force step after a " << gap_ms << " ms gap";
+  EXPECT_NEAR(force(), rendered, 0.1 * rendered) << "the force did not come back";
+  EXPECT_EQ(loop_->reading_gaps(), 1u);
+  int cycles = 0;
+  EXPECT_EQ(drain_count(LoopEventKind::kReadingGap, &cycles), 1);
+  EXPECT_EQ(cycles, gap_ms);
+}
+
+INSTANTIATE_TEST_SUITE_P(Drops, CanLoopTpdoGap, ::testing::Values(1, 5, 20),
+                         [](const ::testing::TestParamInfo<int>& p) {
+                           return std::to_string(p.param) + "ms";
+                         });
+
+TEST_F(CanLoopFaults, TpdoGapBeyondTheWindowIsAFault) {
+  // Kills: a gap never ending in FAULT, or one cycle early or late.
+  ASSERT_NO_FATAL_FAILURE(power_and_enable());
+  EXPECT_EQ(run_without_tpdos(kGapWindowCycles), -1);  // 30 missed frames: still held
+  sim_->set_drop_tpdo(0xFF);                           // a 50 ms drop
+  step();
+  EXPECT_EQ(loop_->state(), msg::OperatingStateKind::kFault);  // the 31st
+  expect_published_fault(msg::StateReason::kEncoderInvalid, device::kFaultEncoderFrameLost);
+  expect_t_min_commanded();
+  EXPECT_EQ(run_without_tpdos(50 - kGapWindowCycles - 1), 1);  // FAULT from its first cycle
+  EXPECT_EQ(loop_->reading_gaps(), 0u);                        // not a held gap
+  // Writes still reach the drives: they apply t_min while the loop holds, then power off.
+  expect_disabled_after_hold(50 - kGapWindowCycles - 1, 0xFF);
+}
+
+TEST_F(CanLoopFaults, TpdoGapWindowZeroFaultsOnTheFirstMissedFrame) {
+  // Kills: the window not taken from the device (a fixed tolerance in the loop).
+  config_.tpdo_gap_window_s = 0.0;
+  build();
   ASSERT_NO_FATAL_FAILURE(power_and_enable());
   sim_->set_drop_tpdo(1u << 5);
   const int n = cycles_to_fault(10);
-  ASSERT_GE(n, 1);
-  EXPECT_EQ(n, config_.tpdo_missing_cycles);  // not before the 3rd SYNC without it, not after
+  EXPECT_EQ(n, 1);
   expect_published_fault(msg::StateReason::kEncoderInvalid, device::kFaultEncoderFrameLost);
   expect_t_min_commanded();
-  // Writes still reach the drives: they apply t_min while the loop holds.
+  sim_->set_drop_tpdo(0);
   run(3);
-  expect_drives_hold_t_min("holding after lost TPDOs");
+  expect_drives_hold_t_min("holding after a lost TPDO");
   expect_disabled_after_hold(3, 0xFF);
 }
 

@@ -16,7 +16,8 @@
 // rated torque (0x6076, read at configure).
 //
 // Faults (device_interface.hpp bits), each with a reason (fault_info()):
-//   TPDO missing for tpdo_missing_cycles SYNCs   kFaultEncoderFrameLost (self-clearing)
+//   a TPDO missing at a SYNC                     kFaultEncoderFrameLost (self-clearing; the
+//                                                loop faults beyond tpdo_gap_window_s)
 //   EMCY, a drive in Fault                       kFaultDrive
 //   an encoder jump above encoder_jump_mm        kFaultEncoderJump
 //   an error frame reporting bus-off             kFaultBusOff
@@ -40,7 +41,6 @@
 #include <string>
 
 #include "cdhd/device/can_bus.hpp"
-#include "cdhd/device/can_drive_sim.hpp"
 #include "cdhd/device/canopen.hpp"
 #include "cdhd/device/device_interface.hpp"
 
@@ -68,6 +68,9 @@ struct CanCableConfig {
   [[nodiscard]] double tension_n(double torque_mnm) const noexcept;
 };
 
+/// The longest tpdo_gap_window_s (docs/can.md): the anchors' drive watchdogs are about 30 ms.
+inline constexpr double kMaxTpdoGapWindowS = 0.05;
+
 struct CanDeviceConfig {
   std::string bus;  // bus URI when the device URI has no address ("udp://127.0.0.1:47000")
   int master_node_id = 100;
@@ -75,14 +78,18 @@ struct CanDeviceConfig {
   double max_tension_rate_n_s = 5000.0;
   double sync_window_s = 0.0004;  // read() waits at most this long for the eight TPDOs
   double sync_spin_s = 0.0004;    // ... busy-polling this long of it, then blocking (ppoll)
-  int tpdo_missing_cycles = 3;    // SYNCs without a TPDO before the reading is lost
+  // From the first SYNC without a drive's TPDO the reading is lost (kFaultEncoderFrameLost) and
+  // the loop holds t_min; TPDOs back within this window: the rendering fades in again; a longer
+  // gap is a FAULT (DeviceSpec::reading_gap_ns). 0..kMaxTpdoGapWindowS, below
+  // drive_consumer_timeout_s (docs/can.md argues the range).
+  double tpdo_gap_window_s = 0.025;
   double sdo_timeout_s = 0.05;
   double boot_timeout_s = 2.0;  // configure: boot-up / operational answers
   double master_heartbeat_s = 0.01;
   double drive_heartbeat_s = 0.05;          // the drives' producer period (0x1017)
   double drive_heartbeat_timeout_s = 0.25;  // our consumer of theirs (0: not watched)
   double drive_consumer_timeout_s = 0.1;    // the drives' watchdog of our heartbeat (0x1016)
-  can::DriveReaction fault_reaction = can::DriveReaction::kQuickStopHold;
+  canopen::DriveReaction fault_reaction = canopen::DriveReaction::kQuickStopHold;
   double fault_hold_s = 0.5;     // the drives hold t_min this long before powering off
   double encoder_jump_mm = 5.0;  // a larger step between two readings is a drive fault (0: off)
   int fault_reset_polls = 20;    // polls a drive may take to leave Fault after a reset
@@ -113,9 +120,6 @@ std::string can_config_keys(const std::string& where = "device.can");
 std::unique_ptr<Device> make_can_device(const std::string& address, const YAML::Node& node,
                                         const Geometry& geometry,
                                         const std::string& where = "device.can");
-/// The drive simulator's config matching a device config (node ids, encoder scaling; the
-/// count offsets are the ones the config's zero offsets expect).
-can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c);
 
 /// Homing offsets file: 8 zero offsets with the geometry name and a CRC-32 (docs/can.md).
 struct HomingOffsets {
@@ -145,7 +149,9 @@ struct CanDeviceCounters {
   std::uint64_t unknown_frames = 0;  // unknown COB-ID
   std::uint64_t bad_frames = 0;      // known COB-ID, wrong DLC
   std::uint64_t heartbeats_sent = 0;
-  std::uint64_t hold_cycles = 0;  // polls that sent the fault hold (t_min) to a drive
+  std::uint64_t hold_cycles = 0;          // polls that sent the fault hold (t_min) to a drive
+  std::uint64_t tpdo_gaps = 0;            // runs of consecutive SYNCs with a TPDO missing
+  std::uint64_t tpdo_gap_max_cycles = 0;  // the longest such run
 };
 
 class CanDevice final : public Device {
@@ -239,8 +245,8 @@ class CanDevice final : public Device {
   std::unique_ptr<can::CanBus> bus_;
   std::int64_t (*clock_)() = nullptr;
   std::unique_ptr<can::CanLog> log_;
-  std::array<Node*, 8> nodes_{};
-  std::int16_t cob_kind_[2048];  // -1 unknown; else (kind << 8) | cable
+  std::array<std::unique_ptr<Node>, 8> nodes_;  // owned: a throwing constructor frees them
+  std::int16_t cob_kind_[2048];                 // -1 unknown; else (kind << 8) | cable
   bool configured_ = false;
   bool enabled_ = false;
   bool powered_ = false;  // an activation completed, no deactivation since: the hold applies
@@ -256,6 +262,7 @@ class CanDevice final : public Device {
   int polls_ = 0;
   std::uint32_t latched_ = kFaultNone;
   bool frame_lost_now_ = false;
+  std::uint64_t gap_cycles_ = 0;  // SYNCs of the present TPDO gap (0: none)
   bool bus_off_present_ = false;
   CanFaultInfo fault_info_;
   CanDeviceCounters counters_;

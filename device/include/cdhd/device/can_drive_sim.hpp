@@ -19,13 +19,13 @@
 
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/device/can_bus.hpp"
+#include "cdhd/device/can_device.hpp"
 #include "cdhd/device/canopen.hpp"
 #include "cdhd/device/sim_device.hpp"
 
 namespace cdhd::device::can {
 
-/// A drive's reaction to a lost master heartbeat (object 0x2000 sub 1).
-enum class DriveReaction : std::uint8_t { kPowerOff = 0, kQuickStopHold = 1 };
+using canopen::DriveReaction;
 
 struct DriveSimConfig {
   std::array<std::uint8_t, 8> node_ids{1, 2, 3, 4, 5, 6, 7, 8};
@@ -80,6 +80,10 @@ class DriveSim {
   /// The cause of the injected faults is gone (a fault reset then clears them).
   void clear_fault_causes() noexcept { persistent_mask_.store(0); }
   void set_heartbeat_stopped(std::uint8_t drive_mask) noexcept { hb_stopped_.store(drive_mask); }
+  /// The drives in `drive_mask` that are in operation enabled quick-stop on their own (a local
+  /// quick-stop input, no EMCY): they stay in quick stop active at zero torque until a
+  /// controlword moves them ("enable operation" would power them again).
+  void quick_stop(std::uint8_t drive_mask) noexcept { quick_stop_req_.fetch_or(drive_mask); }
   /// SDO requests on `index` (0: any) are aborted with `code` (0: off).
   void set_sdo_abort(std::uint16_t index, std::uint32_t code) noexcept;
   /// SDO requests get no answer (the master's SDO times out).
@@ -140,6 +144,7 @@ class DriveSim {
   std::array<std::atomic<std::uint16_t>, 8> fault_req_{};
   std::atomic<std::uint8_t> persistent_mask_{0};
   std::atomic<std::uint8_t> hb_stopped_{0};
+  std::atomic<std::uint8_t> quick_stop_req_{0};
   std::atomic<std::uint32_t> sdo_abort_{0};  // index << 16 | 1, with the code below
   std::atomic<std::uint32_t> sdo_abort_code_{0};
   std::atomic<bool> sdo_silent_{false};
@@ -205,3 +210,9 @@ class DriveSimThread {
 };
 
 }  // namespace cdhd::device::can
+
+namespace cdhd::device {
+/// The drive simulator's config matching a device config (node ids, encoder scaling; the
+/// count offsets are the ones the config's zero offsets expect).
+can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c);
+}  // namespace cdhd::device

@@ -48,6 +48,9 @@ inline constexpr std::uint16_t kRatedTorque = 0x6076;  // mN·m; torques are in 
 inline constexpr std::uint16_t kTorqueActual = 0x6077;
 }  // namespace od
 
+/// A drive's reaction to a lost master heartbeat (od::kFaultReaction sub 1).
+enum class DriveReaction : std::uint8_t { kPowerOff = 0, kQuickStopHold = 1 };
+
 /// A PDO mapping entry: index << 16 | sub << 8 | bits.
 [[nodiscard]] constexpr std::uint32_t map_entry(std::uint16_t index, std::uint8_t sub,
                                                 std::uint8_t bits) noexcept {

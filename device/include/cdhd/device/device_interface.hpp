@@ -262,6 +262,10 @@ struct DeviceSpec {
   std::int64_t deactivate_timeout_ns = 0;
   std::int64_t homing_timeout_ns = 0;
   std::int64_t clear_faults_timeout_ns = 0;
+  /// How long readings may be lost (kFaultEncoderFrameLost alone) before the loop goes to
+  /// FAULT; within it the loop holds t_min and fades the rendering in again when they return.
+  /// 0: the first lost reading is a FAULT.
+  std::int64_t reading_gap_ns = 0;
 
   /// The timeout of a transition (0 for kNone).
   [[nodiscard]] std::int64_t timeout_ns(Transition t) const noexcept {

@@ -89,6 +89,8 @@ class HapticLoop final : public common::CyclicTask {
   [[nodiscard]] double force_scale() const noexcept { return tensions_.scale; }
   [[nodiscard]] const LoopConfig& config() const noexcept { return config_; }
   [[nodiscard]] std::uint64_t pose_seq() const noexcept { return pose_seq_; }
+  /// Gaps of lost readings held within the device's window (DeviceSpec::reading_gap_ns).
+  [[nodiscard]] std::uint64_t reading_gaps() const noexcept { return reading_gaps_; }
 
   /// Extremes over every cycle since construction, for the run's summary (loop thread, or
   /// after the loop stopped): the range of the eight motor tensions commanded, the range of
@@ -122,6 +124,10 @@ class HapticLoop final : public common::CyclicTask {
   void track_extremes(bool distributed) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
   bool measure(std::int64_t now_ns) noexcept;  // read + estimate; false: no valid pose
+  /// True while the reading is lost within the device's window: no pose (t_min), no fault.
+  bool hold_reading_gap(std::int64_t now_ns) noexcept;
+  /// After a gap between cycles or in the readings: the sources fade in from zero again.
+  void fade_in_again() noexcept;
   void publish_pose() noexcept;
   bool compute_tensions(std::int64_t now_ns) noexcept;  // false: pretension held
   void hold_pretension() noexcept;
@@ -141,6 +147,10 @@ class HapticLoop final : public common::CyclicTask {
   std::int64_t status_every_ = 10;
   bool distribution_burst_ = false;
   std::int64_t stall_ns_ = 0;
+  bool in_reading_gap_ = false;
+  std::int64_t reading_gap_first_ns_ = 0;  // the gap's first cycle
+  std::uint64_t reading_gap_cycles_ = 0;
+  std::uint64_t reading_gaps_ = 0;
 
   device::PoseEstimator estimator_;
   device::EncoderSample encoders_{};
