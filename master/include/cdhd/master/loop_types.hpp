@@ -56,9 +56,9 @@ enum class LoopEventKind : std::uint8_t {
   kDistributionFailed,  // device::Status in `code`, first of a burst
   kDrivesOff,           // fault hold time elapsed: motor power removed
   kLoopStalled,         // a gap of more than stall_periods: sources fade in again
+  kWriterRestarted,     // source: its sequence went backwards (a restarted writer)
   kReadingGap,          // readings were lost for `code` cycles (255: more), within the
                         // device's window: t_min was held, sources fade in again
-  kWriterRestarted,     // source: its sequence went backwards (a restarted writer)
 };
 
 struct LoopEvent {
