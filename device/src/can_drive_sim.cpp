@@ -443,7 +443,15 @@ void DriveSim::process(std::int64_t now_ns) noexcept {
   bus_.flush();
   if (answered_sync_) {
     answered_sync_ = false;
-    last_answer_ns_.store(common::monotonic_ns(), std::memory_order_release);
+    const std::int64_t t = common::monotonic_ns();
+    const std::int64_t prev = last_answer_ns_.load(std::memory_order_relaxed);
+    // SYNCs queued up meanwhile: the drives, not the master, paused (frozen or starved).
+    if (syncs_in_batch_ > 1 && prev != 0 &&
+        t - prev > max_answer_gap_ns_.load(std::memory_order_relaxed)) {
+      max_answer_gap_ns_.store(t - prev, std::memory_order_relaxed);
+    }
+    syncs_in_batch_ = 0;
+    last_answer_ns_.store(t, std::memory_order_release);
   }
 }
 
@@ -584,6 +592,7 @@ void DriveSim::on_sync(std::int64_t now) noexcept {
   syncs_.fetch_add(1);
   last_sync_rx_ns_.store(now, std::memory_order_relaxed);
   answered_sync_ = true;
+  ++syncs_in_batch_;
   // The operator's hand at this SYNC and its IPK lengths (the plant's pose script; no statics:
   // the drives only measure lengths).
   if (plant_start_ns_ < 0) plant_start_ns_ = now;
@@ -721,7 +730,7 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
 std::string DriveSim::status_json() const {
   std::ostringstream o;
   o << "{\"syncs\":" << syncs() << ",\"rpdos\":" << rpdos() << ",\"bad_frames\":" << bad_frames()
-    << ",\"drives\":[";
+    << ",\"max_answer_gap_ns\":" << max_answer_gap_ns() << ",\"drives\":[";
   for (int j = 0; j < 8; ++j) {
     const DriveStatus s = status(j);
     o << (j ? "," : "") << "{\"node\":" << static_cast<int>(node_id(j)) << ",\"state\":\""

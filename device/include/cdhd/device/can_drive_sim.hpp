@@ -106,6 +106,12 @@ class DriveSim {
   /// sent its TPDOs returned (0: none yet).
   [[nodiscard]] std::int64_t last_sync_rx_ns() const noexcept { return last_sync_rx_ns_.load(); }
   [[nodiscard]] std::int64_t last_answer_ns() const noexcept { return last_answer_ns_.load(); }
+  /// The longest time between two SYNC answers with SYNCs queued up meanwhile (a frozen or
+  /// starved simulator; CLOCK_MONOTONIC ns): the TPDO gap the master saw, give or take a
+  /// period. Pauses of the master (no SYNC sent) do not count.
+  [[nodiscard]] std::int64_t max_answer_gap_ns() const noexcept {
+    return max_answer_gap_ns_.load(std::memory_order_relaxed);
+  }
   [[nodiscard]] const SimDevice& plant() const noexcept { return plant_; }
   /// The true cable length of a cable at the last SYNC (mm).
   [[nodiscard]] double true_length(int cable) const noexcept;
@@ -156,7 +162,9 @@ class DriveSim {
   std::atomic<std::uint64_t> bad_frames_{0};
   std::atomic<std::int64_t> last_sync_rx_ns_{0};
   std::atomic<std::int64_t> last_answer_ns_{0};
+  std::atomic<std::int64_t> max_answer_gap_ns_{0};
   bool answered_sync_ = false;
+  int syncs_in_batch_ = 0;  // SYNCs answered in this process()
 
  public:
   ~DriveSim();
