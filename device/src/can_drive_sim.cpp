@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "cdhd/common/clock.hpp"
@@ -442,7 +443,15 @@ void DriveSim::process(std::int64_t now_ns) noexcept {
   bus_.flush();
   if (answered_sync_) {
     answered_sync_ = false;
-    last_answer_ns_.store(common::monotonic_ns(), std::memory_order_release);
+    const std::int64_t t = common::monotonic_ns();
+    const std::int64_t prev = last_answer_ns_.load(std::memory_order_relaxed);
+    // SYNCs queued up meanwhile: the drives, not the master, paused (frozen or starved).
+    if (syncs_in_batch_ > 1 && prev != 0 &&
+        t - prev > max_answer_gap_ns_.load(std::memory_order_relaxed)) {
+      max_answer_gap_ns_.store(t - prev, std::memory_order_relaxed);
+    }
+    syncs_in_batch_ = 0;
+    last_answer_ns_.store(t, std::memory_order_release);
   }
 }
 
@@ -583,6 +592,7 @@ void DriveSim::on_sync(std::int64_t now) noexcept {
   syncs_.fetch_add(1);
   last_sync_rx_ns_.store(now, std::memory_order_relaxed);
   answered_sync_ = true;
+  ++syncs_in_batch_;
   // The operator's hand at this SYNC and its IPK lengths (the plant's pose script; no statics:
   // the drives only measure lengths).
   if (plant_start_ns_ < 0) plant_start_ns_ = now;
@@ -653,6 +663,7 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
   }
 
   const std::uint8_t hb_stop = hb_stopped_.load();
+  const std::uint8_t quick_stop = quick_stop_req_.exchange(0);
   const double alpha = config_.torque_time_constant_s > 0.0
                            ? 1.0 - std::exp(-dt / config_.torque_time_constant_s)
                            : 1.0;
@@ -660,6 +671,11 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
     // Injected drive faults.
     const std::uint16_t code = fault_req_[d->index].exchange(0);
     if (code != 0) enter_fault(*d, code, now_ns);
+    if ((quick_stop & (1u << d->index)) != 0 && d->state == State::kOperationEnabled) {
+      d->state = State::kQuickStopActive;  // a local quick stop: stays until a controlword
+      d->in_hold = false;
+      d->hold_until = std::numeric_limits<std::int64_t>::max();
+    }
     // A persistent cause keeps a reset drive in fault.
     // Boot-up and heartbeat producer.
     if (!silent_ && !d->booted) {
@@ -714,7 +730,7 @@ void DriveSim::tick(std::int64_t now_ns) noexcept {
 std::string DriveSim::status_json() const {
   std::ostringstream o;
   o << "{\"syncs\":" << syncs() << ",\"rpdos\":" << rpdos() << ",\"bad_frames\":" << bad_frames()
-    << ",\"drives\":[";
+    << ",\"max_answer_gap_ns\":" << max_answer_gap_ns() << ",\"drives\":[";
   for (int j = 0; j < 8; ++j) {
     const DriveStatus s = status(j);
     o << (j ? "," : "") << "{\"node\":" << static_cast<int>(node_id(j)) << ",\"state\":\""
@@ -781,3 +797,17 @@ std::string DriveSimThread::refusals() const {
 }
 
 }  // namespace cdhd::device::can
+
+namespace cdhd::device {
+
+can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c) {
+  can::DriveSimConfig d;
+  for (int j = 0; j < 8; ++j) {
+    d.node_ids[j] = static_cast<std::uint8_t>(c.cables[j].node_id);
+    d.counts_per_mm[j] = c.cables[j].counts_per_mm();
+    d.count_offset[j] = static_cast<std::int64_t>(std::llround(c.cables[j].zero_offset_counts));
+  }
+  return d;
+}
+
+}  // namespace cdhd::device

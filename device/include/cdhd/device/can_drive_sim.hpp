@@ -19,13 +19,13 @@
 
 #include "cdhd/common/realtime.hpp"
 #include "cdhd/device/can_bus.hpp"
+#include "cdhd/device/can_device.hpp"
 #include "cdhd/device/canopen.hpp"
 #include "cdhd/device/sim_device.hpp"
 
 namespace cdhd::device::can {
 
-/// A drive's reaction to a lost master heartbeat (object 0x2000 sub 1).
-enum class DriveReaction : std::uint8_t { kPowerOff = 0, kQuickStopHold = 1 };
+using canopen::DriveReaction;
 
 struct DriveSimConfig {
   std::array<std::uint8_t, 8> node_ids{1, 2, 3, 4, 5, 6, 7, 8};
@@ -80,6 +80,10 @@ class DriveSim {
   /// The cause of the injected faults is gone (a fault reset then clears them).
   void clear_fault_causes() noexcept { persistent_mask_.store(0); }
   void set_heartbeat_stopped(std::uint8_t drive_mask) noexcept { hb_stopped_.store(drive_mask); }
+  /// The drives in `drive_mask` that are in operation enabled quick-stop on their own (a local
+  /// quick-stop input, no EMCY): they stay in quick stop active at zero torque until a
+  /// controlword moves them ("enable operation" would power them again).
+  void quick_stop(std::uint8_t drive_mask) noexcept { quick_stop_req_.fetch_or(drive_mask); }
   /// SDO requests on `index` (0: any) are aborted with `code` (0: off).
   void set_sdo_abort(std::uint16_t index, std::uint32_t code) noexcept;
   /// SDO requests get no answer (the master's SDO times out).
@@ -102,6 +106,12 @@ class DriveSim {
   /// sent its TPDOs returned (0: none yet).
   [[nodiscard]] std::int64_t last_sync_rx_ns() const noexcept { return last_sync_rx_ns_.load(); }
   [[nodiscard]] std::int64_t last_answer_ns() const noexcept { return last_answer_ns_.load(); }
+  /// The longest time between two SYNC answers with SYNCs queued up meanwhile (a frozen or
+  /// starved simulator; CLOCK_MONOTONIC ns): the TPDO gap the master saw, give or take a
+  /// period. Pauses of the master (no SYNC sent) do not count.
+  [[nodiscard]] std::int64_t max_answer_gap_ns() const noexcept {
+    return max_answer_gap_ns_.load(std::memory_order_relaxed);
+  }
   [[nodiscard]] const SimDevice& plant() const noexcept { return plant_; }
   /// The true cable length of a cable at the last SYNC (mm).
   [[nodiscard]] double true_length(int cable) const noexcept;
@@ -140,6 +150,7 @@ class DriveSim {
   std::array<std::atomic<std::uint16_t>, 8> fault_req_{};
   std::atomic<std::uint8_t> persistent_mask_{0};
   std::atomic<std::uint8_t> hb_stopped_{0};
+  std::atomic<std::uint8_t> quick_stop_req_{0};
   std::atomic<std::uint32_t> sdo_abort_{0};  // index << 16 | 1, with the code below
   std::atomic<std::uint32_t> sdo_abort_code_{0};
   std::atomic<bool> sdo_silent_{false};
@@ -151,7 +162,9 @@ class DriveSim {
   std::atomic<std::uint64_t> bad_frames_{0};
   std::atomic<std::int64_t> last_sync_rx_ns_{0};
   std::atomic<std::int64_t> last_answer_ns_{0};
+  std::atomic<std::int64_t> max_answer_gap_ns_{0};
   bool answered_sync_ = false;
+  int syncs_in_batch_ = 0;  // SYNCs answered in this process()
 
  public:
   ~DriveSim();
@@ -205,3 +218,9 @@ class DriveSimThread {
 };
 
 }  // namespace cdhd::device::can
+
+namespace cdhd::device {
+/// The drive simulator's config matching a device config (node ids, encoder scaling; the
+/// count offsets are the ones the config's zero offsets expect).
+can::DriveSimConfig drive_sim_config(const CanDeviceConfig& c);
+}  // namespace cdhd::device
