@@ -133,6 +133,10 @@ const BudgetCheck* find(const std::vector<BudgetCheck>& checks, const std::strin
   }
   return nullptr;
 }
+// A pointer into a temporary vector dangles at the end of the full expression: keep the
+// vector (found by ASan as a heap-use-after-free).
+const BudgetCheck* find(std::vector<BudgetCheck>&& checks, const std::string& budget,
+                        const std::string& what = "") = delete;
 
 // Every budget set: the order and the values of the checks.
 RunBudgets all_set() {
@@ -202,14 +206,17 @@ TEST(RunVerdictTest, EachMissedBudgetIsNamedWithValueAndLimit) {
   f.poses_superseded = 1000;
   RunBudgets b;
   b.max_superseded_fraction = 0.05;
-  const BudgetCheck* k = find(check_budgets(b, f), "budgets.max_superseded_fraction");
+  const std::vector<BudgetCheck> superseded = check_budgets(b, f);
+  const BudgetCheck* k = find(superseded, "budgets.max_superseded_fraction");
   ASSERT_NE(k, nullptr);
   EXPECT_FALSE(k->ok);
   EXPECT_DOUBLE_EQ(k->value, 0.1);
   // A value equal to its limit is within it.
   b = all_set();
   b.max_jitter_p99_us = 300.0;
-  EXPECT_TRUE(find(check_budgets(b, nominal()), "budgets.max_jitter_p99_us")->ok);
+  const std::vector<BudgetCheck> at_limit = check_budgets(b, nominal());
+  ASSERT_NE(find(at_limit, "budgets.max_jitter_p99_us"), nullptr);
+  EXPECT_TRUE(find(at_limit, "budgets.max_jitter_p99_us")->ok);
 }
 
 TEST(RunVerdictTest, BudgetsSectionIsReadWithRanges) {
