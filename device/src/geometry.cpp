@@ -53,6 +53,19 @@ Geometry Geometry::make(const GeometrySpec& spec) {
         throw ConfigError(field, "point lies outside the frame box");
     }
   }
+  // Two cables leaving one point pull along one line where the statics needs two: the
+  // tension distribution then fails at every pose. Pulleys are never closer than this.
+  constexpr double kMinAnchorGapMm = 1.0;
+  for (int i = 0; i < 8; ++i) {
+    for (int j = i + 1; j < 8; ++j) {
+      const double gap = (s.anchors[i] - s.anchors[j]).norm();
+      if (gap < kMinAnchorGapMm)
+        throw ConfigError("anchors.Q" + std::to_string(j + 1),
+                          "coincides with anchors.Q" + std::to_string(i + 1) + " (" + fmt(gap) +
+                              " mm apart; anchors must be at least " + fmt(kMinAnchorGapMm) +
+                              " mm apart)");
+    }
+  }
   const auto& p = s.passive;
   require_positive("passive.l9", p.l9);
   require_positive("passive.l11", p.l11);

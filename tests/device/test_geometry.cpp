@@ -115,6 +115,15 @@ TEST(Geometry, BadConfigsNameTheFieldAndTheReason) {
             "rho_range_deg");
   EXPECT_EQ(error_field(replaced(t, "centre: [0, -40, -10]", "centre: [0, -400, -10]")), "centre");
   EXPECT_EQ(error_field("anchors: [1, 2"), "<string>");
+  // Two coincident anchors (every pose then fails the distribution): both named, and the
+  // distance; 1 mm apart is the least accepted.
+  EXPECT_EQ(error_field(replaced(t, "Q4: [-350, -350, -320]", "Q4: [350, -350, 320]"), &reason),
+            "anchors.Q4");
+  EXPECT_NE(reason.find("coincides with anchors.Q1 (0 mm apart"), std::string::npos) << reason;
+  EXPECT_EQ(error_field(replaced(t, "Q4: [-350, -350, -320]", "Q4: [350, -349.5, 320]"), &reason),
+            "anchors.Q4");
+  EXPECT_NE(reason.find("anchors.Q1 (0.5 mm apart"), std::string::npos) << reason;
+  EXPECT_EQ(error_field(replaced(t, "Q4: [-350, -350, -320]", "Q4: [350, -349, 320]")), "");
 }
 
 TEST(Geometry, MissingFileIsAClearError) {
