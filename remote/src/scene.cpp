@@ -462,8 +462,16 @@ void Scene::validate() const {
 
 std::shared_ptr<const TriangleMesh> load_mesh(const std::string& path, double scale,
                                               const std::string& field) {
-  if (!std::filesystem::is_regular_file(path)) {
+  std::error_code ec;
+  const auto type = std::filesystem::status(path, ec).type();
+  if (type == std::filesystem::file_type::directory) {
+    throw ConfigError(field, "mesh path '" + path + "' is a directory, not a mesh file");
+  }
+  if (type == std::filesystem::file_type::not_found) {
     throw ConfigError(field, "mesh file '" + path + "' does not exist");
+  }
+  if (type != std::filesystem::file_type::regular) {
+    throw ConfigError(field, "mesh path '" + path + "' is not a regular file");
   }
   Assimp::Importer importer;
   const aiScene* s =

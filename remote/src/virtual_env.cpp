@@ -167,6 +167,11 @@ void VirtualEnvConfig::validate() const {
     fail("fade_s", "must be in (0, 10] s");
   }
   if (!std::isfinite(max_force) || max_force <= 0.0) fail("max_force", "must be > 0 N");
+  if (realtime.cpu >= 0 && !common::cpu_allowed(realtime.cpu)) {
+    fail("realtime.cpu (--cpu)", "CPU " + std::to_string(realtime.cpu) +
+                                     " is not available to this process (CPUs available: " +
+                                     common::allowed_cpus() + "; -1: no pinning)");
+  }
 }
 
 // ---------------------------------------------------------------------------------------

@@ -1,10 +1,12 @@
 // Master YAML config: the shipped file loads; bad input names the field.
 #include <gtest/gtest.h>
+#include <sched.h>
 
 #include <cstdio>
 #include <fstream>
 #include <numbers>
 #include <string>
+#include <thread>
 
 #include "cdhd/device/sim_device.hpp"
 #include "cdhd/master/config.hpp"
@@ -172,6 +174,16 @@ TEST(MasterConfigTest, EveryNumberIsCheckedAgainstItsRangeAndUnit) {
   EXPECT_TRUE(has(e.reason, "finite")) << e.reason;
   e = error_of("realtime: {cpu: -2}");
   EXPECT_EQ(e.field, "realtime.cpu");
+  // A CPU the machine does not have is refused at config time, naming the CPUs there are
+  // (it was accepted, with a warning when the loop thread could not pin).
+  const int missing_cpu = static_cast<int>(std::thread::hardware_concurrency());
+  e = error_of("realtime: {cpu: " + std::to_string(missing_cpu) + "}");
+  EXPECT_EQ(e.field, "realtime.cpu");
+  EXPECT_TRUE(has(e.reason, "CPU " + std::to_string(missing_cpu) + " is not available"))
+      << e.reason;
+  EXPECT_TRUE(has(e.reason, "CPUs available: 0")) << e.reason;
+  EXPECT_EQ(error_of("realtime: {cpu: " + std::to_string(sched_getcpu()) + "}").field,
+            "<accepted>");
   e = error_of("realtime: {spin_us: 501}");
   EXPECT_EQ(e.reason, "must be in [0, 500] µs, not 501");
   // realtime.dds_priority: in [0, 98] and below the loop's priority when that is > 0.

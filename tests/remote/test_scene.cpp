@@ -209,6 +209,17 @@ TEST(Scene, MeshIsReadThroughAssimpRelativeToTheSceneFile) {
   EXPECT_NE(e.find("objects[0].mesh"), std::string::npos) << e;
 }
 
+// A mesh path naming a directory says so (it was reported as "does not exist", sending the
+// user to look for a missing file).
+TEST(Scene, MeshPathThatIsADirectoryIsNamedAsOne) {
+  std::filesystem::create_directories(temp_dir() / "meshes.obj");
+  const std::string e = error_field(scene_text(
+      "  - {name: c, shape: mesh, material: soft, position: [0, 0, 0], mesh: meshes.obj}\n"));
+  EXPECT_NE(e.find("objects[0].mesh"), std::string::npos) << e;
+  EXPECT_NE(e.find("is a directory"), std::string::npos) << e;
+  EXPECT_EQ(e.find("does not exist"), std::string::npos) << e;
+}
+
 // The tree's first hit equals the first hit of a brute-force search over every triangle.
 TEST(Scene, MeshTreeFindsTheSameFirstHitAsBruteForce) {
   const auto mesh = torus(0.05, 0.015, 60, 30);

@@ -3,6 +3,7 @@
 // documented finger frames, the pinch moment against squeeze, the shipped scene under the
 // default operator motion, the node's cycle without allocation and its fade on master loss.
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cdhd/common/topics.hpp>
@@ -12,6 +13,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <thread>
 
 #include "alloc_trap.hpp"
 #include "dds_test_support.hpp"
@@ -418,6 +420,39 @@ TEST_F(VirtualEnvTaskTest, ForceFadesOutOnMasterLossAndBackIn) {
   EXPECT_NEAR(previous, f_full, 1e-6 * f_full) << "the same approach, the same force";
 }
 
+// A deep press with a small max_force: the command is the rendered wrench scaled as a whole
+// (force, torque, grasp moment) down to max_force, never more. Kills dropping the max_force
+// clamp of VirtualEnvTask::cycle (the command then follows the renderer's several newtons).
+TEST_F(VirtualEnvTaskTest, DeepPenetrationIsScaledToMaxForce) {
+  config.max_force = 0.2;
+  task = std::make_unique<remote::VirtualEnvTask>(config, scene, g, *poses, *forces, *contacts,
+                                                  *status);
+  ASSERT_TRUE(pose_writer->wait_for_matched(1, 5s));
+  msg::LoopTiming timing;
+  std::int64_t now = 1'000'000'000;
+  double deepest = 0.0;
+  for (std::uint64_t i = 0; i < 120; ++i) {
+    ASSERT_TRUE(deliver(touching_pose(i)));
+    task->cycle(now += 1'000'000, timing);
+    const remote::Wrench raw = task->renderer().last().wrench;
+    const msg::ForceCommand& cmd = task->last_command();
+    const double f = std::hypot(cmd.force[0], cmd.force[1], cmd.force[2]);
+    EXPECT_LE(f, config.max_force * (1 + 1e-12))
+        << "cycle " << i << ", rendered " << raw.head<3>().norm();
+    deepest = std::max(deepest, raw.head<3>().norm());
+    if (i < 100) continue;  // faded in (fade_s 0.05 s): weight 1
+    const double scale = config.max_force / raw.head<3>().norm();
+    ASSERT_LT(scale, 1.0);
+    EXPECT_NEAR(f, config.max_force, 1e-9);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(cmd.force[static_cast<std::size_t>(k)], scale * raw[k], 1e-9) << k;
+      EXPECT_NEAR(cmd.torque[static_cast<std::size_t>(k)], scale * raw[3 + k], 1e-9) << k;
+    }
+    EXPECT_NEAR(cmd.grasp_moment, scale * raw[6], 1e-9);
+  }
+  EXPECT_GT(deepest, 5 * config.max_force) << "a deep penetration";
+}
+
 TEST(VirtualEnvConfig, InvalidValuesNameTheField) {
   auto field = [](auto mutate) {
     remote::VirtualEnvConfig c;
@@ -436,6 +471,12 @@ TEST(VirtualEnvConfig, InvalidValuesNameTheField) {
   EXPECT_NE(field([](auto& c) { c.max_force = -1; }).find("max_force"), std::string::npos);
   EXPECT_NE(field([](auto& c) { c.hold = 0ns; }).find("hold"), std::string::npos);
   EXPECT_NE(field([](auto& c) { c.name.clear(); }).find("name"), std::string::npos);
+  // --cpu: a CPU the machine does not have is refused before the loop tries to pin it.
+  const std::string cpu = field(
+      [](auto& c) { c.realtime.cpu = static_cast<int>(std::thread::hardware_concurrency()); });
+  EXPECT_NE(cpu.find("realtime.cpu (--cpu)"), std::string::npos) << cpu;
+  EXPECT_NE(cpu.find("CPUs available: 0"), std::string::npos) << cpu;
+  EXPECT_EQ(field([](auto& c) { c.realtime.cpu = sched_getcpu(); }), "<no error>");
   EXPECT_EQ(field([](auto&) {}), "<no error>");
 }
 

@@ -45,6 +45,11 @@ void bind_realtime_options(YamlSchema& r, RealtimeOptions& o) {
 }
 
 void validate_realtime_options(const RealtimeOptions& o, const std::string& section) {
+  if (o.cpu >= 0 && !cpu_allowed(o.cpu)) {
+    throw ConfigError(section + ".cpu", "CPU " + std::to_string(o.cpu) +
+                                            " is not available to this process (CPUs available: " +
+                                            allowed_cpus() + "; -1: no pinning)");
+  }
   if (o.priority > 0 && o.dds_priority >= o.priority) {
     throw ConfigError(section + ".dds_priority",
                       "must be below " + section + ".priority (" + std::to_string(o.priority) +

@@ -47,6 +47,33 @@ bool keep_off_cpu(int cpu) noexcept {
   return pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0;
 }
 
+bool cpu_allowed(int cpu) noexcept {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (cpu < 0 || cpu >= CPU_SETSIZE || sched_getaffinity(0, sizeof(set), &set) != 0) return false;
+  return CPU_ISSET(cpu, &set);
+}
+
+std::string allowed_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return "unknown";
+  std::string out;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &set)) continue;
+    int last = c;
+    while (last + 1 < CPU_SETSIZE && CPU_ISSET(last + 1, &set)) ++last;
+    if (!out.empty()) out.push_back(',');
+    out.append(std::to_string(c));
+    if (last > c) {
+      out.push_back('-');
+      out.append(std::to_string(last));
+    }
+    c = last;
+  }
+  return out;
+}
+
 RealtimeReport apply_realtime(const RealtimeOptions& o) noexcept {
   RealtimeReport r;
   if (o.lock_memory) {

@@ -16,9 +16,10 @@ std::string read_config_file(const std::string& path, const std::string& what);
 /// spin_us, isolate_cpu) to `options`, every key optional with its range.
 void bind_realtime_options(YamlSchema& section, RealtimeOptions& options);
 
-/// The relation the single-key ranges cannot state: dds_priority below priority when the
-/// loop is SCHED_FIFO (priority > 0), so that the loop thread preempts the DDS threads.
-/// ConfigError("<section>.dds_priority", why) otherwise.
+/// What the single-key ranges cannot state: cpu one this process may run on (else
+/// ConfigError("<section>.cpu", why and the CPUs available)), and dds_priority below priority
+/// when the loop is SCHED_FIFO (priority > 0), so that the loop thread preempts the DDS
+/// threads (else ConfigError("<section>.dds_priority", why)).
 void validate_realtime_options(const RealtimeOptions& options,
                                const std::string& section = "realtime");
 

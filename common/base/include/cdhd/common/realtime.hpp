@@ -42,6 +42,11 @@ int pin_to_cpu(int cpu) noexcept;
 /// every online CPU except `cpu`, so that a loop thread pinned there has it to itself.
 /// Returns false (and changes nothing) with fewer than two CPUs or when refused.
 bool keep_off_cpu(int cpu) noexcept;
+/// Whether the calling thread may run on `cpu` (its affinity: the machine's CPUs, or fewer
+/// under taskset / systemd CPUAffinity=).
+bool cpu_allowed(int cpu) noexcept;
+/// Those CPUs as a list ("0-1", "2,3"), for a config error naming what is available.
+std::string allowed_cpus();
 /// Applies `options` to the calling thread (mlockall, pinning, SCHED_FIFO, stack prefault).
 RealtimeReport apply_realtime(const RealtimeOptions& options) noexcept;
 /// One line saying what `report` achieved against `options`, for the log ("" when all granted).
