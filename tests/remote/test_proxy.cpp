@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 #include <numbers>
+#include <sstream>
 #include <string>
 
 namespace cdhd::test {
@@ -386,6 +387,76 @@ TEST(Proxy, ClosedPathsInContactDoNoPositiveWork) {
         EXPECT_LT(wf.work, -1e-4) << pr.what << ": friction dissipates";
       }
     }
+  }
+}
+
+// An obtuse valley of planes of two materials (a soft floor, a hard wall rising at 60 deg,
+// for the corner a hard side wall leaning back): the hand pushed in along many straight lines
+// from the free space above the wall, so the proxy meets the wall first and comes to rest on
+// the edge (2 constraints) or in the corner (3). The force must push out of every object the
+// hand is in: force . n >= 0 for each plane it penetrates (the normals are pairwise at
+// most 90 deg apart, so a passive split of the proxy's offset can only do that). Kills
+// dropping the clamp max(0, a_i - eps) in the edge / corner split of ProxyPoint::step: a
+// point deep in the floor but shallow in the stiffer wall gets a negative wall share, which
+// pulled the hand into the wall (f . n_wall about -6 N here).
+TEST(Proxy, EdgesAndCornersOfTwoMaterialsNeverPullTheHandIn) {
+  struct PlaneSpec {
+    Vec3 point, normal;
+    int material;
+  };
+  const double s60 = std::sin(kPi / 3), c60 = std::cos(kPi / 3);
+  const std::vector<PlaneSpec> planes{
+      {Vec3::Zero(), Vec3::UnitZ(), 0},                          // floor (soft)
+      {Vec3::Zero(), Vec3(-s60, 0.0, c60), 1},                   // wall (hard)
+      {Vec3(0, 0.004, 0), Vec3(0.0, -1.0, 0.5).normalized(), 1}  // side wall (hard)
+  };
+  for (const std::size_t n_planes : {std::size_t{2}, std::size_t{3}}) {
+    Scene s;
+    s.materials.push_back(material(500.0, 0.0, 0.0, 0.0));
+    s.materials.push_back(material(2000.0, 0.0, 0.0, 0.0));
+    for (std::size_t i = 0; i < n_planes; ++i) {
+      SceneObject o = shape(
+          ShapeKind::kPlane, planes[i].point,
+          Eigen::Quaterniond::FromTwoVectors(Vec3::UnitZ(), planes[i].normal).toRotationMatrix());
+      o.material = static_cast<std::size_t>(planes[i].material);
+      o.id = static_cast<std::uint32_t>(i + 1);
+      o.update_bounds();
+      s.objects.push_back(std::move(o));
+    }
+    int on_edge = 0, in_corner = 0;
+    double worst = 0.0;  // the least f . n over every plane the hand is in
+    std::string worst_case;
+    const Vec3 start(0.03, -0.01, 0.06);  // free: above the floor, the wall and the side wall
+    for (double x = -0.006; x <= 0.0061; x += 0.001) {
+      for (double y = -0.004; y <= 0.0101; y += 0.002) {
+        for (const double z : {-0.002, -0.006, -0.010, -0.014}) {
+          const Vec3 goal(x, y, z);
+          ProxyPoint p;
+          for (int i = 0; i <= 100; ++i) {
+            const Vec3 hand = start + (goal - start) * (i / 100.0);
+            const ProxyResult r = p.step(s, hand, Vec3::Zero());
+            if (!r.contact) continue;
+            on_edge += r.constraints == 2;
+            in_corner += r.constraints == 3;
+            for (std::size_t k = 0; k < n_planes; ++k) {
+              const Vec3& n = planes[k].normal;
+              if ((hand - planes[k].point).dot(n) >= 0.0) continue;  // not in this one
+              const double push = r.force.dot(n);
+              if (push < worst) {
+                worst = push;
+                std::ostringstream os;
+                os << "hand " << hand.transpose() << ", plane " << k << ", " << r.constraints
+                   << " constraints, force " << r.force.transpose();
+                worst_case = os.str();
+              }
+            }
+          }
+        }
+      }
+    }
+    EXPECT_GT(on_edge, 100) << n_planes << " planes";
+    if (n_planes == 3) EXPECT_GT(in_corner, 20);
+    EXPECT_GE(worst, -1e-6) << n_planes << " planes: pulls in at " << worst_case;
   }
 }
 
