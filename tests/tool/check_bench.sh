@@ -6,6 +6,7 @@
 # nothing; bad options are refused naming the option. Load-independent: no latency bound.
 #
 #   check_bench.sh PATH_TO_CDHD_BENCH
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 bench=$1
 tmp=$(mktemp -d)

@@ -5,6 +5,7 @@
 # the master's heartbeat); a second SIGUSR1 switches it off and no line is added any more; a third
 # switches it on again.
 # Usage: check_can_bus_log_switch.sh CDHD_DRIVE_SIM CDHD_MASTER CONFIG
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 sim=$1 master=$2 cfg=$3
 work=$(mktemp -d)

@@ -6,6 +6,7 @@
 # time, then off), read from the simulator's JSON summary. Bounds: the configured times plus a
 # slack for this loaded machine (the simulator's own loop may be late; it never runs early).
 # Usage: check_can_master_loss.sh CDHD_DRIVE_SIM CDHD_MASTER CONFIG
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 sim=$1 master=$2 cfg=$3
 work=$(mktemp -d)

@@ -8,6 +8,7 @@
 #   check_dds_freeze.sh BUILD_DIR SOURCE_DIR [PROFILE...]
 #
 # Environment: CDHD_FREEZE_CYCLES (10), CDHD_FREEZE_S (1.5), CDHD_FREEZE_DOMAIN (base, 60).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

@@ -20,6 +20,7 @@
 # CDHD_REJOIN_DOMAIN (57), CDHD_REJOIN_REQUIRE (1; 0: only say whether the master picked the
 # source up again, exit 1 if not: for counting trials of an older build), CDHD_REJOIN_KEEP
 # (keep the logs), CDHD_REJOIN_GDB (a failure attaches gdb to the echo: WORK/echo.gdb).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

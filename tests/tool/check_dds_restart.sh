@@ -13,6 +13,7 @@
 #
 # Environment: CDHD_RESTARTS (3), CDHD_RESTART_BOUND_S (0.5), CDHD_RESTART_TOTAL_BOUND_S
 # (1.0), CDHD_RESTART_DOMAIN (70).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 shift

@@ -4,6 +4,7 @@
 # (idl/, common/, device/, master/, remote/, tests/, deploy/, docs/, examples/, cmake/) must
 # exist. Paths with placeholders (<dev>, *, {...}) and build-tree paths are skipped.
 # Usage: check_doc_links.sh SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cd "$1"
 roots='idl|common|device|master|remote|tests|deploy|docs|examples|cmake'

@@ -3,6 +3,7 @@
 # start: `--duration nan` used to run forever).
 #
 #   check_echo_cli.sh PATH_TO_CDHD_ECHO
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 echo_bin=$1
 status=0

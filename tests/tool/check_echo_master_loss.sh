@@ -7,6 +7,7 @@
 #   check_echo_master_loss.sh BUILD_DIR [PROFILE]   (default: cdhd.participant.loopback)
 #
 # Environment: CDHD_LOSS_BOUND_S (0.5), CDHD_LOSS_DOMAIN (75).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 profile=${2:-cdhd.participant.loopback}

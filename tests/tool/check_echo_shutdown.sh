@@ -9,6 +9,7 @@
 #   check_echo_shutdown.sh BUILD_DIR [PROFILE]
 #
 # Environment: CDHD_SHUTDOWN_RUNS (9), CDHD_SHUTDOWN_DOMAIN (76).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 profile=${2:-cdhd.participant.loopback.udp}

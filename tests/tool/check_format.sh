@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every C++ source and header follows the checked-in .clang-format.
 # Usage: check_format.sh SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cd "$1"
 command -v clang-format >/dev/null || { echo "clang-format not installed"; exit 1; }

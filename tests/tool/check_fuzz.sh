@@ -10,6 +10,7 @@
 #
 # Environment: CDHD_FUZZ_JOBS (2) build jobs; CDHD_FUZZ_RSS_MB (2048) per-input memory limit;
 # CDHD_FUZZ_RUN_ONLY=1: use FUZZ_BUILD_DIR as built (the ctest runs after cdhd_fuzz_build).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 SRC=$(cd "$1" && pwd)
 FB=$2

@@ -5,6 +5,7 @@
 # (examples/, installed under share/doc/cdhd/examples) against the install tree alone, and
 # the examples run against an installed cdhd-master on loopback DDS (docs/sdk.md).
 # Usage: check_install.sh BUILD_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 build=$(realpath "$1")
 # A prefix of this build directory's own, the same on every run: the examples' compile lines

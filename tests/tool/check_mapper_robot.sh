@@ -5,6 +5,7 @@
 # applies it), exit 0 on SIGTERM / SIGINT and write their summary JSON.
 #
 #   check_mapper_robot.sh BUILD_DIR SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 build=$1
 src=$2

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # cdhd-master refuses non-finite and out-of-range numbers, naming the option, before it runs.
 # Usage: check_master_cli.sh CDHD_MASTER
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -uo pipefail
 master=$1
 for args in "--duration nan" "--duration inf" "--duration -1" "--wait-timeout nan" \

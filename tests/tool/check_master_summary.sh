@@ -8,6 +8,7 @@
 #    matched within 3 s, with the device name and domain in the hint;
 #  - wrong units: cdhd-echo --anchor in mm, cdhd model --pose / --lengths in metres.
 # Usage: check_master_summary.sh BUILD_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -uo pipefail
 BUILD=$1
 master=$BUILD/master/cdhd-master

@@ -2,6 +2,7 @@
 # `cdhd model` end to end: valid JSON with the fields users rely on, DPK from the printed
 # lengths recovers the pose, malformed, non-finite or absurd input exits non-zero with a message
 # naming the option, and no result with a non-finite number in it is "ok".
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cdhd="$1"
 py=/usr/bin/python3

@@ -16,6 +16,7 @@
 # Environment: CDHD_MONITOR_DOMAIN (79), CDHD_MONITOR_TIMEOUT_S (per wait, 40; the page's
 # first load waits twice that: Chromium compiling three.js on a loaded 2-core VM is slow).
 # Exits 77 (skipped) when chromium is not installed.
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$(cd "$1" && pwd)
 ART=${2:-$BUILD/test_artefacts/monitor}

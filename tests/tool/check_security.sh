@@ -22,6 +22,7 @@
 #
 # Environment: CDHD_SECURITY_DOMAIN (90), CDHD_SECURITY_DURATION_S (5: the plain run; the
 # secure one lasts until the console is done).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

@@ -14,6 +14,7 @@
 # zero force-step budget exits 1 naming them, and a bad system file exits 2 naming the field.
 #
 #   check_system.sh BUILD_DIR SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

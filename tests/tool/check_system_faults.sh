@@ -22,6 +22,7 @@
 #
 #   check_system_faults.sh BUILD_DIR SOURCE_DIR [kill|freeze|all]
 # (tests/tool/loop_system_faults.sh runs one plan N times and counts the failures.)
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

@@ -11,6 +11,7 @@
 #    (the drop is deterministic) and, like every node's inputs, at most 3 N % + 5 %.
 #
 #   check_system_loss.sh BUILD_DIR SOURCE_DIR [--long]
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

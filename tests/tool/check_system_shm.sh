@@ -11,6 +11,7 @@
 #    not count them as zombies: the test removes its own.
 #
 #   check_system_shm.sh BUILD_DIR SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2

@@ -4,6 +4,7 @@
 # the loop needs and a clean-stop / restart policy; each has an example EnvironmentFile.
 #
 #   check_systemd_units.sh SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 SRC=$1
 UNITS="$SRC/deploy/systemd"

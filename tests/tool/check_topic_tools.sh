@@ -4,6 +4,7 @@
 # this run's own (docs/tools.md). Every wait is a generous bound; nothing asserts a rate.
 #
 #   check_topic_tools.sh BUILD_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 . "$(dirname "$0")/dds_session_lib.sh"

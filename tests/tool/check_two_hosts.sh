@@ -14,6 +14,7 @@
 #   check_two_hosts.sh BUILD_DIR SOURCE_DIR [VARIANT...]
 #
 # Environment: CDHD_TWO_HOSTS_DURATION_S (6) master run per variant after the first pose.
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2
@@ -32,7 +33,9 @@ NA=cdhdA$$ NB=cdhdB$$ VA=cdA$$ VB=cdB$$
 A=10.77.0.1 B=10.77.0.2
 WORK=$(mktemp -d)
 PIDS=()
+GROUPS_=()  # process groups (the discovery server: a wrapper and the server it runs)
 cleanup() {
+  for g in "${GROUPS_[@]}"; do kill -KILL -- "-$g" 2>/dev/null; done
   for p in "${PIDS[@]}"; do kill -KILL "$p" 2>/dev/null; done
   wait 2>/dev/null
   ip netns del "$NA" 2>/dev/null
@@ -78,6 +81,14 @@ stop_pid() {  # stop_pid PID TIMEOUT_S: SIGTERM, then SIGKILL after the timeout
   kill -TERM "$1" 2>/dev/null
   for i in $(seq 1 $(($2 * 10))); do kill -0 "$1" 2>/dev/null || break; sleep 0.1; done
   kill -KILL "$1" 2>/dev/null
+  wait "$1" 2>/dev/null
+}
+
+stop_group() {  # stop_group PID TIMEOUT_S: the process group PID leads, as stop_pid
+  local i
+  kill -TERM -- "-$1" 2>/dev/null
+  for i in $(seq 1 $(($2 * 10))); do kill -0 -- "-$1" 2>/dev/null || break; sleep 0.1; done
+  kill -KILL -- "-$1" 2>/dev/null
   wait "$1" 2>/dev/null
 }
 
@@ -132,12 +143,14 @@ for variant in "$@"; do
     multicast) run_variant multicast cdhd.participant.lan ;;
     server)
       command -v fastdds >/dev/null || { echo "SKIP server: fastdds (fastdds-tools) not found"; continue; }
-      ip netns exec "$NA" fastdds discovery -i 0 -l "$A" -p 11811 >"$WORK/server.log" 2>&1 &
+      # `fastdds discovery` (Python) runs fast-discovery-server as its child and does not
+      # pass SIGTERM on: both in a process group of their own (setsid), stopped as a group.
+      ip netns exec "$NA" setsid fastdds discovery -i 0 -l "$A" -p 11811 >"$WORK/server.log" 2>&1 &
       server_pid=$!
-      PIDS+=("$server_pid")
+      GROUPS_+=("$server_pid")
       sleep 1  # (its output is buffered: nothing to wait for)
       run_variant server cdhd.participant.lan.client
-      stop_pid "$server_pid" 5
+      stop_group "$server_pid" 5
       ;;
     secure)
       "$SRC/deploy/security/make_security.sh" "$WORK/sec" --nodes master,echo \

@@ -3,6 +3,7 @@
 # centre outside the workspace warns and exits 2 (volume, boundaries, report, in one wording),
 # every number is finite and every numeric key carries its unit, and the comparison criterion
 # paper-active-only is only used when asked for.
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cdhd="$1"
 py=/usr/bin/python3

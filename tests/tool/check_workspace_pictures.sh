@@ -4,6 +4,7 @@
 # covers pixels; none when the centre is outside), the frame-point labels do not overlap, and the
 # design name, the volumes and the open front are on the figures. Skipped (77) without
 # matplotlib for /usr/bin/python3 (deploy/setup.sh installs python3-matplotlib).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cdhd="$1"
 py=/usr/bin/python3
