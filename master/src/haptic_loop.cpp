@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/config_error.hpp"
@@ -158,8 +159,16 @@ void HapticLoop::publish_pose() noexcept {
 
 void HapticLoop::hold_pretension() noexcept {
   command_.tension.setConstant(geometry_.t_min());
-  tensions_.t.setZero();
   tensions_.t.head<8>() = command_.tension;
+  // The passive cables carry what the motor cables at t_min give at this pose (the platform's
+  // internal equilibrium, t_p = -A22^-1 A21 t_a); without a solved pose (the estimator's cold
+  // start after a stall, a DPK that did not converge) they are not known: NaN in the status,
+  // never 0 N, which reads as ten slack cables.
+  if (estimator_.valid() && estimator_.statics_valid()) {
+    tensions_.t.tail<10>().noalias() = -estimator_.statics().ns.x * command_.tension;
+  } else {
+    tensions_.t.tail<10>().setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
   tensions_.scale = 0.0;
   tensions_.lambda = 0.0;
   tensions_.residual = 0.0;

@@ -151,18 +151,27 @@ void MonitorState::add_status(const msg::DeviceStatus& status, std::int64_t rx_n
     ++foreign_["status"];
     return;
   }
-  if (!all_finite(status.tensions) || !all_finite(status.wrench) ||
-      status.source_count > msg::kMaxForceSources) {
+  // The passive tensions t9..t18 are NaN while the master holds pretension without a solved
+  // pose (not computed); the motor cables' are always set.
+  const auto active_end = status.tensions.begin() + msg::kActiveCables;
+  if (!std::all_of(status.tensions.begin(), active_end,
+                   [](double t) { return std::isfinite(t); }) ||
+      !all_finite(status.wrench) || status.source_count > msg::kMaxForceSources) {
     reject("status");
     return;
   }
   status_ = status;
   status_rx_ns_ = rx_ns;
   ++status_samples_;
-  tension_window_.add(status.tensions);
-  const auto [lo, hi] = std::minmax_element(status.tensions.begin(), status.tensions.end());
-  tension_min_window_.add(*lo);
-  tension_max_window_.add(*hi);
+  tension_window_.add(status.tensions);  // (a NaN is counted as such per cable)
+  double lo = status.tensions[0], hi = lo;
+  for (const double t : status.tensions) {
+    if (!std::isfinite(t)) continue;
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  tension_min_window_.add(lo);
+  tension_max_window_.add(hi);
   for (std::uint32_t i = 0; i < status.source_count; ++i) {
     const msg::SourceState& s = status.sources[i];
     SourceTrack* t = source_track(s.source_id);

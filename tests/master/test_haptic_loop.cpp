@@ -410,6 +410,56 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
   enable();
 }
 
+// What <dev>/status says of the passive cables while the loop holds pretension: with a
+// solved pose, the tensions the motor cables at t_min give there (the platform's internal
+// rows of A^T t vanish: checked against the model's own statics at that pose, not the
+// loop's); without one (the estimator's cold start after a stall), NaN: not computed. Never
+// 0 N, which read as ten slack cables (t9..t18 were zeroed in every hold).
+TEST_F(HapticLoopTest, StatusDuringAPretensionHoldNeverShowsSlackPassiveCables) {
+  LoopConfig cfg;
+  cfg.status_rate_hz = cfg.rate_hz;  // a status every cycle
+  build({}, cfg);
+  enable();
+  run(100);
+  msg::DeviceStatus st;
+  auto check = [&](const char* when) {
+    if (!io->status.read(st)) {
+      ADD_FAILURE() << when << ": no status";
+      return false;
+    }
+    for (int j = 0; j < 8; ++j) EXPECT_DOUBLE_EQ(st.tensions[j], geometry.t_min()) << when;
+    device::Vec18 t;
+    for (int j = 0; j < 18; ++j) t[j] = st.tensions[j];
+    if (std::isnan(t[8])) {
+      EXPECT_TRUE(t.tail<10>().array().isNaN().all()) << when << ": all passive not computed";
+      EXPECT_FALSE(loop->pose_valid()) << when << ": a pose, yet not computed";
+      return false;
+    }
+    EXPECT_TRUE(loop->pose_valid()) << when;
+    device::StaticsData d;
+    EXPECT_EQ(device::statics(geometry, loop->pose(), cfg.estimator.wrench, d),
+              device::Status::kOk);
+    const Eigen::Matrix<double, 17, 1> r = d.at * t;
+    EXPECT_LT(r.tail<10>().cwiseAbs().maxCoeff(), 1e-6)
+        << when << ": passive tensions " << t.tail<10>().transpose()
+        << " are not what the motor cables at t_min give";
+    return true;
+  };
+  // A device fault: the fault hold, the pose still solved.
+  device->inject_faults(device::kFaultDrive);
+  ASSERT_EQ(step(), msg::OperatingStateKind::kFault);
+  EXPECT_TRUE(check("fault hold"));
+  // A loop stall in the fault hold: the estimator starts cold; every status on the way back
+  // is either not computed or right.
+  now += 2000 * kPeriodNs;
+  bool computed = false;
+  for (int i = 0; i < 20 && !computed; ++i) {
+    (void)step();
+    computed = check("after the stall");
+  }
+  EXPECT_TRUE(computed) << "the pose came back";
+}
+
 TEST_F(HapticLoopTest, LostEncoderFramesFault) {
   build();
   enable();

@@ -207,6 +207,17 @@ TEST(MonitorState, ForeignAndNonFiniteSamplesAreCountedAndIgnored) {
   EXPECT_EQ(j["monitor"]["rejected"]["measured_cp"], 1);
   EXPECT_EQ(j["monitor"]["rejected"]["servo_cf"], 1);
   EXPECT_EQ(j["monitor"]["rejected"]["status"], 1);
+  // Passive tensions not computed (NaN: a pretension hold without a solved pose) are no
+  // reason to drop the status: shown as null, left out of the extremes.
+  st.tensions.fill(std::numeric_limits<double>::quiet_NaN());
+  for (std::size_t i = 0; i < msg::kActiveCables; ++i) st.tensions[i] = 0.5 + 0.1 * i;
+  s.add_status(st, kStart);
+  const json k = round_trip(s.frame(kStart));
+  ASSERT_TRUE(k["status"]["seen"].get<bool>());
+  EXPECT_EQ(k["monitor"]["rejected"]["status"], 1);
+  EXPECT_DOUBLE_EQ(k["status"]["tensions"][0].get<double>(), 0.5);
+  EXPECT_TRUE(k["status"]["tensions"][8].is_null());
+  EXPECT_TRUE(k["status"]["tensions"][17].is_null());
 }
 
 msg::DeviceStatus status_with(double t_scale, double rtt_us, double weight) {
