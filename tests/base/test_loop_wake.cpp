@@ -8,14 +8,17 @@
 // bursts of five), ticks come back when the calls stop, nothing runs outside
 // activate..deactivate or without a LoopThread, and the call allocates nothing.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cdhd/common/clock.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/loop_wake.hpp>
 #include <chrono>
+#include <fstream>
 #include <functional>
 #include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -247,6 +250,82 @@ TEST(LoopRunHere, TicksComeBackWhenTheCallsStop) {
   loop.join();
   EXPECT_GE(loop.stats().here, 1u);
   EXPECT_FALSE(task.here_on_loop_thread.load());
+}
+
+// Parks a cycle run here (until `release`) and records what the loop thread does meanwhile.
+class ParkingTask final : public common::CyclicTask {
+ public:
+  void activate(std::int64_t) noexcept override {
+    loop_tid.store(static_cast<long>(::gettid()), std::memory_order_relaxed);
+  }
+  void cycle(std::int64_t, const common::msg::LoopTiming&) noexcept override {
+    if (deactivated.load()) cycle_after_deactivate.store(true);
+    inside.store(true);
+    if (cycle_runs_here()) {
+      parked.store(true);
+      while (!release.load()) std::this_thread::yield();
+    }
+    inside.store(false);
+  }
+  void deactivate(std::int64_t) noexcept override {
+    if (inside.load()) deactivated_during_cycle.store(true);
+    deactivated.store(true);
+  }
+  common::LoopWake* wake() noexcept override { return &stop_wake; }
+
+  common::LoopWake stop_wake;
+  std::atomic<long> loop_tid{0};
+  std::atomic<bool> inside{false}, parked{false}, release{false}, deactivated{false};
+  std::atomic<bool> deactivated_during_cycle{false}, cycle_after_deactivate{false};
+};
+
+// How often thread `tid` of this process has blocked (slept or waited) so far.
+long voluntary_switches(long tid) {
+  std::ifstream in("/proc/self/task/" + std::to_string(tid) + "/status");
+  std::string key;
+  long value = -1;
+  while (in >> key) {
+    if (key == "voluntary_ctxt_switches:") {
+      in >> value;
+      break;
+    }
+  }
+  return value;
+}
+
+// A caller inside a cycle it runs here when the loop is asked to stop: the loop's final
+// hand-off waits for that cycle to end (deactivate after it, never during it) and a call
+// after the hand-off runs nothing. Ordered by flags the threads set, and by the loop thread's
+// own progress (it has blocked 20 times since the stop: it waits, it is not merely slow), no
+// sleeps. Kills dropping the shutdown's wait for cycles run here (the gate taken once more
+// and the callers count: either alone still waits, and the gate alone keeps a late caller
+// out, see RunsAtOnceOnTheCallerAndOnlyWhileTheLoopRuns).
+TEST(LoopRunHere, ShutdownWaitsForACycleRunningHere) {
+  ParkingTask task;
+  common::LoopThread loop(task, 0.05, plain());  // period 20 s: no tick comes
+  loop.start();
+  std::atomic<bool> ran{false};
+  std::thread caller([&] { ran.store(task.run_cycle_here()); });
+  while (!task.parked.load()) std::this_thread::yield();
+  const long tid = task.loop_tid.load();
+  loop.request_stop();
+  const long blocked = voluntary_switches(tid);
+  ASSERT_GE(blocked, 0);
+  while (!task.deactivated.load() && voluntary_switches(tid) < blocked + 20) {
+    std::this_thread::yield();
+  }
+  EXPECT_FALSE(task.deactivated.load()) << "the loop deactivated the task during a cycle";
+  EXPECT_FALSE(loop.finished());
+  task.release.store(true);
+  caller.join();
+  loop.join();
+  EXPECT_TRUE(ran.load());
+  EXPECT_TRUE(task.deactivated.load());
+  EXPECT_FALSE(task.deactivated_during_cycle.load());
+  EXPECT_FALSE(task.run_cycle_here()) << "after the hand-off";
+  EXPECT_FALSE(task.cycle_after_deactivate.load());
+  EXPECT_EQ(loop.stats().here, 1u);
+  EXPECT_EQ(loop.stats().cycles, 1u);
 }
 
 }  // namespace
