@@ -84,9 +84,10 @@ stop_pid() {  # stop_pid PID TIMEOUT_S: SIGTERM, then SIGKILL after the timeout
   wait "$1" 2>/dev/null
 }
 
-stop_group() {  # stop_group PID TIMEOUT_S: the process group PID leads, as stop_pid
+stop_group() {  # stop_group PID TIMEOUT_S: the process group PID leads; SIGINT (the server
+  # then removes its shared-memory segments, as on Ctrl-C), SIGKILL after the timeout
   local i
-  kill -TERM -- "-$1" 2>/dev/null
+  kill -INT -- "-$1" 2>/dev/null
   for i in $(seq 1 $(($2 * 10))); do kill -0 -- "-$1" 2>/dev/null || break; sleep 0.1; done
   kill -KILL -- "-$1" 2>/dev/null
   wait "$1" 2>/dev/null
