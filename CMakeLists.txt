@@ -22,6 +22,12 @@ endif()
 if(CDHD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+  # Every target links the interposed sized delete that keeps Fast DDS's own
+  # new-delete-type-mismatch out of the reports (tests/sanitizer/vendor_sized_delete.cpp);
+  # the suppressions of the other vendor reports are set on every test (tests/CMakeLists.txt,
+  # deploy/test_sanitize.sh).
+  add_library(cdhd_sanitizer_vendor STATIC tests/sanitizer/vendor_sized_delete.cpp)
+  link_libraries($<BUILD_INTERFACE:cdhd_sanitizer_vendor>)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

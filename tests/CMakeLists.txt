@@ -6,6 +6,25 @@ include(GoogleTest)
 add_library(cdhd_alloc_trap STATIC support/alloc_trap.cpp)
 target_include_directories(cdhd_alloc_trap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
+# Sanitizer build (CDHD_SANITIZE): every test, and every process a test starts, runs with the
+# suppressions of tests/sanitizer (vendor defects only, each named there), stops at the first
+# report of any of the three sanitizers (exit status 1), and writes its reports to
+# <build>/sanitizer-reports/ as well, where deploy/test_sanitize.sh finds the reports of
+# processes whose exit status a script test does not look at.
+set(CDHD_SANITIZER_ENV)
+if(CDHD_SANITIZE)
+  set(supp ${CMAKE_CURRENT_SOURCE_DIR}/sanitizer)
+  set(reports ${CMAKE_BINARY_DIR}/sanitizer-reports)
+  file(MAKE_DIRECTORY ${reports})
+  set(CDHD_SANITIZER_ENV
+      "ASAN_OPTIONS=suppressions=${supp}/asan.supp:detect_leaks=1:log_path=${reports}/asan:log_exe_name=1"
+      "LSAN_OPTIONS=suppressions=${supp}/lsan.supp"
+      "UBSAN_OPTIONS=suppressions=${supp}/ubsan.supp:print_stacktrace=1:halt_on_error=1:log_path=${reports}/ubsan:log_exe_name=1")
+  # The discovered GoogleTest cases get it after their discovery (a list cannot pass through
+  # gtest_discover_tests' PROPERTIES): a file CTest includes after the suites' own.
+  set(CDHD_SANITIZER_ENV_FILE ${CMAKE_CURRENT_BINARY_DIR}/sanitizer_env.cmake)
+endif()
+
 # One GoogleTest binary per module: tests/<module>/*.cpp (base, dds, device, master, remote).
 function(cdhd_add_test_suite name)
   cmake_parse_arguments(ARG "" "" "DEPS;PROPERTIES" ${ARGN})
@@ -20,6 +39,9 @@ function(cdhd_add_test_suite name)
   gtest_discover_tests(cdhd_${name}_tests DISCOVERY_TIMEOUT 60
                        WORKING_DIRECTORY ${CMAKE_BINARY_DIR} PROPERTIES TIMEOUT 300
                        ${ARG_PROPERTIES})
+  if(CDHD_SANITIZE)
+    set_property(GLOBAL APPEND PROPERTY CDHD_GTEST_LISTS cdhd_${name}_tests_TESTS)
+  endif()
 endfunction()
 
 cdhd_add_test_suite(base DEPS cdhd_base)
@@ -203,4 +225,18 @@ else()
                            LABELS fuzz ENVIRONMENT CDHD_FUZZ_RUN_ONLY=1)
     endforeach()
   endif()
+endif()
+
+# The sanitizer environment on every test (above): the script tests here, the GoogleTest
+# cases from the file CTest includes after their discovery.
+if(CDHD_SANITIZE)
+  get_property(script_tests DIRECTORY PROPERTY TESTS)
+  set_property(TEST ${script_tests} APPEND PROPERTY ENVIRONMENT ${CDHD_SANITIZER_ENV})
+  get_property(gtest_lists GLOBAL PROPERTY CDHD_GTEST_LISTS)
+  set(env_file "")
+  foreach(list ${gtest_lists})
+    string(APPEND env_file "if(DEFINED ${list})\n  set_tests_properties(\${${list}} PROPERTIES ENVIRONMENT \"${CDHD_SANITIZER_ENV}\")\nendif()\n")
+  endforeach()
+  file(WRITE ${CDHD_SANITIZER_ENV_FILE} "${env_file}")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CDHD_SANITIZER_ENV_FILE})
 endif()

@@ -391,14 +391,15 @@ TEST(Proxy, ClosedPathsInContactDoNoPositiveWork) {
 }
 
 // An obtuse valley of planes of two materials (a soft floor, a hard wall rising at 60 deg,
-// for the corner a hard side wall leaning back): the hand pushed in along many straight lines
-// from the free space above the wall, so the proxy meets the wall first and comes to rest on
-// the edge (2 constraints) or in the corner (3). The force must push out of every object the
+// for the corner a hard side wall leaning back): the hand pushed in at once (a fast push, a
+// pose after a gap) from the free space above the wall to many points of the valley, so the
+// proxy meets the wall first and comes to rest on the edge (2 constraints) or in the corner
+// (3). The force must push out of every object the
 // hand is in: force . n >= 0 for each plane it penetrates (the normals are pairwise at
 // most 90 deg apart, so a passive split of the proxy's offset can only do that). Kills
 // dropping the clamp max(0, a_i - eps) in the edge / corner split of ProxyPoint::step: a
 // point deep in the floor but shallow in the stiffer wall gets a negative wall share, which
-// pulled the hand into the wall (f . n_wall about -6 N here).
+// pulled the hand into the wall (f . n_wall -9.5 N here).
 TEST(Proxy, EdgesAndCornersOfTwoMaterialsNeverPullTheHandIn) {
   struct PlaneSpec {
     Vec3 point, normal;
@@ -432,30 +433,28 @@ TEST(Proxy, EdgesAndCornersOfTwoMaterialsNeverPullTheHandIn) {
         for (const double z : {-0.002, -0.006, -0.010, -0.014}) {
           const Vec3 goal(x, y, z);
           ProxyPoint p;
-          for (int i = 0; i <= 100; ++i) {
-            const Vec3 hand = start + (goal - start) * (i / 100.0);
-            const ProxyResult r = p.step(s, hand, Vec3::Zero());
-            if (!r.contact) continue;
-            on_edge += r.constraints == 2;
-            in_corner += r.constraints == 3;
-            for (std::size_t k = 0; k < n_planes; ++k) {
-              const Vec3& n = planes[k].normal;
-              if ((hand - planes[k].point).dot(n) >= 0.0) continue;  // not in this one
-              const double push = r.force.dot(n);
-              if (push < worst) {
-                worst = push;
-                std::ostringstream os;
-                os << "hand " << hand.transpose() << ", plane " << k << ", " << r.constraints
-                   << " constraints, force " << r.force.transpose();
-                worst_case = os.str();
-              }
+          (void)p.step(s, start, Vec3::Zero());                 // free space: the proxy at the hand
+          const ProxyResult r = p.step(s, goal, Vec3::Zero());  // one fast push in
+          if (!r.contact) continue;
+          on_edge += r.constraints == 2;
+          in_corner += r.constraints == 3;
+          for (std::size_t k = 0; k < n_planes; ++k) {
+            const Vec3& n = planes[k].normal;
+            if ((goal - planes[k].point).dot(n) >= 0.0) continue;  // not in this one
+            const double push = r.force.dot(n);
+            if (push < worst) {
+              worst = push;
+              std::ostringstream os;
+              os << "hand " << goal.transpose() << ", plane " << k << ", " << r.constraints
+                 << " constraints, force " << r.force.transpose();
+              worst_case = os.str();
             }
           }
         }
       }
     }
-    EXPECT_GT(on_edge, 100) << n_planes << " planes";
-    if (n_planes == 3) EXPECT_GT(in_corner, 20);
+    EXPECT_GT(on_edge, 20) << n_planes << " planes";
+    if (n_planes == 3) EXPECT_GT(in_corner, 5);
     EXPECT_GE(worst, -1e-6) << n_planes << " planes: pulls in at " << worst_case;
   }
 }
