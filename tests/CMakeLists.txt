@@ -8,9 +8,9 @@ target_include_directories(cdhd_alloc_trap PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/su
 
 # Sanitizer build (CDHD_SANITIZE): every test, and every process a test starts, runs with the
 # suppressions of tests/sanitizer (vendor defects only, each named there), stops at the first
-# report of any of the three sanitizers (exit status 1), and writes its reports to
-# <build>/sanitizer-reports/ as well, where deploy/test_sanitize.sh finds the reports of
-# processes whose exit status a script test does not look at.
+# report of any of the three sanitizers (exit status 1) and writes the report to a file of
+# <build>/sanitizer-reports/ (not stderr: a script test's children write to logs nobody
+# reads), which deploy/test_sanitize.sh prints and counts as a failure.
 set(CDHD_SANITIZER_ENV)
 if(CDHD_SANITIZE)
   set(supp ${CMAKE_CURRENT_SOURCE_DIR}/sanitizer)

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The sanitizer run: configures and builds the stack with AddressSanitizer and
+# UndefinedBehaviorSanitizer (CDHD_SANITIZE, RelWithDebInfo, ccache) into ./build-asan and
+# runs its whole ctest with the vendor suppressions of tests/sanitizer. Fails if a test fails
+# or if any process of any test wrote a sanitizer report (build-asan/sanitizer-reports/,
+# printed). Arguments go to ctest (e.g. -R master). Environment: CDHD_JOBS build jobs
+# (nproc).
+#
+# Excluded here (label no_sanitize, named with the reason in tests/CMakeLists.txt): tests
+# that assert real-time behaviour ASan's slowdown cannot give.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+launcher=()
+if command -v ccache >/dev/null 2>&1; then
+  export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
+  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
+fi
+cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCDHD_SANITIZE=ON "${launcher[@]}"
+cmake --build build-asan -j"${CDHD_JOBS:-$(nproc)}"
+reports=build-asan/sanitizer-reports
+rm -rf "$reports" && mkdir -p "$reports"
+status=0
+ctest --test-dir build-asan -j1 --timeout 900 --output-on-failure -LE no_sanitize "$@" || status=$?
+if compgen -G "$reports/*" >/dev/null; then
+  echo "sanitizer reports ($(ls "$reports" | wc -l) files):"
+  for f in "$reports"/*; do
+    echo "--- $f"
+    head -n 60 "$f"
+  done
+  status=1
+else
+  echo "no sanitizer report"
+fi
+exit $status
