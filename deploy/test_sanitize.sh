@@ -5,9 +5,6 @@
 # or if any process of any test wrote a sanitizer report (build-asan/sanitizer-reports/,
 # printed). Arguments go to ctest (e.g. -R master). Environment: CDHD_JOBS build jobs
 # (nproc).
-#
-# Excluded here (label no_sanitize, named with the reason in tests/CMakeLists.txt): tests
-# that assert real-time behaviour ASan's slowdown cannot give.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 launcher=()
@@ -20,7 +17,7 @@ cmake --build build-asan -j"${CDHD_JOBS:-$(nproc)}"
 reports=build-asan/sanitizer-reports
 rm -rf "$reports" && mkdir -p "$reports"
 status=0
-ctest --test-dir build-asan -j1 --timeout 900 --output-on-failure -LE no_sanitize "$@" || status=$?
+ctest --test-dir build-asan -j1 --timeout 900 --output-on-failure "$@" || status=$?
 if compgen -G "$reports/*" >/dev/null; then
   echo "sanitizer reports ($(ls "$reports" | wc -l) files):"
   for f in "$reports"/*; do
