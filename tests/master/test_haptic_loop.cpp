@@ -413,8 +413,9 @@ TEST_F(HapticLoopTest, DeviceFaultHoldsPretensionThenPowersOff) {
 // What <dev>/status says of the passive cables while the loop holds pretension: with a
 // solved pose, the tensions the motor cables at t_min give there (the platform's internal
 // rows of A^T t vanish: checked against the model's own statics at that pose, not the
-// loop's); without one (the estimator's cold start after a stall), NaN: not computed. Never
-// 0 N, which read as ten slack cables (t9..t18 were zeroed in every hold).
+// loop's); without one (the estimator's cold start after a stall, lengths no pose explains),
+// NaN: not computed. Never 0 N, which read as ten slack cables (t9..t18 were zeroed in every
+// hold).
 TEST_F(HapticLoopTest, StatusDuringAPretensionHoldNeverShowsSlackPassiveCables) {
   LoopConfig cfg;
   cfg.status_rate_hz = cfg.rate_hz;  // a status every cycle
@@ -458,6 +459,17 @@ TEST_F(HapticLoopTest, StatusDuringAPretensionHoldNeverShowsSlackPassiveCables) 
     computed = check("after the stall");
   }
   EXPECT_TRUE(computed) << "the pose came back";
+  // Lengths no pose explains (the estimator never solves): not computed, from the start.
+  loop.reset();
+  build({}, cfg, false);
+  device::Vec8 offset = device::Vec8::Zero();
+  offset[0] = 40.0;
+  offset[7] = -40.0;
+  device->set_length_offset(offset);
+  for (int i = 0; i < 5; ++i) {
+    (void)step();
+    EXPECT_FALSE(check("lengths no pose explains"));
+  }
 }
 
 TEST_F(HapticLoopTest, LostEncoderFramesFault) {
