@@ -413,8 +413,12 @@ TEST(Proxy, EdgesAndCornersOfTwoMaterialsNeverPullTheHandIn) {
   };
   for (const std::size_t n_planes : {std::size_t{2}, std::size_t{3}}) {
     Scene s;
-    s.materials.push_back(material(500.0, 0.0, 0.0, 0.0));
-    s.materials.push_back(material(2000.0, 0.0, 0.0, 0.0));
+    for (const double k : {500.0, 2000.0}) {  // frictionless, undamped
+      Material m;
+      m.stiffness = k;
+      m.damping = m.static_friction = m.dynamic_friction = 0.0;
+      s.materials.push_back(m);
+    }
     for (std::size_t i = 0; i < n_planes; ++i) {
       SceneObject o = shape(
           ShapeKind::kPlane, planes[i].point,
@@ -454,7 +458,9 @@ TEST(Proxy, EdgesAndCornersOfTwoMaterialsNeverPullTheHandIn) {
       }
     }
     EXPECT_GT(on_edge, 20) << n_planes << " planes";
-    if (n_planes == 3) EXPECT_GT(in_corner, 5);
+    if (n_planes == 3) {
+      EXPECT_GT(in_corner, 5);
+    }
     EXPECT_GE(worst, -1e-6) << n_planes << " planes: pulls in at " << worst_case;
   }
 }

@@ -37,6 +37,8 @@ SizedDelete runtime_sized_delete() noexcept {
 
 }  // namespace
 
+// Only the sized form is replaced: the unsized one stays the sanitizer's.
+#pragma GCC diagnostic ignored "-Wsized-deallocation"
 void operator delete(void* p, std::size_t size) noexcept {
   const SizedDelete sized = runtime_sized_delete();
   if (sized == nullptr || called_from_fastdds(__builtin_return_address(0))) {
