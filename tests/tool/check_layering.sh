@@ -3,6 +3,7 @@
 # base) links no Fast DDS, the master does; and in the sources, no production header includes a
 # simulator (sim_device.hpp, can_drive_sim.hpp: only each other and .cpp files may).
 # Usage: check_layering.sh CDHD CDHD_MASTER
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cdhd=$1 master=$2
 links() { readelf -d "$1" | grep -E 'NEEDED' | grep -Eq "lib$2"; }
