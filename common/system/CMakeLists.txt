@@ -1,0 +1,16 @@
+# cdhd_system: the whole-system launcher as a library (docs/system.md): the system and plan
+# YAML (spec), the node processes (supervision), the fault plan (faults), the status topics
+# (monitor), the per-second line (status_line) and the report (report); launcher.cpp ties
+# them together. Depends on the base and the DDS layer only: it starts the nodes as
+# processes and links none of them.
+cdhd_add_module(cdhd_system DEPS cdhd_dds nlohmann_json::nlohmann_json yaml-cpp)
+
+# cdhd-launch: the whole system from deploy/system/system.yaml. Built into build/master, the
+# path every script and document uses (as cdhd-topic is built beside the `cdhd` tool).
+add_executable(cdhd-launch apps/cdhd_launch.cpp)
+target_link_libraries(cdhd-launch PRIVATE cdhd_system CLI11::CLI11 nlohmann_json::nlohmann_json
+                                          yaml-cpp cdhd_dds)
+set_target_properties(cdhd-launch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/master)
+install(TARGETS cdhd-launch RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/system DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
+install(FILES ${CDHD_SOURCE_DIR}/docs/system.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
