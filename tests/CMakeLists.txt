@@ -39,6 +39,8 @@ if(TARGET cdhd_remote_tests)
   # The virtual environment's CLI tests start the executable.
   add_dependencies(cdhd_remote_tests cdhd-virtual-env)
 endif()
+# The whole-system launcher's library (common/system): spec, supervision, fault plan, report.
+cdhd_add_test_suite(system DEPS cdhd_system)
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.
