@@ -41,6 +41,9 @@ if(TARGET cdhd_remote_tests)
 endif()
 # The whole-system launcher's library (common/system): spec, supervision, fault plan, report.
 cdhd_add_test_suite(system DEPS cdhd_system)
+if(TARGET cdhd_system_tests)
+  add_dependencies(cdhd_system_tests cdhd-launch)  # the command-line tests run it
+endif()
 cdhd_add_test_suite(master DEPS cdhd_master cdhd_remote nlohmann_json::nlohmann_json)
 if(TARGET cdhd_master_tests)
   # The multi-process tests spawn these executables from CDHD_BINARY_DIR.
