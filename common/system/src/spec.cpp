@@ -234,10 +234,9 @@ void check_fault(const SystemSpec& s, const FaultSpec& f) {
     if (f.for_s < 0) throw ConfigError(at + ".for_s", "action: process needs its window (for_s)");
     return;
   }
-  if (!f.command.empty() || f.for_s >= 0 || !f.name.empty()) {
-    throw ConfigError(at + (f.command.empty() ? (f.name.empty() ? ".for_s" : ".name") : ".command"),
-                      "only for action: process");
-  }
+  if (!f.command.empty()) throw ConfigError(at + ".command", "only for action: process");
+  if (f.for_s >= 0) throw ConfigError(at + ".for_s", "only for action: process");
+  if (!f.name.empty()) throw ConfigError(at + ".name", "only for action: process");
   if (f.node.empty()) throw ConfigError(at + ".node", "action: " + f.action + " needs a node");
   const auto it = std::find_if(s.nodes.begin(), s.nodes.end(),
                                [&](const NodeSpec& n) { return n.name == f.node; });
