@@ -24,8 +24,8 @@ startup_timeout_s: 30   # until the master's first status
 # Planned faults (docs/system.md, "Faults"): action term (SIGTERM) or kill (SIGKILL), the
 # node started again down_s later (restart: false leaves it down), or stop (SIGSTOP, SIGCONT
 # down_s later; the master too), or process (a command of the plan's own run from at_s for
-# for_s, then SIGTERM; docs/system.md). Here a source that stops and comes back: SIGTERM at 15 s (in
-# contact: the second press), started again 1 s later. The node's streams (every stream for
+# for_s, then SIGTERM). Here a source that stops and comes back: SIGTERM at 15 s (in contact:
+# the second press), started again 1 s later. The node's streams (every stream for
 # the master or a node without a source) are not charged from the fault until grace_s after
 # the system is back at full weight. deploy/system/faults_*.yaml are further plans
 # (cdhd-launch --plan FILE); the older key `restart: {node, at_s, down_s, grace_s}` is one
