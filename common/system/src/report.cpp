@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <fstream>
 #include <set>
-#include <sstream>
 
 #include "cdhd/common/topics.hpp"
 
@@ -71,13 +70,6 @@ void Checks::add(std::string name, bool ok, std::string detail) {
 
 void Checks::not_run(std::string name, std::string detail) {
   list_.push_back({std::move(name), Check::Status::kNotRun, std::move(detail)});
-}
-
-const Check* Checks::find(const std::string& name_prefix) const {
-  for (const Check& c : list_) {
-    if (c.name.rfind(name_prefix, 0) == 0) return &c;
-  }
-  return nullptr;
 }
 
 bool Checks::all_ok() const {

@@ -47,7 +47,6 @@ class Checks {
   /// A check whose window lies outside the run: listed, neither passed nor failed.
   void not_run(std::string name, std::string detail);
   [[nodiscard]] const std::vector<Check>& list() const { return list_; }
-  [[nodiscard]] const Check* find(const std::string& name_prefix) const;
   /// No check failed (checks not run do not count).
   [[nodiscard]] bool all_ok() const;
   /// [{"check", "ok", "status": "ok" | "failed" | "not run", "detail"}]; "ok" is false only
