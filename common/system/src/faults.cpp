@@ -17,10 +17,6 @@ namespace {
 
 constexpr std::uint32_t kLostFlags = msg::kNodeMasterLost | msg::kNodePeerLost;
 
-std::chrono::milliseconds ms(double s) {
-  return std::chrono::milliseconds(std::llround(s * 1e3));
-}
-
 }  // namespace
 
 FaultPlan::FaultPlan(const std::vector<FaultSpec>& faults,
@@ -33,8 +29,8 @@ FaultPlan::FaultPlan(const std::vector<FaultSpec>& faults,
       std::vector<std::string> argv = split(expand(f.command, vars, f.field() + ".command"));
       if (argv.empty()) throw common::ConfigError(f.field() + ".command", "empty after ${...}");
       argv.front() = find_executable(argv.front(), f.field() + ".command");
-      r.process = std::make_unique<ProcessRun>(f.name, std::move(argv),
-                                               log_dir + "/" + f.name + ".log", ms(f.kill_after_s));
+      r.process = std::make_unique<ProcessRun>(
+          f.name, std::move(argv), log_dir + "/" + f.name + ".log", to_ms(f.kill_after_s));
       runs_.push_back(std::move(r));
       continue;
     }
@@ -131,7 +127,7 @@ void FaultPlan::step_process(FaultRun& r, Clock::time_point now, double session_
     return;
   }
   if (r.phase != Phase::kDown) return;
-  if (now >= r.start + ms(r.spec.for_s)) r.process->request_stop();
+  if (now >= r.start + to_ms(r.spec.for_s)) r.process->request_stop();
   r.process->poll();
   if (!r.process->running()) {
     r.resume = Clock::now();
@@ -149,7 +145,7 @@ void FaultPlan::step(Clock::time_point now, Clock::time_point t0, Monitor& mon,
       step_process(r, now, session_s);
     } else if (r.phase == Phase::kPending && session_s >= r.spec.at_s) {
       begin_node_fault(r, mon, stop_timeout);
-    } else if (r.phase == Phase::kDown && now >= r.start + ms(r.spec.down_s)) {
+    } else if (r.phase == Phase::kDown && now >= r.start + to_ms(r.spec.down_s)) {
       if (r.spec.action == "stop") {
         r.node->child.signal(SIGCONT);
       } else if (r.spec.restart) {
@@ -167,7 +163,7 @@ void FaultPlan::step(Clock::time_point now, Clock::time_point t0, Monitor& mon,
       spdlog::info("cdhd-launch: {} {}: the system is back {:.2f} s after the resume",
                    r.spec.action, r.node->spec.name,
                    std::chrono::duration<double>(now - r.resume).count());
-    } else if (r.phase == Phase::kBack && now >= r.back + ms(r.spec.grace_s)) {
+    } else if (r.phase == Phase::kBack && now >= r.back + to_ms(r.spec.grace_s)) {
       r.phase = Phase::kDone;
     }
   }

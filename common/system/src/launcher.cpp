@@ -31,10 +31,6 @@ using common::ConfigError;
 
 namespace {
 
-std::chrono::milliseconds ms(double s) {
-  return std::chrono::milliseconds(std::llround(s * 1e3));
-}
-
 /// The placeholders of the nodes' args and the processes' commands.
 std::map<std::string, std::string> placeholders(const SystemSpec& sys,
                                                 const std::string& system_path,
@@ -163,7 +159,7 @@ bool Session::start_processes() {
     master_->start();
   } catch (const std::exception& e) {
     std::cerr << "cdhd-launch: " << e.what() << "\n";
-    for (auto& n : nodes_) n->stop(ms(sys_.stop_timeout_s));
+    for (auto& n : nodes_) n->stop(to_ms(sys_.stop_timeout_s));
     return false;
   }
   spawned_ = t0_ = Clock::now();
@@ -181,12 +177,12 @@ bool Session::wait_first_status(Clock::time_point now) {
   }
   if (started_) {
     next_line_ = t0_ + std::chrono::seconds(1);
-    end_ = t0_ + ms(sys_.duration_s);
+    end_ = t0_ + to_ms(sys_.duration_s);
     spdlog::info(
         "cdhd-launch: {}/status received {:.2f} s after the master's start: the session runs "
         "{} s from here",
         sys_.device, std::chrono::duration<double>(t0_ - spawned_).count(), sys_.duration_s);
-  } else if (now - spawned_ > ms(sys_.startup_timeout_s)) {
+  } else if (now - spawned_ > to_ms(sys_.startup_timeout_s)) {
     failures_.push_back("no " + sys_.device + "/status within " + fmt_s(sys_.startup_timeout_s) +
                         " s of the master's start");
     spdlog::error("cdhd-launch: {}", failures_.back());
@@ -225,7 +221,7 @@ void Session::loop() {
     }
     if (!master_->child.running()) break;
     if (!started_) continue;
-    plan_->step(now, t0_, mon_, ms(sys_.stop_timeout_s), failures_);
+    plan_->step(now, t0_, mon_, to_ms(sys_.stop_timeout_s), failures_);
     if (now < next_line_) continue;
     next_line_ += std::chrono::seconds(1);
     std::lock_guard<std::mutex> lock(mon_.m);
@@ -248,8 +244,9 @@ void Session::stop_processes() {
     }
   }
   plan_->finish();
-  master_->stop(ms(sys_.stop_timeout_s));
-  for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it) (*it)->stop(ms(sys_.stop_timeout_s));
+  master_->stop(to_ms(sys_.stop_timeout_s));
+  for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it)
+    (*it)->stop(to_ms(sys_.stop_timeout_s));
   readers_.reset();
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   witness_->stop();

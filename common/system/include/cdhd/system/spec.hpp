@@ -4,6 +4,8 @@
 // budgets, read through the table-driven YAML binding (an error names the field and the
 // reason, common::ConfigError). Configure time only.
 
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -115,5 +117,10 @@ void check_faults_end(const SystemSpec& spec);
 
 /// Seconds as "%g" (20, 2.5, 0.05).
 std::string fmt_s(double v);
+
+/// Seconds of the files as a duration (rounded to the millisecond).
+inline std::chrono::milliseconds to_ms(double s) {
+  return std::chrono::milliseconds(std::llround(s * 1e3));
+}
 
 }  // namespace cdhd::system
