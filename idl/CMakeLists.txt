@@ -26,9 +26,22 @@ add_custom_command(
   COMMENT "fastddsgen: generating C++ for ${CDHD_IDL_FILES}"
   VERBATIM)
 
+# The member names of every IDL struct in order (idl_fields.py), against which the DDS layer
+# static_asserts the field lists of common/base's msg_fields.hpp.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(CDHD_IDL_FIELDS_HEADER ${CDHD_IDL_GEN_DIR}/idl_fields.hpp)
+add_custom_command(
+  OUTPUT ${CDHD_IDL_FIELDS_HEADER}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CDHD_IDL_GEN_DIR}
+  COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/idl_fields.py ${CDHD_IDL_FIELDS_HEADER}
+          ${idl_sources}
+  DEPENDS ${idl_sources} ${CMAKE_CURRENT_SOURCE_DIR}/idl_fields.py
+  COMMENT "idl_fields.py: member names of the IDL structs"
+  VERBATIM)
+
 set(idl_cxx ${idl_outputs})
 list(FILTER idl_cxx INCLUDE REGEX "\\.cxx$")
-add_library(cdhd_idl ${idl_outputs})
+add_library(cdhd_idl ${idl_outputs} ${CDHD_IDL_FIELDS_HEADER})
 # Generated code is not ours to fix: compile it without warnings instead of loosening the
 # project flags, and expose its headers as system headers.
 set_source_files_properties(${idl_cxx} PROPERTIES COMPILE_OPTIONS "-w")

@@ -1,5 +1,5 @@
 // cdhd-monitor page: reads the server-sent-event stream /api/events (docs/monitor.md, "Stream
-// format"), draws the device in 3D (three.js), plots the last 10 s (chart.js) and shows the
+// format": each message with the keys `cdhd topic echo` prints, units in the keys), draws the device in 3D (three.js), plots the last 10 s (chart.js) and shows the
 // operating state, the sources and the nodes. Its own state is mirrored in the data
 // attributes of #monitor-status (read by tests/tool/check_monitor_browser.sh).
 'use strict';
@@ -217,11 +217,11 @@
       const c = m.userData;
       placeCylinder(m, pointOf(c.from, C), pointOf(c.to, C));
       if (!c.active && !showPassive) m.visible = false;
-      if (st && st.tensions) {
-        m.material.color.copy(tensionColour(st.tensions[i], g.t_min, g.t_max));
+      if (st && st.tensions_n) {
+        m.material.color.copy(tensionColour(st.tensions_n[i], g.t_min, g.t_max));
         // a cable that touched a bound within the frame's window stands out
-        const lo = st.tensions_min ? st.tensions_min[i] : st.tensions[i];
-        const hi = st.tensions_max ? st.tensions_max[i] : st.tensions[i];
+        const lo = st.tensions_min_n ? st.tensions_min_n[i] : st.tensions_n[i];
+        const hi = st.tensions_max_n ? st.tensions_max_n[i] : st.tensions_n[i];
         const span = g.t_max - g.t_min;
         const atBound = lo <= g.t_min + 0.005 * span || hi >= g.t_max - 0.005 * span;
         m.material.emissive.setHex(atBound ? 0x553300 : 0x000000);
@@ -235,22 +235,22 @@
     });
     view.nodes[0].position.copy(C[4]);
     view.nodes[1].position.copy(C[5]);
-    const centre = mm(f.pose.position);
+    const centre = mm(f.pose.position_m);
     if (st && st.wrench) {
       const w = st.wrench;
-      setArrow(view.force, centre, new THREE.Vector3(w[0], w[1], w[2]).multiplyScalar(FORCE_MM_PER_N));
-      setArrow(view.moment, centre, new THREE.Vector3(w[3], w[4], w[5]).multiplyScalar(MOMENT_MM_PER_NM));
+      setArrow(view.force, centre, new THREE.Vector3(...w.force_n).multiplyScalar(FORCE_MM_PER_N));
+      setArrow(view.moment, centre, new THREE.Vector3(...w.moment_nm).multiplyScalar(MOMENT_MM_PER_NM));
     }
     // per-source commanded forces (servo_cf), thin arrows in the source colours
     (f.forces || []).forEach((s, i) => {
-      let a = view.sourceArrows[s.id];
+      let a = view.sourceArrows[s.source_id];
       if (!a) {
         a = new THREE.ArrowHelper(new THREE.Vector3(1, 0, 0), new THREE.Vector3(), 1,
                                   new THREE.Color(SOURCE_COLOURS[i % SOURCE_COLOURS.length]), 10, 5);
-        view.sourceArrows[s.id] = a;
+        view.sourceArrows[s.source_id] = a;
         view.device.add(a);
       }
-      setArrow(a, centre, new THREE.Vector3(...s.force).multiplyScalar(FORCE_MM_PER_N));
+      setArrow(a, centre, new THREE.Vector3(...s.force_n).multiplyScalar(FORCE_MM_PER_N));
       if (!s.fresh) a.visible = false;
     });
     // contacts: points with normals
@@ -259,7 +259,7 @@
     for (const env of f.contacts || []) {
       if (!env.fresh) continue;
       for (const c of env.contacts) {
-        const p = mm(c.point);
+        const p = mm(c.point_m);
         const dot = new THREE.Mesh(new THREE.SphereBufferGeometry(5, 8, 6),
                                    new THREE.MeshBasicMaterial({color: 0xff5252}));
         dot.position.copy(p);
@@ -414,42 +414,42 @@
     if (p.seen && p.samples > 0) {
       const c = ['#ef5350', '#66bb6a', '#42a5f5'];
       ['x', 'y', 'z'].forEach((n, i) => pushPoint(charts['ch-pose'], n, n, c[i], t,
-          p.position[i] * 1000, p.min.position[i] * 1000, p.max.position[i] * 1000, {band: true}));
-      pushPoint(charts['ch-pose'], 'rho', 'ρ', '#ffca28', t, p.rho * 180 / Math.PI,
-                p.min.rho * 180 / Math.PI, p.max.rho * 180 / Math.PI, {band: true, axis: 'y2'});
+          p.position_m[i] * 1000, p.min.position_m[i] * 1000, p.max.position_m[i] * 1000, {band: true}));
+      pushPoint(charts['ch-pose'], 'rho', 'ρ', '#ffca28', t, p.grasp_rad * 180 / Math.PI,
+                p.min.grasp_rad * 180 / Math.PI, p.max.grasp_rad * 180 / Math.PI, {band: true, axis: 'y2'});
     }
     (f.forces || []).forEach((s, i) => {
       const col = SOURCE_COLOURS[i % SOURCE_COLOURS.length];
-      const n = s.force_norm;
-      if (n.n > 0) pushPoint(charts['ch-force'], 'f' + s.id, `source ${s.id} |F|`, col, t, n.last, n.min, n.max, {band: true});
-      else pushPoint(charts['ch-force'], 'f' + s.id, `source ${s.id} |F|`, col, t, null);
+      const n = s.force_norm_n, id = s.source_id;
+      if (n.n > 0) pushPoint(charts['ch-force'], 'f' + id, `source ${id} |F|`, col, t, n.last, n.min, n.max, {band: true});
+      else pushPoint(charts['ch-force'], 'f' + id, `source ${id} |F|`, col, t, null);
     });
     const st = f.status;
     if (st.seen && st.samples > 0) {
       (st.sources || []).forEach((s, i) => {
         const col = SOURCE_COLOURS[i % SOURCE_COLOURS.length];
-        const w = s.weight_window || {};
-        pushPoint(charts['ch-force'], 'w' + s.id, `source ${s.id} weight`, col, t, s.weight,
+        const w = s.weight_window || {}, id = s.source_id;
+        pushPoint(charts['ch-force'], 'w' + id, `source ${id} weight`, col, t, s.weight,
                   w.min, w.max, {axis: 'y2', dash: [4, 3]});
         const r = s.round_trip_1s_us || {};
-        pushPoint(charts['ch-rtt'], 'p50' + s.id, `source ${s.id} p50`, col, t, r.p50);
-        pushPoint(charts['ch-rtt'], 'p99' + s.id, `source ${s.id} p99`, col, t, r.p99, undefined, undefined, {dash: [4, 3]});
+        pushPoint(charts['ch-rtt'], 'p50' + id, `source ${id} p50`, col, t, r.p50);
+        pushPoint(charts['ch-rtt'], 'p99' + id, `source ${id} p99`, col, t, r.p99, undefined, undefined, {dash: [4, 3]});
       });
       const tm = st.timing;
       pushPoint(charts['ch-jitter'], 'p50', 'p50', '#66bb6a', t, tm.period_jitter_p50_us);
       pushPoint(charts['ch-jitter'], 'p99', 'p99', '#ffca28', t, tm.period_jitter_p99_us);
       pushPoint(charts['ch-jitter'], 'max', 'max', '#ef5350', t, tm.period_jitter_max_us);
-      pushPoint(charts['ch-tension'], 'min', 'min over cables', '#42a5f5', t, st.tension_min.last,
-                st.tension_min.min, st.tension_min.max, {band: true});
-      pushPoint(charts['ch-tension'], 'max', 'max over cables', '#ef5350', t, st.tension_max.last,
-                st.tension_max.min, st.tension_max.max, {band: true});
+      pushPoint(charts['ch-tension'], 'min', 'min over cables', '#42a5f5', t, st.tension_min_n.last,
+                st.tension_min_n.min, st.tension_min_n.max, {band: true});
+      pushPoint(charts['ch-tension'], 'max', 'max over cables', '#ef5350', t, st.tension_max_n.last,
+                st.tension_max_n.min, st.tension_max_n.max, {band: true});
       if (hello && hello.geometry) {
         pushPoint(charts['ch-tension'], 'tmin', 't_min', '#8888aa', t, hello.geometry.t_min, undefined, undefined, {dash: [2, 3]});
         pushPoint(charts['ch-tension'], 'tmax', 't_max', '#aa8888', t, hello.geometry.t_max, undefined, undefined, {dash: [2, 3]});
       }
-      const w = st.wrench, q = st.requested;
-      pushPoint(charts['ch-wrench'], 'rendered', 'rendered |F|', '#ffd400', t, Math.hypot(w[0], w[1], w[2]));
-      pushPoint(charts['ch-wrench'], 'requested', 'requested |F|', '#90a4ae', t, Math.hypot(q[0], q[1], q[2]), undefined, undefined, {dash: [4, 3]});
+      const w = st.wrench.force_n, q = st.requested.force_n;
+      pushPoint(charts['ch-wrench'], 'rendered', 'rendered |F|', '#ffd400', t, Math.hypot(...w));
+      pushPoint(charts['ch-wrench'], 'requested', 'requested |F|', '#90a4ae', t, Math.hypot(...q), undefined, undefined, {dash: [4, 3]});
       pushPoint(charts['ch-wrench'], 'scale', 'scale s', '#4fc3f7', t, st.force_scale, undefined, undefined, {axis: 'y2'});
     }
     flushPoints(t, false);
@@ -475,7 +475,7 @@
     ds.state = os.state;
     ds.reason = os.reason_code;
     ds.homed = os.homed ? '1' : '0';
-    ds.faults = os.faults;
+    ds.faults = os.device_faults;
   }
 
   function addHistory(entries) {
@@ -485,7 +485,7 @@
       li.className = e.state;
       li.textContent = `${fmt(e.t, 1)} s  ${e.state}  ${e.reason_code}` +
           `${e.reason && e.reason !== e.reason_code ? ' (' + e.reason + ')' : ''}` +
-          `${e.faults ? '  faults 0x' + e.faults.toString(16) : ''}${e.homed ? '  homed' : ''}`;
+          `${e.device_faults ? '  faults 0x' + e.device_faults.toString(16) : ''}${e.homed ? '  homed' : ''}`;
       ol.prepend(li);
     }
     while (ol.children.length > 64) ol.removeChild(ol.lastChild);
@@ -508,9 +508,9 @@
     if (!st.seen) return;
     const ids = [];
     for (const s of st.sources || []) {
-      ids.push(s.id);
-      ds['source' + s.id + 'Mode'] = s.mode;
-      ds['source' + s.id + 'Weight'] = fmt(s.weight, 3);
+      ids.push(s.source_id);
+      ds['source' + s.source_id + 'Mode'] = s.mode;
+      ds['source' + s.source_id + 'Weight'] = fmt(s.weight, 3);
     }
     ds.sourceIds = ids.join(',');
   }
@@ -519,18 +519,19 @@
     setState(f.operating_state);
     const st = f.status;
     const forces = {};
-    (f.forces || []).forEach((s) => { forces[s.id] = s; });
+    (f.forces || []).forEach((s) => { forces[s.source_id] = s; });
     const rows = [];
     const ids = [];
     if (st.seen) {
       for (const s of st.sources || []) {
-        ids.push(s.id);
-        ds['source' + s.id + 'Mode'] = s.mode;
-        ds['source' + s.id + 'Weight'] = fmt(s.weight, 3);
+        const id = s.source_id;
+        ids.push(id);
+        ds['source' + id + 'Mode'] = s.mode;
+        ds['source' + id + 'Weight'] = fmt(s.weight, 3);
         const r = s.round_trip_1s_us || {};
-        const fc = forces[s.id];
-        const fn = fc ? fmt(Math.hypot(...fc.force), 2) + (fc.fresh ? '' : ' (silent)') : '–';
-        rows.push(`<tr><td>${s.id}</td><td class="mode-${esc(s.mode)}">${esc(s.mode)}</td>` +
+        const fc = forces[id];
+        const fn = fc ? fmt(Math.hypot(...fc.force_n), 2) + (fc.fresh ? '' : ' (silent)') : '–';
+        rows.push(`<tr><td>${id}</td><td class="mode-${esc(s.mode)}">${esc(s.mode)}</td>` +
             `<td>${fmt(s.weight, 2)}</td><td>${fn}</td><td>${fmt(r.p50, 0)} / ${fmt(r.p99, 0)}</td>` +
             `<td>${s.received}</td><td>${s.accepted}</td><td>${s.rejected}</td><td>${s.lost}</td>` +
             `<td>${s.deadline_missed}</td><td>${s.writer_restarts}</td></tr>`);
@@ -545,8 +546,8 @@
           `${fmt(tm.rate_hz, 0)} Hz, cycles ${tm.cycles}, overruns ${tm.overruns}, skipped ${tm.skipped_periods}<br>` +
           `jitter p50 ${fmt(tm.period_jitter_p50_us)} / p99 ${fmt(tm.period_jitter_p99_us)} / max ${fmt(tm.period_jitter_max_us)} µs, ` +
           `cycle max ${fmt(tm.cycle_time_max_us)} µs<br>` +
-          `scale ${fmt(st.force_scale, 3)}, DPK ${st.dpk_iterations} it. (${fmt(st.dpk_residual * 1e6, 2)} µm), ` +
-          `tensions ${fmt(st.tension_min.min, 2)}–${fmt(st.tension_max.max, 2)} N<br>` +
+          `scale ${fmt(st.force_scale, 3)}, DPK ${st.dpk_iterations} it. (${fmt(st.dpk_residual_m * 1e6, 2)} µm), ` +
+          `tensions ${fmt(st.tension_min_n.min, 2)}–${fmt(st.tension_max_n.max, 2)} N<br>` +
           `rejected ${c.rejected_samples}, deadline misses ${c.deadline_misses}, scaled ${c.scaled_cycles}, ` +
           `DPK cold ${c.dpk_cold} / failed ${c.dpk_failures}, encoder faults ${c.encoder_faults}, ` +
           `device faults ${c.device_faults}, stalls ${c.stalls}, commands ${c.commands} (refused ${c.commands_refused})` +
@@ -575,8 +576,8 @@
         (drops ? `, dropped ${drops}` : '') + (rej ? `, rejected ${rej}` : '');
     const p = f.pose;
     $('pose-readout').textContent = p.seen ?
-        `x ${fmt(p.position[0] * 1000)} y ${fmt(p.position[1] * 1000)} z ${fmt(p.position[2] * 1000)} mm  ` +
-        `ρ ${fmt(p.rho * 180 / Math.PI)}°${p.fresh ? '' : '  (pose stale)'}` : 'no pose';
+        `x ${fmt(p.position_m[0] * 1000)} y ${fmt(p.position_m[1] * 1000)} z ${fmt(p.position_m[2] * 1000)} mm  ` +
+        `ρ ${fmt(p.grasp_rad * 180 / Math.PI)}°${p.fresh ? '' : '  (pose stale)'}` : 'no pose';
     $('clock').textContent = `t ${fmt(f.t, 1)} s  frame ${f.seq}`;
   }
 
@@ -608,23 +609,23 @@
     ds.seq = f.seq;
     const p = f.pose;
     if (p.seen) {
-      const pos = p.position.join(',');
+      const pos = p.position_m.join(',');
       if (lastPosition !== null && pos !== lastPosition) poseChanges += 1;
       lastPosition = pos;
       ds.poseSeq = p.seq;
-      ds.poseX = p.position[0];
-      ds.poseY = p.position[1];
-      ds.poseZ = p.position[2];
+      ds.poseX = p.position_m[0];
+      ds.poseY = p.position_m[1];
+      ds.poseZ = p.position_m[2];
       ds.poseFresh = p.fresh ? '1' : '0';
       ds.poseChanges = poseChanges;
     }
-    if (f.status.seen && f.status.tensions) {
-      const t = f.status.tensions.join(',');
+    if (f.status.seen && f.status.tensions_n) {
+      const t = f.status.tensions_n.join(',');
       if (lastTensions !== null && t !== lastTensions) tensionChanges += 1;
       lastTensions = t;
       ds.tensionChanges = tensionChanges;
-      ds.tensionMin = Math.min(...f.status.tensions);
-      ds.tensionMax = Math.max(...f.status.tensions);
+      ds.tensionMin = Math.min(...f.status.tensions_n);
+      ds.tensionMax = Math.max(...f.status.tensions_n);
     }
     // Every frame goes into the plots (its min/max window) and the logs; the DOM, the 3D
     // view and the charts are redrawn from the newest frame by draw(), at their own lower

@@ -26,11 +26,10 @@ bool all_finite(const std::array<double, N>& a) {
   return std::all_of(a.begin(), a.end(), [](double v) { return std::isfinite(v); });
 }
 
-template <std::size_t N>
-json array_json(const std::array<double, N>& a) {
-  json j = json::array();
-  for (double v : a) j.push_back(v);
-  return j;
+// A message as every tool prints it (msg_json.hpp), to which the monitor adds its own keys.
+template <typename T>
+json message_json(const T& m) {
+  return json(common::msg_json::to_json(m));
 }
 
 json vec_json(const Eigen::Vector3d& v) {
@@ -188,16 +187,7 @@ void MonitorState::set_operating_state(const msg::OperatingState& state, std::in
   state_ = state;
   state_rx_ns_ = rx_ns;
   if (!changed) return;
-  HistoryEntry e;
-  e.t_ns = rx_ns;
-  e.stamp_ns = state.header.stamp_ns;
-  e.state = std::string(msg::to_string(state.state));
-  e.reason = std::string(state.reason_view());
-  e.reason_code = std::string(msg::to_string(state.reason_code));
-  e.homed = state.homed;
-  e.faults = state.device_faults;
-  e.transitions = state.transitions;
-  history_.push_back(std::move(e));
+  history_.push_back(HistoryEntry{rx_ns, state});
   ++history_total_;
   while (history_.size() > config_.history_length) history_.pop_front();
 }
@@ -255,9 +245,9 @@ void MonitorState::set_dropped(const std::string& topic, std::uint64_t count) {
 }
 
 json MonitorState::history_json(const HistoryEntry& e) const {
-  return json{{"t", seconds(e.t_ns)}, {"stamp_ns", e.stamp_ns},       {"state", e.state},
-              {"reason", e.reason},   {"reason_code", e.reason_code}, {"homed", e.homed},
-              {"faults", e.faults},   {"transitions", e.transitions}};
+  json j = message_json(e.state);
+  j["t"] = seconds(e.t_ns);
+  return j;
 }
 
 json MonitorState::command_json(const CommandRecord& c) const {
@@ -300,7 +290,7 @@ json MonitorState::frame(std::int64_t now_ns) {
   // measured_cp
   {
     const std::vector<Extremes> w = pose_window_.take();
-    json j;
+    json j = pose_ ? message_json(*pose_) : json::object();
     j["seen"] = pose_.has_value();
     j["samples"] = w[0].count;
     j["total"] = poses_;
@@ -308,18 +298,11 @@ json MonitorState::frame(std::int64_t now_ns) {
       const double age = ns_to_s(now_ns - pose_rx_ns_);
       j["age_s"] = age;
       j["fresh"] = age <= config_.pose_stale_s;
-      j["seq"] = pose_->header.seq;
-      j["stamp_ns"] = pose_->header.stamp_ns;
-      j["position"] = array_json(pose_->position);
-      j["orientation"] = array_json(pose_->orientation);
-      j["rho"] = pose_->grasp;
-      j["linear_velocity"] = array_json(pose_->linear_velocity);
-      j["buttons"] = pose_->buttons;
       j["clutch"] = (pose_->buttons & msg::kButtonClutch) != 0;
       j["presence"] = (pose_->buttons & msg::kButtonPresence) != 0;
       if (!w[0].empty()) {
-        j["min"] = {{"position", {w[0].min, w[1].min, w[2].min}}, {"rho", w[3].min}};
-        j["max"] = {{"position", {w[0].max, w[1].max, w[2].max}}, {"rho", w[3].max}};
+        j["min"] = {{"position_m", {w[0].min, w[1].min, w[2].min}}, {"grasp_rad", w[3].min}};
+        j["max"] = {{"position_m", {w[0].max, w[1].max, w[2].max}}, {"grasp_rad", w[3].max}};
       }
     } else {
       j["fresh"] = false;
@@ -331,7 +314,7 @@ json MonitorState::frame(std::int64_t now_ns) {
   // status
   {
     const std::vector<Extremes> t = tension_window_.take();
-    json j;
+    json j = status_ ? message_json(*status_) : json::object();
     j["seen"] = status_.has_value();
     j["samples"] = tension_min_window_.count;
     j["total"] = status_samples_;
@@ -340,44 +323,21 @@ json MonitorState::frame(std::int64_t now_ns) {
       const double age = ns_to_s(now_ns - status_rx_ns_);
       j["age_s"] = age;
       j["fresh"] = age <= config_.status_stale_s;
-      j["seq"] = s.header.seq;
-      j["state"] = msg::to_string(s.state);
-      j["reason"] = msg::to_string(s.reason);
-      j["faults"] = s.device_faults;
-      j["tensions"] = array_json(s.tensions);
       json tmin = json::array(), tmax = json::array();
       for (const Extremes& e : t) {
         tmin.push_back(num(e.empty() ? e.last : e.min));
         tmax.push_back(num(e.empty() ? e.last : e.max));
       }
       if (!t[0].empty()) {
-        j["tensions_min"] = std::move(tmin);
-        j["tensions_max"] = std::move(tmax);
+        j["tensions_min_n"] = std::move(tmin);
+        j["tensions_max_n"] = std::move(tmax);
       }
-      j["tension_min"] = extremes_json(tension_min_window_);
-      j["tension_max"] = extremes_json(tension_max_window_);
-      j["cable_lengths"] = array_json(s.cable_lengths);
-      j["force_scale"] = s.force_scale;
-      j["wrench"] = array_json(s.wrench);
-      j["requested"] = array_json(s.requested);
-      j["dpk_iterations"] = s.dpk_iterations;
-      j["dpk_residual"] = s.dpk_residual;
-      j["timing"] = common::msg_json::to_json(s.timing);
-      j["counters"] = common::msg_json::to_json(s.counters);
-      json sources = json::array();
+      j["tension_min_n"] = extremes_json(tension_min_window_);
+      j["tension_max_n"] = extremes_json(tension_max_window_);
+      json& sources = j["sources"];  // the status's valid entries, in order
       for (std::uint32_t i = 0; i < s.source_count; ++i) {
         const msg::SourceState& src = s.sources[i];
-        json js = {{"id", src.source_id},
-                   {"mode", msg::to_string(src.mode)},
-                   {"weight", src.weight},
-                   {"received", src.received},
-                   {"accepted", src.accepted},
-                   {"rejected", src.rejected},
-                   {"superseded", src.superseded},
-                   {"lost", src.lost},
-                   {"deadline_missed", src.deadline_missed},
-                   {"writer_restarts", src.writer_restarts},
-                   {"round_trip_us", src.round_trip_us}};
+        json& js = sources[i];
         if (SourceTrack* tr = source_track(src.source_id)) {
           js["weight_window"] = extremes_json(tr->weight);
           js["round_trip_window_us"] = extremes_json(tr->round_trip);
@@ -386,9 +346,7 @@ json MonitorState::frame(std::int64_t now_ns) {
           js["round_trip_1s_us"] = {
               {"p50", num(p[0])}, {"p99", num(p[1])}, {"n", tr->rtt_1s.size()}};
         }
-        sources.push_back(std::move(js));
       }
-      j["sources"] = std::move(sources);
     } else {
       j["fresh"] = false;
     }
@@ -399,17 +357,9 @@ json MonitorState::frame(std::int64_t now_ns) {
 
   // operating_state and its history
   {
-    json j;
+    json j = state_ ? message_json(*state_) : json::object();
     j["seen"] = state_.has_value();
-    if (state_) {
-      j["state"] = msg::to_string(state_->state);
-      j["homed"] = state_->homed;
-      j["reason"] = std::string(state_->reason_view());
-      j["reason_code"] = msg::to_string(state_->reason_code);
-      j["faults"] = state_->device_faults;
-      j["transitions"] = state_->transitions;
-      j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
-    }
+    if (state_) j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
     f["operating_state"] = std::move(j);
     json added = json::array();
     const std::uint64_t n_new =
@@ -426,16 +376,12 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (ForceTrack& t : forces_) {
       const double age = ns_to_s(now_ns - t.rx_ns);
-      json j = {{"id", t.id},
-                {"samples", t.norm.count},
-                {"total", t.samples},
-                {"age_s", age},
-                {"fresh", age <= config_.pose_stale_s},
-                {"force", array_json(t.last.force)},
-                {"torque", array_json(t.last.torque)},
-                {"grasp_moment", t.last.grasp_moment},
-                {"pose_seq", t.last.pose_seq},
-                {"force_norm", extremes_json(t.norm)}};
+      json j = message_json(t.last);
+      j["samples"] = t.norm.count;
+      j["total"] = t.samples;
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.pose_stale_s;
+      j["force_norm_n"] = extremes_json(t.norm);
       t.norm = Extremes{};
       arr.push_back(std::move(j));
     }
@@ -447,26 +393,16 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (std::size_t e = 0; e < contacts_.size(); ++e) {
       ContactTrack& t = contacts_[e];
-      json j = {{"env", config_.environments[e]},
-                {"seen", t.last.has_value()},
-                {"samples", t.window},
-                {"total", t.samples}};
+      json j = t.last ? message_json(*t.last) : json::object();
+      j["env"] = config_.environments[e];
+      j["seen"] = t.last.has_value();
+      j["samples"] = t.window;
+      j["total"] = t.samples;
       t.window = 0;
       if (t.last) {
         const double age = ns_to_s(now_ns - t.rx_ns);
         j["age_s"] = age;
         j["fresh"] = age <= config_.pose_stale_s;
-        j["source_id"] = t.last->source_id;
-        json cs = json::array();
-        for (std::uint32_t i = 0; i < t.last->count; ++i) {
-          const msg::Contact& c = t.last->contacts[i];
-          cs.push_back({{"object_id", c.object_id},
-                        {"point", array_json(c.point)},
-                        {"normal", array_json(c.normal)},
-                        {"depth", c.depth},
-                        {"force", array_json(c.force)}});
-        }
-        j["contacts"] = std::move(cs);
       } else {
         j["fresh"] = false;
         j["contacts"] = json::array();
@@ -481,8 +417,7 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (std::size_t n = 0; n < nodes_.size(); ++n) {
       const NodeTrack& t = nodes_[n];
-      // The NodeStatus as every tool prints it (msg_json), with the monitor's own keys.
-      json j = t.last ? json(common::msg_json::to_json(*t.last)) : json::object();
+      json j = t.last ? message_json(*t.last) : json::object();
       j["name"] = config_.nodes[n];
       j["seen"] = t.last.has_value();
       j["total"] = t.samples;

@@ -102,9 +102,9 @@ TEST(MonitorNode, EveryTopicReachesTheFrameAndCommandsGoOut) {
   };
   ASSERT_TRUE(eventually(seen_all, 10s)) << frame.dump();
   EXPECT_EQ(frame["operating_state"]["state"], "ENABLED");
-  EXPECT_DOUBLE_EQ(frame["pose"]["position"][1].get<double>(), -0.02);
+  EXPECT_DOUBLE_EQ(frame["pose"]["position_m"][1].get<double>(), -0.02);
   for (const json& f : frame["forces"]) {
-    EXPECT_DOUBLE_EQ(f["force"][2].get<double>(), f["id"].get<double>());  // per source
+    EXPECT_DOUBLE_EQ(f["force_n"][2].get<double>(), f["source_id"].get<double>());  // per source
   }
   EXPECT_EQ(frame["contacts"][0]["contacts"].size(), 1u);
   EXPECT_EQ(frame["nodes"][0]["state"], "ACTIVE");

@@ -116,12 +116,12 @@ TEST(MonitorState, PoseWindowKeepsTheExtremesAndTheLastSample) {
   EXPECT_EQ(p["samples"], 33);
   EXPECT_EQ(p["seq"], 132);
   EXPECT_TRUE(p["fresh"].get<bool>());
-  EXPECT_NEAR(p["max"]["position"][0].get<double>(), centre.x() + 0.0016 + 0.005, 1e-12);
-  EXPECT_NEAR(p["min"]["position"][0].get<double>(), centre.x(), 1e-12);
-  EXPECT_NEAR(p["min"]["position"][1].get<double>(), centre.y() - 0.0064, 1e-12);
-  EXPECT_NEAR(p["position"][0].get<double>(), centre.x() + 0.0032, 1e-12);
-  EXPECT_NEAR(p["min"]["rho"].get<double>(), rho, 1e-12);
-  EXPECT_NEAR(p["max"]["rho"].get<double>(), rho + 0.032, 1e-12);
+  EXPECT_NEAR(p["max"]["position_m"][0].get<double>(), centre.x() + 0.0016 + 0.005, 1e-12);
+  EXPECT_NEAR(p["min"]["position_m"][0].get<double>(), centre.x(), 1e-12);
+  EXPECT_NEAR(p["min"]["position_m"][1].get<double>(), centre.y() - 0.0064, 1e-12);
+  EXPECT_NEAR(p["position_m"][0].get<double>(), centre.x() + 0.0032, 1e-12);
+  EXPECT_NEAR(p["min"]["grasp_rad"].get<double>(), rho, 1e-12);
+  EXPECT_NEAR(p["max"]["grasp_rad"].get<double>(), rho + 0.032, 1e-12);
   EXPECT_TRUE(p["presence"].get<bool>());
 
   // Next frame without a sample: the pose is held, the window is empty, no extremes.
@@ -233,15 +233,15 @@ TEST(MonitorState, StatusWindowsPerCableAndOverTheCables) {
   EXPECT_EQ(st["samples"], 3);
   EXPECT_EQ(st["state"], "ENABLED");
   for (std::size_t i = 0; i < msg::kAllCables; ++i) {
-    EXPECT_DOUBLE_EQ(st["tensions"][i].get<double>(), 2.0 * (1.0 + i));
-    EXPECT_DOUBLE_EQ(st["tensions_min"][i].get<double>(), 1.0 * (1.0 + i));
-    EXPECT_DOUBLE_EQ(st["tensions_max"][i].get<double>(), 3.0 * (1.0 + i));
+    EXPECT_DOUBLE_EQ(st["tensions_n"][i].get<double>(), 2.0 * (1.0 + i));
+    EXPECT_DOUBLE_EQ(st["tensions_min_n"][i].get<double>(), 1.0 * (1.0 + i));
+    EXPECT_DOUBLE_EQ(st["tensions_max_n"][i].get<double>(), 3.0 * (1.0 + i));
   }
   // min over the cables per sample: 1, 3, 2 -> window min 1, max 3; max over cables: 18, 54, 36.
-  EXPECT_DOUBLE_EQ(st["tension_min"]["min"].get<double>(), 1.0);
-  EXPECT_DOUBLE_EQ(st["tension_min"]["max"].get<double>(), 3.0);
-  EXPECT_DOUBLE_EQ(st["tension_max"]["max"].get<double>(), 54.0);
-  EXPECT_DOUBLE_EQ(st["tension_max"]["last"].get<double>(), 36.0);
+  EXPECT_DOUBLE_EQ(st["tension_min_n"]["min"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(st["tension_min_n"]["max"].get<double>(), 3.0);
+  EXPECT_DOUBLE_EQ(st["tension_max_n"]["max"].get<double>(), 54.0);
+  EXPECT_DOUBLE_EQ(st["tension_max_n"]["last"].get<double>(), 36.0);
   ASSERT_EQ(st["sources"].size(), 1u);
   const json& src = st["sources"][0];
   EXPECT_EQ(src["mode"], "fading_out");
@@ -255,7 +255,7 @@ TEST(MonitorState, StatusWindowsPerCableAndOverTheCables) {
   const json k = round_trip(s.frame(kStart + 1100 * kMs));
   EXPECT_TRUE(k["status"]["sources"][0]["round_trip_1s_us"]["p50"].is_null());
   EXPECT_FALSE(k["status"]["fresh"].get<bool>());
-  EXPECT_FALSE(k["status"].contains("tensions_min"));
+  EXPECT_FALSE(k["status"].contains("tensions_min_n"));
 }
 
 TEST(MonitorState, ForcesPerSourceKeepTheirNormExtremes) {
@@ -273,13 +273,13 @@ TEST(MonitorState, ForcesPerSourceKeepTheirNormExtremes) {
   const json j = round_trip(s.frame(kStart + 10 * kMs));
   ASSERT_EQ(j["forces"].size(), 2u);
   const json& a = j["forces"][0];
-  EXPECT_EQ(a["id"], 1);
+  EXPECT_EQ(a["source_id"], 1);
   EXPECT_EQ(a["samples"], 10);
-  EXPECT_DOUBLE_EQ(a["force_norm"]["min"].get<double>(), 5.0);
-  EXPECT_DOUBLE_EQ(a["force_norm"]["max"].get<double>(), std::hypot(6.0, 4.0));
+  EXPECT_DOUBLE_EQ(a["force_norm_n"]["min"].get<double>(), 5.0);
+  EXPECT_DOUBLE_EQ(a["force_norm_n"]["max"].get<double>(), std::hypot(6.0, 4.0));
   EXPECT_EQ(a["pose_seq"], 9);
-  EXPECT_EQ(j["forces"][1]["id"], 9);
-  EXPECT_DOUBLE_EQ(j["forces"][1]["force"][2].get<double>(), -1.0);
+  EXPECT_EQ(j["forces"][1]["source_id"], 9);
+  EXPECT_DOUBLE_EQ(j["forces"][1]["force_n"][2].get<double>(), -1.0);
 }
 
 TEST(MonitorState, HistoryIsSentOnceAndWhollyInTheHello) {
@@ -304,7 +304,7 @@ TEST(MonitorState, HistoryIsSentOnceAndWhollyInTheHello) {
   const json b = round_trip(s.frame(kStart + 4 * kMs));
   ASSERT_EQ(b["history_new"].size(), 1u);
   EXPECT_EQ(b["history_new"][0]["state"], "FAULT");
-  EXPECT_EQ(b["history_new"][0]["faults"], 4);
+  EXPECT_EQ(b["history_new"][0]["device_faults"], 4);
   EXPECT_EQ(b["history_new"][0]["reason_code"], "implausible encoder jump");
   EXPECT_TRUE(round_trip(s.frame(kStart + 5 * kMs))["history_new"].empty());
   const json h = round_trip(s.hello(kStart + 6 * kMs));
@@ -372,6 +372,75 @@ TEST(MonitorState, CommandsContactsAndNodes) {
   cs.count = msg::kMaxContacts + 1;
   s.add_contacts(0, cs, kStart);
   EXPECT_EQ(s.frame(kStart)["monitor"]["rejected"]["contacts"], 1);
+}
+
+// Every key of `echoed` is in `served` with the same value; objects and arrays of objects
+// compared key by key (the monitor adds its own keys, never renames or drops the echo's).
+void expect_echo_keys(const json& served, const json& echoed, const std::string& where) {
+  ASSERT_TRUE(served.is_object()) << where;
+  for (const auto& [key, value] : echoed.items()) {
+    ASSERT_TRUE(served.contains(key)) << where << "." << key;
+    const json& got = served[key];
+    if (value.is_object()) {
+      expect_echo_keys(got, value, where + "." + key);
+    } else if (value.is_array() && !value.empty() && value[0].is_object()) {
+      ASSERT_EQ(got.size(), value.size()) << where << "." << key;
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        expect_echo_keys(got[i], value[i], where + "." + key + "[" + std::to_string(i) + "]");
+      }
+    } else {
+      EXPECT_EQ(got, value) << where << "." << key;
+    }
+  }
+}
+
+// One JSON form per message: the frame carries each message as `cdhd topic echo` prints it
+// (msg_json.hpp), with the unit in every key, so the page and the echo read the same keys.
+TEST(MonitorState, EveryMessageInTheFrameHasTheKeysOfTheEcho) {
+  MonitorState s(config(), &geometry(), kStart);
+  const msg::PoseGrasp pose =
+      pose_at(geometry().spec().centre / 1000.0, Eigen::Vector3d::Zero(), 0.45, 7);
+  s.add_pose(pose, kStart);
+  msg::DeviceStatus st = status_with(1.0, 150.0, 0.75);
+  st.wrench = {1.0, 2.0, 3.0, 0.1, 0.2, 0.3, 0.05};
+  st.cable_lengths[2] = 0.25;
+  st.dpk_residual = 1e-7;
+  st.device_faults = 2;
+  s.add_status(st, kStart);
+  msg::OperatingState os;
+  os.device_id = msg::device_id_for("dev");
+  os.state = msg::OperatingStateKind::kFault;
+  os.device_faults = 2;
+  os.set_reason("drive fault");
+  s.set_operating_state(os, kStart);
+  msg::ForceCommand f;
+  f.source_id = 3;
+  f.force = {0.5, -0.25, 1.0};
+  f.torque = {0.01, 0.0, -0.02};
+  f.pose_seq = 7;
+  s.add_force(f, kStart);
+  msg::ContactSet cs;
+  cs.source_id = 3;
+  cs.count = 1;
+  cs.contacts[0].point = {0.01, 0.02, 0.03};
+  cs.contacts[0].depth = 0.002;
+  s.add_contacts(0, cs, kStart);
+  const json j = round_trip(s.frame(kStart + kMs));
+  using common::msg_json::to_json;
+  expect_echo_keys(j["pose"], json(to_json(pose)), "pose");
+  expect_echo_keys(j["status"], json(to_json(st)), "status");
+  expect_echo_keys(j["operating_state"], json(to_json(os)), "operating_state");
+  expect_echo_keys(j["history_new"][0], json(to_json(os)), "history_new[0]");
+  expect_echo_keys(j["forces"][0], json(to_json(f)), "forces[0]");
+  expect_echo_keys(j["contacts"][0], json(to_json(cs)), "contacts[0]");
+  // and no key of the old monitor-only shape
+  for (const char* old : {"position", "rho", "orientation"}) EXPECT_FALSE(j["pose"].contains(old));
+  for (const char* old : {"tensions", "faults", "cable_lengths", "dpk_residual"}) {
+    EXPECT_FALSE(j["status"].contains(old)) << old;
+  }
+  EXPECT_FALSE(j["forces"][0].contains("id"));
+  EXPECT_FALSE(j["forces"][0].contains("force"));
+  EXPECT_FALSE(j["operating_state"].contains("faults"));
 }
 
 TEST(MonitorState, ConfigErrorsNameTheField) {

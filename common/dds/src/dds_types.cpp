@@ -1,8 +1,14 @@
-// Plain <-> wire conversion of the DDS types.
+// Plain <-> wire conversion of the DDS types, generically from the field lists
+// (cdhd/common/msg_fields.hpp), each checked here against the IDL's members
+// (cdhd/idl/idl_fields.hpp, generated at build time from idl/*.idl).
 #include "cdhd/common/dds_types.hpp"
 
 #include <algorithm>
+#include <cdhd/idl/idl_fields.hpp>
 #include <cstring>
+#include <string_view>
+#include <type_traits>
+#include <vector>
 
 namespace cdhd::common {
 
@@ -80,338 +86,146 @@ static_assert(msg::kNodeFollowing == ::cdhd::NODE_FLAG_FOLLOWING &&
               msg::kNodeMasterLost == ::cdhd::NODE_FLAG_MASTER_LOST &&
               msg::kNodePeerLost == ::cdhd::NODE_FLAG_PEER_LOST);
 
+// Every field list names the members of its IDL struct, in the IDL's order, and every IDL
+// struct has a field list: a member added to or removed from idl/*.idl and not from
+// msg_fields.hpp (or the reverse) stops the build here.
+#define CDHD_CHECK_FIELDS(NAME)                                                                 \
+  static_assert(msg::Fields<msg::NAME>::kMembers == std::string_view(::cdhd::idl_fields::NAME), \
+                "msg_fields.hpp: CDHD_FIELDS_" #NAME                                            \
+                " does not list the members of the IDL "                                        \
+                "struct " #NAME " in order (build/idl/generated/cdhd/idl/idl_fields.hpp)");
+CDHD_MESSAGES(CDHD_CHECK_FIELDS)
+#undef CDHD_CHECK_FIELDS
+
 namespace {
 
-void to_wire_header(const msg::SampleHeader& in, ::cdhd::SampleHeader& out) {
-  out.stamp_ns(in.stamp_ns);
-  out.seq(in.seq);
+constexpr std::size_t count_names(std::string_view list) {
+  return static_cast<std::size_t>(std::count(list.begin(), list.end(), ','));
+}
+constexpr bool has_name(std::string_view list, std::string_view name) {
+  for (std::size_t start = 0; start < list.size();) {
+    const std::size_t end = list.find(',', start);
+    if (list.substr(start, end - start) == name) return true;
+    start = end + 1;
+  }
+  return false;
+}
+#define CDHD_MESSAGE_NAME(NAME) #NAME ","
+#define CDHD_HAS_STRUCT(NAME) &&has_name(::cdhd::idl_fields::kStructs, #NAME)
+static_assert(count_names(CDHD_MESSAGES(CDHD_MESSAGE_NAME)) ==
+                  count_names(::cdhd::idl_fields::kStructs) CDHD_MESSAGES(CDHD_HAS_STRUCT),
+              "msg_fields.hpp: CDHD_MESSAGES must name every IDL struct, each once");
+#undef CDHD_HAS_STRUCT
+#undef CDHD_MESSAGE_NAME
+
+template <typename T>
+concept Message = requires {
+  msg::Fields<T>::kName;
+};
+template <typename T>
+struct IsArray : std::false_type {};
+template <typename T, std::size_t N>
+struct IsArray<std::array<T, N>> : std::true_type {};
+
+// One member plain -> wire and back, by type; a message member through its own list.
+#define CDHD_DECLARE_CONVERSION(NAME)                          \
+  void to_wire_struct(const msg::NAME& in, ::cdhd::NAME& out); \
+  void from_wire_struct(const ::cdhd::NAME& in, msg::NAME& out);
+CDHD_MESSAGES(CDHD_DECLARE_CONVERSION)
+#undef CDHD_DECLARE_CONVERSION
+
+template <typename P, typename W>
+void to_wire_value(const P& in, W& out) {
+  if constexpr (std::is_same_v<P, W>) {
+    out = in;
+  } else if constexpr (Message<P>) {
+    to_wire_struct(in, out);
+  } else if constexpr (std::is_enum_v<P> || std::is_enum_v<W>) {
+    out = static_cast<W>(in);
+  } else if constexpr (std::is_same_v<P, msg::ReasonText>) {
+    msg::ReasonText text = in;
+    text.back() = '\0';  // the plain array may be full: never read past it
+    out = text.data();
+  } else {
+    static_assert(IsArray<P>::value && IsArray<W>::value &&
+                  std::tuple_size_v<P> == std::tuple_size_v<W>);
+    for (std::size_t i = 0; i < in.size(); ++i) to_wire_value(in[i], out[i]);
+  }
 }
 
-void from_wire_header(const ::cdhd::SampleHeader& in, msg::SampleHeader& out) {
-  out.stamp_ns = in.stamp_ns();
-  out.seq = in.seq();
+template <typename P, typename W>
+void from_wire_value(const W& in, P& out) {
+  if constexpr (std::is_same_v<P, W>) {
+    out = in;
+  } else if constexpr (Message<P>) {
+    from_wire_struct(in, out);
+  } else if constexpr (std::is_enum_v<P> || std::is_enum_v<W>) {
+    out = static_cast<P>(in);
+  } else if constexpr (std::is_same_v<P, msg::ReasonText>) {
+    out = {};
+    std::memcpy(out.data(), in.c_str(), std::min<std::size_t>(in.size(), msg::kReasonLength));
+  } else {
+    static_assert(IsArray<P>::value && IsArray<W>::value &&
+                  std::tuple_size_v<P> == std::tuple_size_v<W>);
+    for (std::size_t i = 0; i < out.size(); ++i) from_wire_value(in[i], out[i]);
+  }
 }
+
+// An IDL sequence<ELEM, MAX> <-> the plain array and its count (clamped to MAX).
+template <typename P, std::size_t N, typename W>
+void to_wire_sequence(const std::array<P, N>& in, std::uint32_t count, std::vector<W>& out) {
+  const std::size_t n = std::min<std::size_t>(count, N);
+  out.resize(n);
+  for (std::size_t i = 0; i < n; ++i) to_wire_value(in[i], out[i]);
+}
+template <typename P, std::size_t N, typename W>
+void from_wire_sequence(const std::vector<W>& in, std::array<P, N>& out, std::uint32_t& count) {
+  const std::size_t n = std::min<std::size_t>(in.size(), N);
+  count = static_cast<std::uint32_t>(n);
+  for (std::size_t i = 0; i < n; ++i) from_wire_value(in[i], out[i]);
+  for (std::size_t i = n; i < N; ++i) out[i] = P{};
+}
+
+// The entries of a field list as conversion statements (the accessors are named as the
+// IDL members). A counted array's count is clamped to its bound both ways.
+#define CDHD_TO_WIRE_F(TYPE, NAME, DEFAULT, UNIT) to_wire_value(in.NAME, out.NAME());
+#define CDHD_TO_WIRE_A(ELEM, NAME, MAX, COUNT, UNIT) \
+  to_wire_value(in.NAME, out.NAME());                \
+  out.COUNT(std::min<std::uint32_t>(in.COUNT, msg::MAX));
+#define CDHD_TO_WIRE_S(ELEM, NAME, MAX, COUNT, UNIT) \
+  to_wire_sequence(in.NAME, in.COUNT, out.NAME());
+#define CDHD_FROM_WIRE_F(TYPE, NAME, DEFAULT, UNIT) from_wire_value(in.NAME(), out.NAME);
+#define CDHD_FROM_WIRE_A(ELEM, NAME, MAX, COUNT, UNIT) \
+  from_wire_value(in.NAME(), out.NAME);                \
+  out.COUNT = std::min<std::uint32_t>(out.COUNT, msg::MAX);
+#define CDHD_FROM_WIRE_S(ELEM, NAME, MAX, COUNT, UNIT) \
+  from_wire_sequence(in.NAME(), out.NAME, out.COUNT);
+#define CDHD_DEFINE_CONVERSION(NAME)                                         \
+  void to_wire_struct(const msg::NAME& in, ::cdhd::NAME& out) {              \
+    CDHD_FIELDS_##NAME(CDHD_TO_WIRE_F, CDHD_TO_WIRE_A, CDHD_TO_WIRE_S)       \
+  }                                                                          \
+  void from_wire_struct(const ::cdhd::NAME& in, msg::NAME& out) {            \
+    CDHD_FIELDS_##NAME(CDHD_FROM_WIRE_F, CDHD_FROM_WIRE_A, CDHD_FROM_WIRE_S) \
+  }
+CDHD_MESSAGES(CDHD_DEFINE_CONVERSION)
 
 }  // namespace
 
-// PoseGrasp
-void WireTraits<::cdhd::PoseGrasp>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.device_id(in.device_id);
-  out.position(in.position);
-  out.orientation(in.orientation);
-  out.linear_velocity(in.linear_velocity);
-  out.angular_velocity(in.angular_velocity);
-  out.grasp(in.grasp);
-  out.grasp_rate(in.grasp_rate);
-  out.buttons(in.buttons);
-}
-void WireTraits<::cdhd::PoseGrasp>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.device_id = in.device_id();
-  out.position = in.position();
-  out.orientation = in.orientation();
-  out.linear_velocity = in.linear_velocity();
-  out.angular_velocity = in.angular_velocity();
-  out.grasp = in.grasp();
-  out.grasp_rate = in.grasp_rate();
-  out.buttons = in.buttons();
-}
-
-// ForceCommand
-void WireTraits<::cdhd::ForceCommand>::to_wire(const Plain& in, Wire& out) {
-  out.source_id(in.source_id);
-  to_wire_header(in.header, out.header());
-  out.pose_seq(in.pose_seq);
-  out.pose_stamp_ns(in.pose_stamp_ns);
-  out.origin_stamp_ns(in.origin_stamp_ns);
-  out.force(in.force);
-  out.torque(in.torque);
-  out.grasp_moment(in.grasp_moment);
-}
-void WireTraits<::cdhd::ForceCommand>::from_wire(const Wire& in, Plain& out) {
-  out.source_id = in.source_id();
-  from_wire_header(in.header(), out.header);
-  out.pose_seq = in.pose_seq();
-  out.pose_stamp_ns = in.pose_stamp_ns();
-  out.origin_stamp_ns = in.origin_stamp_ns();
-  out.force = in.force();
-  out.torque = in.torque();
-  out.grasp_moment = in.grasp_moment();
-}
-
-// ContactSet
-void WireTraits<::cdhd::ContactSet>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.source_id(in.source_id);
-  const std::size_t n = std::min<std::size_t>(in.count, msg::kMaxContacts);
-  auto& seq = out.contacts();
-  seq.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const msg::Contact& c = in.contacts[i];
-    seq[i].object_id(c.object_id);
-    seq[i].point(c.point);
-    seq[i].normal(c.normal);
-    seq[i].depth(c.depth);
-    seq[i].force(c.force);
+#define CDHD_WIRE_CONVERSION(NAME)                                       \
+  void WireTraits<::cdhd::NAME>::to_wire(const Plain& in, Wire& out) {   \
+    to_wire_struct(in, out);                                             \
+  }                                                                      \
+  void WireTraits<::cdhd::NAME>::from_wire(const Wire& in, Plain& out) { \
+    from_wire_struct(in, out);                                           \
   }
-}
-void WireTraits<::cdhd::ContactSet>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.source_id = in.source_id();
-  const auto& seq = in.contacts();
-  const std::size_t n = std::min<std::size_t>(seq.size(), msg::kMaxContacts);
-  out.count = static_cast<std::uint32_t>(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    msg::Contact& c = out.contacts[i];
-    c.object_id = seq[i].object_id();
-    c.point = seq[i].point();
-    c.normal = seq[i].normal();
-    c.depth = seq[i].depth();
-    c.force = seq[i].force();
-  }
-  for (std::size_t i = n; i < msg::kMaxContacts; ++i) out.contacts[i] = msg::Contact{};
-}
-
-// RobotPose
-void WireTraits<::cdhd::RobotPose>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.robot_id(in.robot_id);
-  out.position(in.position);
-  out.orientation(in.orientation);
-  out.jaw(in.jaw);
-  out.command_seq(in.command_seq);
-  out.command_stamp_ns(in.command_stamp_ns);
-}
-void WireTraits<::cdhd::RobotPose>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.robot_id = in.robot_id();
-  out.position = in.position();
-  out.orientation = in.orientation();
-  out.jaw = in.jaw();
-  out.command_seq = in.command_seq();
-  out.command_stamp_ns = in.command_stamp_ns();
-}
-
-// RobotWrench
-void WireTraits<::cdhd::RobotWrench>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.robot_id(in.robot_id);
-  out.force(in.force);
-  out.torque(in.torque);
-  out.jaw_effort(in.jaw_effort);
-  out.command_seq(in.command_seq);
-  out.command_stamp_ns(in.command_stamp_ns);
-}
-void WireTraits<::cdhd::RobotWrench>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.robot_id = in.robot_id();
-  out.force = in.force();
-  out.torque = in.torque();
-  out.jaw_effort = in.jaw_effort();
-  out.command_seq = in.command_seq();
-  out.command_stamp_ns = in.command_stamp_ns();
-}
-
-// DeviceStatus
-namespace {
-void to_wire_counters(const msg::LoopCounters& c, ::cdhd::LoopCounters& w) {
-  w.cycles(c.cycles);
-  w.poses(c.poses);
-  w.rejected_samples(c.rejected_samples);
-  w.deadline_misses(c.deadline_misses);
-  w.liveliness_lost(c.liveliness_lost);
-  w.scaled_cycles(c.scaled_cycles);
-  w.dpk_cold(c.dpk_cold);
-  w.dpk_failures(c.dpk_failures);
-  w.distribution_failures(c.distribution_failures);
-  w.encoder_faults(c.encoder_faults);
-  w.device_faults(c.device_faults);
-  w.device_write_errors(c.device_write_errors);
-  w.transitions(c.transitions);
-  w.commands(c.commands);
-  w.commands_refused(c.commands_refused);
-  w.stalls(c.stalls);
-  w.events_dropped(c.events_dropped);
-}
-void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
-  c.cycles = w.cycles();
-  c.poses = w.poses();
-  c.rejected_samples = w.rejected_samples();
-  c.deadline_misses = w.deadline_misses();
-  c.liveliness_lost = w.liveliness_lost();
-  c.scaled_cycles = w.scaled_cycles();
-  c.dpk_cold = w.dpk_cold();
-  c.dpk_failures = w.dpk_failures();
-  c.distribution_failures = w.distribution_failures();
-  c.encoder_faults = w.encoder_faults();
-  c.device_faults = w.device_faults();
-  c.device_write_errors = w.device_write_errors();
-  c.transitions = w.transitions();
-  c.commands = w.commands();
-  c.commands_refused = w.commands_refused();
-  c.stalls = w.stalls();
-  c.events_dropped = w.events_dropped();
-}
-}  // namespace
-
-void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.device_id(in.device_id);
-  out.state(static_cast<::cdhd::OperatingStateKind>(in.state));
-  out.reason(static_cast<std::uint32_t>(in.reason));
-  out.device_faults(in.device_faults);
-  out.cable_lengths(in.cable_lengths);
-  out.tensions(in.tensions);
-  out.force_scale(in.force_scale);
-  out.wrench(in.wrench);
-  out.requested(in.requested);
-  out.dpk_iterations(in.dpk_iterations);
-  out.dpk_residual(in.dpk_residual);
-  out.source_count(std::min<std::uint32_t>(in.source_count, msg::kMaxForceSources));
-  for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
-    const msg::SourceState& s = in.sources[i];
-    ::cdhd::SourceState& w = out.sources()[i];
-    w.source_id(s.source_id);
-    w.mode(static_cast<::cdhd::SourceMode>(s.mode));
-    w.weight(s.weight);
-    w.received(s.received);
-    w.accepted(s.accepted);
-    w.rejected(s.rejected);
-    w.superseded(s.superseded);
-    w.lost(s.lost);
-    w.deadline_missed(s.deadline_missed);
-    w.writer_restarts(s.writer_restarts);
-    w.round_trip_us(s.round_trip_us);
-  }
-  ::cdhd::LoopTiming& t = out.timing();
-  t.rate_hz(in.timing.rate_hz);
-  t.cycles(in.timing.cycles);
-  t.overruns(in.timing.overruns);
-  t.skipped_periods(in.timing.skipped_periods);
-  t.period_jitter_p50_us(in.timing.period_jitter_p50_us);
-  t.period_jitter_p99_us(in.timing.period_jitter_p99_us);
-  t.period_jitter_max_us(in.timing.period_jitter_max_us);
-  t.cycle_time_max_us(in.timing.cycle_time_max_us);
-  to_wire_counters(in.counters, out.counters());
-}
-void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.device_id = in.device_id();
-  out.state = static_cast<msg::OperatingStateKind>(in.state());
-  out.reason = static_cast<msg::StateReason>(in.reason());
-  out.device_faults = in.device_faults();
-  out.cable_lengths = in.cable_lengths();
-  out.tensions = in.tensions();
-  out.force_scale = in.force_scale();
-  out.wrench = in.wrench();
-  out.requested = in.requested();
-  out.dpk_iterations = in.dpk_iterations();
-  out.dpk_residual = in.dpk_residual();
-  out.source_count = std::min<std::uint32_t>(in.source_count(), msg::kMaxForceSources);
-  for (std::size_t i = 0; i < msg::kMaxForceSources; ++i) {
-    const ::cdhd::SourceState& w = in.sources()[i];
-    msg::SourceState& s = out.sources[i];
-    s.source_id = w.source_id();
-    s.mode = static_cast<msg::SourceMode>(w.mode());
-    s.weight = w.weight();
-    s.received = w.received();
-    s.accepted = w.accepted();
-    s.rejected = w.rejected();
-    s.superseded = w.superseded();
-    s.lost = w.lost();
-    s.deadline_missed = w.deadline_missed();
-    s.writer_restarts = w.writer_restarts();
-    s.round_trip_us = w.round_trip_us();
-  }
-  const ::cdhd::LoopTiming& t = in.timing();
-  out.timing.rate_hz = t.rate_hz();
-  out.timing.cycles = t.cycles();
-  out.timing.overruns = t.overruns();
-  out.timing.skipped_periods = t.skipped_periods();
-  out.timing.period_jitter_p50_us = t.period_jitter_p50_us();
-  out.timing.period_jitter_p99_us = t.period_jitter_p99_us();
-  out.timing.period_jitter_max_us = t.period_jitter_max_us();
-  out.timing.cycle_time_max_us = t.cycle_time_max_us();
-  from_wire_counters(in.counters(), out.counters);
-}
-
-// OperatingState
-void WireTraits<::cdhd::OperatingState>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.device_id(in.device_id);
-  out.state(static_cast<::cdhd::OperatingStateKind>(in.state));
-  out.homed(in.homed);
-  out.reason_code(static_cast<std::uint32_t>(in.reason_code));
-  out.device_faults(in.device_faults);
-  out.transitions(in.transitions);
-  std::array<char, msg::kReasonLength + 1> text = in.reason;
-  text.back() = '\0';  // the plain array may be full: never read past it
-  out.reason() = text.data();
-}
-void WireTraits<::cdhd::OperatingState>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.device_id = in.device_id();
-  out.state = static_cast<msg::OperatingStateKind>(in.state());
-  out.homed = in.homed();
-  out.reason_code = static_cast<msg::StateReason>(in.reason_code());
-  out.device_faults = in.device_faults();
-  out.transitions = in.transitions();
-  out.set_reason(std::string_view(in.reason().c_str(), in.reason().size()));
-}
-
-// OperatingStateCommand
-void WireTraits<::cdhd::OperatingStateCommand>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.device_id(in.device_id);
-  out.issuer_id(in.issuer_id);
-  out.command(static_cast<::cdhd::OperatingCommandKind>(in.command));
-}
-void WireTraits<::cdhd::OperatingStateCommand>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.device_id = in.device_id();
-  out.issuer_id = in.issuer_id();
-  out.command = static_cast<msg::OperatingCommandKind>(in.command());
-}
-
-// NodeStatus
-void WireTraits<::cdhd::NodeStatus>::to_wire(const Plain& in, Wire& out) {
-  to_wire_header(in.header, out.header());
-  out.node_id(in.node_id);
-  out.kind(static_cast<::cdhd::NodeKind>(in.kind));
-  out.state(static_cast<::cdhd::NodeState>(in.state));
-  out.flags(in.flags);
-  out.cycles(in.cycles);
-  out.overruns(in.overruns);
-  out.received(in.received);
-  out.lost(in.lost);
-  out.rejected(in.rejected);
-  out.deadline_missed(in.deadline_missed);
-  out.round_trip_p50_us(in.round_trip_p50_us);
-  out.round_trip_p99_us(in.round_trip_p99_us);
-  std::copy(in.force.begin(), in.force.end(), out.force().begin());
-  out.grasp_moment(in.grasp_moment);
-  std::array<char, msg::kReasonLength + 1> text = in.reason;
-  text.back() = '\0';
-  out.reason() = text.data();
-}
-void WireTraits<::cdhd::NodeStatus>::from_wire(const Wire& in, Plain& out) {
-  from_wire_header(in.header(), out.header);
-  out.node_id = in.node_id();
-  out.kind = static_cast<msg::NodeKind>(in.kind());
-  out.state = static_cast<msg::NodeState>(in.state());
-  out.flags = in.flags();
-  out.cycles = in.cycles();
-  out.overruns = in.overruns();
-  out.received = in.received();
-  out.lost = in.lost();
-  out.rejected = in.rejected();
-  out.deadline_missed = in.deadline_missed();
-  out.round_trip_p50_us = in.round_trip_p50_us();
-  out.round_trip_p99_us = in.round_trip_p99_us();
-  std::copy(in.force().begin(), in.force().end(), out.force.begin());
-  out.grasp_moment = in.grasp_moment();
-  out.set_reason(std::string_view(in.reason().c_str(), in.reason().size()));
-}
+CDHD_WIRE_CONVERSION(PoseGrasp)
+CDHD_WIRE_CONVERSION(ForceCommand)
+CDHD_WIRE_CONVERSION(ContactSet)
+CDHD_WIRE_CONVERSION(RobotPose)
+CDHD_WIRE_CONVERSION(RobotWrench)
+CDHD_WIRE_CONVERSION(DeviceStatus)
+CDHD_WIRE_CONVERSION(OperatingState)
+CDHD_WIRE_CONVERSION(OperatingStateCommand)
+CDHD_WIRE_CONVERSION(NodeStatus)
 
 }  // namespace cdhd::common

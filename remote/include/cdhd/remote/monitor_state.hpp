@@ -26,7 +26,8 @@
 namespace cdhd::remote {
 
 /// Version of the stream format (hello and frame "version").
-inline constexpr int kMonitorStreamVersion = 1;
+/// 2: every message with the keys of msg_json.hpp (`cdhd topic echo`'s), units in the keys.
+inline constexpr int kMonitorStreamVersion = 2;
 
 struct MonitorConfig {
   std::string device = "cdhd";  // topic prefix of the device
@@ -102,12 +103,8 @@ class MonitorState {
     WindowPercentiles rtt_1s{1000000000};
   };
   struct HistoryEntry {
-    std::int64_t t_ns = 0;
-    std::uint64_t stamp_ns = 0;
-    std::string state, reason, reason_code;
-    bool homed = false;
-    std::uint32_t faults = 0;
-    std::uint64_t transitions = 0;
+    std::int64_t t_ns = 0;  // monotonic receive time
+    common::msg::OperatingState state;
   };
 
   [[nodiscard]] double seconds(std::int64_t t_ns) const noexcept;

@@ -1,14 +1,27 @@
 #pragma once
-// The plain messages (cdhd/common/messages.hpp) as JSON, each key carrying its unit (SI:
-// m, rad, N, N*m, s, ns): what `cdhd topic echo` prints, one line per sample, and the
-// monitor's stream reuses. Header-only: the includer links nlohmann_json.
+// The plain messages (cdhd/common/messages.hpp) as JSON and back, generically from their field
+// lists (msg_fields.hpp): one object per message, one key per IDL member, the key the
+// member's name followed by its unit (SI: "position_m", "force_n", "torque_nm", "grasp_rad";
+// names that already say their unit keep it: "stamp_ns", "round_trip_us", "rate_hz").
+// The header's members sit in the message's object ("stamp_ns", "seq"); enums print as their
+// names; a bounded sequence or counted array prints its valid entries only. What
+// `cdhd topic echo` prints, one line per sample, and what the monitor's stream carries for
+// each message (docs/dds.md, "JSON form"). Not real-time: JSON allocates. Header-only: the
+// includer links nlohmann_json.
 
+#include <algorithm>
 #include <array>
 #include <cdhd/common/messages.hpp>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <limits>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <utility>
 
 namespace cdhd::common::msg_json {
@@ -16,180 +29,184 @@ namespace cdhd::common::msg_json {
 using Json = nlohmann::ordered_json;
 namespace msg = cdhd::common::msg;
 
-template <std::size_t N>
-Json arr(const std::array<double, N>& a) {
-  Json j = Json::array();
-  for (double v : a) j.push_back(v);
-  return j;
+namespace detail {
+
+template <typename T>
+concept Message = requires {
+  msg::Fields<T>::kName;
+};
+
+template <typename T>
+struct IsArray : std::false_type {};
+template <typename T, std::size_t N>
+struct IsArray<std::array<T, N>> : std::true_type {};
+
+inline std::string key(std::string_view name, std::string_view suffix) {
+  std::string k(name);
+  k += suffix;
+  return k;
 }
 
-inline void header(Json& j, const msg::SampleHeader& h) {
-  j["seq"] = h.seq;
-  j["stamp_ns"] = h.stamp_ns;
-}
+// A wrench7's parts: F (N), M (N*m), the grasp moment (N*m).
+inline constexpr const char* kWrenchForce = "force_n";
+inline constexpr const char* kWrenchMoment = "moment_nm";
+inline constexpr const char* kWrenchGrasp = "grasp_moment_nm";
 
-inline Json wrench7(const msg::Wrench7& w) {
-  return Json{{"force_n", Json::array({w[0], w[1], w[2]})},
-              {"moment_nm", Json::array({w[3], w[4], w[5]})},
-              {"grasp_moment_nm", w[6]}};
-}
-
-inline Json to_json(const msg::PoseGrasp& p) {
-  Json j;
-  header(j, p.header);
-  j["device_id"] = p.device_id;
-  j["position_m"] = arr(p.position);
-  j["orientation_wxyz"] = arr(p.orientation);
-  j["linear_velocity_m_s"] = arr(p.linear_velocity);
-  j["angular_velocity_rad_s"] = arr(p.angular_velocity);
-  j["grasp_rad"] = p.grasp;
-  j["grasp_rate_rad_s"] = p.grasp_rate;
-  j["buttons"] = p.buttons;
-  return j;
-}
-
-inline Json to_json(const msg::ForceCommand& c) {
-  Json j;
-  header(j, c.header);
-  j["source_id"] = c.source_id;
-  j["pose_seq"] = c.pose_seq;
-  j["pose_stamp_ns"] = c.pose_stamp_ns;
-  j["origin_stamp_ns"] = c.origin_stamp_ns;
-  j["force_n"] = arr(c.force);
-  j["torque_nm"] = arr(c.torque);
-  j["grasp_moment_nm"] = c.grasp_moment;
-  return j;
-}
-
-inline Json to_json(const msg::ContactSet& s) {
-  Json j;
-  header(j, s.header);
-  j["source_id"] = s.source_id;
-  j["count"] = s.count;
-  Json contacts = Json::array();
-  for (std::size_t i = 0; i < s.count && i < s.contacts.size(); ++i) {
-    const msg::Contact& c = s.contacts[i];
-    contacts.push_back(Json{{"object_id", c.object_id},
-                            {"point_m", arr(c.point)},
-                            {"normal", arr(c.normal)},
-                            {"depth_m", c.depth},
-                            {"force_n", arr(c.force)}});
+/// The name of an enum value (msg::to_string) back to the value: the enums count from 0 and
+/// to_string answers one fallback name past the last value.
+template <typename E>
+bool enum_from_string(std::string_view name, E& out) {
+  using U = std::underlying_type_t<E>;
+  const std::string_view fallback = msg::to_string(static_cast<E>(std::numeric_limits<U>::max()));
+  for (U v = 0; v < 256; ++v) {
+    const std::string_view n = msg::to_string(static_cast<E>(v));
+    if (n == fallback) break;
+    if (n == name) {
+      out = static_cast<E>(v);
+      return true;
+    }
   }
-  j["contacts"] = contacts;
-  return j;
+  return false;
 }
 
-inline Json to_json(const msg::RobotPose& p) {
-  Json j;
-  header(j, p.header);
-  j["robot_id"] = p.robot_id;
-  j["position_m"] = arr(p.position);
-  j["orientation_wxyz"] = arr(p.orientation);
-  j["jaw_rad"] = p.jaw;
-  j["command_seq"] = p.command_seq;
-  j["command_stamp_ns"] = p.command_stamp_ns;
-  return j;
-}
+template <typename T, typename Unit>
+Json value(const T& v, Unit unit);
 
-inline Json to_json(const msg::RobotWrench& w) {
-  Json j;
-  header(j, w.header);
-  j["robot_id"] = w.robot_id;
-  j["force_n"] = arr(w.force);
-  j["torque_nm"] = arr(w.torque);
-  j["jaw_effort_nm"] = w.jaw_effort;
-  j["command_seq"] = w.command_seq;
-  j["command_stamp_ns"] = w.command_stamp_ns;
-  return j;
-}
-
-inline Json to_json(const msg::LoopTiming& t) {
-  return Json{{"rate_hz", t.rate_hz},
-              {"cycles", t.cycles},
-              {"overruns", t.overruns},
-              {"skipped_periods", t.skipped_periods},
-              {"period_jitter_p50_us", t.period_jitter_p50_us},
-              {"period_jitter_p99_us", t.period_jitter_p99_us},
-              {"period_jitter_max_us", t.period_jitter_max_us},
-              {"cycle_time_max_us", t.cycle_time_max_us}};
-}
-
-inline Json to_json(const msg::LoopCounters& c) {
-  return Json{{"cycles", c.cycles},
-              {"poses", c.poses},
-              {"rejected_samples", c.rejected_samples},
-              {"deadline_misses", c.deadline_misses},
-              {"liveliness_lost", c.liveliness_lost},
-              {"scaled_cycles", c.scaled_cycles},
-              {"dpk_cold", c.dpk_cold},
-              {"dpk_failures", c.dpk_failures},
-              {"distribution_failures", c.distribution_failures},
-              {"encoder_faults", c.encoder_faults},
-              {"device_faults", c.device_faults},
-              {"device_write_errors", c.device_write_errors},
-              {"transitions", c.transitions},
-              {"commands", c.commands},
-              {"commands_refused", c.commands_refused},
-              {"stalls", c.stalls},
-              {"events_dropped", c.events_dropped}};
-}
-
-inline Json to_json(const msg::DeviceStatus& s) {
-  Json j;
-  header(j, s.header);
-  j["device_id"] = s.device_id;
-  j["state"] = msg::to_string(s.state);
-  j["reason"] = msg::to_string(s.reason);
-  j["device_faults"] = s.device_faults;
-  j["cable_lengths_m"] = arr(s.cable_lengths);
-  j["tensions_n"] = arr(s.tensions);
-  j["force_scale"] = s.force_scale;
-  j["wrench"] = wrench7(s.wrench);
-  j["requested"] = wrench7(s.requested);
-  j["dpk_iterations"] = s.dpk_iterations;
-  j["dpk_residual_m"] = s.dpk_residual;
-  Json sources = Json::array();
-  for (std::size_t i = 0; i < s.source_count && i < s.sources.size(); ++i) {
-    const msg::SourceState& q = s.sources[i];
-    sources.push_back(Json{{"source_id", q.source_id},
-                           {"mode", msg::to_string(q.mode)},
-                           {"weight", q.weight},
-                           {"received", q.received},
-                           {"accepted", q.accepted},
-                           {"rejected", q.rejected},
-                           {"superseded", q.superseded},
-                           {"lost", q.lost},
-                           {"deadline_missed", q.deadline_missed},
-                           {"writer_restarts", q.writer_restarts},
-                           {"round_trip_us", q.round_trip_us}});
+struct Writer {
+  Json& j;
+  template <typename T, typename Unit>
+  void field(std::string_view name, Unit unit, const T& v) const {
+    if constexpr (std::is_same_v<Unit, msg::unit::flat>) {
+      msg::Fields<T>::each(v, Writer{j});
+    } else {
+      j[key(name, Unit::suffix)] = value(v, unit);
+    }
   }
-  j["sources"] = sources;
-  j["timing"] = to_json(s.timing);
-  j["counters"] = to_json(s.counters);
-  return j;
+  template <typename T, std::size_t N, typename Unit>
+  void counted(std::string_view name, Unit unit, const std::array<T, N>& a,
+               std::uint32_t count) const {
+    Json items = Json::array();
+    for (std::size_t i = 0; i < std::min<std::size_t>(count, N); ++i) {
+      items.push_back(value(a[i], unit));
+    }
+    j[key(name, Unit::suffix)] = std::move(items);
+  }
+};
+
+template <typename T, typename Unit>
+Json value(const T& v, Unit unit) {
+  if constexpr (Message<T>) {
+    Json j = Json::object();
+    msg::Fields<T>::each(v, Writer{j});
+    return j;
+  } else if constexpr (std::is_enum_v<T>) {
+    return std::string(msg::to_string(v));
+  } else if constexpr (std::is_same_v<T, msg::ReasonText>) {
+    return std::string(v.data(), ::strnlen(v.data(), v.size()));
+  } else if constexpr (std::is_same_v<Unit, msg::unit::wrench>) {
+    static_assert(std::is_same_v<T, msg::Wrench7>);
+    return Json{{kWrenchForce, Json::array({v[0], v[1], v[2]})},
+                {kWrenchMoment, Json::array({v[3], v[4], v[5]})},
+                {kWrenchGrasp, v[6]}};
+  } else if constexpr (IsArray<T>::value) {
+    Json a = Json::array();
+    for (const auto& x : v) a.push_back(value(x, unit));
+    return a;
+  } else {
+    static_assert(std::is_arithmetic_v<T>);
+    return v;  // a non-finite double prints as null
+  }
 }
 
-inline Json to_json(const msg::OperatingState& s) {
-  Json j;
-  header(j, s.header);
-  j["device_id"] = s.device_id;
-  j["state"] = msg::to_string(s.state);
-  j["homed"] = s.homed;
-  j["reason_code"] = msg::to_string(s.reason_code);
-  j["reason"] = std::string(s.reason_view());
-  j["device_faults"] = s.device_faults;
-  j["transitions"] = s.transitions;
-  return j;
+[[noreturn]] inline void fail(const std::string& path, const std::string& why) {
+  throw std::invalid_argument("JSON " + path + ": " + why);
 }
 
-inline Json to_json(const msg::OperatingStateCommand& c) {
-  Json j;
-  header(j, c.header);
-  j["device_id"] = c.device_id;
-  j["issuer_id"] = c.issuer_id;
-  j["command"] = msg::to_string(c.command);
-  return j;
+inline const Json& at(const Json& j, const std::string& k, const std::string& path) {
+  if (!j.is_object()) fail(path, "not an object");
+  const auto it = j.find(k);
+  if (it == j.end()) fail(path + k, "missing");
+  return *it;
 }
+
+template <typename T, typename Unit>
+void read(const Json& x, T& out, Unit unit, const std::string& path);
+
+struct Reader {
+  const Json& j;
+  std::string path;  // "DeviceStatus.timing." ...
+  template <typename T, typename Unit>
+  void field(std::string_view name, Unit unit, T& v) const {
+    if constexpr (std::is_same_v<Unit, msg::unit::flat>) {
+      msg::Fields<T>::each(v, Reader{j, path});
+    } else {
+      const std::string k = key(name, Unit::suffix);
+      read(at(j, k, path), v, unit, path + k);
+    }
+  }
+  template <typename T, std::size_t N, typename Unit>
+  void counted(std::string_view name, Unit unit, std::array<T, N>& a, std::uint32_t& count) const {
+    const std::string k = key(name, Unit::suffix);
+    const Json& items = at(j, k, path);
+    if (!items.is_array()) fail(path + k, "not an array");
+    if (items.size() > N) fail(path + k, "more than " + std::to_string(N) + " entries");
+    count = static_cast<std::uint32_t>(items.size());
+    for (std::size_t i = 0; i < N; ++i) {
+      a[i] = T{};
+      if (i < items.size()) read(items[i], a[i], unit, path + k + "[" + std::to_string(i) + "]");
+    }
+  }
+};
+
+template <typename T, typename Unit>
+void read(const Json& x, T& out, Unit unit, const std::string& path) {
+  if constexpr (Message<T>) {
+    msg::Fields<T>::each(out, Reader{x, path + "."});
+  } else if constexpr (std::is_enum_v<T>) {
+    if (!x.is_string() || !enum_from_string(x.get<std::string>(), out)) {
+      fail(path, "not a name of the enum: " + x.dump());
+    }
+  } else if constexpr (std::is_same_v<T, msg::ReasonText>) {
+    if (!x.is_string()) fail(path, "not a string");
+    const std::string s = x.get<std::string>();
+    if (s.size() > msg::kReasonLength) fail(path, "longer than the IDL bound");
+    out = {};
+    std::memcpy(out.data(), s.data(), s.size());
+  } else if constexpr (std::is_same_v<Unit, msg::unit::wrench>) {
+    msg::Vec3 f{}, m{};
+    read(at(x, kWrenchForce, path + "."), f, msg::unit::n{}, path + "." + kWrenchForce);
+    read(at(x, kWrenchMoment, path + "."), m, msg::unit::nm{}, path + "." + kWrenchMoment);
+    read(at(x, kWrenchGrasp, path + "."), out[6], msg::unit::nm{}, path + "." + kWrenchGrasp);
+    std::copy(f.begin(), f.end(), out.begin());
+    std::copy(m.begin(), m.end(), out.begin() + 3);
+  } else if constexpr (IsArray<T>::value) {
+    if (!x.is_array() || x.size() != out.size()) {
+      fail(path, "not an array of " + std::to_string(out.size()));
+    }
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      read(x[i], out[i], unit, path + "[" + std::to_string(i) + "]");
+    }
+  } else if constexpr (std::is_same_v<T, bool>) {
+    if (!x.is_boolean()) fail(path, "not true or false");
+    out = x.get<bool>();
+  } else if constexpr (std::is_floating_point_v<T>) {
+    if (x.is_null()) {
+      out = std::numeric_limits<T>::quiet_NaN();  // how a non-finite value prints
+    } else if (x.is_number()) {
+      out = x.get<T>();
+    } else {
+      fail(path, "not a number");
+    }
+  } else {
+    static_assert(std::is_unsigned_v<T>);
+    if (!x.is_number_unsigned() || x.get<std::uint64_t>() > std::numeric_limits<T>::max()) {
+      fail(path, "not an unsigned integer of " + std::to_string(8 * sizeof(T)) + " bits");
+    }
+    out = static_cast<T>(x.get<std::uint64_t>());
+  }
+}
+
+}  // namespace detail
 
 /// Names of the NodeStatus::flags bits set in `flags` ("following", "clutched", ...), in bit
 /// order; a bit without a name as "bit<N>".
@@ -213,28 +230,25 @@ inline Json node_flag_names(std::uint32_t flags) {
   return names;
 }
 
-/// NodeStatus: `flags` the raw bits, `flag_names` the same bits by name. The monitor's
-/// stream serves this object for each node (docs/monitor.md).
+/// A message as one JSON object.
+template <detail::Message T>
+Json to_json(const T& m) {
+  return detail::value(m, msg::unit::none{});
+}
+
+/// NodeStatus also names its flags: `flags` the raw bits, `flag_names` the same bits by name.
 inline Json to_json(const msg::NodeStatus& s) {
-  Json j;
-  header(j, s.header);
-  j["node_id"] = s.node_id;
-  j["kind"] = msg::to_string(s.kind);
-  j["state"] = msg::to_string(s.state);
-  j["flags"] = s.flags;
+  Json j = detail::value(s, msg::unit::none{});
   j["flag_names"] = node_flag_names(s.flags);
-  j["cycles"] = s.cycles;
-  j["overruns"] = s.overruns;
-  j["received"] = s.received;
-  j["lost"] = s.lost;
-  j["rejected"] = s.rejected;
-  j["deadline_missed"] = s.deadline_missed;
-  j["round_trip_p50_us"] = s.round_trip_p50_us;
-  j["round_trip_p99_us"] = s.round_trip_p99_us;
-  j["force_n"] = arr(s.force);
-  j["grasp_moment_nm"] = s.grasp_moment;
-  j["reason"] = std::string(s.reason_view());
   return j;
+}
+
+/// A message from its JSON object (to_json's form; keys it does not know are ignored).
+/// Throws std::invalid_argument naming the key and the reason for a missing key, a value of
+/// the wrong type or out of the member's range, an unknown enum name or too many entries.
+template <detail::Message T>
+void from_json(const Json& j, T& out) {
+  detail::read(j, out, msg::unit::none{}, std::string(msg::Fields<T>::kName));
 }
 
 }  // namespace cdhd::common::msg_json
