@@ -7,6 +7,7 @@
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/config_error.hpp"
+#include "cdhd/common/units.hpp"
 
 namespace cdhd::master {
 
@@ -16,13 +17,14 @@ using Kind = msg::OperatingStateKind;
 using Reason = msg::StateReason;
 
 namespace {
-constexpr double kMmPerM = 1000.0;
+using common::units::mm_to_m;
+using common::units::nmm_to_nm;
 
 /// Model units (N, N*mm) -> SI wrench (N, N*m).
 msg::Wrench7 to_si(const Vec7& f) noexcept {
   msg::Wrench7 w{};
   for (int i = 0; i < 3; ++i) w[i] = f[i];
-  for (int i = 3; i < 7; ++i) w[i] = f[i] / kMmPerM;
+  for (int i = 3; i < 7; ++i) w[i] = nmm_to_nm(f[i]);
   return w;
 }
 
@@ -138,8 +140,8 @@ void HapticLoop::publish_pose() noexcept {
   msg::PoseGrasp& p = pose_msg_;
   p.header.stamp_ns = 0;  // the writer stamps it with the wire clock
   for (int i = 0; i < 3; ++i) {
-    p.position[i] = pose[i] / kMmPerM;
-    p.linear_velocity[i] = twist[i] / kMmPerM;
+    p.position[i] = mm_to_m(pose[i]);
+    p.linear_velocity[i] = mm_to_m(twist[i]);
     p.angular_velocity[i] = twist[3 + i];
   }
   const Eigen::Vector3d rv = pose.segment<3>(3);
@@ -232,8 +234,8 @@ void HapticLoop::track_extremes(bool distributed) noexcept {
   }
   if (supervisor_.state() == Kind::kEnabled) ++x.enabled_cycles;
   if (distributed && supervisor_.renders_force()) {
-    const double moment = commanded_.segment<3>(3).norm() / kMmPerM;
-    const double grasp = commanded_[6] / kMmPerM;
+    const double moment = nmm_to_nm(commanded_.segment<3>(3).norm());
+    const double grasp = nmm_to_nm(commanded_[6]);
     const auto add = [first = x.rendered_cycles == 0](Range& r, double v) {
       r.min = first ? v : std::min(r.min, v);
       r.max = first ? v : std::max(r.max, v);
@@ -263,13 +265,13 @@ void HapticLoop::publish_status(std::int64_t now_ns) noexcept {
   st.state = supervisor_.state();
   st.reason = supervisor_.reason();
   st.device_faults = device_.faults();
-  for (int j = 0; j < 8; ++j) st.cable_lengths[j] = encoders_.q[j] / kMmPerM;
+  for (int j = 0; j < 8; ++j) st.cable_lengths[j] = mm_to_m(encoders_.q[j]);
   for (int j = 0; j < 18; ++j) st.tensions[j] = tensions_.t[j];
   st.force_scale = tensions_.scale;
   st.wrench = to_si(commanded_);
   st.requested = to_si(requested_);
   st.dpk_iterations = static_cast<std::uint32_t>(std::max(0, estimator_.dpk().iterations));
-  st.dpk_residual = estimator_.dpk().residual / kMmPerM;
+  st.dpk_residual = mm_to_m(estimator_.dpk().residual);
   st.source_count = static_cast<std::uint32_t>(arbiter_.count());
   for (int i = 0; i < arbiter_.count(); ++i) st.sources[i] = arbiter_.state(i);
   st.timing = timing_;

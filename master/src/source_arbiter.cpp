@@ -6,6 +6,7 @@
 #include <set>
 
 #include "cdhd/common/config_error.hpp"
+#include "cdhd/common/units.hpp"
 
 namespace cdhd::master {
 
@@ -13,7 +14,6 @@ using common::ConfigError;
 using device::Vec7;
 
 namespace {
-constexpr double kMmPerM = 1000.0;
 
 std::string field(std::size_t i, const char* name) {
   return "sources[" + std::to_string(i) + "]." + name;
@@ -100,6 +100,8 @@ SourceArbiter::SourceArbiter(const std::vector<SourceConfig>& sources, EventLog&
     s.hold_ns = static_cast<std::int64_t>(s.cfg.hold_s * 1e9);
     s.max_pose_age_ns = static_cast<std::int64_t>(s.cfg.max_pose_age_s * 1e9);
     s.max_skew_ns = static_cast<std::uint64_t>(s.cfg.max_stamp_skew_s * 1e9);
+    s.max_moment_nmm = common::units::nm_to_nmm(s.cfg.max_moment_nm);
+    s.max_grasp_nmm = common::units::nm_to_nmm(s.cfg.max_grasp_nm);
   }
 }
 
@@ -181,16 +183,17 @@ void SourceArbiter::accept(Source& s, const ReceivedForce& r, std::int64_t now_n
     s.state.round_trip_us = 1e-3 * static_cast<double>(rtt);
     s.rtt.add(rtt);
   }
+  // SI command -> model units (N, N*mm): the loop's one conversion on the way in.
   Vec7 f;
   for (int k = 0; k < 3; ++k) {
     f[k] = c.force[k];
-    f[3 + k] = c.torque[k] * kMmPerM;
+    f[3 + k] = common::units::nm_to_nmm(c.torque[k]);
   }
-  f[6] = c.grasp_moment * kMmPerM;
+  f[6] = common::units::nm_to_nmm(c.grasp_moment);
   f *= s.cfg.gain;
   saturate(f, 0, s.cfg.max_force_n);
-  saturate(f, 3, s.cfg.max_moment_nm * kMmPerM);
-  f[6] = std::clamp(f[6], -s.cfg.max_grasp_nm * kMmPerM, s.cfg.max_grasp_nm * kMmPerM);
+  saturate(f, 3, s.max_moment_nmm);
+  f[6] = std::clamp(f[6], -s.max_grasp_nmm, s.max_grasp_nmm);
   s.contribution = f;
 }
 

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cdhd/common/msg_json.hpp>
+#include <cdhd/common/units.hpp>
 #include <cdhd/device/model.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -15,7 +16,8 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kMmPerM = 1000.0;
+using common::units::m_to_mm;
+using common::units::mm_to_m;
 
 double ns_to_s(std::int64_t ns) {
   return 1e-9 * static_cast<double>(ns);
@@ -264,7 +266,7 @@ json MonitorState::points_json() const {
   if (q.norm() < 1e-9) return json{{"ok", false}, {"error", "zero quaternion"}};
   const Eigen::AngleAxisd aa(q.normalized());
   device::Vec7 pose;
-  pose << p.position[0] * kMmPerM, p.position[1] * kMmPerM, p.position[2] * kMmPerM,
+  pose << m_to_mm(p.position[0]), m_to_mm(p.position[1]), m_to_mm(p.position[2]),
       aa.axis() * aa.angle(), p.grasp;
   device::IpkResult k;
   const device::Status s = device::ipk(*geometry_, pose, k);
@@ -272,11 +274,11 @@ json MonitorState::points_json() const {
     return json{{"ok", false}, {"error", std::string("IPK: ") + device::to_string(s)}};
   }
   json c = json::array();
-  for (int i = 0; i < 6; ++i) c.push_back(vec_json(k.world.col(i) / kMmPerM));
+  for (int i = 0; i < 6; ++i) c.push_back(vec_json(mm_to_m(k.world.col(i))));
   json axes = json::array();  // platform frame axes X, Y, Z (unit, world frame)
   for (int i = 0; i < 3; ++i) axes.push_back(vec_json(k.R.col(i)));
   json lengths = json::array();
-  for (int i = 0; i < 8; ++i) lengths.push_back(k.q[i] / kMmPerM);
+  for (int i = 0; i < 8; ++i) lengths.push_back(mm_to_m(k.q[i]));
   return json{{"ok", true}, {"C", c}, {"axes", axes}, {"q", lengths}};
 }
 
@@ -467,7 +469,7 @@ json MonitorState::hello(std::int64_t now_ns) const {
     const device::Geometry& g = *geometry_;
     const device::GeometrySpec& s = g.spec();
     json anchors = json::array();
-    for (int j = 0; j < 8; ++j) anchors.push_back(vec_json(g.anchor(j) / kMmPerM));
+    for (int j = 0; j < 8; ++j) anchors.push_back(vec_json(mm_to_m(g.anchor(j))));
     // Each cable as its two ends: "Q1".."Q8" (frame points) or "C1".."C6" (platform points).
     json cables = json::array();
     const auto& table = device::cable_table();
@@ -483,11 +485,11 @@ json MonitorState::hello(std::int64_t now_ns) const {
         {"cables", cables},
         {"t_min", g.t_min()},
         {"t_max", g.t_max()},
-        {"finger_radius", g.m() / kMmPerM},
-        {"handle_half_length", g.h() / kMmPerM},
-        {"centre", vec_json(s.centre / kMmPerM)},
+        {"finger_radius", mm_to_m(g.m())},
+        {"handle_half_length", mm_to_m(g.h())},
+        {"centre", vec_json(mm_to_m(s.centre))},
         {"frame",
-         {{"min", vec_json(s.frame.min / kMmPerM)}, {"max", vec_json(s.frame.max / kMmPerM)}}},
+         {{"min", vec_json(mm_to_m(s.frame.min))}, {"max", vec_json(mm_to_m(s.frame.max))}}},
         {"rho_range", {s.rho_min, s.rho_max}}};
   } else {
     h["geometry"] = nullptr;
@@ -506,7 +508,7 @@ json workspace_mesh_json(const device::VolumeResult& r) {
   json j;
   j["kind"] = "useful";
   j["criterion"] = "physical";
-  j["centre"] = vec_json(r.centre / kMmPerM);
+  j["centre"] = vec_json(mm_to_m(r.centre));
   j["seconds"] = r.seconds;
   if (!r.centre_inside) {
     j["status"] = "empty";
@@ -515,13 +517,13 @@ json workspace_mesh_json(const device::VolumeResult& r) {
   }
   json v = json::array();
   for (const device::WorkspaceRay& ray : r.rays) {
-    const Eigen::Vector3d p = ray.point(r.centre) / kMmPerM;
+    const Eigen::Vector3d p = mm_to_m(ray.point(r.centre));
     v.push_back(vec_json(p));
   }
   j["status"] = "ready";
   j["vertices"] = std::move(v);
   j["triangles"] = r.triangles;
-  j["volume_m3"] = r.volume / (kMmPerM * kMmPerM * kMmPerM);
+  j["volume_m3"] = common::units::mm3_to_m3(r.volume);
   j["rays_with_gap"] = r.rays_with_gap;
   j["rays_at_limit"] = r.rays_at_limit;
   return j;

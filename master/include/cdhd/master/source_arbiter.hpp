@@ -85,6 +85,8 @@ class SourceArbiter {
     std::int64_t hold_ns = 0;
     std::int64_t max_pose_age_ns = 0;
     std::uint64_t max_skew_ns = 0;
+    double max_moment_nmm = 0.0;  // cfg.max_moment_nm, cfg.max_grasp_nm in model units (N*mm)
+    double max_grasp_nmm = 0.0;
     bool reached_full = false;
     std::uint64_t dip_cycles = 0;
     device::Vec7 contribution = device::Vec7::Zero();  // gained, saturated, model units
