@@ -222,7 +222,7 @@ try:
 
     def live():
         code, f = http('GET', '/api/state')
-        src = {s['id']: s for s in f.get('status', {}).get('sources', [])}
+        src = {s['source_id']: s for s in f.get('status', {}).get('sources', [])}
         return (f.get('pose', {}).get('fresh') and f.get('status', {}).get('fresh') and
                 src.get(1, {}).get('mode') == 'active' and
                 f.get('operating_state', {}).get('state') == 'ENABLED')
