@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cdhd/common/msg_json.hpp>
+#include <cdhd/common/units.hpp>
 #include <cdhd/device/model.hpp>
 #include <cmath>
 #include <stdexcept>
@@ -15,7 +16,8 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kMmPerM = 1000.0;
+using common::units::m_to_mm;
+using common::units::mm_to_m;
 
 double ns_to_s(std::int64_t ns) {
   return 1e-9 * static_cast<double>(ns);
@@ -26,11 +28,10 @@ bool all_finite(const std::array<double, N>& a) {
   return std::all_of(a.begin(), a.end(), [](double v) { return std::isfinite(v); });
 }
 
-template <std::size_t N>
-json array_json(const std::array<double, N>& a) {
-  json j = json::array();
-  for (double v : a) j.push_back(v);
-  return j;
+// A message as every tool prints it (msg_json.hpp), to which the monitor adds its own keys.
+template <typename T>
+json message_json(const T& m) {
+  return json(common::msg_json::to_json(m));
 }
 
 json vec_json(const Eigen::Vector3d& v) {
@@ -197,16 +198,7 @@ void MonitorState::set_operating_state(const msg::OperatingState& state, std::in
   state_ = state;
   state_rx_ns_ = rx_ns;
   if (!changed) return;
-  HistoryEntry e;
-  e.t_ns = rx_ns;
-  e.stamp_ns = state.header.stamp_ns;
-  e.state = std::string(msg::to_string(state.state));
-  e.reason = std::string(state.reason_view());
-  e.reason_code = std::string(msg::to_string(state.reason_code));
-  e.homed = state.homed;
-  e.faults = state.device_faults;
-  e.transitions = state.transitions;
-  history_.push_back(std::move(e));
+  history_.push_back(HistoryEntry{rx_ns, state});
   ++history_total_;
   while (history_.size() > config_.history_length) history_.pop_front();
 }
@@ -264,9 +256,9 @@ void MonitorState::set_dropped(const std::string& topic, std::uint64_t count) {
 }
 
 json MonitorState::history_json(const HistoryEntry& e) const {
-  return json{{"t", seconds(e.t_ns)}, {"stamp_ns", e.stamp_ns},       {"state", e.state},
-              {"reason", e.reason},   {"reason_code", e.reason_code}, {"homed", e.homed},
-              {"faults", e.faults},   {"transitions", e.transitions}};
+  json j = message_json(e.state);
+  j["t"] = seconds(e.t_ns);
+  return j;
 }
 
 json MonitorState::command_json(const CommandRecord& c) const {
@@ -283,7 +275,7 @@ json MonitorState::points_json() const {
   if (q.norm() < 1e-9) return json{{"ok", false}, {"error", "zero quaternion"}};
   const Eigen::AngleAxisd aa(q.normalized());
   device::Vec7 pose;
-  pose << p.position[0] * kMmPerM, p.position[1] * kMmPerM, p.position[2] * kMmPerM,
+  pose << m_to_mm(p.position[0]), m_to_mm(p.position[1]), m_to_mm(p.position[2]),
       aa.axis() * aa.angle(), p.grasp;
   device::IpkResult k;
   const device::Status s = device::ipk(*geometry_, pose, k);
@@ -291,11 +283,11 @@ json MonitorState::points_json() const {
     return json{{"ok", false}, {"error", std::string("IPK: ") + device::to_string(s)}};
   }
   json c = json::array();
-  for (int i = 0; i < 6; ++i) c.push_back(vec_json(k.world.col(i) / kMmPerM));
+  for (int i = 0; i < 6; ++i) c.push_back(vec_json(mm_to_m(k.world.col(i))));
   json axes = json::array();  // platform frame axes X, Y, Z (unit, world frame)
   for (int i = 0; i < 3; ++i) axes.push_back(vec_json(k.R.col(i)));
   json lengths = json::array();
-  for (int i = 0; i < 8; ++i) lengths.push_back(k.q[i] / kMmPerM);
+  for (int i = 0; i < 8; ++i) lengths.push_back(mm_to_m(k.q[i]));
   return json{{"ok", true}, {"C", c}, {"axes", axes}, {"q", lengths}};
 }
 
@@ -309,7 +301,7 @@ json MonitorState::frame(std::int64_t now_ns) {
   // measured_cp
   {
     const std::vector<Extremes> w = pose_window_.take();
-    json j;
+    json j = pose_ ? message_json(*pose_) : json::object();
     j["seen"] = pose_.has_value();
     j["samples"] = w[0].count;
     j["total"] = poses_;
@@ -317,18 +309,11 @@ json MonitorState::frame(std::int64_t now_ns) {
       const double age = ns_to_s(now_ns - pose_rx_ns_);
       j["age_s"] = age;
       j["fresh"] = age <= config_.pose_stale_s;
-      j["seq"] = pose_->header.seq;
-      j["stamp_ns"] = pose_->header.stamp_ns;
-      j["position"] = array_json(pose_->position);
-      j["orientation"] = array_json(pose_->orientation);
-      j["rho"] = pose_->grasp;
-      j["linear_velocity"] = array_json(pose_->linear_velocity);
-      j["buttons"] = pose_->buttons;
       j["clutch"] = (pose_->buttons & msg::kButtonClutch) != 0;
       j["presence"] = (pose_->buttons & msg::kButtonPresence) != 0;
       if (!w[0].empty()) {
-        j["min"] = {{"position", {w[0].min, w[1].min, w[2].min}}, {"rho", w[3].min}};
-        j["max"] = {{"position", {w[0].max, w[1].max, w[2].max}}, {"rho", w[3].max}};
+        j["min"] = {{"position_m", {w[0].min, w[1].min, w[2].min}}, {"grasp_rad", w[3].min}};
+        j["max"] = {{"position_m", {w[0].max, w[1].max, w[2].max}}, {"grasp_rad", w[3].max}};
       }
     } else {
       j["fresh"] = false;
@@ -340,7 +325,7 @@ json MonitorState::frame(std::int64_t now_ns) {
   // status
   {
     const std::vector<Extremes> t = tension_window_.take();
-    json j;
+    json j = status_ ? message_json(*status_) : json::object();
     j["seen"] = status_.has_value();
     j["samples"] = tension_min_window_.count;
     j["total"] = status_samples_;
@@ -349,44 +334,21 @@ json MonitorState::frame(std::int64_t now_ns) {
       const double age = ns_to_s(now_ns - status_rx_ns_);
       j["age_s"] = age;
       j["fresh"] = age <= config_.status_stale_s;
-      j["seq"] = s.header.seq;
-      j["state"] = msg::to_string(s.state);
-      j["reason"] = msg::to_string(s.reason);
-      j["faults"] = s.device_faults;
-      j["tensions"] = array_json(s.tensions);
       json tmin = json::array(), tmax = json::array();
       for (const Extremes& e : t) {
         tmin.push_back(num(e.empty() ? e.last : e.min));
         tmax.push_back(num(e.empty() ? e.last : e.max));
       }
       if (!t[0].empty()) {
-        j["tensions_min"] = std::move(tmin);
-        j["tensions_max"] = std::move(tmax);
+        j["tensions_min_n"] = std::move(tmin);
+        j["tensions_max_n"] = std::move(tmax);
       }
-      j["tension_min"] = extremes_json(tension_min_window_);
-      j["tension_max"] = extremes_json(tension_max_window_);
-      j["cable_lengths"] = array_json(s.cable_lengths);
-      j["force_scale"] = s.force_scale;
-      j["wrench"] = array_json(s.wrench);
-      j["requested"] = array_json(s.requested);
-      j["dpk_iterations"] = s.dpk_iterations;
-      j["dpk_residual"] = s.dpk_residual;
-      j["timing"] = common::msg_json::to_json(s.timing);
-      j["counters"] = common::msg_json::to_json(s.counters);
-      json sources = json::array();
+      j["tension_min_n"] = extremes_json(tension_min_window_);
+      j["tension_max_n"] = extremes_json(tension_max_window_);
+      json& sources = j["sources"];  // the status's valid entries, in order
       for (std::uint32_t i = 0; i < s.source_count; ++i) {
         const msg::SourceState& src = s.sources[i];
-        json js = {{"id", src.source_id},
-                   {"mode", msg::to_string(src.mode)},
-                   {"weight", src.weight},
-                   {"received", src.received},
-                   {"accepted", src.accepted},
-                   {"rejected", src.rejected},
-                   {"superseded", src.superseded},
-                   {"lost", src.lost},
-                   {"deadline_missed", src.deadline_missed},
-                   {"writer_restarts", src.writer_restarts},
-                   {"round_trip_us", src.round_trip_us}};
+        json& js = sources[i];
         if (SourceTrack* tr = source_track(src.source_id)) {
           js["weight_window"] = extremes_json(tr->weight);
           js["round_trip_window_us"] = extremes_json(tr->round_trip);
@@ -395,9 +357,7 @@ json MonitorState::frame(std::int64_t now_ns) {
           js["round_trip_1s_us"] = {
               {"p50", num(p[0])}, {"p99", num(p[1])}, {"n", tr->rtt_1s.size()}};
         }
-        sources.push_back(std::move(js));
       }
-      j["sources"] = std::move(sources);
     } else {
       j["fresh"] = false;
     }
@@ -408,17 +368,9 @@ json MonitorState::frame(std::int64_t now_ns) {
 
   // operating_state and its history
   {
-    json j;
+    json j = state_ ? message_json(*state_) : json::object();
     j["seen"] = state_.has_value();
-    if (state_) {
-      j["state"] = msg::to_string(state_->state);
-      j["homed"] = state_->homed;
-      j["reason"] = std::string(state_->reason_view());
-      j["reason_code"] = msg::to_string(state_->reason_code);
-      j["faults"] = state_->device_faults;
-      j["transitions"] = state_->transitions;
-      j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
-    }
+    if (state_) j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
     f["operating_state"] = std::move(j);
     json added = json::array();
     const std::uint64_t n_new =
@@ -435,16 +387,12 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (ForceTrack& t : forces_) {
       const double age = ns_to_s(now_ns - t.rx_ns);
-      json j = {{"id", t.id},
-                {"samples", t.norm.count},
-                {"total", t.samples},
-                {"age_s", age},
-                {"fresh", age <= config_.pose_stale_s},
-                {"force", array_json(t.last.force)},
-                {"torque", array_json(t.last.torque)},
-                {"grasp_moment", t.last.grasp_moment},
-                {"pose_seq", t.last.pose_seq},
-                {"force_norm", extremes_json(t.norm)}};
+      json j = message_json(t.last);
+      j["samples"] = t.norm.count;
+      j["total"] = t.samples;
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.pose_stale_s;
+      j["force_norm_n"] = extremes_json(t.norm);
       t.norm = Extremes{};
       arr.push_back(std::move(j));
     }
@@ -456,26 +404,16 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (std::size_t e = 0; e < contacts_.size(); ++e) {
       ContactTrack& t = contacts_[e];
-      json j = {{"env", config_.environments[e]},
-                {"seen", t.last.has_value()},
-                {"samples", t.window},
-                {"total", t.samples}};
+      json j = t.last ? message_json(*t.last) : json::object();
+      j["env"] = config_.environments[e];
+      j["seen"] = t.last.has_value();
+      j["samples"] = t.window;
+      j["total"] = t.samples;
       t.window = 0;
       if (t.last) {
         const double age = ns_to_s(now_ns - t.rx_ns);
         j["age_s"] = age;
         j["fresh"] = age <= config_.pose_stale_s;
-        j["source_id"] = t.last->source_id;
-        json cs = json::array();
-        for (std::uint32_t i = 0; i < t.last->count; ++i) {
-          const msg::Contact& c = t.last->contacts[i];
-          cs.push_back({{"object_id", c.object_id},
-                        {"point", array_json(c.point)},
-                        {"normal", array_json(c.normal)},
-                        {"depth", c.depth},
-                        {"force", array_json(c.force)}});
-        }
-        j["contacts"] = std::move(cs);
       } else {
         j["fresh"] = false;
         j["contacts"] = json::array();
@@ -490,8 +428,7 @@ json MonitorState::frame(std::int64_t now_ns) {
     json arr = json::array();
     for (std::size_t n = 0; n < nodes_.size(); ++n) {
       const NodeTrack& t = nodes_[n];
-      // The NodeStatus as every tool prints it (msg_json), with the monitor's own keys.
-      json j = t.last ? json(common::msg_json::to_json(*t.last)) : json::object();
+      json j = t.last ? message_json(*t.last) : json::object();
       j["name"] = config_.nodes[n];
       j["seen"] = t.last.has_value();
       j["total"] = t.samples;
@@ -541,7 +478,7 @@ json MonitorState::hello(std::int64_t now_ns) const {
     const device::Geometry& g = *geometry_;
     const device::GeometrySpec& s = g.spec();
     json anchors = json::array();
-    for (int j = 0; j < 8; ++j) anchors.push_back(vec_json(g.anchor(j) / kMmPerM));
+    for (int j = 0; j < 8; ++j) anchors.push_back(vec_json(mm_to_m(g.anchor(j))));
     // Each cable as its two ends: "Q1".."Q8" (frame points) or "C1".."C6" (platform points).
     json cables = json::array();
     const auto& table = device::cable_table();
@@ -557,11 +494,11 @@ json MonitorState::hello(std::int64_t now_ns) const {
         {"cables", cables},
         {"t_min", g.t_min()},
         {"t_max", g.t_max()},
-        {"finger_radius", g.m() / kMmPerM},
-        {"handle_half_length", g.h() / kMmPerM},
-        {"centre", vec_json(s.centre / kMmPerM)},
+        {"finger_radius", mm_to_m(g.m())},
+        {"handle_half_length", mm_to_m(g.h())},
+        {"centre", vec_json(mm_to_m(s.centre))},
         {"frame",
-         {{"min", vec_json(s.frame.min / kMmPerM)}, {"max", vec_json(s.frame.max / kMmPerM)}}},
+         {{"min", vec_json(mm_to_m(s.frame.min))}, {"max", vec_json(mm_to_m(s.frame.max))}}},
         {"rho_range", {s.rho_min, s.rho_max}}};
   } else {
     h["geometry"] = nullptr;
@@ -580,7 +517,7 @@ json workspace_mesh_json(const device::VolumeResult& r) {
   json j;
   j["kind"] = "useful";
   j["criterion"] = "physical";
-  j["centre"] = vec_json(r.centre / kMmPerM);
+  j["centre"] = vec_json(mm_to_m(r.centre));
   j["seconds"] = r.seconds;
   if (!r.centre_inside) {
     j["status"] = "empty";
@@ -589,13 +526,13 @@ json workspace_mesh_json(const device::VolumeResult& r) {
   }
   json v = json::array();
   for (const device::WorkspaceRay& ray : r.rays) {
-    const Eigen::Vector3d p = ray.point(r.centre) / kMmPerM;
+    const Eigen::Vector3d p = mm_to_m(ray.point(r.centre));
     v.push_back(vec_json(p));
   }
   j["status"] = "ready";
   j["vertices"] = std::move(v);
   j["triangles"] = r.triangles;
-  j["volume_m3"] = r.volume / (kMmPerM * kMmPerM * kMmPerM);
+  j["volume_m3"] = common::units::mm3_to_m3(r.volume);
   j["rays_with_gap"] = r.rays_with_gap;
   j["rays_at_limit"] = r.rays_at_limit;
   return j;
