@@ -20,7 +20,11 @@ endforeach()
 add_executable(cdhd-bench apps/cdhd_bench.cpp)
 target_link_libraries(cdhd-bench PRIVATE cdhd_remote CLI11::CLI11 nlohmann_json::nlohmann_json)
 add_dependencies(cdhd-bench cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env)
-install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env cdhd-bench
+# cdhd-wire-fault: a hostile or duplicated servo_cf writer for tests and fault plans
+# (docs/dds.md, "A hostile or duplicated writer").
+add_executable(cdhd-wire-fault apps/cdhd_wire_fault.cpp)
+target_link_libraries(cdhd-wire-fault PRIVATE cdhd_dds CLI11::CLI11)
+install(TARGETS cdhd-echo cdhd-mapper cdhd-robot-sim cdhd-virtual-env cdhd-bench cdhd-wire-fault
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${CDHD_SOURCE_DIR}/deploy/scenes DESTINATION ${CMAKE_INSTALL_DATADIR}/cdhd)
 # The mapper's and the robot's shipped configs, beside the other deploy files

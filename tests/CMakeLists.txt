@@ -97,6 +97,18 @@ if(TARGET cdhd-master AND TARGET cdhd-echo)
                        cdhd_dds_rejoin cdhd_echo_shutdown
                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
+# A hostile or duplicated servo_cf writer (cdhd-wire-fault) beside cdhd-echo: bounded memory
+# under a 60 s random-id flood, no force step from a second writer of source 1 (also under
+# DDS Security); docs/dds.md "A hostile or duplicated writer".
+if(TARGET cdhd-master AND TARGET cdhd-echo AND TARGET cdhd-wire-fault)
+  foreach(mode flood duplicate duplicate-secure)
+    string(REPLACE "-" "_" name "cdhd_wire_${mode}")
+    add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_wire_faults.sh
+                                  ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR} ${mode})
+  endforeach()
+  set_tests_properties(cdhd_wire_flood cdhd_wire_duplicate cdhd_wire_duplicate_secure
+                       PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
+endif()
 # cdhd-bench over each path (echo, env, mapper -> robot) with the ddsperf floor: the summary
 # and CSVs are consistent (docs/dds.md).
 if(TARGET cdhd-bench)

@@ -35,8 +35,8 @@
 #   viewer   reads <dev>/status, <dev>/operating_state
 #   none     nothing (a valid identity without any topic permission)
 # Everything else is denied (<default>DENY</default>). Which source id a force source
-# writes is not a DDS Security matter (no per-key rules): the master's configured source
-# ids bind the servo_cf slots.
+# writes is not in the permissions (no per-key rules): the master binds an id to a node
+# with its config's sources[].identity (the node name, CN=<node>; docs/security.md).
 #
 # --add: reuse OUTDIR's CA and governance, only add (or replace) the listed nodes.
 # --valid-from/--valid-until: certificate dates (openssl ca -startdate/-enddate), e.g. to

@@ -314,11 +314,12 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
     const SourceConfig& cfg = sources.config(i);
     spdlog::info(
         "summary: source '{}' (id {}): accepted {}, rejected {}, superseded in the loop {}, "
-        "lost on the wire {}, deadline misses {}, weight {:.2f}; round trip n={} p50 {:.1f} us, "
-        "p90 {:.1f} us, p99 {:.1f} us, max {:.1f} us",
-        cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.lost, s.deadline_missed, s.weight,
-        rtt.count(), us(rtt.percentile(0.5)), us(rtt.percentile(0.9)), us(rtt.percentile(0.99)),
-        us(rtt.max()));
+        "lost on the wire {}, deadline misses {}, writer restarts {}, samples of a second writer "
+        "refused {}, weight {:.2f}; round trip n={} p50 {:.1f} us, p90 {:.1f} us, p99 {:.1f} us, "
+        "max {:.1f} us",
+        cfg.name, cfg.id, s.accepted, s.rejected, s.superseded, s.lost, s.deadline_missed,
+        s.writer_restarts, s.competing, s.weight, rtt.count(), us(rtt.percentile(0.5)),
+        us(rtt.percentile(0.9)), us(rtt.percentile(0.99)), us(rtt.max()));
     js["sources"].push_back({{"name", cfg.name},
                              {"id", cfg.id},
                              {"accepted", s.accepted},
@@ -327,6 +328,9 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
                              {"lost_on_wire", s.lost},
                              {"deadline_misses", s.deadline_missed},
                              {"writer_restarts", s.writer_restarts},
+                             {"competing", s.competing},
+                             {"owner", dds ? dds->source_owner(i) : std::string()},
+                             {"unauthorised", dds ? dds->unauthorised_samples(i) : 0},
                              {"dip_cycles", sources.dip_cycles(i)},
                              {"rtt_count", rtt.count()},
                              {"rtt_us", percentiles_us(rtt)}});
@@ -345,6 +349,21 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
     js["device_id"] = dds->device_id();
     js["foreign_masters"] = dds->foreign_masters_seen();
     js["unknown_sources"] = {{"samples", dds->unknown_sources()}, {"ids", unknown}};
+    js["refused_unknown_instances"] = dds->unknown_sources();
+    nlohmann::json competing = nlohmann::json::array();
+    for (const DdsIo::CompetingWriter& w : dds->competing_writers()) {
+      competing.push_back({{"source_id", w.source_id}, {"writer", w.writer}});
+      spdlog::info("summary: source id {}: second writer {} refused", w.source_id, w.writer);
+    }
+    js["competing_writers"] = competing;
+    nlohmann::json unauthorised = nlohmann::json::array();
+    for (const DdsIo::UnauthorisedWriter& w : dds->unauthorised_writers()) {
+      unauthorised.push_back(
+          {{"source_id", w.source_id}, {"writer", w.writer}, {"subject", w.subject}});
+      spdlog::info("summary: source id {}: writer {} ('{}') refused: not its identity", w.source_id,
+                   w.writer, w.subject);
+    }
+    js["unauthorised_writers"] = unauthorised;
     for (const TopicCounters& tc : traffic) {
       if (tc.writer) {
         spdlog::info(
@@ -424,6 +443,19 @@ bool summarise(const HapticLoop& loop, const common::LoopThread& thread, const D
     warnings.push_back("force samples from source id(s) " + ids +
                        " not in the config's sources were ignored (give the source a "
                        "configured --source-id, or add it under sources:)");
+  }
+  if (dds != nullptr) {
+    for (const DdsIo::CompetingWriter& w : dds->competing_writers()) {
+      warnings.push_back("a second writer (" + w.writer + ") wrote force source id " +
+                         std::to_string(w.source_id) +
+                         " beside its owner: refused, the source held then faded out meanwhile "
+                         "(two processes configured with one --source-id?)");
+    }
+    for (const DdsIo::UnauthorisedWriter& w : dds->unauthorised_writers()) {
+      warnings.push_back("writer " + w.writer + " of identity '" + w.subject +
+                         "' wrote force source id " + std::to_string(w.source_id) +
+                         ", which its identity may not write (sources[].identity): refused");
+    }
   }
   if (dds != nullptr && !end.ever_matched) {
     warnings.push_back("nothing matched during the run: no reader of " + ctx.device_name +

@@ -105,6 +105,12 @@ void bind_source(common::YamlSchema& item, SourceConfig& s) {
   item.number("max_stamp_skew_s", &s.max_stamp_skew_s,
               num(0.001, 3600, "s",
                   "a command stamped further than this from the master's clock is rejected"));
+  item.text("identity", &s.identity,
+            {.non_empty = false,
+             .pattern = "[A-Za-z0-9_.-]{0,64}",
+             .optional = true,
+             .doc = "under DDS Security: the certificate CN of the only node that may write "
+                    "this id (empty: any authorised force source)"});
 }
 
 void bind_budgets(common::YamlSchema& b, RunBudgets& r) {

@@ -2,6 +2,7 @@
 #include "cdhd/master/dds_io.hpp"
 
 #include <fastdds/rtps/common/InstanceHandle.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
@@ -21,12 +22,30 @@ common::ReaderOptions<::cdhd::OperatingStateCommand> command_options() {
   return o;
 }
 common::ReaderOptions<::cdhd::ForceCommand> force_options(
-    bool light, const LoopConfig& config, std::function<void(std::uint32_t)> on_unknown) {
+    bool light, const LoopConfig& config, std::function<void(std::uint32_t)> on_unknown,
+    std::function<void(std::size_t, const eprosima::fastrtps::rtps::InstanceHandle_t&)>
+        on_competing,
+    std::function<bool(std::size_t, const eprosima::fastrtps::rtps::InstanceHandle_t&)> admit) {
   common::ReaderOptions<::cdhd::ForceCommand> o;
   if (light) o.deadline = topics::kStreamDeadline;
-  for (const SourceConfig& s : config.sources) o.expected_keys.push_back(s.id);
+  double hold_s = 0.0;
+  for (const SourceConfig& s : config.sources) {
+    o.expected_keys.push_back(s.id);
+    hold_s = std::max(hold_s, s.hold_s);
+  }
+  // An owner silent beyond the hold time is already fading out: a writer then writing its
+  // id is its restart (the arbiter fades the new one in once the old one is at zero).
+  o.owner_timeout = std::chrono::nanoseconds(static_cast<std::int64_t>(hold_s * 1e9));
   o.on_unknown_key = std::move(on_unknown);
+  o.on_competing = std::move(on_competing);
+  o.admit_owner = std::move(admit);
   return o;
+}
+std::array<std::string, kMaxSources> identities_of(const LoopConfig& config) {
+  std::array<std::string, kMaxSources> out{};
+  for (std::size_t i = 0; i < config.sources.size() && i < out.size(); ++i)
+    out[i] = config.sources[i].identity;
+  return out;
 }
 common::WriterOptions threaded(std::size_t handoff_depth) {
   common::WriterOptions o;
@@ -117,6 +136,8 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
     : device_(device_name),
       device_id_(device_id != 0 ? device_id : msg::device_id_for(device_name)),
       source_count_(static_cast<int>(config.sources.size())),
+      participant_(participant),
+      identities_(identities_of(config)),
       pose_writer_(
           participant, topics::topic_name(device_name, topics::kMeasuredCp),
           light_streams ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile,
@@ -128,7 +149,14 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
       force_reader_(
           participant, topics::topic_name(device_name, topics::kServoCf),
           light_streams ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile,
-          force_options(light_streams, config, [this](std::uint32_t id) { unknown_source(id); })),
+          force_options(
+              light_streams, config, [this](std::uint32_t id) { unknown_source(id); },
+              [this](std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& w) {
+                competing_writer(slot, w);
+              },
+              [this](std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& w) {
+                return admit_writer(slot, w);
+              })),
       command_reader_(participant, topics::topic_name(device_name, topics::kStateCommand),
                       topics::kStateCommand.reader_profile, command_options()) {
   slots_.fill(-1);
@@ -148,6 +176,59 @@ void DdsIo::unknown_source(std::uint32_t id) {
   if (unknown_ids_.size() >= kMaxUnknownIds) return;
   if (std::find(unknown_ids_.begin(), unknown_ids_.end(), id) == unknown_ids_.end())
     unknown_ids_.push_back(id);
+}
+
+void DdsIo::competing_writer(std::size_t slot,
+                             const eprosima::fastrtps::rtps::InstanceHandle_t& writer) {
+  if (slot >= static_cast<std::size_t>(source_count_)) return;
+  const std::uint32_t id = source_ids_[slot];  // expected key i owns slot i
+  const std::string guid = common::detail::guid_string(writer);
+  {
+    std::lock_guard<std::mutex> lock(unknown_mutex_);
+    for (const CompetingWriter& c : competing_)
+      if (c.source_id == id && c.writer == guid) return;
+    if (competing_.size() >= kMaxCompetingWriters) return;
+    competing_.push_back({id, guid});
+  }
+  spdlog::warn(
+      "force source id {}: a second writer ({}) writes this id beside its owner: its samples "
+      "are refused and the source is held, then faded out while it writes",
+      id, guid);
+}
+
+bool DdsIo::admit_writer(std::size_t slot,
+                         const eprosima::fastrtps::rtps::InstanceHandle_t& writer) {
+  if (slot >= static_cast<std::size_t>(source_count_) || identities_[slot].empty() ||
+      !participant_.secure()) {
+    return true;
+  }
+  const std::string subject =
+      participant_.subject_of(eprosima::fastrtps::rtps::iHandle2GUID(writer).guidPrefix);
+  if (common::Participant::common_name(subject) == identities_[slot]) return true;
+  const std::uint32_t id = source_ids_[slot];
+  const std::string guid = common::detail::guid_string(writer);
+  {
+    std::lock_guard<std::mutex> lock(unknown_mutex_);
+    for (const UnauthorisedWriter& u : unauthorised_)
+      if (u.source_id == id && u.writer == guid) return false;
+    if (unauthorised_.size() >= kMaxCompetingWriters) return false;
+    unauthorised_.push_back({id, guid, subject});
+  }
+  spdlog::warn(
+      "force source id {}: writer {} of identity '{}' may not write it (only CN={}): its "
+      "samples are refused and counted",
+      id, guid, subject.empty() ? "unknown" : subject, identities_[slot]);
+  return false;
+}
+
+std::vector<DdsIo::UnauthorisedWriter> DdsIo::unauthorised_writers() const {
+  std::lock_guard<std::mutex> lock(unknown_mutex_);
+  return unauthorised_;
+}
+
+std::vector<DdsIo::CompetingWriter> DdsIo::competing_writers() const {
+  std::lock_guard<std::mutex> lock(unknown_mutex_);
+  return competing_;
 }
 
 std::vector<std::uint32_t> DdsIo::unknown_source_ids() const {
@@ -177,6 +258,7 @@ void DdsIo::post_status(const msg::DeviceStatus& st) noexcept {
       liveliness_lost += force_reader_.slot_status(static_cast<std::size_t>(k)).liveliness_lost;
   }
   status_msg_.counters.liveliness_lost = liveliness_lost;
+  status_msg_.counters.refused_unknown_instances = force_reader_.unknown_keys();
   (void)status_writer_.post(status_msg_);
 }
 
@@ -204,6 +286,9 @@ SourceLink DdsIo::link(int index) noexcept {
   l.liveliness_lost = s.liveliness_lost;
   l.received = s.received;
   l.lost = s.lost;
+  l.competing = s.competing;
+  l.last_competing_ns = static_cast<std::int64_t>(s.last_competing_ns);
+  l.owner_changes = s.owner_changes;
   return l;
 }
 

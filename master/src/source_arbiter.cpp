@@ -201,8 +201,23 @@ void SourceArbiter::update(LoopIo& io, std::int64_t now_ns, std::uint64_t wire_n
   for (int i = 0; i < count_; ++i) {
     Source& s = sources_[i];
     ReceivedForce r;
-    const bool fresh = io.read_force(i, r);
+    bool fresh = io.read_force(i, r);
     const SourceLink link = io.link(i);  // after the read: a miss before the sample is older
+    if (link.owner_changes != s.owner_changes) {
+      // Another writer owns the id now: the old one's contribution fades out first (held,
+      // then faded, as for silence), the new one starts afresh (its sequence is its own).
+      if (s.state.weight > 0.0) {
+        fresh = false;
+      } else {
+        s.owner_changes = link.owner_changes;
+        ++s.state.writer_restarts;
+        s.has_sample = false;
+      }
+    }
+    s.state.competing = link.competing;
+    if (link.last_competing_ns != 0 && now_ns - link.last_competing_ns <= s.hold_ns) {
+      fresh = false;  // a second writer: held, then faded (never its value, nor a mix)
+    }
     if (fresh) {
       ++s.state.received;
       const RejectCause cause = check(s, r.command, now_ns, wire_now_ns);

@@ -2,11 +2,13 @@
 // them out), and without configured keys a slot whose writer is gone goes to a new key.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/topics.hpp>
 #include <chrono>
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "dds_test_support.hpp"
 
@@ -62,6 +64,140 @@ TEST(DdsSlots, UnknownKeysFloodingFirstCannotLockOutAnExpectedKey) {
   EXPECT_LT(st.last_unknown_key, kFirstUnknown + kUnknownIds);
   EXPECT_EQ(st.slots_full, 0u);
   EXPECT_GE(reader.slot_status(0).received, 1u);
+}
+
+// The key filter keeps unknown keys out of Fast DDS's history: no instance of theirs exists
+// in the reader (Fast DDS keeps one per key ever seen, unless bounded: a writer inventing
+// keys grew the master's memory by ~11 MB/s), and the reader's resource limits hold as many
+// instances as it has expected keys. Catches the filter left out (lookup_instance finds the
+// unknown keys) and unbounded resource limits.
+TEST(DdsSlots, UnknownKeysCreateNoInstanceAndTheInstancesAreBounded) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  common::Participant a(loopback_options(name + "-w", true));
+  common::Participant b(loopback_options(name + "-r", true));
+  common::Writer<Force> writer(a, name, topics::kServoCf.writer_profile);
+  common::ReaderOptions<Force> ropt;
+  ropt.expected_keys = {1, 2};
+  std::atomic<std::uint64_t> reported{0};
+  ropt.on_unknown_key = [&](std::uint32_t) { reported.fetch_add(1); };
+  common::Reader<Force> reader(b, name, topics::kServoCf.reader_profile, ropt);
+  common::Reader<Force> tool(b, name, topics::kServoCf.reader_profile);  // no expected keys
+  ASSERT_TRUE(writer.wait_for_matched(2, std::chrono::seconds(5)));
+  ASSERT_TRUE(reader.wait_for_matched(1, std::chrono::seconds(5)));
+  EXPECT_EQ(reader.native().get_qos().resource_limits().max_instances, 2);
+  EXPECT_EQ(tool.native().get_qos().resource_limits().max_instances,
+            common::detail::kToolReaderInstances);
+
+  constexpr std::uint32_t kIds = 2000;  // far more than any bound
+  ASSERT_TRUE(eventually([&] {
+    for (std::uint32_t id = kFirstUnknown; id < kFirstUnknown + kIds; ++id)
+      (void)writer.write(force(id));
+    return reader.stats().unknown_keys >= kIds;
+  }));
+  EXPECT_EQ(reported.load(), reader.stats().unknown_keys);  // every refused sample reported
+  Force wire;
+  std::size_t known = 0;
+  for (std::uint32_t id = kFirstUnknown; id < kFirstUnknown + kIds; ++id) {
+    wire.source_id(id);
+    if (reader.native().lookup_instance(&wire) !=
+        eprosima::fastrtps::rtps::c_InstanceHandle_Unknown)
+      ++known;
+  }
+  EXPECT_EQ(known, 0u) << "unknown keys reached the history of the filtered reader";
+  // The expected keys still get through, after the flood.
+  common::msg::ForceCommand got;
+  ASSERT_TRUE(eventually([&] {
+    (void)writer.write(force(2));
+    return reader.read(1, got);
+  }));
+  EXPECT_EQ(got.source_id, 2u);
+}
+
+// Exactly one writer owns a key: a second writer of it is refused and counted (its sequence
+// counts as no loss), and once the owner is gone, the other takes over (a restart, sequence
+// afresh). Catches accepting every writer (the slot alternates between the two, their
+// sequences make "loss" and "restarts"), and never handing a key over (a restarted source
+// would stay locked out).
+TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  common::Participant a(loopback_options(name + "-a", true));
+  common::Participant c(loopback_options(name + "-c", true));
+  common::Participant b(loopback_options(name + "-r", true));
+  common::ReaderOptions<Force> ropt;
+  ropt.expected_keys = {1};
+  std::atomic<int> competing_calls{0};
+  ropt.on_competing = [&](std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t&) {
+    EXPECT_EQ(slot, 0u);
+    competing_calls.fetch_add(1);
+  };
+  common::Reader<Force> reader(b, name, topics::kServoCf.reader_profile, ropt);
+  auto owner = std::make_unique<common::Writer<Force>>(a, name, topics::kServoCf.writer_profile);
+  common::Writer<Force> second(c, name, topics::kServoCf.writer_profile);
+  ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(5)));
+  common::msg::ForceCommand mine = force(1), theirs = force(1);
+  theirs.force = {-7.0, 0.0, 0.0};
+  common::msg::ForceCommand got;
+  ASSERT_TRUE(eventually([&] {
+    (void)owner->write(mine);
+    return reader.read(0, got);
+  }));
+  // Both write: only the owner's samples fill the slot.
+  for (int i = 0; i < 300; ++i) {
+    (void)owner->write(mine);
+    (void)second.write(theirs);
+    if (reader.read(0, got)) EXPECT_EQ(got.force[0], 1.0) << "a second writer's sample";
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(0).competing > 0; }));
+  common::SlotStatus st = reader.slot_status(0);
+  EXPECT_EQ(st.lost, 0u);  // the second writer's sequence is not the owner's loss
+  EXPECT_EQ(st.owner_changes, 0u);
+  EXPECT_GT(st.last_competing_ns, 0u);
+  EXPECT_EQ(reader.stats().competing, st.competing);
+  EXPECT_GE(competing_calls.load(), 1);
+  const auto [owner_guid, competitor_guid] = reader.writers(0);
+  EXPECT_FALSE(owner_guid.empty());
+  EXPECT_FALSE(competitor_guid.empty());
+  EXPECT_NE(owner_guid, competitor_guid);
+
+  owner.reset();  // the owner leaves (unmatched): the second writer's samples are taken
+  ASSERT_TRUE(eventually([&] {
+    (void)second.write(theirs);
+    return reader.read(0, got) && got.force[0] == -7.0;
+  }));
+  st = reader.slot_status(0);
+  EXPECT_EQ(st.owner_changes, 1u);
+  EXPECT_EQ(st.lost, 0u);  // its sequence starts afresh: no gap from the old owner's
+  EXPECT_EQ(reader.writers(0).first, competitor_guid);
+}
+
+// ReaderOptions::owner_timeout: an owner silent beyond it loses its key to a writer that
+// writes it (a restarted source whose predecessor is not yet unmatched), within it not.
+TEST(DdsSlots, AnOwnerSilentBeyondTheOwnerTimeoutLosesItsKey) {
+  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  common::Participant a(loopback_options(name + "-a", true));
+  common::Participant c(loopback_options(name + "-c", true));
+  common::Participant b(loopback_options(name + "-r", true));
+  common::ReaderOptions<Force> ropt;
+  ropt.expected_keys = {1};
+  ropt.owner_timeout = std::chrono::milliseconds(200);
+  common::Reader<Force> reader(b, name, topics::kServoCf.reader_profile, ropt);
+  common::Writer<Force> owner(a, name, topics::kServoCf.writer_profile);
+  common::Writer<Force> next(c, name, topics::kServoCf.writer_profile);
+  ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(5)));
+  common::msg::ForceCommand got;
+  ASSERT_TRUE(eventually([&] {
+    (void)owner.write(force(1));
+    return reader.read(0, got);
+  }));
+  (void)next.write(force(1));  // within the timeout: refused
+  ASSERT_TRUE(eventually([&] { return reader.slot_status(0).competing > 0; }));
+  EXPECT_EQ(reader.slot_status(0).owner_changes, 0u);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the owner falls silent
+  ASSERT_TRUE(eventually([&] {
+    (void)next.write(force(1));
+    return reader.slot_status(0).owner_changes == 1;
+  }));
 }
 
 TEST(DdsSlots, ExpectedKeysAreChecked) {

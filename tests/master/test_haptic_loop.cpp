@@ -310,6 +310,60 @@ TEST_F(FadeTest, SequenceGoingBackwardsIsCountedAsAWriterRestart) {
   EXPECT_EQ(count(drain(*loop), LoopEventKind::kWriterRestarted), 1);
 }
 
+// A second writer of the source's id (the DDS layer refuses its samples and reports it):
+// the source is held, then faded out, while it writes, even though its owner keeps sending;
+// once it stopped for the hold time, the owner fades back in. Never a step. Catches an
+// arbiter that ignores SourceLink::competing (the owner's commands go on at full weight, as
+// a mix of the two writers did before), and one that cuts the force at once (a step).
+TEST_F(FadeTest, ASecondWriterHoldsThenFadesTheSourceAndNeverSteps) {
+  settle();
+  const SourceConfig cfg = test_source();
+  std::vector<double> trace;
+  double worst = 0.0;
+  for (int i = 0; i < 200; ++i) {  // 200 ms of a competing writer beside the owner
+    io->sources[0].competing.fetch_add(1);
+    io->sources[0].last_competing_ns.store(now + kPeriodNs);  // seen in this cycle
+    worst = std::max(worst, max_step(1, true, &trace));
+  }
+  EXPECT_LE(worst, kF * 0.001 / cfg.fade_out_s + 1e-9);
+  EXPECT_DOUBLE_EQ(trace[static_cast<std::size_t>(cfg.hold_s * 1000.0) - 2], kF);  // held
+  EXPECT_DOUBLE_EQ(trace.back(), 0.0);                                             // faded
+  EXPECT_EQ(loop->sources().state(0).competing, 200u);  // reported in the status
+  EXPECT_FALSE(loop->sources().healthy(0));
+  trace.clear();
+  worst = max_step(400, true, &trace);  // the second writer is gone: the owner returns
+  EXPECT_LE(worst, kF * 0.001 / cfg.fade_in_s + 1e-9);
+  EXPECT_DOUBLE_EQ(trace.back(), kF);
+  EXPECT_EQ(loop->sources().state(0).writer_restarts, 0u);  // its owner never changed
+}
+
+// The id's owner left and another writer took it over (SourceLink::owner_changes, its
+// sequence starting again): the old command is held, faded to zero, and only then does the
+// new writer's command fade in. Catches taking the new writer's command at the old weight
+// (a step from +kF to -kF) and counting its restarted sequence as a backwards jump each time.
+TEST_F(FadeTest, ANewOwnerOfTheIdFadesInOnlyAfterTheOldOneFadedOut) {
+  settle();
+  const SourceConfig cfg = test_source();
+  io->sources[0].owner_changes.store(1);
+  std::uint64_t seq = 0;
+  double prev = loop->requested_wrench()[0];
+  double worst = 0.0;
+  bool negative = false;  // once the new command shows, the old one never again
+  for (int i = 0; i < 600; ++i) {
+    io->send_force(0, force_command({-kF, 0, 0, 0, 0, 0, 0}, ++seq, loop->pose_seq()), now + 50000);
+    (void)step();
+    const double fx = loop->requested_wrench()[0];
+    worst = std::max(worst, std::abs(fx - prev));
+    if (negative) EXPECT_LE(fx, 0.0) << "cycle " << i;
+    negative = negative || fx < 0.0;
+    prev = fx;
+  }
+  EXPECT_LE(worst, kF * 0.001 / std::min(cfg.fade_out_s, cfg.fade_in_s) + 1e-9);
+  EXPECT_DOUBLE_EQ(prev, -kF);  // the new owner renders, at full weight
+  EXPECT_EQ(loop->sources().state(0).writer_restarts, 1u);
+  EXPECT_EQ(count(drain(*loop), LoopEventKind::kWriterRestarted), 0);
+}
+
 TEST_F(FadeTest, ALoopStallRestartsTheSourcesSoftly) {
   settle();
   now += 5 * 1000 * kPeriodNs;  // the process was frozen for 5 s

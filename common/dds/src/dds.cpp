@@ -2,6 +2,7 @@
 #include "cdhd/common/dds.hpp"
 
 #include <fastdds/rtps/common/Locator.h>
+#include <fastdds/rtps/participant/ParticipantDiscoveryInfo.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <fastrtps/attributes/ParticipantAttributes.h>
@@ -12,6 +13,7 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <climits>
@@ -21,7 +23,9 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/topic/IContentFilterFactory.hpp>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -110,11 +114,36 @@ std::vector<std::pair<std::string, std::string>> security_properties(const std::
   };
 }
 
-/// Participant listener of a secure participant: authentication events only (StatusMask
-/// none: no entity status reaches it, so the per-entity listeners stay the only ones).
+/// Participant listener of a secure participant: authentication events, and the subjects
+/// that the discovered (so authenticated) participants announce (StatusMask none: no entity
+/// status reaches it, so the per-entity listeners stay the only ones).
 class Participant::Listener final : public fdds::DomainParticipantListener {
  public:
   explicit Listener(std::string name) : name_(std::move(name)) {}
+
+  void on_participant_discovery(
+      fdds::DomainParticipant*,
+      eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Info = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+    const auto prefix = info.info.m_guid.guidPrefix;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (info.status == Info::REMOVED_PARTICIPANT || info.status == Info::DROPPED_PARTICIPANT) {
+      subjects_.erase(prefix);
+      return;
+    }
+    for (const auto& p : info.info.identity_token_.properties()) {
+      // Bounded: participants come and go (removed above); a table this full is a flood.
+      if (p.name() == "dds.cert.sn" &&
+          (subjects_.size() < kMaxSubjects || subjects_.count(prefix) != 0))
+        subjects_[prefix] = p.value();
+    }
+  }
+
+  std::string subject_of(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = subjects_.find(prefix);
+    return it == subjects_.end() ? std::string() : it->second;
+  }
 
   void onParticipantAuthentication(
       fdds::DomainParticipant*,
@@ -151,7 +180,26 @@ class Participant::Listener final : public fdds::DomainParticipantListener {
   mutable std::mutex mutex_;
   AuthenticationStats stats_;
   std::set<std::string> rejected_;
+  static constexpr std::size_t kMaxSubjects = 1024;
+  std::map<eprosima::fastrtps::rtps::GuidPrefix_t, std::string> subjects_;
 };
+
+std::string Participant::subject_of(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) const {
+  return listener_ ? listener_->subject_of(prefix) : std::string();
+}
+
+std::string Participant::common_name(const std::string& subject) {
+  // "CN=echo,O=cdhd" (RFC 2253) or "/O=cdhd/CN=echo" (OpenSSL's one-line form).
+  for (std::size_t at = subject.find("CN="); at != std::string::npos;
+       at = subject.find("CN=", at + 1)) {
+    if (at != 0 && subject[at - 1] != ',' && subject[at - 1] != '/' && subject[at - 1] != ' ')
+      continue;
+    const std::size_t begin = at + 3;
+    const std::size_t end = subject.find_first_of(",/", begin);
+    return subject.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+  }
+  return {};
+}
 
 AuthenticationStats Participant::authentication() const noexcept {
   return listener_ ? listener_->stats() : AuthenticationStats{};
@@ -351,3 +399,135 @@ void warn_incompatible_qos(const char* side, const std::string& topic, std::uint
 
 }  // namespace detail
 }  // namespace cdhd::common
+
+namespace cdhd::common::detail {
+
+void bound_instances(fdds::DataReaderQos& qos, std::int32_t instances) noexcept {
+  fdds::ResourceLimitsQosPolicy& limits = qos.resource_limits();
+  const std::int32_t depth =
+      qos.history().kind == fdds::KEEP_LAST_HISTORY_QOS ? std::max(qos.history().depth, 1) : 1;
+  limits.max_instances = std::max(instances, 1);
+  limits.max_samples_per_instance = depth;
+  limits.max_samples = limits.max_instances * depth;
+  limits.allocated_samples = std::min(limits.allocated_samples, limits.max_samples);
+  limits.extra_samples = std::min(limits.extra_samples, 1);
+}
+
+std::string guid_string(const eprosima::fastrtps::rtps::InstanceHandle_t& handle) {
+  std::ostringstream out;
+  out << eprosima::fastrtps::rtps::iHandle2GUID(handle);
+  return out.str();
+}
+
+namespace {
+// One filter per KeyFilter (its factory makes exactly one); the counters live in the factory.
+struct KeyCounters {
+  std::atomic<std::uint64_t> refused{0};
+  std::atomic<std::uint32_t> last{0};
+  std::function<void(std::uint32_t)> on_refused;
+};
+
+class KeyContentFilter final : public fdds::IContentFilter {
+ public:
+  KeyContentFilter(std::vector<std::uint32_t> keys, KeyCounters& counters)
+      : keys_(std::move(keys)), counters_(counters) {}
+  bool evaluate(const SerializedPayload& payload, const FilterSampleInfo&,
+                const GUID_t&) const override {
+    std::uint32_t key = 0;
+    if (KeyFilter::admits(payload, keys_, key)) return true;
+    counters_.last.store(key, std::memory_order_relaxed);
+    counters_.refused.fetch_add(1, std::memory_order_relaxed);
+    if (counters_.on_refused) counters_.on_refused(key);
+    return false;
+  }
+
+ private:
+  std::vector<std::uint32_t> keys_;
+  KeyCounters& counters_;
+};
+}  // namespace
+
+class KeyFilter::Factory final : public fdds::IContentFilterFactory {
+ public:
+  explicit Factory(std::vector<std::uint32_t> keys) : keys_(std::move(keys)) {}
+  ReturnCode_t create_content_filter(const char*, const char*, const fdds::TopicDataType*,
+                                     const char*, const ParameterSeq&,
+                                     fdds::IContentFilter*& filter) override {
+    // Created once (the expression and the parameters never change), updated never.
+    if (filter == nullptr) filter = new KeyContentFilter(keys_, counters);
+    return ReturnCode_t::RETCODE_OK;
+  }
+  ReturnCode_t delete_content_filter(const char*, fdds::IContentFilter* filter) override {
+    delete static_cast<KeyContentFilter*>(filter);
+    return ReturnCode_t::RETCODE_OK;
+  }
+  KeyCounters counters;
+
+ private:
+  std::vector<std::uint32_t> keys_;
+};
+
+bool KeyFilter::admits(const eprosima::fastrtps::rtps::SerializedPayload_t& payload,
+                       const std::vector<std::uint32_t>& keys, std::uint32_t& key) noexcept {
+  // Encapsulation: 2 bytes of representation id (0x0000 CDR big endian, 0x0001 little
+  // endian), 2 of options; then the first member, 4-aligned from the body's start.
+  if (payload.data == nullptr || payload.length < 8 || payload.data[0] != 0 ||
+      payload.data[1] > 1) {
+    key = 0;
+    return false;
+  }
+  const unsigned char* b = payload.data + 4;
+  key = payload.data[1] == 1 ? (std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 |
+                                std::uint32_t{b[2]} << 16 | std::uint32_t{b[3]} << 24)
+                             : (std::uint32_t{b[3]} | std::uint32_t{b[2]} << 8 |
+                                std::uint32_t{b[1]} << 16 | std::uint32_t{b[0]} << 24);
+  return std::find(keys.begin(), keys.end(), key) != keys.end();
+}
+
+KeyFilter::KeyFilter(Participant& participant, fdds::Topic& related,
+                     const std::vector<std::uint32_t>& keys,
+                     std::function<void(std::uint32_t)> on_refused)
+    : participant_(participant), factory_(std::make_unique<Factory>(keys)) {
+  static std::atomic<std::uint64_t> serial{0};
+  const std::uint64_t n = serial.fetch_add(1);
+  class_name_ = "cdhd.key_filter." + std::to_string(n);
+  factory_->counters.on_refused = std::move(on_refused);
+  fdds::DomainParticipant& dp = participant_.native();
+  if (dp.register_content_filter_factory(class_name_.c_str(), factory_.get()) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw DdsError("cannot register the key filter of topic '" + related.get_name() + "'");
+  }
+  // The expression documents the filter (the factory ignores it; it must not be empty, or
+  // Fast DDS would not filter at all).
+  std::string expression = "source_id IN (";
+  std::vector<std::string> parameters;
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    expression += (i > 0 ? ", %" : "%") + std::to_string(i);
+    parameters.push_back(std::to_string(keys[i]));
+  }
+  expression += ")";
+  topic_ = dp.create_contentfilteredtopic(related.get_name() + "#keys." + std::to_string(n),
+                                          &related, expression, parameters, class_name_.c_str());
+  if (topic_ == nullptr) {
+    (void)dp.unregister_content_filter_factory(class_name_.c_str());
+    throw DdsError("cannot create the key filter of topic '" + related.get_name() + "'");
+  }
+}
+
+KeyFilter::~KeyFilter() {
+  fdds::DomainParticipant& dp = participant_.native();
+  (void)dp.delete_contentfilteredtopic(topic_);
+  (void)dp.unregister_content_filter_factory(class_name_.c_str());
+}
+
+fdds::TopicDescription& KeyFilter::topic() noexcept {
+  return *topic_;
+}
+std::uint64_t KeyFilter::refused() const noexcept {
+  return factory_->counters.refused.load(std::memory_order_relaxed);
+}
+std::uint32_t KeyFilter::last_refused() const noexcept {
+  return factory_->counters.last.load(std::memory_order_relaxed);
+}
+
+}  // namespace cdhd::common::detail

@@ -233,6 +233,7 @@ void to_wire_counters(const msg::LoopCounters& c, ::cdhd::LoopCounters& w) {
   w.commands_refused(c.commands_refused);
   w.stalls(c.stalls);
   w.events_dropped(c.events_dropped);
+  w.refused_unknown_instances(c.refused_unknown_instances);
 }
 void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
   c.cycles = w.cycles();
@@ -252,6 +253,7 @@ void from_wire_counters(const ::cdhd::LoopCounters& w, msg::LoopCounters& c) {
   c.commands_refused = w.commands_refused();
   c.stalls = w.stalls();
   c.events_dropped = w.events_dropped();
+  c.refused_unknown_instances = w.refused_unknown_instances();
 }
 }  // namespace
 
@@ -282,6 +284,7 @@ void WireTraits<::cdhd::DeviceStatus>::to_wire(const Plain& in, Wire& out) {
     w.lost(s.lost);
     w.deadline_missed(s.deadline_missed);
     w.writer_restarts(s.writer_restarts);
+    w.competing(s.competing);
     w.round_trip_us(s.round_trip_us);
   }
   ::cdhd::LoopTiming& t = out.timing();
@@ -322,6 +325,7 @@ void WireTraits<::cdhd::DeviceStatus>::from_wire(const Wire& in, Plain& out) {
     s.lost = w.lost();
     s.deadline_missed = w.deadline_missed();
     s.writer_restarts = w.writer_restarts();
+    s.competing = w.competing();
     s.round_trip_us = w.round_trip_us();
   }
   const ::cdhd::LoopTiming& t = in.timing();

@@ -4,9 +4,12 @@
 // reads <dev>/servo_cf (keyed per source) and queues <dev>/state_command.
 //
 // The configured source ids own their servo_cf slots: samples of any other source id are
-// counted (unknown_sources()) and dropped. Every sample it publishes carries the device id;
-// state commands for another device id are ignored. It watches <dev>/status for writers of
-// OTHER participants: another master on this device (foreign_master(), foreign_masters()).
+// refused by a key filter before Fast DDS stores them (no instance, bounded memory), counted
+// (unknown_sources(); refused_unknown_instances in the status). One writer owns each id: a
+// second writer's samples are refused, counted and logged (competing_writers()). Every sample it
+// publishes carries the device id; state commands for another device id are ignored. It watches
+// <dev>/status for writers of OTHER participants: another master on this device (foreign_master(),
+// foreign_masters()).
 //
 // Construct from a normal-priority thread BEFORE the loop thread raises its priority (Fast
 // DDS threads inherit the creator's scheduling). The loop-side members are real-time safe:
@@ -88,6 +91,32 @@ class DdsIo final : public LoopIo {
   /// The distinct unknown source ids seen (the first kMaxUnknownIds), any thread.
   [[nodiscard]] std::vector<std::uint32_t> unknown_source_ids() const;
   static constexpr std::size_t kMaxUnknownIds = 64;
+  /// A writer refused as a second writer of a configured source id (its GUID).
+  struct CompetingWriter {
+    std::uint32_t source_id = 0;
+    std::string writer;
+  };
+  /// The distinct competing writers seen (the first kMaxCompetingWriters), any thread; each
+  /// was logged once, as a warning naming the id and the GUID, when its first sample came.
+  [[nodiscard]] std::vector<CompetingWriter> competing_writers() const;
+  static constexpr std::size_t kMaxCompetingWriters = 16;
+  /// A writer refused for configured source id `source_id` because its identity (DDS
+  /// Security) is not SourceConfig::identity: its GUID and the subject it announced.
+  struct UnauthorisedWriter {
+    std::uint32_t source_id = 0;
+    std::string writer;
+    std::string subject;
+  };
+  /// The distinct such writers (the first kMaxCompetingWriters), any thread; each logged once.
+  [[nodiscard]] std::vector<UnauthorisedWriter> unauthorised_writers() const;
+  /// Samples of such writers for configured source `index` (any thread).
+  [[nodiscard]] std::uint64_t unauthorised_samples(int index) const noexcept {
+    return force_reader_.slot_status(static_cast<std::size_t>(index)).unauthorised;
+  }
+  /// The GUID of the writer that owns configured source `index` (empty: none yet).
+  [[nodiscard]] std::string source_owner(int index) const {
+    return force_reader_.writers(static_cast<std::size_t>(index)).first;
+  }
   /// Other participants currently writing <dev>/status (another master on this device).
   [[nodiscard]] int foreign_masters() const noexcept {
     return foreign_masters_.load(std::memory_order_relaxed);
@@ -114,6 +143,8 @@ class DdsIo final : public LoopIo {
   class MasterWatch;
   [[nodiscard]] int slot(int index) noexcept;
   void unknown_source(std::uint32_t id);
+  void competing_writer(std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& w);
+  bool admit_writer(std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& w);
 
   std::string device_;
   std::uint32_t device_id_;
@@ -123,7 +154,11 @@ class DdsIo final : public LoopIo {
   // Before the readers: their DDS-thread callbacks use these.
   std::atomic<int> foreign_masters_{0}, foreign_masters_seen_{0};
   mutable std::mutex unknown_mutex_;
-  std::vector<std::uint32_t> unknown_ids_;  // under unknown_mutex_
+  std::vector<std::uint32_t> unknown_ids_;        // under unknown_mutex_
+  std::vector<CompetingWriter> competing_;        // under unknown_mutex_
+  std::vector<UnauthorisedWriter> unauthorised_;  // under unknown_mutex_
+  common::Participant& participant_;
+  std::array<std::string, kMaxSources> identities_{};  // SourceConfig::identity per slot
   common::Writer<::cdhd::PoseGrasp> pose_writer_;
   common::Writer<::cdhd::DeviceStatus> status_writer_;
   common::Writer<::cdhd::OperatingState> state_writer_;

@@ -31,6 +31,11 @@ struct SourceLink {
   std::uint64_t deadline_misses = 0;  // requested-deadline-missed events so far
   std::uint64_t received = 0;         // samples the transport received
   std::uint64_t lost = 0;             // samples missing from the source's sequence
+  // One writer owns a source id (common::ReaderOptions::owner_timeout): another writer's
+  // samples are refused and counted; a new owner once the old one is gone is a restart.
+  std::uint64_t competing = 0;         // samples of a second writer refused
+  std::int64_t last_competing_ns = 0;  // CLOCK_MONOTONIC of the newest (0: none)
+  std::uint64_t owner_changes = 0;     // another writer took the id over after its owner left
 };
 
 /// Why a force sample was rejected.
@@ -115,6 +120,9 @@ class LocalIo final : public LoopIo {
     std::atomic<bool> alive{true};
     std::atomic<std::uint64_t> deadline_misses{0};
     std::atomic<std::uint64_t> received{0};
+    std::atomic<std::uint64_t> competing{0};  // a second writer (SourceLink)
+    std::atomic<std::int64_t> last_competing_ns{0};
+    std::atomic<std::uint64_t> owner_changes{0};
   };
 
   std::uint64_t post_pose(const msg::PoseGrasp& sample) noexcept override {
@@ -134,6 +142,9 @@ class LocalIo final : public LoopIo {
     l.alive = s.alive.load(std::memory_order_acquire);
     l.deadline_misses = s.deadline_misses.load(std::memory_order_acquire);
     l.received = s.received.load(std::memory_order_relaxed);
+    l.competing = s.competing.load(std::memory_order_relaxed);
+    l.last_competing_ns = s.last_competing_ns.load(std::memory_order_relaxed);
+    l.owner_changes = s.owner_changes.load(std::memory_order_relaxed);
     return l;
   }
   bool pop_command(msg::OperatingStateCommand& out) noexcept override { return commands.pop(out); }

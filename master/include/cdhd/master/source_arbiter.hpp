@@ -31,10 +31,18 @@ struct SourceConfig {
   double fade_in_s = 0.5;    // zero to full contribution on return (soft start)
   // A source's last command is held through gaps up to hold_s (network and scheduling jitter
   // must not be felt); only a source silent beyond it fades out. A DDS deadline miss is
-  // counted and reported, but does not by itself cut the force.
+  // counted and reported, but does not by itself cut the force. A second writer of the id
+  // (SourceLink::competing) is a fault of the source: no sample is accepted while one wrote
+  // within hold_s, so the last command is held, then faded out; when the id's owner changes
+  // (its writer left, another took over: a restart), the new writer's samples wait until
+  // the old contribution has faded to zero, then fade in. Never a step.
   double hold_s = 0.05;
   double max_pose_age_s = 0.05;   // a command answering an older pose is rejected (stale answer)
   double max_stamp_skew_s = 1.0;  // a command stamped further from our wire clock is rejected
+  // Under DDS Security: the common name (CN) of the certificate whose node may write this id
+  // (the node name of deploy/security/make_security.sh); a writer of another identity is
+  // refused and counted, whatever its permissions. Empty: any authorised force source.
+  std::string identity;
 };
 
 /// Throws ConfigError naming `sources[i].<key>` when a value is out of its range.
@@ -82,6 +90,7 @@ class SourceArbiter {
     bool healthy = false;
     bool in_reject_burst = false;
     std::int64_t last_seen_ns = 0;
+    std::uint64_t owner_changes = 0;  // SourceLink::owner_changes adopted so far
     std::int64_t hold_ns = 0;
     std::int64_t max_pose_age_ns = 0;
     std::uint64_t max_skew_ns = 0;

@@ -127,6 +127,7 @@ struct SourceState {
   std::uint64_t lost = 0;             // missing from the source's sequence (on the wire)
   std::uint64_t deadline_missed = 0;  // deadline-missed events (counted; the hold decides)
   std::uint64_t writer_restarts = 0;  // the source's sequence went backwards
+  std::uint64_t competing = 0;        // samples of a second writer of this id (refused)
   double round_trip_us = 0.0;         // last pose -> force round trip
 };
 
@@ -158,9 +159,10 @@ struct LoopCounters {
   std::uint64_t device_write_errors = 0;
   std::uint64_t transitions = 0;
   std::uint64_t commands = 0;
-  std::uint64_t commands_refused = 0;  // refused in this state or not supported
-  std::uint64_t stalls = 0;            // gaps of more than stall_periods between cycles
-  std::uint64_t events_dropped = 0;    // log events lost because the log was full
+  std::uint64_t commands_refused = 0;           // refused in this state or not supported
+  std::uint64_t stalls = 0;                     // gaps of more than stall_periods between cycles
+  std::uint64_t events_dropped = 0;             // log events lost because the log was full
+  std::uint64_t refused_unknown_instances = 0;  // servo_cf samples of unconfigured source ids
 };
 
 enum class OperatingStateKind : std::uint32_t {

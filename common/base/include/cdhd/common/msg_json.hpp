@@ -131,7 +131,8 @@ inline Json to_json(const msg::LoopCounters& c) {
               {"commands", c.commands},
               {"commands_refused", c.commands_refused},
               {"stalls", c.stalls},
-              {"events_dropped", c.events_dropped}};
+              {"events_dropped", c.events_dropped},
+              {"refused_unknown_instances", c.refused_unknown_instances}};
 }
 
 inline Json to_json(const msg::DeviceStatus& s) {
@@ -161,6 +162,7 @@ inline Json to_json(const msg::DeviceStatus& s) {
                            {"lost", q.lost},
                            {"deadline_missed", q.deadline_missed},
                            {"writer_restarts", q.writer_restarts},
+                           {"competing", q.competing},
                            {"round_trip_us", q.round_trip_us}});
   }
   j["sources"] = sources;

@@ -107,6 +107,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <functional>
@@ -226,6 +227,16 @@ class Participant {
   /// Authentication events (DDS threads count them; each rejected remote participant is
   /// logged once, as an error naming its GUID; the destructor logs the totals).
   [[nodiscard]] AuthenticationStats authentication() const noexcept;
+  /// DDS Security: the certificate subject (PKI-DH's dds.cert.sn, e.g. "CN=echo,O=cdhd")
+  /// that the remote participant `prefix` announced in its identity token, for participants
+  /// this one discovered after authenticating them; empty when not secure or not known.
+  /// The Access-Permissions plugin checked that participant's signed permissions against the
+  /// subject of the certificate it authenticated with; Fast DDS 2.9.1 does not expose that
+  /// subject itself, so this is the one the participant announces (an unmodified Fast DDS
+  /// announces its own certificate's: docs/security.md). Any thread (a mutex).
+  [[nodiscard]] std::string subject_of(const eprosima::fastrtps::rtps::GuidPrefix_t& prefix) const;
+  /// The common name (CN) in a subject as subject_of() gives it ("" if none).
+  static std::string common_name(const std::string& subject);
 
  private:
   class Listener;
@@ -291,11 +302,60 @@ class CallbackGate {
   std::atomic<std::int32_t> in_flight_{0};
 };
 
-// Keyed topics: any number of instances (Fast DDS: a limit <= 0 is unlimited).
+// Keyed topics: any number of instances (Fast DDS: a limit <= 0 is unlimited). Writers only:
+// each of our writers writes one key (Fast DDS's default of 10 instances is no limit to them).
 inline void unlimited_instances(eprosima::fastdds::dds::ResourceLimitsQosPolicy& limits) noexcept {
   limits.max_instances = 0;
   limits.max_samples = 0;
 }
+
+/// Instances a keyed reader without expected keys (tools, monitors) keeps: Fast DDS keeps one
+/// instance per key a reader has ever seen unless bounded, so a writer inventing keys would
+/// grow every such reader without bound (measured: +11 MB/s in the master). Four times its
+/// slots: room for writers that come and go.
+inline constexpr std::int32_t kToolReaderInstances =
+    4 * static_cast<std::int32_t>(msg::kMaxForceSources);
+
+/// Bounds a keyed reader's history: `instances` instances of at most the history depth
+/// (KEEP_LAST; 1 for KEEP_ALL) samples each.
+void bound_instances(eprosima::fastdds::dds::DataReaderQos& qos, std::int32_t instances) noexcept;
+
+/// Admission by key of a keyed topic's samples, before Fast DDS stores them: a custom content
+/// filter (ContentFilteredTopic of the filter class registered for this filter alone) that
+/// reads the key, the first member of the type (a 32-bit source id after the 4-byte CDR
+/// encapsulation), from the serialized payload and accepts the expected keys only. A refused
+/// sample never reaches the reader's history, so it creates no instance there (the DDS
+/// resource limits alone would let unknown keys fill the instance table and lock a configured
+/// key out). Writers of other processes do not know the filter class (it is registered in
+/// this participant only), so the filter runs here, on the receive threads, and counts.
+/// Configure time; destroy after the DataReader that uses topic().
+class KeyFilter {
+ public:
+  KeyFilter(Participant& participant, eprosima::fastdds::dds::Topic& related,
+            const std::vector<std::uint32_t>& keys, std::function<void(std::uint32_t)> on_refused);
+  ~KeyFilter();
+  KeyFilter(const KeyFilter&) = delete;
+  KeyFilter& operator=(const KeyFilter&) = delete;
+
+  [[nodiscard]] eprosima::fastdds::dds::TopicDescription& topic() noexcept;
+  /// Samples refused (any thread, lock-free), and the key of the newest one.
+  [[nodiscard]] std::uint64_t refused() const noexcept;
+  [[nodiscard]] std::uint32_t last_refused() const noexcept;
+  /// Accepts `payload` (a serialized sample with its encapsulation) if its key is in `keys`.
+  static bool admits(const eprosima::fastrtps::rtps::SerializedPayload_t& payload,
+                     const std::vector<std::uint32_t>& keys, std::uint32_t& key) noexcept;
+
+  class Factory;
+
+ private:
+  Participant& participant_;
+  std::string class_name_;
+  std::unique_ptr<Factory> factory_;
+  eprosima::fastdds::dds::ContentFilteredTopic* topic_ = nullptr;
+};
+
+/// The writer of a sample, printable (GUID: prefix|entity id).
+std::string guid_string(const eprosima::fastrtps::rtps::InstanceHandle_t& handle);
 }  // namespace detail
 
 // ---------------------------------------------------------------------------------------
@@ -560,6 +620,11 @@ struct SlotStatus {
   std::uint64_t liveliness_lost = 0;  // liveliness lost events of this slot's writer
   std::uint64_t last_seq = 0;         // header.seq of the newest sample
   std::uint64_t last_receive_ns = 0;  // receive_clock_ns() when the newest sample arrived
+  // One writer owns a key at a time (the first; another once the owner is gone: Reader).
+  std::uint64_t competing = 0;          // samples of another writer refused while it owned it
+  std::uint64_t last_competing_ns = 0;  // receive_clock_ns() of the newest such sample
+  std::uint64_t owner_changes = 0;      // another writer took the key over (a restart)
+  std::uint64_t unauthorised = 0;       // samples of writers ReaderOptions::admit_owner refused
 };
 
 struct ReaderStats {
@@ -571,6 +636,7 @@ struct ReaderStats {
   std::uint64_t unknown_keys = 0;      // samples whose key is not an expected key (dropped)
   std::uint32_t last_unknown_key = 0;  // key of the newest such sample (valid if unknown_keys)
   std::uint64_t slots_reclaimed = 0;   // slots given to a new key after their writer was gone
+  std::uint64_t competing = 0;         // samples of a writer that did not own their key
   std::uint64_t queue_full = 0;        // samples not queued: loop-side queue full
   std::uint64_t incompatible_qos = 0;  // writers rejected for incompatible QoS
   std::int32_t matched = 0;            // writers currently matched
@@ -602,8 +668,28 @@ struct ReaderOptions {
   /// A slot's writer lost (alive = false) or regained (alive = true) liveliness.
   std::function<void(std::size_t slot, bool alive)> on_liveliness;
   std::function<void(std::int32_t matched)> on_matched;
-  /// A sample whose key is not in expected_keys (dropped), with that key.
+  /// A sample whose key is not in expected_keys (dropped), with that key. With expected keys
+  /// it runs on a Fast DDS receive thread, from the key filter (detail::KeyFilter), for every
+  /// such sample: keep it short.
   std::function<void(std::uint32_t key)> on_unknown_key;
+  /// Keyed topics: a key's owner (the writer whose samples fill its slot) keeps it while it
+  /// is alive (matched, and live for the liveliness QoS) and has delivered within
+  /// owner_timeout (0: while alive, whatever its silence); samples of any other writer of
+  /// that key are refused and counted (SlotStatus::competing, last_competing_ns), and their
+  /// sequence numbers count nowhere. Once the owner is gone, the next writer's sample makes
+  /// it the owner: SlotStatus::owner_changes counts it, and the slot's sequence restarts
+  /// (no loss counted across writers).
+  std::chrono::nanoseconds owner_timeout{0};
+  /// DDS threads: a competing writer's sample was refused for `slot` (every such sample).
+  std::function<void(std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& writer)>
+      on_competing;
+  /// DDS threads: may `writer` own `slot` at all (the master: does its identity, under DDS
+  /// Security, hold the source id)? Asked before a writer becomes a key's owner, once per
+  /// writer in a row; a writer refused never owns the key, its samples are counted
+  /// (SlotStatus::unauthorised) and do not touch the owner's (not competing: the source is
+  /// not faulted by a writer that may not write it). Empty: every writer may.
+  std::function<bool(std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& writer)>
+      admit_owner;
 };
 
 template <typename Wire>
@@ -633,10 +719,22 @@ class Reader {
     if (participant_.subscriber().get_datareader_qos_from_profile(std::string(reader_profile),
                                                                   qos) ==
         eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      // Keyed topics: no instance limit (see Writer): unknown keys must not fill the history.
-      if constexpr (Traits::kKeyed) detail::unlimited_instances(qos.resource_limits());
+      eprosima::fastdds::dds::TopicDescription* description = &topic;
+      if constexpr (Traits::kKeyed) {
+        // Bounded by key: with expected keys, only they pass the key filter (so their
+        // instances are all the reader can hold, and unknown keys can never take a
+        // configured key's place); without, a bounded table (kToolReaderInstances).
+        const auto& keys = options_.expected_keys;
+        if (!keys.empty()) {
+          key_filter_ = std::make_unique<detail::KeyFilter>(participant_, topic, keys,
+                                                            options_.on_unknown_key);
+          description = &key_filter_->topic();
+        }
+        detail::bound_instances(qos, keys.empty() ? detail::kToolReaderInstances
+                                                  : static_cast<std::int32_t>(keys.size()));
+      }
       reader_ = participant_.subscriber().create_datareader(
-          &topic, qos, &listener_, eprosima::fastdds::dds::StatusMask::all());
+          description, qos, &listener_, eprosima::fastdds::dds::StatusMask::all());
     }
     if (reader_ == nullptr) {
       throw DdsError(detail::describe("cannot create DataReader", topic_name_, reader_profile));
@@ -698,6 +796,10 @@ class Reader {
     st.liveliness_lost = s.liveliness_lost.load(std::memory_order_relaxed);
     st.last_seq = s.last_seq.load(std::memory_order_relaxed);
     st.last_receive_ns = s.last_receive_ns.load(std::memory_order_relaxed);
+    st.competing = s.competing.load(std::memory_order_relaxed);
+    st.last_competing_ns = s.last_competing_ns.load(std::memory_order_relaxed);
+    st.owner_changes = s.owner_changes.load(std::memory_order_relaxed);
+    st.unauthorised = s.unauthorised.load(std::memory_order_relaxed);
     return st;
   }
 
@@ -725,6 +827,11 @@ class Reader {
     st.unknown_keys = unknown_keys_.load(std::memory_order_relaxed);
     st.last_unknown_key = last_unknown_key_.load(std::memory_order_relaxed);
     st.slots_reclaimed = slots_reclaimed_.load(std::memory_order_relaxed);
+    for (const Slot& s : slots_) st.competing += s.competing.load(std::memory_order_relaxed);
+    if (key_filter_) {
+      st.unknown_keys += key_filter_->refused();
+      if (key_filter_->refused() > 0) st.last_unknown_key = key_filter_->last_refused();
+    }
     st.queue_full = queue_full_.load(std::memory_order_relaxed);
     st.incompatible_qos = incompatible_qos_.load(std::memory_order_relaxed);
     st.matched = matched_.load(std::memory_order_relaxed);
@@ -736,7 +843,18 @@ class Reader {
   }
   /// Samples dropped because their key is not an expected key. Real-time safe.
   [[nodiscard]] std::uint64_t unknown_keys() const noexcept {
-    return unknown_keys_.load(std::memory_order_relaxed);
+    return unknown_keys_.load(std::memory_order_relaxed) +
+           (key_filter_ ? key_filter_->refused() : 0);
+  }
+  /// The writer that owns `slot` and the last one refused as competing (GUIDs; empty: none).
+  /// Not real-time safe (the reader's mutex, strings).
+  [[nodiscard]] std::pair<std::string, std::string> writers(std::size_t slot) const {
+    if (slot >= kSlots) return {};
+    std::lock_guard<std::mutex> lock(mutex_);
+    const Slot& s = slots_[slot];
+    const InstanceHandle none;
+    return {s.writer == none ? std::string() : detail::guid_string(s.writer),
+            s.competitor == none ? std::string() : detail::guid_string(s.competitor)};
   }
 
   /// Configure time: waits until at least `writers` writers are matched.
@@ -758,9 +876,13 @@ class Reader {
     std::atomic<bool> alive{false};
     std::atomic<std::uint64_t> received{0}, lost{0}, deadline_missed{0}, liveliness_lost{0};
     std::atomic<std::uint64_t> last_seq{0}, last_receive_ns{0};
+    std::atomic<std::uint64_t> competing{0}, last_competing_ns{0}, owner_changes{0};
+    std::atomic<std::uint64_t> unauthorised{0};
     // DDS-thread side, under Reader::mutex_.
     InstanceHandle instance;
-    InstanceHandle writer;
+    InstanceHandle writer;      // the owner
+    InstanceHandle competitor;  // the newest writer refused as competing
+    InstanceHandle refused;     // the newest writer admit_owner refused
   };
 
   class Listener final : public eprosima::fastdds::dds::DataReaderListener {
@@ -834,21 +956,63 @@ class Reader {
       const int index = slot_for(sample_);
       if (index < 0) continue;  // counted by slot_for
       Slot& slot = slots_[static_cast<std::size_t>(index)];
+      const std::uint64_t now = receive_clock_ns();
+      if constexpr (Traits::kKeyed) {
+        if (!admitted(static_cast<std::size_t>(index), info.publication_handle)) {
+          slot.unauthorised.fetch_add(1, std::memory_order_relaxed);
+          continue;
+        }
+        if (!owns(slot, info.publication_handle, now)) {
+          slot.competitor = info.publication_handle;
+          slot.last_competing_ns.store(now, std::memory_order_relaxed);
+          slot.competing.fetch_add(1, std::memory_order_relaxed);
+          if (options_.on_competing)
+            options_.on_competing(static_cast<std::size_t>(index), info.publication_handle);
+          continue;
+        }
+      }
       slot.instance = info.instance_handle;
-      slot.writer = info.publication_handle;
       const std::uint64_t seq = sample_.header.seq;
       const std::uint64_t prev = slot.last_seq.load(std::memory_order_relaxed);
       if (prev != 0 && seq > prev + 1) {
         slot.lost.fetch_add(seq - prev - 1, std::memory_order_relaxed);
       }
       slot.last_seq.store(seq, std::memory_order_relaxed);
-      slot.last_receive_ns.store(receive_clock_ns(), std::memory_order_relaxed);
+      slot.last_receive_ns.store(now, std::memory_order_relaxed);
       slot.value.write(sample_);
       if (queue_ && !queue_->push(sample_)) queue_full_.fetch_add(1, std::memory_order_relaxed);
       slot.received.fetch_add(1, std::memory_order_relaxed);
       set_alive(static_cast<std::size_t>(index), true, false);  // a sample proves liveliness
       if (options_.on_sample) options_.on_sample(sample_, static_cast<std::size_t>(index));
     }
+  }
+
+  // DDS thread, under mutex_: may `writer` write `slot`'s key at all (admit_owner)? The
+  // owner was admitted; a writer refused is remembered (its next samples are not asked).
+  bool admitted(std::size_t index, const InstanceHandle& writer) {
+    Slot& slot = slots_[index];
+    if (!options_.admit_owner || slot.writer == writer) return true;
+    if (slot.refused == writer) return false;
+    if (options_.admit_owner(index, writer)) return true;
+    slot.refused = writer;
+    return false;
+  }
+
+  // DDS thread, under mutex_: may `writer`'s sample fill `slot`? Its owner's may; the first
+  // writer's, and another's once the owner is gone (not alive, or silent beyond
+  // owner_timeout), which then becomes the owner (its sequence starts afresh).
+  bool owns(Slot& slot, const InstanceHandle& writer, std::uint64_t now) {
+    if (slot.writer == writer) return true;
+    if (slot.writer != InstanceHandle()) {
+      const std::uint64_t rx = slot.last_receive_ns.load(std::memory_order_relaxed);
+      const auto timeout = static_cast<std::uint64_t>(options_.owner_timeout.count());
+      const bool silent = timeout > 0 && now > rx + timeout;
+      if (slot.alive.load(std::memory_order_relaxed) && !silent) return false;
+      slot.owner_changes.fetch_add(1, std::memory_order_relaxed);
+      slot.last_seq.store(0, std::memory_order_relaxed);
+    }
+    slot.writer = writer;
+    return true;
   }
 
   // Monitor thread (ReaderOptions::deadline > 0): software deadline per slot.
@@ -951,8 +1115,14 @@ class Reader {
         slot.liveliness_lost.store(0, std::memory_order_relaxed);
         slot.last_seq.store(0, std::memory_order_relaxed);
         slot.last_receive_ns.store(0, std::memory_order_relaxed);
+        slot.competing.store(0, std::memory_order_relaxed);
+        slot.last_competing_ns.store(0, std::memory_order_relaxed);
+        slot.owner_changes.store(0, std::memory_order_relaxed);
+        slot.unauthorised.store(0, std::memory_order_relaxed);
+        slot.refused = InstanceHandle();
         slot.instance = InstanceHandle();
         slot.writer = InstanceHandle();
+        slot.competitor = InstanceHandle();
         slot.used.store(true, std::memory_order_release);
         slots_reclaimed_.fetch_add(1, std::memory_order_relaxed);
         return gone_slot;
@@ -984,10 +1154,11 @@ class Reader {
   Options options_;
   detail::CallbackGate gate_;  // the listener's callbacks
   Listener listener_;
+  std::unique_ptr<detail::KeyFilter> key_filter_;  // expected keys: outlives reader_
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;
-  std::mutex mutex_;  // DDS threads only (listener calls may come from several threads)
-  Wire wire_;         // under mutex_
-  Sample sample_{};   // under mutex_
+  mutable std::mutex mutex_;  // DDS threads (listener calls may come from several), writers()
+  Wire wire_;                 // under mutex_
+  Sample sample_{};           // under mutex_
   std::array<Slot, kSlots> slots_{};
   std::unique_ptr<SpscQueue<Sample>> queue_;
   std::atomic<std::uint64_t> liveliness_lost_{0}, slots_full_{0}, queue_full_{0},
