@@ -198,10 +198,11 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
     src.rejected = 3000 + i;
     src.deadline_missed = 4000 + i;
     src.writer_restarts = 4500 + i;
+    src.competing = 4700 + i;
     src.round_trip_us = c();
   }
   s.timing = {4000.0, 5, 6, 7, c(), c(), c(), c()};
-  s.counters = {21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37};
+  s.counters = {21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38};
   cdhd::DeviceStatus wire;
   const msg::DeviceStatus t = round_trip(s, wire);
   EXPECT_EQ(wire.tensions()[17], s.tensions[17]);
@@ -229,6 +230,7 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
     EXPECT_EQ(t.sources[i].rejected, s.sources[i].rejected);
     EXPECT_EQ(t.sources[i].deadline_missed, s.sources[i].deadline_missed);
     EXPECT_EQ(t.sources[i].writer_restarts, s.sources[i].writer_restarts);
+    EXPECT_EQ(t.sources[i].competing, s.sources[i].competing);
     EXPECT_EQ(t.sources[i].round_trip_us, s.sources[i].round_trip_us);
   }
   EXPECT_EQ(t.timing.rate_hz, 4000.0);
@@ -241,15 +243,15 @@ TEST(DdsTypes, DeviceStatusMapsAllTensionsSourcesTimingAndFaults) {
   EXPECT_EQ(t.timing.skipped_periods, 7u);
   // Every counter keeps its own value (distinct values: a swapped field shows).
   const msg::LoopCounters& k = t.counters;
-  const std::array<std::uint64_t, 17> got = {
+  const std::array<std::uint64_t, 18> got = {
       k.cycles,          k.poses,           k.rejected_samples,
       k.deadline_misses, k.liveliness_lost, k.scaled_cycles,
       k.dpk_cold,        k.dpk_failures,    k.distribution_failures,
       k.encoder_faults,  k.device_faults,   k.device_write_errors,
       k.transitions,     k.commands,        k.commands_refused,
-      k.stalls,          k.events_dropped};
+      k.stalls,          k.events_dropped,  k.refused_unknown_instances};
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], 21u + i) << "counter " << i;
-  static_assert(sizeof(msg::LoopCounters) == 17 * sizeof(std::uint64_t),
+  static_assert(sizeof(msg::LoopCounters) == 18 * sizeof(std::uint64_t),
                 "a counter was added: test it");
 }
 

@@ -354,7 +354,9 @@ TEST_F(FadeTest, ANewOwnerOfTheIdFadesInOnlyAfterTheOldOneFadedOut) {
     (void)step();
     const double fx = loop->requested_wrench()[0];
     worst = std::max(worst, std::abs(fx - prev));
-    if (negative) EXPECT_LE(fx, 0.0) << "cycle " << i;
+    if (negative) {
+      EXPECT_LE(fx, 0.0) << "cycle " << i;
+    }
     negative = negative || fx < 0.0;
     prev = fx;
   }
