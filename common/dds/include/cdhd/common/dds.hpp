@@ -970,6 +970,8 @@ class Reader {
             options_.on_competing(static_cast<std::size_t>(index), info.publication_handle);
           continue;
         }
+      } else {
+        slot.writer = info.publication_handle;  // the newest writer (liveliness, matching)
       }
       slot.instance = info.instance_handle;
       const std::uint64_t seq = sample_.header.seq;
