@@ -120,8 +120,10 @@ TEST(DdsSlots, UnknownKeysCreateNoInstanceAndTheInstancesAreBounded) {
 // would stay locked out).
 TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
   const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  common::Participant a(loopback_options(name + "-a", true));
-  common::Participant c(loopback_options(name + "-c", true));
+  // Both writers in one participant (writers are told apart by their GUIDs, and each test
+  // participant takes one of the few participant ids the loopback initial peers cover).
+  common::Participant a(loopback_options(name + "-w", true));
+  common::Participant& c = a;
   common::Participant b(loopback_options(name + "-r", true));
   common::ReaderOptions<Force> ropt;
   ropt.expected_keys = {1};
@@ -179,8 +181,10 @@ TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
 // writes it (a restarted source whose predecessor is not yet unmatched), within it not.
 TEST(DdsSlots, AnOwnerSilentBeyondTheOwnerTimeoutLosesItsKey) {
   const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  common::Participant a(loopback_options(name + "-a", true));
-  common::Participant c(loopback_options(name + "-c", true));
+  // Both writers in one participant (writers are told apart by their GUIDs, and each test
+  // participant takes one of the few participant ids the loopback initial peers cover).
+  common::Participant a(loopback_options(name + "-w", true));
+  common::Participant& c = a;
   common::Participant b(loopback_options(name + "-r", true));
   common::ReaderOptions<Force> ropt;
   ropt.expected_keys = {1};
