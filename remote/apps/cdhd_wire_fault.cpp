@@ -16,6 +16,7 @@
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
 #include <cdhd/common/topics.hpp>
+#include <cdhd/common/version.hpp>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
                "write with the cdhd.stream.light writer profile (a master run with "
                "--stream-qos light); default: the specified servo_cf profile, which matches both");
   common::add_dds_options(app, dds);
+  common::add_version_flag(app, "cdhd-wire-fault");
   CLI11_PARSE(app, argc, argv);
   const bool flood = mode == "flood";
   if (rate_hz < 0.0) rate_hz = flood ? 0.0 : 1000.0;
