@@ -114,6 +114,7 @@ struct wrench { static constexpr std::string_view suffix = ""; };  // {force_n, 
   F(std::uint64_t, lost, 0, none)        /* missing from the source's sequence */         \
   F(std::uint64_t, deadline_missed, 0, none) /* counted; the hold decides */              \
   F(std::uint64_t, writer_restarts, 0, none) /* the source's sequence went backwards */   \
+  F(std::uint64_t, competing, 0, none)   /* samples of a second writer of this id */      \
   F(double, round_trip_us, 0.0, none)    /* last pose -> force round trip */
 
 #define CDHD_FIELDS_LoopTiming(F, A, S)                                                    \
@@ -143,7 +144,8 @@ struct wrench { static constexpr std::string_view suffix = ""; };  // {force_n, 
   F(std::uint64_t, commands, 0, none)                                                        \
   F(std::uint64_t, commands_refused, 0, none)       /* refused in the state, or unsupported */ \
   F(std::uint64_t, stalls, 0, none)                 /* gaps of > stall_periods */            \
-  F(std::uint64_t, events_dropped, 0, none)         /* log events lost (log full) */
+  F(std::uint64_t, events_dropped, 0, none)         /* log events lost (log full) */       \
+  F(std::uint64_t, refused_unknown_instances, 0, none) /* servo_cf of unconfigured ids */
 
 #define CDHD_FIELDS_DeviceStatus(F, A, S)                                                   \
   F(SampleHeader, header, {}, flat)                                                         \
