@@ -184,8 +184,12 @@ if(TARGET cdhd-launch AND TARGET cdhd-master)
                                          ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   add_test(NAME cdhd_system_shm COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_shm.sh
                                         ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
+  # The two wire faults (a second writer of a source id, a flood of random ids) as processes
+  # of a plan (deploy/system/faults_wire.yaml, cdhd-wire-fault).
+  add_test(NAME cdhd_system_wire COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_system_wire.sh
+                                         ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR})
   set_tests_properties(cdhd_system_kill cdhd_system_freeze cdhd_system_loss cdhd_system_shm
-                       PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
+                       cdhd_system_wire PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 add_test(NAME cdhd_master_cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_master_cli.sh $<TARGET_FILE:cdhd-master>)
 # The master's summary, verdict against its budgets (exit 4), warnings and the wrong-unit

@@ -12,6 +12,7 @@
 # starved), says nothing about the window and is repeated, at most 3 times; then the test is
 # skipped (exit 77) with the reason.
 # Usage: check_can_tpdo_gap.sh CDHD_DRIVE_SIM CDHD_MASTER CONFIG
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 sim=$1 master=$2 cfg=$3
 window_ms=25  # can_master.yaml: device.can.tpdo_gap_window_s

@@ -8,6 +8,7 @@
 # spelling (--device, YAML light_qos) works and warns once.
 #
 #   check_startup.sh BUILD_DIR SOURCE_DIR
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 build=$1
 src=$2

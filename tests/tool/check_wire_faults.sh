@@ -22,6 +22,7 @@
 #                     second writer is refused as unauthorised and counted, named in the
 #                     summary, and the echo renders on untouched (no fade, no dip).
 # Environment: CDHD_WIRE_DOMAIN (base 140).
+. "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -u
 BUILD=$1
 SRC=$2
