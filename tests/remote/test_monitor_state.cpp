@@ -215,9 +215,9 @@ TEST(MonitorState, ForeignAndNonFiniteSamplesAreCountedAndIgnored) {
   const json k = round_trip(s.frame(kStart));
   ASSERT_TRUE(k["status"]["seen"].get<bool>());
   EXPECT_EQ(k["monitor"]["rejected"]["status"], 1);
-  EXPECT_DOUBLE_EQ(k["status"]["tensions"][0].get<double>(), 0.5);
-  EXPECT_TRUE(k["status"]["tensions"][8].is_null());
-  EXPECT_TRUE(k["status"]["tensions"][17].is_null());
+  EXPECT_DOUBLE_EQ(k["status"]["tensions_n"][0].get<double>(), 0.5);
+  EXPECT_TRUE(k["status"]["tensions_n"][8].is_null());
+  EXPECT_TRUE(k["status"]["tensions_n"][17].is_null());
 }
 
 msg::DeviceStatus status_with(double t_scale, double rtt_us, double weight) {
