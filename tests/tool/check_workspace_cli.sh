@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `cdhd workspace` end to end: every output names its criterion and wrench definition, a
-# centre outside the workspace warns and exits 2 (volume, boundaries, report, in one wording),
-# every number is finite and every numeric key carries its unit, and the comparison criterion
+# centre outside the workspace warns and exits 1, a result that is not ok (volume, boundaries,
+# report, in one wording), every number is finite and every numeric key carries its unit, and the comparison criterion
 # paper-active-only is only used when asked for.
 . "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
@@ -58,7 +58,7 @@ PY
 keys() { "$py" "$tmp/keys.py" "$@" || { echo "JSON keys or numbers: $*" >&2; exit 1; }; }
 
 # Table I (docs/model.md §7 reading): the centre is outside under the physical criterion.
-expect_exit 2 workspace report -c "$configs/table1.yaml" -o "$tmp/report" --no-pictures -n 4 -t 2
+expect_exit 1 workspace report -c "$configs/table1.yaml" -o "$tmp/report" --no-pictures -n 4 -t 2
 grep -q "warning: the centre" "$tmp/err" || { echo "report: no warning" >&2; exit 1; }
 for f in "$tmp/out.json" "$tmp/report/summary.json"; do
   check "$f" '
@@ -72,21 +72,21 @@ done
 keys "$tmp/report/summary.json"
 version=$(sed -n 's/^project(cdhd VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
 check "$tmp/report/summary.json" "assert d['version'] == '$version', d.get('version')"
-expect_exit 2 workspace volume -c "$configs/table1.yaml" -n 4 -t 2
+expect_exit 1 workspace volume -c "$configs/table1.yaml" -n 4 -t 2
 grep -q "warning: the centre" "$tmp/err" || { echo "volume: no warning" >&2; exit 1; }
 check "$tmp/out.json" 'assert d["status"] == "centre-outside" and d["volume"]["volume_mm3"] == 0'
 keys "$tmp/out.json"
-expect_exit 2 workspace boundaries -c "$configs/table1.yaml"
+expect_exit 1 workspace boundaries -c "$configs/table1.yaml"
 check "$tmp/out.json" 'assert d["status"] == "centre-outside" and not d["centre_inside"]'
 
 # A constructed config whose centre (inside the frame box, high at the back) is outside every
-# workspace: report warns in volume's words and exits 2 like volume.
+# workspace: report warns in volume's words and exits 1 like volume.
 sed 's/^centre:.*/centre: [0, 300, 280]/' "$configs/best_design.yaml" >"$tmp/off.yaml"
 grep -q '^centre: \[0, 300, 280\]' "$tmp/off.yaml" || { echo "off-centre config not made" >&2; exit 1; }
-expect_exit 2 workspace volume -c "$tmp/off.yaml" -n 4 -t 2
+expect_exit 1 workspace volume -c "$tmp/off.yaml" -n 4 -t 2
 grep "^warning: " "$tmp/err" >"$tmp/volume.warn"
 [ -s "$tmp/volume.warn" ] || { echo "volume (off-centre): no warning" >&2; exit 1; }
-expect_exit 2 workspace report -c "$tmp/off.yaml" -o "$tmp/off" --no-pictures -n 4 -t 2
+expect_exit 1 workspace report -c "$tmp/off.yaml" -o "$tmp/off" --no-pictures -n 4 -t 2
 grep -qxF -f "$tmp/volume.warn" "$tmp/err" ||
   { echo "report does not warn in volume's words:" >&2; cat "$tmp/volume.warn" "$tmp/err" >&2; exit 1; }
 check "$tmp/off/summary.json" '
@@ -98,7 +98,7 @@ assert len(d["warnings"]) == 3 and all("(0, 300, 280) mm" in w for w in d["warni
 keys "$tmp/off/summary.json"
 # Outside the useful workspace only (100 mm to the side: inside the translational one and the
 # full workspace): still a warning and exit 2.
-expect_exit 2 workspace report -c "$configs/best_design.yaml" --centre 100,-40,-10 -o "$tmp/side" \
+expect_exit 1 workspace report -c "$configs/best_design.yaml" --centre 100,-40,-10 -o "$tmp/side" \
   --no-pictures -n 4 -t 2
 check "$tmp/side/summary.json" '
 assert d["status"] == "centre-outside"
