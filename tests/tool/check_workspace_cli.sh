@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # `cdhd workspace` end to end: every output names its criterion and wrench definition, a
 # centre outside the workspace warns and exits 1, a result that is not ok (volume, boundaries,
-# report, in one wording), every number is finite and every numeric key carries its unit, and the comparison criterion
-# paper-active-only is only used when asked for.
+# report, in one wording), every number is finite and every numeric key carries its unit,
+# and the comparison criterion paper-active-only is only used when asked for.
 . "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
 set -euo pipefail
 cdhd="$1"
