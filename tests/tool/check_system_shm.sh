@@ -20,6 +20,8 @@ WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 domain=$((40 + $$ % 30))
 fail=0
+shm_segments() { (cd /dev/shm 2>/dev/null && ls -d fastrtps_* sem.fastrtps_* 2>/dev/null) | sort; }
+shm_before=$(shm_segments)
 for run in 1 2; do
 # Run 2 starts on the same domain with run 1's segments still in /dev/shm.
 "$launch" --system "$SRC/deploy/system/system.yaml" --plan "$SRC/deploy/system/faults_shm.yaml" \
@@ -61,5 +63,13 @@ for run in 1 2; do
     if grep -qs "/dev/shm/$s" /proc/[0-9]*/maps; then echo "FAIL $s is mapped"; fail=1; fi
     rm -f "/dev/shm/$s" "/dev/shm/sem.${s}_mutex"
   done <"$WORK/shm$run/report.json.left"
+done
+# The report lists what was left when the launcher ended; a segment a node's last participant
+# released after that list was taken is removed here too: every one new since the test's
+# start that no process maps or holds open.
+for s in $(comm -13 <(echo "$shm_before") <(shm_segments)); do
+  grep -qsE "/dev/shm/$s( \(deleted\))?\$" /proc/[0-9]*/maps && continue
+  find /proc/[0-9]*/fd -lname "/dev/shm/$s" 2>/dev/null | grep -q . && continue
+  rm -f "/dev/shm/$s"
 done
 exit $fail
