@@ -102,11 +102,21 @@ namespace {
 constexpr std::size_t count_names(std::string_view list) {
   return static_cast<std::size_t>(std::count(list.begin(), list.end(), ','));
 }
+// Plain loops over the characters: GCC 12 with -fsanitize=undefined (the sanitizer build)
+// does not evaluate std::string_view::find's null check in a constant expression.
+constexpr bool same_chars(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (a[i] != b[i]) return false;
+  }
+  return true;
+}
 constexpr bool has_name(std::string_view list, std::string_view name) {
-  for (std::size_t start = 0; start < list.size();) {
-    const std::size_t end = list.find(',', start);
-    if (list.substr(start, end - start) == name) return true;
-    start = end + 1;
+  std::size_t start = 0;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (list[i] != ',') continue;
+    if (same_chars(list.substr(start, i - start), name)) return true;
+    start = i + 1;
   }
   return false;
 }
