@@ -26,7 +26,9 @@ if(CDHD_SANITIZE)
   # new-delete-type-mismatch out of the reports (tests/sanitizer/vendor_sized_delete.cpp);
   # the suppressions of the other vendor reports are set on every test (tests/CMakeLists.txt,
   # deploy/test_sanitize.sh).
-  add_library(cdhd_sanitizer_vendor STATIC tests/sanitizer/vendor_sized_delete.cpp)
+  # An object library: its definitions are linked into every target (a static archive's
+  # member would be dropped, nothing of ours refers to it).
+  add_library(cdhd_sanitizer_vendor OBJECT tests/sanitizer/vendor_sized_delete.cpp)
   link_libraries($<BUILD_INTERFACE:cdhd_sanitizer_vendor>)
 endif()
 
