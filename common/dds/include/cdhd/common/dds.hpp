@@ -123,17 +123,12 @@
 
 #include "cdhd/common/clock.hpp"
 #include "cdhd/common/dds_types.hpp"
+#include "cdhd/common/errors.hpp"
 #include "cdhd/common/futex.hpp"
 #include "cdhd/common/latest_value.hpp"
 #include "cdhd/common/spsc_queue.hpp"
 
 namespace cdhd::common {
-
-/// Set-up error of the DDS layer (profile not found, entity creation failed, ...).
-class DdsError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// $CDHD_DDS_PROFILES if set, else <deploy dir>/dds/cdhd_profiles.xml (common/deploy_paths.hpp).
 std::string default_profiles_file();

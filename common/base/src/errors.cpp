@@ -1,5 +1,6 @@
-#include "cdhd/common/config_error.hpp"
+#include "cdhd/common/errors.hpp"
 
+#include <cmath>
 #include <sstream>
 
 namespace cdhd::common {
@@ -12,21 +13,21 @@ std::string number(double v) {
 }
 }  // namespace
 
-void require_finite(double v, const std::string& field) {
+void require_finite(const std::string& field, double v) {
   if (!std::isfinite(v)) throw ConfigError(field, "must be a finite number, not " + number(v));
 }
-void require_positive(double v, const std::string& field) {
+void require_positive(const std::string& field, double v) {
   if (!(v > 0.0) || !std::isfinite(v))
     throw ConfigError(field, "must be a finite number > 0, not " + number(v));
 }
-void require_non_negative(double v, const std::string& field) {
+void require_non_negative(const std::string& field, double v) {
   if (!(v >= 0.0) || !std::isfinite(v))
     throw ConfigError(field, "must be a finite number >= 0, not " + number(v));
 }
-void require_in_range(double v, double lo, double hi, const std::string& field) {
-  if (!(v >= lo && v <= hi)) {
-    throw ConfigError(field,
-                      "must be in [" + number(lo) + ", " + number(hi) + "], not " + number(v));
+void require_range(const std::string& field, double v, double lo, double hi) {
+  if (!(v >= lo && v <= hi) || !std::isfinite(v)) {
+    throw ConfigError(field, "must be a finite number in [" + number(lo) + ", " + number(hi) +
+                                 "], not " + number(v));
   }
 }
 
