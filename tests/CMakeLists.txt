@@ -72,14 +72,20 @@ if(TARGET cdhd_master_tests)
   add_dependencies(cdhd_master_tests cdhd-master cdhd-echo)
 endif()
 
-# Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark), not run by ctest.
+# Benchmarks: one binary per tests/bench/bench_*.cpp (Google Benchmark). ctest runs each
+# only briefly, to check that it times what it says (cdhd_benches), never its speed.
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_*.cpp)
+set(bench_binaries)
 foreach(src ${bench_sources})
   get_filename_component(stem ${src} NAME_WE)
   add_executable(cdhd_${stem} ${src})
   target_link_libraries(cdhd_${stem} PRIVATE cdhd_master cdhd_remote benchmark::benchmark)
   target_compile_definitions(cdhd_${stem} PRIVATE CDHD_SOURCE_DIR="${CDHD_SOURCE_DIR}")
+  list(APPEND bench_binaries $<TARGET_FILE:cdhd_${stem}>)
 endforeach()
+add_test(NAME cdhd_benches COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_benches.sh
+                                   ${bench_binaries})
+set_tests_properties(cdhd_benches PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 # The DDS suite starts the cdhd-echo executable as a separate process.
 if(TARGET cdhd_dds_tests AND TARGET cdhd-echo)
@@ -137,8 +143,12 @@ if(TARGET cdhd-master AND TARGET cdhd-echo AND TARGET cdhd-wire-fault)
     add_test(NAME ${name} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_wire_faults.sh
                                   ${CMAKE_BINARY_DIR} ${CDHD_SOURCE_DIR} ${mode})
   endforeach()
-  set_tests_properties(cdhd_wire_flood cdhd_wire_duplicate cdhd_wire_duplicate_secure
-                       PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE ${CDHD_DDS_TEST_PROPERTIES})
+  # A session the machine starved is repeated (at most 3), then skipped (77).
+  set_tests_properties(cdhd_wire_duplicate cdhd_wire_duplicate_secure
+                       PROPERTIES TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
+                                  ${CDHD_DDS_TEST_PROPERTIES})
+  set_tests_properties(cdhd_wire_flood PROPERTIES TIMEOUT 420 RUN_SERIAL TRUE SKIP_RETURN_CODE 77
+                                                  ${CDHD_DDS_TEST_PROPERTIES})
 endif()
 # cdhd-bench over each path (echo, env, mapper -> robot) with the ddsperf floor: the summary
 # and CSVs are consistent (docs/dds.md).

@@ -72,9 +72,12 @@ std::unique_ptr<master::HapticLoop> enabled_loop(device::SimDevice& sim, master:
   return loop;
 }
 
-void run_jitter(double seconds, double rate, int priority, int spin_us) {
+/// False when the loop never rendered (no cycle ENABLED with the distribution run, or no force
+/// accepted): the run then timed a loop that did not do its work.
+bool run_jitter(double seconds, double rate, int priority, int spin_us) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
   device::SimDevice sim(g, moving_operator());
+  sim.configure();
   master::LocalIo io;
   auto loop = enabled_loop(sim, io);
   common::RealtimeOptions rt;
@@ -117,23 +120,47 @@ void run_jitter(double seconds, double rate, int priority, int spin_us) {
   std::printf("  source: accepted %llu, round trip p50 %.1f us (in-process, thread hand-off)\n",
               static_cast<unsigned long long>(loop->sources().state(0).accepted),
               us(loop->sources().rtt(0).percentile(0.5)));
+  // The loop ends DISABLED (the run's duration elapsed): it must have rendered before.
+  const std::uint64_t rendered = loop->extremes().rendered_cycles;
+  std::printf("  rendered cycles %llu of %llu\n", static_cast<unsigned long long>(rendered),
+              static_cast<unsigned long long>(t.cycles));
+  if (rendered == 0 || loop->sources().state(0).accepted == 0)
+    std::printf("  error: the loop did not render (never ENABLED or no force accepted)\n");
+  return rendered > 0 && loop->sources().state(0).accepted > 0;
 }
 
-/// One full haptic cycle (read, DPK warm, validate/blend, distribution, motor command).
+/// One full haptic cycle (read, DPK warm, validate/blend, distribution, motor command) of a
+/// loop that renders: configured and activated, the drives powered, ENABLED and the source
+/// accepted before the timing starts (else the benchmark stops with an error: a faulted or
+/// disabled loop skips most of the cycle and would time the wrong thing). The counter
+/// `rendered` is the fraction of timed cycles that ran the distribution in ENABLED.
 void BM_HapticCycle(benchmark::State& state) {
   const device::Geometry g = device::load_geometry(device::shipped_config("default.yaml"));
   device::SimDevice sim(g, moving_operator());
+  sim.configure();
   master::LocalIo io;
   auto loop = enabled_loop(sim, io);
   std::int64_t now = 1000000000;
   std::uint64_t seq = 0;
-  for (auto _ : state) {
+  auto cycle = [&] {
     io.send_force(0, command(++seq, loop->pose_seq()), now);
     now += 1000000;
-    benchmark::DoNotOptimize(loop->step(now));
+    return loop->step(now);
+  };
+  loop->activate(now);
+  for (int i = 0; i < 1000 && !(loop->state() == common::msg::OperatingStateKind::kEnabled &&
+                                loop->sources().state(0).accepted > 0);
+       ++i)
+    (void)cycle();
+  if (loop->state() != common::msg::OperatingStateKind::kEnabled) {
+    state.SkipWithError("the loop did not reach ENABLED with the source accepted");
+    return;
   }
-  state.counters["state_enabled"] =
-      loop->state() == common::msg::OperatingStateKind::kEnabled ? 1 : 0;
+  const std::uint64_t rendered_before = loop->extremes().rendered_cycles;
+  for (auto _ : state) benchmark::DoNotOptimize(cycle());
+  state.counters["rendered"] =
+      static_cast<double>(loop->extremes().rendered_cycles - rendered_before) /
+      static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_HapticCycle)->Unit(benchmark::kMicrosecond);
 
@@ -194,6 +221,7 @@ int main(int argc, char** argv) {
     }
     if (!ok) return 1;
   }
+  bool failed = false;
   if (seconds > 0.0) {
     const int spin_tail = static_cast<int>(spin_us);
     for (int spin : spin_us < 0 ? std::vector<int>{0, 100} : std::vector<int>{spin_tail}) {
@@ -202,12 +230,12 @@ int main(int argc, char** argv) {
       } else {
         std::printf("-- sleep only\n");
       }
-      run_jitter(seconds, rate, static_cast<int>(priority), spin);
+      if (!run_jitter(seconds, rate, static_cast<int>(priority), spin)) failed = true;
     }
   }
   int n = static_cast<int>(rest.size());
   benchmark::Initialize(&n, rest.data());
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
-  return 0;
+  return failed ? 1 : 0;
 }
