@@ -62,6 +62,9 @@ case $MODE in
   *) echo "usage: $0 BUILD_DIR SOURCE_DIR flood|duplicate|duplicate-secure" >&2; exit 2 ;;
 esac
 
+# One session: the echo, the master, the fault; the summary judged. Returns 3 when the loop
+# was starved (the checks that need a running loop were not judged).
+session() {
 start_echo "$WORK/echo.log" "$profile" "$domain" "$device" --source-id 1 --force 0,0,2 \
   --duration $((duration + 5)) "${echo_sec[@]}"
 start_master "$WORK/master.log" "$profile" "$domain" "$device" "$duration" --priority 0 \
@@ -100,7 +103,7 @@ wait_exit "$MASTER_PID" $((duration * 3 + 30))  # its duration is in cycles: lon
 wait_exit "$ECHO_PID" 20
 [ -s "$WORK/summary.json" ] || fail "no master summary"
 restarts=$(grep -c "sequence went backwards" "$WORK/master.log")
-/usr/bin/python3 - "$WORK/summary.json" "$MODE" "$restarts" <<'PY' || fail "summary checks"
+/usr/bin/python3 - "$WORK/summary.json" "$MODE" "$restarts" <<'PY'
 import json, os, sys
 d = json.load(open(sys.argv[1]))
 mode, restarts = sys.argv[2], int(sys.argv[3])
@@ -112,16 +115,15 @@ print(f"{mode}: cycles {d['cycles']} in {d['elapsed_s']:.1f} s at {d['rate_hz']}
       f"refused {src['competing']}; unknown-id samples refused {d['refused_unknown_instances']}; "
       f"largest force step {step:.3f} N")
 # The loop's rate, the step bound and the dips hold on a machine that lets the loop run: a
-# starved loop (the shared 2-core VM under other builds: overruns, stalls, which restart the
-# sources by design) is reported, not counted against the writer under test;
-# CDHD_WIRE_STRICT=1 checks them whatever the load.
+# starved loop (overruns, stalls, which restart the sources by design) makes the session
+# unjudged (exit 3, repeated by the caller); the checks below them hold whatever the load.
+# CDHD_WIRE_STRICT=1 judges a starved session too.
 expected = d["rate_hz"] * d["elapsed_s"]
 starved = (d["stalls"] > 0 or d["overruns"] > 0.01 * d["cycles"] or
            d["cycles"] < 0.98 * expected) and os.environ.get("CDHD_WIRE_STRICT") != "1"
 if starved:
-    print(f"{mode}: NOTE the loop was starved ({d['stalls']} stalls, {d['overruns']} overruns, "
-          f"{d['cycles']} cycles for {expected:.0f} periods): rate, step and dip bounds not "
-          "checked")
+    print(f"{mode}: the loop was starved ({d['stalls']} stalls, {d['overruns']} overruns, "
+          f"{d['cycles']} cycles for {expected:.0f} periods): rate, step and dip bounds not judged")
 else:
     assert d["cycles"] >= 0.98 * expected, ("the loop fell behind", d["cycles"], expected)
     assert d["overruns"] <= 0.01 * d["cycles"], ("overruns", d["overruns"])
@@ -157,5 +159,20 @@ else:
     assert any("second writer" in w for w in d["warnings"]), d["warnings"]
     assert src["owner"] and src["owner"] != names[0]["writer"], (src["owner"], names)
     assert starved or src["weight"] == 1.0, ("the echo did not fade back in", src["weight"])
+sys.exit(3 if starved else 0)
 PY
-echo "ok   $MODE"
+rc=$?
+[ "$rc" = 0 ] || [ "$rc" = 3 ] || fail "summary checks"
+return "$rc"
+}
+
+# A starved loop (the shared 2-core machine under other work: overruns, stalls, which by
+# design restart the sources) says nothing about the writer under test: the session is
+# repeated, at most 3 times; then the test is skipped (77), never passed unjudged.
+for attempt in 1 2 3; do
+  session && { echo "ok   $MODE"; exit 0; }
+  echo "$MODE: attempt $attempt: the loop was starved, the session is repeated"
+  rm -f "$WORK"/*.log "$WORK/summary.json"
+done
+echo "SKIP $MODE: this machine starved the master's loop in 3 sessions (a loaded shared machine)"
+exit 77
