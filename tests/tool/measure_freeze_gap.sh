@@ -16,12 +16,12 @@ WORK=$(mktemp -d)
 trap 'kill -KILL ${MASTER_PID:-} ${ECHO_PID:-} ${HZ_PID:-} 2>/dev/null; rm -rf "$WORK"' EXIT
 for run in $(seq 1 "$RUNS"); do
   domain=$((200 + ($$ + run) % 30))
-  common=(--profile "$PROFILE" --domain "$domain" --log-level warn)
+  common=(--profile "$PROFILE" --domain "$domain")
   "$BUILD/master/cdhd-master" --device sim --enable --duration 13 --device-name "$device" \
-    "${common[@]}" >"$WORK/master.log" 2>&1 &
+    --log-level warn "${common[@]}" >"$WORK/master.log" 2>&1 &
   MASTER_PID=$!
   sleep 0.5
-  "$BUILD/remote/cdhd-echo" --device-name "$device" --duration 12 "${common[@]}" \
+  "$BUILD/remote/cdhd-echo" --device-name "$device" --duration 12 --log-level warn "${common[@]}" \
     >"$WORK/echo.log" 2>&1 &
   ECHO_PID=$!
   "$BUILD/device/cdhd-topic" topic hz "$device/status" --window 1 --duration 11 "${common[@]}" \
