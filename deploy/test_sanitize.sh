@@ -7,11 +7,7 @@
 # (nproc).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-launcher=()
-if command -v ccache >/dev/null 2>&1; then
-  export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1
-  launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
-fi
+source deploy/ccache_env.sh
 cmake -S . -B build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCDHD_SANITIZE=ON "${launcher[@]}"
 cmake --build build-asan -j"${CDHD_JOBS:-$(nproc)}"
 reports=build-asan/sanitizer-reports
