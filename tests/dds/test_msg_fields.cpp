@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cdhd/common/dds_types.hpp>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/msg_json.hpp>
 #include <cstdint>
 #include <cstring>
@@ -22,14 +23,8 @@ namespace msg = common::msg;
 namespace msg_json = common::msg_json;
 using common::WireTraits;
 
-template <typename T>
-concept Message = requires {
-  msg::Fields<T>::kName;
-};
-template <typename T>
-struct IsArray : std::false_type {};
-template <typename T, std::size_t N>
-struct IsArray<std::array<T, N>> : std::true_type {};
+using msg::IsArray;
+using msg::Message;
 template <typename T>
 constexpr bool is_message_array() {
   if constexpr (IsArray<T>::value) {
@@ -220,30 +215,34 @@ TEST(MessageJson, ReadingNamesTheBadKey) {
   auto error_of = [&](const msg_json::Json& bad) -> std::string {
     try {
       msg_json::from_json(bad, s);
-    } catch (const std::invalid_argument& e) {
+    } catch (const common::ConfigError& e) {
       return e.what();
     }
     return "no error";
   };
   msg_json::Json missing = j;
   missing["timing"].erase("cycles");
-  EXPECT_EQ(error_of(missing), "JSON DeviceStatus.timing.cycles: missing");
+  EXPECT_EQ(error_of(missing), "DeviceStatus.timing.cycles: missing");
+  try {
+    msg_json::from_json(missing, s);
+  } catch (const common::ConfigError& e) {
+    EXPECT_EQ(e.field(), "DeviceStatus.timing.cycles");
+  }
   msg_json::Json negative = j;
   negative["sources"][1]["lost"] = -1;
-  EXPECT_EQ(error_of(negative),
-            "JSON DeviceStatus.sources[1].lost: not an unsigned integer of 64 bits");
+  EXPECT_EQ(error_of(negative), "DeviceStatus.sources[1].lost: not an unsigned integer of 64 bits");
   msg_json::Json narrow = j;
   narrow["device_id"] = std::uint64_t{1} << 32;
-  EXPECT_EQ(error_of(narrow), "JSON DeviceStatus.device_id: not an unsigned integer of 32 bits");
+  EXPECT_EQ(error_of(narrow), "DeviceStatus.device_id: not an unsigned integer of 32 bits");
   msg_json::Json unknown = j;
   unknown["state"] = "ON";
-  EXPECT_EQ(error_of(unknown), "JSON DeviceStatus.state: not a name of the enum: \"ON\"");
+  EXPECT_EQ(error_of(unknown), "DeviceStatus.state: not a name of the enum: \"ON\"");
   msg_json::Json too_many = j;
   too_many["sources"].push_back(too_many["sources"][0]);
-  EXPECT_EQ(error_of(too_many), "JSON DeviceStatus.sources: more than 8 entries");
+  EXPECT_EQ(error_of(too_many), "DeviceStatus.sources: more than 8 entries");
   msg_json::Json short_array = j;
   short_array["tensions_n"].erase(0);
-  EXPECT_EQ(error_of(short_array), "JSON DeviceStatus.tensions_n: not an array of 18");
+  EXPECT_EQ(error_of(short_array), "DeviceStatus.tensions_n: not an array of 18");
 }
 
 }  // namespace

@@ -128,14 +128,8 @@ static_assert(count_names(CDHD_MESSAGES(CDHD_MESSAGE_NAME)) ==
 #undef CDHD_HAS_STRUCT
 #undef CDHD_MESSAGE_NAME
 
-template <typename T>
-concept Message = requires {
-  msg::Fields<T>::kName;
-};
-template <typename T>
-struct IsArray : std::false_type {};
-template <typename T, std::size_t N>
-struct IsArray<std::array<T, N>> : std::true_type {};
+using msg::IsArray;
+using msg::Message;
 
 // One member plain -> wire and back, by type; a message member through its own list.
 #define CDHD_DECLARE_CONVERSION(NAME)                          \

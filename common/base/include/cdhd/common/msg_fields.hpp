@@ -27,7 +27,10 @@
 // writes a 7-DOF wrench as {"force_n", "moment_nm", "grasp_moment_nm"}.
 // Commas inside a TYPE or DEFAULT need an alias or a constant (messages.hpp has them).
 
+#include <array>
+#include <cstddef>
 #include <string_view>
+#include <type_traits>
 
 namespace cdhd::common::msg {
 
@@ -225,6 +228,19 @@ struct wrench { static constexpr std::string_view suffix = ""; };  // {force_n, 
 /// `key_base` is the member's name; the JSON key is key_base + unit_tag.suffix.
 template <typename T>
 struct Fields;
+
+/// A type with a field list (every plain message, and the structs nested in one).
+template <typename T>
+concept Message = requires {
+  Fields<T>::kName;
+};
+
+/// std::array<T, N>: what the generic walkers over the lists (the wire conversion, the JSON
+/// form, the tests) recurse into element by element.
+template <typename T>
+struct IsArray : std::false_type {};
+template <typename T, std::size_t N>
+struct IsArray<std::array<T, N>> : std::true_type {};
 
 #define CDHD_MSG_VISIT_F(TYPE, NAME, DEFAULT, UNIT) v.field(#NAME, unit::UNIT{}, s.NAME);
 #define CDHD_MSG_VISIT_A(ELEM, NAME, MAX, COUNT, UNIT) \

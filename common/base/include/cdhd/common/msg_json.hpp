@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/messages.hpp>
 #include <cmath>
 #include <cstddef>
@@ -18,7 +19,6 @@
 #include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -31,15 +31,8 @@ namespace msg = cdhd::common::msg;
 
 namespace detail {
 
-template <typename T>
-concept Message = requires {
-  msg::Fields<T>::kName;
-};
-
-template <typename T>
-struct IsArray : std::false_type {};
-template <typename T, std::size_t N>
-struct IsArray<std::array<T, N>> : std::true_type {};
+using msg::IsArray;
+using msg::Message;
 
 inline std::string key(std::string_view name, std::string_view suffix) {
   std::string k(name);
@@ -118,8 +111,10 @@ Json value(const T& v, Unit unit) {
   }
 }
 
+/// A sample's JSON that is not the message: the key's path ("DeviceStatus.timing.cycles") is
+/// the field.
 [[noreturn]] inline void fail(const std::string& path, const std::string& why) {
-  throw std::invalid_argument("JSON " + path + ": " + why);
+  throw ConfigError(path, why);
 }
 
 inline const Json& at(const Json& j, const std::string& k, const std::string& path) {
@@ -231,7 +226,7 @@ inline Json node_flag_names(std::uint32_t flags) {
 }
 
 /// A message as one JSON object.
-template <detail::Message T>
+template <msg::Message T>
 Json to_json(const T& m) {
   return detail::value(m, msg::unit::none{});
 }
@@ -244,9 +239,9 @@ inline Json to_json(const msg::NodeStatus& s) {
 }
 
 /// A message from its JSON object (to_json's form; keys it does not know are ignored).
-/// Throws std::invalid_argument naming the key and the reason for a missing key, a value of
+/// Throws common::ConfigError naming the key and the reason for a missing key, a value of
 /// the wrong type or out of the member's range, an unknown enum name or too many entries.
-template <detail::Message T>
+template <msg::Message T>
 void from_json(const Json& j, T& out) {
   detail::read(j, out, msg::unit::none{}, std::string(msg::Fields<T>::kName));
 }
