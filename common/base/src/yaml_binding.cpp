@@ -10,6 +10,8 @@
 #include <regex>
 #include <sstream>
 
+#include "cdhd/common/nearest_name.hpp"
+
 namespace cdhd::common {
 
 struct YamlSchema::Entry {
@@ -72,31 +74,12 @@ int line_of(const YAML::Node& n) {
   return n.Mark().line + 1;
 }
 
-std::size_t edit_distance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diag = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
-/// " (did you mean 'x'?)" for the closest name within a small edit distance, else "".
+/// " (did you mean 'x'?)" for the closest name within 1 edit (2 for a name of 6 characters or
+/// more), else "".
 std::string did_you_mean(const std::string& got, const std::vector<std::string>& names) {
-  std::size_t best = std::string::npos;
-  const std::string* pick = nullptr;
-  for (const auto& n : names) {
-    const std::size_t d = edit_distance(got, n);
-    if (d < best) best = d, pick = &n;
-  }
   const std::size_t allowed = std::max<std::size_t>(1, std::min<std::size_t>(2, got.size() / 3));
-  return pick && best <= allowed ? " (did you mean '" + *pick + "'?)" : "";
+  const std::string near = nearest_within(got, names, allowed);
+  return near.empty() ? "" : " (did you mean '" + near + "'?)";
 }
 
 /// A plain YAML number (YAML 1.2 core: decimal, exponent, .inf, .nan). Quoted text is not.

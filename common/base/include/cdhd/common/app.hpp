@@ -27,6 +27,7 @@
 
 #include "cdhd/common/cli_checks.hpp"
 #include "cdhd/common/config_error.hpp"
+#include "cdhd/common/nearest_name.hpp"
 #include "cdhd/common/summary_file.hpp"
 #include "cdhd/common/version.hpp"
 
@@ -60,37 +61,16 @@ inline std::string exit_code_table() {
 /// --duration's one range for every executable: (0, kMaxDurationS] seconds of wall time.
 inline constexpr double kMaxDurationS = 86400.0;
 
-/// Levenshtein distance between `a` and `b` (insert, delete, substitute: 1 each).
-inline std::size_t edit_distance(std::string_view a, std::string_view b) {
-  std::vector<std::size_t> row(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    std::size_t diagonal = row[0];
-    row[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j) {
-      const std::size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = up;
-    }
-  }
-  return row[b.size()];
-}
-
 /// The name in `names` nearest to `word` by edit distance, when near enough to be what was
-/// meant (at most 1 edit per 3 characters, at least 2; or `word` a prefix of one name);
+/// meant (at most 1 edit per 3 characters, at least 2, and fewer than `word` has; or `word`
+/// a prefix of one name);
 /// "" otherwise. Ties go to the first in `names`.
 inline std::string nearest_name(std::string_view word, const std::vector<std::string>& names) {
-  std::string best;
-  std::size_t best_d = std::string::npos;
-  for (const std::string& n : names) {
-    const std::size_t d = edit_distance(word, n);
-    if (d < best_d) {
-      best = n;
-      best_d = d;
-    }
+  if (!word.empty()) {
+    const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
+    std::string near = nearest_within(word, names, std::min(limit, word.size() - 1));
+    if (!near.empty()) return near;
   }
-  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
-  if (best_d != std::string::npos && best_d <= limit && best_d < word.size()) return best;
   std::string prefixed;
   for (const std::string& n : names) {
     if (word.size() >= 3 && n.starts_with(word)) {
