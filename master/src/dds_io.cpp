@@ -9,6 +9,7 @@
 #include <functional>
 #include <thread>
 
+#include "cdhd/common/stream_qos.hpp"
 #include "cdhd/common/topics.hpp"
 
 namespace cdhd::master {
@@ -22,12 +23,12 @@ common::ReaderOptions<::cdhd::OperatingStateCommand> command_options() {
   return o;
 }
 common::ReaderOptions<::cdhd::ForceCommand> force_options(
-    bool light, const LoopConfig& config, std::function<void(std::uint32_t)> on_unknown,
+    const common::StreamQos& qos, const LoopConfig& config,
+    std::function<void(std::uint32_t)> on_unknown,
     std::function<void(std::size_t, const eprosima::fastrtps::rtps::InstanceHandle_t&)>
         on_competing,
     std::function<bool(std::size_t, const eprosima::fastrtps::rtps::InstanceHandle_t&)> admit) {
   common::ReaderOptions<::cdhd::ForceCommand> o;
-  if (light) o.deadline = topics::kStreamDeadline;
   double hold_s = 0.0;
   for (const SourceConfig& s : config.sources) {
     o.expected_keys.push_back(s.id);
@@ -39,7 +40,7 @@ common::ReaderOptions<::cdhd::ForceCommand> force_options(
   o.on_unknown_key = std::move(on_unknown);
   o.on_competing = std::move(on_competing);
   o.admit_owner = std::move(admit);
-  return o;
+  return qos.reader_options(std::move(o));
 }
 std::array<std::string, kMaxSources> identities_of(const LoopConfig& config) {
   std::array<std::string, kMaxSources> out{};
@@ -138,19 +139,19 @@ DdsIo::DdsIo(common::Participant& participant, const std::string& device_name,
       source_count_(static_cast<int>(config.sources.size())),
       participant_(participant),
       identities_(identities_of(config)),
-      pose_writer_(
-          participant, topics::topic_name(device_name, topics::kMeasuredCp),
-          light_streams ? topics::kLightStreamWriterProfile : topics::kMeasuredCp.writer_profile,
-          threaded(kPoseHandoffDepth)),
+      pose_writer_(participant, topics::topic_name(device_name, topics::kMeasuredCp),
+                   common::stream_qos(light_streams, topics::kMeasuredCp).writer_profile,
+                   threaded(kPoseHandoffDepth)),
       status_writer_(participant, topics::topic_name(device_name, topics::kStatus),
                      topics::kStatus.writer_profile, threaded(4)),
       state_writer_(participant, topics::topic_name(device_name, topics::kOperatingState),
                     topics::kOperatingState.writer_profile, threaded(16)),
       force_reader_(
           participant, topics::topic_name(device_name, topics::kServoCf),
-          light_streams ? topics::kLightStreamReaderProfile : topics::kServoCf.reader_profile,
+          common::stream_qos(light_streams, topics::kServoCf).reader_profile,
           force_options(
-              light_streams, config, [this](std::uint32_t id) { unknown_source(id); },
+              common::stream_qos(light_streams, topics::kServoCf), config,
+              [this](std::uint32_t id) { unknown_source(id); },
               [this](std::size_t slot, const eprosima::fastrtps::rtps::InstanceHandle_t& w) {
                 competing_writer(slot, w);
               },
