@@ -43,10 +43,6 @@ class ProxyPoint {
   [[nodiscard]] const Vec3& proxy() const noexcept { return proxy_; }
 
  private:
-  /// Moves from `from` towards `target`, stopping at the first surface crossed.
-  bool move(const Scene& scene, const Vec3& from, const Vec3& target, Vec3& to, SegmentHit& hit,
-            int& object) const noexcept;
-
   Vec3 proxy_ = Vec3::Zero();
   bool initialised_ = false;
   bool slipping_ = false;
