@@ -289,39 +289,44 @@ void Mapper::engage(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm) noexce
   ++counters_.engagements;
 }
 
+Mapper::Links Mapper::track_links(std::int64_t now_ns) noexcept {
+  Links l;
+  l.have_robot = robot_rx_ns_ != 0 && wrench_rx_ns_ != 0;
+  l.robot_fresh = l.have_robot && now_ns - robot_rx_ns_ <= robot_hold_ns_ &&
+                  now_ns - wrench_rx_ns_ <= robot_hold_ns_;
+  l.have_master = master_rx_ns_ != 0;
+  l.master_fresh = l.have_master && now_ns - master_rx_ns_ <= master_hold_ns_;
+
+  if (!have_hold_ && robot_rx_ns_ != 0) {  // first robot pose: hold it until told otherwise
+    hold_at_robot();
+    have_hold_ = true;
+  }
+  if (l.have_robot) {
+    if (!l.robot_fresh && !robot_lost_) ++counters_.robot_losses;
+    // Back after a loss (a cut stream, or a restarted robot that may be elsewhere): hold
+    // where the robot is, not where it was last told to be.
+    if (l.robot_fresh && robot_lost_) hold_at_robot();
+    robot_lost_ = !l.robot_fresh;
+  }
+  if (l.have_master) {
+    if (!l.master_fresh && !master_lost_) ++counters_.master_losses;
+    master_lost_ = !l.master_fresh;
+  }
+  return l;
+}
+
+void Mapper::hold_at_robot() noexcept {
+  hold_p_ = vec(robot_.position);
+  hold_r_ = to_matrix(robot_.orientation);
+  hold_jaw_ = robot_.jaw;
+}
+
 void Mapper::step(std::int64_t now_ns, MapperOutput& out) noexcept {
   ++counters_.steps;
   double dt = last_step_ns_ == 0 ? 1e-3 : 1e-9 * static_cast<double>(now_ns - last_step_ns_);
   dt = std::clamp(dt, 0.0, 0.05);
   last_step_ns_ = now_ns;
-
-  const bool have_robot = robot_rx_ns_ != 0 && wrench_rx_ns_ != 0;
-  const bool robot_fresh = have_robot && now_ns - robot_rx_ns_ <= robot_hold_ns_ &&
-                           now_ns - wrench_rx_ns_ <= robot_hold_ns_;
-  const bool have_master = master_rx_ns_ != 0;
-  const bool master_fresh = have_master && now_ns - master_rx_ns_ <= master_hold_ns_;
-
-  if (!have_hold_ && robot_rx_ns_ != 0) {  // first robot pose: hold it until told otherwise
-    hold_p_ = vec(robot_.position);
-    hold_r_ = to_matrix(robot_.orientation);
-    hold_jaw_ = robot_.jaw;
-    have_hold_ = true;
-  }
-  if (have_robot) {
-    if (!robot_fresh && !robot_lost_) ++counters_.robot_losses;
-    if (robot_fresh && robot_lost_) {
-      // Back after a loss (a cut stream, or a restarted robot that may be elsewhere): hold
-      // where the robot is, not where it was last told to be.
-      hold_p_ = vec(robot_.position);
-      hold_r_ = to_matrix(robot_.orientation);
-      hold_jaw_ = robot_.jaw;
-    }
-    robot_lost_ = !robot_fresh;
-  }
-  if (have_master) {
-    if (!master_fresh && !master_lost_) ++counters_.master_losses;
-    master_lost_ = !master_fresh;
-  }
+  const Links l = track_links(now_ns);
 
   const Eigen::Vector3d pm = vec(master_.position);
   const Eigen::Matrix3d r_dh = to_matrix(master_.orientation);
@@ -329,100 +334,106 @@ void Mapper::step(std::int64_t now_ns, MapperOutput& out) noexcept {
   const Eigen::Matrix3d rt = to_matrix(robot_.orientation);
   // Tool orientation relative to the registered master orientation, in B.
   const Eigen::Vector3d err_b = rotation_log(rt * rm.transpose());
-  out.alignment_error_rad = (have_master && have_robot) ? err_b.norm() : 0.0;
+  out.alignment_error_rad = (l.have_master && l.have_robot) ? err_b.norm() : 0.0;
 
-  std::uint32_t flags = 0;
-  bool deliver = false;
-  bool guide = false;
-  Eigen::Vector3d guide_torque = Eigen::Vector3d::Zero();
+  Cycle c;
   out.clamped = false;
-
-  if (!have_robot) {
+  if (!l.have_robot) {
     following_ = aligning_ = false;
     out.state = msg::NodeState::kWaiting;
     out.reason = reason_no_robot_;
-  } else if (!robot_fresh) {
+  } else if (!l.robot_fresh) {
     following_ = aligning_ = false;
-    flags |= msg::kNodePeerLost;
+    c.flags |= msg::kNodePeerLost;
     out.state = msg::NodeState::kHolding;
     out.reason = reason_robot_lost_;
-  } else if (!have_master) {
+  } else if (!l.have_master) {
     out.state = msg::NodeState::kWaiting;
     out.reason = reason_no_master_;
-  } else if (!master_fresh) {
+  } else if (!l.master_fresh) {
     following_ = aligning_ = false;
-    flags |= msg::kNodeMasterLost;
+    c.flags |= msg::kNodeMasterLost;
     out.state = msg::NodeState::kHolding;
     out.reason = reason_master_lost_;
   } else {
-    const bool present = !config_.require_presence || (master_.buttons & msg::kButtonPresence) != 0;
-    const bool clutch = (master_.buttons & msg::kButtonClutch) != 0;
-    if (!present) {
-      if (following_) ++counters_.presence_losses;
-      following_ = aligning_ = false;
-      out.state = msg::NodeState::kWaiting;
-      out.reason = kReasonNotPresent;
-    } else if (clutch) {
-      if (following_) ++counters_.clutches;
-      following_ = aligning_ = false;
-      flags |= msg::kNodeClutched;
-      out.state = msg::NodeState::kWaiting;
-      out.reason = kReasonClutched;
-    } else {
-      if (!following_) {
-        if (config_.align && out.alignment_error_rad > align_tol_rad_) {
-          if (!aligning_) ++counters_.alignments;
-          aligning_ = true;
-          flags |= msg::kNodeAligning;
-          out.state = msg::NodeState::kWaiting;
-          out.reason = kReasonAligning;
-          if (config_.guide_stiffness_nm_per_rad > 0.0) {
-            // Turning the handle by w_D = R_BD^T err_B brings the registered master
-            // orientation onto the tool's: the torque pushes along it.
-            guide = true;
-            guide_torque = config_.guide_stiffness_nm_per_rad * (r_bd_.transpose() * err_b);
-            limit_norm(guide_torque, config_.guide_max_torque_nm);
-          }
-        } else {
-          engage(pm, rm);
-        }
-      }
-      if (following_) {
-        Eigen::Vector3d p = pr0_;
-        if (!config_.lock_translation) {
-          p += config_.translation_scale * (r_bd_ * (pm - pm0_));
-        }
-        const Eigen::Vector3d clamped = p.cwiseMax(ws_min_).cwiseMin(ws_max_);
-        if (clamped != p) {
-          out.clamped = true;
-          ++counters_.clamped_cycles;
-        }
-        hold_p_ = clamped;
-        if (!config_.lock_rotation) {
-          hold_r_ =
-              rotation_exp(config_.rotation_scale * rotation_log(rm * rm0_.transpose())) * rr0_;
-        } else {
-          hold_r_ = rr0_;
-        }
-        const double jaw_target = std::clamp(config_.jaw_offset + config_.jaw_gain * master_.grasp,
-                                             config_.jaw_min, config_.jaw_max);
-        const double rate = jaw_catching_up_ ? config_.jaw_catchup_rate : config_.jaw_rate;
-        hold_jaw_ = approach(hold_jaw_, jaw_target, rate * dt);
-        if (std::abs(jaw_target - hold_jaw_) <= 1e-9) jaw_catching_up_ = false;  // met
-        flags |= msg::kNodeFollowing;
-        out.state = msg::NodeState::kActive;
-        out.reason = kReasonFollowing;
-        deliver = true;
-      }
-    }
+    operate(pm, rm, err_b, dt, c, out);
   }
 
   out.command_robot = have_hold_;
   out.position = arr(hold_p_);
   out.orientation = to_quat(hold_r_);
   out.jaw = hold_jaw_;
-  out.flags = flags;
-  compute_force(dt, deliver, guide, guide_torque, out);
+  out.flags = c.flags;
+  compute_force(dt, c.deliver, c.guide, c.guide_torque, out);
+}
+
+void Mapper::operate(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm,
+                     const Eigen::Vector3d& err_b, double dt, Cycle& c,
+                     MapperOutput& out) noexcept {
+  const bool present = !config_.require_presence || (master_.buttons & msg::kButtonPresence) != 0;
+  const bool clutch = (master_.buttons & msg::kButtonClutch) != 0;
+  if (!present) {
+    if (following_) ++counters_.presence_losses;
+    following_ = aligning_ = false;
+    out.state = msg::NodeState::kWaiting;
+    out.reason = kReasonNotPresent;
+    return;
+  }
+  if (clutch) {
+    if (following_) ++counters_.clutches;
+    following_ = aligning_ = false;
+    c.flags |= msg::kNodeClutched;
+    out.state = msg::NodeState::kWaiting;
+    out.reason = kReasonClutched;
+    return;
+  }
+  if (!following_) {
+    if (config_.align && out.alignment_error_rad > align_tol_rad_) {
+      if (!aligning_) ++counters_.alignments;
+      aligning_ = true;
+      c.flags |= msg::kNodeAligning;
+      out.state = msg::NodeState::kWaiting;
+      out.reason = kReasonAligning;
+      if (config_.guide_stiffness_nm_per_rad > 0.0) {
+        // Turning the handle by w_D = R_BD^T err_B brings the registered master
+        // orientation onto the tool's: the torque pushes along it.
+        c.guide = true;
+        c.guide_torque = config_.guide_stiffness_nm_per_rad * (r_bd_.transpose() * err_b);
+        limit_norm(c.guide_torque, config_.guide_max_torque_nm);
+      }
+    } else {
+      engage(pm, rm);
+    }
+  }
+  if (following_) follow(pm, rm, dt, c, out);
+}
+
+void Mapper::follow(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm, double dt, Cycle& c,
+                    MapperOutput& out) noexcept {
+  Eigen::Vector3d p = pr0_;
+  if (!config_.lock_translation) {
+    p += config_.translation_scale * (r_bd_ * (pm - pm0_));
+  }
+  const Eigen::Vector3d clamped = p.cwiseMax(ws_min_).cwiseMin(ws_max_);
+  if (clamped != p) {
+    out.clamped = true;
+    ++counters_.clamped_cycles;
+  }
+  hold_p_ = clamped;
+  if (!config_.lock_rotation) {
+    hold_r_ = rotation_exp(config_.rotation_scale * rotation_log(rm * rm0_.transpose())) * rr0_;
+  } else {
+    hold_r_ = rr0_;
+  }
+  const double jaw_target = std::clamp(config_.jaw_offset + config_.jaw_gain * master_.grasp,
+                                       config_.jaw_min, config_.jaw_max);
+  const double rate = jaw_catching_up_ ? config_.jaw_catchup_rate : config_.jaw_rate;
+  hold_jaw_ = approach(hold_jaw_, jaw_target, rate * dt);
+  if (std::abs(jaw_target - hold_jaw_) <= 1e-9) jaw_catching_up_ = false;  // met
+  c.flags |= msg::kNodeFollowing;
+  out.state = msg::NodeState::kActive;
+  out.reason = kReasonFollowing;
+  c.deliver = true;
 }
 
 void Mapper::compute_force(double dt, bool deliver, bool guide, const Eigen::Vector3d& guide_torque,

@@ -160,6 +160,29 @@ class Mapper {
   }
 
  private:
+  /// Which inputs exist and are fresh (silent no longer than their hold time).
+  struct Links {
+    bool have_robot = false, robot_fresh = false;
+    bool have_master = false, master_fresh = false;
+  };
+  /// What one cycle decided besides the robot goal: the status flags, whether the robot's
+  /// force is delivered, and the alignment guide torque.
+  struct Cycle {
+    std::uint32_t flags = 0;
+    bool deliver = false;
+    bool guide = false;
+    Eigen::Vector3d guide_torque = Eigen::Vector3d::Zero();
+  };
+  /// The inputs' freshness at `now_ns`; counts the losses and holds the robot where it is on
+  /// its first pose and on its return after a loss.
+  Links track_links(std::int64_t now_ns) noexcept;
+  void hold_at_robot() noexcept;
+  /// Both streams fresh: presence, clutch, alignment, then following.
+  void operate(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm, const Eigen::Vector3d& err_b,
+               double dt, Cycle& c, MapperOutput& out) noexcept;
+  /// The robot goal from the master's motion since engaging (scaled, clamped, jaw rate-limited).
+  void follow(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm, double dt, Cycle& c,
+              MapperOutput& out) noexcept;
   void engage(const Eigen::Vector3d& pm, const Eigen::Matrix3d& rm) noexcept;
   void compute_force(double dt, bool deliver, bool guide, const Eigen::Vector3d& guide_torque,
                      MapperOutput& out) noexcept;
