@@ -3,11 +3,11 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/msg_json.hpp>
 #include <cdhd/common/units.hpp>
 #include <cdhd/device/model.hpp>
 #include <cmath>
-#include <stdexcept>
 
 namespace cdhd::remote {
 
@@ -54,36 +54,41 @@ json extremes_json(const Extremes& e) {
   return json{{"min", num(e.min)}, {"max", num(e.max)}, {"last", num(e.last)}, {"n", e.count}};
 }
 
+// The entries of `log` added since the last frame (of `total` ever added, `sent` already
+// sent: the log keeps the newest only), each as `to_json` writes it; all are sent after.
+template <typename Entry, typename ToJson>
+json added_since_last_frame(const std::deque<Entry>& log, std::uint64_t total, std::uint64_t& sent,
+                            const ToJson& to_json) {
+  json added = json::array();
+  const std::uint64_t n_new = std::min<std::uint64_t>(total - sent, log.size());
+  for (std::size_t i = log.size() - n_new; i < log.size(); ++i) added.push_back(to_json(log[i]));
+  sent = total;
+  return added;
+}
+
 }  // namespace
 
 void MonitorConfig::validate() const {
-  if (device.empty()) throw std::invalid_argument("monitor config: device: empty topic prefix");
-  if (!std::isfinite(display_rate_hz) || display_rate_hz < 1.0 || display_rate_hz > 120.0) {
-    throw std::invalid_argument("monitor config: display_rate_hz: must be in [1, 120] Hz");
-  }
-  for (const auto& [value, name] :
-       {std::pair{pose_stale_s, "pose_stale_s"}, std::pair{status_stale_s, "status_stale_s"},
-        std::pair{node_stale_s, "node_stale_s"}}) {
-    if (!std::isfinite(value) || value <= 0.0) {
-      throw std::invalid_argument(std::string("monitor config: ") + name + ": must be > 0 s");
-    }
-  }
-  if (history_length == 0) {
-    throw std::invalid_argument("monitor config: history_length: must be > 0");
-  }
+  using common::ConfigError;
+  if (device.empty()) throw ConfigError("monitor.device", "empty topic prefix");
+  common::require_range("monitor.display_rate_hz", display_rate_hz, 1.0, 120.0);
+  common::require_positive("monitor.pose_stale_s", pose_stale_s);
+  common::require_positive("monitor.status_stale_s", status_stale_s);
+  common::require_positive("monitor.node_stale_s", node_stale_s);
+  if (history_length == 0) throw ConfigError("monitor.history_length", "must be > 0");
   for (const auto& e : environments) {
-    if (e.empty()) throw std::invalid_argument("monitor config: environments: empty name");
+    if (e.empty()) throw ConfigError("monitor.environments", "empty name");
   }
   for (const auto& n : nodes) {
-    if (n.empty()) throw std::invalid_argument("monitor config: nodes: empty name");
+    if (n.empty()) throw ConfigError("monitor.nodes", "empty name");
     // <node>/status would be the device's DeviceStatus topic, of another type.
     if (n == device) {
-      throw std::invalid_argument("monitor config: nodes: '" + n +
-                                  "' is the device name (its status is a DeviceStatus)");
+      throw ConfigError("monitor.nodes",
+                        "'" + n + "' is the device name (its status is a DeviceStatus)");
     }
   }
-  if (environments.size() > 16) throw std::invalid_argument("monitor config: environments: > 16");
-  if (nodes.size() > 16) throw std::invalid_argument("monitor config: nodes: > 16");
+  if (environments.size() > 16) throw ConfigError("monitor.environments", "more than 16");
+  if (nodes.size() > 16) throw ConfigError("monitor.nodes", "more than 16");
 }
 
 std::uint32_t MonitorConfig::effective_device_id() const noexcept {
@@ -297,171 +302,155 @@ json MonitorState::frame(std::int64_t now_ns) {
   f["version"] = kMonitorStreamVersion;
   f["seq"] = ++frames_;
   f["t"] = seconds(now_ns);
-
-  // measured_cp
-  {
-    const std::vector<Extremes> w = pose_window_.take();
-    json j = pose_ ? message_json(*pose_) : json::object();
-    j["seen"] = pose_.has_value();
-    j["samples"] = w[0].count;
-    j["total"] = poses_;
-    if (pose_) {
-      const double age = ns_to_s(now_ns - pose_rx_ns_);
-      j["age_s"] = age;
-      j["fresh"] = age <= config_.pose_stale_s;
-      j["clutch"] = (pose_->buttons & msg::kButtonClutch) != 0;
-      j["presence"] = (pose_->buttons & msg::kButtonPresence) != 0;
-      if (!w[0].empty()) {
-        j["min"] = {{"position_m", {w[0].min, w[1].min, w[2].min}}, {"grasp_rad", w[3].min}};
-        j["max"] = {{"position_m", {w[0].max, w[1].max, w[2].max}}, {"grasp_rad", w[3].max}};
-      }
-    } else {
-      j["fresh"] = false;
-    }
-    f["pose"] = std::move(j);
-  }
+  f["pose"] = pose_frame(now_ns);
   f["points"] = points_json();
-
-  // status
-  {
-    const std::vector<Extremes> t = tension_window_.take();
-    json j = status_ ? message_json(*status_) : json::object();
-    j["seen"] = status_.has_value();
-    j["samples"] = tension_min_window_.count;
-    j["total"] = status_samples_;
-    if (status_) {
-      const msg::DeviceStatus& s = *status_;
-      const double age = ns_to_s(now_ns - status_rx_ns_);
-      j["age_s"] = age;
-      j["fresh"] = age <= config_.status_stale_s;
-      json tmin = json::array(), tmax = json::array();
-      for (const Extremes& e : t) {
-        tmin.push_back(num(e.empty() ? e.last : e.min));
-        tmax.push_back(num(e.empty() ? e.last : e.max));
-      }
-      if (!t[0].empty()) {
-        j["tensions_min_n"] = std::move(tmin);
-        j["tensions_max_n"] = std::move(tmax);
-      }
-      j["tension_min_n"] = extremes_json(tension_min_window_);
-      j["tension_max_n"] = extremes_json(tension_max_window_);
-      json& sources = j["sources"];  // the status's valid entries, in order
-      for (std::uint32_t i = 0; i < s.source_count; ++i) {
-        const msg::SourceState& src = s.sources[i];
-        json& js = sources[i];
-        if (SourceTrack* tr = source_track(src.source_id)) {
-          js["weight_window"] = extremes_json(tr->weight);
-          js["round_trip_window_us"] = extremes_json(tr->round_trip);
-          const double qs[] = {0.5, 0.99};
-          const std::vector<double> p = tr->rtt_1s.percentiles(now_ns, qs);
-          js["round_trip_1s_us"] = {
-              {"p50", num(p[0])}, {"p99", num(p[1])}, {"n", tr->rtt_1s.size()}};
-        }
-      }
-    } else {
-      j["fresh"] = false;
-    }
-    for (SourceTrack& tr : sources_) tr.weight = tr.round_trip = Extremes{};
-    tension_min_window_ = tension_max_window_ = Extremes{};
-    f["status"] = std::move(j);
-  }
-
-  // operating_state and its history
-  {
-    json j = state_ ? message_json(*state_) : json::object();
-    j["seen"] = state_.has_value();
-    if (state_) j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
-    f["operating_state"] = std::move(j);
-    json added = json::array();
-    const std::uint64_t n_new =
-        std::min<std::uint64_t>(history_total_ - history_total_sent_, history_.size());
-    for (std::size_t i = history_.size() - n_new; i < history_.size(); ++i) {
-      added.push_back(history_json(history_[i]));
-    }
-    history_total_sent_ = history_total_;
-    f["history_new"] = std::move(added);
-  }
-
-  // servo_cf, per source
-  {
-    json arr = json::array();
-    for (ForceTrack& t : forces_) {
-      const double age = ns_to_s(now_ns - t.rx_ns);
-      json j = message_json(t.last);
-      j["samples"] = t.norm.count;
-      j["total"] = t.samples;
-      j["age_s"] = age;
-      j["fresh"] = age <= config_.pose_stale_s;
-      j["force_norm_n"] = extremes_json(t.norm);
-      t.norm = Extremes{};
-      arr.push_back(std::move(j));
-    }
-    f["forces"] = std::move(arr);
-  }
-
-  // contacts, per environment
-  {
-    json arr = json::array();
-    for (std::size_t e = 0; e < contacts_.size(); ++e) {
-      ContactTrack& t = contacts_[e];
-      json j = t.last ? message_json(*t.last) : json::object();
-      j["env"] = config_.environments[e];
-      j["seen"] = t.last.has_value();
-      j["samples"] = t.window;
-      j["total"] = t.samples;
-      t.window = 0;
-      if (t.last) {
-        const double age = ns_to_s(now_ns - t.rx_ns);
-        j["age_s"] = age;
-        j["fresh"] = age <= config_.pose_stale_s;
-      } else {
-        j["fresh"] = false;
-        j["contacts"] = json::array();
-      }
-      arr.push_back(std::move(j));
-    }
-    f["contacts"] = std::move(arr);
-  }
-
-  // nodes
-  {
-    json arr = json::array();
-    for (std::size_t n = 0; n < nodes_.size(); ++n) {
-      const NodeTrack& t = nodes_[n];
-      json j = t.last ? message_json(*t.last) : json::object();
-      j["name"] = config_.nodes[n];
-      j["seen"] = t.last.has_value();
-      j["total"] = t.samples;
-      if (t.last) {
-        const double age = ns_to_s(now_ns - t.rx_ns);
-        j["age_s"] = age;
-        j["fresh"] = age <= config_.node_stale_s;
-      } else {
-        j["fresh"] = false;
-      }
-      arr.push_back(std::move(j));
-    }
-    f["nodes"] = std::move(arr);
-  }
-
-  // commands sent from pages since the last frame
-  {
-    json added = json::array();
-    const std::uint64_t n_new =
-        std::min<std::uint64_t>(commands_total_ - commands_total_sent_, commands_.size());
-    for (std::size_t i = commands_.size() - n_new; i < commands_.size(); ++i) {
-      added.push_back(command_json(commands_[i]));
-    }
-    commands_total_sent_ = commands_total_;
-    f["commands_new"] = std::move(added);
-  }
-
+  f["status"] = status_frame(now_ns);
+  f["operating_state"] = operating_state_frame(now_ns);
+  f["history_new"] =
+      added_since_last_frame(history_, history_total_, history_total_sent_,
+                             [this](const HistoryEntry& e) { return history_json(e); });
+  f["forces"] = forces_frame(now_ns);
+  f["contacts"] = contacts_frame(now_ns);
+  f["nodes"] = nodes_frame(now_ns);
+  f["commands_new"] =
+      added_since_last_frame(commands_, commands_total_, commands_total_sent_,
+                             [this](const CommandRecord& c) { return command_json(c); });
   f["monitor"] = {{"clients", clients_},
                   {"rejected", rejected_},
                   {"foreign", foreign_},
                   {"dropped", dropped_},
                   {"sources_overflow", sources_overflow_}};
   return f;
+}
+
+json MonitorState::pose_frame(std::int64_t now_ns) {
+  const std::vector<Extremes> w = pose_window_.take();
+  json j = pose_ ? message_json(*pose_) : json::object();
+  j["seen"] = pose_.has_value();
+  j["samples"] = w[0].count;
+  j["total"] = poses_;
+  if (!pose_) {
+    j["fresh"] = false;
+    return j;
+  }
+  const double age = ns_to_s(now_ns - pose_rx_ns_);
+  j["age_s"] = age;
+  j["fresh"] = age <= config_.pose_stale_s;
+  j["clutch"] = (pose_->buttons & msg::kButtonClutch) != 0;
+  j["presence"] = (pose_->buttons & msg::kButtonPresence) != 0;
+  if (!w[0].empty()) {
+    j["min"] = {{"position_m", {w[0].min, w[1].min, w[2].min}}, {"grasp_rad", w[3].min}};
+    j["max"] = {{"position_m", {w[0].max, w[1].max, w[2].max}}, {"grasp_rad", w[3].max}};
+  }
+  return j;
+}
+
+json MonitorState::status_frame(std::int64_t now_ns) {
+  const std::vector<Extremes> t = tension_window_.take();
+  json j = status_ ? message_json(*status_) : json::object();
+  j["seen"] = status_.has_value();
+  j["samples"] = tension_min_window_.count;
+  j["total"] = status_samples_;
+  if (status_) {
+    const msg::DeviceStatus& s = *status_;
+    const double age = ns_to_s(now_ns - status_rx_ns_);
+    j["age_s"] = age;
+    j["fresh"] = age <= config_.status_stale_s;
+    json tmin = json::array(), tmax = json::array();
+    for (const Extremes& e : t) {
+      tmin.push_back(num(e.empty() ? e.last : e.min));
+      tmax.push_back(num(e.empty() ? e.last : e.max));
+    }
+    if (!t[0].empty()) {
+      j["tensions_min_n"] = std::move(tmin);
+      j["tensions_max_n"] = std::move(tmax);
+    }
+    j["tension_min_n"] = extremes_json(tension_min_window_);
+    j["tension_max_n"] = extremes_json(tension_max_window_);
+    json& sources = j["sources"];  // the status's valid entries, in order
+    for (std::uint32_t i = 0; i < s.source_count; ++i) {
+      const msg::SourceState& src = s.sources[i];
+      json& js = sources[i];
+      if (SourceTrack* tr = source_track(src.source_id)) {
+        js["weight_window"] = extremes_json(tr->weight);
+        js["round_trip_window_us"] = extremes_json(tr->round_trip);
+        const double qs[] = {0.5, 0.99};
+        const std::vector<double> p = tr->rtt_1s.percentiles(now_ns, qs);
+        js["round_trip_1s_us"] = {{"p50", num(p[0])}, {"p99", num(p[1])}, {"n", tr->rtt_1s.size()}};
+      }
+    }
+  } else {
+    j["fresh"] = false;
+  }
+  for (SourceTrack& tr : sources_) tr.weight = tr.round_trip = Extremes{};
+  tension_min_window_ = tension_max_window_ = Extremes{};
+  return j;
+}
+
+json MonitorState::operating_state_frame(std::int64_t now_ns) const {
+  json j = state_ ? message_json(*state_) : json::object();
+  j["seen"] = state_.has_value();
+  if (state_) j["age_s"] = ns_to_s(now_ns - state_rx_ns_);
+  return j;
+}
+
+json MonitorState::forces_frame(std::int64_t now_ns) {
+  json arr = json::array();
+  for (ForceTrack& t : forces_) {
+    const double age = ns_to_s(now_ns - t.rx_ns);
+    json j = message_json(t.last);
+    j["samples"] = t.norm.count;
+    j["total"] = t.samples;
+    j["age_s"] = age;
+    j["fresh"] = age <= config_.pose_stale_s;
+    j["force_norm_n"] = extremes_json(t.norm);
+    t.norm = Extremes{};
+    arr.push_back(std::move(j));
+  }
+  return arr;
+}
+
+json MonitorState::contacts_frame(std::int64_t now_ns) {
+  json arr = json::array();
+  for (std::size_t e = 0; e < contacts_.size(); ++e) {
+    ContactTrack& t = contacts_[e];
+    json j = t.last ? message_json(*t.last) : json::object();
+    j["env"] = config_.environments[e];
+    j["seen"] = t.last.has_value();
+    j["samples"] = t.window;
+    j["total"] = t.samples;
+    t.window = 0;
+    if (t.last) {
+      const double age = ns_to_s(now_ns - t.rx_ns);
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.pose_stale_s;
+    } else {
+      j["fresh"] = false;
+      j["contacts"] = json::array();
+    }
+    arr.push_back(std::move(j));
+  }
+  return arr;
+}
+
+json MonitorState::nodes_frame(std::int64_t now_ns) const {
+  json arr = json::array();
+  for (std::size_t n = 0; n < nodes_.size(); ++n) {
+    const NodeTrack& t = nodes_[n];
+    json j = t.last ? message_json(*t.last) : json::object();
+    j["name"] = config_.nodes[n];
+    j["seen"] = t.last.has_value();
+    j["total"] = t.samples;
+    if (t.last) {
+      const double age = ns_to_s(now_ns - t.rx_ns);
+      j["age_s"] = age;
+      j["fresh"] = age <= config_.node_stale_s;
+    } else {
+      j["fresh"] = false;
+    }
+    arr.push_back(std::move(j));
+  }
+  return arr;
 }
 
 json MonitorState::hello(std::int64_t now_ns) const {

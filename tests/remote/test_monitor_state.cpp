@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/msg_json.hpp>
 #include <cdhd/device/geometry.hpp>
 #include <cdhd/device/model.hpp>
@@ -460,15 +461,18 @@ TEST(MonitorState, ConfigErrorsNameTheField) {
   try {
     MonitorState s(c, nullptr, 0);
     FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("display_rate_hz"), std::string::npos);
+  } catch (const common::ConfigError& e) {
+    EXPECT_EQ(e.field(), "monitor.display_rate_hz");
   }
   c = config();
   c.nodes = {"dev"};  // the device's own status is a DeviceStatus
-  EXPECT_THROW(MonitorState(c, nullptr, 0), std::invalid_argument);
+  EXPECT_THROW(MonitorState(c, nullptr, 0), common::ConfigError);
   c = config();
   c.device.clear();
-  EXPECT_THROW(MonitorState(c, nullptr, 0), std::invalid_argument);
+  EXPECT_THROW(MonitorState(c, nullptr, 0), common::ConfigError);
+  c = config();
+  c.pose_stale_s = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(MonitorState(c, nullptr, 0), common::ConfigError);
 }
 
 TEST(MonitorState, CommandNames) {

@@ -41,7 +41,7 @@ struct MonitorConfig {
   double node_stale_s = 0.5;
   std::size_t history_length = 64;  // operating-state transitions kept (and commands sent)
 
-  /// Throws std::invalid_argument naming the field and the reason.
+  /// Throws common::ConfigError naming the field and the reason.
   void validate() const;
   /// device_id, or device_id_for(device) when 0.
   [[nodiscard]] std::uint32_t effective_device_id() const noexcept;
@@ -60,7 +60,7 @@ struct CommandRecord {
 class MonitorState {
  public:
   /// `geometry` (may be null: no points in the frames) must outlive the state. Validates
-  /// the config (throws std::invalid_argument). `start_ns`: monotonic time of t = 0.
+  /// the config (throws common::ConfigError). `start_ns`: monotonic time of t = 0.
   MonitorState(MonitorConfig config, const device::Geometry* geometry, std::int64_t start_ns);
 
   // Inputs, with the monotonic receive time. Samples of another device id are counted and
@@ -111,6 +111,13 @@ class MonitorState {
   [[nodiscard]] nlohmann::json history_json(const HistoryEntry& e) const;
   [[nodiscard]] nlohmann::json command_json(const CommandRecord& c) const;
   [[nodiscard]] nlohmann::json points_json() const;
+  // The parts of a frame; those of a decimated input close its window.
+  [[nodiscard]] nlohmann::json pose_frame(std::int64_t now_ns);
+  [[nodiscard]] nlohmann::json status_frame(std::int64_t now_ns);
+  [[nodiscard]] nlohmann::json operating_state_frame(std::int64_t now_ns) const;
+  [[nodiscard]] nlohmann::json forces_frame(std::int64_t now_ns);
+  [[nodiscard]] nlohmann::json contacts_frame(std::int64_t now_ns);
+  [[nodiscard]] nlohmann::json nodes_frame(std::int64_t now_ns) const;
   ForceTrack* force_track(std::uint32_t id);
   SourceTrack* source_track(std::uint32_t id);
   void reject(const char* topic) { ++rejected_[topic]; }
