@@ -91,6 +91,231 @@ class WorkspaceMesh {
   std::thread thread_;
 };
 
+/// The monitor's command line.
+struct Options {
+  cdhd::common::DdsCli dds;
+  cdhd::remote::MonitorConfig config;
+  cdhd::remote::MonitorServerConfig server;
+  std::string geometry = "default.yaml";
+  std::string assets;
+  int workspace_n = 8;
+  int nice_level = 10;
+  std::vector<std::string> envs, nodes;
+  bool no_envs = false, no_nodes = false;
+};
+
+void add_options(cdhd::remote::NodeApp& node_app, Options& o) {
+  CLI::App& app = node_app.cli();
+  node_app.add_standard_options(o.dds);
+  cdhd::common::add_device_name(node_app, o.config.device)->capture_default_str();
+  app.add_option("--device-id", o.config.device_id,
+                 "show only samples of this device id (default: derived from --device-name)");
+  app.add_option("--env", o.envs,
+                 "virtual environment whose <env>/contacts to show (repeatable; default: env)");
+  app.add_flag("--no-env", o.no_envs, "show no environment's contacts");
+  app.add_option("--node", o.nodes,
+                 "node whose <node>/status (NodeStatus) to show (repeatable; default: mapper, "
+                 "psm1, env)");
+  app.add_flag("--no-node", o.no_nodes, "show no node's status");
+  app.add_option("--geometry", o.geometry,
+                 "device design for the 3D view: a path or a config shipped in deploy/configs "
+                 "(the master's device.geometry); 'none': no 3D device")
+      ->capture_default_str();
+  app.add_option("--rate", o.config.display_rate_hz, "display rate [Hz]: frames per second")
+      ->check(cdhd::common::finite_in(1.0, 120.0))
+      ->capture_default_str();
+  app.add_option("--workspace", o.workspace_n,
+                 "subdivisions of the useful-workspace boundary mesh (0: none), as `cdhd "
+                 "workspace volume -n`")
+      ->check(CLI::Range(0, 16))
+      ->capture_default_str();
+  app.add_option("--listen", o.server.listen,
+                 "address to listen on (127.0.0.1: this machine only; 0.0.0.0: every interface)")
+      ->capture_default_str();
+  app.add_option("--port", o.server.port, "HTTP port (0: any free port)")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--token", o.server.token,
+                 "token the state buttons need (default: generated and printed)");
+  app.add_option("--assets", o.assets, "the page's folder (default: <deploy dir>/monitor)");
+  app.add_option("--js-dir", o.server.js_dir, "where libjs-three and libjs-chart.js are installed")
+      ->capture_default_str();
+  app.add_option("--max-streams", o.server.max_streams, "open pages at most")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  node_app.add_run_options();
+  app.add_option("--nice", o.nice_level,
+                 "CPU niceness of the whole monitor (its DDS threads too): a viewer yields to "
+                 "the nodes that close the loop")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
+}
+
+/// --env / --no-env and --node / --no-node over the config's defaults.
+void apply_lists(Options& o) {
+  if (o.no_envs) {
+    o.config.environments.clear();
+  } else if (!o.envs.empty()) {
+    o.config.environments = o.envs;
+  }
+  if (o.no_nodes) {
+    o.config.nodes.clear();
+  } else if (!o.nodes.empty()) {
+    o.config.nodes = o.nodes;
+  }
+}
+
+/// The design of --geometry (a path, else a shipped config), none for 'none'.
+std::optional<cdhd::device::Geometry> load_design(const std::string& geometry) {
+  if (geometry == "none") return std::nullopt;
+  const std::string path =
+      std::filesystem::exists(geometry) ? geometry : cdhd::device::shipped_config(geometry);
+  std::optional<cdhd::device::Geometry> g = cdhd::device::load_geometry(path);
+  spdlog::info("cdhd-monitor: design '{}' from {}", g->spec().name, path);
+  return g;
+}
+
+/// A state button pressed on a page: sent on `cmd_topic` if authorized, known and a master
+/// listens; `r` records what became of it.
+cdhd::remote::CommandReply handle_command(cdhd::remote::MonitorNode& node,
+                                          const std::string& cmd_topic,
+                                          const cdhd::remote::CommandAttempt& a,
+                                          cdhd::remote::CommandRecord& r) {
+  r.t_ns = cdhd::common::monotonic_ns();
+  r.wall_ns = cdhd::common::wire_clock_ns();
+  r.command = a.command.substr(0, 32);
+  r.remote = a.remote;
+  cdhd::remote::CommandReply reply;
+  msg::OperatingCommandKind kind{};
+  if (!a.authorized) {
+    r.detail = "refused: no or wrong token";
+    spdlog::warn("cdhd-monitor: command '{}' from {} refused: no or wrong token", r.command,
+                 a.remote);
+  } else if (!cdhd::remote::parse_command(a.command, kind)) {
+    r.detail = "refused: unknown command";
+    reply = {400, "unknown command '" + r.command +
+                      "' (enable, disable, pause, resume, clear_fault, home)"};
+    spdlog::warn("cdhd-monitor: unknown command '{}' from {}", r.command, a.remote);
+  } else if (node.command_readers() == 0) {
+    r.detail = "not sent: no master listening";
+    reply = {503, "no master listening on " + cmd_topic};
+    spdlog::warn("cdhd-monitor: command '{}' from {} not sent: no master on {}", r.command,
+                 a.remote, cmd_topic);
+  } else if (!node.send(kind)) {
+    r.detail = "write failed";
+    reply = {500, "the DDS write failed"};
+    spdlog::error("cdhd-monitor: command '{}' from {}: write on {} failed", r.command, a.remote,
+                  cmd_topic);
+  } else {
+    r.accepted = true;
+    r.detail = "sent";
+    reply = {200, "sent '" + r.command + "' on " + cmd_topic};
+    spdlog::info("cdhd-monitor: command '{}' from {} sent on {}", r.command, a.remote, cmd_topic);
+  }
+  return reply;
+}
+
+/// Where the page is and, when generated, the token; a warning when it is not this machine only.
+void log_serving(const Options& o, const cdhd::common::Participant& participant, bool generated,
+                 int port) {
+  const std::string url = "http://" + o.server.listen + ":" + std::to_string(port) + "/";
+  spdlog::info("cdhd-monitor: {} on domain {} ({}), serving {}", o.config.device,
+               participant.domain_id(), o.dds.profile, url);
+  if (generated) {
+    spdlog::info("cdhd-monitor: command token {} (open {}#token={})", o.server.token, url,
+                 o.server.token);
+  }
+  if (o.server.listen != "127.0.0.1" && o.server.listen != "localhost") {
+    spdlog::warn("cdhd-monitor: listening on {}: plain HTTP, the token travels unencrypted",
+                 o.server.listen);
+  }
+}
+
+/// Until `stop`: at the display rate, takes what DDS queued into the state and publishes a
+/// frame (a stall does not catch up in a burst).
+void publish_frames(const std::atomic<bool>& stop, double rate_hz, std::mutex& state_mutex,
+                    cdhd::remote::MonitorState& state, cdhd::remote::MonitorNode& node,
+                    cdhd::remote::MonitorServer& server) {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / rate_hz));
+  auto next = std::chrono::steady_clock::now();
+  while (!stop.load()) {
+    next += period;
+    std::this_thread::sleep_until(next);
+    const auto now = std::chrono::steady_clock::now();
+    if (now - next > 10 * period) next = now;  // stalled: do not catch up in a burst
+    std::string text;
+    {
+      std::lock_guard<std::mutex> lock(state_mutex);
+      const std::int64_t t = cdhd::common::monotonic_ns();
+      node.pump(state, t);
+      state.set_clients(server.streams());
+      text = dump(state.frame(t));
+    }
+    server.publish(std::move(text));
+  }
+}
+
+int run(cdhd::remote::NodeApp& node_app, Options& o) {
+  // Before any thread exists (Fast DDS's inherit it): every thread of the monitor yields
+  // to the nodes that close the loop on this machine.
+  if (o.nice_level > 0 && setpriority(PRIO_PROCESS, 0, o.nice_level) != 0) {
+    spdlog::warn("cdhd-monitor: cannot set niceness {}", o.nice_level);
+  }
+  o.config.validate();
+  const bool generated = o.server.token.empty();
+  if (generated) o.server.token = cdhd::remote::random_token();
+  o.server.assets_dir = o.assets.empty() ? cdhd::common::deploy_file("monitor") : o.assets;
+
+  const std::optional<cdhd::device::Geometry> g = load_design(o.geometry);
+  const cdhd::device::Geometry* gp = g ? &*g : nullptr;
+
+  const std::int64_t start_ns = cdhd::common::monotonic_ns();
+  cdhd::remote::MonitorState state(o.config, gp, start_ns);
+  std::mutex state_mutex;
+
+  cdhd::common::Participant participant(cdhd::common::participant_options(o.dds, "cdhd-monitor"));
+  cdhd::remote::MonitorNode node(participant, o.config);
+  WorkspaceMesh workspace(gp, o.workspace_n);
+
+  const std::string cmd_topic = o.config.device + "/state_command";
+  cdhd::remote::MonitorServer server(
+      o.server,
+      [&] {
+        std::lock_guard<std::mutex> lock(state_mutex);
+        return dump(state.hello(cdhd::common::monotonic_ns()));
+      },
+      [&](const cdhd::remote::CommandAttempt& a) {
+        cdhd::remote::CommandRecord r;
+        const cdhd::remote::CommandReply reply = handle_command(node, cmd_topic, a, r);
+        std::lock_guard<std::mutex> lock(state_mutex);
+        state.add_command(r);
+        return reply;
+      },
+      [&] { return workspace.body(); });
+  server.start();
+  log_serving(o, participant, generated, server.port());
+
+  std::atomic<bool> stop{false};
+  std::thread frames(
+      [&] { publish_frames(stop, o.config.display_rate_hz, state_mutex, state, node, server); });
+  node_app.wait([] {});
+  stop.store(true);
+  frames.join();
+  server.stop();
+  spdlog::info("cdhd-monitor: {}; {} frames published", node_app.ending_text(),
+               server.frames_published());
+  node_app.write_summary(nlohmann::json{{"node", "cdhd-monitor"},
+                                        {"device", o.config.device},
+                                        {"domain", participant.domain_id()},
+                                        {"profile", o.dds.profile},
+                                        {"duration_s", node_app.elapsed_s()},
+                                        {"ending", node_app.ending()},
+                                        {"frames", server.frames_published()}},
+                         cdhd::remote::NodeApp::OnWriteError::kFail);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,196 +323,9 @@ int main(int argc, char** argv) {
       "cdhd-monitor",
       "cdhd-monitor: a live view of the running system (3D device, tensions, forces, round "
       "trips, operating state) in a web browser; docs/monitor.md");
-  CLI::App& app = node_app.cli();
-  cdhd::common::DdsCli dds;
-  node_app.add_standard_options(dds);
-  cdhd::remote::MonitorConfig config;
-  cdhd::remote::MonitorServerConfig server_config;
-  std::string geometry = "default.yaml";
-  std::string assets;
-  int workspace_n = 8;
-  int nice_level = 10;
-  std::vector<std::string> envs, nodes;
-  bool no_envs = false, no_nodes = false;
-  cdhd::common::add_device_name(node_app, config.device)->capture_default_str();
-  app.add_option("--device-id", config.device_id,
-                 "show only samples of this device id (default: derived from --device-name)");
-  app.add_option("--env", envs,
-                 "virtual environment whose <env>/contacts to show (repeatable; default: env)");
-  app.add_flag("--no-env", no_envs, "show no environment's contacts");
-  app.add_option("--node", nodes,
-                 "node whose <node>/status (NodeStatus) to show (repeatable; default: mapper, "
-                 "psm1, env)");
-  app.add_flag("--no-node", no_nodes, "show no node's status");
-  app.add_option("--geometry", geometry,
-                 "device design for the 3D view: a path or a config shipped in deploy/configs "
-                 "(the master's device.geometry); 'none': no 3D device")
-      ->capture_default_str();
-  app.add_option("--rate", config.display_rate_hz, "display rate [Hz]: frames per second")
-      ->check(cdhd::common::finite_in(1.0, 120.0))
-      ->capture_default_str();
-  app.add_option("--workspace", workspace_n,
-                 "subdivisions of the useful-workspace boundary mesh (0: none), as `cdhd "
-                 "workspace volume -n`")
-      ->check(CLI::Range(0, 16))
-      ->capture_default_str();
-  app.add_option("--listen", server_config.listen,
-                 "address to listen on (127.0.0.1: this machine only; 0.0.0.0: every interface)")
-      ->capture_default_str();
-  app.add_option("--port", server_config.port, "HTTP port (0: any free port)")
-      ->check(CLI::Range(0, 65535))
-      ->capture_default_str();
-  app.add_option("--token", server_config.token,
-                 "token the state buttons need (default: generated and printed)");
-  app.add_option("--assets", assets, "the page's folder (default: <deploy dir>/monitor)");
-  app.add_option("--js-dir", server_config.js_dir,
-                 "where libjs-three and libjs-chart.js are installed")
-      ->capture_default_str();
-  app.add_option("--max-streams", server_config.max_streams, "open pages at most")
-      ->check(CLI::Range(1, 64))
-      ->capture_default_str();
-  node_app.add_run_options();
-  app.add_option("--nice", nice_level,
-                 "CPU niceness of the whole monitor (its DDS threads too): a viewer yields to "
-                 "the nodes that close the loop")
-      ->check(CLI::Range(0, 19))
-      ->capture_default_str();
+  Options o;
+  add_options(node_app, o);
   if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
-  if (no_envs) {
-    config.environments.clear();
-  } else if (!envs.empty()) {
-    config.environments = envs;
-  }
-  if (no_nodes) {
-    config.nodes.clear();
-  } else if (!nodes.empty()) {
-    config.nodes = nodes;
-  }
-
-  return node_app.run([&] {
-    // Before any thread exists (Fast DDS's inherit it): every thread of the monitor yields
-    // to the nodes that close the loop on this machine.
-    if (nice_level > 0 && setpriority(PRIO_PROCESS, 0, nice_level) != 0) {
-      spdlog::warn("cdhd-monitor: cannot set niceness {}", nice_level);
-    }
-    config.validate();
-    const bool generated = server_config.token.empty();
-    if (generated) server_config.token = cdhd::remote::random_token();
-    server_config.assets_dir = assets.empty() ? cdhd::common::deploy_file("monitor") : assets;
-
-    std::optional<cdhd::device::Geometry> g;
-    if (geometry != "none") {
-      const std::string path =
-          std::filesystem::exists(geometry) ? geometry : cdhd::device::shipped_config(geometry);
-      g = cdhd::device::load_geometry(path);
-      spdlog::info("cdhd-monitor: design '{}' from {}", g->spec().name, path);
-    }
-    const cdhd::device::Geometry* gp = g ? &*g : nullptr;
-
-    const std::int64_t start_ns = cdhd::common::monotonic_ns();
-    cdhd::remote::MonitorState state(config, gp, start_ns);
-    std::mutex state_mutex;
-
-    cdhd::common::Participant participant(cdhd::common::participant_options(dds, "cdhd-monitor"));
-    cdhd::remote::MonitorNode node(participant, config);
-    WorkspaceMesh workspace(gp, workspace_n);
-
-    const std::string cmd_topic = config.device + "/state_command";
-    cdhd::remote::MonitorServer server(
-        server_config,
-        [&] {
-          std::lock_guard<std::mutex> lock(state_mutex);
-          return dump(state.hello(cdhd::common::monotonic_ns()));
-        },
-        [&](const cdhd::remote::CommandAttempt& a) {
-          cdhd::remote::CommandRecord r;
-          r.t_ns = cdhd::common::monotonic_ns();
-          r.wall_ns = cdhd::common::wire_clock_ns();
-          r.command = a.command.substr(0, 32);
-          r.remote = a.remote;
-          cdhd::remote::CommandReply reply;
-          msg::OperatingCommandKind kind{};
-          if (!a.authorized) {
-            r.detail = "refused: no or wrong token";
-            spdlog::warn("cdhd-monitor: command '{}' from {} refused: no or wrong token", r.command,
-                         a.remote);
-          } else if (!cdhd::remote::parse_command(a.command, kind)) {
-            r.detail = "refused: unknown command";
-            reply = {400, "unknown command '" + r.command +
-                              "' (enable, disable, pause, resume, clear_fault, home)"};
-            spdlog::warn("cdhd-monitor: unknown command '{}' from {}", r.command, a.remote);
-          } else if (node.command_readers() == 0) {
-            r.detail = "not sent: no master listening";
-            reply = {503, "no master listening on " + cmd_topic};
-            spdlog::warn("cdhd-monitor: command '{}' from {} not sent: no master on {}", r.command,
-                         a.remote, cmd_topic);
-          } else if (!node.send(kind)) {
-            r.detail = "write failed";
-            reply = {500, "the DDS write failed"};
-            spdlog::error("cdhd-monitor: command '{}' from {}: write on {} failed", r.command,
-                          a.remote, cmd_topic);
-          } else {
-            r.accepted = true;
-            r.detail = "sent";
-            reply = {200, "sent '" + r.command + "' on " + cmd_topic};
-            spdlog::info("cdhd-monitor: command '{}' from {} sent on {}", r.command, a.remote,
-                         cmd_topic);
-          }
-          std::lock_guard<std::mutex> lock(state_mutex);
-          state.add_command(r);
-          return reply;
-        },
-        [&] { return workspace.body(); });
-    server.start();
-    const std::string url =
-        "http://" + server_config.listen + ":" + std::to_string(server.port()) + "/";
-    spdlog::info("cdhd-monitor: {} on domain {} ({}), serving {}", config.device,
-                 participant.domain_id(), dds.profile, url);
-    if (generated) {
-      spdlog::info("cdhd-monitor: command token {} (open {}#token={})", server_config.token, url,
-                   server_config.token);
-    }
-    if (server_config.listen != "127.0.0.1" && server_config.listen != "localhost") {
-      spdlog::warn("cdhd-monitor: listening on {}: plain HTTP, the token travels unencrypted",
-                   server_config.listen);
-    }
-
-    std::atomic<bool> stop{false};
-    std::thread frames([&] {
-      const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-          std::chrono::duration<double>(1.0 / config.display_rate_hz));
-      auto next = std::chrono::steady_clock::now();
-      while (!stop.load()) {
-        next += period;
-        std::this_thread::sleep_until(next);
-        const auto now = std::chrono::steady_clock::now();
-        if (now - next > 10 * period) next = now;  // stalled: do not catch up in a burst
-        std::string text;
-        {
-          std::lock_guard<std::mutex> lock(state_mutex);
-          const std::int64_t t = cdhd::common::monotonic_ns();
-          node.pump(state, t);
-          state.set_clients(server.streams());
-          text = dump(state.frame(t));
-        }
-        server.publish(std::move(text));
-      }
-    });
-
-    node_app.wait([] {});
-    stop.store(true);
-    frames.join();
-    server.stop();
-    spdlog::info("cdhd-monitor: {}; {} frames published", node_app.ending_text(),
-                 server.frames_published());
-    node_app.write_summary(nlohmann::json{{"node", "cdhd-monitor"},
-                                          {"device", config.device},
-                                          {"domain", participant.domain_id()},
-                                          {"profile", dds.profile},
-                                          {"duration_s", node_app.elapsed_s()},
-                                          {"ending", node_app.ending()},
-                                          {"frames", server.frames_published()}},
-                           cdhd::remote::NodeApp::OnWriteError::kFail);
-    return 0;
-  });
+  apply_lists(o);
+  return node_app.run([&] { return run(node_app, o); });
 }
