@@ -25,6 +25,15 @@ common::msg::ForceCommand force(std::uint32_t source_id) {
   return f;
 }
 
+// A servo_cf topic whose two writers are in one participant (writers are told apart by their
+// GUIDs, and each test participant takes one of the few participant ids the loopback initial
+// peers cover), and the reader's participant.
+struct TwoWriters {
+  std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
+  common::Participant writers{loopback_options(name + "-w", true)};
+  common::Participant reader{loopback_options(name + "-r", true)};
+};
+
 constexpr std::uint32_t kFirstUnknown = 1000;
 constexpr std::uint32_t kUnknownIds = 100;
 
@@ -119,12 +128,8 @@ TEST(DdsSlots, UnknownKeysCreateNoInstanceAndTheInstancesAreBounded) {
 // sequences make "loss" and "restarts"), and never handing a key over (a restarted source
 // would stay locked out).
 TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  // Both writers in one participant (writers are told apart by their GUIDs, and each test
-  // participant takes one of the few participant ids the loopback initial peers cover).
-  common::Participant a(loopback_options(name + "-w", true));
-  common::Participant& c = a;
-  common::Participant b(loopback_options(name + "-r", true));
+  TwoWriters t;
+  const std::string& name = t.name;
   common::ReaderOptions<Force> ropt;
   ropt.expected_keys = {1};
   std::atomic<int> competing_calls{0};
@@ -132,9 +137,10 @@ TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
     EXPECT_EQ(slot, 0u);
     competing_calls.fetch_add(1);
   };
-  common::Reader<Force> reader(b, name, topics::kServoCf.reader_profile, ropt);
-  auto owner = std::make_unique<common::Writer<Force>>(a, name, topics::kServoCf.writer_profile);
-  common::Writer<Force> second(c, name, topics::kServoCf.writer_profile);
+  common::Reader<Force> reader(t.reader, name, topics::kServoCf.reader_profile, ropt);
+  auto owner =
+      std::make_unique<common::Writer<Force>>(t.writers, name, topics::kServoCf.writer_profile);
+  common::Writer<Force> second(t.writers, name, topics::kServoCf.writer_profile);
   ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(5)));
   common::msg::ForceCommand mine = force(1), theirs = force(1);
   theirs.force = {-7.0, 0.0, 0.0};
@@ -180,18 +186,14 @@ TEST(DdsSlots, OneWriterOwnsAKeyAndAnotherTakesOverOnlyOnceItIsGone) {
 // ReaderOptions::owner_timeout: an owner silent beyond it loses its key to a writer that
 // writes it (a restarted source whose predecessor is not yet unmatched), within it not.
 TEST(DdsSlots, AnOwnerSilentBeyondTheOwnerTimeoutLosesItsKey) {
-  const std::string name = topics::topic_name(unique_prefix(), topics::kServoCf);
-  // Both writers in one participant (writers are told apart by their GUIDs, and each test
-  // participant takes one of the few participant ids the loopback initial peers cover).
-  common::Participant a(loopback_options(name + "-w", true));
-  common::Participant& c = a;
-  common::Participant b(loopback_options(name + "-r", true));
+  TwoWriters t;
+  const std::string& name = t.name;
   common::ReaderOptions<Force> ropt;
   ropt.expected_keys = {1};
   ropt.owner_timeout = std::chrono::milliseconds(200);
-  common::Reader<Force> reader(b, name, topics::kServoCf.reader_profile, ropt);
-  common::Writer<Force> owner(a, name, topics::kServoCf.writer_profile);
-  common::Writer<Force> next(c, name, topics::kServoCf.writer_profile);
+  common::Reader<Force> reader(t.reader, name, topics::kServoCf.reader_profile, ropt);
+  common::Writer<Force> owner(t.writers, name, topics::kServoCf.writer_profile);
+  common::Writer<Force> next(t.writers, name, topics::kServoCf.writer_profile);
   ASSERT_TRUE(reader.wait_for_matched(2, std::chrono::seconds(5)));
   common::msg::ForceCommand got;
   ASSERT_TRUE(eventually([&] {
