@@ -22,14 +22,10 @@ domain=$((80 + $$ % 60))
 rc=$?
 sed -n '/^faults/,/^checks/p' "$WORK/wire/report.txt" 2>/dev/null
 grep "FAIL\]" "$WORK/wire/report.txt" 2>/dev/null
-python3 - "$WORK/wire/report.json" "$rc" <<'PY'
+PYTHONPATH="$SRC/tests/tool" python3 - "$WORK/wire/report.json" "$rc" <<'PY'
 import json, sys
+from report_checks import done, need
 report, rc = json.load(open(sys.argv[1])), int(sys.argv[2])
-bad = []
-def need(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        bad.append(what)
 need(rc == 0, "cdhd-launch exit 0 (every check passed; exit %d)" % rc)
 procs = {p["name"]: p for p in report.get("processes", [])}
 need(set(procs) == {"duplicate", "flood"}, "both wire faults ran (%s)" % sorted(procs))
@@ -42,5 +38,5 @@ named = [w for w in master.get("competing_writers", []) if w.get("source_id") ==
 need(len(named) > 0, "the master named the second writer of source 1 (%s)" % named)
 refused = master.get("refused_unknown_instances", 0)
 need(refused > 0, "the master refused the flood's source ids (%d samples)" % refused)
-sys.exit(1 if bad else 0)
+done()
 PY

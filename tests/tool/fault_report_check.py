@@ -12,6 +12,8 @@ import sys
 
 import yaml
 
+from report_checks import done, need
+
 LOAD_MARGIN_S = 0.3       # scheduling on a loaded machine: late detection is reported, not felt
 FADE_SLACK_S = 0.03       # three status periods: a fade seen through 100 Hz status samples
 FADE_MARGIN_S = 0.6       # cycles missed under load stretch a fade (dt is clamped per cycle)
@@ -36,14 +38,6 @@ def find_key(cfg, key):
 robot_hold = find_key(mapper_cfg, "robot_hold_s") or NODE_HOLD_DEFAULT_S
 master_hold = max(find_key(mapper_cfg, "master_hold_s") or NODE_HOLD_DEFAULT_S,
                   NODE_HOLD_DEFAULT_S)
-bad = []
-
-
-def need(cond, what):
-    print(("ok   " if cond else "FAIL ") + what)
-    if not cond:
-        bad.append(what)
-
 
 need(rc == 0, "cdhd-launch exit 0 (every check passed; exit %d)" % rc)
 need(report["ok"] == (rc == 0), "the exit code agrees with the report")
@@ -111,4 +105,4 @@ for f in faults:
     need(lo >= x["t_min_n"] - 1e-6 and hi <= x["t_max_n"] + 1e-6,
          "%s: cables in [%.2f, %.2f] N within [t_min %.2f, t_max %.2f]" %
          (what, lo, hi, x["t_min_n"], x["t_max_n"]))
-sys.exit(1 if bad else 0)
+done()
