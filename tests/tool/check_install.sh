@@ -36,7 +36,8 @@ for f in bin/cdhd bin/cdhd-master bin/cdhd-echo share/cdhd/configs/default.yaml 
   [ -e "$prefix/$f" ] || fail "$f not installed"
 done
 for f in cmake/cdhd/cdhdConfig.cmake cmake/cdhd/cdhdConfigVersion.cmake pkgconfig/cdhd.pc \
-         libcdhd_base.a libcdhd_dds.a libcdhd_idl.a libcdhd_device.a libcdhd_remote.a; do
+         libcdhd_base.a libcdhd_dds.a libcdhd_idl.a libcdhd_device.a libcdhd_model.a libcdhd_sim_device.a \
+         libcdhd_drives.a libcdhd_remote.a; do
   [ -e "$libdir/$f" ] || [ -e "$libdir/${f%.a}.so" ] || fail "$libdir/$f not installed"
 done
 version=$(sed -n 's/^project(cdhd VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
