@@ -464,6 +464,36 @@ TEST_P(DeviceConformance, AFaultedDeviceThatIsNotEnabledSaysFault) {
   EXPECT_EQ(harness_->applied_tension(), before);
 }
 
+// The requests' rules (TransitionTracker::admit, applied by BackendBase for every backend),
+// where two meet. Kills: activation checking homed before the blocking faults (an un-homed
+// device whose drive is in fault would answer "not homed" and hide the fault), and homing
+// checking the fault before "enabled" (the loop's drives would be told of a fault it already
+// holds instead of being refused for being enabled).
+TEST_P(DeviceConformance, RequestsWhereTwoRulesMeetAnswerByTheFirst) {
+  build({.homing_required = true});
+  ASSERT_FALSE(dev().homed());
+  harness_->inject_faults(kFaultDrive);
+  EXPECT_EQ(dev().request_activate(now_), DeviceResult::kFault);
+  EXPECT_EQ(dev().pending().reason, TransitionReason::kFault);
+  ASSERT_EQ(dev().request_clear_faults(now_), DeviceResult::kOk);
+  ASSERT_TRUE(run_transition().done());
+  ASSERT_EQ(dev().request_home(now_), DeviceResult::kOk);
+  ASSERT_TRUE(run_transition().done());
+  activate();
+  harness_->inject_faults(kFaultDrive);
+  (void)tick();
+  ASSERT_NE(dev().faults() & kFaultDrive, 0u);
+  if (dev().enabled()) {  // a backend whose drive in fault keeps power
+    EXPECT_EQ(dev().request_home(now_), DeviceResult::kRejected);
+    EXPECT_EQ(dev().pending().reason, TransitionReason::kEnabled);
+  } else {
+    EXPECT_EQ(dev().request_home(now_), DeviceResult::kFault);
+    EXPECT_EQ(dev().pending().reason, TransitionReason::kFault);
+  }
+  // A deactivation is never refused, also in fault and while the drives are enabled.
+  EXPECT_EQ(dev().request_deactivate(now_), DeviceResult::kOk);
+}
+
 // Kills: read() checking homed before the invalidating faults (an un-homed device with lost
 // frames saying "not homed" hides that the encoder path is gone).
 TEST_P(DeviceConformance, LostFramesOnAnUnhomedDeviceSayFault) {

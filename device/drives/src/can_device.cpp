@@ -32,6 +32,7 @@ namespace od = canopen::od;
 namespace cia402 = canopen::cia402;
 
 namespace {
+constexpr const char* kWhere = "device.can";  // the config section, named in errors
 constexpr std::int64_t to_ns(double s) {
   return static_cast<std::int64_t>(s * 1e9 + (s >= 0 ? 0.5 : -0.5));
 }
@@ -227,7 +228,7 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config)
     : CanDevice(geometry, config, Options{}) {}
 
 CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Options options)
-    : geometry_(geometry),
+    : BackendBase(geometry),
       config_(config),
       bus_(std::move(options.bus)),
       clock_(options.clock != nullptr ? options.clock : &default_clock) {
@@ -307,19 +308,10 @@ CanDevice::CanDevice(const Geometry& geometry, const CanDeviceConfig& config, Op
   }
   calibration_q_ = kin.q;
 
-  spec_.t_min = geometry_.t_min();
-  spec_.t_max = geometry_.t_max();
-  spec_.max_tension_rate_n_s = config_.max_tension_rate_n_s;
+  set_common_spec(config_);
   double res = 0;
   for (const auto& n : nodes_) res = std::max(res, 1.0 / n->cpm);
   spec_.encoder_resolution_mm = res;
-  spec_.read_period_ns = to_ns(config_.period_s);
-  spec_.write_period_ns = spec_.read_period_ns;
-  spec_.homing_required = config_.homing_required;
-  spec_.activate_timeout_ns = to_ns(config_.activate_timeout_s);
-  spec_.deactivate_timeout_ns = to_ns(config_.deactivate_timeout_s);
-  spec_.homing_timeout_ns = to_ns(config_.homing_timeout_s);
-  spec_.clear_faults_timeout_ns = to_ns(config_.clear_faults_timeout_s);
   spec_.reading_gap_ns = to_ns(config_.tpdo_gap_window_s);
   for (int j = 0; j < 8; ++j) offsets_[j] = config_.cables[j].zero_offset_counts;
   if (!config_.offsets_file.empty()) {
@@ -545,6 +537,36 @@ bool CanDevice::pump_until(const std::function<bool()>& done, double timeout_s) 
 }
 
 void CanDevice::configure() {
+  open_bus();
+  configured_ = false;
+  enabled_ = false;
+  powered_ = false;
+  held_mask_ = 0;
+  latched_ = kFaultNone;
+  fault_info_ = CanFaultInfo{};
+  bus_off_present_ = false;
+  boot_drives();
+  configure_drives();
+  start_drives();
+  for (int j = 0; j < 8; ++j) t_min_torque_[j] = torque_per_mille(j, spec_.t_min);
+
+  validate_offsets_file();
+  tracker_.reset();
+  step_ = Step::kNone;
+  frame_lost_now_ = false;
+  gap_cycles_ = 0;
+  for (const auto& n : nodes_) n->faulted = false;
+  configured_ = true;
+}
+
+std::string CanDevice::node_ids(const std::function<bool(const Node&)>& bad) const {
+  std::string s;
+  for (const auto& n : nodes_)
+    if (bad(*n)) s += (s.empty() ? "" : ", ") + std::to_string(n->id);
+  return s;
+}
+
+void CanDevice::open_bus() {
   if (!bus_) {
     if (config_.bus.empty()) {
       throw ConfigError("device.can.bus",
@@ -559,22 +581,10 @@ void CanDevice::configure() {
                                          config_.bus_log_enabled);
     bus_->set_log(log_.get());
   }
-  configured_ = false;
-  enabled_ = false;
-  powered_ = false;
-  held_mask_ = 0;
-  latched_ = kFaultNone;
-  fault_info_ = CanFaultInfo{};
-  bus_off_present_ = false;
-  const std::string where = "device.can";
-  const auto node_list = [&](const std::function<bool(const Node&)>& bad) {
-    std::string s;
-    for (const auto& n : nodes_)
-      if (bad(*n)) s += (s.empty() ? "" : ", ") + std::to_string(n->id);
-    return s;
-  };
-  const std::string bus_name = config_.bus.empty() ? std::string(bus_->kind()) : config_.bus;
+}
 
+void CanDevice::boot_drives() {
+  const std::string bus_name = config_.bus.empty() ? std::string(bus_->kind()) : config_.bus;
   // NMT: reset communication of every drive, wait for the boot-up messages.
   for (const auto& n : nodes_) {
     n->booted = false;
@@ -586,14 +596,16 @@ void CanDevice::configure() {
   nmt.stamp_ns = clock_();
   (void)bus_->send(nmt);
   bus_->flush();
-  if (!pump_until([&] { return node_list([](const Node& n) { return !n.booted; }).empty(); },
+  if (!pump_until([&] { return node_ids([](const Node& n) { return !n.booted; }).empty(); },
                   config_.boot_timeout_s)) {
-    throw std::runtime_error(where + ": no boot-up from drive node(s) " +
-                             node_list([](const Node& n) { return !n.booted; }) + " within " +
+    throw std::runtime_error(std::string(kWhere) + ": no boot-up from drive node(s) " +
+                             node_ids([](const Node& n) { return !n.booted; }) + " within " +
                              std::to_string(config_.boot_timeout_s) + " s on " + bus_name +
                              " (is the drive simulator / are the drives running?)");
   }
+}
 
+void CanDevice::configure_drives() {
   // SDO configuration, one step on all drives at a time.
   const std::int64_t sdo_timeout = to_ns(config_.sdo_timeout_s);
   struct SdoStep {
@@ -681,7 +693,7 @@ void CanDevice::configure() {
       if (c.error() == SdoClient::Error::kAbort)
         why = "abort " + hex(c.abort_code(), 8) + " (" + why + ")";
       if (c.busy()) why = "no answer";
-      throw std::runtime_error(where + ".cables[" + std::to_string(j) + "] (node " +
+      throw std::runtime_error(std::string(kWhere) + ".cables[" + std::to_string(j) + "] (node " +
                                std::to_string(nodes_[j]->id) + "): SDO " +
                                (st.upload ? "read " : "write ") + hex(st.index, 4) + ":" +
                                hex(st.sub, 2).substr(2) + " (" + st.what + ") failed: " + why);
@@ -694,7 +706,7 @@ void CanDevice::configure() {
       for (int j = 0; j < 8; ++j) {
         const std::uint32_t r = nodes_[j]->sdo.value_u32();
         if (r == 0) {
-          throw std::runtime_error(where + ".cables[" + std::to_string(j) +
+          throw std::runtime_error(std::string(kWhere) + ".cables[" + std::to_string(j) +
                                    "]: the drive reports rated torque 0 (0x6076)");
         }
         nodes_[j]->rated_mnm = static_cast<double>(r);
@@ -702,19 +714,21 @@ void CanDevice::configure() {
     }
   }
   for (const auto& n : nodes_) n->sdo.reset();
+}
 
+void CanDevice::start_drives() {
   // NMT start; wait for the heartbeats to report operational and for a first TPDO from each.
-  nmt = canopen::nmt_frame(canopen::NmtCommand::kStart, 0);
+  CanFrame nmt = canopen::nmt_frame(canopen::NmtCommand::kStart, 0);
   nmt.stamp_ns = clock_();
   (void)bus_->send(nmt);
   bus_->flush();
   if (config_.drive_heartbeat_s > 0 &&
       !pump_until(
           [&] {
-            return node_list([](const Node& n) { return n.nmt != NmtState::kOperational; }).empty();
+            return node_ids([](const Node& n) { return n.nmt != NmtState::kOperational; }).empty();
           },
           config_.boot_timeout_s)) {
-    throw std::runtime_error(where + ": drive node(s) " + node_list([](const Node& n) {
+    throw std::runtime_error(std::string(kWhere) + ": drive node(s) " + node_ids([](const Node& n) {
                                return n.nmt != NmtState::kOperational;
                              }) +
                              " did not report NMT operational in their heartbeat");
@@ -725,19 +739,10 @@ void CanDevice::configure() {
   (void)bus_->send(sync);
   bus_->flush();
   if (!pump_until([&] { return all_fresh(); }, config_.boot_timeout_s)) {
-    throw std::runtime_error(where + ": no TPDO1 from drive node(s) " +
-                             node_list([](const Node& n) { return !n.fresh; }) +
+    throw std::runtime_error(std::string(kWhere) + ": no TPDO1 from drive node(s) " +
+                             node_ids([](const Node& n) { return !n.fresh; }) +
                              " after SYNC (PDO mapping not in effect?)");
   }
-  for (int j = 0; j < 8; ++j) t_min_torque_[j] = torque_per_mille(j, spec_.t_min);
-
-  validate_offsets_file();
-  tracker_.reset();
-  step_ = Step::kNone;
-  frame_lost_now_ = false;
-  gap_cycles_ = 0;
-  for (const auto& n : nodes_) n->faulted = false;
-  configured_ = true;
 }
 
 void CanDevice::validate_offsets_file() {
@@ -794,73 +799,49 @@ void CanDevice::validate_offsets_file() {
 
 // --- Lifecycle ---
 
-DeviceResult CanDevice::request_activate(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kActivate, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  tracker_.start(Transition::kActivate, now_ns, spec_.activate_timeout_ns);
+void CanDevice::begin(Transition t, std::int64_t now_ns) noexcept {
   polls_ = 0;
-  if (enabled_) {
-    tracker_.finish(now_ns);
-    return DeviceResult::kOk;
+  switch (t) {
+    case Transition::kActivate:
+      if (enabled_) {
+        tracker_.finish(now_ns);
+        return;
+      }
+      step_ = Step::kActMode;
+      for (const auto& n : nodes_) {
+        n->sdo.reset();
+        (void)n->sdo.download_u32(*bus_, od::kModesOfOperation, 0,
+                                  static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque), 1,
+                                  now_ns, to_ns(config_.sdo_timeout_s));
+      }
+      bus_->flush();
+      return;
+    case Transition::kDeactivate: {
+      for (const auto& n : nodes_) n->sdo.reset();
+      enabled_ = false;  // no command reaches the motors from now on
+      powered_ = false;  // and no fault hold either
+      held_mask_ = 0;
+      last_now_ = now_ns;
+      const std::uint16_t cw =
+          (latched_ & kFaultsBlockingCommand) != 0 ? cia402::kCwQuickStop : cia402::kCwShutdown;
+      for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cw);
+      bus_->flush();
+      for (const auto& n : nodes_) n->tpdo_mark = n->tpdo_count;
+      step_ = Step::kDeactPower;
+      return;
+    }
+    case Transition::kHome:
+      homed_ = false;
+      homing_n_ = 0;
+      homing_sum_.fill(0.0);
+      step_ = Step::kHomeCollect;
+      return;
+    case Transition::kClearFaults:
+      step_ = Step::kClearReset;
+      return;
+    case Transition::kNone:
+      return;
   }
-  step_ = Step::kActMode;
-  const std::int64_t t = to_ns(config_.sdo_timeout_s);
-  for (const auto& n : nodes_) {
-    n->sdo.reset();
-    (void)n->sdo.download_u32(*bus_, od::kModesOfOperation, 0,
-                              static_cast<std::uint8_t>(cia402::kModeCyclicSyncTorque), 1, now_ns,
-                              t);
-  }
-  bus_->flush();
-  return DeviceResult::kOk;
-}
-
-DeviceResult CanDevice::request_deactivate(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kDeactivate, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  for (const auto& n : nodes_) n->sdo.reset();
-  enabled_ = false;  // no command reaches the motors from now on
-  powered_ = false;  // and no fault hold either
-  held_mask_ = 0;
-  last_now_ = now_ns;
-  const std::uint16_t cw =
-      (latched_ & kFaultsBlockingCommand) != 0 ? cia402::kCwQuickStop : cia402::kCwShutdown;
-  for (int j = 0; j < 8; ++j) send_rpdo(j, 0, cw);
-  bus_->flush();
-  tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
-  for (const auto& n : nodes_) n->tpdo_mark = n->tpdo_count;
-  step_ = Step::kDeactPower;
-  polls_ = 0;
-  return DeviceResult::kOk;
-}
-
-DeviceResult CanDevice::request_home(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kHome, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  homed_ = false;
-  homing_n_ = 0;
-  homing_sum_.fill(0.0);
-  tracker_.start(Transition::kHome, now_ns, spec_.homing_timeout_ns);
-  step_ = Step::kHomeCollect;
-  polls_ = 0;
-  return DeviceResult::kOk;
-}
-
-DeviceResult CanDevice::request_clear_faults(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kClearFaults, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  tracker_.start(Transition::kClearFaults, now_ns, spec_.clear_faults_timeout_ns);
-  step_ = Step::kClearReset;
-  polls_ = 0;
-  return DeviceResult::kOk;
 }
 
 void CanDevice::abandon(std::int64_t now_ns) noexcept {
@@ -902,183 +883,194 @@ const Pending& CanDevice::poll(std::int64_t now_ns) noexcept {
 
 void CanDevice::advance(std::int64_t now_ns) noexcept {
   ++polls_;
-  const auto fail_sdo = [&](int j) {
-    const SdoClient& c = nodes_[j]->sdo;
-    latch(kFaultCommunication, j, c.abort_code(),
-          c.error() == SdoClient::Error::kTimeout ? "SDO timeout" : "SDO failed", c.error_text(),
-          now_ns);
-    for (const auto& n : nodes_) n->sdo.reset();
-    step_ = Step::kNone;
-    tracker_.fail(TransitionReason::kDevice, now_ns);
-  };
   switch (step_) {
     case Step::kNone:
       break;
-    case Step::kActMode: {
-      if ((latched_ & kFaultsBlockingCommand) != 0) {
-        abandon(now_ns);
-        tracker_.fail(TransitionReason::kFault, now_ns);
+    case Step::kActMode:
+    case Step::kActPower:
+      advance_activation(now_ns);
+      break;
+    case Step::kDeactPower:
+      advance_deactivation(now_ns);
+      break;
+    case Step::kHomeCollect:
+      advance_homing(now_ns);
+      break;
+    case Step::kClearReset:
+      advance_clear_reset(now_ns);
+      break;
+    case Step::kClearConfirm:
+      advance_clear_confirm(now_ns);
+      break;
+  }
+}
+
+void CanDevice::fail_sdo(int cable, std::int64_t now_ns) noexcept {
+  const SdoClient& c = nodes_[cable]->sdo;
+  latch(kFaultCommunication, cable, c.abort_code(),
+        c.error() == SdoClient::Error::kTimeout ? "SDO timeout" : "SDO failed", c.error_text(),
+        now_ns);
+  for (const auto& n : nodes_) n->sdo.reset();
+  step_ = Step::kNone;
+  tracker_.fail(TransitionReason::kDevice, now_ns);
+}
+
+// Activation: the mode of operation by SDO (kActMode), then the CiA 402 state machine stepped
+// to "operation enabled" at t_min (kActPower).
+void CanDevice::advance_activation(std::int64_t now_ns) noexcept {
+  if ((latched_ & kFaultsBlockingCommand) != 0) {
+    abandon(now_ns);
+    tracker_.fail(TransitionReason::kFault, now_ns);
+    return;
+  }
+  if (step_ == Step::kActMode) {
+    bool busy = false;
+    for (int j = 0; j < 8; ++j) {
+      const SdoClient& c = nodes_[j]->sdo;
+      if (c.state() == SdoClient::State::kFailed) {
+        enabled_ = false;
+        fail_sdo(j, now_ns);
         return;
       }
-      bool busy = false;
-      for (int j = 0; j < 8; ++j) {
-        const SdoClient& c = nodes_[j]->sdo;
-        if (c.state() == SdoClient::State::kFailed) {
-          enabled_ = false;
-          fail_sdo(j);
-          return;
-        }
-        busy = busy || c.busy();
-      }
-      if (busy) return;
-      step_ = Step::kActPower;
-      [[fallthrough]];
+      busy = busy || c.busy();
     }
-    case Step::kActPower: {
-      if ((latched_ & kFaultsBlockingCommand) != 0) {
-        abandon(now_ns);
-        tracker_.fail(TransitionReason::kFault, now_ns);
-        return;
-      }
-      bool all = true;
-      for (int j = 0; j < 8; ++j) {
-        const Node& n = *nodes_[j];
-        if (n.state != State::kOperationEnabled) all = false;
-        send_rpdo(j, static_cast<std::int16_t>(t_min_torque_[j]), cia402::step_to_enabled(n.state));
-      }
-      if (all) {
-        enabled_ = true;
-        powered_ = true;
-        for (int j = 0; j < 8; ++j) commanded_[j] = spec_.t_min;
-        step_ = Step::kNone;
-        tracker_.finish(now_ns);
-      }
-      return;
-    }
-    case Step::kDeactPower: {
-      bool any_powered = false;
-      for (int j = 0; j < 8; ++j) {
-        const Node& n = *nodes_[j];
-        if (n.tpdo_count == n.tpdo_mark) any_powered = true;  // no statusword since the request
-        if (n.state == State::kOperationEnabled || n.state == State::kQuickStopActive) {
-          any_powered = true;
-          send_rpdo(
-              j, 0,
-              n.state == State::kQuickStopActive ? cia402::kCwDisableVoltage : cia402::kCwShutdown);
-        }
-      }
-      if (!any_powered) {
-        step_ = Step::kNone;
-        tracker_.finish(now_ns);
-      }
-      return;
-    }
-    case Step::kHomeCollect: {
-      if ((latched_ & kFaultsBlockingCommand) != 0) {
-        latched_ |= kFaultHoming;
-        step_ = Step::kNone;
-        tracker_.fail(TransitionReason::kFault, now_ns);
-        return;
-      }
-      if (homing_n_ < config_.homing_samples) return;
-      std::array<double, 8> off{};
-      for (int j = 0; j < 8; ++j) {
-        const double spread = (homing_max_[j] - homing_min_[j]) / nodes_[j]->cpm;
-        if (spread > config_.homing_max_spread_mm) {
-          latch(kFaultHoming, j, 0, "homing: the handle moved", "spread above max_spread_mm",
-                now_ns);
-          step_ = Step::kNone;
-          tracker_.fail(TransitionReason::kDevice, now_ns);
-          return;
-        }
-        off[j] = homing_sum_[j] / homing_n_ - calibration_q_[j] * nodes_[j]->cpm;
-      }
-      // Calibration check: the last reading with the new offsets, DPK from the docking pose.
-      const Vec8 q = lengths(off);
-      DpkResult r;
-      DpkOptions opt;
-      const Status s = dpk(geometry_, q, calibration_pose_, opt, r);
-      if (s != Status::kOk || !r.converged || r.residual > config_.calibration_max_residual_mm) {
-        latch(kFaultHoming, -1, 0, "calibration check failed", "DPK residual above the bound",
-              now_ns);
-        step_ = Step::kNone;
-        tracker_.fail(TransitionReason::kDevice, now_ns);
-        return;
-      }
-      offsets_ = off;
-      homed_ = true;
-      if (persister_) {
-        persister_->offsets = off;
-        persister_->request.store(true, std::memory_order_release);
-      }
-      step_ = Step::kNone;
-      tracker_.finish(now_ns);
-      return;
-    }
-    case Step::kClearReset: {
-      bool any_fault = false;
-      for (int j = 0; j < 8; ++j) {
-        const Node& n = *nodes_[j];
-        if (n.state == State::kFault || n.state == State::kFaultReactionActive) {
-          any_fault = true;
-          // A rising edge of bit 7: 0x00 then 0x80.
-          send_rpdo(j, 0,
-                    (n.last_cw & cia402::kCwFaultReset) != 0 ? cia402::kCwDisableVoltage
-                                                             : cia402::kCwFaultReset);
-        }
-      }
-      if (any_fault) {
-        if (polls_ > config_.fault_reset_polls) {
-          step_ = Step::kNone;
-          tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
-        }
-        return;
-      }
-      const std::int64_t t = to_ns(config_.sdo_timeout_s);
-      for (const auto& n : nodes_) {
-        n->sdo.reset();
-        (void)n->sdo.upload(*bus_, od::kErrorRegister, 0, now_ns, t);
-      }
-      step_ = Step::kClearConfirm;
-      return;
-    }
-    case Step::kClearConfirm: {
-      bool busy = false;
-      bool remains = bus_off_present_;
-      for (int j = 0; j < 8; ++j) {
-        const SdoClient& c = nodes_[j]->sdo;
-        if (c.state() == SdoClient::State::kFailed) {
-          fail_sdo(j);
-          return;
-        }
-        busy = busy || c.busy();
-        if (c.state() == SdoClient::State::kDone && (c.value_u32() & 0xFF) != 0) remains = true;
-      }
-      if (busy) return;
-      for (const auto& n : nodes_) n->sdo.reset();
-      step_ = Step::kNone;
-      if (remains) {
-        tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
-        return;
-      }
-      latched_ = kFaultNone;
-      fault_info_ = CanFaultInfo{};
-      for (const auto& n : nodes_) {
-        n->have_prev = false;
-        n->faulted = false;
-      }
-      tracker_.finish(now_ns);
-      return;
+    if (busy) return;
+    step_ = Step::kActPower;
+  }
+  bool all = true;
+  for (int j = 0; j < 8; ++j) {
+    const Node& n = *nodes_[j];
+    if (n.state != State::kOperationEnabled) all = false;
+    send_rpdo(j, static_cast<std::int16_t>(t_min_torque_[j]), cia402::step_to_enabled(n.state));
+  }
+  if (all) {
+    enabled_ = true;
+    powered_ = true;
+    for (int j = 0; j < 8; ++j) commanded_[j] = spec_.t_min;
+    step_ = Step::kNone;
+    tracker_.finish(now_ns);
+  }
+}
+
+void CanDevice::advance_deactivation(std::int64_t now_ns) noexcept {
+  bool any_powered = false;
+  for (int j = 0; j < 8; ++j) {
+    const Node& n = *nodes_[j];
+    if (n.tpdo_count == n.tpdo_mark) any_powered = true;  // no statusword since the request
+    if (n.state == State::kOperationEnabled || n.state == State::kQuickStopActive) {
+      any_powered = true;
+      send_rpdo(
+          j, 0,
+          n.state == State::kQuickStopActive ? cia402::kCwDisableVoltage : cia402::kCwShutdown);
     }
   }
+  if (!any_powered) {
+    step_ = Step::kNone;
+    tracker_.finish(now_ns);
+  }
+}
+
+// Homing: the TPDO positions collected by read() over homing_samples SYNCs, their spread
+// checked, the offsets set and checked by a DPK from the docking pose.
+void CanDevice::advance_homing(std::int64_t now_ns) noexcept {
+  if ((latched_ & kFaultsBlockingCommand) != 0) {
+    latched_ |= kFaultHoming;
+    step_ = Step::kNone;
+    tracker_.fail(TransitionReason::kFault, now_ns);
+    return;
+  }
+  if (homing_n_ < config_.homing_samples) return;
+  std::array<double, 8> off{};
+  for (int j = 0; j < 8; ++j) {
+    const double spread = (homing_max_[j] - homing_min_[j]) / nodes_[j]->cpm;
+    if (spread > config_.homing_max_spread_mm) {
+      latch(kFaultHoming, j, 0, "homing: the handle moved", "spread above max_spread_mm", now_ns);
+      step_ = Step::kNone;
+      tracker_.fail(TransitionReason::kDevice, now_ns);
+      return;
+    }
+    off[j] = homing_sum_[j] / homing_n_ - calibration_q_[j] * nodes_[j]->cpm;
+  }
+  // Calibration check: the last reading with the new offsets, DPK from the docking pose.
+  const Vec8 q = lengths(off);
+  DpkResult r;
+  DpkOptions opt;
+  const Status s = dpk(geometry_, q, calibration_pose_, opt, r);
+  if (s != Status::kOk || !r.converged || r.residual > config_.calibration_max_residual_mm) {
+    latch(kFaultHoming, -1, 0, "calibration check failed", "DPK residual above the bound", now_ns);
+    step_ = Step::kNone;
+    tracker_.fail(TransitionReason::kDevice, now_ns);
+    return;
+  }
+  offsets_ = off;
+  homed_ = true;
+  if (persister_) {
+    persister_->offsets = off;
+    persister_->request.store(true, std::memory_order_release);
+  }
+  step_ = Step::kNone;
+  tracker_.finish(now_ns);
+}
+
+// Fault clear: fault resets until no drive is in Fault, then the error registers read back.
+void CanDevice::advance_clear_reset(std::int64_t now_ns) noexcept {
+  bool any_fault = false;
+  for (int j = 0; j < 8; ++j) {
+    const Node& n = *nodes_[j];
+    if (n.state == State::kFault || n.state == State::kFaultReactionActive) {
+      any_fault = true;
+      // A rising edge of bit 7: 0x00 then 0x80.
+      send_rpdo(j, 0,
+                (n.last_cw & cia402::kCwFaultReset) != 0 ? cia402::kCwDisableVoltage
+                                                         : cia402::kCwFaultReset);
+    }
+  }
+  if (any_fault) {
+    if (polls_ > config_.fault_reset_polls) {
+      step_ = Step::kNone;
+      tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
+    }
+    return;
+  }
+  const std::int64_t t = to_ns(config_.sdo_timeout_s);
+  for (const auto& n : nodes_) {
+    n->sdo.reset();
+    (void)n->sdo.upload(*bus_, od::kErrorRegister, 0, now_ns, t);
+  }
+  step_ = Step::kClearConfirm;
+}
+
+void CanDevice::advance_clear_confirm(std::int64_t now_ns) noexcept {
+  bool busy = false;
+  bool remains = bus_off_present_;
+  for (int j = 0; j < 8; ++j) {
+    const SdoClient& c = nodes_[j]->sdo;
+    if (c.state() == SdoClient::State::kFailed) {
+      fail_sdo(j, now_ns);
+      return;
+    }
+    busy = busy || c.busy();
+    if (c.state() == SdoClient::State::kDone && (c.value_u32() & 0xFF) != 0) remains = true;
+  }
+  if (busy) return;
+  for (const auto& n : nodes_) n->sdo.reset();
+  step_ = Step::kNone;
+  if (remains) {
+    tracker_.fail(TransitionReason::kFaultsRemain, now_ns);
+    return;
+  }
+  latched_ = kFaultNone;
+  fault_info_ = CanFaultInfo{};
+  for (const auto& n : nodes_) {
+    n->have_prev = false;
+    n->faulted = false;
+  }
+  tracker_.finish(now_ns);
 }
 
 // --- Cycle I/O ---
 
-DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
-  out.stamp_ns = now_ns;
-  out.buttons = kButtonPresence;  // no operator buttons on the drives' bus
-  if (!configured_) return rules::read_result(false, homed_, faults(), out);
+void CanDevice::sample(std::int64_t now_ns, EncoderSample& out) noexcept {
   last_now_ = now_ns;
   drain(now_ns);  // late frames of the last cycle, SDO answers, EMCY, heartbeats
   for (const auto& n : nodes_) n->fresh = false;
@@ -1149,22 +1141,18 @@ DeviceResult CanDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     ++homing_n_;
   }
   out.q = lengths(offsets_);
-  return rules::read_result(true, homed_, faults(), out);
 }
 
-DeviceResult CanDevice::write(const MotorCommand& cmd) noexcept {
-  const DeviceResult r = rules::write_result(cmd, spec_, configured_, enabled_, faults());
-  if (r == DeviceResult::kRejected) {
-    latch(kFaultCommandRejected, -1, 0, "command rejected", "a tension non-finite or out of bounds",
-          last_now_);
-  }
-  // In a blocking fault the device holds the drives it can reach at t_min itself (poll()).
-  if (r != DeviceResult::kOk) return r;
+void CanDevice::command_rejected() noexcept {
+  latch(kFaultCommandRejected, -1, 0, "command rejected", "a tension non-finite or out of bounds",
+        last_now_);
+}
+
+void CanDevice::apply(const MotorCommand& cmd) noexcept {
   for (int j = 0; j < 8; ++j) send_tension(j, cmd.tension[j]);
   bus_->flush();
   last_rpdo_wall_ns_ = common::monotonic_ns();
   commanded_ = cmd.tension;
-  return DeviceResult::kOk;
 }
 
 // --- Config ---

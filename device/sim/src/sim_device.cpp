@@ -23,43 +23,39 @@ void require_finite7(const Vec7& v, const std::string& field) {
 void require_positive_s(double v, const std::string& field) {
   if (!(v > 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number > 0");
 }
-std::int64_t to_ns(double s) {
-  return static_cast<std::int64_t>(std::llround(s * 1e9));
-}
 constexpr std::uint32_t bit(Transition t) noexcept {
   return 1u << static_cast<unsigned>(t);
 }
-}  // namespace
-
-SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
-    : geometry_(geometry), config_(config), rng_(config.seed) {
-  if (!(config_.encoder_resolution_mm > 0.0) || !std::isfinite(config_.encoder_resolution_mm)) {
+/// The config's own ranges and the script's order (the poses are checked against the geometry
+/// by SimDevice::check_scripted_poses).
+void validate_config(const SimDeviceConfig& c) {
+  if (!(c.encoder_resolution_mm > 0.0) || !std::isfinite(c.encoder_resolution_mm)) {
     throw ConfigError("sim.encoder_resolution_mm", "must be a finite number > 0");
   }
-  if (!(config_.noise_mm >= 0.0) || !std::isfinite(config_.noise_mm)) {
+  if (!(c.noise_mm >= 0.0) || !std::isfinite(c.noise_mm)) {
     throw ConfigError("sim.noise_mm", "must be a finite number >= 0");
   }
-  require_finite7(config_.centre, "sim.centre");
-  require_finite7(config_.amplitude, "sim.amplitude");
-  require_finite7(config_.frequency_hz, "sim.frequency_hz");
-  require_finite7(config_.phase, "sim.phase");
-  require_positive_s(config_.period_s, "sim.period_s");
-  require_positive_s(config_.max_tension_rate_n_s, "sim.max_tension_rate_n_s");
-  if (!(config_.homing_time_s >= 0.0) || !std::isfinite(config_.homing_time_s)) {
+  require_finite7(c.centre, "sim.centre");
+  require_finite7(c.amplitude, "sim.amplitude");
+  require_finite7(c.frequency_hz, "sim.frequency_hz");
+  require_finite7(c.phase, "sim.phase");
+  require_positive_s(c.period_s, "sim.period_s");
+  require_positive_s(c.max_tension_rate_n_s, "sim.max_tension_rate_n_s");
+  if (!(c.homing_time_s >= 0.0) || !std::isfinite(c.homing_time_s)) {
     throw ConfigError("sim.homing_time_s", "must be a finite number >= 0");
   }
-  if (config_.activate_polls < 1) throw ConfigError("sim.activate_polls", "must be >= 1");
-  if (config_.deactivate_polls < 1) throw ConfigError("sim.deactivate_polls", "must be >= 1");
-  if (config_.clear_faults_polls < 1) throw ConfigError("sim.clear_faults_polls", "must be >= 1");
-  require_positive_s(config_.activate_timeout_s, "sim.activate_timeout_s");
-  require_positive_s(config_.deactivate_timeout_s, "sim.deactivate_timeout_s");
-  require_positive_s(config_.clear_faults_timeout_s, "sim.clear_faults_timeout_s");
-  require_positive_s(config_.homing_timeout_s, "sim.homing_timeout_s");
-  if (!(config_.homing_timeout_s > config_.homing_time_s)) {
+  if (c.activate_polls < 1) throw ConfigError("sim.activate_polls", "must be >= 1");
+  if (c.deactivate_polls < 1) throw ConfigError("sim.deactivate_polls", "must be >= 1");
+  if (c.clear_faults_polls < 1) throw ConfigError("sim.clear_faults_polls", "must be >= 1");
+  require_positive_s(c.activate_timeout_s, "sim.activate_timeout_s");
+  require_positive_s(c.deactivate_timeout_s, "sim.deactivate_timeout_s");
+  require_positive_s(c.clear_faults_timeout_s, "sim.clear_faults_timeout_s");
+  require_positive_s(c.homing_timeout_s, "sim.homing_timeout_s");
+  if (!(c.homing_timeout_s > c.homing_time_s)) {
     throw ConfigError("sim.homing_timeout_s", "must exceed homing_time_s");
   }
-  for (std::size_t i = 0; i < config_.inject.size(); ++i) {
-    const SimFaultEvent& e = config_.inject[i];
+  for (std::size_t i = 0; i < c.inject.size(); ++i) {
+    const SimFaultEvent& e = c.inject[i];
     const std::string where = "sim.inject[" + std::to_string(i) + "]";
     if (!(e.at_s >= 0.0) || !std::isfinite(e.at_s)) {
       throw ConfigError(where + ".at_s", "must be a finite number >= 0");
@@ -68,31 +64,46 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
       throw ConfigError(where + ".duration_s", "must be a finite number >= 0");
     }
   }
-  if (config_.motion == SimMotion::kScript && config_.script.size() < 2) {
+  if (c.motion == SimMotion::kScript && c.script.size() < 2) {
     throw ConfigError("sim.script", "motion: script needs at least 2 waypoints");
   }
-  if (!(config_.script_repeat_s >= 0.0) || !std::isfinite(config_.script_repeat_s) ||
-      (config_.script_repeat_s > 0.0 && !config_.script.empty() &&
-       !(config_.script_repeat_s > config_.script.back().at_s))) {
+  if (!(c.script_repeat_s >= 0.0) || !std::isfinite(c.script_repeat_s) ||
+      (c.script_repeat_s > 0.0 && !c.script.empty() &&
+       !(c.script_repeat_s > c.script.back().at_s))) {
     throw ConfigError("sim.script_repeat_s",
                       "must be 0 (no repeat) or later than the last waypoint's at_s");
   }
-  if (config_.motion != SimMotion::kScript && !config_.script.empty()) {
+  if (c.motion != SimMotion::kScript && !c.script.empty()) {
     throw ConfigError("sim.script", "only for motion: script");
   }
-  for (std::size_t i = 0; i < config_.script.size(); ++i) {
-    const SimWaypoint& w = config_.script[i];
+  for (std::size_t i = 0; i < c.script.size(); ++i) {
+    const SimWaypoint& w = c.script[i];
     const std::string where = "sim.script[" + std::to_string(i) + "]";
     if (!(w.at_s >= 0.0) || !std::isfinite(w.at_s)) {
       throw ConfigError(where + ".at_s", "must be a finite number >= 0");
     }
-    if (i > 0 && !(w.at_s > config_.script[i - 1].at_s)) {
+    if (i > 0 && !(w.at_s > c.script[i - 1].at_s)) {
       throw ConfigError(where + ".at_s", "must be later than the waypoint before (" +
-                                             std::to_string(config_.script[i - 1].at_s) + " s)");
+                                             std::to_string(c.script[i - 1].at_s) + " s)");
     }
     require_finite7(w.offset, where + ".offset");
   }
+}
+}  // namespace
+
+SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
+    : BackendBase(geometry), config_(config), rng_(config.seed) {
+  validate_config(config_);
+  std::stable_sort(config_.inject.begin(), config_.inject.end(),
+                   [](const SimFaultEvent& a, const SimFaultEvent& b) { return a.at_s < b.at_s; });
   centre_ = config_.centre_from_geometry ? centre_pose(geometry_) : config_.centre;
+  check_scripted_poses();
+  set_common_spec(config_);
+  spec_.encoder_resolution_mm = config_.encoder_resolution_mm;
+  applied_.setConstant(geometry_.t_min());
+}
+
+void SimDevice::check_scripted_poses() const {
   for (std::size_t i = 0; i < config_.script.size(); ++i) {
     const double rho = centre_[6] + config_.script[i].offset[6];
     const double lo = geometry_.spec().rho_min, hi = geometry_.spec().rho_max;
@@ -104,10 +115,6 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
                             std::to_string(hi * kToDeg) + "] deg");
     }
   }
-  std::stable_sort(config_.inject.begin(), config_.inject.end(),
-                   [](const SimFaultEvent& a, const SimFaultEvent& b) { return a.at_s < b.at_s; });
-  centre_ = config_.centre_from_geometry ? centre_pose(geometry_) : config_.centre;
-
   // Every pose the motion can reach at its extremes must close and give lengths. A script
   // moves on straight lines in pose space between waypoints: its waypoints and points along
   // each segment are checked, an error names the waypoint that ends the segment.
@@ -155,19 +162,6 @@ SimDevice::SimDevice(const Geometry& geometry, const SimDeviceConfig& config)
                         std::string("the scripted pose has no valid IPK (") + to_string(s) + ")");
     }
   }
-
-  spec_.t_min = geometry_.t_min();
-  spec_.t_max = geometry_.t_max();
-  spec_.max_tension_rate_n_s = config_.max_tension_rate_n_s;
-  spec_.encoder_resolution_mm = config_.encoder_resolution_mm;
-  spec_.read_period_ns = to_ns(config_.period_s);
-  spec_.write_period_ns = spec_.read_period_ns;
-  spec_.homing_required = config_.homing_required;
-  spec_.activate_timeout_ns = to_ns(config_.activate_timeout_s);
-  spec_.deactivate_timeout_ns = to_ns(config_.deactivate_timeout_s);
-  spec_.homing_timeout_ns = to_ns(config_.homing_timeout_s);
-  spec_.clear_faults_timeout_ns = to_ns(config_.clear_faults_timeout_s);
-  applied_.setConstant(geometry_.t_min());
 }
 
 void SimDevice::configure() {
@@ -241,48 +235,14 @@ void SimDevice::set_stalled(Transition kind, bool stalled) noexcept {
 
 // --- Lifecycle ---
 
-DeviceResult SimDevice::request_activate(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kActivate, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  tracker_.start(Transition::kActivate, now_ns, spec_.activate_timeout_ns);
+void SimDevice::begin(Transition t, std::int64_t now_ns) noexcept {
   polls_ = 0;
-  if (enabled_) tracker_.finish(now_ns);  // nothing to do
-  return DeviceResult::kOk;
-}
-
-DeviceResult SimDevice::request_deactivate(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kDeactivate, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
+  if (t == Transition::kActivate && enabled_) tracker_.finish(now_ns);  // nothing to do
+  if (t == Transition::kDeactivate) {
+    enabled_ = false;  // the simulated drives drop power at once; the transition confirms it
+    rendered_.setZero();
   }
-  enabled_ = false;  // the simulated drives drop power at once; the transition confirms it
-  rendered_.setZero();
-  tracker_.start(Transition::kDeactivate, now_ns, spec_.deactivate_timeout_ns);
-  polls_ = 0;
-  return DeviceResult::kOk;
-}
-
-DeviceResult SimDevice::request_home(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kHome, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  homed_ = false;  // a new run drops the old reference until it completes
-  tracker_.start(Transition::kHome, now_ns, spec_.homing_timeout_ns);
-  polls_ = 0;
-  return DeviceResult::kOk;
-}
-
-DeviceResult SimDevice::request_clear_faults(std::int64_t now_ns) noexcept {
-  if (const DeviceResult r = tracker_.admit(Transition::kClearFaults, facts(), now_ns);
-      r != DeviceResult::kOk) {
-    return r;
-  }
-  tracker_.start(Transition::kClearFaults, now_ns, spec_.clear_faults_timeout_ns);
-  polls_ = 0;
-  return DeviceResult::kOk;
+  if (t == Transition::kHome) homed_ = false;  // a new run drops the old reference until done
 }
 
 const Pending& SimDevice::poll(std::int64_t now_ns) noexcept {
@@ -358,10 +318,7 @@ void SimDevice::run_scripted_faults(double t) noexcept {
   }
 }
 
-DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
-  out.stamp_ns = now_ns;
-  out.buttons = config_.buttons;
-  if (!configured_) return rules::read_result(false, homed_, faults(), out);
+void SimDevice::sample(std::int64_t now_ns, EncoderSample& out) noexcept {
   if (!started_) {
     started_ = true;
     start_ns_ = now_ns;
@@ -379,20 +336,17 @@ DeviceResult SimDevice::read(std::int64_t now_ns, EncoderSample& out) noexcept {
     out.q[j] = step * std::round(noisy / step);
   }
   frame_lost_now_ = frames_lost_ || t < frames_lost_until_s_ || !statics_valid_;
-  return rules::read_result(true, homed_, faults(), out);
 }
 
-DeviceResult SimDevice::write(const MotorCommand& cmd) noexcept {
-  const DeviceResult r = rules::write_result(cmd, spec_, configured_, enabled_, faults());
-  if (r == DeviceResult::kRejected) {
-    ++rejected_;
-    faults_ |= kFaultCommandRejected;
-  }
-  if (r != DeviceResult::kOk) return r;  // in a blocking fault poll() holds t_min
+void SimDevice::command_rejected() noexcept {
+  ++rejected_;
+  faults_ |= kFaultCommandRejected;
+}
+
+void SimDevice::apply(const MotorCommand& cmd) noexcept {
   ++accepted_;
   applied_ = cmd.tension;
   rendered_ = statics_valid_ ? Vec7(a_p_.transpose() * applied_) : Vec7::Zero();
-  return DeviceResult::kOk;
 }
 
 }  // namespace cdhd::device

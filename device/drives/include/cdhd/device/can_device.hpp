@@ -40,6 +40,7 @@
 #include <memory>
 #include <string>
 
+#include "cdhd/device/backend_rules.hpp"
 #include "cdhd/device/can_bus.hpp"
 #include "cdhd/device/canopen.hpp"
 #include "cdhd/device/device_interface.hpp"
@@ -154,7 +155,7 @@ struct CanDeviceCounters {
   std::uint64_t tpdo_gap_max_cycles = 0;  // the longest such run
 };
 
-class CanDevice final : public Device {
+class CanDevice final : public BackendBase {
  public:
   /// A test or tool may hand in a bus (else configure() opens config.bus) and a clock for
   /// configure time (defaults to CLOCK_MONOTONIC).
@@ -167,20 +168,8 @@ class CanDevice final : public Device {
   ~CanDevice() override;
 
   [[nodiscard]] const char* backend_name() const noexcept override { return "can"; }
-  [[nodiscard]] const Geometry& geometry() const noexcept override { return geometry_; }
-  [[nodiscard]] const DeviceSpec& spec() const noexcept override { return spec_; }
   void configure() override;
-  [[nodiscard]] bool configured() const noexcept override { return configured_; }
-  [[nodiscard]] DeviceResult request_activate(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_deactivate(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_home(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_clear_faults(std::int64_t now_ns) noexcept override;
   [[nodiscard]] const Pending& poll(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] const Pending& pending() const noexcept override { return tracker_.pending(); }
-  [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
-  [[nodiscard]] bool homed() const noexcept override { return homed_; }
-  [[nodiscard]] DeviceResult read(std::int64_t now_ns, EncoderSample& out) noexcept override;
-  [[nodiscard]] DeviceResult write(const MotorCommand& cmd) noexcept override;
   [[nodiscard]] std::uint32_t faults() const noexcept override;
 
   // --- CAN specifics ---
@@ -222,6 +211,13 @@ class CanDevice final : public Device {
  private:
   struct Node;
   enum class Step : std::uint8_t;
+  void begin(Transition t, std::int64_t now_ns) noexcept override;
+  [[nodiscard]] std::uint32_t operator_buttons() const noexcept override {
+    return kButtonPresence;  // no operator buttons on the drives' bus
+  }
+  void sample(std::int64_t now_ns, EncoderSample& out) noexcept override;
+  void command_rejected() noexcept override;
+  void apply(const MotorCommand& cmd) noexcept override;
   void dispatch(const can::CanFrame& f, std::int64_t now_ns) noexcept;
   void drain(std::int64_t now_ns) noexcept;
   void latch(std::uint32_t bit, int cable, std::uint32_t code, const char* what, const char* detail,
@@ -230,34 +226,38 @@ class CanDevice final : public Device {
   /// One cable's tension (N) as a target torque with "enable operation": write() and the hold.
   void send_tension(int cable, double tension) noexcept;
   void hold_t_min() noexcept;
+  // poll()'s step of the running transition, one function per CiA 402 sequence.
   void advance(std::int64_t now_ns) noexcept;
+  void advance_activation(std::int64_t now_ns) noexcept;
+  void advance_deactivation(std::int64_t now_ns) noexcept;
+  void advance_homing(std::int64_t now_ns) noexcept;
+  void advance_clear_reset(std::int64_t now_ns) noexcept;
+  void advance_clear_confirm(std::int64_t now_ns) noexcept;
+  /// An SDO of drive `cable` failed: kFaultCommunication latched, the transition failed.
+  void fail_sdo(int cable, std::int64_t now_ns) noexcept;
   void abandon(std::int64_t now_ns) noexcept;
   bool all_fresh() const noexcept;
   std::int16_t torque_per_mille(int cable, double tension) const noexcept;
+  // configure(), in its order: the bus, the drives' boot-up, their SDO configuration, NMT start.
+  void open_bus();
+  void boot_drives();
   void configure_drives();
+  void start_drives();
+  /// "3, 5": the node ids of the drives `bad` is true for.
+  std::string node_ids(const std::function<bool(const Node&)>& bad) const;
   bool pump_until(const std::function<bool()>& done, double timeout_s);
   void validate_offsets_file();
   Vec8 lengths(const std::array<double, 8>& offsets) const noexcept;
 
-  Geometry geometry_;
   CanDeviceConfig config_;
-  DeviceSpec spec_;
   std::unique_ptr<can::CanBus> bus_;
   std::int64_t (*clock_)() = nullptr;
   std::unique_ptr<can::CanLog> log_;
   std::array<std::unique_ptr<Node>, 8> nodes_;  // owned: a throwing constructor frees them
   std::int16_t cob_kind_[2048];                 // -1 unknown; else (kind << 8) | cable
-  bool configured_ = false;
-  bool enabled_ = false;
   bool powered_ = false;  // an activation completed, no deactivation since: the hold applies
   std::uint8_t held_mask_ = 0;
-  bool homed_ = false;
   std::string homing_status_;
-  TransitionTracker tracker_;
-  /// What admit() needs of this backend at a request.
-  [[nodiscard]] TransitionTracker::Facts facts() const noexcept {
-    return {configured_, enabled_, homed_, config_.homing_required, faults()};
-  }
   Step step_{};
   int polls_ = 0;
   std::uint32_t latched_ = kFaultNone;

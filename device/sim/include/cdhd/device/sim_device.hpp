@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "cdhd/device/backend_rules.hpp"
 #include "cdhd/device/device_interface.hpp"
 #include "cdhd/device/model.hpp"
 
@@ -107,27 +108,13 @@ std::unique_ptr<Device> make_sim_device(const YAML::Node& node, const Geometry& 
 /// ConfigError naming the field "sim.<key>"); every Device member but configure() is
 /// real-time safe. Activation completes after `activate_polls` polls, homing after
 /// `homing_time_s` of poll time; injected faults latch until a fault clear.
-class SimDevice final : public Device {
+class SimDevice final : public BackendBase {
  public:
   SimDevice(const Geometry& geometry, const SimDeviceConfig& config);
 
   [[nodiscard]] const char* backend_name() const noexcept override { return "sim"; }
-  [[nodiscard]] const Geometry& geometry() const noexcept override { return geometry_; }
-  [[nodiscard]] const DeviceSpec& spec() const noexcept override { return spec_; }
-
   void configure() override;
-  [[nodiscard]] bool configured() const noexcept override { return configured_; }
-  [[nodiscard]] DeviceResult request_activate(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_deactivate(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_home(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] DeviceResult request_clear_faults(std::int64_t now_ns) noexcept override;
   [[nodiscard]] const Pending& poll(std::int64_t now_ns) noexcept override;
-  [[nodiscard]] const Pending& pending() const noexcept override { return tracker_.pending(); }
-  [[nodiscard]] bool enabled() const noexcept override { return enabled_; }
-  [[nodiscard]] bool homed() const noexcept override { return homed_; }
-
-  [[nodiscard]] DeviceResult read(std::int64_t now_ns, EncoderSample& out) noexcept override;
-  [[nodiscard]] DeviceResult write(const MotorCommand& cmd) noexcept override;
   [[nodiscard]] std::uint32_t faults() const noexcept override;
 
   // --- Simulation state (for tests and the status) ---
@@ -172,26 +159,24 @@ class SimDevice final : public Device {
   }
 
  private:
+  void begin(Transition t, std::int64_t now_ns) noexcept override;
+  [[nodiscard]] std::uint32_t operator_buttons() const noexcept override { return config_.buttons; }
+  void sample(std::int64_t now_ns, EncoderSample& out) noexcept override;
+  void command_rejected() noexcept override;
+  void apply(const MotorCommand& cmd) noexcept override;
+  /// Every grasp of the script inside the geometry's range and every pose the motion reaches
+  /// at its extremes with an IPK (throws ConfigError naming the waypoint or key).
+  void check_scripted_poses() const;
   void advance(std::int64_t now_ns) noexcept;
   void run_scripted_faults(double t) noexcept;
 
-  Geometry geometry_;
   SimDeviceConfig config_;
-  DeviceSpec spec_;
   Vec7 centre_ = Vec7::Zero();
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_{0.0, 1.0};
-  bool configured_ = false;
   bool buttons_set_ = false;
   bool started_ = false;
   std::int64_t start_ns_ = 0;
-  bool enabled_ = false;
-  bool homed_ = false;
-  TransitionTracker tracker_;
-  /// What admit() needs of this backend at a request.
-  [[nodiscard]] TransitionTracker::Facts facts() const noexcept {
-    return {configured_, enabled_, homed_, config_.homing_required, faults()};
-  }
   int polls_ = 0;
   std::uint32_t stalled_ = 0;  // bit (1 << Transition)
   bool frames_lost_ = false;
