@@ -121,14 +121,8 @@ void check_top_level_keys(const YAML::Node& root, const std::string& path) {
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  const sigset_t signals = cdhd::common::block_termination_signals();
-  cdhd::common::App startup(
-      "cdhd-drive-sim",
-      "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)");
-  CLI::App& app = startup.cli();
+/// The command line.
+struct Options {
   std::string listen = "127.0.0.1:47000";
   std::string config_path;
   std::string geometry = "default.yaml";
@@ -140,142 +134,184 @@ int main(int argc, char** argv) {
   std::string motion = "hold";
   cdhd::common::RealtimeOptions realtime{
       .priority = 0, .lock_memory = false, .spin_us = 0, .cpu = -1, .isolate_cpu = false};
-  app.add_option("--listen", listen, "HOST:PORT of the UDP bus (the master: can:udp://HOST:PORT)")
+  double spin_us = 0.0;
+};
+
+void add_options(cdhd::common::App& startup, Options& o) {
+  CLI::App& app = startup.cli();
+  app.add_option("--listen", o.listen, "HOST:PORT of the UDP bus (the master: can:udp://HOST:PORT)")
       ->capture_default_str();
-  app.add_option("--config", config_path,
+  app.add_option("--config", o.config_path,
                  "YAML with the master's device.can section (node ids, scaling, zero offsets); "
                  "default: the device.can defaults")
       ->check(CLI::ExistingFile);
-  app.add_option("--geometry", geometry, "device geometry YAML or shipped config name")
+  app.add_option("--geometry", o.geometry, "device geometry YAML or shipped config name")
       ->capture_default_str();
-  app.add_option("--motion", motion, "the operator's hand: hold (docking pose) or lissajous")
+  app.add_option("--motion", o.motion, "the operator's hand: hold (docking pose) or lissajous")
       ->check(CLI::IsMember({"hold", "lissajous"}))
       ->capture_default_str();
   startup.add_duration();
-  app.add_option("--status-period", status_period_s, "seconds between JSON status lines (0: none)")
+  app.add_option("--status-period", o.status_period_s,
+                 "seconds between JSON status lines (0: none)")
       ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   startup.add_summary_file("also write the final JSON summary here");
-  app.add_option("--log", log_file, "candump -l bus log of every frame the drives see and send");
-  app.add_option("--fault", faults,
+  app.add_option("--log", o.log_file, "candump -l bus log of every frame the drives see and send");
+  app.add_option("--fault", o.faults,
                  "AT:KIND[:ARGS] (repeatable): drop_tpdo[:MASK], delay_tpdo[:SYNCS], bus_off, "
                  "bus_restart, encoder_jump:CABLE:COUNTS, drive_fault:DRIVE[:CODE[:PERSISTENT]], "
                  "heartbeat_stop[:MASK], sdo_abort[:INDEX[:CODE]], sdo_silent[:0|1], clear");
-  app.add_option("--fault-schedule", schedule_file,
+  app.add_option("--fault-schedule", o.schedule_file,
                  "a file of --fault specs, one per line (#: comment)")
       ->check(CLI::ExistingFile);
-  app.add_option("--priority", realtime.priority,
+  app.add_option("--priority", o.realtime.priority,
                  "SCHED_FIFO priority of the drives' thread (0: normal scheduling); on a loaded "
                  "machine the drives answer SYNC in time only when real-time like the master")
       ->check(CLI::Range(0, 99))
       ->capture_default_str();
-  app.add_option("--cpu", realtime.cpu, "pin the drives' thread to this CPU (-1: not pinned)")
+  app.add_option("--cpu", o.realtime.cpu, "pin the drives' thread to this CPU (-1: not pinned)")
       ->check(CLI::Range(-1, 1023))
       ->capture_default_str();
-  app.add_flag("--lock-memory", realtime.lock_memory, "mlockall the process (no page faults)");
-  double spin_us = 0.0;
-  app.add_option("--spin-us", spin_us,
+  app.add_flag("--lock-memory", o.realtime.lock_memory, "mlockall the process (no page faults)");
+  app.add_option("--spin-us", o.spin_us,
                  "busy-poll this long before and after each due SYNC (the master's period_s "
                  "after the last) instead of waking on the datagram (0: block only)")
       ->check(CLI::Range(0.0, 500.0))
       ->capture_default_str();
-  app.add_flag("--exit-after-reaction", exit_after_reaction,
+  app.add_flag("--exit-after-reaction", o.exit_after_reaction,
                "exit once every drive lost the master's heartbeat and powered off");
+}
+
+/// The --fault specs and the --fault-schedule file's, in time order.
+std::vector<FaultEvent> load_schedule(const Options& o) {
+  std::vector<FaultEvent> schedule;
+  for (const std::string& f : o.faults) schedule.push_back(parse_fault(f));
+  if (!o.schedule_file.empty()) {
+    std::ifstream in(o.schedule_file);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') continue;
+      schedule.push_back(parse_fault(line));
+    }
+  }
+  std::stable_sort(schedule.begin(), schedule.end(),
+                   [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
+  return schedule;
+}
+
+/// The device.can section of --config (null: the defaults); its device.geometry replaces the
+/// default --geometry.
+YAML::Node load_can_section(Options& o) {
+  YAML::Node section;
+  if (o.config_path.empty()) return section;
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(o.config_path);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(o.config_path, std::string("not valid YAML: ") + e.what());
+  }
+  check_top_level_keys(root, o.config_path);
+  if (root["device"] && root["device"]["can"]) section = root["device"]["can"];
+  if (root["device"] && root["device"]["geometry"] && o.geometry == "default.yaml") {
+    o.geometry = root["device"]["geometry"].as<std::string>();
+  }
+  return section;
+}
+
+/// Every drive lost the master's heartbeat and powered off (or is in Fault).
+bool reacted(const DriveSim& sim) {
+  for (int j = 0; j < 8; ++j) {
+    const auto s = sim.status(j);
+    if (!s.heartbeat_lost ||
+        (s.power_off_ns == 0 && s.state != cdhd::device::canopen::cia402::State::kFault)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+void go_realtime(const cdhd::common::RealtimeOptions& realtime) {
+  const cdhd::common::RealtimeReport rt = cdhd::common::apply_realtime(realtime);
+  if (const std::string why = cdhd::common::describe_refusals(realtime, rt); !why.empty()) {
+    std::fprintf(stderr, "cdhd-drive-sim: %s\n", why.c_str());
+  } else if (realtime.priority > 0 || realtime.cpu >= 0) {
+    std::fprintf(stderr, "cdhd-drive-sim: SCHED_FIFO %d, CPU %d\n", realtime.priority,
+                 realtime.cpu);
+  }
+}
+
+/// Runs the drives until --duration, --exit-after-reaction or a termination signal: the
+/// scheduled faults at their time, a status line per --status-period.
+void run_drives(DriveSim& sim, cdhd::device::can::CanBus& bus, const Options& o,
+                const std::vector<FaultEvent>& schedule, std::int64_t period_ns, double duration_s,
+                const sigset_t& signals) {
+  const std::int64_t start = cdhd::common::monotonic_ns();
+  std::int64_t next_status = start;
+  std::size_t next_fault = 0;
+  for (;;) {
+    const std::int64_t now = cdhd::common::monotonic_ns();
+    const double t = 1e-9 * static_cast<double>(now - start);
+    while (next_fault < schedule.size() && schedule[next_fault].at_s <= t) {
+      std::fprintf(stderr, "cdhd-drive-sim: %.3f s: fault %s\n", t,
+                   schedule[next_fault].text.c_str());
+      apply(sim, schedule[next_fault++]);
+    }
+    sim.process(now);
+    if (o.status_period_s > 0 && now >= next_status) {
+      std::printf("{\"t\":%.3f,\"status\":%s}\n", t, sim.status_json().c_str());
+      std::fflush(stdout);
+      next_status = now + static_cast<std::int64_t>(o.status_period_s * 1e9);
+    }
+    if (duration_s > 0 && t >= duration_s) break;
+    if (o.exit_after_reaction && reacted(sim)) break;
+    if (cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(0)) != 0) break;
+    cdhd::device::can::drive_sim_wait(sim, bus, period_ns,
+                                      static_cast<std::int64_t>(o.spin_us * 1e3), 200'000);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const sigset_t signals = cdhd::common::block_termination_signals();
+  cdhd::common::App startup(
+      "cdhd-drive-sim",
+      "cdhd-drive-sim: eight simulated CiA 402 drives on a CAN-over-UDP bus (docs/can.md)");
+  Options o;
+  add_options(startup, o);
   if (const int rc = startup.parse(argc, argv); rc >= 0) return rc;
   const double duration_s = startup.duration_s();
 
   return startup.run([&] {
-    std::vector<FaultEvent> schedule;
-    for (const std::string& f : faults) schedule.push_back(parse_fault(f));
-    if (!schedule_file.empty()) {
-      std::ifstream in(schedule_file);
-      std::string line;
-      while (std::getline(in, line)) {
-        if (line.empty() || line[0] == '#') continue;
-        schedule.push_back(parse_fault(line));
-      }
-    }
-    YAML::Node section;
-    if (!config_path.empty()) {
-      YAML::Node root;
-      try {
-        root = YAML::LoadFile(config_path);
-      } catch (const YAML::Exception& e) {
-        throw ConfigError(config_path, std::string("not valid YAML: ") + e.what());
-      }
-      check_top_level_keys(root, config_path);
-      if (root["device"] && root["device"]["can"]) section = root["device"]["can"];
-      if (root["device"] && root["device"]["geometry"] && geometry == "default.yaml") {
-        geometry = root["device"]["geometry"].as<std::string>();
-      }
-    }
-    const cdhd::device::CanDeviceConfig cfg = cdhd::device::parse_can_config(section);
+    const std::vector<FaultEvent> schedule = load_schedule(o);
+    const cdhd::device::CanDeviceConfig cfg = cdhd::device::parse_can_config(load_can_section(o));
     cdhd::device::can::DriveSimConfig simcfg = cdhd::device::drive_sim_config(cfg);
-    if (motion == "lissajous") {
+    if (o.motion == "lissajous") {
       simcfg.plant.motion = cdhd::device::SimMotion::kLissajous;
       simcfg.plant.amplitude << 20, 15, 10, 0.05, 0.05, 0.05, 0.05;
       simcfg.plant.frequency_hz << 0.5, 0.4, 0.3, 0.2, 0.25, 0.3, 0.35;
     }
     const std::string gpath =
-        std::ifstream(geometry).good() ? geometry : cdhd::device::shipped_config(geometry);
+        std::ifstream(o.geometry).good() ? o.geometry : cdhd::device::shipped_config(o.geometry);
     const cdhd::device::Geometry g = cdhd::device::load_geometry(gpath);
 
     std::unique_ptr<cdhd::device::can::CanBus> bus =
-        cdhd::device::can::open_can_bus("udp-listen://" + listen);
+        cdhd::device::can::open_can_bus("udp-listen://" + o.listen);
     std::unique_ptr<cdhd::device::can::CanLog> log;
-    if (!log_file.empty()) {
-      log = std::make_unique<cdhd::device::can::CanLog>(log_file, "udp0");
+    if (!o.log_file.empty()) {
+      log = std::make_unique<cdhd::device::can::CanLog>(o.log_file, "udp0");
       bus->set_log(log.get());
     }
     DriveSim sim(g, simcfg, *bus);
     std::fprintf(stderr, "cdhd-drive-sim: 8 CiA 402 drives (nodes %d..%d) on udp %s (port %u)\n",
-                 cfg.cables[0].node_id, cfg.cables[7].node_id, listen.c_str(), bus->local_port());
-
-    const cdhd::common::RealtimeReport rt = cdhd::common::apply_realtime(realtime);
-    if (const std::string why = cdhd::common::describe_refusals(realtime, rt); !why.empty()) {
-      std::fprintf(stderr, "cdhd-drive-sim: %s\n", why.c_str());
-    } else if (realtime.priority > 0 || realtime.cpu >= 0) {
-      std::fprintf(stderr, "cdhd-drive-sim: SCHED_FIFO %d, CPU %d\n", realtime.priority,
-                   realtime.cpu);
-    }
-    const std::int64_t start = cdhd::common::monotonic_ns();
-    std::int64_t next_status = start;
-    std::size_t next_fault = 0;
-    std::stable_sort(schedule.begin(), schedule.end(),
-                     [](const FaultEvent& a, const FaultEvent& b) { return a.at_s < b.at_s; });
-    const auto reacted = [&] {
-      for (int j = 0; j < 8; ++j) {
-        const auto s = sim.status(j);
-        if (!s.heartbeat_lost ||
-            (s.power_off_ns == 0 && s.state != cdhd::device::canopen::cia402::State::kFault)) {
-          return false;
-        }
-      }
-      return true;
-    };
-    for (;;) {
-      const std::int64_t now = cdhd::common::monotonic_ns();
-      const double t = 1e-9 * static_cast<double>(now - start);
-      while (next_fault < schedule.size() && schedule[next_fault].at_s <= t) {
-        std::fprintf(stderr, "cdhd-drive-sim: %.3f s: fault %s\n", t,
-                     schedule[next_fault].text.c_str());
-        apply(sim, schedule[next_fault++]);
-      }
-      sim.process(now);
-      if (status_period_s > 0 && now >= next_status) {
-        std::printf("{\"t\":%.3f,\"status\":%s}\n", t, sim.status_json().c_str());
-        std::fflush(stdout);
-        next_status = now + static_cast<std::int64_t>(status_period_s * 1e9);
-      }
-      if (duration_s > 0 && t >= duration_s) break;
-      if (exit_after_reaction && reacted()) break;
-      if (cdhd::common::wait_termination_signal(signals, std::chrono::milliseconds(0)) != 0) break;
-      cdhd::device::can::drive_sim_wait(sim, *bus, static_cast<std::int64_t>(cfg.period_s * 1e9),
-                                        static_cast<std::int64_t>(spin_us * 1e3), 200'000);
-    }
+                 cfg.cables[0].node_id, cfg.cables[7].node_id, o.listen.c_str(), bus->local_port());
+    go_realtime(o.realtime);
+    run_drives(sim, *bus, o, schedule, static_cast<std::int64_t>(cfg.period_s * 1e9), duration_s,
+               signals);
     const std::string summary =
         "{\"version\":\"" + std::string(cdhd::common::version()) +
-        "\",\"summary\":" + sim.status_json() + ",\"reacted\":" + (reacted() ? "true" : "false") +
+        "\",\"summary\":" + sim.status_json() +
+        ",\"reacted\":" + (reacted(sim) ? "true" : "false") +
         ",\"rx_bad_datagrams\":" + std::to_string(bus->counters().rx_bad_datagrams) +
         ",\"rx_frames\":" + std::to_string(bus->counters().rx_frames) + "}";
     std::printf("%s\n", summary.c_str());

@@ -512,6 +512,50 @@ void run_design(const DesignArgs& a) {
   finish(j, kExitOk);
 }
 
+/// `cdhd design`: the 14 design parameters by differential evolution.
+void add_design_command(CLI::App& app) {
+  auto da = std::make_shared<DesignArgs>();
+  auto* des =
+      app.add_subcommand("design", "optimise the 14 design parameters (differential evolution)");
+  des->add_option("--seed", da->seed, "random seed (the run is reproducible for a seed)");
+  des->add_option("--population", da->population, "population size (0: 10 per parameter)")
+      ->check(CLI::Range(0, 100000));
+  des->add_option("--generations", da->generations, "generations per run")
+      ->check(CLI::Range(1, 1000000));
+  des->add_option("--restarts", da->restarts, "fresh populations after stagnation")
+      ->check(CLI::Range(0, 1000));
+  des->add_option("--stall", da->stall, "generations without improvement that end a run")
+      ->check(CLI::Range(1, 1000000));
+  des->add_option("--time-limit", da->time_limit, "wall-time bound (s), 0 = none")
+      ->check(finite_in(0.0, 1e7));
+  des->add_option("-j,--threads", da->threads, "threads")->check(CLI::Range(1, 64));
+  des->add_option("--max-handle", da->max_handle, "bound on the handle length 2h (mm), 0 = none")
+      ->check(finite_in(0.0, 1e4));
+  des->add_option("--min-margin", da->min_margin,
+                  "required worst-corner margin at the centre before volume counts")
+      ->check(finite_in(0.0, 1.0));
+  des->add_option("--tilt", da->tilt, "target box ±tilt θx, θy (deg)")->check(finite_in(0.0, 89.0));
+  des->add_option("--roll", da->roll, "target box ±roll θz (deg)")->check(finite_in(0.0, 89.0));
+  des->add_option("--rho", da->rho, "grasp range min,max (deg)");
+  des->add_option("--first-stage", da->first_stage,
+                  "stage-1 objective: box (largest box scale) or margin")
+      ->check(CLI::IsMember({"box", "margin"}));
+  des->add_option("--strategy", da->strategy, "DE strategy")
+      ->check(CLI::IsMember({"best1bin", "rand1bin", "current-to-best1bin"}));
+  des->add_option("--init", da->init, "seed the population with these configs (repeatable)")
+      ->check(CLI::ExistingFile);
+  des->add_option("-n,--subdivisions", da->subdivisions, "objective volume: divisions per edge")
+      ->check(CLI::Range(1, 64));
+  des->add_option("-t,--tolerance", da->tolerance, "objective volume: bisection tolerance (mm)")
+      ->check(finite_in(1e-4, 1000.0));
+  des->add_option("--samples", da->samples, "objective volume: samples per ray")
+      ->check(CLI::Range(1, 1000));
+  des->add_option("-o,--out", da->out, "write the best design as a YAML config");
+  des->add_option("--name", da->name, "name of the design in the YAML");
+  des->add_flag("-q,--quiet", da->quiet, "no progress output");
+  des->callback([da] { guarded([&] { run_design(*da); }); });
+}
+
 }  // namespace
 
 void add_workspace_commands(CLI::App& app) {
@@ -594,46 +638,7 @@ void add_workspace_commands(CLI::App& app) {
   rep->callback(
       [ra, out_dir, no_pictures] { guarded([&] { run_report(*ra, *out_dir, !*no_pictures); }); });
 
-  auto da = std::make_shared<DesignArgs>();
-  auto* des =
-      app.add_subcommand("design", "optimise the 14 design parameters (differential evolution)");
-  des->add_option("--seed", da->seed, "random seed (the run is reproducible for a seed)");
-  des->add_option("--population", da->population, "population size (0: 10 per parameter)")
-      ->check(CLI::Range(0, 100000));
-  des->add_option("--generations", da->generations, "generations per run")
-      ->check(CLI::Range(1, 1000000));
-  des->add_option("--restarts", da->restarts, "fresh populations after stagnation")
-      ->check(CLI::Range(0, 1000));
-  des->add_option("--stall", da->stall, "generations without improvement that end a run")
-      ->check(CLI::Range(1, 1000000));
-  des->add_option("--time-limit", da->time_limit, "wall-time bound (s), 0 = none")
-      ->check(finite_in(0.0, 1e7));
-  des->add_option("-j,--threads", da->threads, "threads")->check(CLI::Range(1, 64));
-  des->add_option("--max-handle", da->max_handle, "bound on the handle length 2h (mm), 0 = none")
-      ->check(finite_in(0.0, 1e4));
-  des->add_option("--min-margin", da->min_margin,
-                  "required worst-corner margin at the centre before volume counts")
-      ->check(finite_in(0.0, 1.0));
-  des->add_option("--tilt", da->tilt, "target box ±tilt θx, θy (deg)")->check(finite_in(0.0, 89.0));
-  des->add_option("--roll", da->roll, "target box ±roll θz (deg)")->check(finite_in(0.0, 89.0));
-  des->add_option("--rho", da->rho, "grasp range min,max (deg)");
-  des->add_option("--first-stage", da->first_stage,
-                  "stage-1 objective: box (largest box scale) or margin")
-      ->check(CLI::IsMember({"box", "margin"}));
-  des->add_option("--strategy", da->strategy, "DE strategy")
-      ->check(CLI::IsMember({"best1bin", "rand1bin", "current-to-best1bin"}));
-  des->add_option("--init", da->init, "seed the population with these configs (repeatable)")
-      ->check(CLI::ExistingFile);
-  des->add_option("-n,--subdivisions", da->subdivisions, "objective volume: divisions per edge")
-      ->check(CLI::Range(1, 64));
-  des->add_option("-t,--tolerance", da->tolerance, "objective volume: bisection tolerance (mm)")
-      ->check(finite_in(1e-4, 1000.0));
-  des->add_option("--samples", da->samples, "objective volume: samples per ray")
-      ->check(CLI::Range(1, 1000));
-  des->add_option("-o,--out", da->out, "write the best design as a YAML config");
-  des->add_option("--name", da->name, "name of the design in the YAML");
-  des->add_flag("-q,--quiet", da->quiet, "no progress output");
-  des->callback([da] { guarded([&] { run_design(*da); }); });
+  add_design_command(app);
 }
 
 }  // namespace cdhd::tool

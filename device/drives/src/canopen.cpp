@@ -471,125 +471,133 @@ bool SdoServer::on_request(const CanFrame& req, ObjectDictionary& od, CanFrame& 
     response = abort_frame(index_, sub_, kAbortCommand);
     return true;
   }
+  switch (req.data[0] & 0xE0) {  // the client command specifier
+    case 0x80:                   // client abort
+      mode_ = Mode::kIdle;
+      return false;
+    case 0x20:
+      response = initiate_download(req, od);
+      return true;
+    case 0x00:
+      response = download_segment(req, od);
+      return true;
+    case 0x40:
+      response = initiate_upload(req, od);
+      return true;
+    case 0x60:
+      response = upload_segment(req);
+      return true;
+    default:
+      response = abort_frame(get16(req.data + 1), req.data[3], kAbortCommand);
+      return true;
+  }
+}
+
+CanFrame SdoServer::initiate_download(const CanFrame& req, ObjectDictionary& od) noexcept {
   const std::uint8_t cmd = req.data[0];
-  const std::uint8_t ccs = cmd & 0xE0;
   std::uint8_t d[8] = {};
-  if (ccs == 0x80) {  // client abort
-    mode_ = Mode::kIdle;
-    return false;
-  }
-  if (ccs == 0x20) {  // initiate download
-    const std::uint16_t index = get16(req.data + 1);
-    const std::uint8_t sub = req.data[3];
-    if ((cmd & 0x02) != 0) {  // expedited
-      const std::size_t n = (cmd & 0x01) != 0 ? 4 - ((cmd >> 2) & 0x03) : 4;
-      const std::uint32_t code = od.write(index, sub, req.data + 4, n);
-      if (code != 0) {
-        response = abort_frame(index, sub, code);
-        return true;
-      }
-      mode_ = Mode::kIdle;
-    } else {
-      const std::uint32_t total = (cmd & 0x01) != 0 ? get32(req.data + 4) : 0;
-      if (total == 0 || total > kSdoMaxBytes) {
-        response = abort_frame(index, sub, total == 0 ? kAbortLength : kAbortOutOfMemory);
-        return true;
-      }
-      mode_ = Mode::kDownload;
-      index_ = index;
-      sub_ = sub;
-      size_ = total;
-      pos_ = 0;
-      toggle_ = false;
-    }
-    d[0] = 0x60;
-    put16(d + 1, index);
-    d[3] = sub;
-    response = frame8(kCobSdoTx + node_, d);
-    return true;
-  }
-  if (ccs == 0x00) {  // download segment
-    if (mode_ != Mode::kDownload) {
-      response = abort_frame(index_, sub_, kAbortCommand);
-      return true;
-    }
-    if (((cmd & 0x10) != 0) != toggle_) {
-      response = abort_frame(index_, sub_, kAbortToggle);
-      return true;
-    }
-    const std::size_t n = 7 - ((cmd >> 1) & 0x07);
-    if (pos_ + n > size_) {
-      response = abort_frame(index_, sub_, kAbortLength);
-      return true;
-    }
-    std::memcpy(buf_ + pos_, req.data + 1, n);
-    pos_ += n;
-    d[0] = static_cast<std::uint8_t>(0x20 | (toggle_ ? 0x10 : 0));
-    toggle_ = !toggle_;
-    if ((cmd & 0x01) != 0) {
-      if (pos_ != size_) {
-        response = abort_frame(index_, sub_, kAbortLength);
-        return true;
-      }
-      const std::uint32_t code = od.write(index_, sub_, buf_, size_);
-      if (code != 0) {
-        response = abort_frame(index_, sub_, code);
-        return true;
-      }
-      mode_ = Mode::kIdle;
-    }
-    response = frame8(kCobSdoTx + node_, d);
-    return true;
-  }
-  if (ccs == 0x40) {  // initiate upload
-    const std::uint16_t index = get16(req.data + 1);
-    const std::uint8_t sub = req.data[3];
-    std::size_t len = 0;
-    const std::uint32_t code = od.read(index, sub, buf_, sizeof(buf_), len);
+  const std::uint16_t index = get16(req.data + 1);
+  const std::uint8_t sub = req.data[3];
+  if ((cmd & 0x02) != 0) {  // expedited
+    const std::size_t n = (cmd & 0x01) != 0 ? 4 - ((cmd >> 2) & 0x03) : 4;
+    const std::uint32_t code = od.write(index, sub, req.data + 4, n);
     if (code != 0) {
-      response = abort_frame(index, sub, code);
-      return true;
+      return abort_frame(index, sub, code);
     }
-    put16(d + 1, index);
-    d[3] = sub;
-    if (len <= 4) {
-      d[0] = static_cast<std::uint8_t>(0x43 | ((4 - len) << 2));
-      std::memcpy(d + 4, buf_, len);
-      mode_ = Mode::kIdle;
-    } else {
-      d[0] = 0x41;
-      put32(d + 4, static_cast<std::uint32_t>(len));
-      mode_ = Mode::kUpload;
-      index_ = index;
-      sub_ = sub;
-      size_ = len;
-      pos_ = 0;
-      toggle_ = false;
+    mode_ = Mode::kIdle;
+  } else {
+    const std::uint32_t total = (cmd & 0x01) != 0 ? get32(req.data + 4) : 0;
+    if (total == 0 || total > kSdoMaxBytes) {
+      return abort_frame(index, sub, total == 0 ? kAbortLength : kAbortOutOfMemory);
     }
-    response = frame8(kCobSdoTx + node_, d);
-    return true;
+    mode_ = Mode::kDownload;
+    index_ = index;
+    sub_ = sub;
+    size_ = total;
+    pos_ = 0;
+    toggle_ = false;
   }
-  if (ccs == 0x60) {  // upload segment
-    if (mode_ != Mode::kUpload) {
-      response = abort_frame(index_, sub_, kAbortCommand);
-      return true;
-    }
-    if (((cmd & 0x10) != 0) != toggle_) {
-      response = abort_frame(index_, sub_, kAbortToggle);
-      return true;
-    }
-    const std::size_t n = size_ - pos_ > 7 ? 7 : size_ - pos_;
-    const bool last = pos_ + n == size_;
-    d[0] = static_cast<std::uint8_t>((toggle_ ? 0x10 : 0) | ((7 - n) << 1) | (last ? 1 : 0));
-    std::memcpy(d + 1, buf_ + pos_, n);
-    pos_ += n;
-    toggle_ = !toggle_;
-    if (last) mode_ = Mode::kIdle;
-    response = frame8(kCobSdoTx + node_, d);
-    return true;
+  d[0] = 0x60;
+  put16(d + 1, index);
+  d[3] = sub;
+  return frame8(kCobSdoTx + node_, d);
+}
+
+CanFrame SdoServer::download_segment(const CanFrame& req, ObjectDictionary& od) noexcept {
+  const std::uint8_t cmd = req.data[0];
+  std::uint8_t d[8] = {};
+  if (mode_ != Mode::kDownload) {
+    return abort_frame(index_, sub_, kAbortCommand);
   }
-  response = abort_frame(get16(req.data + 1), req.data[3], kAbortCommand);
-  return true;
+  if (((cmd & 0x10) != 0) != toggle_) {
+    return abort_frame(index_, sub_, kAbortToggle);
+  }
+  const std::size_t n = 7 - ((cmd >> 1) & 0x07);
+  if (pos_ + n > size_) {
+    return abort_frame(index_, sub_, kAbortLength);
+  }
+  std::memcpy(buf_ + pos_, req.data + 1, n);
+  pos_ += n;
+  d[0] = static_cast<std::uint8_t>(0x20 | (toggle_ ? 0x10 : 0));
+  toggle_ = !toggle_;
+  if ((cmd & 0x01) != 0) {
+    if (pos_ != size_) {
+      return abort_frame(index_, sub_, kAbortLength);
+    }
+    const std::uint32_t code = od.write(index_, sub_, buf_, size_);
+    if (code != 0) {
+      return abort_frame(index_, sub_, code);
+    }
+    mode_ = Mode::kIdle;
+  }
+  return frame8(kCobSdoTx + node_, d);
+}
+
+CanFrame SdoServer::initiate_upload(const CanFrame& req, ObjectDictionary& od) noexcept {
+  std::uint8_t d[8] = {};
+  const std::uint16_t index = get16(req.data + 1);
+  const std::uint8_t sub = req.data[3];
+  std::size_t len = 0;
+  const std::uint32_t code = od.read(index, sub, buf_, sizeof(buf_), len);
+  if (code != 0) {
+    return abort_frame(index, sub, code);
+  }
+  put16(d + 1, index);
+  d[3] = sub;
+  if (len <= 4) {
+    d[0] = static_cast<std::uint8_t>(0x43 | ((4 - len) << 2));
+    std::memcpy(d + 4, buf_, len);
+    mode_ = Mode::kIdle;
+  } else {
+    d[0] = 0x41;
+    put32(d + 4, static_cast<std::uint32_t>(len));
+    mode_ = Mode::kUpload;
+    index_ = index;
+    sub_ = sub;
+    size_ = len;
+    pos_ = 0;
+    toggle_ = false;
+  }
+  return frame8(kCobSdoTx + node_, d);
+}
+
+CanFrame SdoServer::upload_segment(const CanFrame& req) noexcept {
+  const std::uint8_t cmd = req.data[0];
+  std::uint8_t d[8] = {};
+  if (mode_ != Mode::kUpload) {
+    return abort_frame(index_, sub_, kAbortCommand);
+  }
+  if (((cmd & 0x10) != 0) != toggle_) {
+    return abort_frame(index_, sub_, kAbortToggle);
+  }
+  const std::size_t n = size_ - pos_ > 7 ? 7 : size_ - pos_;
+  const bool last = pos_ + n == size_;
+  d[0] = static_cast<std::uint8_t>((toggle_ ? 0x10 : 0) | ((7 - n) << 1) | (last ? 1 : 0));
+  std::memcpy(d + 1, buf_ + pos_, n);
+  pos_ += n;
+  toggle_ = !toggle_;
+  if (last) mode_ = Mode::kIdle;
+  return frame8(kCobSdoTx + node_, d);
 }
 
 // --- CiA 402 ---

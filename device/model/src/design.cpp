@@ -33,6 +33,76 @@ void check_de(const std::vector<double>& lo, const std::vector<double>& hi, cons
   if (o.stall_generations < 1) throw std::invalid_argument("stall_generations: must be >= 1");
 }
 
+using Vec = std::vector<double>;
+
+std::size_t pick(std::mt19937_64& rng, std::size_t n) {
+  return static_cast<std::size_t>(rng() % n);
+}
+
+/// Latin hypercube start: each parameter's range cut into pop.size() strata, one member per
+/// stratum.
+void latin_hypercube(const Vec& lo, const Vec& hi, std::mt19937_64& rng, std::vector<Vec>& pop) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const std::size_t np = pop.size();
+  for (std::size_t j = 0; j < lo.size(); ++j) {
+    std::vector<std::size_t> perm(np);
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    for (std::size_t i = 0; i < np; ++i) {
+      pop[i][j] = lo[j] + (hi[j] - lo[j]) * (static_cast<double>(perm[i]) + unit(rng)) /
+                              static_cast<double>(np);
+    }
+  }
+}
+
+/// Member i's trial vector: mutation by the strategy (b the best member, F the scale), then
+/// binomial crossover with pop[i] (not clipped).
+void make_trial(const std::vector<Vec>& pop, std::size_t i, std::size_t b, double F,
+                const DeOptions& opt, std::mt19937_64& rng, Vec& trial) {
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const std::size_t np = pop.size(), dim = trial.size();
+  std::size_t r1, r2, r3;
+  do r1 = pick(rng, np);
+  while (r1 == i);
+  do r2 = pick(rng, np);
+  while (r2 == i || r2 == r1);
+  do r3 = pick(rng, np);
+  while (r3 == i || r3 == r1 || r3 == r2);
+  const std::size_t jrand = pick(rng, dim);
+  for (std::size_t j = 0; j < dim; ++j) {
+    double v = 0.0;
+    switch (opt.strategy) {
+      case DeStrategy::kBest1Bin:
+        v = pop[b][j] + F * (pop[r1][j] - pop[r2][j]);
+        break;
+      case DeStrategy::kRand1Bin:
+        v = pop[r1][j] + F * (pop[r2][j] - pop[r3][j]);
+        break;
+      case DeStrategy::kCurrentToBest1Bin:
+        v = pop[i][j] + F * (pop[b][j] - pop[i][j]) + F * (pop[r1][j] - pop[r2][j]);
+        break;
+    }
+    trial[j] = (j == jrand || unit(rng) < opt.crossover) ? v : pop[i][j];
+  }
+}
+
+void report_progress(const DeOptions& opt, const DeResult& res, const std::vector<double>& f,
+                     int run, int gen, double seconds) {
+  const std::size_t np = f.size();
+  std::vector<double> sorted = f;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(np / 2),
+                   sorted.end());
+  DeProgress p;
+  p.restart = run;
+  p.generation = gen + 1;
+  p.evaluations = res.evaluations;
+  p.best_cost = res.best_cost;
+  p.median_cost = sorted[np / 2];
+  p.seconds = seconds;
+  p.best = &res.best;
+  opt.progress(p);
+}
+
 }  // namespace
 
 DeResult differential_evolution(const CostFunction& cost, const std::vector<double>& lo,
@@ -47,9 +117,7 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
   const std::size_t np = opt.population > 0 ? static_cast<std::size_t>(opt.population) : 10 * dim;
   std::mt19937_64 rng(opt.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  auto pick = [&](std::size_t n) { return static_cast<std::size_t>(rng() % n); };
 
-  using Vec = std::vector<double>;
   std::vector<Vec> pop(np, Vec(dim)), trial(np, Vec(dim));
   std::vector<double> f(np), ft(np);
   DeResult res;
@@ -66,16 +134,7 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
   };
 
   for (int run = 0; run <= opt.restarts; ++run) {
-    // Latin hypercube start: each parameter's range cut into np strata, one member per stratum.
-    for (std::size_t j = 0; j < dim; ++j) {
-      std::vector<std::size_t> perm(np);
-      std::iota(perm.begin(), perm.end(), 0);
-      std::shuffle(perm.begin(), perm.end(), rng);
-      for (std::size_t i = 0; i < np; ++i) {
-        pop[i][j] = lo[j] + (hi[j] - lo[j]) * (static_cast<double>(perm[i]) + unit(rng)) /
-                                static_cast<double>(np);
-      }
-    }
+    latin_hypercube(lo, hi, rng, pop);
     std::size_t seeded = 0;
     if (run == 0) {
       for (const auto& x : initial) {
@@ -104,29 +163,7 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
     for (int gen = 0; gen < opt.generations; ++gen) {
       const double F = opt.mutation_min + (opt.mutation_max - opt.mutation_min) * unit(rng);
       for (std::size_t i = 0; i < np; ++i) {
-        std::size_t r1, r2, r3;
-        do r1 = pick(np);
-        while (r1 == i);
-        do r2 = pick(np);
-        while (r2 == i || r2 == r1);
-        do r3 = pick(np);
-        while (r3 == i || r3 == r1 || r3 == r2);
-        const std::size_t jrand = pick(dim);
-        for (std::size_t j = 0; j < dim; ++j) {
-          double v = 0.0;
-          switch (opt.strategy) {
-            case DeStrategy::kBest1Bin:
-              v = pop[b][j] + F * (pop[r1][j] - pop[r2][j]);
-              break;
-            case DeStrategy::kRand1Bin:
-              v = pop[r1][j] + F * (pop[r2][j] - pop[r3][j]);
-              break;
-            case DeStrategy::kCurrentToBest1Bin:
-              v = pop[i][j] + F * (pop[b][j] - pop[i][j]) + F * (pop[r1][j] - pop[r2][j]);
-              break;
-          }
-          trial[i][j] = (j == jrand || unit(rng) < opt.crossover) ? v : pop[i][j];
-        }
+        make_trial(pop, i, b, F, opt, rng, trial[i]);
         clip(trial[i]);
       }
       evaluate_all(trial, ft);
@@ -148,20 +185,7 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
       } else {
         ++stall;
       }
-      if (opt.progress) {
-        std::vector<double> sorted = f;
-        std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(np / 2),
-                         sorted.end());
-        DeProgress p;
-        p.restart = run;
-        p.generation = gen + 1;
-        p.evaluations = res.evaluations;
-        p.best_cost = res.best_cost;
-        p.median_cost = sorted[np / 2];
-        p.seconds = elapsed();
-        p.best = &res.best;
-        opt.progress(p);
-      }
+      if (opt.progress) report_progress(opt, res, f, run, gen, elapsed());
       if (opt.time_limit > 0.0 && elapsed() > opt.time_limit) {
         res.stopped_by_time = true;
         break;

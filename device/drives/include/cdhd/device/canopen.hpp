@@ -226,6 +226,11 @@ class SdoServer {
 
  private:
   CanFrame abort_frame(std::uint16_t index, std::uint8_t sub, std::uint32_t code) noexcept;
+  // The answer to each client command (CiA 301 7.2.4.3).
+  CanFrame initiate_download(const CanFrame& req, ObjectDictionary& od) noexcept;
+  CanFrame download_segment(const CanFrame& req, ObjectDictionary& od) noexcept;
+  CanFrame initiate_upload(const CanFrame& req, ObjectDictionary& od) noexcept;
+  CanFrame upload_segment(const CanFrame& req) noexcept;
   std::uint8_t node_ = 1;
   enum class Mode : std::uint8_t { kIdle, kUpload, kDownload } mode_ = Mode::kIdle;
   bool toggle_ = false;
