@@ -225,9 +225,11 @@ namespace {
 // C4 rows 15, 18 (two 2x2 systems). Singular exactly when a block is.
 // Small blocks by their explicit inverse (cofactors): a generic LU solve with eight right-hand
 // sides costs more than the whole block elimination.
+// The block's passive columns `cols` of A^T solved for and written to their rows of x (column
+// 8 + k is row k); x is left alone when the block is singular.
 template <int N>
 bool solve_block(const Mat17x18& at, int row, const std::array<int, N>& cols,
-                 const Eigen::Matrix<double, N, 8>& rhs, Eigen::Matrix<double, N, 8>& x) noexcept {
+                 const Eigen::Matrix<double, N, 8>& rhs, Eigen::Matrix<double, 10, 8>& x) noexcept {
   Eigen::Matrix<double, N, N> m;
   for (int j = 0; j < N; ++j) {
     m.col(j) = at.template block<N, 1>(row, cols[static_cast<std::size_t>(j)]);
@@ -237,40 +239,29 @@ bool solve_block(const Mat17x18& at, int row, const std::array<int, N>& cols,
   double scale_n = scale;
   for (int i = 1; i < N; ++i) scale_n *= scale;
   if (!(std::abs(det) > 1e-12 * scale_n)) return false;
-  x = m.inverse().lazyProduct(rhs);
+  const Eigen::Matrix<double, N, 8> xn = m.inverse().lazyProduct(rhs);
+  for (int j = 0; j < N; ++j) x.row(cols[static_cast<std::size_t>(j)] - 8) = xn.row(j);
   return true;
 }
 
 Status eliminate_passive_blocks(const Mat17x18& at, Eigen::Matrix<double, 10, 8>& x,
                                 Mat8x7& a_p) noexcept {
   constexpr int kC3Rows = 7, kC4Rows = 9, kC5Rows = 11, kC6Rows = 14;
-  // x rows: cable 9 + k is row k.
-  Eigen::Matrix<double, 3, 8> x3;
-  if (!solve_block<3>(at, kC5Rows, {8, 9, 12}, at.block<3, 8>(kC5Rows, 0), x3)) {
+  // x rows: cable 9 + k is row k. C5 and C6 first, then C3 and C4 given them.
+  if (!solve_block<3>(at, kC5Rows, {8, 9, 12}, at.block<3, 8>(kC5Rows, 0), x) ||
+      !solve_block<3>(at, kC6Rows, {10, 11, 15}, at.block<3, 8>(kC6Rows, 0), x)) {
     return Status::kSingular;
   }
-  x.row(0) = x3.row(0);
-  x.row(1) = x3.row(1);
-  x.row(4) = x3.row(2);
-  if (!solve_block<3>(at, kC6Rows, {10, 11, 15}, at.block<3, 8>(kC6Rows, 0), x3)) {
-    return Status::kSingular;
-  }
-  x.row(2) = x3.row(0);
-  x.row(3) = x3.row(1);
-  x.row(7) = x3.row(2);
-  Eigen::Matrix<double, 2, 8> x2;
   const Eigen::Matrix<double, 2, 8> rhs3 = at.block<2, 8>(kC3Rows, 0) -
                                            at.block<2, 1>(kC3Rows, 8) * x.row(0) -
                                            at.block<2, 1>(kC3Rows, 11) * x.row(3);
-  if (!solve_block<2>(at, kC3Rows, {13, 16}, rhs3, x2)) return Status::kSingular;
-  x.row(5) = x2.row(0);
-  x.row(8) = x2.row(1);
   const Eigen::Matrix<double, 2, 8> rhs4 = at.block<2, 8>(kC4Rows, 0) -
                                            at.block<2, 1>(kC4Rows, 9) * x.row(1) -
                                            at.block<2, 1>(kC4Rows, 10) * x.row(2);
-  if (!solve_block<2>(at, kC4Rows, {14, 17}, rhs4, x2)) return Status::kSingular;
-  x.row(6) = x2.row(0);
-  x.row(9) = x2.row(1);
+  if (!solve_block<2>(at, kC3Rows, {13, 16}, rhs3, x) ||
+      !solve_block<2>(at, kC4Rows, {14, 17}, rhs4, x)) {
+    return Status::kSingular;
+  }
   a_p = (at.block<7, 8>(0, 0) - at.block<7, 10>(0, 8).lazyProduct(x)).transpose();
   return a_p.allFinite() && x.allFinite() ? Status::kOk : Status::kSingular;
 }
