@@ -110,7 +110,8 @@ endif()
 
 # The layering and the install tree.
 add_test(NAME cdhd_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_layering.sh
-         $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master>)
+         $<TARGET_FILE:cdhd> $<TARGET_FILE:cdhd-master> $<TARGET_FILE:cdhd_model>
+         $<TARGET_FILE:cdhd_drives>)
 add_test(NAME cdhd_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_install.sh ${CMAKE_BINARY_DIR})
 add_test(NAME cdhd_doc_links COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_doc_links.sh ${CDHD_SOURCE_DIR})
 add_test(NAME cdhd_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tool/check_format.sh ${CDHD_SOURCE_DIR})
