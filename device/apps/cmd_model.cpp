@@ -54,9 +54,8 @@ std::vector<double> parse_pose(const std::string& text, const std::string& optio
       option + " x,y,z", std::span<const double>(v.data(), 3), kPlausiblePositionMm));
   for (int i = 3; i < 7; ++i) {
     if (std::abs(v[static_cast<std::size_t>(i)]) > 360.0) {
-      throw std::invalid_argument(option + ": angle " +
-                                  std::to_string(v[static_cast<std::size_t>(i)]) +
-                                  " deg is out of range [-360, 360]");
+      throw common::ConfigError(option, "angle " + std::to_string(v[static_cast<std::size_t>(i)]) +
+                                            " deg is out of range [-360, 360]");
     }
   }
   return v;

@@ -34,9 +34,9 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  if (!f) throw common::Error(path, "cannot open for writing");
   f << text;
-  if (!f) throw std::runtime_error(path + ": write failed");
+  if (!f) throw common::Error(path, "write failed");
 }
 
 // ---- shared options --------------------------------------------------------------------------
@@ -88,8 +88,8 @@ OrientationRanges box_from_args(double tilt, double roll, const std::string& rho
       OrientationRanges::symmetric(tilt * kDeg, roll * kDeg, rho[0] * kDeg, rho[1] * kDeg);
   try {
     r.validate();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--rho: ") + e.what());
+  } catch (const common::ConfigError& e) {
+    throw common::ConfigError("--rho", e.what());
   }
   return r;
 }
@@ -291,17 +291,16 @@ void plot(const std::string& summary_json,
           const std::string& out_prefix) {
   const std::string py = python_interpreter();
   const std::string script = cdhd::common::deploy_file("tools/plot_workspace.py");
-  if (!std::filesystem::exists(script))
-    throw std::runtime_error("picture script not found: " + script);
+  if (!std::filesystem::exists(script)) throw common::Error(script, "picture script not found");
   if (std::system((py + " -c 'import matplotlib' >/dev/null 2>&1").c_str()) != 0) {
-    throw std::runtime_error(
-        "pictures need python3 with matplotlib (Debian: apt-get install python3-matplotlib); " +
-        py + " cannot import matplotlib");
+    throw common::Error(py,
+                        "cannot import matplotlib: pictures need python3 with matplotlib "
+                        "(Debian: apt-get install python3-matplotlib)");
   }
   std::string cmd =
       py + " '" + script + "' --summary '" + summary_json + "' --out '" + out_prefix + "'";
   for (const auto& [label, path] : meshes) cmd += " --mesh '" + label + "=" + path + "'";
-  if (std::system(cmd.c_str()) != 0) throw std::runtime_error("picture script failed: " + cmd);
+  if (std::system(cmd.c_str()) != 0) throw common::Error(cmd, "picture script failed");
 }
 
 /// Marks a non-finite result as an error, prints `j` (stdout, or the file `path`) and sets

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "cdhd/common/cli_checks.hpp"
+#include "cdhd/common/errors.hpp"
 
 namespace cdhd::tool {
 
@@ -30,18 +31,17 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
     try {
       v = std::stod(token, &used);
     } catch (const std::out_of_range&) {
-      throw std::invalid_argument(option + ": '" + token + "' is not finite");
+      throw common::ConfigError(option, "'" + token + "' is not finite");
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != token.size())
-      throw std::invalid_argument(option + ": '" + token + "' is not a number");
-    if (!std::isfinite(v)) throw std::invalid_argument(option + ": '" + token + "' is not finite");
+    if (used != token.size()) throw common::ConfigError(option, "'" + token + "' is not a number");
+    if (!std::isfinite(v)) throw common::ConfigError(option, "'" + token + "' is not finite");
     out.push_back(v);
   }
   if (out.size() != n)
-    throw std::invalid_argument(option + ": expected " + std::to_string(n) + " numbers, got " +
-                                std::to_string(out.size()));
+    throw common::ConfigError(
+        option, "expected " + std::to_string(n) + " numbers, got " + std::to_string(out.size()));
   return out;
 }
 
@@ -52,8 +52,8 @@ inline std::vector<double> parse_numbers(const std::string& text, std::size_t n,
   for (double v : out) {
     if (v < lo || v > hi) {
       std::ostringstream msg;
-      msg << option << ": " << v << " is out of range [" << lo << ", " << hi << "]";
-      throw std::invalid_argument(msg.str());
+      msg << v << " is out of range [" << lo << ", " << hi << "]";
+      throw common::ConfigError(option, msg.str());
     }
   }
   return out;

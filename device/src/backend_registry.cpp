@@ -49,6 +49,8 @@ DeviceUri parse_device_uri(const std::string& uri) {
   return u;
 }
 
+// A bad name or factory is a broken precondition of the stack's own code (backends register
+// in code, not from input): it stays a std::invalid_argument (a std::logic_error).
 void register_backend(const std::string& name, BackendFactory factory) {
   if (name.empty() || name.find(':') != std::string::npos) {
     throw std::invalid_argument("device backend name '" + name + "' must be non-empty, no ':'");

@@ -16,7 +16,9 @@
 #include <vector>
 
 #include "cdhd/common/clock.hpp"
+#include "cdhd/common/errors.hpp"
 #include "cdhd/device/can_bus.hpp"
+#include "error_subject.hpp"
 
 namespace cdhd::device::can {
 namespace {
@@ -214,13 +216,18 @@ TEST(CanUdpBus, FramesCrossInDatagramsAndGarbageIsCountedNotDelivered) {
 }
 
 TEST(CanUdpBus, BadUrisAreRefusedWithTheReason) {
-  EXPECT_THROW((void)open_can_bus("udp://127.0.0.1"), std::runtime_error);
-  EXPECT_THROW((void)open_can_bus("udp://127.0.0.1:99999"), std::runtime_error);
-  EXPECT_THROW((void)open_can_bus("udp://127.0.0.1:12x"), std::runtime_error);
+  // Each a BusError naming the URI.
+  for (const std::string uri :
+       {"udp://127.0.0.1", "udp://127.0.0.1:99999", "udp://127.0.0.1:12x"}) {
+    EXPECT_EQ(
+        cdhd::test_support::thrown_subject<common::BusError>([&] { (void)open_can_bus(uri); }),
+        uri);
+  }
   try {
     (void)open_can_bus("tcp://x:1");
     FAIL();
-  } catch (const std::runtime_error& e) {
+  } catch (const common::BusError& e) {
+    EXPECT_EQ(e.bus(), "tcp://x:1");
     EXPECT_NE(std::string(e.what()).find("unknown scheme"), std::string::npos);
   }
 }

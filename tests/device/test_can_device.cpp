@@ -229,9 +229,10 @@ TEST_F(CanFaults, AnSdoAbortAtStartUpNamesTheDriveTheObjectAndTheAbort) {
   try {
     dev().configure();
     FAIL() << "configured with a drive refusing the PDO mapping";
-  } catch (const std::runtime_error& e) {
+  } catch (const BusError& e) {
     const std::string m = e.what();
-    EXPECT_NE(m.find("cables[0] (node 1)"), std::string::npos) << m;
+    EXPECT_EQ(e.node_id(), 1) << m;
+    EXPECT_NE(m.find("cables[0]"), std::string::npos) << m;
     EXPECT_NE(m.find("0x1A00"), std::string::npos) << m;
     EXPECT_NE(m.find("0x06040041"), std::string::npos) << m;
     EXPECT_NE(m.find("object cannot be mapped to the PDO"), std::string::npos) << m;
@@ -593,12 +594,13 @@ TEST(CanBackend, RegisteredAsCanAndAClearErrorWithoutDrives) {
   try {
     d->configure();
     FAIL();
-  } catch (const std::runtime_error& e) {
+  } catch (const BusError& e) {
+    EXPECT_EQ(e.bus(), "udp://127.0.0.1:9");
     EXPECT_NE(std::string(e.what()).find("no boot-up"), std::string::npos) << e.what();
   }
   // SocketCAN on this kernel: the error names AF_CAN (or the missing interface).
   std::unique_ptr<Device> s = make_device("can:socketcan:cdhdnone0", YAML::Node(), g);
-  EXPECT_THROW(s->configure(), std::runtime_error);
+  EXPECT_THROW(s->configure(), BusError);
 }
 
 }  // namespace

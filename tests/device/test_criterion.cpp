@@ -10,6 +10,7 @@
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/model.hpp"
 #include "cdhd/device/workspace_model.hpp"
+#include "error_subject.hpp"
 
 namespace dev = cdhd::device;
 using dev::Vec7;
@@ -86,7 +87,9 @@ TEST(WorkspaceCriterion, Spellings) {
   EXPECT_EQ(dev::workspace_criterion_from_string("physical"), WorkspaceCriterion::kPhysical);
   EXPECT_EQ(dev::workspace_criterion_from_string("paper-active-only"),
             WorkspaceCriterion::kPaperActiveOnly);
-  EXPECT_THROW(dev::workspace_criterion_from_string("active-only"), std::invalid_argument);
+  EXPECT_EQ(cdhd::test_support::thrown_subject<dev::ConfigError>(
+                [] { (void)dev::workspace_criterion_from_string("active-only"); }),
+            "workspace criterion");
 }
 
 TEST(WorkspaceCriterion, PhysicalIsTheDefault) {

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "cdhd/device/design.hpp"
+#include "error_subject.hpp"
 
 namespace dev = cdhd::device;
 
@@ -72,11 +73,14 @@ TEST(DifferentialEvolution, StaysInsideTheBoundsAndRejectsBadOptions) {
       [](const std::vector<double>& x) { return (x[0] - 10) * (x[0] - 10); }, {-1.0}, {2.0}, o);
   EXPECT_DOUBLE_EQ(r.best[0], 2.0);
   o.crossover = 1.5;
-  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {0.0}, {1.0}, o),
-               std::invalid_argument);
+  using cdhd::test_support::thrown_subject;
+  EXPECT_EQ(thrown_subject<dev::ConfigError>(
+                [&] { (void)dev::differential_evolution(rosenbrock, {0.0}, {1.0}, o); }),
+            "crossover");
   o = dev::DeOptions{};
-  EXPECT_THROW((void)dev::differential_evolution(rosenbrock, {1.0}, {0.0}, o),
-               std::invalid_argument);
+  EXPECT_EQ(thrown_subject<dev::ConfigError>(
+                [&] { (void)dev::differential_evolution(rosenbrock, {1.0}, {0.0}, o); }),
+            "bounds");
 }
 
 TEST(DesignObjective, StagesAreOrdered) {

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "cdhd/device/workspace.hpp"
+#include "error_subject.hpp"
 
 using cdhd::device::Vec3;
 using cdhd::device::Vec7;
@@ -170,17 +171,18 @@ TEST(StarVolume, ThreadCountDoesNotChangeTheResult) {
 
 TEST(StarVolume, BadOptionsAreRejected) {
   auto opt = big_box_options();
+  using cdhd::test_support::thrown_subject;
+  const auto volume_at = [&](const Vec3& centre) {
+    return
+        [&opt, centre] { (void)dev::star_volume([](const Vec3&) { return true; }, centre, opt); };
+  };
   opt.subdivisions = 0;
-  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt),
-               std::invalid_argument);
+  EXPECT_EQ(thrown_subject<dev::ConfigError>(volume_at(Vec3::Zero())), "subdivisions");
   opt = big_box_options();
   opt.tolerance = -1.0;
-  EXPECT_THROW((void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Zero(), opt),
-               std::invalid_argument);
+  EXPECT_EQ(thrown_subject<dev::ConfigError>(volume_at(Vec3::Zero())), "tolerance");
   opt = big_box_options();
-  EXPECT_THROW(
-      (void)dev::star_volume([](const Vec3&) { return true; }, Vec3::Constant(5000.0), opt),
-      std::invalid_argument);
+  EXPECT_EQ(thrown_subject<dev::ConfigError>(volume_at(Vec3::Constant(5000.0))), "centre");
 }
 
 TEST(CentralBoundaries, BoxInSevenDimensions) {

@@ -7,6 +7,7 @@
 
 #include "cdhd/device/design.hpp"
 #include "cdhd/device/workspace_model.hpp"
+#include "error_subject.hpp"
 
 namespace dev = cdhd::device;
 using dev::Vec3;
@@ -169,8 +170,9 @@ TEST(WorkspaceModel, BadRangesAreRejected) {
   auto r = dev::OrientationRanges{};
   r.rho_lo = 0.7;
   r.rho_hi = 0.3;
-  EXPECT_THROW(r.validate(), std::invalid_argument);
+  using cdhd::test_support::thrown_subject;
+  EXPECT_EQ(thrown_subject<dev::ConfigError>([&] { r.validate(); }), "rho range");
   r = dev::OrientationRanges{};
   r.theta_hi.x() = 4.0;
-  EXPECT_THROW(r.validate(), std::invalid_argument);
+  EXPECT_EQ(thrown_subject<dev::ConfigError>([&] { r.validate(); }), "theta_x range");
 }

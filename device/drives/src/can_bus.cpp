@@ -24,6 +24,7 @@
 #include <string>
 
 #include "cdhd/common/clock.hpp"
+#include "cdhd/common/errors.hpp"
 
 namespace cdhd::device::can {
 
@@ -76,15 +77,15 @@ class UdpCanBus final : public CanBus {
     addrinfo* res = nullptr;
     const int rc = ::getaddrinfo(host.c_str(), port.c_str(), &hints, &res);
     if (rc != 0 || res == nullptr) {
-      throw std::runtime_error(uri + ": cannot resolve '" + host + ":" + port +
-                               "': " + ::gai_strerror(rc));
+      throw common::BusError(uri,
+                             "cannot resolve '" + host + ":" + port + "': " + ::gai_strerror(rc));
     }
     sockaddr_in addr{};
     std::memcpy(&addr, res->ai_addr, sizeof(addr));
     ::freeaddrinfo(res);
     listen_ = listen;
     fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    if (fd_ < 0) throw std::runtime_error(uri + ": socket(AF_INET, SOCK_DGRAM): " + errno_text());
+    if (fd_ < 0) throw common::BusError(uri, "socket(AF_INET, SOCK_DGRAM): " + errno_text());
     const int buf = 1 << 20;
     (void)::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &buf, sizeof(buf));
     if (listen) {
@@ -93,7 +94,7 @@ class UdpCanBus final : public CanBus {
       if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
         const std::string e = errno_text();
         ::close(fd_);
-        throw std::runtime_error(uri + ": bind: " + e);
+        throw common::BusError(uri, "bind: " + e);
       }
     } else {
       peer_ = addr;
@@ -106,7 +107,7 @@ class UdpCanBus final : public CanBus {
       if (::bind(fd_, reinterpret_cast<const sockaddr*>(&local), sizeof(local)) != 0) {
         const std::string e = errno_text();
         ::close(fd_);
-        throw std::runtime_error(uri + ": bind: " + e);
+        throw common::BusError(uri, "bind: " + e);
       }
     }
   }
@@ -226,19 +227,20 @@ class SocketCanBus final : public CanBus {
   SocketCanBus(const std::string& iface, const std::string& uri) {
     fd_ = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
     if (fd_ < 0) {
-      throw std::runtime_error(
-          uri + ": socket(AF_CAN, SOCK_RAW, CAN_RAW) failed: " + errno_text() +
-          ". This kernel has no AF_CAN (SocketCAN) support loaded: load it with "
-          "`modprobe can can_raw vcan` (and for a virtual bus `ip link add dev vcan0 type vcan "
-          "&& ip link set up vcan0`), or use the CAN-over-UDP bus (udp://host:port)");
+      throw common::BusError(
+          uri,
+          "socket(AF_CAN, SOCK_RAW, CAN_RAW) failed: " + errno_text() +
+              ". This kernel has no AF_CAN (SocketCAN) support loaded: load it with "
+              "`modprobe can can_raw vcan` (and for a virtual bus `ip link add dev vcan0 type vcan "
+              "&& ip link set up vcan0`), or use the CAN-over-UDP bus (udp://host:port)");
     }
     ifreq ifr{};
     std::strncpy(ifr.ifr_name, iface.c_str(), IFNAMSIZ - 1);
     if (::ioctl(fd_, SIOCGIFINDEX, &ifr) != 0) {
       const std::string e = errno_text();
       ::close(fd_);
-      throw std::runtime_error(uri + ": no CAN interface '" + iface + "': " + e +
-                               " (`ip link show " + iface + "`)");
+      throw common::BusError(
+          uri, "no CAN interface '" + iface + "': " + e + " (`ip link show " + iface + "`)");
     }
     const can_err_mask_t err_mask = CAN_ERR_BUSOFF | CAN_ERR_RESTARTED | CAN_ERR_CRTL;
     (void)::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask));
@@ -250,7 +252,7 @@ class SocketCanBus final : public CanBus {
     if (::bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
       const std::string e = errno_text();
       ::close(fd_);
-      throw std::runtime_error(uri + ": bind: " + e);
+      throw common::BusError(uri, "bind: " + e);
     }
     // Offset between the kernel's wall-clock receive stamps and CLOCK_MONOTONIC.
     timespec rt{};
@@ -392,18 +394,16 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
                                    bool listen) {
     const auto colon = rest.rfind(':');
     if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size()) {
-      throw std::runtime_error("CAN bus '" + uri + "': expected host:port after the scheme");
+      throw common::BusError(uri, "expected host:port after the scheme");
     }
     host = rest.substr(0, colon);
     port = rest.substr(colon + 1);
     for (char c : port) {
-      if (c < '0' || c > '9')
-        throw std::runtime_error("CAN bus '" + uri + "': bad port '" + port + "'");
+      if (c < '0' || c > '9') throw common::BusError(uri, "bad port '" + port + "'");
     }
     const long p = std::stol(port);
     if (p < (listen ? 0 : 1) || p > 65535) {
-      throw std::runtime_error("CAN bus '" + uri + "': port out of " + (listen ? "0" : "1") +
-                               "..65535");
+      throw common::BusError(uri, std::string("port out of ") + (listen ? "0" : "1") + "..65535");
     }
   };
   std::string host;
@@ -419,14 +419,12 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri) {
   if (uri.rfind("socketcan:", 0) == 0) {
     const std::string iface = uri.substr(10);
     if (iface.empty() || iface.size() >= IFNAMSIZ) {
-      throw std::runtime_error("CAN bus '" + uri +
-                               "': expected an interface name (socketcan:can0)");
+      throw common::BusError(uri, "expected an interface name (socketcan:can0)");
     }
     return std::make_unique<SocketCanBus>(iface, uri);
   }
-  throw std::runtime_error("CAN bus '" + uri +
-                           "': unknown scheme (socketcan:IFACE, udp://HOST:PORT, "
-                           "udp-listen://HOST:PORT)");
+  throw common::BusError(
+      uri, "unknown scheme (socketcan:IFACE, udp://HOST:PORT, udp-listen://HOST:PORT)");
 }
 
 // --- Datagram codec ---
@@ -508,7 +506,7 @@ CanLog::CanLog(const std::string& path, std::string iface, bool enabled, std::si
     : iface_(std::move(iface)), queue_(capacity), enabled_(enabled) {
   file_ = std::fopen(path.c_str(), "a");
   if (file_ == nullptr) {
-    throw std::runtime_error("CAN bus log '" + path + "': cannot open: " + errno_text());
+    throw common::Error(path, "cannot open the CAN bus log: " + errno_text());
   }
   timespec rt{};
   ::clock_gettime(CLOCK_REALTIME, &rt);

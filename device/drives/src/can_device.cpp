@@ -559,6 +559,10 @@ void CanDevice::configure() {
   configured_ = true;
 }
 
+std::string CanDevice::bus_name() const {
+  return config_.bus.empty() ? std::string(bus_->kind()) : config_.bus;
+}
+
 std::string CanDevice::node_ids(const std::function<bool(const Node&)>& bad) const {
   std::string s;
   for (const auto& n : nodes_)
@@ -584,7 +588,6 @@ void CanDevice::open_bus() {
 }
 
 void CanDevice::boot_drives() {
-  const std::string bus_name = config_.bus.empty() ? std::string(bus_->kind()) : config_.bus;
   // NMT: reset communication of every drive, wait for the boot-up messages.
   for (const auto& n : nodes_) {
     n->booted = false;
@@ -598,10 +601,10 @@ void CanDevice::boot_drives() {
   bus_->flush();
   if (!pump_until([&] { return node_ids([](const Node& n) { return !n.booted; }).empty(); },
                   config_.boot_timeout_s)) {
-    throw std::runtime_error(std::string(kWhere) + ": no boot-up from drive node(s) " +
-                             node_ids([](const Node& n) { return !n.booted; }) + " within " +
-                             std::to_string(config_.boot_timeout_s) + " s on " + bus_name +
-                             " (is the drive simulator / are the drives running?)");
+    throw BusError(bus_name(), "no boot-up from drive node(s) " +
+                                   node_ids([](const Node& n) { return !n.booted; }) + " within " +
+                                   std::to_string(config_.boot_timeout_s) +
+                                   " s (is the drive simulator / are the drives running?)");
   }
 }
 
@@ -693,10 +696,10 @@ void CanDevice::configure_drives() {
       if (c.error() == SdoClient::Error::kAbort)
         why = "abort " + hex(c.abort_code(), 8) + " (" + why + ")";
       if (c.busy()) why = "no answer";
-      throw std::runtime_error(std::string(kWhere) + ".cables[" + std::to_string(j) + "] (node " +
-                               std::to_string(nodes_[j]->id) + "): SDO " +
-                               (st.upload ? "read " : "write ") + hex(st.index, 4) + ":" +
-                               hex(st.sub, 2).substr(2) + " (" + st.what + ") failed: " + why);
+      throw BusError(bus_name(), nodes_[j]->id,
+                     std::string(kWhere) + ".cables[" + std::to_string(j) + "]: SDO " +
+                         (st.upload ? "read " : "write ") + hex(st.index, 4) + ":" +
+                         hex(st.sub, 2).substr(2) + " (" + st.what + ") failed: " + why);
     }
     if (st.index == od::kDeviceName) {
       for (const auto& n : nodes_)
@@ -706,8 +709,8 @@ void CanDevice::configure_drives() {
       for (int j = 0; j < 8; ++j) {
         const std::uint32_t r = nodes_[j]->sdo.value_u32();
         if (r == 0) {
-          throw std::runtime_error(std::string(kWhere) + ".cables[" + std::to_string(j) +
-                                   "]: the drive reports rated torque 0 (0x6076)");
+          throw DeviceError(std::string(kWhere) + ".cables[" + std::to_string(j) + "]",
+                            "the drive reports rated torque 0 (0x6076)");
         }
         nodes_[j]->rated_mnm = static_cast<double>(r);
       }
@@ -728,10 +731,9 @@ void CanDevice::start_drives() {
             return node_ids([](const Node& n) { return n.nmt != NmtState::kOperational; }).empty();
           },
           config_.boot_timeout_s)) {
-    throw std::runtime_error(std::string(kWhere) + ": drive node(s) " + node_ids([](const Node& n) {
-                               return n.nmt != NmtState::kOperational;
-                             }) +
-                             " did not report NMT operational in their heartbeat");
+    throw BusError(bus_name(), "drive node(s) " + node_ids([](const Node& n) {
+                                 return n.nmt != NmtState::kOperational;
+                               }) + " did not report NMT operational in their heartbeat");
   }
   for (const auto& n : nodes_) n->fresh = false;
   CanFrame sync = canopen::sync_frame();
@@ -739,9 +741,9 @@ void CanDevice::start_drives() {
   (void)bus_->send(sync);
   bus_->flush();
   if (!pump_until([&] { return all_fresh(); }, config_.boot_timeout_s)) {
-    throw std::runtime_error(std::string(kWhere) + ": no TPDO1 from drive node(s) " +
-                             node_ids([](const Node& n) { return !n.fresh; }) +
-                             " after SYNC (PDO mapping not in effect?)");
+    throw BusError(bus_name(), "no TPDO1 from drive node(s) " + node_ids([](const Node& n) {
+                                 return !n.fresh;
+                               }) + " after SYNC (PDO mapping not in effect?)");
   }
 }
 

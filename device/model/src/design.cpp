@@ -14,23 +14,22 @@ namespace {
 
 void check_de(const std::vector<double>& lo, const std::vector<double>& hi, const DeOptions& o) {
   if (lo.empty() || lo.size() != hi.size())
-    throw std::invalid_argument("bounds: lo and hi must have the same non-zero size");
+    throw ConfigError("bounds", "lo and hi must have the same non-zero size");
   for (std::size_t i = 0; i < lo.size(); ++i) {
     if (!(std::isfinite(lo[i]) && std::isfinite(hi[i]) && lo[i] < hi[i])) {
-      throw std::invalid_argument("bounds: parameter " + std::to_string(i + 1) +
-                                  " needs finite lo < hi");
+      throw ConfigError("bounds", "parameter " + std::to_string(i + 1) + " needs finite lo < hi");
     }
   }
   if (o.population != 0 && o.population < 5)
-    throw std::invalid_argument("population: must be 0 (auto) or >= 5");
-  if (o.generations < 1) throw std::invalid_argument("generations: must be >= 1");
+    throw ConfigError("population", "must be 0 (auto) or >= 5");
+  if (o.generations < 1) throw ConfigError("generations", "must be >= 1");
   if (!(o.mutation_min > 0.0 && o.mutation_min <= o.mutation_max && o.mutation_max <= 2.0)) {
-    throw std::invalid_argument("mutation: must satisfy 0 < min <= max <= 2");
+    throw ConfigError("mutation", "must satisfy 0 < min <= max <= 2");
   }
   if (!(o.crossover >= 0.0 && o.crossover <= 1.0))
-    throw std::invalid_argument("crossover: must be in [0, 1]");
-  if (o.restarts < 0) throw std::invalid_argument("restarts: must be >= 0");
-  if (o.stall_generations < 1) throw std::invalid_argument("stall_generations: must be >= 1");
+    throw ConfigError("crossover", "must be in [0, 1]");
+  if (o.restarts < 0) throw ConfigError("restarts", "must be >= 0");
+  if (o.stall_generations < 1) throw ConfigError("stall_generations", "must be >= 1");
 }
 
 using Vec = std::vector<double>;
@@ -139,8 +138,7 @@ DeResult differential_evolution(const CostFunction& cost, const std::vector<doub
     if (run == 0) {
       for (const auto& x : initial) {
         if (seeded >= np) break;
-        if (x.size() != dim)
-          throw std::invalid_argument("initial: a start vector has the wrong size");
+        if (x.size() != dim) throw ConfigError("initial", "a start vector has the wrong size");
         pop[seeded] = x;
         clip(pop[seeded]);
         ++seeded;

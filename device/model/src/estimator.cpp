@@ -7,6 +7,8 @@
 #include <numbers>
 
 namespace cdhd::device {
+
+using common::require_positive;
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -44,21 +46,17 @@ Vec7 qr_solve(const Eigen::HouseholderQR<Mat8x7>& qr, const Vec7& inv_diag, Vec8
   return x;
 }
 
-void require_positive(double v, const char* field) {
-  if (!(v > 0.0) || !std::isfinite(v)) throw ConfigError(field, "must be a finite number > 0");
-}
-
 }  // namespace
 
 void validate(const EstimatorConfig& c) {
   if (!(c.rate_hz >= 100.0 && c.rate_hz <= 10000.0)) {
     throw ConfigError("loop.rate_hz", "must be in [100, 10000]");
   }
-  require_positive(c.max_cable_speed_mm_s, "loop.max_cable_speed_mm_s");
-  require_positive(c.max_dpk_residual_mm, "loop.max_dpk_residual_mm");
-  require_positive(c.velocity_cutoff_hz, "loop.velocity_cutoff_hz");
+  require_positive("loop.max_cable_speed_mm_s", c.max_cable_speed_mm_s);
+  require_positive("loop.max_dpk_residual_mm", c.max_dpk_residual_mm);
+  require_positive("loop.velocity_cutoff_hz", c.velocity_cutoff_hz);
   if (c.dpk.max_iterations < 1) throw ConfigError("loop.dpk_max_iterations", "must be >= 1");
-  require_positive(c.dpk.step_tolerance, "loop.dpk_step_tolerance");
+  require_positive("loop.dpk_step_tolerance", c.dpk.step_tolerance);
   if (c.cold_iterations_per_cycle < 1) {
     throw ConfigError("loop.cold_iterations_per_cycle", "must be >= 1");
   }

@@ -12,6 +12,9 @@
 #include "cdhd/device/model.hpp"
 
 namespace cdhd::device {
+
+using common::require_finite;
+using common::require_positive;
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -20,15 +23,6 @@ std::string fmt(double v) {
   std::ostringstream os;
   os << v;
   return os.str();
-}
-
-void require_finite(const std::string& field, double v) {
-  if (!std::isfinite(v)) throw ConfigError(field, "must be a finite number");
-}
-
-void require_positive(const std::string& field, double v) {
-  require_finite(field, v);
-  if (v <= 0.0) throw ConfigError(field, "must be > 0 (got " + fmt(v) + ")");
 }
 
 }  // namespace

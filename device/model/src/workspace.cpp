@@ -95,8 +95,7 @@ RayMarch march_ray(const std::function<bool(double)>& inside_at, double limit,
 }
 
 Octahedron subdivided_octahedron(int n) {
-  if (n < 1)
-    throw std::invalid_argument("subdivisions: must be at least 1, got " + std::to_string(n));
+  if (n < 1) throw ConfigError("subdivisions", "must be at least 1, got " + std::to_string(n));
   Octahedron o;
   std::map<std::array<int, 3>, int> index;
   auto vertex = [&](int i, int j, int k) {
@@ -153,15 +152,15 @@ double box_limit(const Vec3& c, const Vec3& d, const Vec3& lo, const Vec3& hi) {
 
 void check_options(const VolumeOptions& opt) {
   if (opt.subdivisions < 1 || opt.subdivisions > 256) {
-    throw std::invalid_argument("subdivisions: must be in [1, 256], got " +
-                                std::to_string(opt.subdivisions));
+    throw ConfigError("subdivisions",
+                      "must be in [1, 256], got " + std::to_string(opt.subdivisions));
   }
   if (!(opt.tolerance > 0.0) || !std::isfinite(opt.tolerance)) {
-    throw std::invalid_argument("tolerance: must be positive and finite");
+    throw ConfigError("tolerance", "must be positive and finite");
   }
-  if (opt.ray_samples < 1) throw std::invalid_argument("ray_samples: must be at least 1");
+  if (opt.ray_samples < 1) throw ConfigError("ray_samples", "must be at least 1");
   if (!((opt.box_max - opt.box_min).array() > 0.0).all()) {
-    throw std::invalid_argument("box: max must exceed min on every axis");
+    throw ConfigError("box", "max must exceed min on every axis");
   }
 }
 
@@ -172,7 +171,7 @@ VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre,
   check_options(opt);
   if (!centre.allFinite() || !((centre - opt.box_min).array() > 0.0).all() ||
       !((opt.box_max - centre).array() > 0.0).all()) {
-    throw std::invalid_argument("centre: must be finite and strictly inside the bounding box");
+    throw ConfigError("centre", "must be finite and strictly inside the bounding box");
   }
   const auto t_start = std::chrono::steady_clock::now();
   VolumeResult r;
@@ -223,11 +222,9 @@ CentralBoundaries central_boundaries(const PosePredicate& inside, const Vec7& ce
                                      const Vec7& tolerance, int samples, int threads) {
   for (int k = 0; k < 7; ++k) {
     if (!(limit_lo[k] <= centre[k] && centre[k] <= limit_hi[k])) {
-      throw std::invalid_argument("central boundaries: centre coordinate " + std::to_string(k) +
-                                  " outside its search limits");
+      throw ConfigError("centre", "coordinate " + std::to_string(k) + " outside its search limits");
     }
-    if (!(tolerance[k] > 0.0))
-      throw std::invalid_argument("central boundaries: tolerance must be positive");
+    if (!(tolerance[k] > 0.0)) throw ConfigError("tolerance", "must be positive");
   }
   CentralBoundaries b;
   b.centre = centre;
@@ -253,7 +250,7 @@ CentralBoundaries central_boundaries(const PosePredicate& inside, const Vec7& ce
 namespace {
 std::ofstream open_out(const std::string& path) {
   std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  if (!f) throw common::Error(path, "cannot open for writing");
   f.precision(10);
   return f;
 }
@@ -270,7 +267,7 @@ void write_boundary_csv(const std::string& path, const VolumeResult& r) {
       << (ray.march.reached_limit ? 1 : 0) << ',' << (ray.march.gap ? 1 : 0) << ','
       << ray.march.reentry << '\n';
   }
-  if (!f) throw std::runtime_error(path + ": write failed");
+  if (!f) throw common::Error(path, "write failed");
 }
 
 void write_boundary_ply(const std::string& path, const VolumeResult& r) {
@@ -285,7 +282,7 @@ void write_boundary_ply(const std::string& path, const VolumeResult& r) {
     f << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
   }
   for (const auto& t : r.triangles) f << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
-  if (!f) throw std::runtime_error(path + ": write failed");
+  if (!f) throw common::Error(path, "write failed");
 }
 
 }  // namespace cdhd::device

@@ -22,8 +22,8 @@ const char* to_string(WorkspaceCriterion c) noexcept {
 WorkspaceCriterion workspace_criterion_from_string(const std::string& s) {
   if (s == "physical") return WorkspaceCriterion::kPhysical;
   if (s == "paper-active-only") return WorkspaceCriterion::kPaperActiveOnly;
-  throw std::invalid_argument(
-      "workspace criterion: must be 'physical' or 'paper-active-only', not '" + s + "'");
+  throw ConfigError("workspace criterion",
+                    "must be 'physical' or 'paper-active-only', not '" + s + "'");
 }
 
 double criterion_margin(const Vec18& t0, WorkspaceCriterion c, int* weakest,
@@ -63,15 +63,15 @@ void OrientationRanges::validate() const {
   const char* names[3] = {"theta_x", "theta_y", "theta_z"};
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(theta_lo[k]) || !std::isfinite(theta_hi[k]) || theta_lo[k] > theta_hi[k]) {
-      throw std::invalid_argument(std::string(names[k]) + " range: must be finite with min <= max");
+      throw ConfigError(std::string(names[k]) + " range", "must be finite with min <= max");
     }
     if (std::abs(theta_lo[k]) >= std::numbers::pi || std::abs(theta_hi[k]) >= std::numbers::pi) {
-      throw std::invalid_argument(std::string(names[k]) + " range: must lie within (-180°, 180°)");
+      throw ConfigError(std::string(names[k]) + " range", "must lie within (-180°, 180°)");
     }
   }
   if (!std::isfinite(rho_lo) || !std::isfinite(rho_hi) || rho_lo > rho_hi || rho_lo <= 0.0 ||
       rho_hi >= 0.5 * std::numbers::pi) {
-    throw std::invalid_argument("rho range: must satisfy 0° < min <= max < 90°");
+    throw ConfigError("rho range", "must satisfy 0° < min <= max < 90°");
   }
 }
 
@@ -198,7 +198,7 @@ OrientationBox largest_orientation_box(const Geometry& g, const Vec3& position, 
                                        double angle_tolerance, double s_max, int samples,
                                        WrenchDefinition def, WorkspaceCriterion criterion) {
   if (!(tilt_ratio >= 0.0 && roll_ratio >= 0.0 && tilt_ratio + roll_ratio > 0.0)) {
-    throw std::invalid_argument("orientation box: ratios must be >= 0 and not both 0");
+    throw ConfigError("orientation box", "ratios must be >= 0 and not both 0");
   }
   // Keep every corner angle below 90°.
   s_max = std::min(s_max, 0.5 * std::numbers::pi / std::max(tilt_ratio, roll_ratio));

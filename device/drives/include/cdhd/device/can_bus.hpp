@@ -110,7 +110,7 @@ class CanBus {
   std::atomic<CanLog*> log_{nullptr};
 };
 
-/// Opens the bus a URI names (see the top). Throws std::runtime_error with the reason.
+/// Opens the bus a URI names (see the top). Throws common::BusError naming the URI and the reason.
 [[nodiscard]] std::unique_ptr<CanBus> open_can_bus(const std::string& uri);
 
 // --- In-process bus ---
@@ -199,7 +199,7 @@ struct DatagramHeader {
 /// The switch is atomic and may be flipped from any thread at run time.
 class CanLog {
  public:
-  /// Opens (appends to) `path`; throws std::runtime_error when it cannot. `iface` is the
+  /// Opens (appends to) `path`; throws common::Error naming the file when it cannot. `iface` is the
   /// interface column ("can0", "udp0").
   CanLog(const std::string& path, std::string iface, bool enabled = true,
          std::size_t capacity = 16384);

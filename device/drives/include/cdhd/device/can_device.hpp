@@ -243,6 +243,8 @@ class CanDevice final : public BackendBase {
   void boot_drives();
   void configure_drives();
   void start_drives();
+  /// The bus as errors name it: its URI, or its kind when it was handed in.
+  std::string bus_name() const;
   /// "3, 5": the node ids of the drives `bad` is true for.
   std::string node_ids(const std::function<bool(const Node&)>& bad) const;
   bool pump_until(const std::function<bool()>& done, double timeout_s);

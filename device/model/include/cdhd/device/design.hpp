@@ -77,7 +77,7 @@ using CostFunction = std::function<double(const std::vector<double>&)>;
 
 /// Minimises `cost` over the box [lo, hi]. `initial` vectors (clipped to the box) replace the
 /// first members of the first population. Deterministic for a seed, whatever `threads`.
-/// `cost` must be thread-safe. Throws std::invalid_argument on bad options.
+/// `cost` must be thread-safe. Throws ConfigError naming the bad option.
 DeResult differential_evolution(const CostFunction& cost, const std::vector<double>& lo,
                                 const std::vector<double>& hi, const DeOptions& opt,
                                 const std::vector<std::vector<double>>& initial = {});

@@ -302,7 +302,7 @@ class Device {
   [[nodiscard]] virtual const DeviceSpec& spec() const noexcept = 0;
 
   /// Configure time, once before any request: opens the bus, configures the drives. May
-  /// allocate and block; throws ConfigError (naming the field) or std::runtime_error. After
+  /// allocate and block; throws ConfigError (naming the field), BusError or DeviceError. After
   /// it: not enabled, pending() idle, homed() true only when homing is not required (the
   /// calibration was validated) or a retained homing is valid.
   virtual void configure() = 0;

@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "cdhd/common/config_error.hpp"
+#include "cdhd/common/errors.hpp"
 
 namespace cdhd::device {
 
@@ -21,7 +21,11 @@ using Vec18 = Eigen::Matrix<double, 18, 1>;
 using Mat3 = Eigen::Matrix3d;
 
 /// A configuration error: names the field and the reason.
-using common::ConfigError;  // names the field and the reason (cdhd/common/config_error.hpp)
+// The stack's typed errors (cdhd/common/errors.hpp): ConfigError names the config field,
+// DeviceError the device or backend object, BusError the CAN bus (and node).
+using common::BusError;
+using common::ConfigError;
+using common::DeviceError;
 
 /// Axis-aligned frame box (mm).
 struct FrameBox {

@@ -98,7 +98,7 @@ struct Octahedron {
 Octahedron subdivided_octahedron(int n);
 
 /// Volume of the star-shaped set `inside` seen from `centre` (must be strictly inside the box).
-/// Throws std::invalid_argument on bad options.
+/// Throws ConfigError naming the bad option.
 VolumeResult star_volume(const PointPredicate& inside, const Vec3& centre,
                          const VolumeOptions& opt);
 
@@ -121,7 +121,7 @@ CentralBoundaries central_boundaries(const PosePredicate& inside, const Vec7& ce
                                      const Vec7& limit_lo, const Vec7& limit_hi,
                                      const Vec7& tolerance, int samples, int threads);
 
-/// Writers (throw std::runtime_error naming the file on I/O failure).
+/// Writers (throw common::Error naming the file on I/O failure).
 void write_boundary_csv(const std::string& path, const VolumeResult& r);
 void write_boundary_ply(const std::string& path, const VolumeResult& r);
 

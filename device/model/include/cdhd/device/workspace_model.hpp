@@ -45,7 +45,7 @@ enum class WorkspaceCriterion : std::uint8_t {
 };
 /// "physical" or "paper-active-only" (the `cdhd workspace --criterion` spelling).
 const char* to_string(WorkspaceCriterion c) noexcept;
-/// Inverse of to_string; throws std::invalid_argument naming the accepted spellings.
+/// Inverse of to_string; throws ConfigError naming the accepted spellings.
 WorkspaceCriterion workspace_criterion_from_string(const std::string& s);
 
 /// Sign margin of t0 under a criterion: min/max over the tested entries (all 18, or the 8
@@ -66,7 +66,7 @@ struct OrientationRanges {
   static OrientationRanges symmetric(double tilt, double roll, double rho_lo, double rho_hi);
   /// Fixed orientation θ over the grasp range (translational workspace).
   static OrientationRanges fixed(const Vec3& theta, double rho_lo, double rho_hi);
-  /// Throws std::invalid_argument naming the bad range.
+  /// Throws ConfigError naming the bad range.
   void validate() const;
 };
 
