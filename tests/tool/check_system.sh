@@ -11,7 +11,8 @@
 #    check passed.
 # Ctrl-C (SIGINT) mid-session stops every node cleanly (exit 130, the report written). Then
 # that the checks can fail: a short run with an impossible round-trip budget and a
-# zero force-step budget exits 1 naming them, and a bad system file exits 2 naming the field.
+# zero force-step budget exits 4 (a budget missed) naming them (the deprecated --no-restart
+# still works and warns), and a bad system file exits 2 naming the field.
 #
 #   check_system.sh BUILD_DIR SOURCE_DIR
 . "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
@@ -108,7 +109,9 @@ sed -i -e 's/^duration_s:.*/duration_s: 4/' -e 's/rtt_p99_us:.*/rtt_p99_us: 1/' 
 "$launch" --system "$WORK/sys/system.yaml" --report-dir "$WORK/tight" --domain "$domain" \
   --no-restart --quiet >"$WORK/tight.out" 2>&1
 rc=$?
-check "an impossible budget fails the run (exit $rc)" [ "$rc" -eq 1 ]
+check "an impossible budget fails the run with 4, a budget missed (exit $rc)" [ "$rc" -eq 4 ]
+check "the deprecated --no-restart works and warns" grep -q -- "--no-restart is deprecated" \
+  "$WORK/tight.out"
 check "the report names the round-trip budget" grep -q "FAIL\] .*round trip p99 within budget" \
   "$WORK/tight/report.txt"
 check "the report names the force-step budget" grep -q "FAIL\] no force step" \
@@ -117,7 +120,7 @@ check "the report names the force-step budget" grep -q "FAIL\] no force step" \
 # 3. Ctrl-C: SIGINT to cdhd-launch mid-session stops every process cleanly (each exits 0),
 #    the report is still written, and the exit status says interrupted (130).
 "$launch" --system "$SRC/deploy/system/system.yaml" --report-dir "$WORK/int" --domain "$domain" \
-  --no-restart --quiet >"$WORK/int.out" 2>&1 &
+  --no-faults --quiet >"$WORK/int.out" 2>&1 &
 lpid=$!
 for _ in $(seq 1 300); do
   grep -q "status received" "$WORK/int.out" 2>/dev/null && break

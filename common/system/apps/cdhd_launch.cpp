@@ -6,29 +6,53 @@
 // detection, pick-up and force steps; prints one line per second from the master's
 // <dev>/status and the nodes' <node>/status; stops every process with SIGTERM (also on
 // Ctrl-C); gathers every node's --summary-file into one report (JSON + text) and exits 0
-// only when every stream met its budget (docs/system.md).
+// only when every check passed (docs/system.md).
 //
 // The work is the library cdhd_system (common/system): spec loading, supervision, the
 // fault plan, the status monitor, the per-second line and the report; this file is its
-// command line.
+// command line, on the one start-up layer (common/app.hpp).
 #include <CLI/CLI.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include "cdhd/common/cli_checks.hpp"
+#include "cdhd/common/app.hpp"
+#include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/signals.hpp"
-#include "cdhd/common/version.hpp"
 #include "cdhd/system/launcher.hpp"
 
+namespace {
+
+namespace common = cdhd::common;
+
+/// --domain and --profile (the system file's dds.domain / dds.profile unless given), with
+/// CDHD_DOMAIN / CDHD_PROFILE as their defaults as for every node.
+void add_dds_options(common::App& start, cdhd::system::LaunchOptions& o) {
+  CLI::App& app = start.cli();
+  const CLI::Option* domain =
+      app.add_option("--domain", o.domain,
+                     "DDS domain id (env: CDHD_DOMAIN; default: the system file's dds.domain)")
+          ->check(CLI::Range(0u, common::kMaxDomainId));
+  const CLI::Option* profile = app.add_option(
+      "--profile", o.profile,
+      "participant profile (env: CDHD_PROFILE; default: the system file's dds.profile)");
+  start.after_parse([&o, domain, profile] {
+    common::DdsCli env;
+    common::apply_dds_environment(env, domain->count() > 0, profile->count() > 0);
+    if (env.domain_from == "CDHD_DOMAIN") o.domain = env.domain;
+    if (profile->count() == 0 && env.profile_chosen) o.profile = env.profile;
+  });
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  namespace common = cdhd::common;
   const sigset_t signals = common::block_termination_signals();
-  CLI::App app{
-      "cdhd-launch: the whole cdhd system (master, mapper, robot simulator, virtual "
-      "environment, echo) from one YAML, with a per-second line and a final report"};
-  common::add_version_flag(app, "cdhd-launch");
+  common::App start("cdhd-launch",
+                    "cdhd-launch: the whole cdhd system (master, mapper, robot simulator, virtual "
+                    "environment, echo) from one YAML, with a per-second line and a final report");
+  CLI::App& app = start.cli();
   cdhd::system::LaunchOptions o;
   try {
     o.system_path = common::deploy_file("system/system.yaml");
@@ -43,14 +67,12 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--report-dir", o.report_dir, "node logs, summaries and the report go here")
       ->capture_default_str();
-  app.add_option("--duration", o.duration_s, "run this long [s] (system: duration_s)")
-      ->check(common::finite_in(1.0, 86400.0));
-  app.add_option("--domain", o.domain, "DDS domain id (system: dds.domain)")
-      ->check(CLI::Range(0, 232));
-  app.add_option("--profile", o.profile, "participant profile (system: dds.profile)");
+  start.add_duration("run this long [s] of wall time (default: the system file's duration_s)");
+  add_dds_options(start, o);
   app.add_option("--disable", o.disable, "do not start this node (repeatable)");
-  app.add_flag("--no-faults,--no-restart", o.no_faults,
+  app.add_flag("--no-faults", o.no_faults,
                "no planned fault (the system file's faults: / restart:)");
+  start.add_deprecated_flag("--no-restart", "--no-faults", [&o] { o.no_faults = true; });
   app.add_option("--test-drop-percent", o.test_drop_percent,
                  "test only: every node drops this share of its DDS data messages "
                  "(system: dds.test_drop_percent)")
@@ -65,8 +87,12 @@ int main(int argc, char** argv) {
       "${robot} ${env} ${mapper} ${profile} ${domain} ${system_dir} ${deploy_dir} ${build} "
       "${report_dir} placeholders, cpus, kind, source_id, status prefix), the faults (term, "
       "kill, stop a node; process: a command run during a window), force envelopes and the "
-      "budgets (docs/system.md). Exit: 0 every budget met, 1 a budget missed or a node "
-      "failed, 2 a config error, 130 interrupted.");
-  CLI11_PARSE(app, argc, argv);
-  return cdhd::system::run_launcher(o, signals);
+      "budgets (docs/system.md).\n"
+      "\ncdhd-launch's exit codes (the table below): 1 a node failed (could not start, exited "
+      "on its own, the master's first status never came); 4 a check of the report failed "
+      "(each named in report.txt); 130 interrupted (SIGINT / SIGTERM: the report is still "
+      "written).");
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  if (start.duration_s() > 0.0) o.duration_s = start.duration_s();
+  return start.run([&] { return cdhd::system::run_launcher(o, signals); });
 }

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <thread>
 
+#include "cdhd/common/app.hpp"
 #include "cdhd/common/config_error.hpp"
 #include "cdhd/common/deploy_paths.hpp"
 #include "cdhd/common/signals.hpp"
@@ -280,7 +281,8 @@ int Session::write_report() {
   std::printf("\n%s", report.text.c_str());
   std::printf("report: %s/report.json, %s/report.txt\n", report_dir_.c_str(), report_dir_.c_str());
   if (interrupted_) return 130;
-  return report.ok ? 0 : 1;
+  if (report.ok) return common::code(common::Exit::kOk);
+  return common::code(failures_.empty() ? common::Exit::kBudget : common::Exit::kRuntime);
 }
 
 int Session::run() {

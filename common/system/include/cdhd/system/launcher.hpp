@@ -30,8 +30,9 @@ struct LaunchOptions {
   bool quiet = false;
 };
 
-/// Exit codes: 0 every budget met, 1 a budget missed or a node failed, 2 a config error, 130
-/// interrupted. `signals`: SIGINT / SIGTERM, blocked by the caller (waited for here).
+/// Exit codes (common::Exit): 0 every check passed, 1 a node failed (failures: could not start,
+/// exited on its own, no first status), 4 a check of the report failed otherwise, 2 a config
+/// error, 130 interrupted. `signals`: SIGINT / SIGTERM, blocked by the caller (waited for here).
 int run_launcher(const LaunchOptions& options, const sigset_t& signals);
 
 }  // namespace cdhd::system
