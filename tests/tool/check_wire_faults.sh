@@ -71,7 +71,7 @@ sleep 3  # rendering at full weight, start-up allocations done
 
 if [ "$MODE" = flood ]; then
   before=$(rss_kb "$MASTER_PID")
-  "$fault" --mode flood --device-name "$device" --duration "$flood_s" --seed $$ --light-qos \
+  "$fault" --mode flood --device-name "$device" --duration "$flood_s" --seed $$ --stream-qos light \
     --profile "$profile" --domain "$domain" >"$WORK/fault.log" 2>&1 &
   FAULT_PID=$!
   wait_exit "$FAULT_PID" $((flood_s + 30))
