@@ -4,8 +4,9 @@
 # you mean"; every one that reads a config file exits 2 for an unknown key and names it; every
 # --help ends with the exit-code table; --version; every node accepts --device-name, --domain
 # and --profile and honours CDHD_DOMAIN (seen by `cdhd-topic topic list --domain N`, or named
-# in its log); a bad CDHD_DOMAIN / CDHD_PROFILE is exit 2 naming the variable; a deprecated
-# spelling (--device, YAML light_qos) works and warns once.
+# in its log; cdhd-launch passes it to its nodes); a bad CDHD_DOMAIN / CDHD_PROFILE is exit 2
+# naming the variable; a deprecated spelling (--device, --light-qos, YAML light_qos) works and
+# warns once.
 #
 #   check_startup.sh BUILD_DIR SOURCE_DIR
 . "$(dirname "$0")/no_leftovers.sh"  # fails the test if it leaves anything behind
@@ -22,7 +23,10 @@ bench=$build/remote/cdhd-bench
 topic=$build/device/cdhd-topic
 cdhd=$build/device/cdhd
 drive_sim=$build/device/cdhd-drive-sim
-all=("$master" "$echo_bin" "$mapper" "$robot" "$venv" "$monitor" "$bench" "$topic" "$cdhd" "$drive_sim")
+wire=$build/remote/cdhd-wire-fault
+launch=$build/master/cdhd-launch
+all=("$master" "$echo_bin" "$mapper" "$robot" "$venv" "$monitor" "$bench" "$topic" "$cdhd" "$drive_sim"
+  "$wire" "$launch")
 tmp=$(mktemp -d)
 pids=()
 cleanup() {
@@ -80,8 +84,10 @@ expect 2 "did you mean 'topic'?" -- "$topic" topik list
 expect 2 "did you mean '--duration'?" -- "$topic" topic echo x/y --duratoin 1
 expect 2 "did you mean '--stiffness'?" -- "$echo_bin" --stifness 5
 expect 2 "did you mean '--device-name'?" -- "$mapper" --device-nmae d
+expect 2 "did you mean '--no-faults'?" -- "$launch" --no-falts
+expect 2 "did you mean '--source-id'?" -- "$wire" --source-di 3
 # A value out of the one --duration range: 2, naming the option.
-for b in "$master" "$echo_bin" "$mapper" "$robot" "$venv" "$monitor" "$drive_sim"; do
+for b in "$master" "$echo_bin" "$mapper" "$robot" "$venv" "$monitor" "$drive_sim" "$wire" "$launch"; do
   expect 2 "--duration" -- "$b" --duration 0
 done
 expect 2 "--duration" -- "$master" --duration 86401
@@ -98,6 +104,8 @@ expect 2 "rate_hx" -- "$robot" --config "$tmp/robot.yaml" "${loop[@]}" --duratio
 expect 2 "objcts" -- "$venv" --scene "$tmp/scene.yaml" "${loop[@]}" --duration 1
 { cat "$src/deploy/configs/default.yaml"; printf 'geomtry: {}\n'; } >"$tmp/design.yaml"
 expect 2 "geomtry" -- "$cdhd" model -c "$tmp/design.yaml" --pose 0,0,0,0,0,0,27.5
+{ cat "$src/deploy/system/system.yaml"; printf 'duraton_s: 5\n'; } >"$tmp/system.yaml"
+expect 2 "duraton_s" -- "$launch" --system "$tmp/system.yaml" --report-dir "$tmp/unknown-key"
 # The shipped master configs are valid for the drive simulator too (it reads device.can).
 for f in "$src/deploy/master/master.yaml" "$src/deploy/system/master.yaml" "$src/deploy/configs/can_master.yaml"; do
   [ -f "$f" ] || continue
@@ -117,6 +125,8 @@ expect 2 "CDHD_DOMAIN" -- env CDHD_DOMAIN=abc "$echo_bin" --duration 1
 expect 2 "CDHD_DOMAIN" -- env CDHD_DOMAIN=300 "$master" --no-dds --duration 1
 expect 2 "CDHD_PROFILE" -- env CDHD_PROFILE=cdhd.participant.nope "$mapper" --duration 1
 expect 2 "CDHD_DOMAIN" -- env CDHD_DOMAIN=-1 "$topic" topic list
+expect 2 "CDHD_DOMAIN" -- env CDHD_DOMAIN=x1 "$wire" --duration 1
+expect 2 "CDHD_PROFILE" -- env CDHD_PROFILE=nope "$launch" --report-dir "$tmp/bad-profile"
 
 # A node started with CDHD_DOMAIN=N and CDHD_PROFILE (no --domain, no --profile) is seen on
 # domain N by the topic tool; a deprecated spelling (--device) works and warns once.
@@ -146,6 +156,41 @@ n=$(grep -c -- "--device is deprecated.*use --device-name" "$tmp/echo.log")
 [ "$n" = 1 ] && ok "--device (deprecated) works and warns once" ||
   fail "--device: $n deprecation warnings: $(head -5 "$tmp/echo.log")"
 
+# cdhd-wire-fault with CDHD_DOMAIN / CDHD_PROFILE: its servo_cf seen on domain N; the deprecated
+# --light-qos works and warns; SIGTERM ends it with 0 and its final line.
+CDHD_DOMAIN=$dom CDHD_PROFILE=cdhd.participant.loopback "$wire" --device-name "${dev}w" \
+  --rate 50 --light-qos --duration 30 >"$tmp/wire.log" 2>&1 &
+pids+=($!)
+seen=0
+for _ in 1 2 3 4 5 6; do
+  if "$topic" topic list --domain "$dom" --profile cdhd.participant.loopback --wait 2 \
+    >"$tmp/list.out" 2>&1 && grep -q "${dev}w/servo_cf" "$tmp/list.out"; then
+    seen=1
+    break
+  fi
+done
+[ "$seen" = 1 ] && ok "cdhd-wire-fault with CDHD_DOMAIN=$dom seen on domain $dom" ||
+  fail "cdhd-wire-fault with CDHD_DOMAIN=$dom not seen on domain $dom: $(cat "$tmp/list.out")"
+kill -TERM "${pids[-1]}"
+wait "${pids[-1]}" || fail "cdhd-wire-fault (SIGTERM) exit $?"
+grep -q "to ${dev}w/servo_cf on domain $dom" "$tmp/wire.log" ||
+  fail "cdhd-wire-fault's last line does not name domain $dom: $(tail -3 "$tmp/wire.log")"
+grep -q -- "--light-qos is deprecated" "$tmp/wire.log" ||
+  fail "cdhd-wire-fault --light-qos: no deprecation warning: $(head -3 "$tmp/wire.log")"
+
+# cdhd-launch with CDHD_DOMAIN / CDHD_PROFILE: the nodes' command lines get them (${domain},
+# ${profile}) over the system file's dds.domain / dds.profile. A one-node system whose
+# "master" is echo(1): it exits at once, so the launcher ends with 1 (a node failed).
+printf 'dds: {domain: 0, profile: cdhd.participant}\nstartup_timeout_s: 1\nstop_timeout_s: 0.5\n%s\n' \
+  'nodes: [{name: master, kind: master, executable: echo, args: "--domain ${domain} --profile ${profile}", summary_file: false}]' \
+  >"$tmp/echo_system.yaml"
+expect 1 "started master" "--domain $dom --profile cdhd.participant.loopback" "master exited on its own" -- \
+  env CDHD_DOMAIN=$dom CDHD_PROFILE=cdhd.participant.loopback "$launch" \
+  --system "$tmp/echo_system.yaml" --report-dir "$tmp/launch" --quiet
+expect 1 "--domain $((dom + 1)) --profile cdhd.participant.loopback" -- \
+  env CDHD_DOMAIN=$dom "$launch" --system "$tmp/echo_system.yaml" --report-dir "$tmp/launch2" \
+  --domain $((dom + 1)) --profile cdhd.participant.loopback --quiet
+
 # A command-line --domain wins over CDHD_DOMAIN; every node accepts --device-name, --domain
 # and --profile and names the domain in its log.
 run_node() {  # NAME NEEDLE CMD...: runs CMD for its --duration, wants exit 0 and NEEDLE logged
@@ -169,6 +214,8 @@ run_node monitor "on domain $dom" "$monitor" --device-name "$dev" --domain "$dom
   --port 0 --workspace 0 --duration 1
 run_node master "DDS domain $dom" "$master" --device-name "$dev" --domain "$dom" "${loop[@]}" \
   --duration 1 --priority 0
+run_node wire-fault "on domain $dom" "$wire" --device-name "$dev" --domain "$dom" "${loop[@]}" \
+  --rate 100 --duration 1
 # The robot simulator has no device topic (its prefix is --robot): --domain and --profile.
 run_node robot-sim "on domain $dom" "$robot" --robot "${dev}r" --domain "$dom" "${loop[@]}" \
   --duration 1
