@@ -123,8 +123,7 @@ int main(int argc, char** argv) {
   std::string config_path;
   std::optional<std::string> device, robot, name;
   std::optional<std::uint32_t> source_id;
-  std::optional<int> dds_priority, priority, cpu;
-  std::string stream_qos;
+  remote::LoopOverrides overrides;
   node_app.add_config_option(config_path, "mapper", "mapper.yaml");
   common::add_device_name(node_app, device,
                           "master device name, topic prefix (overrides the "
@@ -133,9 +132,7 @@ int main(int argc, char** argv) {
   app.add_option("--name", name, "node name, <name>/status (overrides the config's name)");
   app.add_option("--source-id", source_id, "servo_cf key (overrides the config's source_id)")
       ->check(CLI::Range(1u, 4294967295u));
-  common::add_stream_qos(node_app, stream_qos);
-  node_app.add_loop_options(priority, cpu);
-  common::add_dds_priority(node_app, dds_priority);
+  node_app.add_loop_overrides(overrides);
   node_app.add_run_options();
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" +
              remote::MapperNodeConfig::describe());
@@ -147,12 +144,7 @@ int main(int argc, char** argv) {
     if (robot) cfg.robot = *robot;
     if (name) cfg.name = *name;
     if (source_id) cfg.source_id = *source_id;
-    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
-    if (priority) cfg.realtime.priority = *priority;
-    if (cpu) cfg.realtime.cpu = *cpu;
-    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
-    cfg.validate();
-    common::validate_realtime_options(cfg.realtime);
+    overrides.apply(cfg);
 
     using Session = remote::LoopSession<remote::MapperNode>;
     const common::ParticipantOptions popt =
@@ -185,10 +177,8 @@ int main(int argc, char** argv) {
         last_flags = s.flags;
       }
     });
-    nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
-    summary["rejoins"] = node_app.rejoins();
-    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
-    node_app.write_summary(summary);
+    node_app.write_node_summary(summarise(session->node, session->thread, node_app.elapsed_s()),
+                                dds_scheduling);
     return 0;
   });
 }

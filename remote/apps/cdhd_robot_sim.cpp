@@ -88,14 +88,11 @@ int main(int argc, char** argv) {
   node_app.add_standard_options(dds);
   std::string config_path;
   std::optional<std::string> robot;
-  std::optional<int> dds_priority, priority, cpu;
-  std::string stream_qos;
+  remote::LoopOverrides overrides;
   node_app.add_config_option(config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
-  common::add_stream_qos(node_app, stream_qos);
-  node_app.add_loop_options(priority, cpu);
-  common::add_dds_priority(node_app, dds_priority);
+  node_app.add_loop_overrides(overrides);
   node_app.add_run_options();
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
@@ -103,12 +100,7 @@ int main(int argc, char** argv) {
   return node_app.run([&] {
     auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
-    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
-    if (priority) cfg.realtime.priority = *priority;
-    if (cpu) cfg.realtime.cpu = *cpu;
-    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
-    cfg.validate();
-    common::validate_realtime_options(cfg.realtime);
+    overrides.apply(cfg);
 
     // The simulated robot starts again from its initial pose after a re-join, as after a
     // restart (a new backend per session).
@@ -142,10 +134,8 @@ int main(int argc, char** argv) {
         last_state = s.state;
       }
     });
-    nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
-    summary["rejoins"] = node_app.rejoins();
-    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
-    node_app.write_summary(summary);
+    node_app.write_node_summary(summarise(session->node, session->thread, node_app.elapsed_s()),
+                                dds_scheduling);
     return 0;
   });
 }

@@ -24,11 +24,7 @@ void MapperNodeConfig::validate() const {
   detail::require_name(robot, "robot");
   detail::require_name(name, "name");
   if (source_id == 0) throw common::ConfigError("source_id", "must be >= 1");
-  common::require_in_range(rate_hz, 100.0, 4000.0, "rate_hz");
-  common::require_in_range(status_rate_hz, 1.0, 200.0, "status_rate_hz");
-  if (status_rate_hz > rate_hz) {
-    throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
-  }
+  detail::validate_rates(rate_hz, status_rate_hz);
   common::require_in_range(robot_answer_wait_s, 0.0, 0.001, "robot_answer_wait_s");
   mapping.validate();
 }
@@ -42,10 +38,7 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
              .max = 4294967295LL,
              .optional = true,
              .doc = "key of the mapper's servo_cf instance (the master's source id)"});
-  s.number("rate_hz", &c.rate_hz,
-           {.min = 100, .max = 4000, .unit = "Hz", .optional = true, .doc = "loop rate"});
-  s.number("status_rate_hz", &c.status_rate_hz,
-           {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<name>/status rate"});
+  detail::bind_rates(s, c.rate_hz, c.status_rate_hz, "<name>/status rate");
   detail::bind_stream_qos(s, &c.light_qos);
   s.boolean("wake_on_pose", &c.wake_on_pose,
             {.optional = true,
@@ -74,13 +67,7 @@ void bind_node(common::YamlSchema& s, MapperNodeConfig& c) {
 }  // namespace
 
 MapperNodeConfig MapperNodeConfig::parse(const std::string& text, const std::string& origin) {
-  MapperNodeConfig c;
-  common::YamlSchema s;
-  bind_node(s, c);
-  s.read_text(text, origin);
-  detail::check_deprecated_keys(text, origin);
-  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
-  return c;
+  return detail::parse_config<MapperNodeConfig>(text, origin, bind_node);
 }
 
 MapperNodeConfig MapperNodeConfig::load(const std::string& path) {
@@ -88,10 +75,7 @@ MapperNodeConfig MapperNodeConfig::load(const std::string& path) {
 }
 
 std::string MapperNodeConfig::describe() {
-  MapperNodeConfig c;
-  common::YamlSchema s;
-  bind_node(s, c);
-  return s.describe();
+  return detail::describe_config<MapperNodeConfig>(bind_node);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -54,6 +54,47 @@ inline void check_deprecated_keys(const std::string& text, const std::string& or
       origin);
 }
 
+/// rate_hz and status_rate_hz (the same ranges as validate_rates checks).
+inline void bind_rates(common::YamlSchema& s, double& rate_hz, double& status_rate_hz,
+                       const char* status_doc) {
+  s.number("rate_hz", &rate_hz,
+           {.min = 100, .max = 4000, .unit = "Hz", .optional = true, .doc = "loop rate"});
+  s.number("status_rate_hz", &status_rate_hz,
+           {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = status_doc});
+}
+
+/// The loop rate in [100, 4000] Hz, the status rate in [1, 200] Hz and not above it.
+inline void validate_rates(double rate_hz, double status_rate_hz) {
+  common::require_in_range(rate_hz, 100.0, 4000.0, "rate_hz");
+  common::require_in_range(status_rate_hz, 1.0, 200.0, "status_rate_hz");
+  if (status_rate_hz > rate_hz) {
+    throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
+  }
+}
+
+/// A node config from YAML `text`: the schema `bind(schema, config)` read (unknown keys,
+/// ranges), the deprecated keys, then Config::validate() (the cross-field checks); errors
+/// name the field.
+template <class Config, class Bind>
+Config parse_config(const std::string& text, const std::string& origin, Bind bind) {
+  Config c;
+  common::YamlSchema s;
+  bind(s, c);
+  s.read_text(text, origin);
+  check_deprecated_keys(text, origin);
+  c.validate();
+  return c;
+}
+
+/// The key table of the schema `bind` makes (each key's type, range, default, description).
+template <class Config, class Bind>
+std::string describe_config(Bind bind) {
+  Config c;
+  common::YamlSchema s;
+  bind(s, c);
+  return s.describe();
+}
+
 /// device / robot / name and their ids (the mapper's top-level keys).
 inline void bind_names(common::YamlSchema& s, std::string& device, std::string& robot,
                        std::string& name, std::uint32_t& device_id, std::uint32_t& robot_id) {

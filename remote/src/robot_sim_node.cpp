@@ -22,11 +22,7 @@ void RobotNodeConfig::validate() const {
   if (backend != "sim") {
     throw common::ConfigError("backend", "'" + backend + "' is not a robot backend (known: sim)");
   }
-  common::require_in_range(rate_hz, 100.0, 4000.0, "rate_hz");
-  common::require_in_range(status_rate_hz, 1.0, 200.0, "status_rate_hz");
-  if (status_rate_hz > rate_hz) {
-    throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
-  }
+  detail::validate_rates(rate_hz, status_rate_hz);
   common::require_in_range(command_hold_s, 0.002, 1.0, "command_hold_s");
   sim.validate();
 }
@@ -45,10 +41,7 @@ void bind_node(common::YamlSchema& s, RobotNodeConfig& c) {
              .doc = "robot id on every sample (0: derived from robot)"});
   s.text("backend", &c.backend,
          {.pattern = "sim", .optional = true, .doc = "robot backend (sim: the simulator)"});
-  s.number("rate_hz", &c.rate_hz,
-           {.min = 100, .max = 4000, .unit = "Hz", .optional = true, .doc = "loop rate"});
-  s.number("status_rate_hz", &c.status_rate_hz,
-           {.min = 1, .max = 200, .unit = "Hz", .optional = true, .doc = "<robot>/status rate"});
+  detail::bind_rates(s, c.rate_hz, c.status_rate_hz, "<robot>/status rate");
   s.number("command_hold_s", &c.command_hold_s,
            {.min = 0.002,
             .max = 1,
@@ -71,13 +64,7 @@ void bind_node(common::YamlSchema& s, RobotNodeConfig& c) {
 }  // namespace
 
 RobotNodeConfig RobotNodeConfig::parse(const std::string& text, const std::string& origin) {
-  RobotNodeConfig c;
-  common::YamlSchema s;
-  bind_node(s, c);
-  s.read_text(text, origin);
-  detail::check_deprecated_keys(text, origin);
-  c.validate();  // the cross-field checks (ranges are the schema's); errors name the field
-  return c;
+  return detail::parse_config<RobotNodeConfig>(text, origin, bind_node);
 }
 
 RobotNodeConfig RobotNodeConfig::load(const std::string& path) {
@@ -85,10 +72,7 @@ RobotNodeConfig RobotNodeConfig::load(const std::string& path) {
 }
 
 std::string RobotNodeConfig::describe() {
-  RobotNodeConfig c;
-  common::YamlSchema s;
-  bind_node(s, c);
-  return s.describe();
+  return detail::describe_config<RobotNodeConfig>(bind_node);
 }
 
 std::unique_ptr<RobotBackend> make_robot_backend(const RobotNodeConfig& config) {

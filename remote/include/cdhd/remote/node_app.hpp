@@ -14,6 +14,7 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/app.hpp>
 #include <cdhd/common/cli_checks.hpp>
+#include <cdhd/common/config_file.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/freeze_watch.hpp>
 #include <cdhd/common/loop_thread.hpp>
@@ -70,6 +71,25 @@ struct LoopSession {
   }
 };
 
+/// The command-line overrides of a loop node's config (cdhd-mapper, cdhd-robot-sim):
+/// --stream-qos, --priority, --cpu, --dds-priority (NodeApp::add_loop_overrides).
+struct LoopOverrides {
+  std::string stream_qos;
+  std::optional<int> priority, cpu, dds_priority;
+
+  /// The given ones onto `cfg` (light_qos, realtime.*), then `cfg` checked as a whole
+  /// (Config::validate, the real-time options); a ConfigError names the field.
+  template <class Config>
+  void apply(Config& cfg) const {
+    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
+    if (priority) cfg.realtime.priority = *priority;
+    if (cpu) cfg.realtime.cpu = *cpu;
+    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
+    cfg.validate();
+    common::validate_realtime_options(cfg.realtime);
+  }
+};
+
 /// The remote nodes' start-up (common::App) with their run loop: the DDS options with the
 /// environment's defaults, the signals blocked before any thread exists, the run until a
 /// signal or --duration, the re-joins after a freeze.
@@ -111,6 +131,13 @@ class NodeApp : public common::App {
         ->check(CLI::Range(-1, 1023));
   }
 
+  /// --stream-qos, --priority / --cpu (add_loop_options) and --dds-priority into `o`.
+  void add_loop_overrides(LoopOverrides& o) {
+    common::add_stream_qos(*this, o.stream_qos);
+    add_loop_options(o.priority, o.cpu);
+    common::add_dds_priority(*this, o.dds_priority);
+  }
+
   /// "<name>: DDS threads SCHED_FIFO N" (info), or the refusal (a warning: not fatal); a
   /// warning too when granted above a loop thread at normal scheduling (`loop_priority` 0).
   void log_dds_scheduling(const common::FifoReport& r, int loop_priority) const {
@@ -145,6 +172,13 @@ class NodeApp : public common::App {
     return {{"priority", r.priority},
             {"fifo", r.granted},
             {"error", r.error != 0 ? std::string(std::strerror(r.error)) : std::string()}};
+  }
+
+  /// `summary` with the run's last keys (rejoins, dds_scheduling) to --summary-file.
+  void write_node_summary(nlohmann::json summary, const common::FifoReport& dds_scheduling) const {
+    summary["rejoins"] = rejoins();
+    summary["dds_scheduling"] = dds_scheduling_json(dds_scheduling);
+    write_summary(summary);
   }
 
   /// The node's config from `path` (Config::load), or the built-in defaults without one.
