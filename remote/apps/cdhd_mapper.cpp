@@ -149,34 +149,27 @@ int main(int argc, char** argv) {
     using Session = remote::LoopSession<remote::MapperNode>;
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-mapper-" + cfg.name);
-    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
-    // re-join's too); the loop thread (start) after.
     common::FifoReport dds_scheduling{};
-    const auto make = [&] {
-      return remote::NodeApp::make_with_dds_priority<Session>(cfg.realtime.dds_priority,
-                                                              dds_scheduling, popt, cfg);
-    };
-    std::unique_ptr<Session> session = make();
-    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
-    spdlog::info(
-        "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> {}/servo_cf "
-        "(source {}) at {} Hz on domain {} ({}{})",
-        cfg.name, cfg.device, cfg.robot, cfg.robot, cfg.device, cfg.source_id, cfg.rate_hz,
-        session->participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
     msg::NodeState last_state = msg::NodeState::kStarting;
     std::uint32_t last_flags = ~0u;
-    node_app.start_clock();
-    session->start();
-    node_app.warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
-    node_app.run_rejoining(session, make, [&] {
-      const remote::MapperNodeStats s = session->node.stats();
-      if (s.state != last_state || s.flags != last_flags) {
-        spdlog::info("cdhd-mapper: state {} (flags {:#x}), engaged {}, master poses {}",
-                     msg::to_string(s.state), s.flags, s.engagements, s.master_poses);
-        last_state = s.state;
-        last_flags = s.flags;
-      }
-    });
+    const std::unique_ptr<Session> session = node_app.run_loop_node<Session>(
+        cfg, dds_scheduling, [&] { return std::make_unique<Session>(popt, cfg); },
+        [&](const Session& first) {
+          spdlog::info(
+              "cdhd-mapper: {} maps {}/measured_cp -> {}/servo_cp and {}/measured_cf -> "
+              "{}/servo_cf (source {}) at {} Hz on domain {} ({}{})",
+              cfg.name, cfg.device, cfg.robot, cfg.robot, cfg.device, cfg.source_id, cfg.rate_hz,
+              first.participant.domain_id(), dds.profile, cfg.light_qos ? ", light QoS" : "");
+        },
+        [&](const Session& now) {
+          const remote::MapperNodeStats s = now.node.stats();
+          if (s.state != last_state || s.flags != last_flags) {
+            spdlog::info("cdhd-mapper: state {} (flags {:#x}), engaged {}, master poses {}",
+                         msg::to_string(s.state), s.flags, s.engagements, s.master_poses);
+            last_state = s.state;
+            last_flags = s.flags;
+          }
+        });
     node_app.write_node_summary(summarise(session->node, session->thread, node_app.elapsed_s()),
                                 dds_scheduling);
     return 0;

@@ -107,33 +107,27 @@ int main(int argc, char** argv) {
     using Session = remote::LoopSession<remote::RobotNode>;
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-robot-" + cfg.robot);
-    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
-    // re-join's too); the loop thread (start) after.
     common::FifoReport dds_scheduling{};
-    const auto make = [&] {
-      return remote::NodeApp::make_with_dds_priority<Session>(
-          cfg.realtime.dds_priority, dds_scheduling, popt, cfg, remote::make_robot_backend(cfg));
-    };
-    std::unique_ptr<Session> session = make();
-    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
-    spdlog::info(
-        "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
-        "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
-        cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, session->participant.domain_id(),
-        dds.profile, cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
-        cfg.sim.grasp_object.enabled ? "on" : "off");
     msg::NodeState last_state = msg::NodeState::kStarting;
-    node_app.start_clock();
-    session->start();
-    node_app.warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
-    node_app.run_rejoining(session, make, [&] {
-      const remote::RobotNodeStats s = session->node.stats();
-      if (s.state != last_state) {
-        spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
-                     s.commands);
-        last_state = s.state;
-      }
-    });
+    const std::unique_ptr<Session> session = node_app.run_loop_node<Session>(
+        cfg, dds_scheduling,
+        [&] { return std::make_unique<Session>(popt, cfg, remote::make_robot_backend(cfg)); },
+        [&](const Session& first) {
+          spdlog::info(
+              "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
+              "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
+              cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, first.participant.domain_id(),
+              dds.profile, cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
+              cfg.sim.grasp_object.enabled ? "on" : "off");
+        },
+        [&](const Session& now) {
+          const remote::RobotNodeStats s = now.node.stats();
+          if (s.state != last_state) {
+            spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
+                         s.commands);
+            last_state = s.state;
+          }
+        });
     node_app.write_node_summary(summarise(session->node, session->thread, node_app.elapsed_s()),
                                 dds_scheduling);
     return 0;

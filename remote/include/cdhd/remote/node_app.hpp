@@ -252,6 +252,31 @@ class NodeApp : public common::App {
     spdlog::info("{}: {}", name(), ending_text());
   }
 
+  /// A loop node's run (cdhd-mapper, cdhd-robot-sim; Session: a LoopSession): each session
+  /// made by `make_session()` while this thread is SCHED_FIFO realtime.dds_priority (the
+  /// DDS side's threads inherit it, a re-join's too; what was granted goes to
+  /// `dds_scheduling`, logged once), `started(session)` (the node's start-up line), the loop
+  /// thread started after (its refused settings named), then run_rejoining with
+  /// `step(session)`. Returns the last session, stopped, for the summary.
+  template <class Session, class Config, typename Make, typename Started, typename Step>
+  std::unique_ptr<Session> run_loop_node(const Config& cfg, common::FifoReport& dds_scheduling,
+                                         Make&& make_session, Started&& started, Step&& step) {
+    const auto make = [&] {
+      common::ScopedFifo fifo(cfg.realtime.dds_priority);
+      std::unique_ptr<Session> session = make_session();
+      dds_scheduling = fifo.release();
+      return session;
+    };
+    std::unique_ptr<Session> session = make();
+    log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
+    started(*session);
+    start_clock();
+    session->start();
+    warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
+    run_rejoining(session, make, [&] { step(*session); });
+    return session;
+  }
+
   /// Times run_rejoining() re-created the node's participant after a freeze.
   [[nodiscard]] std::uint64_t rejoins() const noexcept { return rejoins_; }
 
