@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/dds_cli.hpp>
+#include <cdhd/common/state_client.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/common/version.hpp>
 #include <chrono>
@@ -14,7 +15,6 @@
 #include <thread>
 
 namespace cc = cdhd::common;
-namespace topics = cdhd::common::topics;
 using cc::msg::OperatingCommandKind;
 using cc::msg::OperatingStateKind;
 
@@ -31,13 +31,7 @@ int main(int argc, char** argv) {
   OperatingCommandKind command = OperatingCommandKind::kDisable;
   std::string command_name;
   double timeout_s = 5.0;
-  const std::map<std::string, OperatingCommandKind> names{
-      {"enable", OperatingCommandKind::kEnable},
-      {"disable", OperatingCommandKind::kDisable},
-      {"pause", OperatingCommandKind::kPause},
-      {"resume", OperatingCommandKind::kResume},
-      {"home", OperatingCommandKind::kHome},
-      {"clear-fault", OperatingCommandKind::kClearFault}};
+  const std::map<std::string, OperatingCommandKind>& names = cc::state_command_names();
   app.add_option("command", command_name, "enable, disable, pause, resume, home, clear-fault")
       ->required()
       ->check(CLI::IsMember(names));
@@ -48,47 +42,24 @@ int main(int argc, char** argv) {
   command = names.at(command_name);
 
   cc::Participant participant(cc::participant_options(dds, "state_client"));
-  cc::Reader<cdhd::OperatingState> state(participant,
-                                         topics::topic_name(device, topics::kOperatingState),
-                                         topics::kOperatingState.reader_profile);
-  cc::Reader<cdhd::DeviceStatus> status(participant, topics::topic_name(device, topics::kStatus),
-                                        topics::kStatus.reader_profile);
-  cc::Writer<cdhd::OperatingStateCommand> writer(participant,
-                                                 topics::topic_name(device, topics::kStateCommand),
-                                                 topics::kStateCommand.writer_profile);
-  const auto wait = std::chrono::milliseconds(static_cast<int>(timeout_s * 1000));
-  cc::msg::OperatingState s;
-  cc::msg::DeviceStatus st;
-  const auto until = std::chrono::steady_clock::now() + wait;
-  bool have_state = false, have_status = false;
-  while ((!have_state || !have_status) && std::chrono::steady_clock::now() < until) {
-    have_state |= state.read(0, s);  // transient local: the current state on matching
-    have_status |= status.read(0, st);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (!have_state || !have_status || !writer.wait_for_matched(1, wait)) {
+  cc::StateClient client(participant, device);
+  const auto wait = std::chrono::duration<double>(timeout_s);
+  if (!client.wait_for_master(wait)) {
     std::fprintf(stderr, "state_client: no master on %s (domain %u)\n", device.c_str(),
                  participant.domain_id());
     return cc::code(cc::Exit::kPeerTimeout);
   }
-  const std::uint64_t refused_before = st.counters.commands_refused;
-  const OperatingStateKind want =
-      command == OperatingCommandKind::kEnable || command == OperatingCommandKind::kResume
-          ? OperatingStateKind::kEnabled
-      : command == OperatingCommandKind::kPause ? OperatingStateKind::kPaused
-                                                : OperatingStateKind::kDisabled;
-  cc::msg::OperatingStateCommand c;
-  c.device_id = s.device_id;  // the master answers its own device id only
-  c.command = command;
-  (void)writer.write(c);
+  const cc::msg::OperatingState& s = client.state;
+  const std::uint64_t refused_before = client.status.counters.commands_refused;
+  const OperatingStateKind want = cc::target_state(command);
+  (void)client.send(command);
   const auto answer_until = std::chrono::steady_clock::now() + wait;
   while (std::chrono::steady_clock::now() < answer_until) {
-    state.read(0, s);
-    status.read(0, st);
+    client.read();
     const bool done = command == OperatingCommandKind::kHome
                           ? s.reason_code == cc::msg::StateReason::kHomed
                           : s.state == want;
-    if (done || st.counters.commands_refused > refused_before) {
+    if (done || client.status.counters.commands_refused > refused_before) {
       std::printf("%s: %s, state %s (%s)\n", std::string(cc::msg::to_string(command)).c_str(),
                   done ? "confirmed" : "refused", std::string(cc::msg::to_string(s.state)).c_str(),
                   std::string(s.reason_view()).c_str());

@@ -23,6 +23,7 @@
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/signals.hpp>
+#include <cdhd/common/state_client.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/common/version.hpp>
 #include <chrono>
@@ -741,56 +742,33 @@ std::string refusal_hint(OperatingCommandKind command, const cc::msg::OperatingS
 int cmd_state(const Common& c, OperatingCommandKind command, const std::string& device,
               double timeout_s) {
   cc::Participant participant(cc::participant_options(c.dds, "cdhd-topic-state"));
-  cc::Reader<cdhd::OperatingState> state(participant,
-                                         topics::topic_name(device, topics::kOperatingState),
-                                         topics::kOperatingState.reader_profile);
-  cc::Reader<cdhd::DeviceStatus> status(participant, topics::topic_name(device, topics::kStatus),
-                                        topics::kStatus.reader_profile);
-  cc::Writer<cdhd::OperatingStateCommand> writer(participant,
-                                                 topics::topic_name(device, topics::kStateCommand),
-                                                 topics::kStateCommand.writer_profile);
+  cc::StateClient client(participant, device);
   const auto timeout = std::chrono::duration<double>(timeout_s);
-  const auto until = Clock::now() + timeout;
-  cc::msg::OperatingState s;
-  cc::msg::DeviceStatus st;
-  bool have_state = false, have_status = false;
-  while ((!have_state || !have_status || writer.stats().matched < 1) && Clock::now() < until) {
-    have_state |= state.read(0, s);  // transient local: the current state on matching
-    have_status |= status.read(0, st);
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
   const std::string name(cc::msg::to_string(command));
-  if (!have_state || !have_status || writer.stats().matched < 1) {
+  if (!client.wait_for_master(timeout)) {
     std::fprintf(stderr,
                  "cdhd state %s: no master of device '%s' on domain %u within %.1f s "
                  "(operating_state %s, status %s, state_command reader %s)\n",
                  name.c_str(), device.c_str(), participant.domain_id(), timeout_s,
-                 have_state ? "seen" : "not seen", have_status ? "seen" : "not seen",
-                 writer.stats().matched > 0 ? "matched" : "not matched");
+                 client.have_state ? "seen" : "not seen", client.have_status ? "seen" : "not seen",
+                 client.matched() ? "matched" : "not matched");
     return kExitTimeout;
   }
+  cc::msg::OperatingState& s = client.state;
+  cc::msg::DeviceStatus& st = client.status;
   const OperatingStateKind before = s.state;
   const std::uint64_t transitions_before = s.transitions;
   const std::uint64_t refused_before = st.counters.commands_refused;
   const std::uint64_t commands_before = st.counters.commands;
-  cc::msg::OperatingStateCommand cmd;
-  cmd.device_id = s.device_id;  // the master answers its own device id only
-  cmd.issuer_id = static_cast<std::uint32_t>(::getpid());
-  cmd.command = command;
-  if (!writer.write(cmd)) {
+  if (!client.send(command, static_cast<std::uint32_t>(::getpid()))) {
     std::fprintf(stderr, "cdhd state %s: the command could not be written\n", name.c_str());
     return kExitError;
   }
-  const OperatingStateKind want =
-      command == OperatingCommandKind::kEnable || command == OperatingCommandKind::kResume
-          ? OperatingStateKind::kEnabled
-      : command == OperatingCommandKind::kPause ? OperatingStateKind::kPaused
-                                                : OperatingStateKind::kDisabled;
+  const OperatingStateKind want = cc::target_state(command);
   const auto answer_until = Clock::now() + timeout;
   bool received = false;
   while (Clock::now() < answer_until) {
-    state.read(0, s);
-    status.read(0, st);
+    client.read();
     received |= st.counters.commands > commands_before;
     bool done = false, refused = false;
     if (command == OperatingCommandKind::kHome) {
@@ -904,13 +882,7 @@ int main(int argc, char** argv) {
 
   CLI::App* state = app.add_subcommand(
       "state", "send a state command to a master and wait for operating_state to answer");
-  const std::map<std::string, OperatingCommandKind> commands{
-      {"enable", OperatingCommandKind::kEnable},
-      {"disable", OperatingCommandKind::kDisable},
-      {"pause", OperatingCommandKind::kPause},
-      {"resume", OperatingCommandKind::kResume},
-      {"home", OperatingCommandKind::kHome},
-      {"clear-fault", OperatingCommandKind::kClearFault}};
+  const std::map<std::string, OperatingCommandKind>& commands = cc::state_command_names();
   OperatingCommandKind command = OperatingCommandKind::kDisable;
   std::string command_name;
   std::string device(topics::kDefaultDevice);
