@@ -472,16 +472,23 @@ std::string fmt(double v) {
   return b;
 }
 
-/// Per-second CSV, every-sample CSV and the path's JSON (without the ratios).
-Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) {
+/// A path's latencies in µs (every received pose; the mapper's first hops) and the
+/// count-weighted means of the per-second p50 and p99.
+struct Latencies {
+  std::vector<double> all, hop;
+  double w50 = 0, w99 = 0, weight = 0;
+};
+
+/// The latencies, written as they are read: the per-second CSV and the every-sample CSV.
+Latencies latencies_with_csvs(const Settings& s, const PathRun& run, const std::string& out_dir) {
   const auto per_second = static_cast<std::size_t>(std::lround(s.rate_hz));
   std::ofstream csv(out_dir + "/" + run.name + ".csv");
   csv << "t_s,sent,received,lost,min_us,mean_us,p50_us,p99_us,p99_9_us,max_us\n";
   std::ofstream raw(out_dir + "/" + run.name + "_samples.csv");
   raw << "seq,t_s,latency_us\n";
-  std::vector<double> all, window, hop;
-  all.reserve(run.total - run.warmup);
-  double w50 = 0, w99 = 0, weight = 0;
+  Latencies l;
+  l.all.reserve(run.total - run.warmup);
+  std::vector<double> window;
   std::size_t sent_window = 0, second = 0;
   auto close_window = [&] {
     if (sent_window == 0) return;
@@ -490,9 +497,9 @@ Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) 
     if (w.count > 0) {
       csv << "," << fmt(w.min) << "," << fmt(w.mean) << "," << fmt(w.p50) << "," << fmt(w.p99)
           << "," << fmt(w.p999) << "," << fmt(w.max) << "\n";
-      w50 += w.p50 * static_cast<double>(w.count);
-      w99 += w.p99 * static_cast<double>(w.count);
-      weight += static_cast<double>(w.count);
+      l.w50 += w.p50 * static_cast<double>(w.count);
+      l.w99 += w.p99 * static_cast<double>(w.count);
+      l.weight += static_cast<double>(w.count);
     } else {
       csv << ",,,,,,\n";
     }
@@ -505,21 +512,23 @@ Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) 
     const std::int64_t r = run.rtt_ns[seq].load(std::memory_order_relaxed);
     if (r >= 0) {
       const double us = static_cast<double>(r) / 1e3;
-      all.push_back(us);
+      l.all.push_back(us);
       window.push_back(us);
       raw << seq << "," << static_cast<double>(seq - run.warmup - 1) / s.rate_hz << "," << fmt(us)
           << "\n";
     }
     const std::int64_t h = run.hop_ns[seq].load(std::memory_order_relaxed);
-    if (h >= 0) hop.push_back(static_cast<double>(h) / 1e3);
+    if (h >= 0) l.hop.push_back(static_cast<double>(h) / 1e3);
     if ((seq - run.warmup) % per_second == 0) close_window();
   }
   close_window();
+  return l;
+}
 
-  // Stages of the first answer naming each measured pose (the echo and env paths' whole
-  // latency; the mapper's first hop).
+/// Stages of the first answer naming each measured pose (the echo and env paths' whole
+/// latency; the mapper's first hop).
+Json stages_json(const PathRun& run, bool mapper) {
   std::vector<double> st_handoff, st_out, st_back;
-  const bool mapper = run.name == "mapper";
   for (std::size_t seq = run.warmup + 1; seq <= run.total; ++seq) {
     const std::int64_t first = (mapper ? run.hop_ns : run.rtt_ns)[seq].load();
     const auto stamp = static_cast<double>(run.stamp[seq].load());
@@ -531,68 +540,78 @@ Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) 
     st_out.push_back((answered - written) / 1e3);
     st_back.push_back((received_at - answered) / 1e3);
   }
+  return Json{{"of", mapper ? "first hop (the mapper's answer naming the pose)"
+                            : "the whole latency (the answer naming the pose)"},
+              {"handoff", summary_json(common::summarise_samples(std::move(st_handoff)))},
+              {"out_and_far_end", summary_json(common::summarise_samples(std::move(st_out)))},
+              {"back", summary_json(common::summarise_samples(std::move(st_back)))},
+              {"note",
+               "handoff: pose stamped -> the bench's publishing thread calls "
+               "DataWriter::write (the post -> publisher thread wake-up; ~0 in write mode); "
+               "out_and_far_end: -> the far end stamps its answer (DDS hop out, the far "
+               "end's receive path and, for env and mapper, its wait for a loop cycle); "
+               "back: -> the bench receives it (the far end's hand-off to its publisher "
+               "thread, the DDS hop back, the bench's receive path)"}};
+}
 
+/// Never handed to Fast DDS: superseded in the publisher-thread hand-off (post mode), over
+/// the whole run (warm-up included: the counters are the writer's).
+Json dropped_json(const Settings& s, const common::WriterStats& w) {
+  const std::uint64_t handed = w.sent + w.failed;
+  const std::uint64_t dropped = s.post && w.posted > handed ? w.posted - handed : 0;
+  return Json{{"count", dropped},
+              {"posted", w.posted},
+              {"fraction",
+               w.posted > 0 ? static_cast<double>(dropped) / static_cast<double>(w.posted) : 0.0},
+              {"write_failed", w.failed},
+              {"over", "warm-up and measured poses"}};
+}
+
+/// The mapper path's extra keys: where the lost ones went, its first hop.
+void add_mapper_keys(const PathRun& run, std::size_t received, std::vector<double> hop, Json& j) {
   const std::size_t sent = run.total - run.warmup;
-  const std::size_t received = all.size();
-  const common::SampleSummary lat = common::summarise_samples(std::move(all));
-  // Never handed to Fast DDS: superseded in the publisher-thread hand-off (post mode), over
-  // the whole run (warm-up included: the counters are the writer's).
-  const std::uint64_t handed = run.writer.sent + run.writer.failed;
-  const std::uint64_t dropped =
-      s.post && run.writer.posted > handed ? run.writer.posted - handed : 0;
+  j["unmatched_origin_answers"] = run.unmatched.load();
+  // Where the lost ones went: never answered by the mapper at all (not sent, lost on the
+  // way, or superseded in the mapper's read), or answered but not through the robot
+  // (superseded in the servo_cp -> robot -> measured_cf chain's newest-value reads).
+  std::size_t hop_received = 0;
+  for (std::size_t seq = run.warmup + 1; seq <= run.total; ++seq) {
+    if (run.hop_ns[seq].load(std::memory_order_relaxed) >= 0) ++hop_received;
+  }
+  j["lost_breakdown"] =
+      Json{{"not_answered_by_mapper", sent - hop_received},
+           {"answered_not_through_robot", hop_received >= received ? hop_received - received : 0}};
+  j["first_hop_latency_us"] = summary_json(common::summarise_samples(std::move(hop)));
+  j["first_hop"] = "pose -> cdhd-mapper -> bench (the mapper's answer naming the pose)";
+}
+
+/// Per-second CSV, every-sample CSV and the path's JSON (without the ratios).
+Json analyse(const Settings& s, const PathRun& run, const std::string& out_dir) {
+  Latencies l = latencies_with_csvs(s, run, out_dir);
+  const bool mapper = run.name == "mapper";
+  const std::size_t sent = run.total - run.warmup;
+  const std::size_t received = l.all.size();
+  const common::SampleSummary lat = common::summarise_samples(std::move(l.all));
   Json j{{"name", run.name},
          {"path", path_description(run.name)},
          {"sent", sent},
          {"received", received},
          {"lost", sent - received},
          {"lost_fraction", sent > 0 ? static_cast<double>(sent - received) / sent : 0.0},
-         {"dropped_before_sending",
-          Json{{"count", dropped},
-               {"posted", run.writer.posted},
-               {"fraction", run.writer.posted > 0 ? static_cast<double>(dropped) /
-                                                        static_cast<double>(run.writer.posted)
-                                                  : 0.0},
-               {"write_failed", run.writer.failed},
-               {"over", "warm-up and measured poses"}}},
+         {"dropped_before_sending", dropped_json(s, run.writer)},
          {"answers", run.answers.load()},
          {"foreign_answers", run.foreign.load()},
          {"reader_seq_gaps", run.reader.lost},
          {"reader_deadline_missed", run.reader.deadline_missed},
          {"latency_us", summary_json(lat)},
-         {"stages_us",
-          Json{{"of", mapper ? "first hop (the mapper's answer naming the pose)"
-                             : "the whole latency (the answer naming the pose)"},
-               {"handoff", summary_json(common::summarise_samples(std::move(st_handoff)))},
-               {"out_and_far_end", summary_json(common::summarise_samples(std::move(st_out)))},
-               {"back", summary_json(common::summarise_samples(std::move(st_back)))},
-               {"note",
-                "handoff: pose stamped -> the bench's publishing thread calls "
-                "DataWriter::write (the post -> publisher thread wake-up; ~0 in write mode); "
-                "out_and_far_end: -> the far end stamps its answer (DDS hop out, the far "
-                "end's receive path and, for env and mapper, its wait for a loop cycle); "
-                "back: -> the bench receives it (the far end's hand-off to its publisher "
-                "thread, the DDS hop back, the bench's receive path)"}}},
+         {"stages_us", stages_json(run, mapper)},
          {"floor_round_trips", mapper ? 2 : 1},
-         {"per_second_weighted_us",
-          Json{{"p50", weight > 0 ? w50 / weight : 0.0}, {"p99", weight > 0 ? w99 / weight : 0.0}}},
+         {"per_second_weighted_us", Json{{"p50", l.weight > 0 ? l.w50 / l.weight : 0.0},
+                                         {"p99", l.weight > 0 ? l.w99 / l.weight : 0.0}}},
          {"csv", run.name + ".csv"},
          {"samples_csv", run.name + "_samples.csv"},
          {"processes", run.processes}};
-  if (run.name == "mapper") {
-    j["unmatched_origin_answers"] = run.unmatched.load();
-    // Where the lost ones went: never answered by the mapper at all (not sent, lost on the
-    // way, or superseded in the mapper's read), or answered but not through the robot
-    // (superseded in the servo_cp -> robot -> measured_cf chain's newest-value reads).
-    std::size_t hop_received = 0;
-    for (std::size_t seq = run.warmup + 1; seq <= run.total; ++seq) {
-      if (run.hop_ns[seq].load(std::memory_order_relaxed) >= 0) ++hop_received;
-    }
-    j["lost_breakdown"] = Json{
-        {"not_answered_by_mapper", sent - hop_received},
-        {"answered_not_through_robot", hop_received >= received ? hop_received - received : 0}};
-    j["first_hop_latency_us"] = summary_json(common::summarise_samples(std::move(hop)));
-    j["first_hop"] = "pose -> cdhd-mapper -> bench (the mapper's answer naming the pose)";
-  }
+  if (mapper) add_mapper_keys(run, received, std::move(l.hop), j);
   return j;
 }
 
@@ -606,27 +625,25 @@ std::vector<std::string> split(const std::string& s, char sep) {
   return out;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  (void)common::block_termination_signals();
-  common::App start(
-      "cdhd-bench",
-      "cdhd-bench: latency and dropout of each haptic path (the bench plays the master on the "
-      "wire and starts the far end itself), with Cyclone DDS ddsperf ping-pong in the same run "
-      "as the floor. Writes summary.json and per-second CSVs to --out (docs/dds.md).");
-  CLI::App& app = start.cli();
+/// The bench's command line beyond Settings.
+struct BenchCli {
   Settings s;
-  s.dds.profile = "cdhd.participant.loopback";
-  s.dds.domain = 78;
-  common::add_dds_options(start, s.dds);
   std::string paths_arg = "echo,env,mapper";
+  std::vector<std::string> paths;  // paths_arg, checked
   std::string out_dir = "cdhd-bench-out";
   std::string ddsperf = "ddsperf";
   std::uint32_t ddsperf_domain = 79;
   std::size_t payload = 0;
   bool no_ddsperf = false, png = false, require_goals = false;
   std::string mode = "post", stream_qos = "light";
+};
+
+void add_bench_options(common::App& start, BenchCli& o) {
+  CLI::App& app = start.cli();
+  Settings& s = o.s;
+  s.dds.profile = "cdhd.participant.loopback";
+  s.dds.domain = 78;
+  common::add_dds_options(start, s.dds);
   s.bin_dir = common::executable_dir();
   app.add_option("--rate", s.rate_hz, "pose rate [Hz] (the env and mapper loops run at it)")
       ->check(common::finite_in(1000.0, 4000.0))
@@ -637,20 +654,20 @@ int main(int argc, char** argv) {
   app.add_option("--warmup", s.warmup_s, "seconds of poses before the measured ones, per path")
       ->check(common::finite_in(0.2, 60.0))
       ->capture_default_str();
-  app.add_option("--paths", paths_arg,
+  app.add_option("--paths", o.paths_arg,
                  "comma-separated, run one after the other: echo (pose -> cdhd-echo), env "
                  "(pose -> cdhd-virtual-env), mapper (pose -> cdhd-mapper -> cdhd-robot-sim -> "
                  "cdhd-mapper)")
       ->capture_default_str();
-  app.add_option("--out", out_dir, "output directory (created): summary.json, the CSVs, the logs")
+  app.add_option("--out", o.out_dir, "output directory (created): summary.json, the CSVs, the logs")
       ->capture_default_str();
   start.add_summary_file("also write the summary (summary.json) here");
-  app.add_option("--payload", payload,
+  app.add_option("--payload", o.payload,
                  "bytes of ddsperf's ping sample (0: the serialized size of our PoseGrasp, so "
                  "the floor carries what our pose carries); our samples are fixed by the IDL")
       ->check(CLI::Range(0, 1 << 20))
       ->capture_default_str();
-  app.add_option("--mode", mode,
+  app.add_option("--mode", o.mode,
                  "post: the pacing thread posts to the writer's publisher thread (as the master "
                  "does); write: it calls DataWriter::write itself")
       ->check(CLI::IsMember({"write", "post"}))
@@ -661,18 +678,18 @@ int main(int argc, char** argv) {
                  "one is still waiting replaces it)")
       ->check(CLI::Range(0, 4096))
       ->capture_default_str();
-  common::add_stream_qos(start, stream_qos)->capture_default_str();
+  common::add_stream_qos(start, o.stream_qos)->capture_default_str();
   app.add_option("--bin-dir", s.bin_dir,
                  "where cdhd-echo, cdhd-virtual-env, cdhd-mapper and "
                  "cdhd-robot-sim are")
       ->capture_default_str();
-  app.add_option("--ddsperf", ddsperf, "Cyclone DDS ddsperf executable")->capture_default_str();
-  app.add_option("--ddsperf-domain", ddsperf_domain, "domain id for ddsperf")
+  app.add_option("--ddsperf", o.ddsperf, "Cyclone DDS ddsperf executable")->capture_default_str();
+  app.add_option("--ddsperf-domain", o.ddsperf_domain, "domain id for ddsperf")
       ->check(CLI::Range(0, 232))
       ->capture_default_str();
-  app.add_flag("--no-ddsperf", no_ddsperf, "skip the ddsperf floor (no ratios)");
-  app.add_flag("--png", png, "also write bench.png (deploy/tools/plot_bench.py, matplotlib)");
-  app.add_flag("--require-goals", require_goals,
+  app.add_flag("--no-ddsperf", o.no_ddsperf, "skip the ddsperf floor (no ratios)");
+  app.add_flag("--png", o.png, "also write bench.png (deploy/tools/plot_bench.py, matplotlib)");
+  app.add_flag("--require-goals", o.require_goals,
                "exit 4 (a budget missed) when a ratio goal is missed (p50 <= 1.5 x, p99 <= 2 x the "
                "path's ddsperf floor)");
   CLI::Option* priority =
@@ -686,202 +703,247 @@ int main(int argc, char** argv) {
           "only the DDS side of this process and of every started one SCHED_FIFO at this "
           "priority (their realtime.dds_priority; the loops and the pacing thread keep their "
           "scheduling; 0: normal)");
-  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
-  s.post = mode == "post";
-  s.light = stream_qos == "light";
-  const std::vector<std::string> paths = split(paths_arg, ',');
-  if (paths.empty()) {
-    std::cerr << "cdhd-bench: --paths: no path given\n";
-    return 2;
-  }
-  for (const auto& p : paths) {
-    if (p != "echo" && p != "env" && p != "mapper") {
-      std::cerr << "cdhd-bench: --paths: unknown path '" << p << "' (echo, env, mapper)\n";
-      return 2;
+  // --paths: one at least, each a known one.
+  start.after_parse([&o] {
+    o.paths = split(o.paths_arg, ',');
+    if (o.paths.empty()) throw common::ConfigError("--paths", "no path given");
+    for (const auto& p : o.paths) {
+      if (p != "echo" && p != "env" && p != "mapper") {
+        throw common::ConfigError("--paths", "unknown path '" + p + "' (echo, env, mapper)");
+      }
     }
-  }
-  if (g_fifo_priority > 0) {
-    sched_param sp{};
-    sp.sched_priority = g_fifo_priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-      std::cerr << "cdhd-bench: --priority: SCHED_FIFO not permitted: " << std::strerror(errno)
-                << "\n";
-      return 1;
+  });
+}
+
+/// The report's head: the tool, the machine, the settings (also printed as the first lines).
+Json report_head(const BenchCli& o, std::size_t pose_bytes, std::size_t force_bytes) {
+  const Settings& s = o.s;
+  Json report;
+  report["tool"] = "cdhd-bench";
+  report["version"] = std::string(common::version());
+  report["time_utc"] = utc_now();
+  report["machine"] = machine();
+  report["load"] = Json{{"loadavg_before", loadavg()}};
+  auto sched = g_fifo_priority > 0 ? "SCHED_FIFO " + std::to_string(g_fifo_priority)
+                                   : std::string("normal (SCHED_OTHER)");
+  if (s.dds_priority > 0) sched += ", DDS threads SCHED_FIFO " + std::to_string(s.dds_priority);
+  report["settings"] = Json{{"rate_hz", s.rate_hz},
+                            {"duration_s", s.duration_s},
+                            {"warmup_s", s.warmup_s},
+                            {"drain_s", s.drain_s},
+                            {"paths", o.paths},
+                            {"profile", s.dds.profile},
+                            {"profiles_file", s.dds.profiles_file},
+                            {"domain", s.dds.domain.value_or(0)},
+                            {"stream_qos", o.stream_qos},
+                            {"mode", o.mode},
+                            {"handoff_depth", s.post ? s.handoff_depth : 0},
+                            {"scheduling", sched},
+                            {"pose_bytes", pose_bytes},
+                            {"force_bytes", force_bytes},
+                            {"ddsperf_payload_bytes", o.payload}};
+  std::printf(
+      "cdhd-bench %s: %.0f Hz, %.1f s per path after %.1f s warm-up, profile %s, "
+      "stream QoS %s, %s, %s\nmachine: %s, load average %s\n",
+      std::string(common::version()).c_str(), s.rate_hz, s.duration_s, s.warmup_s,
+      s.dds.profile.c_str(), o.stream_qos.c_str(), o.mode.c_str(), sched.c_str(),
+      report["machine"]["cpu"].get<std::string>().c_str(), loadavg().c_str());
+  std::fflush(stdout);
+  return report;
+}
+
+/// A measured path's two lines: sent, received, latency; its stages.
+void print_path(const std::string& p, const Json& j) {
+  const auto& l = j["latency_us"];
+  std::printf(
+      "%-7s sent %zu received %zu lost %zu (dropped before sending %llu)  p50 %.1f  "
+      "p99 %.1f  p99.9 %.1f  max %.1f us\n",
+      p.c_str(), j["sent"].get<std::size_t>(), j["received"].get<std::size_t>(),
+      j["lost"].get<std::size_t>(),
+      static_cast<unsigned long long>(j["dropped_before_sending"]["count"].get<std::uint64_t>()),
+      l["p50"].get<double>(), l["p99"].get<double>(), l["p99_9"].get<double>(),
+      l["max"].get<double>());
+  const auto& st = j["stages_us"];
+  std::printf(
+      "%-7s %s p50 / p99: hand-off %.1f / %.1f  out + far end %.1f / %.1f  back %.1f / %.1f "
+      "us\n",
+      "", p == "mapper" ? "first-hop stages" : "stages", st["handoff"]["p50"].get<double>(),
+      st["handoff"]["p99"].get<double>(), st["out_and_far_end"]["p50"].get<double>(),
+      st["out_and_far_end"]["p99"].get<double>(), st["back"]["p50"].get<double>(),
+      st["back"]["p99"].get<double>());
+  std::fflush(stdout);
+}
+
+/// Every path, one after the other; `all_received` false when one failed or received nothing.
+Json run_paths(const BenchCli& o, bool& all_received) {
+  const Settings& s = o.s;
+  Json jpaths = Json::array();
+  all_received = true;
+  for (const auto& p : o.paths) {
+    const std::string dir = o.out_dir + "/" + p;
+    fs::create_directories(dir);
+    const auto warmup = static_cast<std::size_t>(std::lround(s.rate_hz * s.warmup_s));
+    const auto measured = static_cast<std::size_t>(std::lround(s.rate_hz * s.duration_s));
+    PathRun run(p, warmup, warmup + measured);
+    try {
+      run_path(s, run, dir);
+    } catch (const std::exception& e) {
+      // The other paths still run; the summary says what failed and the exit code is 1.
+      std::fprintf(stderr, "cdhd-bench: %s: %s\n", p.c_str(), e.what());
+      all_received = false;
+      jpaths.push_back(Json{{"name", p},
+                            {"path", path_description(p)},
+                            {"error", e.what()},
+                            {"processes", run.processes}});
+      continue;
     }
+    Json j = analyse(s, run, o.out_dir);
+    print_path(p, j);
+    if (j["received"].get<std::size_t>() == 0) all_received = false;
+    jpaths.push_back(std::move(j));
   }
+  return jpaths;
+}
+
+/// Each measured path against the floor `f`: its ratios and goals (added to its JSON, one
+/// line each). True when every path met both goals.
+bool judge_against_floor(const Floor& f, Json& jpaths) {
+  bool goals_met = true;
+  for (auto& j : jpaths) {
+    if (j.contains("error")) continue;
+    // Like for like: per-second percentiles on both sides (ddsperf only gives those),
+    // and the floor of as many ddsperf round trips as the path has (echo, env: 1 =
+    // 2 DDS hops; mapper: 2 = its 4 hops). The goals are on the path's floor.
+    const double p50 = j["per_second_weighted_us"]["p50"].get<double>();
+    const double p99 = j["per_second_weighted_us"]["p99"].get<double>();
+    const double trips = j["floor_round_trips"].get<double>();
+    const double r50 = p50 / (trips * f.p50), r99 = p99 / (trips * f.p99);
+    // A path that received nothing meets no goal.
+    const bool any = j["received"].get<std::size_t>() > 0;
+    const bool m50 = any && r50 <= kGoalP50Ratio, m99 = any && r99 <= kGoalP99Ratio;
+    goals_met = goals_met && m50 && m99;
+    j["ratio_to_ddsperf"] = Json{{"p50", p50 / f.p50}, {"p99", p99 / f.p99}};
+    j["path_floor_us"] = Json{{"p50", trips * f.p50}, {"p99", trips * f.p99}};
+    j["ratio_to_path_floor"] = Json{{"p50", r50}, {"p99", r99}};
+    j["goals"] = Json{{"p50_ratio", Json{{"max", kGoalP50Ratio}, {"met", m50}}},
+                      {"p99_ratio", Json{{"max", kGoalP99Ratio}, {"met", m99}}},
+                      {"against", "ratio_to_path_floor"}};
+    std::printf(
+        "%-7s / %.0f ddsperf round trip%s: p50 %.2fx (goal <= %.1fx: %s)  p99 %.2fx (goal "
+        "<= %.1fx: %s)  [/ 1 round trip: p50 %.2fx p99 %.2fx]\n",
+        j["name"].get<std::string>().c_str(), trips, trips > 1 ? "s" : "", r50, kGoalP50Ratio,
+        m50 ? "met" : "MISSED", r99, kGoalP99Ratio, m99 ? "met" : "MISSED", p50 / f.p50,
+        p99 / f.p99);
+  }
+  return goals_met;
+}
+
+/// The ddsperf floor (the report's "ddsperf"), the paths judged against it.
+Json measure_floor(const BenchCli& o, Json& jpaths, bool& goals_met) {
+  const Floor f =
+      run_ddsperf(o.ddsperf, o.s.rate_hz, o.s.duration_s, o.payload, o.ddsperf_domain, o.out_dir);
+  Json floor_json{{"ok", f.ok},
+                  {"command", f.command},
+                  {"payload_bytes", o.payload},
+                  {"note",
+                   "round trip = 2 x ddsperf's half round trip; count-weighted "
+                   "means of its per-second percentiles"}};
+  if (!f.ok) {
+    floor_json["error"] = f.error;
+    std::printf("ddsperf floor: FAILED: %s\n", f.error.c_str());
+    return floor_json;
+  }
+  floor_json["seconds"] = f.intervals;
+  floor_json["count"] = f.count;
+  floor_json["timeouts"] = f.timeouts;
+  floor_json["round_trip_us"] = Json{{"mean", f.mean},
+                                     {"p50", f.p50},
+                                     {"p90", f.p90},
+                                     {"p99", f.p99},
+                                     {"p99_worst_second", f.p99_worst},
+                                     {"max", f.max}};
+  std::printf("ddsperf %s: round trip p50 %.1f  p99 %.1f us (%zu s)\n", f.command.c_str(), f.p50,
+              f.p99, f.intervals);
+  goals_met = judge_against_floor(f, jpaths);
+  return floor_json;
+}
+
+/// --png: bench.png by deploy/tools/plot_bench.py. False when the plot failed.
+bool plot(const std::string& out_dir) {
+  const std::string script = common::deploy_file("tools/plot_bench.py");
+  const std::string py =
+      fs::exists("/usr/bin/python3") ? std::string("/usr/bin/python3") : "python3";
+  const std::string cmd =
+      py + " '" + script + "' --dir '" + out_dir + "' --out '" + out_dir + "/bench.png'";
+  std::fflush(stdout);
+  if (std::system(cmd.c_str()) != 0) {
+    std::cerr << "cdhd-bench: --png: plot failed: " << cmd << "\n";
+    return false;
+  }
+  std::printf("wrote %s/bench.png\n", out_dir.c_str());
+  return true;
+}
+
+/// The whole bench after the parse: the paths, the floor, the report; the exit code.
+int run_bench(BenchCli& o, const common::App& start) {
   msg::PoseGrasp probe_pose;
   cdhd::PoseGrasp wire_pose;
   common::WireTraits<cdhd::PoseGrasp>::to_wire(probe_pose, wire_pose);
   cdhd::ForceCommand wire_force;
   const std::size_t pose_bytes = cdhd::PoseGrasp::getCdrSerializedSize(wire_pose) + 4;
   const std::size_t force_bytes = cdhd::ForceCommand::getCdrSerializedSize(wire_force) + 4;
-  if (payload == 0) payload = pose_bytes;
+  if (o.payload == 0) o.payload = pose_bytes;
 
-  try {
-    fs::create_directories(out_dir);
-    Json report;
-    report["tool"] = "cdhd-bench";
-    report["version"] = std::string(common::version());
-    report["time_utc"] = utc_now();
-    report["machine"] = machine();
-    report["load"] = Json{{"loadavg_before", loadavg()}};
-    auto sched = g_fifo_priority > 0 ? "SCHED_FIFO " + std::to_string(g_fifo_priority)
-                                     : std::string("normal (SCHED_OTHER)");
-    if (s.dds_priority > 0) sched += ", DDS threads SCHED_FIFO " + std::to_string(s.dds_priority);
-    report["settings"] = Json{{"rate_hz", s.rate_hz},
-                              {"duration_s", s.duration_s},
-                              {"warmup_s", s.warmup_s},
-                              {"drain_s", s.drain_s},
-                              {"paths", paths},
-                              {"profile", s.dds.profile},
-                              {"profiles_file", s.dds.profiles_file},
-                              {"domain", s.dds.domain.value_or(0)},
-                              {"stream_qos", stream_qos},
-                              {"mode", mode},
-                              {"handoff_depth", s.post ? s.handoff_depth : 0},
-                              {"scheduling", sched},
-                              {"pose_bytes", pose_bytes},
-                              {"force_bytes", force_bytes},
-                              {"ddsperf_payload_bytes", payload}};
-    std::printf(
-        "cdhd-bench %s: %.0f Hz, %.1f s per path after %.1f s warm-up, profile %s, "
-        "stream QoS %s, %s, %s\nmachine: %s, load average %s\n",
-        std::string(common::version()).c_str(), s.rate_hz, s.duration_s, s.warmup_s,
-        s.dds.profile.c_str(), stream_qos.c_str(), mode.c_str(), sched.c_str(),
-        report["machine"]["cpu"].get<std::string>().c_str(), loadavg().c_str());
-    std::fflush(stdout);
+  fs::create_directories(o.out_dir);
+  Json report = report_head(o, pose_bytes, force_bytes);
+  bool all_received = true;
+  Json jpaths = run_paths(o, all_received);
+  bool goals_met = true;
+  Json floor_json;
+  if (!o.no_ddsperf) floor_json = measure_floor(o, jpaths, goals_met);
+  report["paths"] = jpaths;
+  report["ddsperf"] = o.no_ddsperf ? Json(nullptr) : floor_json;
+  report["goals"] = Json{{"p50_ratio_max", kGoalP50Ratio},
+                         {"p99_ratio_max", kGoalP99Ratio},
+                         {"evaluated", !o.no_ddsperf && floor_json.value("ok", false)},
+                         {"all_met", goals_met}};
+  report["load"]["loadavg_after"] = loadavg();
+  write_text(o.out_dir + "/summary.json", report.dump(2) + "\n");
+  std::printf("wrote %s/summary.json and per-path CSVs\n", o.out_dir.c_str());
+  start.write_summary(report, common::App::OnWriteError::kFail);
 
-    Json jpaths = Json::array();
-    bool all_received = true;
-    for (const auto& p : paths) {
-      const std::string dir = out_dir + "/" + p;
-      fs::create_directories(dir);
-      const auto warmup = static_cast<std::size_t>(std::lround(s.rate_hz * s.warmup_s));
-      const auto measured = static_cast<std::size_t>(std::lround(s.rate_hz * s.duration_s));
-      PathRun run(p, warmup, warmup + measured);
-      try {
-        run_path(s, run, dir);
-      } catch (const std::exception& e) {
-        // The other paths still run; the summary says what failed and the exit code is 1.
-        std::fprintf(stderr, "cdhd-bench: %s: %s\n", p.c_str(), e.what());
-        all_received = false;
-        jpaths.push_back(Json{{"name", p},
-                              {"path", path_description(p)},
-                              {"error", e.what()},
-                              {"processes", run.processes}});
-        continue;
-      }
-      Json j = analyse(s, run, out_dir);
-      const auto& l = j["latency_us"];
-      std::printf(
-          "%-7s sent %zu received %zu lost %zu (dropped before sending %llu)  p50 %.1f  "
-          "p99 %.1f  p99.9 %.1f  max %.1f us\n",
-          p.c_str(), j["sent"].get<std::size_t>(), j["received"].get<std::size_t>(),
-          j["lost"].get<std::size_t>(),
-          static_cast<unsigned long long>(
-              j["dropped_before_sending"]["count"].get<std::uint64_t>()),
-          l["p50"].get<double>(), l["p99"].get<double>(), l["p99_9"].get<double>(),
-          l["max"].get<double>());
-      const auto& st = j["stages_us"];
-      std::printf(
-          "%-7s %s p50 / p99: hand-off %.1f / %.1f  out + far end %.1f / %.1f  back %.1f / %.1f "
-          "us\n",
-          "", p == "mapper" ? "first-hop stages" : "stages", st["handoff"]["p50"].get<double>(),
-          st["handoff"]["p99"].get<double>(), st["out_and_far_end"]["p50"].get<double>(),
-          st["out_and_far_end"]["p99"].get<double>(), st["back"]["p50"].get<double>(),
-          st["back"]["p99"].get<double>());
-      std::fflush(stdout);
-      if (j["received"].get<std::size_t>() == 0) all_received = false;
-      jpaths.push_back(std::move(j));
-    }
-
-    bool goals_met = true;
-    Json floor_json;
-    if (!no_ddsperf) {
-      const Floor f =
-          run_ddsperf(ddsperf, s.rate_hz, s.duration_s, payload, ddsperf_domain, out_dir);
-      floor_json = Json{{"ok", f.ok},
-                        {"command", f.command},
-                        {"payload_bytes", payload},
-                        {"note",
-                         "round trip = 2 x ddsperf's half round trip; count-weighted "
-                         "means of its per-second percentiles"}};
-      if (!f.ok) {
-        floor_json["error"] = f.error;
-        std::printf("ddsperf floor: FAILED: %s\n", f.error.c_str());
-      } else {
-        floor_json["seconds"] = f.intervals;
-        floor_json["count"] = f.count;
-        floor_json["timeouts"] = f.timeouts;
-        floor_json["round_trip_us"] = Json{{"mean", f.mean},
-                                           {"p50", f.p50},
-                                           {"p90", f.p90},
-                                           {"p99", f.p99},
-                                           {"p99_worst_second", f.p99_worst},
-                                           {"max", f.max}};
-        std::printf("ddsperf %s: round trip p50 %.1f  p99 %.1f us (%zu s)\n", f.command.c_str(),
-                    f.p50, f.p99, f.intervals);
-        for (auto& j : jpaths) {
-          if (j.contains("error")) continue;
-          // Like for like: per-second percentiles on both sides (ddsperf only gives those),
-          // and the floor of as many ddsperf round trips as the path has (echo, env: 1 =
-          // 2 DDS hops; mapper: 2 = its 4 hops). The goals are on the path's floor.
-          const double p50 = j["per_second_weighted_us"]["p50"].get<double>();
-          const double p99 = j["per_second_weighted_us"]["p99"].get<double>();
-          const double trips = j["floor_round_trips"].get<double>();
-          const double r50 = p50 / (trips * f.p50), r99 = p99 / (trips * f.p99);
-          // A path that received nothing meets no goal.
-          const bool any = j["received"].get<std::size_t>() > 0;
-          const bool m50 = any && r50 <= kGoalP50Ratio, m99 = any && r99 <= kGoalP99Ratio;
-          goals_met = goals_met && m50 && m99;
-          j["ratio_to_ddsperf"] = Json{{"p50", p50 / f.p50}, {"p99", p99 / f.p99}};
-          j["path_floor_us"] = Json{{"p50", trips * f.p50}, {"p99", trips * f.p99}};
-          j["ratio_to_path_floor"] = Json{{"p50", r50}, {"p99", r99}};
-          j["goals"] = Json{{"p50_ratio", Json{{"max", kGoalP50Ratio}, {"met", m50}}},
-                            {"p99_ratio", Json{{"max", kGoalP99Ratio}, {"met", m99}}},
-                            {"against", "ratio_to_path_floor"}};
-          std::printf(
-              "%-7s / %.0f ddsperf round trip%s: p50 %.2fx (goal <= %.1fx: %s)  p99 %.2fx (goal "
-              "<= %.1fx: %s)  [/ 1 round trip: p50 %.2fx p99 %.2fx]\n",
-              j["name"].get<std::string>().c_str(), trips, trips > 1 ? "s" : "", r50, kGoalP50Ratio,
-              m50 ? "met" : "MISSED", r99, kGoalP99Ratio, m99 ? "met" : "MISSED", p50 / f.p50,
-              p99 / f.p99);
-        }
-      }
-    }
-    report["paths"] = jpaths;
-    report["ddsperf"] = no_ddsperf ? Json(nullptr) : floor_json;
-    report["goals"] = Json{{"p50_ratio_max", kGoalP50Ratio},
-                           {"p99_ratio_max", kGoalP99Ratio},
-                           {"evaluated", !no_ddsperf && floor_json.value("ok", false)},
-                           {"all_met", goals_met}};
-    report["load"]["loadavg_after"] = loadavg();
-    write_text(out_dir + "/summary.json", report.dump(2) + "\n");
-    std::printf("wrote %s/summary.json and per-path CSVs\n", out_dir.c_str());
-    start.write_summary(report, common::App::OnWriteError::kFail);
-
-    if (png) {
-      const std::string script = common::deploy_file("tools/plot_bench.py");
-      const std::string py =
-          fs::exists("/usr/bin/python3") ? std::string("/usr/bin/python3") : "python3";
-      const std::string cmd =
-          py + " '" + script + "' --dir '" + out_dir + "' --out '" + out_dir + "/bench.png'";
-      std::fflush(stdout);
-      if (std::system(cmd.c_str()) != 0) {
-        std::cerr << "cdhd-bench: --png: plot failed: " << cmd << "\n";
-        return 1;
-      }
-      std::printf("wrote %s/bench.png\n", out_dir.c_str());
-    }
-    if (!all_received) {
-      std::cerr << "cdhd-bench: a path received no answer (logs in " << out_dir << "/<path>)\n";
-      return 1;
-    }
-    if (!no_ddsperf && !floor_json.value("ok", false)) return common::code(common::Exit::kRuntime);
-    if (require_goals && !goals_met) return common::code(common::Exit::kBudget);
-  } catch (const std::exception& e) {
-    std::cerr << "cdhd-bench: error: " << e.what() << "\n";
-    return 1;
+  if (o.png && !plot(o.out_dir)) return common::code(common::Exit::kRuntime);
+  if (!all_received) {
+    std::cerr << "cdhd-bench: a path received no answer (logs in " << o.out_dir << "/<path>)\n";
+    return common::code(common::Exit::kRuntime);
   }
-  return 0;
+  if (!o.no_ddsperf && !floor_json.value("ok", false)) return common::code(common::Exit::kRuntime);
+  if (o.require_goals && !goals_met) return common::code(common::Exit::kBudget);
+  return common::code(common::Exit::kOk);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  (void)common::block_termination_signals();
+  common::App start(
+      "cdhd-bench",
+      "cdhd-bench: latency and dropout of each haptic path (the bench plays the master on the "
+      "wire and starts the far end itself), with Cyclone DDS ddsperf ping-pong in the same run "
+      "as the floor. Writes summary.json and per-second CSVs to --out (docs/dds.md).");
+  BenchCli o;
+  add_bench_options(start, o);
+  if (const int rc = start.parse(argc, argv); rc >= 0) return rc;
+  o.s.post = o.mode == "post";
+  o.s.light = o.stream_qos == "light";
+  if (g_fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = g_fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "cdhd-bench: --priority: SCHED_FIFO not permitted: " << std::strerror(errno)
+                << "\n";
+      return common::code(common::Exit::kRuntime);
+    }
+  }
+  return start.run([&] { return run_bench(o, start); });
 }
