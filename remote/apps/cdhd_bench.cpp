@@ -29,6 +29,7 @@
 #include <cdhd/common/dds.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/deploy_paths.hpp>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/process.hpp>
 #include <cdhd/common/realtime.hpp>
 #include <cdhd/common/sample_stats.hpp>
@@ -118,7 +119,7 @@ void sleep_until(timespec& t, long period_ns) {
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path);
+  if (!in) throw common::Error(path, "cannot be read");
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
@@ -127,7 +128,7 @@ std::string read_text(const std::string& path) {
 void write_text(const std::string& path, const std::string& text) {
   std::ofstream out(path);
   out << text;
-  if (!out) throw std::runtime_error("cannot write " + path);
+  if (!out) throw common::Error(path, "cannot be written");
 }
 
 /// The first line `key: value` (top level or indented) with its value set to `v`, the
@@ -146,7 +147,7 @@ std::string set_yaml_key(const std::string& text, const std::string& key, const 
     }
     out += line + "\n";
   }
-  if (!done) throw std::runtime_error("config has no key " + key);
+  if (!done) throw common::ConfigError(key, "not a key of the node's config");
   return out;
 }
 
@@ -346,12 +347,12 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
     common::Reader<cdhd::ForceCommand> reader(
         participant, topics::topic_name(dev, topics::kServoCf), force_qos.reader_profile, ropt);
     if (const common::FifoReport r = dds_fifo.release(); r.priority > 0 && !r.granted) {
-      throw std::runtime_error("--dds-priority: " + common::describe_dds_scheduling(r));
+      throw common::DdsError("--dds-priority", common::describe_dds_scheduling(r));
     }
     if (!writer.wait_for_matched(1, std::chrono::seconds(20)) ||
         !reader.wait_for_matched(1, std::chrono::seconds(20))) {
-      throw std::runtime_error(run.name + ": the far end did not match within 20 s (logs in " +
-                               dir + ")");
+      throw common::DdsError(run.name,
+                             "the far end did not match within 20 s (logs in " + dir + ")");
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
 
@@ -369,6 +370,7 @@ void run_path(const Settings& s, PathRun& run, const std::string& dir) {
       run.stamp[i].store(pose.header.stamp_ns, std::memory_order_relaxed);
       run.posted_seq.store(i, std::memory_order_release);  // before it can be answered
       if (s.post) {
+        // The writer numbers the posts itself: a seq out of step is this code's own bug.
         if (writer.post(pose) != i) throw std::logic_error("writer seq out of step");
       } else {
         (void)writer.write(pose);

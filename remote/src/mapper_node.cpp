@@ -25,7 +25,7 @@ void MapperNodeConfig::validate() const {
   detail::require_name(name, "name");
   if (source_id == 0) throw common::ConfigError("source_id", "must be >= 1");
   detail::validate_rates(rate_hz, status_rate_hz);
-  common::require_in_range(robot_answer_wait_s, 0.0, 0.001, "robot_answer_wait_s");
+  common::require_range("robot_answer_wait_s", robot_answer_wait_s, 0.0, 0.001);
   mapping.validate();
 }
 

@@ -65,8 +65,8 @@ inline void bind_rates(common::YamlSchema& s, double& rate_hz, double& status_ra
 
 /// The loop rate in [100, 4000] Hz, the status rate in [1, 200] Hz and not above it.
 inline void validate_rates(double rate_hz, double status_rate_hz) {
-  common::require_in_range(rate_hz, 100.0, 4000.0, "rate_hz");
-  common::require_in_range(status_rate_hz, 1.0, 200.0, "status_rate_hz");
+  common::require_range("rate_hz", rate_hz, 100.0, 4000.0);
+  common::require_range("status_rate_hz", status_rate_hz, 1.0, 200.0);
   if (status_rate_hz > rate_hz) {
     throw common::ConfigError("status_rate_hz", "must not exceed rate_hz");
   }

@@ -23,7 +23,7 @@ void RobotNodeConfig::validate() const {
     throw common::ConfigError("backend", "'" + backend + "' is not a robot backend (known: sim)");
   }
   detail::validate_rates(rate_hz, status_rate_hz);
-  common::require_in_range(command_hold_s, 0.002, 1.0, "command_hold_s");
+  common::require_range("command_hold_s", command_hold_s, 0.002, 1.0);
   sim.validate();
 }
 
