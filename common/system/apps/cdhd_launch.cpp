@@ -28,7 +28,7 @@ namespace common = cdhd::common;
 
 /// --domain and --profile (the system file's dds.domain / dds.profile unless given), with
 /// CDHD_DOMAIN / CDHD_PROFILE as their defaults as for every node.
-void add_dds_options(common::App& start, cdhd::system::LaunchOptions& o) {
+void add_domain_and_profile(common::App& start, cdhd::system::LaunchOptions& o) {
   CLI::App& app = start.cli();
   const CLI::Option* domain =
       app.add_option("--domain", o.domain,
@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
   app.add_option("--report-dir", o.report_dir, "node logs, summaries and the report go here")
       ->capture_default_str();
   start.add_duration("run this long [s] of wall time (default: the system file's duration_s)");
-  add_dds_options(start, o);
+  add_domain_and_profile(start, o);
   app.add_option("--disable", o.disable, "do not start this node (repeatable)");
   app.add_flag("--no-faults", o.no_faults,
                "no planned fault (the system file's faults: / restart:)");
