@@ -104,6 +104,7 @@ EOF
 
 # 2. The checks can fail: an impossible round-trip budget and no force change allowed.
 cp -r "$SRC/deploy/system" "$WORK/sys"
+cp -r "$SRC/deploy/scenes" "$WORK/scenes"  # the scene's meshes (../scenes/*.obj)
 sed -i -e 's/^duration_s:.*/duration_s: 4/' -e 's/rtt_p99_us:.*/rtt_p99_us: 1/' \
   -e 's/max_force_step_n:.*/max_force_step_n: 0.0/' "$WORK/sys/system.yaml"
 "$launch" --system "$WORK/sys/system.yaml" --report-dir "$WORK/tight" --domain "$domain" \
