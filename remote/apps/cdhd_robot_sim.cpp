@@ -88,14 +88,11 @@ int main(int argc, char** argv) {
   node_app.add_standard_options(dds);
   std::string config_path;
   std::optional<std::string> robot;
-  std::optional<int> dds_priority, priority, cpu;
-  std::string stream_qos;
+  remote::LoopOverrides overrides;
   node_app.add_config_option(config_path, "robot", "robot_sim.yaml");
   app.add_option("--robot,--name", robot,
                  "robot name: topic prefix and node name (overrides the config's robot)");
-  common::add_stream_qos(node_app, stream_qos);
-  node_app.add_loop_options(priority, cpu);
-  common::add_dds_priority(node_app, dds_priority);
+  node_app.add_loop_overrides(overrides);
   node_app.add_run_options();
   app.footer("\nConfig keys (--config; docs/remote.md):\n\n" + remote::RobotNodeConfig::describe());
   if (const int rc = node_app.parse(argc, argv); rc >= 0) return rc;
@@ -103,49 +100,36 @@ int main(int argc, char** argv) {
   return node_app.run([&] {
     auto cfg = remote::NodeApp::load_config<remote::RobotNodeConfig>(config_path);
     if (robot) cfg.robot = *robot;
-    if (!stream_qos.empty()) cfg.light_qos = common::is_light_stream_qos(stream_qos);
-    if (priority) cfg.realtime.priority = *priority;
-    if (cpu) cfg.realtime.cpu = *cpu;
-    if (dds_priority) cfg.realtime.dds_priority = *dds_priority;
-    cfg.validate();
-    common::validate_realtime_options(cfg.realtime);
+    overrides.apply(cfg);
 
     // The simulated robot starts again from its initial pose after a re-join, as after a
     // restart (a new backend per session).
     using Session = remote::LoopSession<remote::RobotNode>;
     const common::ParticipantOptions popt =
         common::participant_options(dds, "cdhd-robot-" + cfg.robot);
-    // The DDS side's threads inherit SCHED_FIFO realtime.dds_priority (each session's: a
-    // re-join's too); the loop thread (start) after.
     common::FifoReport dds_scheduling{};
-    const auto make = [&] {
-      return remote::NodeApp::make_with_dds_priority<Session>(
-          cfg.realtime.dds_priority, dds_scheduling, popt, cfg, remote::make_robot_backend(cfg));
-    };
-    std::unique_ptr<Session> session = make();
-    node_app.log_dds_scheduling(dds_scheduling, cfg.realtime.priority);
-    spdlog::info(
-        "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
-        "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
-        cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, session->participant.domain_id(),
-        dds.profile, cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
-        cfg.sim.grasp_object.enabled ? "on" : "off");
     msg::NodeState last_state = msg::NodeState::kStarting;
-    node_app.start_clock();
-    session->start();
-    node_app.warn_refusals(cfg.realtime, session->thread.realtime(), "loop thread: ");
-    node_app.run_rejoining(session, make, [&] {
-      const remote::RobotNodeStats s = session->node.stats();
-      if (s.state != last_state) {
-        spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
-                     s.commands);
-        last_state = s.state;
-      }
-    });
-    nlohmann::json summary = summarise(session->node, session->thread, node_app.elapsed_s());
-    summary["rejoins"] = node_app.rejoins();
-    summary["dds_scheduling"] = remote::NodeApp::dds_scheduling_json(dds_scheduling);
-    node_app.write_summary(summary);
+    const std::unique_ptr<Session> session = node_app.run_loop_node<Session>(
+        cfg, dds_scheduling,
+        [&] { return std::make_unique<Session>(popt, cfg, remote::make_robot_backend(cfg)); },
+        [&](const Session& first) {
+          spdlog::info(
+              "cdhd-robot-sim: {} ({} backend) follows {}/servo_cp, publishes measured_cp / "
+              "measured_cf at {} Hz on domain {} ({}{}); {} tissue primitive(s), grasp object {}",
+              cfg.robot, cfg.backend, cfg.robot, cfg.rate_hz, first.participant.domain_id(),
+              dds.profile, cfg.light_qos ? ", light QoS" : "", cfg.sim.tissues.size(),
+              cfg.sim.grasp_object.enabled ? "on" : "off");
+        },
+        [&](const Session& now) {
+          const remote::RobotNodeStats s = now.node.stats();
+          if (s.state != last_state) {
+            spdlog::info("cdhd-robot-sim: state {}, servo_cp applied {}", msg::to_string(s.state),
+                         s.commands);
+            last_state = s.state;
+          }
+        });
+    node_app.write_node_summary(summarise(session->node, session->thread, node_app.elapsed_s()),
+                                dds_scheduling);
     return 0;
   });
 }
