@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cdhd/common/dds_types.hpp>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/msg_json.hpp>
 #include <cstdint>
 #include <cstring>
@@ -220,30 +221,29 @@ TEST(MessageJson, ReadingNamesTheBadKey) {
   auto error_of = [&](const msg_json::Json& bad) -> std::string {
     try {
       msg_json::from_json(bad, s);
-    } catch (const std::invalid_argument& e) {
+    } catch (const common::ConfigError& e) {
       return e.what();
     }
     return "no error";
   };
   msg_json::Json missing = j;
   missing["timing"].erase("cycles");
-  EXPECT_EQ(error_of(missing), "JSON DeviceStatus.timing.cycles: missing");
+  EXPECT_EQ(error_of(missing), "DeviceStatus.timing.cycles: missing");
   msg_json::Json negative = j;
   negative["sources"][1]["lost"] = -1;
-  EXPECT_EQ(error_of(negative),
-            "JSON DeviceStatus.sources[1].lost: not an unsigned integer of 64 bits");
+  EXPECT_EQ(error_of(negative), "DeviceStatus.sources[1].lost: not an unsigned integer of 64 bits");
   msg_json::Json narrow = j;
   narrow["device_id"] = std::uint64_t{1} << 32;
-  EXPECT_EQ(error_of(narrow), "JSON DeviceStatus.device_id: not an unsigned integer of 32 bits");
+  EXPECT_EQ(error_of(narrow), "DeviceStatus.device_id: not an unsigned integer of 32 bits");
   msg_json::Json unknown = j;
   unknown["state"] = "ON";
-  EXPECT_EQ(error_of(unknown), "JSON DeviceStatus.state: not a name of the enum: \"ON\"");
+  EXPECT_EQ(error_of(unknown), "DeviceStatus.state: not a name of the enum: \"ON\"");
   msg_json::Json too_many = j;
   too_many["sources"].push_back(too_many["sources"][0]);
-  EXPECT_EQ(error_of(too_many), "JSON DeviceStatus.sources: more than 8 entries");
+  EXPECT_EQ(error_of(too_many), "DeviceStatus.sources: more than 8 entries");
   msg_json::Json short_array = j;
   short_array["tensions_n"].erase(0);
-  EXPECT_EQ(error_of(short_array), "JSON DeviceStatus.tensions_n: not an array of 18");
+  EXPECT_EQ(error_of(short_array), "DeviceStatus.tensions_n: not an array of 18");
 }
 
 }  // namespace

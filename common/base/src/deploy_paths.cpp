@@ -2,7 +2,9 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <stdexcept>
+#include <string>
+
+#include "cdhd/common/errors.hpp"
 
 namespace cdhd::common {
 
@@ -11,7 +13,7 @@ namespace fs = std::filesystem;
 std::string deploy_dir() {
   if (const char* env = std::getenv("CDHD_DEPLOY_DIR"); env != nullptr && *env != '\0') {
     if (!fs::is_directory(env)) {
-      throw std::runtime_error(std::string("CDHD_DEPLOY_DIR='") + env + "' is not a directory");
+      throw ConfigError("CDHD_DEPLOY_DIR", std::string("'") + env + "' is not a directory");
     }
     return env;
   }
@@ -24,10 +26,11 @@ std::string deploy_dir() {
     const fs::path up = exe.parent_path().parent_path().parent_path() / "share" / "cdhd";
     if (fs::is_directory(up, ec)) return up.string();
   }
-  throw std::runtime_error(
-      "deploy directory not found: set CDHD_DEPLOY_DIR, or run from an "
-      "install prefix (bin/ beside share/cdhd) or the build tree (" +
-      (ec ? std::string("/proc/self/exe unreadable") : exe.string()) + ")");
+  // An installation without its share/cdhd: a runtime error (exit 1), not a config error.
+  throw Error("CDHD_DEPLOY_DIR",
+              "deploy directory not found: set CDHD_DEPLOY_DIR, or run from an "
+              "install prefix (bin/ beside share/cdhd) or the build tree (" +
+                  (ec ? std::string("/proc/self/exe unreadable") : exe.string()) + ")");
 }
 
 std::string deploy_file(const std::string& relative) {

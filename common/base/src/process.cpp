@@ -6,10 +6,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 #include <thread>
+
+#include "cdhd/common/errors.hpp"
 
 extern char** environ;
 
@@ -22,7 +26,8 @@ int decode(int status) {
 }  // namespace
 
 ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const SpawnOptions& o) {
-  if (args.empty()) throw std::runtime_error("spawn: no program");
+  // The callers build `args` (the launcher from a checked spec): an empty list is their bug.
+  if (args.empty()) throw std::logic_error("ChildProcess::spawn: no program");
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
@@ -37,7 +42,8 @@ ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const Spa
   posix_spawn_file_actions_init(&actions);
   int pipefd[2] = {-1, -1};
   if (o.capture_stdout) {
-    if (pipe(pipefd) != 0) throw std::runtime_error("spawn " + args[0] + ": pipe failed");
+    if (pipe(pipefd) != 0)
+      throw Error(args[0], std::string("cannot start: pipe: ") + std::strerror(errno));
     posix_spawn_file_actions_adddup2(&actions, pipefd[1], STDOUT_FILENO);
     posix_spawn_file_actions_addclose(&actions, pipefd[0]);
   } else if (!o.log_file.empty()) {
@@ -69,7 +75,7 @@ ChildProcess ChildProcess::spawn(const std::vector<std::string>& args, const Spa
   }
   if (rc != 0) {
     c.pid_ = -1;
-    throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
+    throw Error(args[0], std::string("cannot start: ") + std::strerror(rc));
   }
   return c;
 }

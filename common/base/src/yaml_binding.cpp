@@ -12,6 +12,10 @@
 
 namespace cdhd::common {
 
+// The std::logic_error throws below reject a schema declared wrongly by the stack's own code
+// (an empty key, a range min > max, a second passthrough): a bug of the declaring code, found by
+// the first test that builds the schema, never by a user's file. A user's file gets ConfigError.
+
 struct YamlSchema::Entry {
   std::string key;
   std::string type;   // "number", "number[3]", "integer", "boolean", "text", "choice", ...

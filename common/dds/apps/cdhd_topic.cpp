@@ -262,8 +262,8 @@ class DiscoveryParticipant {
     fdds::DomainParticipantQos qos;
     if (factory->get_participant_qos_from_profile(cli.profile, qos) !=
         eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
-      throw cc::DdsError("DDS participant profile '" + cli.profile + "' not found in '" +
-                         cli.profiles_file + "'");
+      throw cc::DdsError("DDS participant profile '" + cli.profile + "'",
+                         "not found in '" + cli.profiles_file + "'");
     }
     qos.name("cdhd-topic-discovery");
     std::uint32_t domain = 0;
@@ -278,7 +278,8 @@ class DiscoveryParticipant {
     }
     domain_ = domain;
     participant_ = factory->create_participant(domain, qos, &discovery_, fdds::StatusMask::none());
-    if (participant_ == nullptr) throw cc::DdsError("cannot create the discovery participant");
+    if (participant_ == nullptr)
+      throw cc::DdsError("DDS participant 'cdhd-topic-discovery'", "cannot create it");
   }
   ~DiscoveryParticipant() {
     participant_->set_listener(nullptr);

@@ -78,11 +78,11 @@ void load_dds_profiles(const std::string& path) {
   (void)defaults_loaded;
   if (loaded.count(key) != 0) return;
   if (!std::filesystem::is_regular_file(key)) {
-    throw DdsError("DDS profiles file '" + path + "': not found");
+    throw DdsError("DDS profiles file '" + path + "'", "not found");
   }
   if (fdds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(key) !=
       ReturnCode_t::RETCODE_OK) {
-    throw DdsError("DDS profiles file '" + path + "': Fast DDS could not parse it");
+    throw DdsError("DDS profiles file '" + path + "'", "Fast DDS could not parse it");
   }
   loaded.insert(key);
   no_intraprocess_delivery();
@@ -94,8 +94,9 @@ std::vector<std::pair<std::string, std::string>> security_properties(const std::
     std::error_code ec;
     const fs::path p = fs::absolute(fs::path(dir) / name, ec);
     if (ec || !fs::is_regular_file(p)) {
-      throw DdsError("DDS Security directory '" + dir + "': no " + name +
-                     " (make one with deploy/security/make_security.sh)");
+      throw DdsError(
+          "DDS Security directory '" + dir + "'",
+          std::string("no ") + name + " (make one with deploy/security/make_security.sh)");
     }
     return "file://" + p.string();
   };
@@ -210,8 +211,8 @@ Participant::Participant(const ParticipantOptions& options) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   fdds::DomainParticipantQos qos;
   if (factory->get_participant_qos_from_profile(options.profile, qos) != ReturnCode_t::RETCODE_OK) {
-    throw DdsError("DDS participant profile '" + options.profile + "' not found in '" +
-                   options.profiles_file + "'");
+    throw DdsError("DDS participant profile '" + options.profile + "'",
+                   "not found in '" + options.profiles_file + "'");
   }
   if (!options.name.empty()) qos.name(options.name);
   if (!options.security_dir.empty()) {
@@ -228,8 +229,8 @@ Participant::Participant(const ParticipantOptions& options) {
     }
   }
   if (options.test_drop_percent < 0 || options.test_drop_percent > 100) {
-    throw DdsError("test_drop_percent " + std::to_string(options.test_drop_percent) +
-                   ": out of range [0, 100]");
+    throw DdsError("ParticipantOptions::test_drop_percent",
+                   std::to_string(options.test_drop_percent) + " out of range [0, 100]");
   }
   if (options.test_drop_percent > 0) {
     // The test transport with the settings of the profile's UDP transport; nothing else.
@@ -285,7 +286,7 @@ Participant::Participant(const ParticipantOptions& options) {
     }
   }
   if (domain > 232) {
-    throw DdsError("DDS domain id " + std::to_string(domain) + ": out of range [0, 232]");
+    throw DdsError("DDS domain id", std::to_string(domain) + " out of range [0, 232]");
   }
   domain_id_ = domain;
   if (options.test_drop_percent > 0) {
@@ -303,11 +304,11 @@ Participant::Participant(const ParticipantOptions& options) {
   participant_ =
       factory->create_participant(domain, qos, listener_.get(), fdds::StatusMask::none());
   if (participant_ == nullptr) {
-    throw DdsError("cannot create DDS participant from profile '" + options.profile +
-                   "' on domain " + std::to_string(domain) +
-                   (secure_ ? " with DDS Security (check the certificate, its dates and the "
-                              "signed governance and permissions; Fast DDS logged the reason)"
-                            : ""));
+    throw DdsError("DDS participant profile '" + options.profile + "'",
+                   "cannot create the participant on domain " + std::to_string(domain) +
+                       (secure_ ? " with DDS Security (check the certificate, its dates and the "
+                                  "signed governance and permissions; Fast DDS logged the reason)"
+                                : ""));
   }
   if (secure_) {
     spdlog::info("DDS security ({}): PKI-DH authentication, Access-Permissions, AES-GCM-GMAC{}",
@@ -322,7 +323,8 @@ Participant::Participant(const ParticipantOptions& options) {
   if (publisher_ == nullptr || subscriber_ == nullptr) {
     participant_->delete_contained_entities();
     factory->delete_participant(participant_);
-    throw DdsError("cannot create DDS publisher/subscriber on profile '" + options.profile + "'");
+    throw DdsError("DDS participant profile '" + options.profile + "'",
+                   "cannot create the publisher/subscriber");
   }
 }
 
@@ -349,20 +351,21 @@ fdds::Topic& Participant::topic(const std::string& name, fdds::TypeSupport type)
   std::lock_guard<std::mutex> lock(mutex_);
   if (participant_->find_type(type.get_type_name()).empty()) {
     if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
-      throw DdsError("cannot register DDS type '" + type.get_type_name() + "'");
+      throw DdsError("DDS type '" + type.get_type_name() + "'", "cannot register it");
     }
   }
   if (auto* desc = participant_->lookup_topicdescription(name); desc != nullptr) {
     auto* existing = dynamic_cast<fdds::Topic*>(desc);
     if (existing == nullptr || existing->get_type_name() != type.get_type_name()) {
-      throw DdsError("DDS topic '" + name + "' already exists with type '" + desc->get_type_name() +
-                     "', not '" + type.get_type_name() + "'");
+      throw DdsError("DDS topic '" + name + "'", "already exists with type '" +
+                                                     desc->get_type_name() + "', not '" +
+                                                     type.get_type_name() + "'");
     }
     return *existing;
   }
   fdds::Topic* topic =
       participant_->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-  if (topic == nullptr) throw DdsError("cannot create DDS topic '" + name + "'");
+  if (topic == nullptr) throw DdsError("DDS topic '" + name + "'", "cannot create it");
   return *topic;
 }
 
@@ -495,7 +498,7 @@ KeyFilter::KeyFilter(Participant& participant, fdds::Topic& related,
   fdds::DomainParticipant& dp = participant_.native();
   if (dp.register_content_filter_factory(class_name_.c_str(), factory_.get()) !=
       ReturnCode_t::RETCODE_OK) {
-    throw DdsError("cannot register the key filter of topic '" + related.get_name() + "'");
+    throw DdsError("DDS topic '" + related.get_name() + "'", "cannot register its key filter");
   }
   // The expression documents the filter (the factory ignores it; it must not be empty, or
   // Fast DDS would not filter at all).
@@ -510,7 +513,7 @@ KeyFilter::KeyFilter(Participant& participant, fdds::Topic& related,
                                           &related, expression, parameters, class_name_.c_str());
   if (topic_ == nullptr) {
     (void)dp.unregister_content_filter_factory(class_name_.c_str());
-    throw DdsError("cannot create the key filter of topic '" + related.get_name() + "'");
+    throw DdsError("DDS topic '" + related.get_name() + "'", "cannot create its key filter");
   }
 }
 

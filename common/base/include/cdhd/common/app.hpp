@@ -272,7 +272,7 @@ class App {
   bool write_summary(const JsonT& summary, OnWriteError on_error = OnWriteError::kLog) const {
     if (summary_file_.empty() || write_summary_file(summary_file_, summary)) return true;
     if (on_error == OnWriteError::kFail) {
-      throw std::runtime_error("cannot write the summary file '" + summary_file_ + "'");
+      throw Error(summary_file_, "cannot write the summary file");
     }
     spdlog::error("{}: cannot write the summary to {}", name_, summary_file_);
     return false;

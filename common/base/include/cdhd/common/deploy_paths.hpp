@@ -10,7 +10,8 @@
 
 namespace cdhd::common {
 
-/// The deploy directory; throws std::runtime_error saying where it looked when none exists.
+/// The deploy directory. Throws ConfigError (CDHD_DEPLOY_DIR is not a directory) or, when none
+/// exists, an Error saying where it looked.
 std::string deploy_dir();
 /// deploy_dir() + "/" + relative, e.g. deploy_file("dds/cdhd_profiles.xml").
 std::string deploy_file(const std::string& relative);

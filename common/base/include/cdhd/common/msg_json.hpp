@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/messages.hpp>
 #include <cmath>
 #include <cstddef>
@@ -119,7 +120,7 @@ Json value(const T& v, Unit unit) {
 }
 
 [[noreturn]] inline void fail(const std::string& path, const std::string& why) {
-  throw std::invalid_argument("JSON " + path + ": " + why);
+  throw ConfigError(path, why);
 }
 
 inline const Json& at(const Json& j, const std::string& k, const std::string& path) {
@@ -244,7 +245,7 @@ inline Json to_json(const msg::NodeStatus& s) {
 }
 
 /// A message from its JSON object (to_json's form; keys it does not know are ignored).
-/// Throws std::invalid_argument naming the key and the reason for a missing key, a value of
+/// Throws ConfigError naming the key (its path) and the reason for a missing key, a value of
 /// the wrong type or out of the member's range, an unknown enum name or too many entries.
 template <detail::Message T>
 void from_json(const Json& j, T& out) {

@@ -22,7 +22,7 @@ struct SpawnOptions {
 
 class ChildProcess {
  public:
-  /// Starts args[0] (searched in PATH when it has no '/'); throws std::runtime_error naming it.
+  /// Starts args[0] (searched in PATH when it has no '/'); throws Error naming it.
   static ChildProcess spawn(const std::vector<std::string>& args, const SpawnOptions& options = {});
 
   ChildProcess() = default;

@@ -17,7 +17,8 @@ class SpscQueue {
   static_assert(std::is_trivially_copyable_v<T>, "SpscQueue needs a trivially copyable T");
 
  public:
-  /// Configure time: allocates `capacity` slots. Throws std::invalid_argument for 0.
+  /// Configure time: allocates `capacity` slots. Throws std::invalid_argument (a logic_error:
+  /// the capacity is the caller's constant or an option it has checked) for 0.
   explicit SpscQueue(std::size_t capacity)
       : capacity_(capacity + 1), slots_(std::make_unique<T[]>(capacity + 1)) {
     if (capacity == 0) throw std::invalid_argument("SpscQueue: capacity must be > 0");

@@ -704,7 +704,7 @@ class Reader {
         options_(std::move(options)),
         listener_(*this) {
     if (options_.deadline.count() < 0) {
-      throw DdsError("ReaderOptions::deadline for topic '" + topic_name_ + "': negative");
+      throw DdsError("DDS topic '" + topic_name_ + "'", "ReaderOptions::deadline is negative");
     }
     if (options_.queue_depth > 0)
       queue_ = std::make_unique<SpscQueue<Sample>>(options_.queue_depth);
@@ -1043,17 +1043,18 @@ class Reader {
     const auto& keys = options_.expected_keys;
     if (keys.empty()) return;
     if (!Traits::kKeyed) {
-      throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': not keyed");
+      throw DdsError("DDS topic '" + topic_name_ + "'",
+                     "ReaderOptions::expected_keys given, but the topic is not keyed");
     }
     if (keys.size() > kSlots) {
-      throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': more than " +
-                     std::to_string(kSlots) + " keys");
+      throw DdsError("DDS topic '" + topic_name_ + "'",
+                     "ReaderOptions::expected_keys: more than " + std::to_string(kSlots) + " keys");
     }
     for (std::size_t i = 0; i < keys.size(); ++i) {
       for (std::size_t j = 0; j < i; ++j) {
         if (keys[j] == keys[i]) {
-          throw DdsError("ReaderOptions::expected_keys for topic '" + topic_name_ + "': key " +
-                         std::to_string(keys[i]) + " twice");
+          throw DdsError("DDS topic '" + topic_name_ + "'",
+                         "ReaderOptions::expected_keys: key " + std::to_string(keys[i]) + " twice");
         }
       }
       slots_[i].source_id.store(keys[i], std::memory_order_relaxed);
