@@ -5,7 +5,6 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -206,7 +205,7 @@ std::string fmt(double v) {
   return os.str();
 }
 
-void require_at_least(double v, double lo, const std::string& field, const std::string& why) {
+void require_at_least(const std::string& field, double v, double lo, const std::string& why) {
   if (!(v >= lo))
     throw ConfigError(field, "must be at least " + fmt(lo) + " s (" + why + "), not " + fmt(v));
 }
@@ -220,9 +219,7 @@ std::string master_config_keys() {
 
 void validate(const MasterConfig& c) {
   const LoopConfig& l = c.loop;
-  if (!(l.rate_hz > 0.0) || !std::isfinite(l.rate_hz)) {
-    throw ConfigError("loop.rate_hz", "must be a finite number > 0");
-  }
+  common::require_positive("loop.rate_hz", l.rate_hz);
   const double period_s = 1.0 / l.rate_hz;
   if (!(l.status_rate_hz <= l.rate_hz)) {
     throw ConfigError("loop.status_rate_hz", "must be at most loop.rate_hz (" + fmt(l.rate_hz) +
@@ -237,9 +234,9 @@ void validate(const MasterConfig& c) {
     const SourceConfig& s = l.sources[i];
     const std::string at = "sources[" + std::to_string(i) + "].";
     const std::string fade = fmt(kMinFadePeriods) + " loop periods: a fade must not step";
-    require_at_least(s.fade_out_s, kMinFadePeriods * period_s, at + "fade_out_s", fade);
-    require_at_least(s.fade_in_s, kMinFadePeriods * period_s, at + "fade_in_s", fade);
-    require_at_least(s.hold_s, kMinHoldPeriods * period_s, at + "hold_s",
+    require_at_least(at + "fade_out_s", s.fade_out_s, kMinFadePeriods * period_s, fade);
+    require_at_least(at + "fade_in_s", s.fade_in_s, kMinFadePeriods * period_s, fade);
+    require_at_least(at + "hold_s", s.hold_s, kMinHoldPeriods * period_s,
                      fmt(kMinHoldPeriods) + " loop periods");
   }
   validate(l);

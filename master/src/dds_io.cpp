@@ -81,7 +81,8 @@ class DdsIo::MasterWatch final : public dds::DataReaderListener {
     reader_ = participant_.subscriber().create_datareader(&topic, qos, this,
                                                           dds::StatusMask::subscription_matched());
     if (reader_ == nullptr) {
-      throw common::DdsError("cannot create the second-master watch on '" + topic_name + "'");
+      throw common::DdsError("DDS topic '" + topic_name + "'",
+                             "cannot create the second-master watch (a DataReader)");
     }
   }
   ~MasterWatch() override {

@@ -45,11 +45,11 @@ SupervisorConfig supervisor_config(const LoopConfig& c) {
 }  // namespace
 
 void validate(const LoopConfig& c) {
-  common::require_in_range(c.rate_hz, 100.0, 10000.0, "loop.rate_hz");
+  common::require_range("loop.rate_hz", c.rate_hz, 100.0, 10000.0);
   if (!(c.status_rate_hz > 0.0 && c.status_rate_hz <= c.rate_hz)) {
     throw ConfigError("loop.status_rate_hz", "must be in (0, rate_hz]");
   }
-  common::require_non_negative(c.fault_hold_s, "loop.fault_hold_s");
+  common::require_non_negative("loop.fault_hold_s", c.fault_hold_s);
   if (c.stall_periods < 2) throw ConfigError("loop.stall_periods", "must be >= 2");
   device::validate(
       estimator_config(c));  // rate, speeds, residual, cut-off, DPK and cold-start budgets

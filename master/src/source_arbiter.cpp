@@ -74,18 +74,18 @@ void validate(const std::vector<SourceConfig>& sources) {
     if (!ids.insert(s.id).second) {
       throw ConfigError(field(i, "id"), "duplicate source id " + std::to_string(s.id));
     }
-    common::require_non_negative(s.gain, field(i, "gain"));
-    common::require_positive(s.max_force_n, field(i, "max_force_n"));
-    common::require_positive(s.max_moment_nm, field(i, "max_moment_nm"));
-    common::require_positive(s.max_grasp_nm, field(i, "max_grasp_nm"));
-    common::require_positive(s.reject_force_n, field(i, "reject_force_n"));
-    common::require_positive(s.reject_moment_nm, field(i, "reject_moment_nm"));
-    common::require_positive(s.reject_grasp_nm, field(i, "reject_grasp_nm"));
-    common::require_positive(s.fade_out_s, field(i, "fade_out_s"));
-    common::require_positive(s.fade_in_s, field(i, "fade_in_s"));
-    common::require_positive(s.hold_s, field(i, "hold_s"));
-    common::require_positive(s.max_pose_age_s, field(i, "max_pose_age_s"));
-    common::require_positive(s.max_stamp_skew_s, field(i, "max_stamp_skew_s"));
+    common::require_non_negative(field(i, "gain"), s.gain);
+    common::require_positive(field(i, "max_force_n"), s.max_force_n);
+    common::require_positive(field(i, "max_moment_nm"), s.max_moment_nm);
+    common::require_positive(field(i, "max_grasp_nm"), s.max_grasp_nm);
+    common::require_positive(field(i, "reject_force_n"), s.reject_force_n);
+    common::require_positive(field(i, "reject_moment_nm"), s.reject_moment_nm);
+    common::require_positive(field(i, "reject_grasp_nm"), s.reject_grasp_nm);
+    common::require_positive(field(i, "fade_out_s"), s.fade_out_s);
+    common::require_positive(field(i, "fade_in_s"), s.fade_in_s);
+    common::require_positive(field(i, "hold_s"), s.hold_s);
+    common::require_positive(field(i, "max_pose_age_s"), s.max_pose_age_s);
+    common::require_positive(field(i, "max_stamp_skew_s"), s.max_stamp_skew_s);
   }
 }
 
