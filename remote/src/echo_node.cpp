@@ -2,10 +2,11 @@
 #include "cdhd/remote/echo_node.hpp"
 
 #include <algorithm>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/stream_qos.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cmath>
-#include <stdexcept>
+#include <string>
 
 namespace cdhd::remote {
 
@@ -14,34 +15,24 @@ namespace msg = common::msg;
 
 namespace {
 
-void require_finite(const msg::Vec3& v, const char* field) {
-  for (double x : v) {
-    if (!std::isfinite(x)) {
-      throw std::invalid_argument(std::string("echo config: ") + field + ": not finite");
-    }
+void require_finite(const std::string& field, const msg::Vec3& v) {
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    common::require_finite(field + "[" + std::to_string(i) + "]", v[i]);
   }
 }
 
 }  // namespace
 
 void EchoConfig::validate() const {
-  if (device.empty()) throw std::invalid_argument("echo config: device: empty topic prefix");
-  require_finite(anchor, "anchor");
-  require_finite(force_offset, "force_offset");
-  require_finite(torque, "torque");
-  if (!std::isfinite(stiffness) || stiffness < 0.0) {
-    throw std::invalid_argument("echo config: stiffness: must be finite and >= 0 N/m");
-  }
-  if (!std::isfinite(damping) || damping < 0.0) {
-    throw std::invalid_argument("echo config: damping: must be finite and >= 0 N*s/m");
-  }
-  if (!std::isfinite(grasp_moment)) {
-    throw std::invalid_argument("echo config: grasp_moment: not finite");
-  }
-  if (!std::isfinite(max_force) || max_force <= 0.0) {
-    throw std::invalid_argument("echo config: max_force: must be finite and > 0 N");
-  }
-  if (hold.count() <= 0) throw std::invalid_argument("echo config: hold: must be > 0 s");
+  if (device.empty()) throw common::ConfigError("device", "empty topic prefix");
+  require_finite("anchor", anchor);
+  require_finite("force_offset", force_offset);
+  require_finite("torque", torque);
+  common::require_non_negative("stiffness", stiffness);  // N/m
+  common::require_non_negative("damping", damping);      // N*s/m
+  common::require_finite("grasp_moment", grasp_moment);
+  common::require_positive("max_force", max_force);  // N
+  if (hold.count() <= 0) throw common::ConfigError("hold", "must be > 0 s");
 }
 
 void echo_wrench(const EchoConfig& config, const msg::PoseGrasp& pose,

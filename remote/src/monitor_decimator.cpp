@@ -38,6 +38,8 @@ Extremes Extremes::merge(const Extremes& a, const Extremes& b) noexcept {
   return r;
 }
 
+// The std::invalid_argument (a logic_error) throws below reject sizes that are the monitor's own
+// constants (monitor_state.hpp), never a user's or a peer's input.
 Decimator::Decimator(std::size_t channels) : window_(channels) {
   if (channels == 0) throw std::invalid_argument("Decimator: at least one channel");
 }

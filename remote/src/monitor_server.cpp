@@ -4,6 +4,7 @@
 
 #include <httplib.h>
 
+#include <cdhd/common/errors.hpp>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -18,16 +19,10 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 void MonitorServerConfig::validate() const {
-  if (listen.empty()) throw std::invalid_argument("monitor server: listen: empty address");
-  if (port < 0 || port > 65535) {
-    throw std::invalid_argument("monitor server: port: must be in [0, 65535]");
-  }
-  if (token.size() < 8) {
-    throw std::invalid_argument("monitor server: token: must have at least 8 characters");
-  }
-  if (max_streams == 0 || max_streams > 64) {
-    throw std::invalid_argument("monitor server: max_streams: must be in [1, 64]");
-  }
+  if (listen.empty()) throw common::ConfigError("listen", "empty address");
+  common::require_range("port", port, 0, 65535);
+  if (token.size() < 8) throw common::ConfigError("token", "must have at least 8 characters");
+  common::require_range("max_streams", static_cast<double>(max_streams), 1, 64);
 }
 
 std::string random_token(std::size_t bytes) {
@@ -83,10 +78,11 @@ void MonitorServer::publish(std::string frame_json) {
 }
 
 void MonitorServer::start() {
-  if (server_) throw std::runtime_error("monitor server: already started");
+  // A second start() is a bug of the owner, not something a user or peer can cause.
+  if (server_) throw std::logic_error("MonitorServer::start: already started");
   const fs::path index = fs::path(config_.assets_dir) / "index.html";
   if (!fs::is_regular_file(index)) {
-    throw std::runtime_error("monitor server: the page is missing: " + index.string());
+    throw common::Error(index.string(), "the monitor page is missing");
   }
   server_ = std::make_unique<httplib::Server>();
   // One worker per open stream plus a few for the page's other requests.
@@ -103,8 +99,8 @@ void MonitorServer::start() {
   }
   if (port_ <= 0) {
     server_.reset();
-    throw std::runtime_error("monitor server: cannot listen on " + config_.listen + ":" +
-                             std::to_string(config_.port) + " (address in use or not local?)");
+    throw common::Error(config_.listen + ":" + std::to_string(config_.port),
+                        "the monitor server cannot listen (address in use or not local?)");
   }
   thread_ = std::thread([this] { server_->listen_after_bind(); });
 }
@@ -122,7 +118,7 @@ void MonitorServer::routes() {
   httplib::Server& s = *server_;
   const auto mount = [&](const std::string& at, const fs::path& dir) {
     if (!s.set_mount_point(at, dir.string())) {
-      throw std::runtime_error("monitor server: cannot serve " + dir.string() + " at " + at);
+      throw common::Error(dir.string(), "the monitor server cannot serve it at " + at);
     }
   };
   mount("/app", config_.assets_dir);

@@ -145,25 +145,25 @@ SimRobotConfig SimRobotConfig::with_default_scene() {
 }
 
 void SimRobotConfig::validate() const {
-  auto in = [](double v, double lo, double hi, const std::string& field) {
-    common::require_in_range(v, lo, hi, "sim." + field);
+  auto in = [](const std::string& field, double v, double lo, double hi) {
+    common::require_range("sim." + field, v, lo, hi);
   };
-  in(bandwidth_hz, 0.1, 100.0, "bandwidth_hz");
-  in(damping_ratio, 0.05, 5.0, "damping_ratio");
-  in(max_velocity, 1e-3, 10.0, "max_velocity");
-  in(max_acceleration, 1e-2, 1000.0, "max_acceleration");
-  in(max_angular_velocity, 1e-2, 100.0, "max_angular_velocity");
-  in(max_angular_acceleration, 1e-1, 10000.0, "max_angular_acceleration");
-  in(jaw_bandwidth_hz, 0.1, 100.0, "jaw_bandwidth_hz");
-  in(max_jaw_rate, 1e-2, 100.0, "max_jaw_rate");
-  in(jaw_servo_stiffness, 1e-3, 100.0, "jaw_servo_stiffness");
-  in(jaw_min, -3.2, 3.2, "jaw_min");
-  in(jaw_max, -3.2, 3.2, "jaw_max");
+  in("bandwidth_hz", bandwidth_hz, 0.1, 100.0);
+  in("damping_ratio", damping_ratio, 0.05, 5.0);
+  in("max_velocity", max_velocity, 1e-3, 10.0);
+  in("max_acceleration", max_acceleration, 1e-2, 1000.0);
+  in("max_angular_velocity", max_angular_velocity, 1e-2, 100.0);
+  in("max_angular_acceleration", max_angular_acceleration, 1e-1, 10000.0);
+  in("jaw_bandwidth_hz", jaw_bandwidth_hz, 0.1, 100.0);
+  in("max_jaw_rate", max_jaw_rate, 1e-2, 100.0);
+  in("jaw_servo_stiffness", jaw_servo_stiffness, 1e-3, 100.0);
+  in("jaw_min", jaw_min, -3.2, 3.2);
+  in("jaw_max", jaw_max, -3.2, 3.2);
   if (!(jaw_min < jaw_max)) throw ConfigError("sim.jaw_max", "must be greater than jaw_min");
-  in(initial_jaw, jaw_min, jaw_max, "initial_jaw");
+  in("initial_jaw", initial_jaw, jaw_min, jaw_max);
   for (int i = 0; i < 3; ++i) {
-    in(initial_position[i], -5.0, 5.0, "initial_position[" + std::to_string(i) + "]");
-    in(initial_rpy_deg[i], -360.0, 360.0, "initial_rpy_deg[" + std::to_string(i) + "]");
+    in("initial_position[" + std::to_string(i) + "]", initial_position[i], -5.0, 5.0);
+    in("initial_rpy_deg[" + std::to_string(i) + "]", initial_rpy_deg[i], -360.0, 360.0);
   }
   if (tissues.size() > kMaxTissues) {
     throw ConfigError("sim.tissues", "at most " + std::to_string(kMaxTissues) + " entries");
@@ -172,36 +172,36 @@ void SimRobotConfig::validate() const {
     const TissueConfig& t = tissues[k];
     const std::string f = "tissues[" + std::to_string(k) + "].";
     for (int i = 0; i < 3; ++i) {
-      in(t.point[i], -5.0, 5.0, f + "point[" + std::to_string(i) + "]");
-      in(t.normal[i], -1.0, 1.0, f + "normal[" + std::to_string(i) + "]");
+      in(f + "point[" + std::to_string(i) + "]", t.point[i], -5.0, 5.0);
+      in(f + "normal[" + std::to_string(i) + "]", t.normal[i], -1.0, 1.0);
     }
     if (t.shape == TissueConfig::Shape::kPlane && vec(t.normal).norm() < 0.5) {
       throw ConfigError("sim." + f + "normal", "must be a unit vector (norm >= 0.5, normalised)");
     }
-    in(t.radius, 1e-4, 1.0, f + "radius");
-    in(t.stiffness, 0.0, 1e5, f + "stiffness");
-    in(t.damping, 0.0, 1e3, f + "damping");
-    in(t.tangential_stiffness, 1.0, 1e5, f + "tangential_stiffness");
-    in(t.tangential_damping, 0.0, 1e3, f + "tangential_damping");
-    in(t.static_friction, 0.0, 5.0, f + "static_friction");
-    in(t.kinetic_friction, 0.0, 5.0, f + "kinetic_friction");
+    in(f + "radius", t.radius, 1e-4, 1.0);
+    in(f + "stiffness", t.stiffness, 0.0, 1e5);
+    in(f + "damping", t.damping, 0.0, 1e3);
+    in(f + "tangential_stiffness", t.tangential_stiffness, 1.0, 1e5);
+    in(f + "tangential_damping", t.tangential_damping, 0.0, 1e3);
+    in(f + "static_friction", t.static_friction, 0.0, 5.0);
+    in(f + "kinetic_friction", t.kinetic_friction, 0.0, 5.0);
     if (t.kinetic_friction > t.static_friction) {
       throw ConfigError("sim." + f + "kinetic_friction", "must not exceed static_friction");
     }
-    in(t.stick_velocity, 0.0, 1.0, f + "stick_velocity");
+    in(f + "stick_velocity", t.stick_velocity, 0.0, 1.0);
   }
   const GraspObjectConfig& g = grasp_object;
   for (int i = 0; i < 3; ++i) {
-    in(g.position[i], -5.0, 5.0, "grasp_object.position[" + std::to_string(i) + "]");
+    in("grasp_object.position[" + std::to_string(i) + "]", g.position[i], -5.0, 5.0);
   }
-  in(g.reach_m, 1e-4, 0.1, "grasp_object.reach_m");
-  in(g.width_m, 1e-4, 0.1, "grasp_object.width_m");
-  in(g.jaw_length_m, 1e-3, 0.1, "grasp_object.jaw_length_m");
+  in("grasp_object.reach_m", g.reach_m, 1e-4, 0.1);
+  in("grasp_object.width_m", g.width_m, 1e-4, 0.1);
+  in("grasp_object.jaw_length_m", g.jaw_length_m, 1e-3, 0.1);
   if (g.width_m >= 2.0 * g.jaw_length_m) {
     throw ConfigError("sim.grasp_object.width_m", "must be less than twice jaw_length_m");
   }
-  in(g.stiffness_nm_per_rad, 0.0, 100.0, "grasp_object.stiffness_nm_per_rad");
-  in(g.damping_nms_per_rad, 0.0, 10.0, "grasp_object.damping_nms_per_rad");
+  in("grasp_object.stiffness_nm_per_rad", g.stiffness_nm_per_rad, 0.0, 100.0);
+  in("grasp_object.damping_nms_per_rad", g.damping_nms_per_rad, 0.0, 10.0);
 }
 
 void SimRobotConfig::bind(common::YamlSchema& s, SimRobotConfig& c) {

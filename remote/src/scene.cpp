@@ -439,10 +439,10 @@ void Scene::validate() const {
   for (std::size_t i = 0; i < materials.size(); ++i) {
     const Material& m = materials[i];
     const std::string f = "materials[" + std::to_string(i) + "]";
-    common::require_non_negative(m.stiffness, f + ".stiffness");
-    common::require_non_negative(m.damping, f + ".damping");
-    common::require_non_negative(m.static_friction, f + ".static_friction");
-    common::require_non_negative(m.dynamic_friction, f + ".dynamic_friction");
+    common::require_non_negative(f + ".stiffness", m.stiffness);
+    common::require_non_negative(f + ".damping", m.damping);
+    common::require_non_negative(f + ".static_friction", m.static_friction);
+    common::require_non_negative(f + ".dynamic_friction", m.dynamic_friction);
     if (m.dynamic_friction > m.static_friction) {
       throw ConfigError(f + ".dynamic_friction", "must not exceed static_friction (" +
                                                      std::to_string(m.static_friction) + ")");

@@ -2,11 +2,11 @@
 #include "cdhd/remote/virtual_env.hpp"
 
 #include <algorithm>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/stream_qos.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cmath>
 #include <numbers>
-#include <stdexcept>
 
 namespace cdhd::remote {
 
@@ -153,7 +153,7 @@ void HandRenderer::contacts(msg::ContactSet& out) const noexcept {
 
 void VirtualEnvConfig::validate() const {
   auto fail = [](const std::string& field, const std::string& why) {
-    throw std::invalid_argument("virtual-env config: " + field + ": " + why);
+    throw common::ConfigError(field, why);
   };
   if (device.empty()) fail("device", "empty topic prefix");
   if (name.empty()) fail("name", "empty environment name");

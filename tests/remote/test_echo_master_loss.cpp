@@ -2,6 +2,7 @@
 // one kSilent event, nothing written until poses return (kReceiving), counted in stats.
 #include <gtest/gtest.h>
 
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/remote/echo_node.hpp>
 #include <mutex>
@@ -41,7 +42,7 @@ struct Recorder {
 TEST(EchoNode, HoldMustBePositive) {
   EchoConfig c;
   c.hold = 0ms;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), common::ConfigError);
 }
 
 TEST(EchoNode, StopsCommandingWhenPosesStopAndResumesWhenTheyReturn) {

@@ -2,6 +2,7 @@
 // invariants) and its answers over DDS.
 #include <gtest/gtest.h>
 
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/remote/echo_node.hpp>
 #include <cmath>
@@ -78,7 +79,7 @@ TEST(EchoNode, ConfigErrorsNameTheField) {
     try {
       c.validate();
       ADD_FAILURE() << "no error for " << field;
-    } catch (const std::invalid_argument& e) {
+    } catch (const common::ConfigError& e) {
       EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
     }
   };

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cdhd/common/errors.hpp>
 #include <cdhd/remote/monitor_server.hpp>
 #include <chrono>
 #include <filesystem>
@@ -171,10 +172,10 @@ TEST(MonitorServer, TokensAndConfig) {
   EXPECT_FALSE(remote::token_equal("abc", "abcd"));
   MonitorServerConfig c;
   c.token = "short";
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), common::ConfigError);
   c.token = "long-enough";
   c.port = 70000;
-  EXPECT_THROW(c.validate(), std::invalid_argument);
+  EXPECT_THROW(c.validate(), common::ConfigError);
   EXPECT_EQ(remote::sse_event("frame", "{}"), "event: frame\ndata: {}\n\n");
 }
 

@@ -6,6 +6,7 @@
 #include <sched.h>
 #include <yaml-cpp/yaml.h>
 
+#include <cdhd/common/errors.hpp>
 #include <cdhd/common/topics.hpp>
 #include <cdhd/device/model.hpp>
 #include <cdhd/device/sim_device.hpp>
@@ -459,7 +460,7 @@ TEST(VirtualEnvConfig, InvalidValuesNameTheField) {
     mutate(c);
     try {
       c.validate();
-    } catch (const std::invalid_argument& e) {
+    } catch (const common::ConfigError& e) {
       return std::string(e.what());
     }
     return std::string("<no error>");

@@ -41,7 +41,7 @@ struct EchoConfig {
   /// measured_cp silent for longer than this: the master is gone, stop commanding (> 0).
   std::chrono::nanoseconds hold = std::chrono::milliseconds(50);
 
-  /// Throws std::invalid_argument naming the field and the reason.
+  /// Throws common::ConfigError naming the field and the reason.
   void validate() const;
 };
 
@@ -80,7 +80,7 @@ struct EchoEvent {
 class EchoNode {
  public:
   /// Configure time: validates the config, creates the reader and the writer on
-  /// `participant`. Throws std::invalid_argument / common::DdsError.
+  /// `participant`. Throws common::ConfigError / common::DdsError.
   /// `on_event` (optional) is called on a Fast DDS thread or the watchdog thread.
   EchoNode(common::Participant& participant, EchoConfig config,
            std::function<void(const EchoEvent&)> on_event = {});

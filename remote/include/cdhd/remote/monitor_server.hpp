@@ -39,7 +39,7 @@ struct MonitorServerConfig {
   std::string js_dir = "/usr/share/javascript";
   std::size_t max_streams = 8;  // concurrent /api/events streams (more: 503)
 
-  /// Throws std::invalid_argument naming the field and the reason.
+  /// Throws common::ConfigError naming the field and the reason.
   void validate() const;
 };
 
@@ -66,7 +66,7 @@ class MonitorServer {
   MonitorServer(const MonitorServer&) = delete;
   MonitorServer& operator=(const MonitorServer&) = delete;
 
-  /// Binds and starts serving on a thread of its own. Throws std::runtime_error when the
+  /// Binds and starts serving on a thread of its own. Throws common::Error when the
   /// address cannot be bound or the page is missing.
   void start();
   /// Ends every stream and stops serving (also done by the destructor).

@@ -131,7 +131,7 @@ struct VirtualEnvConfig {
   double max_force = 20.0;  // N, > 0: the wrench is scaled so that |F| stays below
   common::RealtimeOptions realtime{.priority = 0, .lock_memory = false, .spin_us = 0};
 
-  /// Throws std::invalid_argument naming the field and the reason.
+  /// Throws common::ConfigError naming the field and the reason.
   void validate() const;
 };
 
@@ -218,7 +218,7 @@ class VirtualEnvTask final : public common::CyclicTask {
 class VirtualEnvNode {
  public:
   /// Configure time: validates, creates the reader and writers on `participant` (create it
-  /// from a normal-priority thread). Throws std::invalid_argument / common::DdsError.
+  /// from a normal-priority thread). Throws common::ConfigError / common::DdsError.
   VirtualEnvNode(common::Participant& participant, VirtualEnvConfig config, Scene scene,
                  const device::Geometry& geometry);
   ~VirtualEnvNode();
