@@ -22,6 +22,7 @@
 #include "cdhd/common/dds.hpp"
 #include "cdhd/common/dds_cli.hpp"
 #include "cdhd/common/freeze_watch.hpp"
+#include "cdhd/common/histogram_json.hpp"
 #include "cdhd/common/loop_thread.hpp"
 #include "cdhd/common/signals.hpp"
 #include "cdhd/common/summary_file.hpp"
@@ -143,19 +144,9 @@ void drain_events(HapticLoop& loop) {
   while (loop.events().pop(e)) log_event(e, loop);
 }
 
+using common::percentiles_us;
 double us(std::int64_t ns) {
-  return 1e-3 * static_cast<double>(ns);
-}
-
-/// Percentiles of a duration histogram in µs, for the summary.
-template <typename Histogram>
-nlohmann::json percentiles_us(const Histogram& h) {
-  return {{"p50", us(h.percentile(0.5))},
-          {"p90", us(h.percentile(0.9))},
-          {"p99", us(h.percentile(0.99))},
-          {"p999", us(h.percentile(0.999))},
-          {"max", us(h.max())},
-          {"count", h.count()}};
+  return common::ns_to_us(ns);
 }
 
 /// Tension ranges and force extremes over every cycle (HapticLoop::extremes()).

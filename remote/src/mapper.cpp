@@ -66,10 +66,6 @@ std::string field_name(const char* field, int index = -1) {
   return name;
 }
 
-void require_range(double v, double lo, double hi, const char* field, int index = -1) {
-  common::require_in_range(v, lo, hi, field_name(field, index));
-}
-
 common::YamlNumber num(double lo, double hi, std::string unit, std::string doc) {
   return {.min = lo, .max = hi, .unit = std::move(unit), .optional = true, .doc = std::move(doc)};
 }
@@ -112,39 +108,43 @@ msg::Quat to_quat(const Eigen::Matrix3d& r) noexcept {
 // Config
 
 void MapperConfig::validate() const {
-  require_range(translation_scale, 1e-3, 10.0, "translation_scale");
-  require_range(rotation_scale, 0.0, 2.0, "rotation_scale");
+  common::require_range("translation_scale", translation_scale, 1e-3, 10.0);
+  common::require_range("rotation_scale", rotation_scale, 0.0, 2.0);
   for (int i = 0; i < 3; ++i) {
-    require_range(registration_rpy_deg[i], -360.0, 360.0, "registration.rotation_rpy_deg", i);
-    require_range(registration_translation_m[i], -10.0, 10.0, "registration.translation_m", i);
-    require_range(tool_rpy_deg[i], -360.0, 360.0, "registration.tool_rpy_deg", i);
-    require_range(workspace_min_m[i], -5.0, 5.0, "workspace.min_m", i);
-    require_range(workspace_max_m[i], -5.0, 5.0, "workspace.max_m", i);
+    common::require_range(field_name("registration.rotation_rpy_deg", i), registration_rpy_deg[i],
+                          -360.0, 360.0);
+    common::require_range(field_name("registration.translation_m", i),
+                          registration_translation_m[i], -10.0, 10.0);
+    common::require_range(field_name("registration.tool_rpy_deg", i), tool_rpy_deg[i], -360.0,
+                          360.0);
+    common::require_range(field_name("workspace.min_m", i), workspace_min_m[i], -5.0, 5.0);
+    common::require_range(field_name("workspace.max_m", i), workspace_max_m[i], -5.0, 5.0);
     if (!(workspace_min_m[i] < workspace_max_m[i])) {
       throw ConfigError(field_name("workspace.max_m", i), "must be greater than workspace.min_m");
     }
   }
-  require_range(align_tolerance_deg, 0.1, 180.0, "alignment.tolerance_deg");
-  require_range(guide_stiffness_nm_per_rad, 0.0, 5.0, "alignment.guide_stiffness_nm_per_rad");
-  require_range(guide_max_torque_nm, 0.0, 1.0, "alignment.guide_max_torque_nm");
-  require_range(jaw_gain, -10.0, 10.0, "jaw.gain");
-  require_range(jaw_offset, -3.2, 3.2, "jaw.offset_rad");
-  require_range(jaw_min, -3.2, 3.2, "jaw.min_rad");
-  require_range(jaw_max, -3.2, 3.2, "jaw.max_rad");
+  common::require_range("alignment.tolerance_deg", align_tolerance_deg, 0.1, 180.0);
+  common::require_range("alignment.guide_stiffness_nm_per_rad", guide_stiffness_nm_per_rad, 0.0,
+                        5.0);
+  common::require_range("alignment.guide_max_torque_nm", guide_max_torque_nm, 0.0, 1.0);
+  common::require_range("jaw.gain", jaw_gain, -10.0, 10.0);
+  common::require_range("jaw.offset_rad", jaw_offset, -3.2, 3.2);
+  common::require_range("jaw.min_rad", jaw_min, -3.2, 3.2);
+  common::require_range("jaw.max_rad", jaw_max, -3.2, 3.2);
   if (!(jaw_min < jaw_max))
     throw ConfigError("mapping.jaw.max_rad", "must be greater than min_rad");
-  require_range(jaw_rate, 0.01, 100.0, "jaw.rate_rad_s");
-  require_range(jaw_catchup_rate, 0.01, 100.0, "jaw.catchup_rate_rad_s");
-  require_range(force_scale, 0.0, 10.0, "force.force_scale");
-  require_range(torque_scale, 0.0, 10.0, "force.torque_scale");
-  require_range(grasp_scale, 0.0, 10.0, "force.grasp_scale");
-  require_range(force_cutoff_hz, 0.1, 500.0, "force.cutoff_hz");
-  require_range(max_force_n, 0.0, 50.0, "force.max_force_n");
-  require_range(max_torque_nm, 0.0, 5.0, "force.max_torque_nm");
-  require_range(max_grasp_nm, 0.0, 1.0, "force.max_grasp_nm");
-  require_range(fade_s, 0.001, 10.0, "force.fade_s");
-  require_range(master_hold_s, 0.002, 1.0, "master_hold_s");
-  require_range(robot_hold_s, 0.002, 1.0, "robot_hold_s");
+  common::require_range("jaw.rate_rad_s", jaw_rate, 0.01, 100.0);
+  common::require_range("jaw.catchup_rate_rad_s", jaw_catchup_rate, 0.01, 100.0);
+  common::require_range("force.force_scale", force_scale, 0.0, 10.0);
+  common::require_range("force.torque_scale", torque_scale, 0.0, 10.0);
+  common::require_range("force.grasp_scale", grasp_scale, 0.0, 10.0);
+  common::require_range("force.cutoff_hz", force_cutoff_hz, 0.1, 500.0);
+  common::require_range("force.max_force_n", max_force_n, 0.0, 50.0);
+  common::require_range("force.max_torque_nm", max_torque_nm, 0.0, 5.0);
+  common::require_range("force.max_grasp_nm", max_grasp_nm, 0.0, 1.0);
+  common::require_range("force.fade_s", fade_s, 0.001, 10.0);
+  common::require_range("master_hold_s", master_hold_s, 0.002, 1.0);
+  common::require_range("robot_hold_s", robot_hold_s, 0.002, 1.0);
 }
 
 void MapperConfig::bind(common::YamlSchema& s, MapperConfig& c) {

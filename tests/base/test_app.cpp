@@ -100,6 +100,25 @@ TEST(AppParse, ExitCodesOfTheParse) {
   }
 }
 
+TEST(AppParse, TheExecutablesOptionsAfterASubcommand) {
+  App app("t", "test");
+  double d = 0;
+  app.cli().add_subcommand("hz", "")->add_option("--duration", d, "");
+  EXPECT_EQ(parse(app, {"hz", "--duration", "2", "--log-level", "error"}), -1);
+  EXPECT_EQ(d, 2.0);
+  EXPECT_EQ(spdlog::get_level(), spdlog::level::err);
+  spdlog::set_level(spdlog::level::info);
+  // A name valid elsewhere but not here (no fallthrough: the parent's option after the
+  // subcommand) is not answered with itself as the suggestion.
+  CLI::App plain{"t"};
+  std::string level;
+  plain.add_option("--top", level, "");
+  plain.add_subcommand("s", "");
+  EXPECT_THROW(plain.parse(std::vector<std::string>{"x", "--top", "s"}), CLI::ParseError);
+  EXPECT_EQ(did_you_mean(plain, {"--top"}), "");
+  EXPECT_EQ(did_you_mean(plain, {"--tpo"}), "did you mean '--top'?");
+}
+
 TEST(AppParse, TheOneDurationRange) {
   for (const char* bad : {"0", "-1", "nan", "inf", "86400.5", "x"}) {
     App app("t", "test");

@@ -147,14 +147,5 @@ TEST(RequireRange, BothEndsAreAllowedTheNextNumbersOutsideAreNot) {
   error_of([] { require_range("x", 2.0, 3.0, 1.0); });  // lo > hi holds nothing
 }
 
-TEST(RequireChecks, TheFormerArgumentOrderStillChecksTheValue) {
-  // The (value, field) overloads kept for callers not yet converted must forward, not swap.
-  EXPECT_EQ(error_of([] { require_finite(kNaN, "f"); }).field(), "f");
-  EXPECT_EQ(error_of([] { require_positive(0.0, "f"); }).field(), "f");
-  EXPECT_EQ(error_of([] { require_non_negative(-1.0, "f"); }).field(), "f");
-  EXPECT_EQ(error_of([] { require_in_range(3.0, 0.0, 2.0, "f"); }).field(), "f");
-  EXPECT_NO_THROW(require_in_range(2.0, 0.0, 2.0, "f"));
-}
-
 }  // namespace
 }  // namespace cdhd::common

@@ -17,6 +17,7 @@
 #include <cdhd/common/config_file.hpp>
 #include <cdhd/common/dds_cli.hpp>
 #include <cdhd/common/freeze_watch.hpp>
+#include <cdhd/common/histogram_json.hpp>
 #include <cdhd/common/loop_thread.hpp>
 #include <cdhd/common/realtime.hpp>
 #include <cdhd/common/signals.hpp>
@@ -37,19 +38,8 @@
 
 namespace cdhd::remote {
 
-/// A duration of a histogram (ns) in µs.
-inline double ns_to_us(std::int64_t ns) {
-  return 1e-3 * static_cast<double>(ns);
-}
-
-/// A latency histogram (ns) as the nodes' summaries carry it: {p50, p99, max} in µs, count.
-template <typename Histogram>
-nlohmann::json percentiles_us(const Histogram& h) {
-  return {{"p50", ns_to_us(h.percentile(0.5))},
-          {"p99", ns_to_us(h.percentile(0.99))},
-          {"max", ns_to_us(h.max())},
-          {"count", h.count()}};
-}
+using common::ns_to_us;        // cdhd/common/histogram_json.hpp
+using common::percentiles_us;  // the one summary form of a duration histogram
 
 /// One participant's life for a node that is its own CyclicTask run by a LoopThread (the
 /// mapper, the robot simulator): re-created as a whole after a freeze beyond the lease

@@ -108,7 +108,9 @@ inline std::string did_you_mean(const CLI::App& app, const std::vector<std::stri
   for (std::string word : unexpected) {
     const bool option = word.starts_with("-");
     if (const auto eq = word.find('='); option && eq != std::string::npos) word.resize(eq);
-    if (const std::string n = nearest_name(word, option ? options : subcommands); !n.empty()) {
+    // A valid name in the wrong place is not a typo: no suggestion of the same word.
+    if (const std::string n = nearest_name(word, option ? options : subcommands);
+        !n.empty() && n != word) {
       return "did you mean '" + n + "'?";
     }
   }
@@ -129,6 +131,9 @@ class App {
     cli_.add_option("--log-level", log_level_, "log level: trace, debug, info, warn, error, off")
         ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}))
         ->capture_default_str();
+    // The executable's own options (--log-level, ...) are accepted after a subcommand too
+    // (`cdhd-topic topic hz T --log-level warn`): subcommands added later inherit this.
+    cli_.fallthrough();
     // After the parse, before any subcommand's callback runs (cdhd-topic's commands run there).
     cli_.parse_complete_callback([this] {
       spdlog::set_level(spdlog::level::from_str(log_level_));

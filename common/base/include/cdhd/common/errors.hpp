@@ -90,19 +90,4 @@ void require_non_negative(const std::string& field, double v);
 /// Finite and in the closed interval [lo, hi] (both ends allowed).
 void require_range(const std::string& field, double v, double lo, double hi);
 
-// The former argument order (value, field), kept only so that callers not yet converted still
-// build; each forwards to the check above. Do not use in new code.
-inline void require_finite(double v, const std::string& field) {
-  require_finite(field, v);
-}
-inline void require_positive(double v, const std::string& field) {
-  require_positive(field, v);
-}
-inline void require_non_negative(double v, const std::string& field) {
-  require_non_negative(field, v);
-}
-inline void require_in_range(double v, double lo, double hi, const std::string& field) {
-  require_range(field, v, lo, hi);
-}
-
 }  // namespace cdhd::common
