@@ -266,6 +266,16 @@ Status eliminate_passive_blocks(const Mat17x18& at, Eigen::Matrix<double, 10, 8>
   return a_p.allFinite() && x.allFinite() ? Status::kOk : Status::kSingular;
 }
 
+/// The null vector's sign (positive sum), unit length, margin and "inside" from t0.
+Status finish_null_vector(NullSpace& out) noexcept {
+  if (out.t0.sum() < 0) out.t0 = -out.t0;
+  out.t0 /= out.t0.norm();
+  const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
+  out.margin = lo / hi;
+  out.inside = lo > 0.0;
+  return Status::kOk;
+}
+
 }  // namespace
 
 Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
@@ -282,12 +292,7 @@ Status null_vector(const Mat17x18& at, NullSpace& out) noexcept {
   const Vec8 ta = out.qr.householderQ() * e;
   out.t0.head<8>() = ta;
   out.t0.tail<10>() = -out.x * ta;
-  if (out.t0.sum() < 0) out.t0 = -out.t0;
-  out.t0 /= out.t0.norm();
-  const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
-  out.margin = lo / hi;
-  out.inside = lo > 0.0;
-  return Status::kOk;
+  return finish_null_vector(out);
 }
 
 Status velocity_map(const Mat17x18& at, Mat8x7& a_p) noexcept {
@@ -380,12 +385,7 @@ Status statics_from_ipk(const Geometry& g, WrenchDefinition def, StaticsData& d)
   }
   out.t0.head<8>() = ta;
   out.t0.tail<10>() = -out.x.lazyProduct(ta);
-  if (out.t0.sum() < 0) out.t0 = -out.t0;
-  out.t0 /= out.t0.norm();
-  const double lo = out.t0.minCoeff(), hi = out.t0.maxCoeff();
-  out.margin = lo / hi;
-  out.inside = lo > 0.0;
-  return Status::kOk;
+  return finish_null_vector(out);
 }
 
 Vec7 centre_pose(const Geometry& g) noexcept {
