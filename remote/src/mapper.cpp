@@ -108,8 +108,8 @@ msg::Quat to_quat(const Eigen::Matrix3d& r) noexcept {
 // Config
 
 void MapperConfig::validate() const {
-  common::require_range("translation_scale", translation_scale, 1e-3, 10.0);
-  common::require_range("rotation_scale", rotation_scale, 0.0, 2.0);
+  common::require_range(field_name("translation_scale"), translation_scale, 1e-3, 10.0);
+  common::require_range(field_name("rotation_scale"), rotation_scale, 0.0, 2.0);
   for (int i = 0; i < 3; ++i) {
     common::require_range(field_name("registration.rotation_rpy_deg", i), registration_rpy_deg[i],
                           -360.0, 360.0);
@@ -123,28 +123,28 @@ void MapperConfig::validate() const {
       throw ConfigError(field_name("workspace.max_m", i), "must be greater than workspace.min_m");
     }
   }
-  common::require_range("alignment.tolerance_deg", align_tolerance_deg, 0.1, 180.0);
-  common::require_range("alignment.guide_stiffness_nm_per_rad", guide_stiffness_nm_per_rad, 0.0,
-                        5.0);
-  common::require_range("alignment.guide_max_torque_nm", guide_max_torque_nm, 0.0, 1.0);
-  common::require_range("jaw.gain", jaw_gain, -10.0, 10.0);
-  common::require_range("jaw.offset_rad", jaw_offset, -3.2, 3.2);
-  common::require_range("jaw.min_rad", jaw_min, -3.2, 3.2);
-  common::require_range("jaw.max_rad", jaw_max, -3.2, 3.2);
+  common::require_range(field_name("alignment.tolerance_deg"), align_tolerance_deg, 0.1, 180.0);
+  common::require_range(field_name("alignment.guide_stiffness_nm_per_rad"),
+                        guide_stiffness_nm_per_rad, 0.0, 5.0);
+  common::require_range(field_name("alignment.guide_max_torque_nm"), guide_max_torque_nm, 0.0, 1.0);
+  common::require_range(field_name("jaw.gain"), jaw_gain, -10.0, 10.0);
+  common::require_range(field_name("jaw.offset_rad"), jaw_offset, -3.2, 3.2);
+  common::require_range(field_name("jaw.min_rad"), jaw_min, -3.2, 3.2);
+  common::require_range(field_name("jaw.max_rad"), jaw_max, -3.2, 3.2);
   if (!(jaw_min < jaw_max))
     throw ConfigError("mapping.jaw.max_rad", "must be greater than min_rad");
-  common::require_range("jaw.rate_rad_s", jaw_rate, 0.01, 100.0);
-  common::require_range("jaw.catchup_rate_rad_s", jaw_catchup_rate, 0.01, 100.0);
-  common::require_range("force.force_scale", force_scale, 0.0, 10.0);
-  common::require_range("force.torque_scale", torque_scale, 0.0, 10.0);
-  common::require_range("force.grasp_scale", grasp_scale, 0.0, 10.0);
-  common::require_range("force.cutoff_hz", force_cutoff_hz, 0.1, 500.0);
-  common::require_range("force.max_force_n", max_force_n, 0.0, 50.0);
-  common::require_range("force.max_torque_nm", max_torque_nm, 0.0, 5.0);
-  common::require_range("force.max_grasp_nm", max_grasp_nm, 0.0, 1.0);
-  common::require_range("force.fade_s", fade_s, 0.001, 10.0);
-  common::require_range("master_hold_s", master_hold_s, 0.002, 1.0);
-  common::require_range("robot_hold_s", robot_hold_s, 0.002, 1.0);
+  common::require_range(field_name("jaw.rate_rad_s"), jaw_rate, 0.01, 100.0);
+  common::require_range(field_name("jaw.catchup_rate_rad_s"), jaw_catchup_rate, 0.01, 100.0);
+  common::require_range(field_name("force.force_scale"), force_scale, 0.0, 10.0);
+  common::require_range(field_name("force.torque_scale"), torque_scale, 0.0, 10.0);
+  common::require_range(field_name("force.grasp_scale"), grasp_scale, 0.0, 10.0);
+  common::require_range(field_name("force.cutoff_hz"), force_cutoff_hz, 0.1, 500.0);
+  common::require_range(field_name("force.max_force_n"), max_force_n, 0.0, 50.0);
+  common::require_range(field_name("force.max_torque_nm"), max_torque_nm, 0.0, 5.0);
+  common::require_range(field_name("force.max_grasp_nm"), max_grasp_nm, 0.0, 1.0);
+  common::require_range(field_name("force.fade_s"), fade_s, 0.001, 10.0);
+  common::require_range(field_name("master_hold_s"), master_hold_s, 0.002, 1.0);
+  common::require_range(field_name("robot_hold_s"), robot_hold_s, 0.002, 1.0);
 }
 
 void MapperConfig::bind(common::YamlSchema& s, MapperConfig& c) {
