@@ -328,6 +328,7 @@ void summarise_sources(const HapticLoop& loop, const DdsIo* dds, nlohmann::json&
                              {"owner", dds ? dds->source_owner(i) : std::string()},
                              {"unauthorised", dds ? dds->unauthorised_samples(i) : 0},
                              {"dip_cycles", sources.dip_cycles(i)},
+                             {"weight", s.weight},
                              {"rtt_count", rtt.count()},
                              {"rtt_us", percentiles_us(rtt)}});
     // Every sample that arrived was accepted, rejected or superseded by a newer one.

@@ -67,7 +67,9 @@ esac
 session() {
 start_echo "$WORK/echo.log" "$profile" "$domain" "$device" --source-id 1 --force 0,0,2 \
   --duration $((duration + 5)) "${echo_sec[@]}"
-start_master "$WORK/master.log" "$profile" "$domain" "$device" "$duration" --priority 0 \
+# The master's loop on SCHED_FIFO, as deployed: without it the loop missed 1.4-1.7 % of its
+# periods beside the echo and the writer on the 2-core test machine, idle otherwise.
+start_master "$WORK/master.log" "$profile" "$domain" "$device" "$duration" --priority 80 \
   --summary-file "$WORK/summary.json" "${master_sec[@]}"
 wait_line "$WORK/echo.log" "receiving: first pose" 10 >/dev/null || fail "no pose reached the echo"
 sleep 3  # rendering at full weight, start-up allocations done
@@ -110,7 +112,7 @@ mode, restarts = sys.argv[2], int(sys.argv[3])
 src = next(s for s in d["sources"] if s["id"] == 1)
 step = d["extremes"]["max_force_step_n"]
 print(f"{mode}: cycles {d['cycles']} in {d['elapsed_s']:.1f} s at {d['rate_hz']} Hz, overruns "
-      f"{d['overruns']}; source 1 accepted {src['accepted']}, lost on the wire "
+      f"{d['overruns']}, stalls {d['stalls']}; source 1 accepted {src['accepted']}, lost on the wire "
       f"{src['lost_on_wire']}, writer restarts {src['writer_restarts']}, second-writer samples "
       f"refused {src['competing']}; unknown-id samples refused {d['refused_unknown_instances']}; "
       f"largest force step {step:.3f} N")
@@ -119,7 +121,9 @@ print(f"{mode}: cycles {d['cycles']} in {d['elapsed_s']:.1f} s at {d['rate_hz']}
 # unjudged (exit 3, repeated by the caller); the checks below them hold whatever the load.
 # CDHD_WIRE_STRICT=1 judges a starved session too.
 expected = d["rate_hz"] * d["elapsed_s"]
-starved = (d["stalls"] > 0 or d["overruns"] > 0.01 * d["cycles"] or
+# Under the flood a stall is what the flood did to the loop, not the machine's doing: it is
+# judged (by the rate and by the echo's dips, which a stall's fade-out and fade-in count).
+starved = ((d["stalls"] > 0 and mode != "flood") or d["overruns"] > 0.01 * d["cycles"] or
            d["cycles"] < 0.98 * expected) and os.environ.get("CDHD_WIRE_STRICT") != "1"
 if starved:
     print(f"{mode}: the loop was starved ({d['stalls']} stalls, {d['overruns']} overruns, "
